@@ -1,0 +1,219 @@
+//! Equations of motion of Section II: translation (1), rigid body with propeller angular
+//! momentum (4)-(8), yaw drag (11), thrust and reaction torque (9)-(10), first-order motors.
+
+use crate::failure::LostSet;
+use crate::vehicle::Vehicle;
+use nalgebra::{SVector, Vector3};
+
+/// Full simulation state, 17 numbers:
+/// `[0:3]` position d (m, inertial, z up), `[3:6]` velocity (m/s, inertial),
+/// `[6:10]` unit quaternion body-to-inertial (w, x, y, z), `[10:13]` body rates omega_body =
+/// (p, q, r) (rad/s), `[13:17]` signed propeller speeds omega_1..4 (rad/s, relative to the body).
+pub type State = SVector<f64, 17>;
+
+pub const POS: usize = 0;
+pub const VEL: usize = 3;
+pub const QUAT: usize = 6;
+pub const OMEGA: usize = 10;
+pub const PROP: usize = 13;
+
+/// How the rigid-body equation (4) is reduced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RigidBody {
+    /// The paper's (12)-(14): I^B on the left, propeller accelerations neglected.
+    #[default]
+    Paper,
+    /// Exact (4): the propellers rotating with the body add their inertia (I^T on the left) and
+    /// the motors' angular accelerations react on the body (erratum 8 in the notes).
+    Exact,
+}
+
+/// Optional aerodynamic terms beyond the paper; all zero by default (the paper's model).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Aero {
+    /// Linear translational drag coefficient: force -c v (N s / m).
+    pub linear_drag: f64,
+    /// Rotational damping of p and q: torque -c (p, q, 0) (N m s / rad).
+    pub rotational_damping: f64,
+}
+
+/// Constants of the right-hand side, precomputed from a [`Vehicle`].
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub vehicle: Vehicle,
+    pub aero: Aero,
+    pub rigid_body: RigidBody,
+    inertia_total: Vector3<f64>,
+    inv_inertia_lhs: Vector3<f64>,
+    izz_p: f64,
+    inv_mass: f64,
+    inv_sigma: f64,
+}
+
+impl Model {
+    pub fn new(vehicle: Vehicle, aero: Aero, rigid_body: RigidBody) -> Self {
+        let it = Vector3::from(vehicle.inertia_total);
+        let lhs = match rigid_body {
+            RigidBody::Paper => Vector3::from(vehicle.inertia_body()),
+            RigidBody::Exact => it,
+        };
+        Model {
+            inertia_total: it,
+            inv_inertia_lhs: lhs.map(|v| 1.0 / v),
+            izz_p: vehicle.prop_inertia[1],
+            inv_mass: 1.0 / vehicle.mass,
+            // sigma_mot = 0 means ideal motors; the integrator then sets speeds directly.
+            inv_sigma: if vehicle.sigma_mot > 0.0 { 1.0 / vehicle.sigma_mot } else { 0.0 },
+            vehicle,
+            aero,
+            rigid_body,
+        }
+    }
+
+    pub fn paper() -> Self {
+        Model::new(Vehicle::paper(), Aero::default(), RigidBody::Paper)
+    }
+
+    /// Whether motors are ideal (speeds jump to the command).
+    pub fn ideal_motors(&self) -> bool {
+        self.inv_sigma == 0.0
+    }
+
+    /// Thrust of each propeller (N) from signed speeds, eq. (10).
+    #[inline(always)]
+    pub fn forces(&self, prop_speeds: &[f64; 4]) -> [f64; 4] {
+        let k = self.vehicle.kappa_f;
+        std::array::from_fn(|i| k * prop_speeds[i] * prop_speeds[i])
+    }
+
+    /// Body torque from propeller forces: arm moments (8) and reaction torques (9), plus drag.
+    #[inline(always)]
+    pub fn torque(&self, f: &[f64; 4], omega: &Vector3<f64>) -> Vector3<f64> {
+        let v = &self.vehicle;
+        let l = v.arm_length;
+        // tau_i = (-1)^(i+1) kappa_tau f_i: propellers 1, 3 push yaw positive.
+        let yaw = v.kappa_tau * (f[0] - f[1] + f[2] - f[3]);
+        let c = self.aero.rotational_damping;
+        Vector3::new(
+            (f[1] - f[3]) * l - c * omega.x,
+            (f[2] - f[0]) * l - c * omega.y,
+            yaw - v.gamma * omega.z,
+        )
+    }
+
+    /// d(omega_body)/dt from (4): general diagonal inertia, gyroscopic term (7).
+    /// `prop_accel` are the motors' angular accelerations (only used by [`RigidBody::Exact`]).
+    #[inline(always)]
+    pub fn omega_dot(
+        &self,
+        omega: &Vector3<f64>,
+        prop_speeds: &[f64; 4],
+        prop_accel: &[f64; 4],
+    ) -> Vector3<f64> {
+        let f = self.forces(prop_speeds);
+        let omega_sum: f64 = prop_speeds.iter().sum();
+        // H = I^T omega + (0, 0, I_zz^P omega_sum): body plus propellers' angular momentum.
+        let mut h = self.inertia_total.component_mul(omega);
+        h.z += self.izz_p * omega_sum;
+        let mut rhs = self.torque(&f, omega) - omega.cross(&h);
+        if self.rigid_body == RigidBody::Exact {
+            rhs.z -= self.izz_p * prop_accel.iter().sum::<f64>();
+        }
+        rhs.component_mul(&self.inv_inertia_lhs)
+    }
+
+    /// The full right-hand side. `speed_cmd` are the signed commanded propeller speeds
+    /// (0 for lost propellers, whose speed stays 0).
+    #[inline(always)]
+    pub fn derivative(&self, x: &State, speed_cmd: &[f64; 4]) -> State {
+        let v = Vector3::new(x[VEL], x[VEL + 1], x[VEL + 2]);
+        let (qw, qx, qy, qz) = (x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]);
+        let omega = Vector3::new(x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]);
+        let w: [f64; 4] = std::array::from_fn(|i| x[PROP + i]);
+        let w_dot: [f64; 4] = std::array::from_fn(|i| (speed_cmd[i] - w[i]) * self.inv_sigma);
+
+        // (1): m d'' = R z f_sum + m g (+ optional drag). Only R's third column is needed.
+        let f_sum: f64 = self.forces(&w).iter().sum();
+        let bz = Vector3::new(
+            2.0 * (qx * qz + qw * qy),
+            2.0 * (qy * qz - qw * qx),
+            1.0 - 2.0 * (qx * qx + qy * qy),
+        );
+        let acc = bz * (f_sum * self.inv_mass) - v * (self.aero.linear_drag * self.inv_mass)
+            + Vector3::new(0.0, 0.0, -self.vehicle.gravity);
+
+        let om_dot = self.omega_dot(&omega, &w, &w_dot);
+
+        // q' = 1/2 q (x) (0, omega)
+        let (p, q, r) = (omega.x, omega.y, omega.z);
+        let mut dx = State::zeros();
+        dx[POS] = v.x;
+        dx[POS + 1] = v.y;
+        dx[POS + 2] = v.z;
+        dx[VEL] = acc.x;
+        dx[VEL + 1] = acc.y;
+        dx[VEL + 2] = acc.z;
+        dx[QUAT] = 0.5 * (-qx * p - qy * q - qz * r);
+        dx[QUAT + 1] = 0.5 * (qw * p + qy * r - qz * q);
+        dx[QUAT + 2] = 0.5 * (qw * q + qz * p - qx * r);
+        dx[QUAT + 3] = 0.5 * (qw * r + qx * q - qy * p);
+        dx[OMEGA] = om_dot.x;
+        dx[OMEGA + 1] = om_dot.y;
+        dx[OMEGA + 2] = om_dot.z;
+        for i in 0..4 {
+            dx[PROP + i] = w_dot[i];
+        }
+        dx
+    }
+}
+
+/// Signed speed commands for thrust commands `f_cmd` (N), saturated to [f_min, f_max]; lost
+/// propellers get 0.
+#[inline(always)]
+pub fn speed_commands(vehicle: &Vehicle, lost: LostSet, f_cmd: &[f64; 4]) -> [f64; 4] {
+    std::array::from_fn(|i| {
+        if lost.is_lost(i) {
+            0.0
+        } else {
+            vehicle.speed_for_force(i, f_cmd[i].clamp(vehicle.f_min, vehicle.f_max))
+        }
+    })
+}
+
+/// Rotation matrix body-to-inertial of a unit quaternion (w, x, y, z), row-major.
+#[inline(always)]
+pub fn rotation_matrix(x: &State) -> [f64; 9] {
+    let (w, a, b, c) = (x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]);
+    [
+        1.0 - 2.0 * (b * b + c * c),
+        2.0 * (a * b - w * c),
+        2.0 * (a * c + w * b),
+        2.0 * (a * b + w * c),
+        1.0 - 2.0 * (a * a + c * c),
+        2.0 * (b * c - w * a),
+        2.0 * (a * c - w * b),
+        2.0 * (b * c + w * a),
+        1.0 - 2.0 * (a * a + b * b),
+    ]
+}
+
+/// Angular momentum in the inertial frame (kg m^2/s): R (I^T omega + I_zz^P omega_sum z).
+pub fn angular_momentum_inertial(model: &Model, x: &State) -> Vector3<f64> {
+    let omega = Vector3::new(x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]);
+    let mut h = model.inertia_total.component_mul(&omega);
+    h.z += model.izz_p * (x[PROP] + x[PROP + 1] + x[PROP + 2] + x[PROP + 3]);
+    let r = rotation_matrix(x);
+    Vector3::new(
+        r[0] * h.x + r[1] * h.y + r[2] * h.z,
+        r[3] * h.x + r[4] * h.y + r[5] * h.z,
+        r[6] * h.x + r[7] * h.y + r[8] * h.z,
+    )
+}
+
+/// Rotational kinetic energy (J) of the body with the inertia on the left of the model's
+/// equation, plus the propellers' spin: the quantity conserved torque-free with fixed speeds.
+pub fn rotational_energy(model: &Model, x: &State) -> f64 {
+    let omega = Vector3::new(x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]);
+    let lhs = model.inv_inertia_lhs.map(|v| 1.0 / v);
+    0.5 * omega.dot(&lhs.component_mul(&omega))
+}

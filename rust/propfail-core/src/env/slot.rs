@@ -1,0 +1,223 @@
+//! One environment instance: state, its own random stream, reset and step. The batched env is
+//! a vector of these, so a single env and env i of a batch run exactly the same code.
+
+use super::config::{Ground, TaskConfig};
+use super::reset::sample_start;
+use crate::dynamics::{rotation_matrix, speed_commands, Model, State, OMEGA, POS, PROP, QUAT, VEL};
+use crate::failure::LostSet;
+use crate::integrator::rk4_step;
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+
+/// Length of the observation vector.
+pub const OBS_DIM: usize = 26;
+pub type Obs = [f32; OBS_DIM];
+
+/// Why an episode terminated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[repr(u8)]
+pub enum Reason {
+    #[default]
+    None = 0,
+    /// Ground contact (any contact with `Ground::Crash`, a hard one with `Ground::Contact`).
+    Crash = 1,
+    /// Left the bounding box around the setpoint.
+    OutOfBounds = 2,
+    /// Non-finite state or body rate above `max_body_rate`; the last finite state is kept.
+    Diverged = 3,
+}
+
+impl Reason {
+    pub fn name(self) -> &'static str {
+        match self {
+            Reason::None => "none",
+            Reason::Crash => "crash",
+            Reason::OutOfBounds => "out_of_bounds",
+            Reason::Diverged => "diverged",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepResult {
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    pub reason: Reason,
+}
+
+#[derive(Clone, Debug)]
+pub struct Slot {
+    pub x: State,
+    /// Model of this episode's (possibly randomised) vehicle.
+    pub model: Model,
+    /// Propellers lost so far (empty before the failure time).
+    pub lost_now: LostSet,
+    pub steps: u32,
+    /// Simulated time since reset (s).
+    pub t: f64,
+    pub setpoint: [f64; 3],
+    pub rng: Pcg64Mcg,
+    /// Resting on the ground (only with `Ground::Contact`).
+    pub on_ground: bool,
+    /// The episode ended; the batch resets it according to its autoreset mode.
+    pub done: bool,
+}
+
+impl Slot {
+    pub fn new(cfg: &TaskConfig, seed: u64) -> Self {
+        let mut slot = Slot {
+            x: State::zeros(),
+            model: Model::new(cfg.vehicle.clone(), cfg.aero, cfg.rigid_body),
+            lost_now: LostSet::NONE,
+            steps: 0,
+            t: 0.0,
+            setpoint: cfg.setpoint(),
+            rng: Pcg64Mcg::seed_from_u64(seed),
+            on_ground: false,
+            done: false,
+        };
+        slot.reset(cfg, None);
+        slot
+    }
+
+    /// Starts a new episode; `seed` restarts this env's random stream first.
+    pub fn reset(&mut self, cfg: &TaskConfig, seed: Option<u64>) {
+        if let Some(s) = seed {
+            self.rng = Pcg64Mcg::seed_from_u64(s);
+        }
+        let (x, vehicle) = sample_start(cfg, &mut self.rng);
+        self.x = x;
+        self.model = Model::new(vehicle, cfg.aero, cfg.rigid_body);
+        self.lost_now = LostSet::NONE;
+        self.steps = 0;
+        self.t = 0.0;
+        self.setpoint = cfg.setpoint();
+        self.on_ground = matches!(cfg.ground, Ground::Contact { .. }) && self.x[POS + 2] <= 0.0;
+        self.done = false;
+        self.apply_failure_if_due(cfg);
+    }
+
+    fn apply_failure_if_due(&mut self, cfg: &TaskConfig) {
+        if self.lost_now != cfg.lost && self.t + 1e-12 >= cfg.failure_time {
+            self.lost_now = cfg.lost;
+            for i in 0..4 {
+                if cfg.lost.is_lost(i) {
+                    self.x[PROP + i] = 0.0;
+                }
+            }
+        }
+    }
+
+    /// Thrust commands (N) from a normalised action in [-1, 1] (clipped), linear to [f_min, f_max].
+    pub fn thrust_commands(&self, action: &[f64; 4]) -> [f64; 4] {
+        let v = &self.model.vehicle;
+        std::array::from_fn(|i| v.f_min + 0.5 * (action[i].clamp(-1.0, 1.0) + 1.0) * (v.f_max - v.f_min))
+    }
+
+    /// Advances one control period with a normalised action held constant (zero-order hold).
+    pub fn step(&mut self, cfg: &TaskConfig, action: &[f64; 4]) -> StepResult {
+        let f_cmd = self.thrust_commands(action);
+        let n_sub = cfg.substeps();
+        let mut reason = Reason::None;
+        for k in 0..n_sub {
+            self.apply_failure_if_due(cfg);
+            let cmd = speed_commands(&self.model.vehicle, self.lost_now, &f_cmd);
+            let next = rk4_step(&self.model, &self.x, &cmd, cfg.physics_dt);
+            // Time from the step count, not accumulated, so it does not drift.
+            self.t = self.steps as f64 * cfg.control_dt + (k + 1) as f64 * cfg.physics_dt;
+            if !is_sane(&next, cfg.max_body_rate) {
+                reason = Reason::Diverged;
+                break;
+            }
+            self.x = next;
+            if self.x[POS + 2] <= 0.0 {
+                match cfg.ground {
+                    Ground::Crash => {
+                        reason = Reason::Crash;
+                        break;
+                    }
+                    Ground::Contact { max_landing_speed } => {
+                        if !self.on_ground && self.x[VEL + 2] < -max_landing_speed {
+                            reason = Reason::Crash;
+                            break;
+                        }
+                        self.rest_on_ground();
+                    }
+                }
+            } else {
+                self.on_ground = false;
+            }
+        }
+        self.steps += 1;
+        self.t = self.steps as f64 * cfg.control_dt;
+        if reason == Reason::None && self.out_of_bounds(cfg) {
+            reason = Reason::OutOfBounds;
+        }
+        let terminated = reason != Reason::None;
+        let truncated = !terminated && self.steps >= cfg.max_episode_steps;
+        self.done = terminated || truncated;
+        StepResult { reward: self.reward(cfg, action, terminated), terminated, truncated, reason }
+    }
+
+    /// Ground contact constraint: level on its legs, no translation, free to yaw; lifts off as
+    /// soon as thrust exceeds weight (the RK4 step then carries z above 0).
+    fn rest_on_ground(&mut self) {
+        self.on_ground = true;
+        let r = rotation_matrix(&self.x);
+        let yaw = r[3].atan2(r[0]);
+        self.x[POS + 2] = 0.0;
+        for i in 0..3 {
+            self.x[VEL + i] = 0.0;
+        }
+        self.x[QUAT] = (0.5 * yaw).cos();
+        self.x[QUAT + 1] = 0.0;
+        self.x[QUAT + 2] = 0.0;
+        self.x[QUAT + 3] = (0.5 * yaw).sin();
+        self.x[OMEGA] = 0.0;
+        self.x[OMEGA + 1] = 0.0;
+    }
+
+    fn out_of_bounds(&self, cfg: &TaskConfig) -> bool {
+        (0..3).any(|i| (self.x[POS + i] - self.setpoint[i]).abs() > cfg.bounds[i])
+    }
+
+    fn reward(&self, cfg: &TaskConfig, action: &[f64; 4], terminated: bool) -> f64 {
+        let w = &cfg.reward;
+        let e: f64 = (0..3).map(|i| (self.x[POS + i] - self.setpoint[i]).powi(2)).sum::<f64>().sqrt();
+        let v: f64 = (0..3).map(|i| self.x[VEL + i].powi(2)).sum::<f64>().sqrt();
+        let n_up = rotation_matrix(&self.x)[8];
+        let a2 = action.iter().map(|a| a.clamp(-1.0, 1.0).powi(2)).sum::<f64>() / 4.0;
+        let rate = w.alive - w.pos * e.min(w.pos_clip) - w.vel * v - w.tilt * (1.0 - n_up) - w.action * a2;
+        cfg.control_dt * rate - if terminated { w.crash } else { 0.0 }
+    }
+
+    /// Observation layout (float32, 26): position - setpoint (3, m), velocity (3, m/s),
+    /// rotation body-to-inertial row-major (9), body rates (3, rad/s), propeller thrusts (4, N),
+    /// lost mask (4).
+    pub fn observe(&self) -> Obs {
+        let mut o = [0f32; OBS_DIM];
+        for i in 0..3 {
+            o[i] = (self.x[POS + i] - self.setpoint[i]) as f32;
+            o[3 + i] = self.x[VEL + i] as f32;
+            o[15 + i] = self.x[OMEGA + i] as f32;
+        }
+        let r = rotation_matrix(&self.x);
+        for i in 0..9 {
+            o[6 + i] = r[i].clamp(-1.0, 1.0) as f32;
+        }
+        let v = &self.model.vehicle;
+        for i in 0..4 {
+            let w = self.x[PROP + i];
+            o[18 + i] = (v.kappa_f * w * w).min(v.f_max) as f32;
+            o[22 + i] = if self.lost_now.is_lost(i) { 1.0 } else { 0.0 };
+        }
+        o
+    }
+}
+
+#[inline]
+fn is_sane(x: &State, max_rate: f64) -> bool {
+    let rate2 = x[OMEGA] * x[OMEGA] + x[OMEGA + 1] * x[OMEGA + 1] + x[OMEGA + 2] * x[OMEGA + 2];
+    x.iter().all(|v| v.is_finite()) && rate2 <= max_rate * max_rate
+}
