@@ -7,6 +7,7 @@
 //! - [`dynamics`], [`integrator`]: Section II's equations of motion and RK4.
 //! - [`env`]: the batched simulator with start distribution, reward and termination.
 
+pub mod analysis;
 pub mod dynamics;
 pub mod env;
 pub mod error;

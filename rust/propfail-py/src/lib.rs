@@ -1,1 +1,22 @@
+//! Python bindings of propfail-core: only conversion, validation of Python-side types, and
+//! releasing the GIL around batched work.
+
 use pyo3::prelude::*;
+
+mod analysis;
+mod dynamics;
+mod env;
+mod errors;
+mod vehicle;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<vehicle::PyVehicle>()?;
+    m.add_class::<env::PyBatchEnv>()?;
+    analysis::register(m)?;
+    m.add_function(wrap_pyfunction!(dynamics::derivative, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::rk4, m)?)?;
+    m.add("OBS_DIM", propfail_core::env::OBS_DIM)?;
+    m.add("REASONS", propfail_core::env::Reason::ALL.iter().map(|r| r.name()).collect::<Vec<_>>())?;
+    Ok(())
+}

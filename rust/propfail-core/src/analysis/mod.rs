@@ -1,0 +1,1 @@
+//! Section III-V analysis: periodic solutions, linearisation, controllability, LQR synthesis.
