@@ -1,0 +1,26 @@
+"""propfail: a quadrocopter that has lost one, two (opposing) or three propellers.
+
+Simulator, gymnasium environments, the paper's analysis and LQR baseline, after Mueller &
+D'Andrea, "Stability and control of a quadrocopter despite the complete loss of one, two, or
+three propellers", ICRA 2014. The physics runs in Rust (`propfail._core`).
+"""
+
+from __future__ import annotations
+
+from . import _core
+from ._core import OBS_DIM, REASONS, BatchEnv
+from ._vehicle import Vehicle
+from .envs import register_envs
+
+__all__ = ["Vehicle", "BatchEnv", "OBS_DIM", "REASONS", "load_policy", "register_envs"]
+__version__ = "0.1.0"
+
+register_envs()
+
+
+def load_policy(env_id: str, path: str | None = None):
+    """The shipped learned policy for `env_id`, with the same `predict` call shape as
+    `propfail.baselines.LqrPolicy` (needs the `train` extra)."""
+    from .policies import load_policy as _load
+
+    return _load(env_id, path)

@@ -1,0 +1,126 @@
+"""The single environment. Physics, reward and termination live in Rust (`propfail._core`);
+this class only adapts the core's one-env batch to `gymnasium.Env`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .._core import REASONS, BatchEnv
+from ._config import build_config
+
+
+def _core_seed(env: Any, seed: int | None, seeded: bool) -> int | None:
+    """The core seed for a reset: the given seed, else (first reset) one drawn from the env's
+    `np_random` so that seeding gymnasium's generator alone also fixes the episode."""
+    if seed is not None:
+        return int(seed) % 2**64
+    if not seeded:
+        return int(env.np_random.integers(0, 2**63))
+    return None
+
+
+class QuadrocopterEnv(gym.Env):
+    """A quadrocopter hovering until it loses propellers, after Mueller & D'Andrea (ICRA 2014).
+
+    ## Description
+    The nonlinear model of the paper's Section II: translation (1), the rigid body with the
+    propellers' angular momentum (4)-(8), linear yaw drag (11), thrust and reaction torque
+    (9)-(10) with each propeller's sense of rotation, and first-order motors (time constant
+    `sigma_mot`) with commands saturated to `[f_min, f_max]`. RK4 at `physics_dt` (default
+    1 ms, the paper's 1 kHz), the action held over the control period. At `failure_time` the
+    propellers in `lost` stop: zero speed, thrust and torque. The task: hold the setpoint.
+
+    ## Action Space
+    `Box(-1, 1, (4,), float32)`: per-propeller thrust command, mapped linearly to
+    `[f_min, f_max]` (N) and clipped; commands to lost propellers are ignored. The command is a
+    motor speed set-point; the thrust follows it with the motor lag.
+
+    ## Observation Space
+    `Box(26,)`, float32:
+
+    | index   | observation                                         | unit  |
+    |---------|-----------------------------------------------------|-------|
+    | 0:3     | position minus setpoint, inertial frame, z up        | m     |
+    | 3:6     | velocity, inertial frame                             | m/s   |
+    | 6:15    | rotation matrix body-to-inertial, row-major          | -     |
+    | 15:18   | body rates p, q, r (`omega_body`)                    | rad/s |
+    | 18:22   | current thrust of propellers 1-4 (from motor speed)  | N     |
+    | 22:26   | lost mask of propellers 1-4 (1.0 = lost)             | -     |
+
+    Propellers are numbered as in the paper's Fig. 2: 1 at +x, 2 at +y, 3 at -x, 4 at -y;
+    1 and 3 spin with negative speed.
+
+    ## Rewards
+    Per step: `dt * (alive - pos * min(|e|, pos_clip) - vel * |v| - tilt * (1 - n_up)
+    - action * mean(a^2))` with `e` the position error, `v` the velocity, `n_up` the vertical
+    component of the body z axis; minus `crash` once on termination. Weights from `reward`
+    (defaults: alive 2, pos 0.5, vel 0.1, tilt 0, action 0, crash 10, pos_clip 10 m). Scaling
+    by `dt` makes returns independent of the control rate.
+
+    ## Starting State
+    `start="hover"`: level hover at `(0, 0, start_height)` with all four propellers at m g / 4
+    (with a yaw split if `start_yaw_rate` != 0), plus uniform perturbations: position
+    `init_pos_max` (m), tilt up to `init_tilt_max` (rad), rates `init_rate_max` (rad/s),
+    velocity `init_vel_max` (m/s) per axis, random heading if `random_yaw`, and mass and
+    inertia scaled by draws from `mass_scale` / `inertia_scale` ranges.
+    `start="periodic"`: on the periodic solution of the lost set (Section III), primary axis up.
+    `start_offset` (m) shifts the start from the setpoint.
+
+    ## Episode End
+    Terminated on ground contact (`ground="crash"`, or a touch-down faster than
+    `max_landing_speed` with `ground="contact"`), on leaving the box `|d - setpoint| <= bounds`,
+    or on a diverged state (non-finite, or |omega_body| > `max_body_rate`; the last finite state
+    is kept). `info["termination"]` names the reason. Truncated after `max_episode_steps`
+    (default `episode_seconds * control_hz`).
+
+    ## Arguments
+    `lost` (tuple of 1..4), `failure_time` (s), `vehicle` (preset name, dict or `Vehicle`),
+    `f_max` (N), `control_hz` (default 100), `physics_dt` (s, default 0.001), `start_height`
+    (m), `episode_seconds`, `max_episode_steps`, `setpoint` (m, default the start position),
+    `start`, `periodic_rho`, `start_offset`, `start_yaw_rate` (rad/s, value or range),
+    `init_*`, `random_yaw`, `mass_scale`, `inertia_scale`, `reward` (dict), `bounds` (m),
+    `max_body_rate` (rad/s), `linear_drag` (N s/m) and `rotational_damping` (N m s/rad) (both
+    0: the paper's model), `rigid_body` ("paper" or "exact", see the notes' erratum 8),
+    `ground` ("crash" or "contact"), `max_landing_speed` (m/s).
+
+    ## Vectorized environment
+    `gymnasium.make_vec(id, num_envs)` returns `QuadrocopterVectorEnv`, a native batch stepped
+    in Rust with rayon. Env i seeded with `seed + i` equals this env seeded with `seed + i`.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any):
+        if render_mode is not None:
+            raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
+        self.render_mode = None
+        self.config = build_config(**kwargs)
+        self._batch = BatchEnv(self.config.core, 1, 0)
+        self._seeded = False
+        self.observation_space = self.config.observation_space()
+        self.action_space = self.config.action_space()
+        self.metadata = {**self.metadata, "render_fps": self.config.control_hz}
+
+    @property
+    def batch(self) -> BatchEnv:
+        """The underlying one-env core batch (states, setpoint changes)."""
+        return self._batch
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        obs = self._batch.reset(_core_seed(self, seed, self._seeded))
+        self._seeded = True
+        return obs[0], {}
+
+    def step(self, action: Any):
+        if type(action) is not np.ndarray:
+            action = np.asarray(action, dtype=np.float64)
+        obs, reward, terminated, truncated, reason = self._batch.step_single(action)
+        info = {"termination": REASONS[reason]} if terminated else {}
+        return obs, reward, terminated, truncated, info

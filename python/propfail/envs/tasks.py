@@ -1,0 +1,60 @@
+"""Registered task ids and the reasons for their defaults."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+
+#: The start distribution of issue 5's recovery tasks: a randomised level hover (tilt <= 5 deg,
+#: rates <= 0.5 rad/s, speed <= 0.5 m/s per axis, mass and inertia +-5 %) at a random heading.
+RANDOM_HOVER: dict[str, Any] = {
+    "init_tilt_max": math.radians(5.0),
+    "init_rate_max": 0.5,
+    "init_vel_max": 0.5,
+    "random_yaw": True,
+    "mass_scale": (0.95, 1.05),
+    "inertia_scale": (0.95, 1.05),
+}
+
+TASKS: dict[str, dict[str, Any]] = {
+    # Everything configurable; defaults are a nominal hover with no failure.
+    "propfail/Quadrocopter-v0": {},
+    # Propeller 4 lost at t = 0 from a hover at 10 m: the paper's one-lost case (Fig. 4 starts
+    # at 2 m; 10 m leaves room for the spin-up sag of a learning policy). 10 s episodes.
+    "propfail/LoseOne-v0": {"lost": (4,), "start_height": 10.0, "episode_seconds": 10.0, **RANDOM_HOVER},
+    # Propellers 2 and 4 lost (III-B): the vehicle must spin up about z to ~30 rad/s.
+    "propfail/LoseTwo-v0": {"lost": (2, 4), "start_height": 10.0, "episode_seconds": 10.0, **RANDOM_HOVER},
+    # Propellers 2, 3, 4 lost (III-C). f_max doubled to 7.6 N as in the paper's simulation
+    # (V-F): with 3.8 N one propeller cannot hold the weight (4.9 N). Losing three at a level
+    # hover costs tens of metres even when flown well (the fall lasts several seconds), so the
+    # start is at 250 m and episodes last 20 s; horizontal bounds are wide (100 m) because the
+    # tumble throws the vehicle sideways before the spin axis is up.
+    "propfail/LoseThree-v0": {
+        "lost": (2, 3, 4),
+        "f_max": 7.6,
+        "start_height": 250.0,
+        "episode_seconds": 20.0,
+        "bounds": (100.0, 100.0, 300.0),
+        **RANDOM_HOVER,
+    },
+}
+
+
+def _max_steps(kwargs: dict[str, Any]) -> int:
+    return int(round(kwargs.get("episode_seconds", 10.0) * kwargs.get("control_hz", 100.0)))
+
+
+def register_envs() -> None:
+    """Registers every id with an `entry_point` and a native `vector_entry_point`."""
+    for env_id, kwargs in TASKS.items():
+        if env_id in gym.registry:
+            continue
+        gym.register(
+            id=env_id,
+            entry_point="propfail.envs.quadrocopter:QuadrocopterEnv",
+            vector_entry_point="propfail.envs.vector:QuadrocopterVectorEnv",
+            max_episode_steps=_max_steps(kwargs),
+            kwargs=dict(kwargs),
+        )
