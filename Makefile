@@ -1,0 +1,28 @@
+# One place for the project's commands; the README's two commands are `make evaluate` and `make test`.
+PYTHON ?= python3
+
+.PHONY: setup setup-test evaluate test test-rust test-python bench paper
+
+# Installs the package (Rust extension built by maturin, abi3) with every extra. torch comes
+# with the train extra: pip skips it when this machine already has it.
+setup:
+	$(PYTHON) -m pip install -q -e ".[train,test]"
+
+# Main job: LQR baseline vs the shipped learned policies on the fixed evaluation scenarios.
+evaluate: setup
+	$(PYTHON) training/evaluate.py
+
+test: setup test-rust test-python
+
+test-rust:
+	cargo test --workspace
+
+test-python:
+	$(PYTHON) -m pytest -q
+
+bench: setup
+	cargo bench -p propfail-core --bench step
+	$(PYTHON) benchmarks/throughput.py
+
+paper: setup
+	$(PYTHON) -m propfail.paper
