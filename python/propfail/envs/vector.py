@@ -19,6 +19,16 @@ _MODES = {
 }
 
 
+def _autoreset_mode(value: str | AutoresetMode) -> AutoresetMode:
+    """An `AutoresetMode`, also from its value ('NextStep') or name ('next_step')."""
+    if isinstance(value, AutoresetMode):
+        return value
+    for mode in AutoresetMode:
+        if value in (mode.value, mode.name, mode.name.lower()):
+            return mode
+    raise ValueError(f"autoreset_mode: expected one of {[m.name.lower() for m in AutoresetMode]}, got {value!r}")
+
+
 class QuadrocopterVectorEnv(VectorEnv):
     """`num_envs` copies of `QuadrocopterEnv` (same keyword arguments) in one Rust batch.
 
@@ -47,7 +57,7 @@ class QuadrocopterVectorEnv(VectorEnv):
             raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
-        self.autoreset_mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.config = build_config(**kwargs)
         self.num_envs = int(num_envs)
         self._batch = BatchEnv(self.config.core, self.num_envs, 0, num_threads)
