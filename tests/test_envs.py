@@ -84,7 +84,9 @@ def test_registered_ids_have_native_vector_entry_point():
         spec = gym.spec(env_id)
         assert spec.entry_point == "propfail.envs.quadrocopter:QuadrocopterEnv"
         assert spec.vector_entry_point == "propfail.envs.vector:QuadrocopterVectorEnv"
-        assert spec.max_episode_steps == int(round(spec.kwargs.get("episode_seconds", 10.0) * 100))
+        # None is fine too: the env truncates by itself at episode_seconds * control_hz.
+        assert spec.max_episode_steps in (None, int(round(spec.kwargs.get("episode_seconds", 10.0) * 100)))
+        assert gym.make(env_id).unwrapped.config.max_episode_steps == int(round(spec.kwargs.get("episode_seconds", 10.0) * 100))
 
 
 def test_task_presets():

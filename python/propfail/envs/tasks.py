@@ -42,12 +42,13 @@ TASKS: dict[str, dict[str, Any]] = {
 }
 
 
-def _max_steps(kwargs: dict[str, Any]) -> int:
-    return int(round(kwargs.get("episode_seconds", 10.0) * kwargs.get("control_hz", 100.0)))
-
-
 def register_envs() -> None:
-    """Registers every id with an `entry_point` and a native `vector_entry_point`."""
+    """Registers every id with an `entry_point` and a native `vector_entry_point`.
+
+    No `max_episode_steps` is registered: the envs truncate themselves after `episode_seconds`
+    (or a `max_episode_steps` kwarg), so overriding `episode_seconds` or `control_hz` in
+    `gym.make` / `make_vec` is honoured instead of being capped by a registered TimeLimit.
+    """
     for env_id, kwargs in TASKS.items():
         if env_id in gym.registry:
             continue
@@ -55,6 +56,5 @@ def register_envs() -> None:
             id=env_id,
             entry_point="propfail.envs.quadrocopter:QuadrocopterEnv",
             vector_entry_point="propfail.envs.vector:QuadrocopterVectorEnv",
-            max_episode_steps=_max_steps(kwargs),
             kwargs=dict(kwargs),
         )

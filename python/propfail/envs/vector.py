@@ -39,7 +39,7 @@ class QuadrocopterVectorEnv(VectorEnv):
 
     Infos (numpy arrays with `_key` masks, as gymnasium's vector envs):
     `termination` (int8 reason code, names in `propfail.REASONS`) where terminated; with
-    SAME_STEP also `final_obs` (object array) and `final_info`.
+    SAME_STEP instead `final_obs` (object array) and `final_info` (holding `termination`).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -96,7 +96,8 @@ class QuadrocopterVectorEnv(VectorEnv):
                 one[i] = True
                 # The core seeds env i with base + i; choose base so env i gets s.
                 base = None if s is None else (int(s) - i) % 2**64
-                obs = self._batch.reset(base, one)
+                self._batch.reset(base, one)
+            obs = self._batch.observe()
         self._seeded = True
         return obs, {}
 
@@ -105,7 +106,9 @@ class QuadrocopterVectorEnv(VectorEnv):
             actions = np.asarray(actions, dtype=np.float64)
         obs, reward, terminated, truncated, reason, reset, final_obs = self._batch.step(actions, self._mode)
         infos: dict[str, Any] = {}
-        if terminated.any():
+        # With SAME_STEP a terminated env is already reset: its reason goes into final_info only,
+        # as in gymnasium's SyncVectorEnv.
+        if terminated.any() and final_obs is None:
             infos["termination"] = reason.astype(np.int8)
             infos["_termination"] = terminated
         if final_obs is not None and reset.any():
