@@ -14,7 +14,9 @@ from .._core import OBS_DIM
 from .._vehicle import resolve_vehicle
 
 #: Reward weights (see `propfail.envs.QuadrocopterEnv`'s docstring). Units: per second.
-DEFAULT_REWARD = {"alive": 2.0, "pos": 0.5, "vel": 0.1, "tilt": 0.0, "action": 0.0, "crash": 10.0, "pos_clip": 10.0}
+DEFAULT_REWARD = {
+    "alive": 1.0, "pos": 0.04, "vel": 0.01, "tilt": 0.0, "action": 0.0, "crash": 10.0, "pos_clip": 10.0, "vel_clip": 20.0,
+}
 
 
 def _range(name: str, value: Any, lo_bound: float = -math.inf) -> tuple[float, float]:

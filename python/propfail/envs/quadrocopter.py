@@ -54,11 +54,13 @@ class QuadrocopterEnv(gym.Env):
     1 and 3 spin with negative speed.
 
     ## Rewards
-    Per step: `dt * (alive - pos * min(|e|, pos_clip) - vel * |v| - tilt * (1 - n_up)
-    - action * mean(a^2))` with `e` the position error, `v` the velocity, `n_up` the vertical
-    component of the body z axis; minus `crash` once on termination. Weights from `reward`
-    (defaults: alive 2, pos 0.5, vel 0.1, tilt 0, action 0, crash 10, pos_clip 10 m). Scaling
-    by `dt` makes returns independent of the control rate.
+    Per step: `dt * (alive - pos * min(|e|, pos_clip) - vel * min(|v|, vel_clip)
+    - tilt * (1 - n_up) - action * mean(a^2))` with `e` the position error, `v` the velocity,
+    `n_up` the vertical component of the body z axis; minus `crash` once on termination.
+    Weights from `reward` (defaults: alive 1, pos 0.04, vel 0.01, tilt 0, action 0, crash 10,
+    pos_clip 10 m, vel_clip 20 m/s; `LoseThree-v0` uses pos 0.004 with pos_clip 100 m so the
+    altitude lost in the fall still counts). The shaping never outweighs `alive`, so staying
+    airborne always pays. Scaling by `dt` makes returns independent of the control rate.
 
     ## Starting State
     `start="hover"`: level hover at `(0, 0, start_height)` with all four propellers at m g / 4

@@ -37,6 +37,9 @@ TASKS: dict[str, dict[str, Any]] = {
         "start_height": 250.0,
         "episode_seconds": 20.0,
         "bounds": (100.0, 100.0, 300.0),
+        # The altitude lost in the fall is tens of metres: clip the position term at 100 m
+        # instead of 10 m, scaled so the shaping still stays below the alive bonus.
+        "reward": {"pos": 0.004, "pos_clip": 100.0},
         **RANDOM_HOVER,
     },
 }

@@ -85,6 +85,7 @@ fn task_config(d: &Bound<'_, PyDict>) -> PyResult<TaskConfig> {
             action: get(&r, "action")?,
             crash: get(&r, "crash")?,
             pos_clip: get(&r, "pos_clip")?,
+            vel_clip: get(&r, "vel_clip")?,
         },
         bounds: arr(d, "bounds")?,
         max_body_rate: get(d, "max_body_rate")?,

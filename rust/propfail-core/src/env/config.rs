@@ -81,10 +81,12 @@ impl Default for StartDistribution {
 }
 
 /// Shaped position-hold reward. Per control step the reward is
-/// `dt * (alive - pos * |e| - vel * |v| - tilt * (1 - n_up) - action * mean(a^2))`
-/// with `e` the position error (m), `v` the velocity (m/s), `n_up` the vertical component of the
-/// body z axis, `a` the normalised action; `crash` (unitless) is subtracted once on a terminal
-/// failure. Scaling by dt makes returns independent of the control rate (units: seconds).
+/// `dt * (alive - pos * min(|e|, pos_clip) - vel * min(|v|, vel_clip) - tilt * (1 - n_up)
+/// - action * mean(a^2))` with `e` the position error (m), `v` the velocity (m/s), `n_up` the
+/// vertical component of the body z axis, `a` the normalised action; `crash` (unitless) is
+/// subtracted once on a terminal failure. Scaling by dt makes returns independent of the control
+/// rate (units: seconds). The defaults keep the shaping terms below `alive`, so staying in the
+/// air always pays more than ending the episode.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RewardWeights {
     pub alive: f64,
@@ -95,11 +97,13 @@ pub struct RewardWeights {
     pub crash: f64,
     /// Position error is clipped at this distance (m) so far-away states still rank by survival.
     pub pos_clip: f64,
+    /// Speed is clipped at this value (m/s), for the same reason.
+    pub vel_clip: f64,
 }
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        RewardWeights { alive: 2.0, pos: 0.5, vel: 0.1, tilt: 0.0, action: 0.0, crash: 10.0, pos_clip: 10.0 }
+        RewardWeights { alive: 1.0, pos: 0.04, vel: 0.01, tilt: 0.0, action: 0.0, crash: 10.0, pos_clip: 10.0, vel_clip: 20.0 }
     }
 }
 
@@ -230,7 +234,7 @@ impl TaskConfig {
             return Err(ParamError::new("max_body_rate", format!("must be > 0 rad/s, got {}", self.max_body_rate)));
         }
         let r = &self.reward;
-        for (field, v) in [("reward_alive", r.alive), ("reward_pos", r.pos), ("reward_vel", r.vel), ("reward_tilt", r.tilt), ("reward_action", r.action), ("reward_crash", r.crash), ("reward_pos_clip", r.pos_clip)] {
+        for (field, v) in [("reward_alive", r.alive), ("reward_pos", r.pos), ("reward_vel", r.vel), ("reward_tilt", r.tilt), ("reward_action", r.action), ("reward_crash", r.crash), ("reward_pos_clip", r.pos_clip), ("reward_vel_clip", r.vel_clip)] {
             finite(field, v)?;
         }
         if !(self.aero.linear_drag >= 0.0 && self.aero.linear_drag.is_finite()) {

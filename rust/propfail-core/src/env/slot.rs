@@ -188,7 +188,7 @@ impl Slot {
         let v: f64 = (0..3).map(|i| self.x[VEL + i].powi(2)).sum::<f64>().sqrt();
         let n_up = rotation_matrix(&self.x)[8];
         let a2 = action.iter().map(|a| a.clamp(-1.0, 1.0).powi(2)).sum::<f64>() / 4.0;
-        let rate = w.alive - w.pos * e.min(w.pos_clip) - w.vel * v - w.tilt * (1.0 - n_up) - w.action * a2;
+        let rate = w.alive - w.pos * e.min(w.pos_clip) - w.vel * v.min(w.vel_clip) - w.tilt * (1.0 - n_up) - w.action * a2;
         cfg.control_dt * rate - if terminated { w.crash } else { 0.0 }
     }
 
