@@ -12,7 +12,7 @@ from gymnasium.utils import seeding
 from gymnasium.utils.env_checker import check_env
 
 import propfail
-from propfail.envs import QuadrocopterEnv
+from propfail.envs import DEFAULT_REWARD, QuadrocopterEnv
 
 IDS = ["propfail/Quadrocopter-v0", "propfail/LoseOne-v0", "propfail/LoseTwo-v0", "propfail/LoseThree-v0"]
 
@@ -207,7 +207,7 @@ def test_hover_is_an_equilibrium():
     assert np.allclose(obs[6:15], np.eye(3).ravel(), atol=1e-9)
     assert np.allclose(obs[18:22], 0.5 * 9.81 / 4, rtol=1e-6)
     # Reward of a perfect hover: dt * alive.
-    assert r == pytest.approx(0.01 * 2.0, abs=1e-9)
+    assert r == pytest.approx(0.01 * DEFAULT_REWARD["alive"], abs=1e-9)
 
 
 def test_min_thrust_falls_and_max_thrust_climbs():
