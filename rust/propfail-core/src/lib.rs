@@ -8,6 +8,7 @@
 //! - [`env`]: the batched simulator with start distribution, reward and termination.
 
 pub mod analysis;
+pub mod control;
 pub mod dynamics;
 pub mod env;
 pub mod error;

@@ -4,6 +4,7 @@
 use pyo3::prelude::*;
 
 mod analysis;
+mod control;
 mod dynamics;
 mod env;
 mod errors;
@@ -13,6 +14,7 @@ mod vehicle;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vehicle::PyVehicle>()?;
     m.add_class::<env::PyBatchEnv>()?;
+    m.add_class::<control::PyLqrController>()?;
     analysis::register(m)?;
     m.add_function(wrap_pyfunction!(dynamics::derivative, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::rk4, m)?)?;

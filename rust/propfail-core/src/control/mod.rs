@@ -1,0 +1,16 @@
+//! The paper's cascaded controller (Section V) as a batched policy: observation in, normalised
+//! motor commands out.
+//!
+//! - Outer loop (44)-(46) at `outer_hz` (paper: 50 Hz): desired acceleration of a second-order
+//!   system, giving the desired primary axis n_des and total thrust f_sum.
+//! - Inner loop: LQR on the reduced attitude extended with motor states (47)-(49), run at the
+//!   policy's rate; gains from `analysis` (continuous, or discrete at the control period).
+//! - Inputs to forces by (29)-(31) / (36) (the notes' symmetric split), saturated.
+//! - Spin-up: with one lost (and two lost from rest), the two opposing propellers first build
+//!   yaw rate; the LQR takes over once |omega| exceeds a threshold (paper: 10 rad/s).
+
+mod design;
+mod policy;
+
+pub use design::{LqrDesign, LqrOptions};
+pub use policy::{ControllerState, LqrController};

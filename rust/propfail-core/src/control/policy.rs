@@ -1,0 +1,198 @@
+//! The batched cascaded controller. Each env has a small state: spin-up flag, the outer loop's
+//! held output, and the orbit filter of the outer loop's feedback.
+
+use super::design::LqrDesign;
+use crate::env::OBS_DIM;
+use nalgebra::{DVector, Vector3};
+use rayon::prelude::*;
+
+/// Per-env controller memory.
+#[derive(Clone, Debug)]
+pub struct ControllerState {
+    /// Still in the spin-up phase (the LQR is not engaged yet).
+    pub spin_up: bool,
+    /// Control steps since the episode start.
+    pub steps: u64,
+    /// Desired primary axis, inertial frame (held between outer-loop updates).
+    pub n_des: Vector3<f64>,
+    /// Commanded total thrust (N), held between outer-loop updates.
+    pub f_sum: f64,
+    /// Ring buffer of (position error, velocity) for the orbit filter.
+    window: Vec<[f64; 6]>,
+    sum: [f64; 6],
+    head: usize,
+    filled: usize,
+}
+
+impl ControllerState {
+    fn new(design: &LqrDesign) -> Self {
+        ControllerState {
+            spin_up: design.options.spin_up_rate > 0.0,
+            steps: 0,
+            n_des: Vector3::z(),
+            f_sum: design.weight / design.n_bar[2],
+            window: vec![[0.0; 6]; design.filter_len],
+            sum: [0.0; 6],
+            head: 0,
+            filled: 0,
+        }
+    }
+
+    /// Mean of (e, v) over the last orbit period: removes the small periodic circle of the one-
+    /// and three-lost solutions, which the outer loop would otherwise chase (the notes' pitfall).
+    fn filter(&mut self, sample: [f64; 6]) -> [f64; 6] {
+        let n = self.window.len();
+        if n <= 1 {
+            return sample;
+        }
+        if self.filled == n {
+            let old = self.window[self.head];
+            for i in 0..6 {
+                self.sum[i] -= old[i];
+            }
+        } else {
+            self.filled += 1;
+        }
+        self.window[self.head] = sample;
+        for i in 0..6 {
+            self.sum[i] += sample[i];
+        }
+        self.head = (self.head + 1) % n;
+        std::array::from_fn(|i| self.sum[i] / self.filled as f64)
+    }
+}
+
+/// The paper's controller for one vehicle and lost set, over a batch of envs.
+pub struct LqrController {
+    pub design: LqrDesign,
+    states: Vec<ControllerState>,
+}
+
+impl LqrController {
+    pub fn new(design: LqrDesign, num_envs: usize) -> Self {
+        let states = (0..num_envs).map(|_| ControllerState::new(&design)).collect();
+        LqrController { design, states }
+    }
+
+    pub fn num_envs(&self) -> usize {
+        self.states.len()
+    }
+
+    pub fn states(&self) -> &[ControllerState] {
+        &self.states
+    }
+
+    /// Forgets the memory of the envs in `mask` (episode starts).
+    pub fn reset(&mut self, mask: &[bool]) {
+        for (s, &m) in self.states.iter_mut().zip(mask) {
+            if m {
+                *s = ControllerState::new(&self.design);
+            }
+        }
+    }
+
+    /// Normalised actions (num_envs x 4, in [-1, 1]) for observations (num_envs x 26).
+    pub fn act(&mut self, obs: &[f32], actions: &mut [f64]) {
+        let d = &self.design;
+        let work = |(st, (o, a)): (&mut ControllerState, (&[f32], &mut [f64]))| {
+            let f = control_one(d, st, o);
+            for i in 0..4 {
+                a[i] = d.action_for_force(i, f[i]);
+            }
+        };
+        if self.states.len() < 64 {
+            self.states.iter_mut().zip(obs.chunks_exact(OBS_DIM).zip(actions.chunks_exact_mut(4))).for_each(work);
+        } else {
+            self.states
+                .par_iter_mut()
+                .zip(obs.par_chunks_exact(OBS_DIM).zip(actions.par_chunks_exact_mut(4)))
+                .for_each(work);
+        }
+    }
+}
+
+/// Motor forces (N) for one observation.
+fn control_one(d: &LqrDesign, st: &mut ControllerState, o: &[f32]) -> [f64; 4] {
+    let e = Vector3::new(o[0] as f64, o[1] as f64, o[2] as f64);
+    let v = Vector3::new(o[3] as f64, o[4] as f64, o[5] as f64);
+    let r: [f64; 9] = std::array::from_fn(|i| o[6 + i] as f64);
+    let omega = Vector3::new(o[15] as f64, o[16] as f64, o[17] as f64);
+    let f_meas: [f64; 4] = std::array::from_fn(|i| o[18 + i] as f64);
+
+    // Outer loop (44)-(45), on the orbit-filtered feedback, sampled at outer_hz.
+    let filt = st.filter([e.x, e.y, e.z, v.x, v.y, v.z]);
+    if st.steps % d.outer_every == 0 {
+        let (zeta, wn) = (d.options.zeta, d.options.omega_n);
+        let ef = Vector3::new(filt[0], filt[1], filt[2]);
+        let vf = Vector3::new(filt[3], filt[4], filt[5]);
+        let mut acc = -vf * (2.0 * zeta * wn) - ef * (wn * wn);
+        // Keep the commanded tilt of the primary axis within max_tilt (not in the paper; only
+        // matters for large offsets).
+        let h = (acc.x * acc.x + acc.y * acc.y).sqrt();
+        let h_max = (acc.z + d.gravity).max(0.1 * d.gravity) * d.options.max_tilt.tan();
+        if h > h_max {
+            acc.x *= h_max / h;
+            acc.y *= h_max / h;
+        }
+        let thrust_dir = acc + Vector3::new(0.0, 0.0, d.gravity);
+        let norm = thrust_dir.norm().max(1e-6);
+        st.n_des = thrust_dir / norm;
+        st.f_sum = d.mass * norm / d.n_bar[2];
+    }
+    st.steps += 1;
+
+    // The desired axis in the body frame: R^T n_des (R row-major body-to-inertial).
+    let nb = Vector3::new(
+        r[0] * st.n_des.x + r[3] * st.n_des.y + r[6] * st.n_des.z,
+        r[1] * st.n_des.x + r[4] * st.n_des.y + r[7] * st.n_des.z,
+        r[2] * st.n_des.x + r[5] * st.n_des.y + r[8] * st.n_des.z,
+    );
+
+    if st.spin_up {
+        // "Once this angular velocity exceeds 10 rad/s, the LQR controller is used" (V-D).
+        if omega.norm() > d.options.spin_up_rate {
+            st.spin_up = false;
+        } else {
+            return spin_up_forces(d, st, &nb, &omega);
+        }
+    }
+
+    // Inner loop: u = -K s_e with s_e = (p - p, q - q, n_x - n_x, n_y - n_y, motor states).
+    let m = d.inputs();
+    let mut s = DVector::zeros(4 + m);
+    s[0] = omega.x - d.omega_bar[0];
+    s[1] = omega.y - d.omega_bar[1];
+    s[2] = nb.x - d.n_bar[0];
+    s[3] = nb.y - d.n_bar[1];
+    let u_meas = d.map.inputs_from_forces(&f_meas, &d.f_bar);
+    for k in 0..m {
+        s[4 + k] = u_meas[k];
+    }
+    let u = -(&d.gain * s);
+    d.map.forces(&u.as_slice()[..m], st.f_sum, &d.f_bar)
+}
+
+/// Spin-up: the opposing pair carries the weight (its reaction torques build yaw rate), its
+/// difference keeps the desired axis n_des along body z about the axis it can torque; the other
+/// running propeller idles at f_min.
+fn spin_up_forces(d: &LqrDesign, st: &ControllerState, nb: &Vector3<f64>, omega: &Vector3<f64>) -> [f64; 4] {
+    let mut f = [d.f_min; 4];
+    for (i, fi) in f.iter_mut().enumerate() {
+        if d.lost.is_lost(i) {
+            *fi = 0.0;
+        }
+    }
+    let Some((a, b)) = d.map.opposing_pair() else { return f };
+    let (axis, sign) = d.map.torque_axis();
+    let wc = d.options.spin_up_bandwidth;
+    // Small-angle tilt of n_des from body z about `axis`, and the rate about it.
+    let (err, rate) = if axis == 1 { (nb.x, omega.y) } else { (-nb.y, omega.x) };
+    let torque = d.inertia_body_xy * (wc * wc * err - 2.0 * 0.7 * wc * rate);
+    let diff = torque / (d.arm_length * sign);
+    // Thrust acts along body z during spin-up, not along the primary axis: scale the vertical
+    // demand m |a - g| (= f_sum n_z-bar) by the tilt of n_des from body z.
+    let total = (st.f_sum * d.n_bar[2] / nb.z.max(0.7)).min(d.options.spin_up_thrust_max);
+    f[a] = 0.5 * (total - diff);
+    f[b] = 0.5 * (total + diff);
+    f
+}

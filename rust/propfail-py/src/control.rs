@@ -1,0 +1,164 @@
+//! `propfail._core.LqrController`: the batched cascaded LQR of the core.
+
+use crate::errors;
+use crate::vehicle::PyVehicle;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use propfail_core::control::{LqrController, LqrDesign, LqrOptions};
+use propfail_core::env::OBS_DIM;
+use propfail_core::LostSet;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+#[pyclass(name = "LqrController", module = "propfail._core")]
+pub struct PyLqrController {
+    inner: LqrController,
+}
+
+fn set_option(o: &mut LqrOptions, key: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
+    match key {
+        "outer_hz" => o.outer_hz = v.extract()?,
+        "zeta" => o.zeta = v.extract()?,
+        "omega_n" => o.omega_n = v.extract()?,
+        "q_rates" => o.q_rates = v.extract()?,
+        "q_axis" => o.q_axis = v.extract()?,
+        "r_input" => o.r_input = v.extract()?,
+        "discrete" => o.discrete = v.extract()?,
+        "exact_model" => o.exact_model = v.extract()?,
+        "rho" => o.rho = v.extract()?,
+        "spin_up_rate" => o.spin_up_rate = v.extract()?,
+        "spin_up_bandwidth" => o.spin_up_bandwidth = v.extract()?,
+        "spin_up_thrust_max" => o.spin_up_thrust_max = v.extract()?,
+        "max_tilt" => o.max_tilt = v.extract()?,
+        "orbit_filter" => o.orbit_filter = v.extract()?,
+        other => {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "unknown LQR option {other:?}; known: outer_hz, zeta, omega_n, q_rates, q_axis, r_input, discrete, \
+                 exact_model, rho, spin_up_rate, spin_up_bandwidth, spin_up_thrust_max, max_tilt, orbit_filter"
+            )))
+        }
+    }
+    Ok(())
+}
+
+#[pymethods]
+impl PyLqrController {
+    /// The paper's controller for `vehicle` with propellers `lost` (1-based) at `control_dt` (s)
+    /// for `num_envs` envs; keyword `options` override Section V's settings (see `options()`).
+    #[new]
+    #[pyo3(signature = (vehicle, lost, control_dt, num_envs=1, **options))]
+    fn new(
+        vehicle: PyVehicle,
+        lost: Vec<i64>,
+        control_dt: f64,
+        num_envs: usize,
+        options: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        if num_envs == 0 {
+            return Err(PyValueError::new_err("num_envs: must be >= 1"));
+        }
+        let lost = LostSet::from_propellers(&lost).map_err(errors::param)?;
+        let mut o = LqrOptions::paper(lost, control_dt).map_err(errors::analysis)?;
+        if let Some(d) = options {
+            for (k, v) in d.iter() {
+                set_option(&mut o, &k.extract::<String>()?, &v)?;
+            }
+        }
+        let design = LqrDesign::new(&vehicle.inner, lost, o).map_err(errors::analysis)?;
+        Ok(PyLqrController { inner: LqrController::new(design, num_envs) })
+    }
+
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.inner.num_envs()
+    }
+
+    /// LQR gain K (m x (4 + m)): u = -K s_e.
+    #[getter]
+    fn gain<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        dmatrix(py, &self.inner.design.gain)
+    }
+
+    /// The extended system (A_e, B_e) of (47)-(49) the gain was designed on.
+    #[getter]
+    fn extended_system<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>) {
+        (dmatrix(py, &self.inner.design.a_e), dmatrix(py, &self.inner.design.b_e))
+    }
+
+    /// The settings in use.
+    fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let o = &self.inner.design.options;
+        let d = PyDict::new(py);
+        d.set_item("control_dt", o.control_dt)?;
+        d.set_item("outer_hz", o.outer_hz)?;
+        d.set_item("zeta", o.zeta)?;
+        d.set_item("omega_n", o.omega_n)?;
+        d.set_item("q_rates", o.q_rates)?;
+        d.set_item("q_axis", o.q_axis.to_vec())?;
+        d.set_item("r_input", o.r_input)?;
+        d.set_item("discrete", o.discrete)?;
+        d.set_item("exact_model", o.exact_model)?;
+        d.set_item("rho", o.rho)?;
+        d.set_item("spin_up_rate", o.spin_up_rate)?;
+        d.set_item("spin_up_bandwidth", o.spin_up_bandwidth)?;
+        d.set_item("spin_up_thrust_max", o.spin_up_thrust_max)?;
+        d.set_item("max_tilt", o.max_tilt)?;
+        d.set_item("orbit_filter", o.orbit_filter)?;
+        Ok(d)
+    }
+
+    /// Periodic-solution values the controller regulates to: (forces, omega_body, primary_axis).
+    fn equilibrium(&self) -> ([f64; 4], [f64; 3], [f64; 3]) {
+        let d = &self.inner.design;
+        (d.f_bar, d.omega_bar, d.n_bar)
+    }
+
+    /// Whether each env is still in the spin-up phase.
+    fn spinning_up(&self) -> Vec<bool> {
+        self.inner.states().iter().map(|s| s.spin_up).collect()
+    }
+
+    /// Clears the memory of the envs in `mask` (all when None).
+    #[pyo3(signature = (mask=None))]
+    fn reset(&mut self, mask: Option<PyReadonlyArray1<'_, bool>>) -> PyResult<()> {
+        let n = self.inner.num_envs();
+        let m: Vec<bool> = match mask {
+            None => vec![true; n],
+            Some(m) => {
+                let v = m.as_array().to_vec();
+                if v.len() != n {
+                    return Err(PyValueError::new_err(format!("mask: expected shape ({n},), got ({},)", v.len())));
+                }
+                v
+            }
+        };
+        self.inner.reset(&m);
+        Ok(())
+    }
+
+    /// Normalised actions (num_envs, 4) float32 for observations (num_envs, 26) float32.
+    fn act<'py>(&mut self, py: Python<'py>, obs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let n = self.inner.num_envs();
+        let arr = obs
+            .cast::<numpy::PyArray2<f32>>()
+            .map_err(|_| PyValueError::new_err(format!("obs: expected a float32 array of shape ({n}, {OBS_DIM})")))?;
+        if arr.shape() != [n, OBS_DIM] {
+            return Err(PyValueError::new_err(format!("obs: expected shape ({n}, {OBS_DIM}), got {:?}", arr.shape())));
+        }
+        let ro = arr.readonly();
+        let o: Vec<f32> = ro.as_array().iter().copied().collect();
+        if o.iter().any(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err("obs: must be finite"));
+        }
+        let mut a = vec![0.0f64; n * 4];
+        let inner = &mut self.inner;
+        py.detach(|| inner.act(&o, &mut a));
+        let a32: Vec<f32> = a.iter().map(|&v| v as f32).collect();
+        Ok(Array2::from_shape_vec((n, 4), a32).expect("n * 4").into_pyarray(py))
+    }
+}
+
+fn dmatrix<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)
+}
