@@ -203,8 +203,13 @@ impl TaskConfig {
             return Err(ParamError::new("failure_time", format!("must be finite and >= 0 s, got {}", self.failure_time)));
         }
         let s = &self.start;
-        if !(s.height.is_finite() && s.height > 0.0) {
-            return Err(ParamError::new("start_height", format!("must be finite and > 0 m, got {}", s.height)));
+        // Starting on the ground (height 0) needs the contact model; otherwise it is a crash.
+        let on_ground_ok = matches!(self.ground, Ground::Contact { .. });
+        if !(s.height.is_finite() && (s.height > 0.0 || (on_ground_ok && s.height == 0.0))) {
+            return Err(ParamError::new(
+                "start_height",
+                format!("must be finite and > 0 m (or 0 with ground='contact'), got {}", s.height),
+            ));
         }
         for v in s.offset {
             finite("start_offset", v)?;
