@@ -57,7 +57,7 @@ def test_two_lost_from_hover_and_three_lost_from_periodic():
 def test_two_lost_takes_off_from_the_ground():
     weight = propfail.Vehicle.paper().weight
     env = QuadrocopterEnv(lost=(2, 4), start_height=0.0, ground="contact", setpoint=(0, 0, 2), episode_seconds=12)
-    policy = LqrPolicy.for_env(env, spin_up_rate=20.0, spin_up_thrust_max=0.9 * weight)
+    policy = LqrPolicy.for_env(env, spin_up_thrust_max=0.9 * weight)
     ok, zs, errs, info = fly(env, policy, 12)
     assert ok, info
     assert zs[:100].max() < 1e-9  # on the ground while spinning up

@@ -56,7 +56,7 @@ def experiments() -> list[Experiment]:
             setpoints=[(5.6, (1.0, 0.0, 2.0))],
             # Two lost from rest: spin up on the ground below the weight until the yaw rate
             # makes the reduced attitude controllable enough to take off.
-            policy={"spin_up_rate": 20.0, "spin_up_thrust_max": 0.9 * weight},
+            policy={"spin_up_thrust_max": 0.9 * weight},
             hold=(10.0, 15.0),
             paper_hold={"forces": [2.98, 3.10], "omega_body": [0.22, -0.72, 27.1]},
         ),
@@ -66,6 +66,15 @@ def experiments() -> list[Experiment]:
             {"lost": (2, 3, 4), "f_max": 7.6, "start": "periodic", "start_height": 5.0, "start_offset": (1.0, 0.0, 1.0),
              "setpoint": (0.0, 0.0, 5.0)},
             duration=20.0,
+            hold=(15.0, 20.0),
+        ),
+        Experiment(
+            "fig6_three_lost_unfiltered",
+            "Fig. 6 without the orbit filter: the outer loop feeds back the raw position on the orbit",
+            {"lost": (2, 3, 4), "f_max": 7.6, "start": "periodic", "start_height": 5.0, "start_offset": (1.0, 0.0, 1.0),
+             "setpoint": (0.0, 0.0, 5.0)},
+            duration=20.0,
+            policy={"orbit_filter": False},
             hold=(15.0, 20.0),
         ),
     ]

@@ -59,9 +59,15 @@ impl LqrOptions {
             discrete: true,
             exact_model: false,
             rho: analysis::PAPER_RHO,
-            // Only one lost needs the spin-up of V-D; two lost start it from the ground by the
-            // same logic when asked (spin_up_rate > 0).
-            spin_up_rate: if matches!(case, LossCase::One { .. }) { 10.0 } else { 0.0 },
+            // One lost: V-D's 10 rad/s. Two lost: the paper describes no spin-up in the air; the
+            // same logic up to 20 rad/s (r-bar is 30) was best of 0/5/10/20 rad/s on the
+            // randomised LoseTwo-v0 scenarios (altitude loss median 5.8 -> 0.1 m, RESULTS.md).
+            // Three lost: no opposing pair, no spin-up.
+            spin_up_rate: match case {
+                LossCase::One { .. } => 10.0,
+                LossCase::TwoOpposing { .. } => 20.0,
+                LossCase::Three { .. } => 0.0,
+            },
             spin_up_bandwidth: 20.0,
             spin_up_thrust_max: f64::INFINITY,
             max_tilt: 0.5,
