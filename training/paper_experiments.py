@@ -45,7 +45,7 @@ def experiments() -> list[Experiment]:
             {"lost": (4,), "start_height": 2.0, "ground": "contact"},
             duration=25.0,
             setpoints=[(7.7, (1.0, 0.0, 2.0)), (19.8, (1.0, 0.0, 0.0))],
-            hold=(4.0, 7.7),
+            hold=(14.0, 19.8),
             paper_hold={"forces": [2.2, 2.1, 0.8], "omega_body": [2.1, 3.7, 13.7], "primary_axis": [0.14, 0.26, 0.96]},
         ),
         Experiment(

@@ -62,7 +62,8 @@ fn item<'py, T: for<'a> FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &st
 
 fn arr<const N: usize>(d: &Bound<'_, PyDict>, key: &str) -> PyResult<[f64; N]> {
     let v: Vec<f64> = item(d, key)?;
-    v.try_into().map_err(|v: Vec<f64>| PyValueError::new_err(format!("solution.{key}: expected {N} values, got {}", v.len())))
+    v.try_into()
+        .map_err(|v: Vec<f64>| PyValueError::new_err(format!("solution.{key}: expected {N} values, got {}", v.len())))
 }
 
 fn solution_from(d: &Bound<'_, PyDict>) -> PyResult<an::PeriodicSolution> {
@@ -89,7 +90,12 @@ fn solution_from(d: &Bound<'_, PyDict>) -> PyResult<an::PeriodicSolution> {
 /// Periodic solution as a dict (see `propfail.analysis.periodic_solution`).
 #[pyfunction]
 #[pyo3(signature = (vehicle, lost, rho=None))]
-fn analysis_periodic_solution<'py>(py: Python<'py>, vehicle: PyVehicle, lost: Vec<i64>, rho: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
+fn analysis_periodic_solution<'py>(
+    py: Python<'py>,
+    vehicle: PyVehicle,
+    lost: Vec<i64>,
+    rho: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
     let l = lost_set(&lost)?;
     let s = an::periodic_solution(&vehicle.inner, l, rho).map_err(errors::analysis)?;
     solution_dict(py, &s)
@@ -97,7 +103,12 @@ fn analysis_periodic_solution<'py>(py: Python<'py>, vehicle: PyVehicle, lost: Ve
 
 /// Sweep over rho: a list with a dict per solved point and the error message (str) otherwise.
 #[pyfunction]
-fn analysis_rho_sweep<'py>(py: Python<'py>, vehicle: PyVehicle, lost: Vec<i64>, rhos: Vec<f64>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+fn analysis_rho_sweep<'py>(
+    py: Python<'py>,
+    vehicle: PyVehicle,
+    lost: Vec<i64>,
+    rhos: Vec<f64>,
+) -> PyResult<Vec<Bound<'py, PyAny>>> {
     let l = lost_set(&lost)?;
     let v = vehicle.inner.clone();
     let res = py.detach(move || an::rho_sweep(&v, l, &rhos)).map_err(errors::analysis)?;
@@ -132,7 +143,9 @@ fn analysis_reduced_attitude_model<'py>(
         an::exact_attitude_jacobian(&vehicle.inner, &s, rb)
     } else {
         if rb != RigidBody::Paper {
-            return Err(PyValueError::new_err("rigid_body: the paper's model (exact=False) is defined with rigid_body='paper' only"));
+            return Err(PyValueError::new_err(
+                "rigid_body: the paper's model (exact=False) is defined with rigid_body='paper' only",
+            ));
         }
         an::reduced_attitude_model(&vehicle.inner, &s)
     }
@@ -142,7 +155,11 @@ fn analysis_reduced_attitude_model<'py>(
 
 /// Relative differences between the paper's model and the exact Jacobian (dict).
 #[pyfunction]
-fn analysis_model_difference<'py>(py: Python<'py>, vehicle: PyVehicle, solution: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
+fn analysis_model_difference<'py>(
+    py: Python<'py>,
+    vehicle: PyVehicle,
+    solution: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
     let s = solution_from(solution)?;
     let m = an::model_difference(&vehicle.inner, &s).map_err(errors::analysis)?;
     let d = PyDict::new(py);
@@ -175,7 +192,11 @@ fn analysis_coupling_constant(vehicle: PyVehicle, r_bar: f64, omega_sum: f64, as
 
 /// The analytic conditions (37)-(42) at a solution (dict).
 #[pyfunction]
-fn analysis_controllability_conditions<'py>(py: Python<'py>, vehicle: PyVehicle, solution: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
+fn analysis_controllability_conditions<'py>(
+    py: Python<'py>,
+    vehicle: PyVehicle,
+    solution: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
     let s = solution_from(solution)?;
     let c = an::controllability_conditions(&vehicle.inner, &s).map_err(errors::analysis)?;
     let d = PyDict::new(py);
@@ -194,30 +215,52 @@ fn analysis_controllability_conditions<'py>(py: Python<'py>, vehicle: PyVehicle,
 }
 
 #[pyfunction]
-fn analysis_controllability_matrix<'py>(py: Python<'py>, a: PyReadonlyArray2<'py, f64>, b: PyReadonlyArray2<'py, f64>) -> PyResult<Arr2<'py>> {
+fn analysis_controllability_matrix<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray2<'py, f64>,
+    b: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Arr2<'py>> {
     let c = an::controllability_matrix(&to_dm(&a), &to_dm(&b)).map_err(errors::analysis)?;
     Ok(to_np(py, &c))
 }
 
 #[pyfunction]
 #[pyo3(signature = (a, b, tol=None))]
-fn analysis_controllability_rank(a: PyReadonlyArray2<'_, f64>, b: PyReadonlyArray2<'_, f64>, tol: Option<f64>) -> PyResult<usize> {
+fn analysis_controllability_rank(
+    a: PyReadonlyArray2<'_, f64>,
+    b: PyReadonlyArray2<'_, f64>,
+    tol: Option<f64>,
+) -> PyResult<usize> {
     an::controllability_rank(&to_dm(&a), &to_dm(&b), tol).map_err(errors::analysis)
 }
 
 #[pyfunction]
 #[pyo3(signature = (a, b, discrete=false))]
-fn analysis_is_stabilisable(a: PyReadonlyArray2<'_, f64>, b: PyReadonlyArray2<'_, f64>, discrete: bool) -> PyResult<bool> {
+fn analysis_is_stabilisable(
+    a: PyReadonlyArray2<'_, f64>,
+    b: PyReadonlyArray2<'_, f64>,
+    discrete: bool,
+) -> PyResult<bool> {
     an::is_stabilisable(&to_dm(&a), &to_dm(&b), discrete).map_err(errors::analysis)
 }
 
 #[pyfunction]
-fn analysis_extended_model<'py>(py: Python<'py>, a: PyReadonlyArray2<'py, f64>, b: PyReadonlyArray2<'py, f64>, sigma_mot: f64) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
+fn analysis_extended_model<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray2<'py, f64>,
+    b: PyReadonlyArray2<'py, f64>,
+    sigma_mot: f64,
+) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
     let (ae, be) = an::extended_model(&to_dm(&a), &to_dm(&b), sigma_mot).map_err(errors::analysis)?;
     Ok((to_np(py, &ae), to_np(py, &be)))
 }
 
-fn four(a: PyReadonlyArray2<'_, f64>, b: PyReadonlyArray2<'_, f64>, q: PyReadonlyArray2<'_, f64>, r: PyReadonlyArray2<'_, f64>) -> [DMatrix<f64>; 4] {
+fn four(
+    a: PyReadonlyArray2<'_, f64>,
+    b: PyReadonlyArray2<'_, f64>,
+    q: PyReadonlyArray2<'_, f64>,
+    r: PyReadonlyArray2<'_, f64>,
+) -> [DMatrix<f64>; 4] {
     [to_dm(&a), to_dm(&b), to_dm(&q), to_dm(&r)]
 }
 
@@ -261,9 +304,13 @@ fn analysis_riccati_residual(
     let p = to_dm(&p);
     let n = a.nrows();
     let m = b.ncols();
-    let shapes_ok = a.ncols() == n && b.nrows() == n && q.shape() == (n, n) && r.shape() == (m, m) && p.shape() == (n, n);
+    let shapes_ok =
+        a.ncols() == n && b.nrows() == n && q.shape() == (n, n) && r.shape() == (m, m) && p.shape() == (n, n);
     if !shapes_ok {
-        return Err(errors::analysis(AnalysisError::Param(propfail_core::ParamError::new("P", "shapes of A, B, Q, R, P are inconsistent"))));
+        return Err(errors::analysis(AnalysisError::Param(propfail_core::ParamError::new(
+            "P",
+            "shapes of A, B, Q, R, P are inconsistent",
+        ))));
     }
     if r.clone().cholesky().is_none() {
         return Err(PyValueError::new_err("R: must be positive definite"));
@@ -272,7 +319,12 @@ fn analysis_riccati_residual(
 }
 
 #[pyfunction]
-fn analysis_discretize<'py>(py: Python<'py>, a: PyReadonlyArray2<'py, f64>, b: PyReadonlyArray2<'py, f64>, dt: f64) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
+fn analysis_discretize<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray2<'py, f64>,
+    b: PyReadonlyArray2<'py, f64>,
+    dt: f64,
+) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
     let (ad, bd) = an::discretize_zoh(&to_dm(&a), &to_dm(&b), dt).map_err(errors::analysis)?;
     Ok((to_np(py, &ad), to_np(py, &bd)))
 }

@@ -14,6 +14,9 @@
 //!
 //! [`input_map`] returns this map as a 4 x m matrix M with delta f = M u.
 
+// Negated comparisons are deliberate: they treat NaN as failure.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 use crate::analysis::periodic::{LossCase, PeriodicSolution};
 use crate::dynamics::{Aero, Model, RigidBody};
 use crate::error::{AnalysisError, ParamError};
@@ -82,7 +85,10 @@ fn torque_map(vehicle: &Vehicle) -> DMatrix<f64> {
 /// form): A is the Jacobian of (12), (13), (15) in (p, q, n_x, n_y) holding n_z, r and the motor
 /// speeds fixed, with the corrected a-bar. For I_xx^T != I_yy^T the two a-bar entries use the
 /// respective inertias (identical to the paper's for the symmetric vehicle).
-pub fn reduced_attitude_model(vehicle: &Vehicle, sol: &PeriodicSolution) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+pub fn reduced_attitude_model(
+    vehicle: &Vehicle,
+    sol: &PeriodicSolution,
+) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
     check_solution(vehicle, sol)?;
     let [ixx, iyy, izz] = vehicle.inertia_total;
     let [ixb, iyb, _] = vehicle.inertia_body();
@@ -225,10 +231,18 @@ pub fn model_difference(vehicle: &Vehicle, sol: &PeriodicSolution) -> Result<Mod
 
 fn check_ab(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), AnalysisError> {
     if a.nrows() != a.ncols() || a.nrows() == 0 {
-        return Err(ParamError::new("A", format!("must be square (n, n) with n >= 1, got ({}, {})", a.nrows(), a.ncols())).into());
+        return Err(ParamError::new(
+            "A",
+            format!("must be square (n, n) with n >= 1, got ({}, {})", a.nrows(), a.ncols()),
+        )
+        .into());
     }
     if b.nrows() != a.nrows() || b.ncols() == 0 {
-        return Err(ParamError::new("B", format!("must have shape ({}, m) with m >= 1, got ({}, {})", a.nrows(), b.nrows(), b.ncols())).into());
+        return Err(ParamError::new(
+            "B",
+            format!("must have shape ({}, m) with m >= 1, got ({}, {})", a.nrows(), b.nrows(), b.ncols()),
+        )
+        .into());
     }
     if a.iter().any(|v| !v.is_finite()) {
         return Err(ParamError::new("A", "contains NaN or infinity").into());
@@ -314,7 +328,10 @@ pub struct ControllabilityConditions {
 }
 
 /// Evaluates the conditions (37)-(42) at a periodic solution of `vehicle`.
-pub fn controllability_conditions(vehicle: &Vehicle, sol: &PeriodicSolution) -> Result<ControllabilityConditions, AnalysisError> {
+pub fn controllability_conditions(
+    vehicle: &Vehicle,
+    sol: &PeriodicSolution,
+) -> Result<ControllabilityConditions, AnalysisError> {
     let case = check_solution(vehicle, sol)?;
     let [ixx, _, izz] = vehicle.inertia_total;
     let ixb = vehicle.inertia_body()[0];
@@ -351,10 +368,18 @@ pub fn controllability_conditions(vehicle: &Vehicle, sol: &PeriodicSolution) -> 
 
 /// The extended system (47)-(49) with first-order motor states of time constant `sigma_mot` (s):
 /// A_e = [[A, B], [0, -I / sigma_mot]], B_e = [0; I / sigma_mot].
-pub fn extended_model(a: &DMatrix<f64>, b: &DMatrix<f64>, sigma_mot: f64) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+pub fn extended_model(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    sigma_mot: f64,
+) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
     check_ab(a, b)?;
     if !(sigma_mot.is_finite() && sigma_mot > 0.0) {
-        return Err(ParamError::new("sigma_mot", format!("must be finite and > 0 for the extended system, got {sigma_mot}")).into());
+        return Err(ParamError::new(
+            "sigma_mot",
+            format!("must be finite and > 0 for the extended system, got {sigma_mot}"),
+        )
+        .into());
     }
     let n = a.nrows();
     let m = b.ncols();
@@ -401,7 +426,11 @@ mod tests {
         let (a, _) = reduced_attitude_model(&v, &s).unwrap();
         let ab = coupling_constant(&v, s.yaw_rate, s.omega_sum());
         let r = s.yaw_rate;
-        let a27 = DMatrix::from_row_slice(4, 4, &[0.0, ab, 0.0, 0.0, -ab, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, r, 1.0, 0.0, -r, 0.0]);
+        let a27 = DMatrix::from_row_slice(
+            4,
+            4,
+            &[0.0, ab, 0.0, 0.0, -ab, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, r, 1.0, 0.0, -r, 0.0],
+        );
         assert!((&a - &a27).amax() < 1e-12);
         // a-bar = ((Ixx - Izz) r - Izz^P sum) / Ixx^B: here (-0.0023 * 30.14 + 1.5e-5 * 1238) / 3.2e-3.
         assert!((ab - (-0.0023 * r + 1.5e-5 * 2.0 * 618.5) / 3.2e-3).abs() < 0.05, "{ab}");
@@ -451,7 +480,13 @@ mod tests {
     #[test]
     fn controllability_per_case() {
         let v = Vehicle::paper();
-        for (l, rho) in [(LostSet::PAPER_ONE, Some(0.5)), (LostSet::PAPER_TWO, None), (LostSet::PAPER_THREE, None), (lost(&[2]), Some(0.5)), (lost(&[1, 3]), None)] {
+        for (l, rho) in [
+            (LostSet::PAPER_ONE, Some(0.5)),
+            (LostSet::PAPER_TWO, None),
+            (LostSet::PAPER_THREE, None),
+            (lost(&[2]), Some(0.5)),
+            (lost(&[1, 3]), None),
+        ] {
             let s = periodic_solution(&v, l, rho).unwrap();
             let (a, b) = reduced_attitude_model(&v, &s).unwrap();
             assert_eq!(controllability_rank(&a, &b, None).unwrap(), 4, "{l:?}");
@@ -536,6 +571,8 @@ mod tests {
         assert!((ae[(4, 4)] + 1.0 / 0.015).abs() < 1e-12 && (be[(5, 1)] - 1.0 / 0.015).abs() < 1e-12);
         assert_eq!(ae[(0, 4)], 1.0);
         assert!(matches!(extended_model(&a, &b, 0.0), Err(AnalysisError::Param(ref p)) if p.field == "sigma_mot"));
-        assert!(matches!(extended_model(&a, &DMatrix::zeros(3, 1), 0.01), Err(AnalysisError::Param(ref p)) if p.field == "B"));
+        assert!(
+            matches!(extended_model(&a, &DMatrix::zeros(3, 1), 0.01), Err(AnalysisError::Param(ref p)) if p.field == "B")
+        );
     }
 }

@@ -25,6 +25,9 @@
 //! The periodic solution is the same for [`crate::dynamics::RigidBody::Paper`] and `Exact`
 //! (they differ only in the inertia multiplying omega_dot, which is zero here).
 
+// Negated comparisons are deliberate: they treat NaN as failure.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 use crate::error::{AnalysisError, ParamError};
 use crate::failure::LostSet;
 use crate::vehicle::Vehicle;
@@ -146,9 +149,9 @@ impl PeriodicSolution {
         vehicle.validate()?;
         let case = LossCase::from_lost(self.lost)?;
         let rho = match case {
-            LossCase::One { .. } => self.rho.ok_or_else(|| {
-                AnalysisError::Param(ParamError::new("rho", "a one-lost solution needs rho"))
-            })?,
+            LossCase::One { .. } => {
+                self.rho.ok_or_else(|| AnalysisError::Param(ParamError::new("rho", "a one-lost solution needs rho")))?
+            }
             _ => 0.0,
         };
         let x = Unknowns::from_solution(self);
@@ -383,8 +386,24 @@ impl<'a> System<'a> {
         for i in 0..4 {
             let s = Vehicle::spin(i);
             let col = 7 + i;
-            let dtx = l * df[i] * if i == 1 { 1.0 } else if i == 3 { -1.0 } else { 0.0 };
-            let dty = l * df[i] * if i == 2 { 1.0 } else if i == 0 { -1.0 } else { 0.0 };
+            let dtx = l
+                * df[i]
+                * if i == 1 {
+                    1.0
+                } else if i == 3 {
+                    -1.0
+                } else {
+                    0.0
+                };
+            let dty = l
+                * df[i]
+                * if i == 2 {
+                    1.0
+                } else if i == 0 {
+                    -1.0
+                } else {
+                    0.0
+                };
             j[(0, col)] = (dtx - q * ip * s) / ms;
             j[(1, col)] = (dty + p * ip * s) / ms;
             j[(2, col)] = kt * (-s) * df[i] / ms;
@@ -438,7 +457,11 @@ impl<'a> System<'a> {
             let jac = self.jacobian(&x);
             let dx = match jac.lu().solve(&(-e)) {
                 Some(d) if d.iter().all(|v| v.is_finite()) => d,
-                _ => return Err(AnalysisError::NotConverged("singular Jacobian in the periodic-solution Newton iteration".into())),
+                _ => {
+                    return Err(AnalysisError::NotConverged(
+                        "singular Jacobian in the periodic-solution Newton iteration".into(),
+                    ))
+                }
             };
             let mut alpha = 1.0;
             let mut accepted = false;
@@ -619,11 +642,8 @@ fn solve_case(v: &Vehicle, lost: LostSet, rho: Option<f64>, search: Search) -> R
     };
     let f_lo = v.weight() / sys.c_sum() * (1.0 - 1e-12);
     let f_hi = v.weight() / sys.c_sum() * 1e10;
-    let cands = if let LossCase::TwoOpposing { .. } = case {
-        vec![0.5 * v.weight()]
-    } else {
-        roots(&sys, f_lo, f_hi, d_sign)
-    };
+    let cands =
+        if let LossCase::TwoOpposing { .. } = case { vec![0.5 * v.weight()] } else { roots(&sys, f_lo, f_hi, d_sign) };
     let f_scale = match (cands.len(), search.hint) {
         (0, _) => {
             return Err(no_solution(format!(
@@ -637,10 +657,9 @@ fn solve_case(v: &Vehicle, lost: LostSet, rho: Option<f64>, search: Search) -> R
                 }
             )))
         }
-        (_, Some(h)) => *cands
-            .iter()
-            .min_by(|a, b| (a.ln() - h.ln()).abs().total_cmp(&(b.ln() - h.ln()).abs()))
-            .unwrap(),
+        (_, Some(h)) => {
+            *cands.iter().min_by(|a, b| (a.ln() - h.ln()).abs().total_cmp(&(b.ln() - h.ln()).abs())).unwrap()
+        }
         (_, None) => cands[0],
     };
     let x0 = sys.unknowns_at(f_scale);
@@ -648,7 +667,15 @@ fn solve_case(v: &Vehicle, lost: LostSet, rho: Option<f64>, search: Search) -> R
     build(v, &sys, lost, rho, rho_v, &x, res)
 }
 
-fn build(v: &Vehicle, sys: &System, lost: LostSet, rho: Option<f64>, rho_v: f64, x: &X, res: f64) -> Result<PeriodicSolution, AnalysisError> {
+fn build(
+    v: &Vehicle,
+    sys: &System,
+    lost: LostSet,
+    rho: Option<f64>,
+    rho_v: f64,
+    x: &X,
+    res: f64,
+) -> Result<PeriodicSolution, AnalysisError> {
     let n = [x[0], x[1], x[2]];
     let omega = [x[3], x[4], x[5]];
     let eps = x[6];
@@ -705,7 +732,11 @@ fn build(v: &Vehicle, sys: &System, lost: LostSet, rho: Option<f64>, rho_v: f64,
 /// [`AnalysisError::NoSolution`] at rho = 2 (r = 0 by (21), so n_z = 0), for gamma = 0 or
 /// kappa_tau = 0, or when no force level satisfies the equations; [`AnalysisError::NotConverged`]
 /// if Newton does not reach [`RESIDUAL_TOL`].
-pub fn periodic_solution(vehicle: &Vehicle, lost: LostSet, rho: Option<f64>) -> Result<PeriodicSolution, AnalysisError> {
+pub fn periodic_solution(
+    vehicle: &Vehicle,
+    lost: LostSet,
+    rho: Option<f64>,
+) -> Result<PeriodicSolution, AnalysisError> {
     solve_case(vehicle, lost, rho, Search { hint: None })
 }
 
@@ -713,7 +744,11 @@ pub fn periodic_solution(vehicle: &Vehicle, lost: LostSet, rho: Option<f64>) -> 
 /// the branch of [`periodic_solution`]; consecutive points on the same side of rho = 2 use the
 /// previous force level as a warm start to pick among several admissible roots (continuation).
 /// Points without a solution (rho = 2) are errors in the returned vector.
-pub fn rho_sweep(vehicle: &Vehicle, lost: LostSet, rhos: &[f64]) -> Result<Vec<Result<PeriodicSolution, AnalysisError>>, AnalysisError> {
+pub fn rho_sweep(
+    vehicle: &Vehicle,
+    lost: LostSet,
+    rhos: &[f64],
+) -> Result<Vec<Result<PeriodicSolution, AnalysisError>>, AnalysisError> {
     vehicle.validate()?;
     let case = LossCase::from_lost(lost)?;
     let LossCase::One { sides, .. } = case else {
@@ -857,12 +892,18 @@ mod tests {
         let v = Vehicle::paper();
         let e = periodic_solution(&v, LostSet::PAPER_ONE, Some(2.0)).unwrap_err();
         assert!(matches!(e, AnalysisError::NoSolution(ref m) if m.contains("rho = 2")), "{e}");
-        assert!(matches!(periodic_solution(&v, lost(&[1, 2]), None), Err(AnalysisError::Param(ref p)) if p.field == "lost"));
+        assert!(
+            matches!(periodic_solution(&v, lost(&[1, 2]), None), Err(AnalysisError::Param(ref p)) if p.field == "lost")
+        );
         assert!(matches!(periodic_solution(&v, LostSet::NONE, None), Err(AnalysisError::Param(_))));
         assert!(matches!(periodic_solution(&v, lost(&[1, 2, 3, 4]), None), Err(AnalysisError::Param(_))));
-        assert!(matches!(periodic_solution(&v, LostSet::PAPER_ONE, Some(-1.0)), Err(AnalysisError::Param(ref p)) if p.field == "rho"));
+        assert!(
+            matches!(periodic_solution(&v, LostSet::PAPER_ONE, Some(-1.0)), Err(AnalysisError::Param(ref p)) if p.field == "rho")
+        );
         assert!(matches!(periodic_solution(&v, LostSet::PAPER_ONE, Some(f64::NAN)), Err(AnalysisError::Param(_))));
-        assert!(matches!(periodic_solution(&v, LostSet::PAPER_TWO, Some(0.5)), Err(AnalysisError::Param(ref p)) if p.field == "rho"));
+        assert!(
+            matches!(periodic_solution(&v, LostSet::PAPER_TWO, Some(0.5)), Err(AnalysisError::Param(ref p)) if p.field == "rho")
+        );
         let v0 = Vehicle { gamma: 0.0, ..Vehicle::paper() };
         assert!(matches!(periodic_solution(&v0, LostSet::PAPER_TWO, None), Err(AnalysisError::NoSolution(_))));
         let vk = Vehicle { kappa_tau: 0.0, ..Vehicle::paper() };
@@ -923,8 +964,10 @@ mod tests {
     #[test]
     fn fig3_minima_close_to_printed() {
         // Fig. 3: |omega| min 19.0 rad/s at rho = 0.655; f1 min 2.04 N at rho = 0.563 (both
-        // shallow). Measured (stated parameters): |omega| 18.63 at rho ~ 0.66 and f1 2.040 at
-        // rho ~ 0.53 (see the notes: the one-lost numbers are off by a few per cent).
+        // shallow). Measured (stated parameters, golden-section refined in propfail.paper):
+        // |omega| 18.62 at rho = 0.675 and f1 2.029 N at rho = 0.579 (-2.0 % and -0.5 %; the
+        // notes: the one-lost numbers are off by a few per cent). Tolerances: 3 % (|omega|), 1 % (f1),
+        // 0.05 on the (shallow) locations; the grid here has step 0.001.
         let v = Vehicle::paper();
         let rhos: Vec<f64> = (0..=2000).map(|k| k as f64 * 0.001).collect();
         let sweep = rho_sweep(&v, LostSet::PAPER_ONE, &rhos).unwrap();
@@ -934,7 +977,7 @@ mod tests {
         assert!((wmin.omega_norm() - 19.0).abs() / 19.0 < 0.03, "{}", wmin.omega_norm());
         assert!((wmin.rho.unwrap() - 0.655).abs() < 0.05, "{}", wmin.rho.unwrap());
         assert!((fmin.forces[0] - 2.04).abs() / 2.04 < 0.01, "{}", fmin.forces[0]);
-        assert!((fmin.rho.unwrap() - 0.563).abs() < 0.06, "{}", fmin.rho.unwrap());
+        assert!((fmin.rho.unwrap() - 0.563).abs() < 0.05, "{}", fmin.rho.unwrap());
     }
 
     #[test]
@@ -955,7 +998,12 @@ mod tests {
                 xm[c] -= h;
                 let fd = (sys.residual(&xp).0 - sys.residual(&xm).0) / (2.0 * h);
                 for r in 0..11 {
-                    assert!((fd[r] - j[(r, c)]).abs() < 1e-5 * (1.0 + j[(r, c)].abs()), "J[{r},{c}] = {} vs {}", j[(r, c)], fd[r]);
+                    assert!(
+                        (fd[r] - j[(r, c)]).abs() < 1e-5 * (1.0 + j[(r, c)].abs()),
+                        "J[{r},{c}] = {} vs {}",
+                        j[(r, c)],
+                        fd[r]
+                    );
                 }
             }
         }

@@ -45,7 +45,13 @@ pub struct Design {
 /// The paper's inner-loop LQR for `lost`: periodic solution (rho default 0.5 for one lost),
 /// reduced-attitude model (`exact`: the exact Jacobian instead of (27)), extended system with the
 /// vehicle's sigma_mot, the paper's costs, and a continuous (`dt = None`) or ZOH-discrete gain.
-pub fn paper_design(vehicle: &Vehicle, lost: LostSet, rho: Option<f64>, dt: Option<f64>, exact: bool) -> Result<Design, AnalysisError> {
+pub fn paper_design(
+    vehicle: &Vehicle,
+    lost: LostSet,
+    rho: Option<f64>,
+    dt: Option<f64>,
+    exact: bool,
+) -> Result<Design, AnalysisError> {
     let solution = periodic_solution(vehicle, lost, rho)?;
     let (a, b) = if exact {
         exact_attitude_jacobian(vehicle, &solution, RigidBody::Paper)?
@@ -83,9 +89,12 @@ mod tests {
                 for dt in [None, Some(PAPER_CONTROL_DT)] {
                     let d = paper_design(&v, lost, None, dt, use_exact).unwrap();
                     let stable = match dt {
-                        None => eigenvalues(&(&exact.a_ext - &exact.b_ext * &d.lqr.k)).unwrap().iter().all(|z| z.re < 0.0),
+                        None => {
+                            eigenvalues(&(&exact.a_ext - &exact.b_ext * &d.lqr.k)).unwrap().iter().all(|z| z.re < 0.0)
+                        }
                         Some(h) => {
-                            let (ad, bd) = crate::analysis::riccati::discretize_zoh(&exact.a_ext, &exact.b_ext, h).unwrap();
+                            let (ad, bd) =
+                                crate::analysis::riccati::discretize_zoh(&exact.a_ext, &exact.b_ext, h).unwrap();
                             eigenvalues(&(&ad - &bd * &d.lqr.k)).unwrap().iter().all(|z| z.norm() < 1.0)
                         }
                     };

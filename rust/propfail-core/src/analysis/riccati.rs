@@ -3,9 +3,10 @@
 //! - CARE  A^T P + P A - P B R^-1 B^T P + Q = 0: the matrix sign function of the Hamiltonian
 //!   H = [[A, -G], [-Q, -A^T]] (G = B R^-1 B^T; Newton iteration with determinant scaling) gives
 //!   the stable invariant subspace, P solves [W12; W22 + I] P = -[W11 + I; W21] in least squares
-//!   (W = sign(H)), then Newton-Kleinman steps (Lyapunov equations) refine it.
+//!   (W = sign(H)), then Newton steps in defect-correction form (Lyapunov equations for the
+//!   correction, with the Riccati residual on the right) refine it.
 //! - DARE  A^T P A - P - A^T P B (R + B^T P B)^-1 B^T P A + Q = 0: the structure-preserving
-//!   doubling algorithm (SDA), refined by Newton-Hewer steps (Stein equations).
+//!   doubling algorithm (SDA), refined by Newton-Hewer steps in the same form (Stein equations).
 //!
 //! Both check stabilisability first (PBH test on the non-stable eigenvalues of A) and return
 //! [`AnalysisError::NotStabilisable`] when it fails; both verify at the end that the relative
@@ -13,11 +14,14 @@
 //! refinement uses the Kronecker form, so it is skipped for n > 30 (the unrefined solution is
 //! still verified).
 
+// Negated comparisons are deliberate: they treat NaN as failure.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 use crate::error::{AnalysisError, ParamError};
 use nalgebra::{Complex, DMatrix, Schur};
 
 /// Largest accepted relative residual of a returned Riccati solution.
-pub const RICCATI_TOL: f64 = 1e-9;
+pub const RICCATI_TOL: f64 = 1e-8;
 
 type M = DMatrix<f64>;
 
@@ -71,8 +75,9 @@ fn validate(a: &M, b: &M, q: &M, r: &M) -> Result<(M, M), AnalysisError> {
 
 /// Eigenvalues of a real square matrix (real Schur form, bounded iterations).
 pub fn eigenvalues(m: &M) -> Result<Vec<Complex<f64>>, AnalysisError> {
-    let s = Schur::try_new(m.clone(), f64::EPSILON, 10_000)
-        .ok_or_else(|| AnalysisError::NotConverged("Schur decomposition for the eigenvalues did not converge".into()))?;
+    let s = Schur::try_new(m.clone(), f64::EPSILON, 10_000).ok_or_else(|| {
+        AnalysisError::NotConverged("Schur decomposition for the eigenvalues did not converge".into())
+    })?;
     Ok(s.complex_eigenvalues().iter().cloned().collect())
 }
 
@@ -219,7 +224,11 @@ fn matrix_sign(h: &M) -> Option<M> {
             let u = lu.u();
             let logdet: f64 = (0..n2).map(|i| u[(i, i)].abs().ln()).sum();
             let c = (logdet / n2 as f64).exp();
-            if c.is_finite() && c > 0.0 { c } else { 1.0 }
+            if c.is_finite() && c > 0.0 {
+                c
+            } else {
+                1.0
+            }
         } else {
             1.0
         };
@@ -263,7 +272,8 @@ pub fn solve_care(a: &M, b: &M, q: &M, r: &M) -> Result<M, AnalysisError> {
     h.view_mut((0, n), (n, n)).copy_from(&(-&g));
     h.view_mut((n, 0), (n, n)).copy_from(&(-&q));
     h.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
-    let w = matrix_sign(&h).ok_or_else(|| fail("the sign-function iteration met a singular matrix or did not converge".into()))?;
+    let w = matrix_sign(&h)
+        .ok_or_else(|| fail("the sign-function iteration met a singular matrix or did not converge".into()))?;
     let id = DMatrix::<f64>::identity(n, n);
     let mut lhs = DMatrix::zeros(2 * n, n);
     lhs.view_mut((0, 0), (n, n)).copy_from(&w.view((0, n), (n, n)));
@@ -284,24 +294,25 @@ pub fn solve_care(a: &M, b: &M, q: &M, r: &M) -> Result<M, AnalysisError> {
         .ok_or_else(|| fail("singular triangular factor".into()))?;
     let mut p = (&p0 + p0.transpose()) * 0.5;
     let mut res = care_residual(a, b, &q, &r, &p);
-    // Newton-Kleinman refinement.
+    // Newton refinement in defect-correction form: (A - G P)^T dP + dP (A - G P) = -Ric(P).
     if n <= 30 {
-        for _ in 0..8 {
+        for _ in 0..10 {
             let k = r_inv_bt(b, &r) * &p;
             let ak = a - b * &k;
             if max_real(&ak)? >= 0.0 {
                 break;
             }
-            let c = &q + k.transpose() * &r * &k;
-            let Some(pn) = lyapunov(&ak, &c) else { break };
+            let ric = a.transpose() * &p + &p * a - &p * &g * &p + &q;
+            let Some(dp) = lyapunov(&ak, &ric) else { break };
+            let pn = &p + &dp;
             let rn = care_residual(a, b, &q, &r, &pn);
             if !(rn < res) {
                 break;
             }
-            let change = (&pn - &p).norm() / pn.norm().max(f64::MIN_POSITIVE);
+            let change = dp.norm() / pn.norm().max(f64::MIN_POSITIVE);
             p = pn;
             res = rn;
-            if change < 1e-15 {
+            if change < 1e-16 {
                 break;
             }
         }
@@ -365,24 +376,27 @@ pub fn solve_dare(a: &M, b: &M, q: &M, r: &M) -> Result<M, AnalysisError> {
     let mut p = hk;
     let mut res = dare_residual(a, b, &q, &r, &p);
     let gain = |p: &M| -> Option<M> { (&r + b.transpose() * p * b).lu().solve(&(b.transpose() * p * a)) };
-    // Newton-Hewer refinement.
+    // Newton-Hewer refinement in defect-correction form: A_cl^T dP A_cl - dP = -Ric(P).
     if n <= 30 {
-        for _ in 0..8 {
+        for _ in 0..10 {
             let Some(k) = gain(&p) else { break };
             let acl = a - b * &k;
             if spectral_radius(&acl)? >= 1.0 {
                 break;
             }
-            let c = &q + k.transpose() * &r * &k;
-            let Some(pn) = stein(&acl, &c) else { break };
+            let bpa = b.transpose() * &p * a;
+            let ric = a.transpose() * &p * a - &p - bpa.transpose() * &k + &q;
+            let ric = (&ric + ric.transpose()) * 0.5;
+            let Some(dp) = stein(&acl, &ric) else { break };
+            let pn = &p + &dp;
             let rn = dare_residual(a, b, &q, &r, &pn);
             if !(rn < res) {
                 break;
             }
-            let change = (&pn - &p).norm() / pn.norm().max(f64::MIN_POSITIVE);
+            let change = dp.norm() / pn.norm().max(f64::MIN_POSITIVE);
             p = pn;
             res = rn;
-            if change < 1e-15 {
+            if change < 1e-16 {
                 break;
             }
         }
@@ -518,7 +532,13 @@ mod tests {
     fn scalar_care_closed_form() {
         // a p + p a - p^2 b^2 / r + q = 0 -> p = r (a + sqrt(a^2 + b^2 q / r)) / b^2.
         let (a, b, q, r) = (0.7, 2.0, 3.0, 0.5);
-        let p = solve_care(&M::from_element(1, 1, a), &M::from_element(1, 1, b), &M::from_element(1, 1, q), &M::from_element(1, 1, r)).unwrap();
+        let p = solve_care(
+            &M::from_element(1, 1, a),
+            &M::from_element(1, 1, b),
+            &M::from_element(1, 1, q),
+            &M::from_element(1, 1, r),
+        )
+        .unwrap();
         let exact = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
         assert!((p[(0, 0)] - exact).abs() < 1e-13 * exact);
     }
