@@ -38,6 +38,9 @@ class Experiment:
 
 def experiments() -> list[Experiment]:
     weight = propfail.Vehicle.paper().weight
+    # Fig. 6: doubled thrust limit, started on the periodic solution, 1 m horizontal and vertical offsets.
+    fig6_env = {"lost": (2, 3, 4), "f_max": 7.6, "start": "periodic", "start_height": 5.0,
+                "start_offset": (1.0, 0.0, 1.0), "setpoint": (0.0, 0.0, 5.0)}
     return [
         Experiment(
             "fig4_one_lost",
@@ -63,16 +66,14 @@ def experiments() -> list[Experiment]:
         Experiment(
             "fig6_three_lost",
             "Fig. 6: one propeller left (f_max 7.6 N), from the periodic solution, 1 m horizontal and vertical offsets",
-            {"lost": (2, 3, 4), "f_max": 7.6, "start": "periodic", "start_height": 5.0, "start_offset": (1.0, 0.0, 1.0),
-             "setpoint": (0.0, 0.0, 5.0)},
+            fig6_env,
             duration=20.0,
             hold=(15.0, 20.0),
         ),
         Experiment(
             "fig6_three_lost_unfiltered",
             "Fig. 6 without the orbit filter: the outer loop feeds back the raw position on the orbit",
-            {"lost": (2, 3, 4), "f_max": 7.6, "start": "periodic", "start_height": 5.0, "start_offset": (1.0, 0.0, 1.0),
-             "setpoint": (0.0, 0.0, 5.0)},
+            fig6_env,
             duration=20.0,
             policy={"orbit_filter": False},
             hold=(15.0, 20.0),
