@@ -134,6 +134,8 @@ def summarise(m: dict[str, np.ndarray]) -> dict[str, Any]:
         "altitude_loss_median_m": q(m["altitude_loss"], 50),
         "altitude_loss_p90_m": q(m["altitude_loss"], 90),
         "altitude_loss_max_m": q(m["altitude_loss"], 100),
+        "altitude_loss_within_3m_rate": float((m["altitude_loss"] <= 3.0).mean()),
+        "altitude_loss_within_100m_rate": float((m["altitude_loss"] <= 100.0).mean()),
         "time_to_recover_median_s": q(m["time_to_recover"], 50),
         "rms_after_recovery_median_m": q(m["rms_after_recovery"], 50),
         "mean_total_thrust_N": float(m["mean_thrust"].mean()),
@@ -246,12 +248,13 @@ def main() -> None:
 
     fmt = lambda v, d=2: "-" if v is None else f"{v:.{d}f}"
     print()
-    print("| scenario | policy | success | terminated | alt. loss median / p90 / max (m) | recover median (s) | RMS after (m) | mean thrust (N) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| scenario | policy | success | terminated | alt. loss median / p90 / max (m) | lost <= 3 m | recover median (s) | RMS after (m) | mean thrust (N) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for sc_name, per in results.items():
         for name, s in per.items():
             print(f"| {sc_name} | {name} | {s['success_rate']:.0%} | {s['terminated_rate']:.0%} | "
                   f"{fmt(s['altitude_loss_median_m'])} / {fmt(s['altitude_loss_p90_m'])} / {fmt(s['altitude_loss_max_m'])} | "
+                  f"{s['altitude_loss_within_3m_rate']:.0%} | "
                   f"{fmt(s['time_to_recover_median_s'])} | {fmt(s['rms_after_recovery_median_m'], 3)} | {fmt(s['mean_total_thrust_N'])} |")
 
 
