@@ -84,4 +84,15 @@ residual:
     spin_up_thrust_max: .inf
     max_tilt: 0.5
     orbit_filter: true
+  handover:
+    min_yaw_rate: 15.0
+    min_up: 0.85
+    max_speed: 3.0
+    hold_s: 0.5
+  handover_note: 'Added after training (inference only): the learned correction spins
+    up with less altitude loss than the LQR but then drifts ~2 m; once yawing >= 15
+    rad/s with body z up (>= 0.85) and slower than 3 m/s for 0.5 s the plain LQR flies
+    on. Chosen among (12, 0.8, 3), (15, 0.85, 3), (18, 0.9, 2) on seed 777 (not the
+    evaluation seed 2026) with: python training/experiments/handover_sweep.py
+    policies/LoseOne-v0 777'
 trained_agent: null
