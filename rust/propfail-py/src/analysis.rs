@@ -29,13 +29,7 @@ fn lost_set(lost: &[i64]) -> PyResult<LostSet> {
     LostSet::from_propellers(lost).map_err(errors::param)
 }
 
-fn rigid_body(s: &str) -> PyResult<RigidBody> {
-    match s {
-        "paper" => Ok(RigidBody::Paper),
-        "exact" => Ok(RigidBody::Exact),
-        other => Err(PyValueError::new_err(format!("rigid_body: must be 'paper' or 'exact', got {other:?}"))),
-    }
-}
+use crate::dynamics::parse_rigid_body as rigid_body;
 
 fn solution_dict<'py>(py: Python<'py>, s: &an::PeriodicSolution) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);

@@ -7,12 +7,17 @@ use propfail_core::integrator::rk4_step;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+/// `rigid_body` from its Python name ('paper' or 'exact').
+pub fn parse_rigid_body(name: &str) -> PyResult<RigidBody> {
+    match name {
+        "paper" => Ok(RigidBody::Paper),
+        "exact" => Ok(RigidBody::Exact),
+        other => Err(PyValueError::new_err(format!("rigid_body: must be 'paper' or 'exact', got {other:?}"))),
+    }
+}
+
 fn model(vehicle: &PyVehicle, rigid_body: &str, linear_drag: f64, rotational_damping: f64) -> PyResult<Model> {
-    let rb = match rigid_body {
-        "paper" => RigidBody::Paper,
-        "exact" => RigidBody::Exact,
-        other => return Err(PyValueError::new_err(format!("rigid_body: must be 'paper' or 'exact', got {other:?}"))),
-    };
+    let rb = parse_rigid_body(rigid_body)?;
     Ok(Model::new(vehicle.inner.clone(), Aero { linear_drag, rotational_damping }, rb))
 }
 

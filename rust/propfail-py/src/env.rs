@@ -5,7 +5,7 @@ use crate::errors;
 use crate::vehicle::PyVehicle;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
-use propfail_core::dynamics::{Aero, RigidBody};
+use propfail_core::dynamics::Aero;
 use propfail_core::env::{
     Autoreset, BatchEnv, Ground, PeriodicStart, RewardWeights, StartDistribution, StartMode, TaskConfig, OBS_DIM,
 };
@@ -46,11 +46,7 @@ fn task_config(d: &Bound<'_, PyDict>) -> PyResult<TaskConfig> {
         "contact" => Ground::Contact { max_landing_speed: get(d, "max_landing_speed")? },
         other => return Err(PyValueError::new_err(format!("ground: must be 'crash' or 'contact', got {other:?}"))),
     };
-    let rigid_body = match get::<String>(d, "rigid_body")?.as_str() {
-        "paper" => RigidBody::Paper,
-        "exact" => RigidBody::Exact,
-        other => return Err(PyValueError::new_err(format!("rigid_body: must be 'paper' or 'exact', got {other:?}"))),
-    };
+    let rigid_body = crate::dynamics::parse_rigid_body(&get::<String>(d, "rigid_body")?)?;
     let setpoint: Option<Vec<f64>> = get(d, "setpoint")?;
     let setpoint = match setpoint {
         None => None,

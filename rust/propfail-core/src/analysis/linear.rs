@@ -76,7 +76,7 @@ fn check_solution(vehicle: &Vehicle, sol: &PeriodicSolution) -> Result<LossCase,
 }
 
 /// Torque rows (tau_x, tau_y) per unit force of each propeller: 2 x 4.
-fn torque_map(vehicle: &Vehicle) -> DMatrix<f64> {
+pub fn torque_map(vehicle: &Vehicle) -> DMatrix<f64> {
     let l = vehicle.arm_length;
     DMatrix::from_row_slice(2, 4, &[0.0, l, 0.0, -l, -l, 0.0, l, 0.0])
 }

@@ -116,8 +116,7 @@ impl InputMap {
     fn new(vehicle: &Vehicle, lost: LostSet) -> Result<Self, AnalysisError> {
         let case = LossCase::from_lost(lost)?;
         let m = analysis::linear::input_map(lost)?;
-        let arm = vehicle.arm_length;
-        let t = DMatrix::from_row_slice(2, 4, &[0.0, arm, 0.0, -arm, -arm, 0.0, arm, 0.0]);
+        let t = analysis::linear::torque_map(vehicle);
         let tm = &t * &m;
         let l = tm
             .clone()

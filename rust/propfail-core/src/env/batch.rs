@@ -4,7 +4,7 @@
 //! results do not depend on the thread count, the batch size or the env's neighbours.
 
 use super::config::TaskConfig;
-use super::slot::{Obs, Reason, Slot, StepResult, OBS_DIM};
+use super::slot::{Obs, Slot, StepResult, OBS_DIM};
 use crate::error::ParamError;
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -173,9 +173,4 @@ fn step_one(cfg: &TaskConfig, slot: &mut Slot, action: [f64; 4], mode: Autoreset
         out.reset = true;
     }
     out
-}
-
-impl Reason {
-    /// All reasons, indexed by their code.
-    pub const ALL: [Reason; 4] = [Reason::None, Reason::Crash, Reason::OutOfBounds, Reason::Diverged];
 }

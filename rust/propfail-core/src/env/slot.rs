@@ -28,6 +28,9 @@ pub enum Reason {
 }
 
 impl Reason {
+    /// All reasons, indexed by their code.
+    pub const ALL: [Reason; 4] = [Reason::None, Reason::Crash, Reason::OutOfBounds, Reason::Diverged];
+
     pub fn name(self) -> &'static str {
         match self {
             Reason::None => "none",
