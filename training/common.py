@@ -306,8 +306,9 @@ def quick_eval(env_id: str, path: str | Path, episodes: int = 32, seed: int = 10
     }
 
 
-#: What a shipped policy folder holds (copied from a run folder).
+#: What a shipped policy folder holds (copied from a run folder), by algorithm.
 SHIPPED_FILES = ("model.zip", "vecnormalize.pkl", "config.yml", "args.yml", "command.txt", "summary.json")
+SHIPPED_FILES_CMAES = ("policy.json", "config.yml", "args.yml", "command.txt", "summary.json", "train_log.csv")
 
 
 def ship(run_dir: str | Path, dest: str | Path | None = None) -> Path:
@@ -318,6 +319,12 @@ def ship(run_dir: str | Path, dest: str | Path | None = None) -> Path:
         cfg = yaml.safe_load(f)
     out = Path(dest) if dest is not None else POLICIES / env_name(cfg["env_id"])
     out.mkdir(parents=True, exist_ok=True)
+    for stale in ("model.zip", "vecnormalize.pkl", "policy.json"):
+        (out / stale).unlink(missing_ok=True)
+    if cfg.get("algo") == "cmaes":
+        for name in SHIPPED_FILES_CMAES:
+            shutil.copy2(run / name, out / name)
+        return out
     for name in SHIPPED_FILES:
         shutil.copy2(run / name, out / name)
     write_train_log(run / "progress.csv", out / "train_log.csv")

@@ -55,20 +55,28 @@ SCENARIOS = [
 ]
 
 
-def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int) -> dict[str, np.ndarray]:
-    """Flies `episodes` episodes in one vector env; returns per-step logs (T, N, ...) and masks."""
-    venv = gym.make_vec(sc.env_id, num_envs=episodes, vectorization_mode="vector_entry_point",
+def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: int = 1) -> dict[str, np.ndarray]:
+    """Flies `episodes` episodes in one vector env; returns per-step logs (T, N, ...) and masks.
+    With `repeat` > 1 the batch holds `repeat` copies of the same episodes one after the other
+    (env c * episodes + j is seeded seed + j: common random numbers for a policy search)."""
+    n_envs = episodes * repeat
+    venv = gym.make_vec(sc.env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                         autoreset_mode=gym.vector.AutoresetMode.DISABLED, **sc.env_kwargs)
     cfg = venv.config
-    obs, _ = venv.reset(seed=seed)
+    venv.reset(seed=seed)
+    for c in range(1, repeat):  # the core seeds env i with seed + i (wrapping u64)
+        block = np.zeros(n_envs, dtype=bool)
+        block[c * episodes:(c + 1) * episodes] = True
+        venv.batch.reset(seed=(seed - c * episodes) % 2**64, mask=block)
+    obs = venv.batch.observe()
     start_z = venv.batch.states()[:, 2].copy()
-    alive = np.ones(episodes, dtype=bool)
-    terminated_any = np.zeros(episodes, dtype=bool)
+    alive = np.ones(n_envs, dtype=bool)
+    terminated_any = np.zeros(n_envs, dtype=bool)
     steps = cfg.max_episode_steps
-    log_obs = np.zeros((steps, episodes, 26), dtype=np.float32)
-    log_z = np.zeros((steps, episodes))
-    log_alive = np.zeros((steps, episodes), dtype=bool)
-    episode_start = np.ones(episodes, dtype=bool)
+    log_obs = np.zeros((steps, n_envs, 26), dtype=np.float32)
+    log_z = np.zeros((steps, n_envs))
+    log_alive = np.zeros((steps, n_envs), dtype=bool)
+    episode_start = np.ones(n_envs, dtype=bool)
     for k in range(steps):
         action, _ = policy.predict(obs, episode_start=episode_start, deterministic=True)
         episode_start[:] = False

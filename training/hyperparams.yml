@@ -84,6 +84,23 @@ propfail/LoseThree-v0:
       - {fraction: 0.25, env_kwargs: {start_yaw_rate: [0.0, 15.0]}}
       - {fraction: 0.35, env_kwargs: {start_yaw_rate: [0.0, 6.0]}}
       - {fraction: 0.30, env_kwargs: {start_yaw_rate: [0.0, 35.0]}}
+  # Policy search (training/es.py) over propfail.spinup's law: full thrust, coast, a linear
+  # thrust law on 13 body-frame features, hand-over to the LQR near the periodic solution.
+  # ~17 numbers; every candidate flies the same `episodes` fresh failures per generation. One
+  # search per regime of the yaw rate r0 at the failure (the policy picks the law by r at its
+  # first step): the task's level hover (tumbling spin-up), and failures while already yawing
+  # (no open-loop phase; the hand-over starts wider, the LQR alone already recovers there).
+  cmaes:
+    hidden: 0
+    popsize: 24
+    episodes: 32
+    sigma0: 0.5
+    regimes:
+      - {name: hover, below_yaw_rate: 8.0, generations: 400, open_loop: true}
+      - {name: yawing_slow, below_yaw_rate: 20.0, generations: 200, open_loop: false, init: {handover_rate_error: 16.0},
+         env_kwargs: {start_yaw_rate: [8.0, 20.0]}}
+      - {name: yawing_fast, generations: 200, open_loop: false, init: {handover_rate_error: 16.0},
+         env_kwargs: {start_yaw_rate: [20.0, 35.0]}}
 
 # Position hold after losing one (propeller 4) or two opposing (2, 4) propellers at a hover
 # 10 m up. The LoseThree lessons (shaping that can cancel the alive bonus, a larger crash

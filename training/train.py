@@ -36,7 +36,7 @@ class Args:
     env_id: str = "propfail/LoseThree-v0"
     """the id of the task (`propfail/LoseOne-v0`, `LoseTwo-v0`, `LoseThree-v0`, `Quadrocopter-v0`)"""
     algo: str = "ppo"
-    """the algorithm: `ppo` or `sac`"""
+    """the algorithm: `ppo`, `sac`, or `cmaes` (policy search over `propfail.spinup`'s law, three lost only)"""
     total_steps: int | None = None
     """total env steps (all envs together); default the file's `n_timesteps`"""
     num_envs: int | None = None
@@ -86,8 +86,8 @@ def parse_args(argv: list[str] | None = None) -> Args:
             parser.add_argument(flag, type=typ, default=default, help=help_)
     ns = parser.parse_args(argv)
     args = Args(**vars(ns))
-    if args.algo not in ("ppo", "sac"):  # (not `choices`: the dataclass default stays the source)
-        parser.error(f"--algo: expected ppo or sac, got {args.algo!r}")
+    if args.algo not in ("ppo", "sac", "cmaes"):  # (not `choices`: the dataclass default stays the source)
+        parser.error(f"--algo: expected ppo, sac or cmaes, got {args.algo!r}")
     return args
 
 
@@ -140,6 +140,8 @@ def make_env(args: Args, n_envs: int, env_kwargs: dict[str, Any], seed: int, mon
 
 def main(argv: list[str] | None = None) -> Path:
     args = parse_args(argv)
+    if args.algo == "cmaes":
+        return _train_cmaes(args, argv)
     import numpy as np
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
@@ -254,6 +256,23 @@ def main(argv: list[str] | None = None) -> Path:
                                     "length_mean": float(np.mean([e["l"] for e in model.ep_info_buffer]))}
     common.write_json(run / "summary.json", summary)
     print(f"[train] done in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s): {run}", flush=True)
+    if args.ship:
+        print(f"[train] shipped to {common.ship(run)}", flush=True)
+    return run
+
+
+def _train_cmaes(args: Args, argv: list[str] | None) -> Path:
+    """The policy search of `training/es.py`, with the same run folder conventions."""
+    import es
+
+    hp = common.load_hyperparams(args.hyperparams, args.env_id, args.algo)
+    hp.update(json.loads(args.params))
+    run = Path(args.out) if args.out else common.REPO / "runs" / f"{common.env_name(args.env_id)}__cmaes__{args.seed}__{int(time.time())}"
+    run.mkdir(parents=True, exist_ok=True)
+    (run / "command.txt").write_text(shlex.join([sys.executable, *(sys.argv if argv is None else [__file__, *argv])]) + "\n")
+    common.write_yaml(run / "args.yml", dataclasses.asdict(args))
+    random.seed(args.seed)
+    es.train(args, hp, run)
     if args.ship:
         print(f"[train] shipped to {common.ship(run)}", flush=True)
     return run

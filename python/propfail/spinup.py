@@ -1,0 +1,318 @@
+"""A learned spin-up for three lost propellers: from a level hover to the periodic solution, then
+the paper's LQR (docs/three-lost-spin-up.md).
+
+With only propeller 1 left, thrust also pitches the vehicle ten times harder than it yaws it, so
+the LQR, which only works near the periodic solution, falls from a hover. `SpinUpPolicy` flies
+three phases per episode:
+
+1. full thrust for `full_thrust_s` (builds yaw rate, accepting a pitch tumble);
+2. minimum thrust for `coast_s` (the gyroscopic coupling turns the tumble into roll);
+3. a thrust law a = tanh(u(phi) / 2) on body-frame features `phi` (`spin_up_features`), linear or
+   a small tanh MLP, until the body rates are within `handover_rate_error` of the periodic
+   solution's and the angular momentum points up (`handover_up`) for `handover_hold_s`;
+   then the LQR, holding the position where the hand-over happened (the altitude lost in the
+   fall is not climbed back: the task is to stop the descent and hover).
+
+The law's numbers are found by policy search (`training/train.py --algo cmaes`), not designed;
+`SpinUpLaw` only evaluates them. `predict` has `LqrPolicy`'s call shape and keeps memory per env
+(time since the failure, the phase, the hold position): pass `episode_start`, or call `reset()`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from ._core import OBS_DIM
+
+#: Length of `spin_up_features`.
+N_FEATURES = 13
+#: The one lost set the law is defined for (propeller 1 at +x remains).
+LOST = (2, 3, 4)
+
+
+def spin_up_features(obs: np.ndarray, vehicle: Any) -> np.ndarray:
+    """(N, 26) observations -> (N, 13) features, O(1) in flight: body rates p/50, q/50, r/30
+    (rad/s); the world's up direction in body axes (3); v_z/10 (m/s); the direction of the
+    angular momentum (body axes, nominal inertia and propeller 1's momentum) (3) and its vertical
+    component L_up; propeller 1's thrust / 7.6 N; 1."""
+    p, q, r = obs[:, 15], obs[:, 16], obs[:, 17]
+    up_body = obs[:, 12:15]
+    f1 = obs[:, 18]
+    ixx, iyy, izz = vehicle.inertia_total
+    # propeller 1 spins with omega_1 < 0 (the paper's sense for the three-lost solution)
+    w1 = -np.sqrt(np.maximum(f1, 0.0) / vehicle.kappa_f)
+    L = np.stack([ixx * p, iyy * q, izz * r + vehicle.prop_inertia[1] * w1], axis=1)
+    L_dir = L / (np.linalg.norm(L, axis=1, keepdims=True) + 1e-9)
+    L_up = (L_dir * up_body).sum(axis=1)
+    return np.column_stack([p / 50.0, q / 50.0, r / 30.0, up_body, obs[:, 5] / 10.0, L_dir, L_up, f1 / 7.6,
+                            np.ones_like(p)])
+
+
+def n_weights(hidden: int) -> int:
+    """Length of `SpinUpLaw.weights`: 13 (linear), else W1 (13 x H), b1 (H), w2 (H), b2, skip (13)."""
+    return N_FEATURES if hidden == 0 else N_FEATURES * hidden + 2 * hidden + 1 + N_FEATURES
+
+
+@dataclass(frozen=True)
+class SpinUpLaw:
+    """The numbers of one spin-up policy (s, rad/s, and the weights of u(phi))."""
+
+    full_thrust_s: float
+    coast_s: float
+    weights: tuple[float, ...]
+    hidden: int = 0
+    handover_rate_error: float = 6.0
+    handover_up: float = 0.97
+    handover_hold_s: float = 0.3
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.hidden, int) and self.hidden >= 0):
+            raise ValueError(f"hidden: must be an int >= 0, got {self.hidden!r}")
+        if len(self.weights) != n_weights(self.hidden):
+            raise ValueError(f"weights: expected {n_weights(self.hidden)} numbers for hidden={self.hidden}, got {len(self.weights)}")
+        for name in ("full_thrust_s", "coast_s", "handover_rate_error", "handover_hold_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name}: must be finite and >= 0, got {v!r}")
+        if not (-1.0 <= self.handover_up <= 1.0):
+            raise ValueError(f"handover_up: must be in [-1, 1], got {self.handover_up!r}")
+        if not all(math.isfinite(w) for w in self.weights):
+            raise ValueError("weights: must all be finite")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["weights"] = [float(w) for w in self.weights]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "SpinUpLaw":
+        known = {k: d[k] for k in ("full_thrust_s", "coast_s", "hidden", "handover_rate_error", "handover_up", "handover_hold_s") if k in d}
+        return cls(weights=tuple(float(w) for w in d["weights"]), **known)
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps({"kind": "spin_up_law", **self.to_dict()}, indent=1) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "SpinUpLaw":
+        d = json.loads(Path(path).read_text())
+        if d.get("kind") != "spin_up_law":
+            raise ValueError(f"{path}: not a spin-up law (kind {d.get('kind')!r})")
+        return cls.from_dict(d)
+
+
+@dataclass(frozen=True)
+class SpinUpSchedule:
+    """Laws by the yaw rate at the failure: `regimes[i] = (below_yaw_rate, law)` flies episodes
+    whose body yaw rate r (rad/s) at their first step is below the bound (and not below an
+    earlier one); the last bound must be inf. One law per start condition, each found by its own
+    search: a tumbling spin-up from a hover and a transition from a fast yaw are different tasks."""
+
+    regimes: tuple[tuple[float, SpinUpLaw], ...]
+
+    def __post_init__(self) -> None:
+        if not self.regimes:
+            raise ValueError("regimes: need at least one (below_yaw_rate, law)")
+        bounds = [float(b) for b, _ in self.regimes]
+        if any(not b1 < b2 for b1, b2 in zip(bounds, bounds[1:])) or bounds[-1] != math.inf:
+            raise ValueError(f"regimes: bounds must increase and end with inf, got {bounds}")
+        if len({law.hidden for _, law in self.regimes}) != 1:
+            raise ValueError("regimes: all laws must have the same hidden size")
+        for _, law in self.regimes:
+            if not isinstance(law, SpinUpLaw):
+                raise TypeError(f"regimes: expected SpinUpLaw, got {type(law).__name__}")
+
+    @classmethod
+    def single(cls, law: SpinUpLaw) -> "SpinUpSchedule":
+        return cls(((math.inf, law),))
+
+    def save(self, path: str | Path) -> None:
+        regimes = [{"below_yaw_rate": None if math.isinf(b) else b, "law": law.to_dict()} for b, law in self.regimes]
+        Path(path).write_text(json.dumps({"kind": "spin_up_schedule", "regimes": regimes}, indent=1) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "SpinUpSchedule":
+        """A saved schedule, or a saved single law."""
+        d = json.loads(Path(path).read_text())
+        if d.get("kind") == "spin_up_law":
+            return cls.single(SpinUpLaw.from_dict(d))
+        if d.get("kind") != "spin_up_schedule":
+            raise ValueError(f"{path}: not a spin-up schedule or law (kind {d.get('kind')!r})")
+        return cls(tuple((math.inf if r["below_yaw_rate"] is None else float(r["below_yaw_rate"]), SpinUpLaw.from_dict(r["law"]))
+                         for r in d["regimes"]))
+
+
+def _stack(laws: Sequence[SpinUpLaw], each: int) -> dict[str, np.ndarray]:
+    """Per-env parameter arrays for laws[i] flown on envs [i * each, (i + 1) * each)."""
+    if len({law.hidden for law in laws}) != 1:
+        raise ValueError(f"laws: all must have the same hidden size, got {sorted({law.hidden for law in laws})}")
+    rep = lambda xs: np.repeat(np.asarray(xs, dtype=np.float64), each, axis=0)  # noqa: E731
+    return {
+        "t_full": rep([l.full_thrust_s for l in laws]),
+        "t_coast": rep([l.full_thrust_s + l.coast_s for l in laws]),
+        "rate_err": rep([l.handover_rate_error for l in laws]),
+        "up": rep([l.handover_up for l in laws]),
+        "hold_s": rep([l.handover_hold_s for l in laws]),
+        "w": rep([l.weights for l in laws]),
+    }
+
+
+def _law_output(hidden: int, w: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """u(phi) per env with per-env weights w (N, n_weights)."""
+    if hidden == 0:
+        return np.einsum("nf,nf->n", phi, w)
+    F, H = N_FEATURES, hidden
+    W1 = w[:, : F * H].reshape(-1, F, H)
+    b1 = w[:, F * H: F * H + H]
+    w2 = w[:, F * H + H: F * H + 2 * H]
+    b2 = w[:, F * H + 2 * H]
+    skip = w[:, F * H + 2 * H + 1:]
+    h = np.tanh(np.einsum("nf,nfh->nh", phi, W1) + b1)
+    return np.einsum("nh,nh->n", h, w2) + b2 + np.einsum("nf,nf->n", phi, skip)
+
+
+class SpinUpPolicy:
+    """A `SpinUpLaw` (or a `SpinUpSchedule` of them) handing over to the paper's LQR, with
+    `LqrPolicy`'s `predict` call shape.
+
+    `SpinUpPolicy(law_or_schedule, vehicle, control_hz, **lqr_options)` flies on any batch size;
+    `SpinUpPolicy.population(laws, each, ...)` flies laws[i] on envs [i * each, (i + 1) * each)
+    of one batch (policy search). `vehicle` is the nominal vehicle (features use its inertia).
+    """
+
+    _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w")
+
+    def __init__(self, law: SpinUpLaw | SpinUpSchedule, vehicle: Any, control_hz: float, **lqr_options: Any):
+        schedule = law if isinstance(law, SpinUpSchedule) else SpinUpSchedule.single(law)
+        self._init(schedule, None, vehicle, control_hz, lqr_options)
+
+    @classmethod
+    def population(cls, laws: Sequence[SpinUpLaw], each: int, vehicle: Any, control_hz: float, **lqr_options: Any) -> "SpinUpPolicy":
+        self = cls.__new__(cls)
+        self._init(list(laws), int(each), vehicle, control_hz, lqr_options)
+        return self
+
+    @classmethod
+    def for_env(cls, law: SpinUpLaw | SpinUpSchedule, env: Any, **lqr_options: Any) -> "SpinUpPolicy":
+        from .baselines import _env_config
+
+        cfg = _env_config(env)
+        if tuple(sorted(cfg.lost)) != LOST:
+            raise ValueError(f"lost: the spin-up law is for lost propellers {LOST}, the env has {tuple(cfg.lost)}")
+        return cls(law, cfg.vehicle, cfg.control_hz, **lqr_options)
+
+    def _init(self, laws: SpinUpSchedule | list[SpinUpLaw], each: int | None, vehicle: Any, control_hz: float,
+              lqr_options: dict[str, Any]) -> None:
+        from .baselines import LqrPolicy
+
+        if not (math.isfinite(control_hz) and control_hz > 0):
+            raise ValueError(f"control_hz: must be a finite number > 0 Hz, got {control_hz!r}")
+        if each is None:
+            self.schedule: SpinUpSchedule | None = laws  # type: ignore[assignment]
+            self.laws = [law for _, law in laws.regimes]  # type: ignore[union-attr]
+            self._bounds = np.array([b for b, _ in laws.regimes])  # type: ignore[union-attr]
+            self._regimes = [_stack([law], 1) for law in self.laws]
+            self._fixed_n = None
+        else:
+            if not laws or each < 1:
+                raise ValueError("laws, each: need at least one law and each >= 1")
+            self.schedule = None
+            self.laws = list(laws)  # type: ignore[arg-type]
+            self._fixed = _stack(self.laws, each)
+            self._fixed_n = len(self.laws) * each
+        self.vehicle = vehicle
+        self.dt = 1.0 / float(control_hz)
+        self.lqr = LqrPolicy(vehicle, LOST, control_hz, **lqr_options)
+        self.omega_star = np.asarray(self.lqr._make(1).equilibrium()[1], dtype=np.float64)
+        self._hidden = self.laws[0].hidden
+        self._n: int | None = None
+
+    def _ensure(self, n: int) -> None:
+        if self._fixed_n is not None and n != self._fixed_n:
+            raise ValueError(f"obs: this population flies {self._fixed_n} envs, got {n}")
+        if self._n == n:
+            return
+        self._n = n
+        if self._fixed_n is not None:
+            self._p = {k: self._fixed[k] for k in self._KEYS}
+        else:
+            self._p = {k: np.repeat(self._regimes[0][k], n, axis=0) for k in self._KEYS}
+        self._step = np.zeros(n, dtype=np.int64)
+        self._count = np.zeros(n, dtype=np.int64)
+        self._latched = np.zeros(n, dtype=bool)
+        self._hold = np.zeros((n, 3))
+        self.regime = np.zeros(n, dtype=np.int64)
+
+    def _assign(self, envs: np.ndarray, yaw_rate: np.ndarray) -> None:
+        """Schedule: each starting env flies the law of its yaw rate at the first step."""
+        if self._fixed_n is not None or not envs.any():
+            return
+        idx = np.searchsorted(self._bounds, yaw_rate[envs], side="right")
+        self.regime[envs] = idx
+        for k in self._KEYS:
+            table = np.concatenate([r[k] for r in self._regimes], axis=0)
+            self._p[k][envs] = table[idx]
+
+    def reset(self, mask: Any = None) -> None:
+        """Starts the episodes of all envs (or those in `mask`) afresh."""
+        self.lqr.reset(mask)
+        if self._n is None:
+            return
+        m = slice(None) if mask is None else np.asarray(mask, dtype=bool)
+        self._step[m] = 0
+        self._count[m] = 0
+        self._latched[m] = False
+
+    @property
+    def handed_over(self) -> np.ndarray:
+        """Which envs fly on the LQR now."""
+        return self._latched.copy() if self._n is not None else np.zeros(0, dtype=bool)
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        if single:
+            obs = obs[None, :]
+        if obs.ndim != 2 or obs.shape[1] != OBS_DIM:
+            raise ValueError(f"observation: expected shape ({OBS_DIM},) or (N, {OBS_DIM}), got {np.shape(observation)}")
+        n = obs.shape[0]
+        fresh = self._n != n
+        self._ensure(n)
+        if episode_start is not None:
+            mask = np.asarray(episode_start, dtype=bool).reshape(-1)
+            if mask.shape != (n,):
+                raise ValueError(f"episode_start: expected {n} flags, got shape {np.shape(episode_start)}")
+            if mask.any() and not fresh:
+                self.reset(mask)
+        x = obs.astype(np.float64)
+        self._assign(self._step == 0, x[:, 17])
+        p = self._p
+        phi = spin_up_features(x, self.vehicle)
+        t = self._step * self.dt
+        a_law = np.tanh(0.5 * np.clip(_law_output(self._hidden, p["w"], phi), -60.0, 60.0))
+        a_law = np.where(t < p["t_full"], 1.0, np.where(t < p["t_coast"], -1.0, a_law))
+        # hand over near the periodic solution, with the angular momentum pointing up
+        near = (np.linalg.norm(x[:, 15:18] - self.omega_star, axis=1) < p["rate_err"]) & (phi[:, 10] > p["up"])
+        self._count = np.where(near & ~self._latched, self._count + 1, 0)
+        self._latched |= self._count >= np.maximum(1, np.round(p["hold_s"] / self.dt))
+        # the LQR sees zero position error until it takes over, then holds where that happened
+        self._hold = np.where(self._latched[:, None], self._hold, x[:, 0:3])
+        o_lqr = obs.copy()
+        o_lqr[:, 0:3] = (x[:, 0:3] - self._hold).astype(np.float32)
+        a_lqr, _ = self.lqr.predict(o_lqr)
+        actions = np.full((n, 4), -1.0, dtype=np.float32)
+        actions[:, 0] = a_law
+        actions = np.where(self._latched[:, None], np.asarray(a_lqr, dtype=np.float32), actions)
+        self._step += 1
+        return (actions[0] if single else actions), state
+
+    __call__ = predict
+
+    def __repr__(self) -> str:
+        kind = f"population={len(self.laws)}" if self.schedule is None else f"regimes={len(self.laws)}"
+        return f"SpinUpPolicy({kind}, hidden={self._hidden}, control_dt={self.dt})"

@@ -1,0 +1,164 @@
+"""propfail.spinup: the three-lost spin-up law, its schedule and its batched policy (no torch)."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import propfail
+from propfail.envs.vector import QuadrocopterVectorEnv
+from propfail.spinup import N_FEATURES, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights, spin_up_features
+
+THREE = gym.spec("propfail/LoseThree-v0").kwargs
+
+
+def _law(**kw) -> SpinUpLaw:
+    w = np.zeros(n_weights(kw.get("hidden", 0)))
+    w[1] = 4.0
+    fields = {"full_thrust_s": 0.3, "coast_s": 0.3, "weights": tuple(w), **kw}
+    return SpinUpLaw(**fields)
+
+
+def test_law_rejects_bad_numbers():
+    with pytest.raises(ValueError, match="weights: expected 13"):
+        SpinUpLaw(0.3, 0.3, (0.0,) * 12)
+    with pytest.raises(ValueError, match="coast_s"):
+        _law(coast_s=-0.1)
+    with pytest.raises(ValueError, match="full_thrust_s"):
+        _law(full_thrust_s=math.nan)
+    with pytest.raises(ValueError, match="handover_up"):
+        _law(handover_up=1.5)
+    with pytest.raises(ValueError, match="weights: must all be finite"):
+        SpinUpLaw(0.3, 0.3, (math.inf,) + (0.0,) * 12)
+    with pytest.raises(ValueError, match="hidden"):
+        SpinUpLaw(0.3, 0.3, (0.0,) * 13, hidden=-1)
+    assert n_weights(8) == N_FEATURES * 8 + 2 * 8 + 1 + N_FEATURES
+    _law(hidden=8, weights=(0.0,) * n_weights(8))
+
+
+def test_schedule_validates_bounds_and_round_trips(tmp_path):
+    a, b = _law(), _law(full_thrust_s=0.0, coast_s=0.0)
+    with pytest.raises(ValueError, match="end with inf"):
+        SpinUpSchedule(((8.0, a), (20.0, b)))
+    with pytest.raises(ValueError, match="increase"):
+        SpinUpSchedule(((8.0, a), (8.0, b), (math.inf, b)))
+    with pytest.raises(ValueError, match="at least one"):
+        SpinUpSchedule(())
+    with pytest.raises(ValueError, match="hidden"):
+        SpinUpSchedule(((8.0, a), (math.inf, _law(hidden=2, weights=(0.0,) * n_weights(2)))))
+    s = SpinUpSchedule(((8.0, a), (math.inf, b)))
+    s.save(tmp_path / "s.json")
+    assert SpinUpSchedule.load(tmp_path / "s.json") == s
+    a.save(tmp_path / "a.json")
+    assert SpinUpLaw.load(tmp_path / "a.json") == a
+    assert SpinUpSchedule.load(tmp_path / "a.json") == SpinUpSchedule.single(a)
+    with pytest.raises(ValueError, match="not a spin-up law"):
+        SpinUpLaw.load(tmp_path / "s.json")
+
+
+def test_features_at_a_level_hover():
+    v = propfail.Vehicle.paper(f_max=7.6)
+    obs = np.zeros((1, 26), dtype=np.float64)
+    obs[0, [6, 10, 14]] = 1.0  # R = I
+    obs[0, 18] = 1.25
+    phi = spin_up_features(obs, v)
+    assert phi.shape == (1, N_FEATURES)
+    np.testing.assert_allclose(phi[0, 3:6], [0, 0, 1])  # up in body axes
+    # no body rates: the angular momentum is propeller 1's, which spins with omega_1 < 0
+    np.testing.assert_allclose(phi[0, 7:11], [0, 0, -1, -1], atol=1e-6)
+    assert phi[0, 12] == 1.0
+
+
+def _batch(n, seed, **kw):
+    env = QuadrocopterVectorEnv(n, autoreset_mode="disabled", **{**THREE, **kw})
+    obs, _ = env.reset(seed=seed)
+    return env, obs
+
+
+def test_population_flies_each_law_as_alone():
+    """Candidate i of a population gets bit-for-bit the actions SpinUpPolicy(law_i) gives."""
+    laws = [_law(), _law(full_thrust_s=0.2, coast_s=0.1, handover_rate_error=9.0)]
+    v = propfail.Vehicle.paper(f_max=7.6)
+    pop = SpinUpPolicy.population(laws, 3, v, 100.0)
+    alone = [SpinUpPolicy(law, v, 100.0) for law in laws]
+    env_p, _ = _batch(6, 5)
+    env_p.batch.reset(seed=2, mask=np.arange(6) >= 3)  # envs 3-5 seeded 5-7 like envs 0-2
+    obs_p = env_p.batch.observe()
+    envs = [_batch(3, 5) for _ in laws]
+    obs = [o for _, o in envs]
+    for k in range(120):
+        a_p, _ = pop.predict(obs_p, episode_start=np.full(6, k == 0))
+        for i, pol in enumerate(alone):
+            a_i, _ = pol.predict(obs[i], episode_start=np.full(3, k == 0))
+            np.testing.assert_array_equal(a_p[3 * i:3 * i + 3], a_i)
+            obs[i] = envs[i][0].step(a_i)[0]
+        obs_p = env_p.step(a_p)[0]
+    with pytest.raises(ValueError, match="6 envs"):
+        pop.predict(obs_p[:4])
+
+
+def test_open_loop_phases_then_law():
+    policy = SpinUpPolicy(_law(full_thrust_s=0.05, coast_s=0.03), propfail.Vehicle.paper(f_max=7.6), 100.0)
+    env, obs = _batch(2, 1)
+    a = []
+    for _ in range(10):
+        act, _ = policy.predict(obs)
+        a.append(act)
+        obs = env.step(act)[0]
+    a = np.array(a)
+    assert np.all(a[:5, :, 0] == 1.0) and np.all(a[5:8, :, 0] == -1.0)
+    assert np.all(np.abs(a[8:, :, 0]) < 1.0)
+    assert np.all(a[:, :, 1:] == -1.0)  # lost propellers: minimum
+    # a new episode starts the phases again
+    act, _ = policy.predict(obs, episode_start=np.array([True, False]))
+    assert act[0, 0] == 1.0 and abs(act[1, 0]) < 1.0
+
+
+def test_schedule_picks_the_law_by_the_first_yaw_rate():
+    hover = _law(full_thrust_s=0.5)
+    yawing = _law(full_thrust_s=0.0, coast_s=0.0)
+    policy = SpinUpPolicy(SpinUpSchedule(((8.0, hover), (math.inf, yawing))), propfail.Vehicle.paper(f_max=7.6), 100.0)
+    env, obs = _batch(4, 2, start_yaw_rate=(0.0, 16.0))
+    r0 = obs[:, 17]
+    assert (r0 < 8).any() and (r0 >= 8).any()
+    act, _ = policy.predict(obs)
+    np.testing.assert_array_equal(policy.regime, (r0 >= 8).astype(int))
+    assert np.all(act[r0 < 8, 0] == 1.0) and np.all(act[r0 >= 8, 0] < 1.0)
+
+
+def test_hands_over_to_the_lqr_and_holds_near_the_periodic_solution():
+    """Started on the periodic solution, the policy hands over within the hold time and the
+    LQR then holds where it took over (its slow outer loop, 0.5 rad/s, lets the altitude wander
+    ~1.5 m in 5 s, as the LQR alone does from the periodic solution)."""
+    law = _law(full_thrust_s=0.0, coast_s=0.0, handover_hold_s=0.05)
+    env, obs = _batch(2, 3, start="periodic", init_tilt_max=0.0, init_rate_max=0.0, init_vel_max=0.0)
+    policy = SpinUpPolicy.for_env(law, env)
+    pos = []
+    for k in range(500):
+        act, _ = policy.predict(obs)
+        obs, _, term, trunc, _ = env.step(act)
+        assert not term.any()
+        if k == 10:
+            assert policy.handed_over.all()
+        if k > 10:
+            pos.append(obs[:, 0:3] - policy._hold)
+    assert np.abs(np.array(pos)).max() < 2.5
+    assert np.linalg.norm(obs[:, 3:6], axis=1).max() < 1.0
+
+
+def test_for_env_checks_lost_set_and_predict_checks_shapes():
+    with pytest.raises(ValueError, match="lost"):
+        SpinUpPolicy.for_env(_law(), gym.make("propfail/LoseOne-v0"))
+    with pytest.raises(ValueError, match="control_hz"):
+        SpinUpPolicy(_law(), propfail.Vehicle.paper(), 0.0)
+    policy = SpinUpPolicy.for_env(_law(), gym.make("propfail/LoseThree-v0"))
+    with pytest.raises(ValueError, match="26"):
+        policy.predict(np.zeros(25))
+    obs, _ = gym.make("propfail/LoseThree-v0").reset(seed=0)
+    a, state = policy.predict(obs)
+    assert a.shape == (4,) and a.dtype == np.float32 and state is None
+    with pytest.raises(ValueError, match="episode_start"):
+        policy.predict(obs, episode_start=np.ones(3, dtype=bool))
