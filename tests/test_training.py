@@ -90,6 +90,47 @@ def test_train_smoke_subprocess_and_reload(tmp_path, variant):
         policy.predict(np.zeros(25))
 
 
+def test_train_cmaes_smoke_subprocess_and_reload(tmp_path):
+    """The policy search (`--algo cmaes`, two regimes in miniature) writes a run folder that
+    `load_policy` turns into a SpinUpPolicy, and `ship` copies what it needs."""
+    out = tmp_path / "run"
+    params = {"popsize": 4, "episodes": 2, "checkpoint_every": 1,
+              "regimes": [{"name": "hover", "below_yaw_rate": 8.0, "generations": 2},
+                          {"name": "fast", "generations": 1, "open_loop": False, "init": {"handover_rate_error": 16.0},
+                           "env_kwargs": {"start_yaw_rate": [20.0, 35.0]}}]}
+    cmd = [sys.executable, str(TRAIN), "--env-id", "propfail/LoseThree-v0", "--algo", "cmaes", "--seed", "3", "--out", str(out),
+           "--params", json.dumps(params), "--env-kwargs", json.dumps({"episode_seconds": 1.0}), "--no-progress-bar"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    for name in ("config.yml", "args.yml", "command.txt", "policy.json", "train_log.csv", "summary.json"):
+        assert (out / name).is_file(), f"missing {name}"
+    assert list((out / "checkpoints").glob("hover_gen*.json"))
+    assert list((out / "tb").glob("events.out.tfevents*"))
+    log = (out / "train_log.csv").read_text().splitlines()
+    assert len(log) == 1 + 2 + 1 and log[1].startswith("hover,0,") and log[3].startswith("fast,0,")
+    config = yaml.safe_load((out / "config.yml").read_text())
+    assert config["algo"] == "cmaes" and config["env_kwargs"]["episode_seconds"] == 1.0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["total_env_steps"] == (2 + 1) * 4 * 2 * 100 and set(summary["validation"]) == {"hover", "fast"}
+
+    from propfail.spinup import SpinUpPolicy
+
+    policy = load_policy("propfail/LoseThree-v0", path=out)
+    assert isinstance(policy, SpinUpPolicy) and len(policy.laws) == 2
+    env = gym.make("propfail/LoseThree-v0")
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs)
+    assert action.shape == (4,) and action[0] == 1.0  # hover law: full thrust first
+    dest = tmp_path / "shipped"
+    sys.path.insert(0, str(REPO / "training"))
+    import common
+
+    common.ship(out, dest)
+    assert sorted(p.name for p in dest.iterdir()) == sorted(common.SHIPPED_FILES_CMAES)
+    with pytest.raises(ValueError, match="trained on"):
+        load_policy("propfail/LoseOne-v0", path=dest)
+
+
 def test_load_policy_missing_names_env(tmp_path):
     with pytest.raises(FileNotFoundError, match="propfail/LoseOne-v0"):
         load_policy("propfail/LoseOne-v0", path=tmp_path)
@@ -147,9 +188,13 @@ def _assert_clearly_better_three_lost(learned, random):
     assert l_ret.mean() > r_ret.mean() + 2.0, (l_ret, r_ret)
 
 
+def _shipped(env_id: str) -> bool:
+    return (policy_dir(env_id) / "config.yml").is_file()
+
+
 @pytest.mark.parametrize("env_id", ["propfail/LoseOne-v0", "propfail/LoseTwo-v0"])
 def test_shipped_policy_beats_random(env_id):
-    if not (policy_dir(env_id) / "model.zip").is_file():
+    if not _shipped(env_id):
         pytest.skip(f"no policy shipped for {env_id}")
     (l_ret, l_time, _), (r_ret, r_time, _) = _learned_vs_random(env_id)
     episode_s = gym.spec(env_id).kwargs["episode_seconds"]
@@ -160,15 +205,15 @@ def test_shipped_policy_beats_random(env_id):
 
 def test_shipped_three_lost_policy_beats_random_when_yawing():
     """Failure while yawing (r0 in 10-20 rad/s), where the shipped policy recovers."""
-    if not (policy_dir("propfail/LoseThree-v0") / "model.zip").is_file():
+    if not _shipped("propfail/LoseThree-v0"):
         pytest.skip("no policy shipped for propfail/LoseThree-v0")
     _assert_clearly_better_three_lost(*_learned_vs_random("propfail/LoseThree-v0", start_yaw_rate=(10.0, 20.0)))
 
 
-@pytest.mark.xfail(strict=True, reason="open (issue 5): the shipped LoseThree policy does not yet recover from a "
-                   "level hover (r0 ~ 0); it falls the full 250 m like a random policy. Strict: fixing it turns "
-                   "this into a failure that asks for the marker to be removed.")
 def test_shipped_three_lost_policy_beats_random_from_hover():
-    if not (policy_dir("propfail/LoseThree-v0") / "model.zip").is_file():
+    """The task's level hover: random falls the full 250 m, the shipped spin-up stops the fall."""
+    if not _shipped("propfail/LoseThree-v0"):
         pytest.skip("no policy shipped for propfail/LoseThree-v0")
-    _assert_clearly_better_three_lost(*_learned_vs_random("propfail/LoseThree-v0"))
+    learned, random = _learned_vs_random("propfail/LoseThree-v0")
+    _assert_clearly_better_three_lost(learned, random)
+    assert np.all(learned[1] == gym.spec("propfail/LoseThree-v0").kwargs["episode_seconds"])  # no crash

@@ -1,6 +1,8 @@
-"""Learning curves of training runs from their `progress.csv` (SB3 logger + `task/*` stats).
+"""Learning curves of training runs from their `progress.csv` (SB3 logger + `task/*` stats),
+or of a policy search (`--algo cmaes`) from its `train_log.csv` (one panel column per regime).
 
     python training/plot_curves.py RUN_DIR [RUN_DIR ...] --out figures/curves_LoseThree.png
+    python training/plot_curves.py runs/LoseThree-v0__cmaes__0 --out figures/search_LoseThree-v0.png
 """
 
 from __future__ import annotations
@@ -22,6 +24,34 @@ def read(run: Path) -> dict[str, list[float]]:
     return cols
 
 
+def plot_search(run: Path, out: str) -> None:
+    """Per regime: cost of the best candidate and of the population, the best candidate's
+    success rate and median altitude loss, against the generation."""
+    import matplotlib.pyplot as plt
+
+    with open(run / "train_log.csv") as f:
+        rows = list(csv.DictReader(f))
+    regimes = list(dict.fromkeys(r["regime"] for r in rows))
+    panels = [(("cost_mean_best", "cost_mean_population"), "cost (mean per episode)"), (("success_best",), "success, best candidate"),
+              (("alt_loss_median_best",), "altitude loss median, best [m]")]
+    fig, ax = plt.subplots(len(panels), len(regimes), figsize=(4 * len(regimes), 2.3 * len(panels)), sharex="col", squeeze=False)
+    for j, name in enumerate(regimes):
+        rs = [r for r in rows if r["regime"] == name]
+        g = [int(r["generation"]) for r in rs]
+        for i, (keys, label) in enumerate(panels):
+            for k in keys:
+                ax[i, j].plot(g, [float(r[k]) for r in rs], lw=1, label=k.replace("cost_mean_", ""))
+            ax[i, 0].set_ylabel(label, fontsize=8)
+        ax[0, j].set_title(f"{run.name}: {name}", fontsize=8)
+        ax[0, j].set_yscale("log")
+        ax[-1, j].set_xlabel("generation")
+    ax[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    print(f"wrote {out}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+", type=Path)
@@ -31,6 +61,10 @@ def main() -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    if len(args.runs) == 1 and not (args.runs[0] / "progress.csv").exists() and (args.runs[0] / "train_log.csv").exists():
+        plot_search(args.runs[0], args.out)
+        return
 
     panels = [
         ("rollout/ep_rew_mean", "episode return (normalised units)"),

@@ -1,9 +1,9 @@
 env_id: propfail/LoseThree-v0
-algo: ppo
+algo: cmaes
 total_steps: null
 num_envs: null
 seed: 0
-out: runs/LoseThree-v0__ppo__0__main
+out: runs/LoseThree-v0__cmaes__0
 hyperparams: /work/main/training/hyperparams.yml
 env_kwargs: '{}'
 params: '{}'
@@ -11,8 +11,8 @@ trained_agent: null
 device: cpu
 torch_threads: 1
 env_threads: 1
-checkpoint_steps: 2000000
+checkpoint_steps: 500000
 progress_bar: false
-log_interval: 5
+log_interval: 1
 verbose: 1
 ship: false

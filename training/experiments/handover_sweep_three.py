@@ -1,7 +1,7 @@
-"""Hand-over settings of the shipped LoseThree policy on a seed other than the evaluation seed:
+"""Hand-over settings of the earlier (PPO residual, now archived) LoseThree policy on a seed other than the evaluation seed:
 both yawing-failure scenarios, 100 episodes each.
 
-    python training/experiments/handover_sweep_three.py policies/LoseThree-v0 777
+    python training/experiments/handover_sweep_three.py policies/archive/LoseThree-v0-ppo-residual 777
 """
 import os
 import shutil
