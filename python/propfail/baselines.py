@@ -27,6 +27,27 @@ def _env_config(env: Any):
     raise TypeError(f"env: expected a propfail environment (single, vector or SB3 adapter), got {type(env).__name__}")
 
 
+def as_obs_batch(observation: Any) -> tuple[np.ndarray, bool]:
+    """One observation (26,) or a batch (N, 26) -> ((N, 26) float32, was it a single one)."""
+    obs = np.asarray(observation, dtype=np.float32)
+    single = obs.ndim == 1
+    if single:
+        obs = obs[None, :]
+    if obs.ndim != 2 or obs.shape[1] != OBS_DIM:
+        raise ValueError(f"observation: expected shape ({OBS_DIM},) or (N, {OBS_DIM}), got {np.shape(observation)}")
+    return obs, single
+
+
+def episode_mask(episode_start: Any, n: int) -> np.ndarray | None:
+    """SB3's `episode_start` flags as a bool (n,) mask (None when not given)."""
+    if episode_start is None:
+        return None
+    mask = np.asarray(episode_start, dtype=bool).reshape(-1)
+    if mask.shape != (n,):
+        raise ValueError(f"episode_start: expected {n} flags, got shape {np.shape(episode_start)}")
+    return mask
+
+
 class LqrPolicy:
     """The paper's controller for one vehicle and lost set.
 
@@ -73,20 +94,12 @@ class LqrPolicy:
             self._controller.reset(None if mask is None else np.asarray(mask, dtype=bool))
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
-        obs = np.asarray(observation, dtype=np.float32)
-        single = obs.ndim == 1
-        if single:
-            obs = obs[None, :]
-        if obs.ndim != 2 or obs.shape[1] != OBS_DIM:
-            raise ValueError(f"observation: expected shape ({OBS_DIM},) or (N, {OBS_DIM}), got {np.shape(observation)}")
+        obs, single = as_obs_batch(observation)
         n = obs.shape[0]
         fresh = self._controller is None or self._controller.num_envs != n
         ctrl = self._make(n)
-        if episode_start is not None and not fresh:
-            mask = np.asarray(episode_start, dtype=bool).reshape(-1)
-            if mask.shape != (n,):
-                raise ValueError(f"episode_start: expected {n} flags, got shape {np.shape(episode_start)}")
-            if mask.any():
-                ctrl.reset(mask)
+        mask = episode_mask(episode_start, n)
+        if mask is not None and mask.any() and not fresh:
+            ctrl.reset(mask)
         actions = ctrl.act(np.ascontiguousarray(obs))
         return (actions[0] if single else actions), None

@@ -21,7 +21,6 @@ from typing import Any
 
 import numpy as np
 
-from ._core import OBS_DIM
 
 #: Where shipped policies live: `<repo>/policies/<EnvName>/` (next to `python/`, found through
 #: the editable install); the environment variable `PROPFAIL_POLICIES` overrides it.
@@ -157,22 +156,17 @@ class LearnedPolicy:
         `(actions, state)` with actions of shape (4,) or (N, 4) in [-1, 1] (float32);
         `state` is passed through (the network is memoryless; a residual policy's LQR memory
         is reset by `episode_start` / `reset()`)."""
-        x = np.asarray(obs, dtype=np.float64)
-        single = x.ndim == 1
-        if x.shape[-1:] != (OBS_DIM,) or x.ndim not in (1, 2):
-            raise ValueError(f"obs: expected shape ({OBS_DIM},) or (N, {OBS_DIM}), got {x.shape}")
-        raw = x.reshape(-1, OBS_DIM)
+        from .baselines import as_obs_batch, episode_mask
+
+        raw, single = as_obs_batch(obs)
         batch = self.normalizer(raw)
         actions, _ = self.model.predict(batch, deterministic=deterministic)
         actions = np.clip(np.asarray(actions, dtype=np.float32), -1.0, 1.0)
         if self.residual is not None:
-            if episode_start is not None:
-                mask = np.asarray(episode_start, dtype=bool).reshape(-1)
-                if mask.shape != (len(raw),):
-                    raise ValueError(f"episode_start: expected {len(raw)} flags, got shape {np.shape(episode_start)}")
-                if mask.any() and self.residual._n == len(raw):
-                    self.residual.reset(mask)
-            actions = self.residual(raw.astype(np.float32), actions)
+            mask = episode_mask(episode_start, len(raw))
+            if mask is not None and mask.any() and self.residual._n == len(raw):
+                self.residual.reset(mask)
+            actions = self.residual(raw, actions)
         return (actions[0] if single else actions), state
 
     __call__ = predict

@@ -28,7 +28,6 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ._core import OBS_DIM
 
 #: Length of `spin_up_features`.
 N_FEATURES = 13
@@ -274,21 +273,15 @@ class SpinUpPolicy:
         return self._latched.copy() if self._n is not None else np.zeros(0, dtype=bool)
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
-        obs = np.asarray(observation, dtype=np.float32)
-        single = obs.ndim == 1
-        if single:
-            obs = obs[None, :]
-        if obs.ndim != 2 or obs.shape[1] != OBS_DIM:
-            raise ValueError(f"observation: expected shape ({OBS_DIM},) or (N, {OBS_DIM}), got {np.shape(observation)}")
+        from .baselines import as_obs_batch, episode_mask
+
+        obs, single = as_obs_batch(observation)
         n = obs.shape[0]
         fresh = self._n != n
         self._ensure(n)
-        if episode_start is not None:
-            mask = np.asarray(episode_start, dtype=bool).reshape(-1)
-            if mask.shape != (n,):
-                raise ValueError(f"episode_start: expected {n} flags, got shape {np.shape(episode_start)}")
-            if mask.any() and not fresh:
-                self.reset(mask)
+        mask = episode_mask(episode_start, n)
+        if mask is not None and mask.any() and not fresh:
+            self.reset(mask)
         x = obs.astype(np.float64)
         self._assign(self._step == 0, x[:, 17])
         p = self._p
