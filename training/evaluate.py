@@ -3,6 +3,7 @@ randomised scenarios per task. The project's main job (`make evaluate`).
 
     python training/evaluate.py [--episodes 100] [--seed 2026] [--out results/evaluation]
                                 [--tasks LoseOne-v0 LoseTwo-v0 LoseThree-v0 ...] [--policy ID=PATH]
+                                [--env-kwargs '{"physics_dt": 0.0005}']
 
 For every scenario, all episodes run in one native vector env (env i seeded with seed + i), so
 both controllers see identical start states and vehicles. Metrics per episode:
@@ -216,10 +217,13 @@ def main() -> None:
     ap.add_argument("--policy", action="append", default=[], help="ENV_ID=PATH to evaluate a run folder instead of the shipped policy")
     ap.add_argument("--no-learned", action="store_true", help="baseline only")
     ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--env-kwargs", default="{}", help='JSON env kwargs on top of every scenario\'s (e.g. \'{"physics_dt": 0.0005}\')')
     args = ap.parse_args()
     overrides = dict(p.split("=", 1) for p in args.policy)
     os.makedirs(args.out, exist_ok=True)
-    scenarios = [s for s in SCENARIOS if args.tasks is None or s.name in args.tasks]
+    extra = json.loads(args.env_kwargs)
+    scenarios = [Scenario(s.name, s.env_id, {**s.env_kwargs, **extra}, s.success_radius, s.arrest_rule, s.max_altitude_loss)
+                 for s in SCENARIOS if args.tasks is None or s.name in args.tasks]
     results: dict[str, dict[str, dict[str, Any]]] = {}
     rows = []
     for sc in scenarios:
