@@ -13,8 +13,10 @@ three phases per episode:
    then the LQR, holding the position where the hand-over happened (the altitude lost in the
    fall is not climbed back: the task is to stop the descent and hover).
 
-The law's numbers are found by policy search (`training/train.py --algo cmaes`), not designed;
-`SpinUpLaw` only evaluates them. `predict` has `LqrPolicy`'s call shape and keeps memory per env
+A `SpinUpSchedule` holds one law per start regime and picks it by the yaw rate at the episode's
+first step (the shipped policy: level hover, 8-20 rad/s, >= 20 rad/s). The laws' numbers are
+found by policy search (`training/train.py --algo cmaes`), not designed; this module only flies
+them. `predict` has `LqrPolicy`'s call shape and keeps memory per env
 (time since the failure, the phase, the hold position): pass `episode_start`, or call `reset()`.
 """
 
@@ -27,7 +29,6 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-
 
 #: Length of `spin_up_features`.
 N_FEATURES = 13
