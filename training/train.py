@@ -148,8 +148,7 @@ def main(argv: list[str] | None = None) -> Path:
     from stable_baselines3.common.logger import configure
 
     algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
-    hp = common.load_hyperparams(args.hyperparams, args.env_id, args.algo)
-    hp.update(json.loads(args.params))
+    hp = _hyperparams(args)
     cli_env_kwargs = json.loads(args.env_kwargs)
     hp["env_kwargs"] = common.merge_env_kwargs(hp.get("env_kwargs"), cli_env_kwargs)
     n_envs = int(args.num_envs or hp.get("n_envs", 16))
@@ -158,11 +157,7 @@ def main(argv: list[str] | None = None) -> Path:
     normalize = {"norm_obs": True, "norm_reward": True, **(hp.get("normalize") or {})}
     normalize.setdefault("gamma", float(hp.get("gamma", 0.99)))
 
-    run_name = f"{common.env_name(args.env_id)}__{args.algo}__{args.seed}__{int(time.time())}"
-    run = Path(args.out) if args.out else common.REPO / "runs" / run_name
-    run.mkdir(parents=True, exist_ok=True)
-    (run / "command.txt").write_text(shlex.join([sys.executable, *(sys.argv if argv is None else [__file__, *argv])]) + "\n")
-    common.write_yaml(run / "args.yml", dataclasses.asdict(args))
+    run = _start_run(args, argv)
     config = {
         "env_id": args.env_id,
         "algo": args.algo,
@@ -261,16 +256,30 @@ def main(argv: list[str] | None = None) -> Path:
     return run
 
 
+def _hyperparams(args: Args) -> dict[str, Any]:
+    """The file's entry for the env id and algorithm, with `--params` on top."""
+    hp = common.load_hyperparams(args.hyperparams, args.env_id, args.algo)
+    hp.update(json.loads(args.params))
+    return hp
+
+
+def _start_run(args: Args, argv: list[str] | None) -> Path:
+    """Creates the run folder (`--out`, or `runs/{env}__{algo}__{seed}__{time}`) with
+    `command.txt` and `args.yml`."""
+    run_name = f"{common.env_name(args.env_id)}__{args.algo}__{args.seed}__{int(time.time())}"
+    run = Path(args.out) if args.out else common.REPO / "runs" / run_name
+    run.mkdir(parents=True, exist_ok=True)
+    (run / "command.txt").write_text(shlex.join([sys.executable, *(sys.argv if argv is None else [__file__, *argv])]) + "\n")
+    common.write_yaml(run / "args.yml", dataclasses.asdict(args))
+    return run
+
+
 def _train_cmaes(args: Args, argv: list[str] | None) -> Path:
     """The policy search of `training/es.py`, with the same run folder conventions."""
     import es
 
-    hp = common.load_hyperparams(args.hyperparams, args.env_id, args.algo)
-    hp.update(json.loads(args.params))
-    run = Path(args.out) if args.out else common.REPO / "runs" / f"{common.env_name(args.env_id)}__cmaes__{args.seed}__{int(time.time())}"
-    run.mkdir(parents=True, exist_ok=True)
-    (run / "command.txt").write_text(shlex.join([sys.executable, *(sys.argv if argv is None else [__file__, *argv])]) + "\n")
-    common.write_yaml(run / "args.yml", dataclasses.asdict(args))
+    hp = _hyperparams(args)
+    run = _start_run(args, argv)
     random.seed(args.seed)
     es.train(args, hp, run)
     if args.ship:

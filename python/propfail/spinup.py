@@ -216,7 +216,8 @@ class SpinUpPolicy:
             self.schedule: SpinUpSchedule | None = laws  # type: ignore[assignment]
             self.laws = [law for _, law in laws.regimes]  # type: ignore[union-attr]
             self._bounds = np.array([b for b, _ in laws.regimes])  # type: ignore[union-attr]
-            self._regimes = [_stack([law], 1) for law in self.laws]
+            # per-regime parameter rows, indexed by regime (one row each)
+            self._tables = _stack(self.laws, 1)
             self._fixed_n = None
         else:
             if not laws or each < 1:
@@ -241,7 +242,7 @@ class SpinUpPolicy:
         if self._fixed_n is not None:
             self._p = {k: self._fixed[k] for k in self._KEYS}
         else:
-            self._p = {k: np.repeat(self._regimes[0][k], n, axis=0) for k in self._KEYS}
+            self._p = {k: np.repeat(self._tables[k][:1], n, axis=0) for k in self._KEYS}
         self._step = np.zeros(n, dtype=np.int64)
         self._count = np.zeros(n, dtype=np.int64)
         self._latched = np.zeros(n, dtype=bool)
@@ -255,8 +256,7 @@ class SpinUpPolicy:
         idx = np.searchsorted(self._bounds, yaw_rate[envs], side="right")
         self.regime[envs] = idx
         for k in self._KEYS:
-            table = np.concatenate([r[k] for r in self._regimes], axis=0)
-            self._p[k][envs] = table[idx]
+            self._p[k][envs] = self._tables[k][idx]
 
     def reset(self, mask: Any = None) -> None:
         """Starts the episodes of all envs (or those in `mask`) afresh."""
