@@ -250,6 +250,31 @@ fn matrix_sign(h: &M) -> Option<M> {
     (err < 1e-6).then_some(z)
 }
 
+/// Newton refinement in defect-correction form, shared by the CARE and DARE: `step(P)` gives the
+/// correction dP (None: stop), which is kept only while the relative residual keeps falling.
+fn newton_refine(
+    mut p: M,
+    mut res: f64,
+    step: impl Fn(&M) -> Result<Option<M>, AnalysisError>,
+    residual: impl Fn(&M) -> f64,
+) -> Result<(M, f64), AnalysisError> {
+    for _ in 0..10 {
+        let Some(dp) = step(&p)? else { break };
+        let pn = &p + &dp;
+        let rn = residual(&pn);
+        if !(rn < res) {
+            break;
+        }
+        let change = dp.norm() / pn.norm().max(f64::MIN_POSITIVE);
+        p = pn;
+        res = rn;
+        if change < 1e-16 {
+            break;
+        }
+    }
+    Ok((p, res))
+}
+
 /// Stabilising solution P of the continuous-time algebraic Riccati equation
 /// A^T P + P A - P B R^-1 B^T P + Q = 0 (as `scipy.linalg.solve_continuous_are`).
 pub fn solve_care(a: &M, b: &M, q: &M, r: &M) -> Result<M, AnalysisError> {
@@ -296,26 +321,15 @@ pub fn solve_care(a: &M, b: &M, q: &M, r: &M) -> Result<M, AnalysisError> {
     let mut res = care_residual(a, b, &q, &r, &p);
     // Newton refinement in defect-correction form: (A - G P)^T dP + dP (A - G P) = -Ric(P).
     if n <= 30 {
-        for _ in 0..10 {
-            let k = r_inv_bt(b, &r) * &p;
-            let ak = a - b * &k;
+        let step = |p: &M| -> Result<Option<M>, AnalysisError> {
+            let ak = a - b * (r_inv_bt(b, &r) * p);
             if max_real(&ak)? >= 0.0 {
-                break;
+                return Ok(None);
             }
-            let ric = a.transpose() * &p + &p * a - &p * &g * &p + &q;
-            let Some(dp) = lyapunov(&ak, &ric) else { break };
-            let pn = &p + &dp;
-            let rn = care_residual(a, b, &q, &r, &pn);
-            if !(rn < res) {
-                break;
-            }
-            let change = dp.norm() / pn.norm().max(f64::MIN_POSITIVE);
-            p = pn;
-            res = rn;
-            if change < 1e-16 {
-                break;
-            }
-        }
+            let ric = a.transpose() * p + p * a - p * &g * p + &q;
+            Ok(lyapunov(&ak, &ric))
+        };
+        (p, res) = newton_refine(p, res, step, |p| care_residual(a, b, &q, &r, p))?;
     }
     if !(res <= RICCATI_TOL) {
         return Err(AnalysisError::NotConverged(format!("CARE relative residual {res:e} > {RICCATI_TOL:e}")));
@@ -378,28 +392,18 @@ pub fn solve_dare(a: &M, b: &M, q: &M, r: &M) -> Result<M, AnalysisError> {
     let gain = |p: &M| -> Option<M> { (&r + b.transpose() * p * b).lu().solve(&(b.transpose() * p * a)) };
     // Newton-Hewer refinement in defect-correction form: A_cl^T dP A_cl - dP = -Ric(P).
     if n <= 30 {
-        for _ in 0..10 {
-            let Some(k) = gain(&p) else { break };
+        let step = |p: &M| -> Result<Option<M>, AnalysisError> {
+            let Some(k) = gain(p) else { return Ok(None) };
             let acl = a - b * &k;
             if spectral_radius(&acl)? >= 1.0 {
-                break;
+                return Ok(None);
             }
-            let bpa = b.transpose() * &p * a;
-            let ric = a.transpose() * &p * a - &p - bpa.transpose() * &k + &q;
+            let bpa = b.transpose() * p * a;
+            let ric = a.transpose() * p * a - p - bpa.transpose() * &k + &q;
             let ric = (&ric + ric.transpose()) * 0.5;
-            let Some(dp) = stein(&acl, &ric) else { break };
-            let pn = &p + &dp;
-            let rn = dare_residual(a, b, &q, &r, &pn);
-            if !(rn < res) {
-                break;
-            }
-            let change = dp.norm() / pn.norm().max(f64::MIN_POSITIVE);
-            p = pn;
-            res = rn;
-            if change < 1e-16 {
-                break;
-            }
-        }
+            Ok(stein(&acl, &ric))
+        };
+        (p, res) = newton_refine(p, res, step, |p| dare_residual(a, b, &q, &r, p))?;
     }
     if !(res <= RICCATI_TOL) {
         return Err(AnalysisError::NotConverged(format!("DARE relative residual {res:e} > {RICCATI_TOL:e}")));
