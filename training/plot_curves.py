@@ -1,8 +1,12 @@
-"""Learning curves of training runs from their `progress.csv` (SB3 logger + `task/*` stats),
-or of a policy search (`--algo cmaes`) from its `train_log.csv` (one panel column per regime).
+"""Learning curves of training runs, or of a policy search (`--algo cmaes`, one panel column per
+regime), from each run folder's `train_log.csv`. A PPO run folder written by `train.py` has SB3's
+`progress.csv` (logger + `task/*` stats) instead, which is read when there is no `train_log.csv`;
+the compact records kept in `results/runs/<run>/` hold its learning-curve columns as
+`train_log.csv` (`training/common.py`'s `write_train_log`). The figures of `figures/`:
 
-    python training/plot_curves.py RUN_DIR [RUN_DIR ...] --out figures/curves_LoseThree.png
-    python training/plot_curves.py runs/LoseThree-v0__cmaes__0 --out figures/search_LoseThree-v0.png
+    python training/plot_curves.py results/runs/LoseOne-v0__ppo__0__residual results/runs/LoseTwo-v0__ppo__0__residual results/runs/LoseOne-v0__ppo__0__plain --out figures/curves_LoseOne_LoseTwo.png
+    python training/plot_curves.py results/runs/LoseThree-v0__ppo__0__main --out figures/curves_LoseThree-v0.png
+    python training/plot_curves.py results/runs/LoseThree-v0__cmaes__0 --out figures/search_LoseThree-v0.png
 """
 
 from __future__ import annotations
@@ -12,8 +16,22 @@ import csv
 from pathlib import Path
 
 
+def log_file(run: Path) -> Path:
+    """The run's learning-curve log: `train_log.csv`, else SB3's `progress.csv`."""
+    for name in ("train_log.csv", "progress.csv"):
+        if (run / name).exists():
+            return run / name
+    raise FileNotFoundError(f"{run}: neither train_log.csv nor progress.csv")
+
+
+def is_search(run: Path) -> bool:
+    """Whether the run is a policy search (its log has one row per regime and generation)."""
+    with open(log_file(run), newline="") as f:
+        return "regime" in next(csv.reader(f), [])
+
+
 def read(run: Path) -> dict[str, list[float]]:
-    with open(run / "progress.csv") as f:
+    with open(log_file(run)) as f:
         rows = list(csv.DictReader(f))
     cols: dict[str, list[float]] = {}
     for r in rows:
@@ -62,7 +80,7 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    if len(args.runs) == 1 and not (args.runs[0] / "progress.csv").exists() and (args.runs[0] / "train_log.csv").exists():
+    if len(args.runs) == 1 and is_search(args.runs[0]):
         plot_search(args.runs[0], args.out)
         return
 

@@ -1,0 +1,18 @@
+env_id: propfail/LoseThree-v0
+algo: ppo
+total_steps: 5000000
+num_envs: null
+seed: 0
+out: runs/pilot3
+hyperparams: training/hyperparams.yml
+env_kwargs: '{"start_yaw_rate": [0, 35]}'
+params: '{}'
+trained_agent: null
+device: cpu
+torch_threads: 1
+env_threads: 1
+checkpoint_steps: 500000
+progress_bar: false
+log_interval: 5
+verbose: 1
+ship: false
