@@ -19,6 +19,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dynamics::derivative, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::rk4, m)?)?;
     m.add("OBS_DIM", propfail_core::env::OBS_DIM)?;
+    let layout: Vec<(&str, usize, usize, &str, &str)> =
+        propfail_core::env::obs::LAYOUT.iter().map(|(n, r, u, m)| (*n, r.start, r.end, *u, *m)).collect();
+    m.add("OBS_LAYOUT", layout)?;
     m.add("REASONS", propfail_core::env::Reason::ALL.iter().map(|r| r.name()).collect::<Vec<_>>())?;
     Ok(())
 }

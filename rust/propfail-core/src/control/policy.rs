@@ -2,7 +2,7 @@
 //! held output, and the orbit filter of the outer loop's feedback.
 
 use super::design::LqrDesign;
-use crate::env::OBS_DIM;
+use crate::env::obs::{self, OBS_DIM};
 use nalgebra::{DVector, Vector3};
 use rayon::prelude::*;
 
@@ -113,11 +113,12 @@ impl LqrController {
 
 /// Motor forces (N) for one observation.
 fn control_one(d: &LqrDesign, st: &mut ControllerState, o: &[f32]) -> [f64; 4] {
-    let e = Vector3::new(o[0] as f64, o[1] as f64, o[2] as f64);
-    let v = Vector3::new(o[3] as f64, o[4] as f64, o[5] as f64);
-    let r: [f64; 9] = std::array::from_fn(|i| o[6 + i] as f64);
-    let omega = Vector3::new(o[15] as f64, o[16] as f64, o[17] as f64);
-    let f_meas: [f64; 4] = std::array::from_fn(|i| o[18 + i] as f64);
+    let at = |i: usize| o[i] as f64;
+    let e = Vector3::new(at(obs::POS.start), at(obs::POS.start + 1), at(obs::POS.start + 2));
+    let v = Vector3::new(at(obs::VEL.start), at(obs::VEL.start + 1), at(obs::VEL.start + 2));
+    let r: [f64; 9] = std::array::from_fn(|i| at(obs::ROT.start + i));
+    let omega = Vector3::new(at(obs::RATES.start), at(obs::RATES.start + 1), at(obs::RATES.start + 2));
+    let f_meas: [f64; 4] = std::array::from_fn(|i| at(obs::THRUST.start + i));
 
     // Outer loop (44)-(45), on the orbit-filtered feedback, sampled at outer_hz.
     let filt = st.filter([e.x, e.y, e.z, v.x, v.y, v.z]);

@@ -3,9 +3,11 @@
 
 mod batch;
 mod config;
+pub mod obs;
 mod reset;
 mod slot;
 
 pub use batch::{Autoreset, BatchEnv, EnvOutput};
 pub use config::{Ground, PeriodicStart, RewardWeights, StartDistribution, StartMode, TaskConfig};
-pub use slot::{Obs, Reason, Slot, StepResult, OBS_DIM};
+pub use obs::{Obs, OBS_DIM};
+pub use slot::{Reason, Slot, StepResult};

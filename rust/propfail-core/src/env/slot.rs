@@ -9,9 +9,8 @@ use crate::integrator::rk4_step;
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
-/// Length of the observation vector.
-pub const OBS_DIM: usize = 26;
-pub type Obs = [f32; OBS_DIM];
+pub use super::obs::{Obs, OBS_DIM};
+use super::obs;
 
 /// Why an episode terminated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -195,25 +194,23 @@ impl Slot {
         cfg.control_dt * rate - if terminated { w.crash } else { 0.0 }
     }
 
-    /// Observation layout (float32, 26): position - setpoint (3, m), velocity (3, m/s),
-    /// rotation body-to-inertial row-major (9), body rates (3, rad/s), propeller thrusts (4, N),
-    /// lost mask (4).
+    /// The observation (layout in `env::obs`).
     pub fn observe(&self) -> Obs {
         let mut o = [0f32; OBS_DIM];
         for i in 0..3 {
-            o[i] = (self.x[POS + i] - self.setpoint[i]) as f32;
-            o[3 + i] = self.x[VEL + i] as f32;
-            o[15 + i] = self.x[OMEGA + i] as f32;
+            o[obs::POS.start + i] = (self.x[POS + i] - self.setpoint[i]) as f32;
+            o[obs::VEL.start + i] = self.x[VEL + i] as f32;
+            o[obs::RATES.start + i] = self.x[OMEGA + i] as f32;
         }
         let r = rotation_matrix(&self.x);
         for i in 0..9 {
-            o[6 + i] = r[i].clamp(-1.0, 1.0) as f32;
+            o[obs::ROT.start + i] = r[i].clamp(-1.0, 1.0) as f32;
         }
         let v = &self.model.vehicle;
         for i in 0..4 {
             let w = self.x[PROP + i];
-            o[18 + i] = (v.kappa_f * w * w).min(v.f_max) as f32;
-            o[22 + i] = if self.lost_now.is_lost(i) { 1.0 } else { 0.0 };
+            o[obs::THRUST.start + i] = (v.kappa_f * w * w).min(v.f_max) as f32;
+            o[obs::LOST.start + i] = if self.lost_now.is_lost(i) { 1.0 } else { 0.0 };
         }
         o
     }
