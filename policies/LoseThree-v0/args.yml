@@ -4,7 +4,7 @@ total_steps: null
 num_envs: null
 seed: 0
 out: runs/LoseThree-v0__cmaes__0
-hyperparams: /work/main/training/hyperparams.yml
+hyperparams: training/hyperparams.yml
 env_kwargs: '{}'
 params: '{}'
 trained_agent: null

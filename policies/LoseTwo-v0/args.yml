@@ -4,7 +4,7 @@ total_steps: 4000000
 num_envs: null
 seed: 0
 out: runs/LoseTwo-v0__ppo__0__residual
-hyperparams: /work/main/training/hyperparams.yml
+hyperparams: training/hyperparams.yml
 env_kwargs: '{}'
 params: '{"residual": {"base": "lqr", "scale": 1.0, "penalty": 0.2}, "curriculum":
   null}'
