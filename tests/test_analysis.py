@@ -2,7 +2,7 @@
 
 Printed values are asserted to the paper's printed digits where the stated parameters reproduce
 them (two and three lost); the one-lost values (50)-(53) are asserted within documented
-tolerances (see docs/paper-notes.md, "What reproduces, and what does not").
+tolerances (see docs/errata.md, "What the stated parameters reproduce, and what they do not").
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def test_three_lost_printed_digits(v):
 def test_one_lost_rho_half_documented_tolerance(v):
     # Measured with the stated parameters: f1 = 2.0403 N (printed 2.05), q = 5.366 (5.69, -5.7 %),
     # r = 18.808 (18.89), n = (0, 0.2744, 0.9616) ((0, 0.289, 0.958), n_y -5.1 %), R = 7.3 mm (8).
-    # The printed values satisfy (16)-(18), (21) but not (12) (notes): tolerances are the measured
+    # The printed values satisfy (16)-(18), (21) but not (12) (docs/errata.md): tolerances are the measured
     # deviations plus a margin, 1 % on f and r, 7 % on q and n_y.
     s = an.periodic_solution(v, ONE, rho=0.5)
     assert s.rho == 0.5
@@ -189,7 +189,7 @@ def test_exact_jacobian(v):
     s2 = an.periodic_solution(v, TWO)
     d = an.model_difference(v, s2)
     assert d["a_relative"] < 1e-8 and d["b_relative"] < 1e-8
-    # One / three lost: entries change by several per cent (notes: ~8 % and ~20 % of the paper's
+    # One / three lost: entries change by several per cent (docs/conventions.md: ~8 % and ~20 % of the paper's
     # entries; measured 7.5 % and 16.5 % relative to the exact entries).
     d1 = an.model_difference(v, an.periodic_solution(v, ONE))
     d3 = an.model_difference(v, an.periodic_solution(v, THREE))
@@ -292,7 +292,7 @@ def test_paper_systems_against_scipy(v, lost, exact):
     assert np.all(np.abs(np.linalg.eigvals(Ad - Bd @ d.K)) < 1)
     np.testing.assert_allclose(np.sort_complex(d.closed_loop_eigenvalues), np.sort_complex(np.linalg.eigvals(Ad - Bd @ d.K)),
                                rtol=1e-8, atol=1e-10)
-    # Continuous and 1 kHz discrete gains differ by a few per cent (notes: ~2-3 %).
+    # Continuous and 1 kHz discrete gains differ by a few per cent (docs/conventions.md: ~2-3 %).
     assert _rel(d.K, K) < 0.1
 
 

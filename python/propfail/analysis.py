@@ -4,7 +4,7 @@ Periodic solutions (Section III), the reduced-attitude linearisation (Section IV
 controllability, the extended system with motor states (V-C), and CARE / DARE / LQR synthesis
 with the paper's cost weights (V-D, V-E, V-F).
 
-Conventions (see ``docs/paper-notes.md``): propellers are numbered 1..4 as in Fig. 2 (1 at +x,
+Conventions (see ``docs/conventions.md``): propellers are numbered 1..4 as in Fig. 2 (1 at +x,
 2 at +y, 3 at -x, 4 at -y); propellers 1 and 3 spin with negative speed; the reduced-attitude
 state is ``s = (p, q, n_x, n_y)`` (rad/s, rad/s, -, -); inputs ``u`` are force deviations (N)
 mapped to the propellers by :func:`input_map`. SI units throughout.

@@ -85,7 +85,7 @@ class QuadrocopterEnv(gym.Env):
     `start`, `periodic_rho`, `start_offset`, `start_yaw_rate` (rad/s, value or range),
     `init_*`, `random_yaw`, `mass_scale`, `inertia_scale`, `reward` (dict), `bounds` (m),
     `max_body_rate` (rad/s), `linear_drag` (N s/m) and `rotational_damping` (N m s/rad) (both
-    0: the paper's model), `rigid_body` ("paper" or "exact", see the notes' erratum 8),
+    0: the paper's model), `rigid_body` ("paper" or "exact", see erratum 8 of docs/errata.md),
     `ground` ("crash" or "contact"), `max_landing_speed` (m/s).
 
     ## Vectorized environment

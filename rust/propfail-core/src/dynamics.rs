@@ -24,7 +24,7 @@ pub enum RigidBody {
     #[default]
     Paper,
     /// Exact (4): the propellers rotating with the body add their inertia (I^T on the left) and
-    /// the motors' angular accelerations react on the body (erratum 8 in the notes).
+    /// the motors' angular accelerations react on the body (erratum 8 of docs/errata.md).
     Exact,
 }
 

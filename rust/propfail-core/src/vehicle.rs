@@ -16,7 +16,7 @@ pub struct Vehicle {
     /// The paper keeps these after a loss (the lost propeller's motor stays on the airframe).
     pub inertia_total: [f64; 3],
     /// Propeller inertias (I_xx^P, I_zz^P) (kg m^2). V-A prints I_zz^P in "kg mm^2"; it is kg m^2
-    /// (erratum 1 in the notes: only kg m^2 reproduces (62)-(64)).
+    /// (erratum 1 of docs/errata.md: only kg m^2 reproduces (62)-(64)).
     pub prop_inertia: [f64; 2],
     /// Thrust coefficient kappa_f in f = kappa_f omega^2 (N s^2 / rad^2), eq. (10).
     pub kappa_f: f64,

@@ -439,7 +439,7 @@ mod tests {
     #[test]
     fn two_lost_exact_equals_paper_model() {
         // n-bar = (0, 0, 1) and p = q = 0: the paper's A is exact, and u1 leaves omega_sum unchanged to
-        // first order, so B is exact too (notes, "Linearisation").
+        // first order, so B is exact too (docs/conventions.md, "The paper's linear model").
         let v = Vehicle::paper();
         let s = periodic_solution(&v, LostSet::PAPER_TWO, None).unwrap();
         let d = model_difference(&v, &s).unwrap();
@@ -453,7 +453,7 @@ mod tests {
         let d1 = model_difference(&v, &s1).unwrap();
         let s3 = periodic_solution(&v, LostSet::PAPER_THREE, None).unwrap();
         let d3 = model_difference(&v, &s3).unwrap();
-        // Notes: some entries change by ~8 % (one lost) and ~20 % (three lost).
+        // docs/conventions.md: some entries change by ~8 % (one lost) and ~20 % (three lost).
         assert!(d1.a_max_entry_relative > 0.03 && d1.a_max_entry_relative < 0.2, "{d1:?}");
         assert!(d3.a_max_entry_relative > 0.1 && d3.a_max_entry_relative < 0.4, "{d3:?}");
         assert!(d1.b_relative > 1e-4, "{d1:?}");

@@ -830,7 +830,7 @@ mod tests {
     }
 
     /// One lost at rho = 0.5, (50)-(53). The stated parameters do not reproduce the printed
-    /// values exactly (see paper-notes.md, "What reproduces"): measured f1 = 2.0403 N (printed
+    /// values exactly (see docs/errata.md, "What the stated parameters reproduce"): measured f1 = 2.0403 N (printed
     /// 2.05, -0.5 %), q = 5.366 rad/s (5.69, -5.7 %), r = 18.808 (18.89, -0.4 %), n = (0, 0.2744,
     /// 0.9616) (0.289, 0.958: -5 %, +0.4 %), R = 7.3 mm (8 mm, printed to one digit). The
     /// tolerances are the measured deviations plus a margin; the printed values satisfy (16)-(18)
@@ -966,7 +966,7 @@ mod tests {
         // Fig. 3: |omega| min 19.0 rad/s at rho = 0.655; f1 min 2.04 N at rho = 0.563 (both
         // shallow). Measured (stated parameters, golden-section refined in propfail.paper):
         // |omega| 18.62 at rho = 0.675 and f1 2.029 N at rho = 0.579 (-2.0 % and -0.5 %; the
-        // notes: the one-lost numbers are off by a few per cent). Tolerances: 3 % (|omega|), 1 % (f1),
+        // docs/errata.md: the one-lost numbers are off by a few per cent). Tolerances: 3 % (|omega|), 1 % (f1),
         // 0.05 on the (shallow) locations; the grid here has step 0.001.
         let v = Vehicle::paper();
         let rhos: Vec<f64> = (0..=2000).map(|k| k as f64 * 0.001).collect();

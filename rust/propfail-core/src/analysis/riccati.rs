@@ -511,7 +511,7 @@ mod tests {
             assert!(dare_residual(&ad, &bd, &q, &r, &pd) < 1e-10, "{lost:?}: {}", dare_residual(&ad, &bd, &q, &r, &pd));
             let dd = lqr(&a, &b, &q, &r, Some(1e-3)).unwrap();
             assert!(dd.closed_loop_eigenvalues.iter().all(|z| z.norm() < 1.0));
-            // At 1 kHz the discrete gain is close to the continuous one (notes: a few per cent).
+            // At 1 kHz the discrete gain is close to the continuous one (docs/conventions.md: a few per cent).
             let rel = (&dd.k - &d.k).norm() / d.k.norm();
             assert!(rel < 0.1, "{lost:?}: {rel}");
         }

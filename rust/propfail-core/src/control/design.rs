@@ -38,7 +38,7 @@ pub struct LqrOptions {
     pub spin_up_thrust_max: f64,
     /// Largest commanded tilt of the primary axis from vertical (rad).
     pub max_tilt: f64,
-    /// Average the outer loop's feedback over one orbit period (the notes' pitfall).
+    /// Average the outer loop's feedback over one orbit period (docs/conventions.md, "Orbit filter").
     pub orbit_filter: bool,
 }
 
@@ -132,7 +132,7 @@ impl InputMap {
     }
 
     /// Forces (N) at u = 0 for a commanded total thrust: the opposite propeller (one lost) keeps
-    /// its periodic force, the pair shares the rest (the notes' symmetric split).
+    /// its periodic force, the pair shares the rest (the symmetric split of docs/conventions.md).
     fn base_forces(&self, f_sum: f64, f_bar: &[f64; 4]) -> [f64; 4] {
         let mut f = [0.0; 4];
         match self.case {

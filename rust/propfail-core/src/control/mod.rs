@@ -5,7 +5,7 @@
 //!   system, giving the desired primary axis n_des and total thrust f_sum.
 //! - Inner loop: LQR on the reduced attitude extended with motor states (47)-(49), run at the
 //!   policy's rate; gains from `analysis` (continuous, or discrete at the control period).
-//! - Inputs to forces by (29)-(31) / (36) (the notes' symmetric split), saturated.
+//! - Inputs to forces by (29)-(31) / (36) (the symmetric split of docs/conventions.md), saturated.
 //! - Spin-up: with one lost (and two lost from rest), the two opposing propellers first build
 //!   yaw rate; the LQR takes over once |omega| exceeds a threshold (paper: 10 rad/s).
 

@@ -39,7 +39,7 @@ impl ControllerState {
     }
 
     /// Mean of (e, v) over the last orbit period: removes the small periodic circle of the one-
-    /// and three-lost solutions, which the outer loop would otherwise chase (the notes' pitfall).
+    /// and three-lost solutions, which the outer loop would otherwise chase (docs/conventions.md, orbit filter).
     fn filter(&mut self, sample: [f64; 6]) -> [f64; 6] {
         let n = self.window.len();
         if n <= 1 {
