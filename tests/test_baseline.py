@@ -35,7 +35,7 @@ def test_one_lost_spin_up_hands_over_and_holds(hz):
     handover = None
     for k in range(int(12 * hz)):
         action, _ = policy.predict(obs)
-        if handover is None and not policy._controller.spinning_up()[0]:
+        if handover is None and not policy.spinning_up[0]:
             handover = k / hz
         obs, _, terminated, _, info = env.step(action)
         assert not terminated, info

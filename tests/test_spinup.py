@@ -144,7 +144,7 @@ def test_hands_over_to_the_lqr_and_holds_near_the_periodic_solution():
         if k == 10:
             assert policy.handed_over.all()
         if k > 10:
-            pos.append(obs[:, 0:3] - policy._hold)
+            pos.append(obs[:, 0:3] - policy.hold_position)
     assert np.abs(np.array(pos)).max() < 2.5
     assert np.linalg.norm(obs[:, 3:6], axis=1).max() < 1.0
 

@@ -30,6 +30,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from . import OBS
+from .policies.base import Policy
+from .policies.handover import LatchedHandover
+from .policies.lqr import LqrPolicy
+from .policies.observation import env_config, up_in_body
+
 #: Length of `spin_up_features`.
 N_FEATURES = 13
 #: The one lost set the law is defined for (propeller 1 at +x remains).
@@ -40,17 +46,19 @@ def spin_up_features(obs: np.ndarray, vehicle: Any) -> np.ndarray:
     """(N, 26) observations -> (N, 13) features, O(1) in flight: body rates p/50, q/50, r/30
     (rad/s); the world's up direction in body axes (3); v_z/10 (m/s); the direction of the
     angular momentum (body axes, nominal inertia and propeller 1's momentum) (3) and its vertical
-    component L_up; propeller 1's thrust / 7.6 N; 1."""
-    p, q, r = obs[:, 15], obs[:, 16], obs[:, 17]
-    up_body = obs[:, 12:15]
-    f1 = obs[:, 18]
+    component L_up; propeller 1's thrust / f_max; 1."""
+    rates = obs[:, OBS["rates"]]
+    p, q, r = rates[:, 0], rates[:, 1], rates[:, 2]
+    up_body = up_in_body(obs)
+    f1 = obs[:, OBS["thrust"]][:, 0]
     ixx, iyy, izz = vehicle.inertia_total
     # propeller 1 spins with omega_1 < 0 (the paper's sense for the three-lost solution)
     w1 = -np.sqrt(np.maximum(f1, 0.0) / vehicle.kappa_f)
     L = np.stack([ixx * p, iyy * q, izz * r + vehicle.prop_inertia[1] * w1], axis=1)
     L_dir = L / (np.linalg.norm(L, axis=1, keepdims=True) + 1e-9)
     L_up = (L_dir * up_body).sum(axis=1)
-    return np.column_stack([p / 50.0, q / 50.0, r / 30.0, up_body, obs[:, 5] / 10.0, L_dir, L_up, f1 / 7.6,
+    v_z = obs[:, OBS["vel"]][:, 2]
+    return np.column_stack([p / 50.0, q / 50.0, r / 30.0, up_body, v_z / 10.0, L_dir, L_up, f1 / vehicle.f_max,
                             np.ones_like(p)])
 
 
@@ -176,18 +184,21 @@ def _law_output(hidden: int, w: np.ndarray, phi: np.ndarray) -> np.ndarray:
     return np.einsum("nh,nh->n", h, w2) + b2 + np.einsum("nf,nf->n", phi, skip)
 
 
-class SpinUpPolicy:
+class SpinUpPolicy(Policy):
     """A `SpinUpLaw` (or a `SpinUpSchedule` of them) handing over to the paper's LQR, with
     `LqrPolicy`'s `predict` call shape.
 
     `SpinUpPolicy(law_or_schedule, vehicle, control_hz, **lqr_options)` flies on any batch size;
     `SpinUpPolicy.population(laws, each, ...)` flies laws[i] on envs [i * each, (i + 1) * each)
-    of one batch (policy search). `vehicle` is the nominal vehicle (features use its inertia).
+    of one batch (policy search). `vehicle` is the nominal vehicle (features use its inertia
+    and thrust limit).
     """
 
     _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w")
 
     def __init__(self, law: SpinUpLaw | SpinUpSchedule, vehicle: Any, control_hz: float, **lqr_options: Any):
+        if not isinstance(law, (SpinUpLaw, SpinUpSchedule)):
+            raise TypeError(f"law: expected a SpinUpLaw or SpinUpSchedule, got {type(law).__name__}")
         schedule = law if isinstance(law, SpinUpSchedule) else SpinUpSchedule.single(law)
         self._init(schedule, None, vehicle, control_hz, lqr_options)
 
@@ -199,17 +210,14 @@ class SpinUpPolicy:
 
     @classmethod
     def for_env(cls, law: SpinUpLaw | SpinUpSchedule, env: Any, **lqr_options: Any) -> "SpinUpPolicy":
-        from .baselines import _env_config
-
-        cfg = _env_config(env)
+        cfg = env_config(env)
         if tuple(sorted(cfg.lost)) != LOST:
             raise ValueError(f"lost: the spin-up law is for lost propellers {LOST}, the env has {tuple(cfg.lost)}")
         return cls(law, cfg.vehicle, cfg.control_hz, **lqr_options)
 
     def _init(self, laws: SpinUpSchedule | list[SpinUpLaw], each: int | None, vehicle: Any, control_hz: float,
               lqr_options: dict[str, Any]) -> None:
-        from .baselines import LqrPolicy
-
+        Policy.__init__(self)
         if not (math.isfinite(control_hz) and control_hz > 0):
             raise ValueError(f"control_hz: must be a finite number > 0 Hz, got {control_hz!r}")
         if each is None:
@@ -218,94 +226,80 @@ class SpinUpPolicy:
             self._bounds = np.array([b for b, _ in laws.regimes])  # type: ignore[union-attr]
             # per-regime parameter rows, indexed by regime (one row each)
             self._tables = _stack(self.laws, 1)
-            self._fixed_n = None
         else:
             if not laws or each < 1:
                 raise ValueError("laws, each: need at least one law and each >= 1")
             self.schedule = None
             self.laws = list(laws)  # type: ignore[arg-type]
             self._fixed = _stack(self.laws, each)
-            self._fixed_n = len(self.laws) * each
+            self.fixed_num_envs = len(self.laws) * each
         self.vehicle = vehicle
         self.dt = 1.0 / float(control_hz)
         self.lqr = LqrPolicy(vehicle, LOST, control_hz, **lqr_options)
-        self.omega_star = np.asarray(self.lqr._make(1).equilibrium()[1], dtype=np.float64)
+        self.omega_star = np.asarray(self.lqr.equilibrium[1], dtype=np.float64)
         self._hidden = self.laws[0].hidden
-        self._n: int | None = None
+        self._latch = LatchedHandover()
 
-    def _ensure(self, n: int) -> None:
-        if self._fixed_n is not None and n != self._fixed_n:
-            raise ValueError(f"obs: this population flies {self._fixed_n} envs, got {n}")
-        if self._n == n:
-            return
-        self._n = n
-        if self._fixed_n is not None:
+    # memory per env: the law's parameters, steps since the failure, the hand-over latch, the
+    # position the LQR holds, and (a schedule) which regime's law it flies
+    def _allocate(self, n: int) -> None:
+        if self.schedule is None:
             self._p = {k: self._fixed[k] for k in self._KEYS}
         else:
             self._p = {k: np.repeat(self._tables[k][:1], n, axis=0) for k in self._KEYS}
         self._step = np.zeros(n, dtype=np.int64)
-        self._count = np.zeros(n, dtype=np.int64)
-        self._latched = np.zeros(n, dtype=bool)
         self._hold = np.zeros((n, 3))
         self.regime = np.zeros(n, dtype=np.int64)
+        self._latch.start(n)
+        self.lqr.start(n)
+
+    def _restart(self, mask: np.ndarray) -> None:
+        self.lqr.reset(mask)
+        self._step[mask] = 0
+        self._latch.reset(mask)
 
     def _assign(self, envs: np.ndarray, yaw_rate: np.ndarray) -> None:
         """Schedule: each starting env flies the law of its yaw rate at the first step."""
-        if self._fixed_n is not None or not envs.any():
+        if self.schedule is None or not envs.any():
             return
         idx = np.searchsorted(self._bounds, yaw_rate[envs], side="right")
         self.regime[envs] = idx
         for k in self._KEYS:
             self._p[k][envs] = self._tables[k][idx]
 
-    def reset(self, mask: Any = None) -> None:
-        """Starts the episodes of all envs (or those in `mask`) afresh."""
-        self.lqr.reset(mask)
-        if self._n is None:
-            return
-        m = slice(None) if mask is None else np.asarray(mask, dtype=bool)
-        self._step[m] = 0
-        self._count[m] = 0
-        self._latched[m] = False
-
     @property
     def handed_over(self) -> np.ndarray:
         """Which envs fly on the LQR now."""
-        return self._latched.copy() if self._n is not None else np.zeros(0, dtype=bool)
+        return self._latch.latched
 
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
-        from .baselines import as_obs_batch, episode_mask
+    @property
+    def hold_position(self) -> np.ndarray:
+        """Per env, the position (relative to the setpoint, m) the LQR holds after the hand-over."""
+        return self._hold.copy() if self.num_envs is not None else np.zeros((0, 3))
 
-        obs, single = as_obs_batch(observation)
-        n = obs.shape[0]
-        fresh = self._n != n
-        self._ensure(n)
-        mask = episode_mask(episode_start, n)
-        if mask is not None and mask.any() and not fresh:
-            self.reset(mask)
+    def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
         x = obs.astype(np.float64)
-        self._assign(self._step == 0, x[:, 17])
+        rates = x[:, OBS["rates"]]
+        pos = x[:, OBS["pos"]]
+        self._assign(self._step == 0, rates[:, 2])
         p = self._p
         phi = spin_up_features(x, self.vehicle)
         t = self._step * self.dt
         a_law = np.tanh(0.5 * np.clip(_law_output(self._hidden, p["w"], phi), -60.0, 60.0))
         a_law = np.where(t < p["t_full"], 1.0, np.where(t < p["t_coast"], -1.0, a_law))
         # hand over near the periodic solution, with the angular momentum pointing up
-        near = (np.linalg.norm(x[:, 15:18] - self.omega_star, axis=1) < p["rate_err"]) & (phi[:, 10] > p["up"])
-        self._count = np.where(near & ~self._latched, self._count + 1, 0)
-        self._latched |= self._count >= np.maximum(1, np.round(p["hold_s"] / self.dt))
+        near = (np.linalg.norm(rates - self.omega_star, axis=1) < p["rate_err"]) & (phi[:, 10] > p["up"])
+        latched = self._latch.update(near, np.maximum(1, np.round(p["hold_s"] / self.dt)))
         # the LQR sees zero position error until it takes over, then holds where that happened
-        self._hold = np.where(self._latched[:, None], self._hold, x[:, 0:3])
+        self._hold = np.where(latched[:, None], self._hold, pos)
         o_lqr = obs.copy()
-        o_lqr[:, 0:3] = (x[:, 0:3] - self._hold).astype(np.float32)
+        o_lqr[:, OBS["pos"]] = (pos - self._hold).astype(np.float32)
         a_lqr, _ = self.lqr.predict(o_lqr)
-        actions = np.full((n, 4), -1.0, dtype=np.float32)
+        actions = np.full((len(obs), 4), -1.0, dtype=np.float32)
         actions[:, 0] = a_law
-        actions = np.where(self._latched[:, None], np.asarray(a_lqr, dtype=np.float32), actions)
+        actions = np.where(latched[:, None], np.asarray(a_lqr, dtype=np.float32), actions)
         self._step += 1
-        return (actions[0] if single else actions), state
-
-    __call__ = predict
+        return actions, state
 
     def __repr__(self) -> str:
         kind = f"population={len(self.laws)}" if self.schedule is None else f"regimes={len(self.laws)}"

@@ -1,0 +1,102 @@
+"""The one policy base: memory per env, batch-size changes and `episode_start`, once.
+
+Every propfail policy flies a whole batch of envs and may remember something per env (the LQR's
+outer-loop filter and spin-up state, the time since the failure, a latched hand-over, a
+recurrent network's hidden state). `EnvMemory` owns the rules for that memory:
+
+- a new batch size (the first call included) starts every env afresh (`_allocate(n)`);
+- `episode_start` (SB3's flags) or `reset(mask)` restarts the flagged envs only (`_restart`);
+- all arguments are checked before any memory changes, so a bad call leaves the policy as it was.
+
+`Policy` adds SB3's call shape, `predict(obs, state=None, episode_start=None,
+deterministic=True) -> (actions, state)`, and hands the caller's `state` (SB3's recurrent
+state) to `_act`, which returns the next one; memoryless networks pass it through.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .observation import as_obs_batch, episode_mask
+
+__all__ = ["EnvMemory", "Policy"]
+
+
+class EnvMemory:
+    """Memory kept per env of a batch; subclasses fill in `_allocate` and `_restart`.
+
+    A part held by another (the LQR under a spin-up law, a hand-over latch) is an `EnvMemory`
+    too: the holder starts it in its own `_allocate` (`part.start(n)`) and restarts it in its
+    own `_restart` (`part.reset(mask)`).
+    """
+
+    #: The one batch size this memory can fly (a search population); None: any.
+    fixed_num_envs: int | None = None
+
+    def __init__(self) -> None:
+        self._n: int | None = None
+
+    @property
+    def num_envs(self) -> int | None:
+        """The batch size the memory is laid out for (None before the first batch)."""
+        return self._n
+
+    def _allocate(self, n: int) -> None:
+        """Fresh memory for `n` envs, all at the start of an episode."""
+
+    def _restart(self, mask: np.ndarray) -> None:
+        """Forgets the memory of the envs in `mask` (bool (n,), at least one True)."""
+
+    def begin(self, n: int, episode_start: Any = None) -> np.ndarray:
+        """Lays the memory out for a batch of `n` envs and restarts those flagged in
+        `episode_start`; returns which envs start an episode at this step (all of them after a
+        change of batch size)."""
+        starts = episode_mask(episode_start, n)
+        if self.fixed_num_envs is not None and n != self.fixed_num_envs:
+            raise ValueError(f"observation: this policy flies {self.fixed_num_envs} envs, got {n}")
+        if self._n != n:
+            self._allocate(n)
+            self._n = n
+            return np.ones(n, dtype=bool)
+        if starts is None:
+            return np.zeros(n, dtype=bool)
+        if starts.any():
+            self._restart(starts)
+        return starts
+
+    def start(self, n: int) -> None:
+        """Starts `n` envs afresh (a holder's `_allocate` calls this on its parts)."""
+        self.begin(n, np.ones(n, dtype=bool))
+
+    def reset(self, mask: Any = None) -> None:
+        """Starts the episodes of all envs (or those in `mask`, bool (n,)) afresh; before the
+        first batch there is nothing to forget."""
+        if self._n is None:
+            return
+        m = np.ones(self._n, dtype=bool) if mask is None else episode_mask(mask, self._n, "mask")
+        if m.any():
+            self._restart(m)
+
+
+class Policy(EnvMemory):
+    """A batched policy with SB3's `predict` call shape; subclasses implement `_act`."""
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        """Actions for raw env observations of shape (26,) or (N, 26): returns `(actions,
+        state)` with actions (4,) or (N, 4) float32 in [-1, 1]. Pass `episode_start` (bool
+        (N,)) at episode starts, as SB3's `evaluate_policy` does, or call `reset()`."""
+        obs, single = as_obs_batch(observation)
+        if not np.isfinite(obs).all():
+            raise ValueError("observation: must be finite")
+        starts = self.begin(len(obs), episode_start)
+        actions, state = self._act(obs, state, starts, deterministic)
+        return (actions[0] if single else actions), state
+
+    __call__ = predict
+
+    def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool) -> tuple[np.ndarray, Any]:
+        """(N, 26) float32 observations -> ((N, 4) float32 actions, next state). The memory of
+        the envs in `starts` is already fresh; a recurrent policy zeroes their `state` itself."""
+        raise NotImplementedError

@@ -1,0 +1,74 @@
+"""Where policies live and how a folder becomes a policy (`propfail.load_policy`).
+
+    policy = propfail.load_policy("propfail/LoseThree-v0")
+    action, _ = policy.predict(obs)          # obs (26,) or (N, 26) -> (4,) or (N, 4)
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+__all__ = ["POLICY_ROOT", "policy_dir", "load_policy"]
+
+#: Where shipped policies live: `<repo>/policies/<EnvName>/` (next to `python/`, found through
+#: the editable install); the environment variable `PROPFAIL_POLICIES` overrides it.
+POLICY_ROOT = Path(__file__).resolve().parents[3] / "policies"
+
+
+def policy_dir(env_id: str) -> Path:
+    """The shipped folder of `env_id` (`propfail/LoseThree-v0` -> `policies/LoseThree-v0`)."""
+    root = Path(os.environ["PROPFAIL_POLICIES"]) if os.environ.get("PROPFAIL_POLICIES") else POLICY_ROOT
+    return root / env_id.split("/")[-1]
+
+
+def load_policy(env_id: str, path: str | Path | None = None):
+    """The learned policy for `env_id`: the shipped one in `policies/<EnvName>/`, or the run or
+    policy folder `path`. An SB3 folder (`model.zip`, `vecnormalize.pkl`, `config.yml`) gives a
+    `LearnedPolicy` (loaded on CPU; PPO or SAC from `config.yml`); a policy-search folder
+    (`policy.json`, `config.yml` with algo `cmaes`) gives a `propfail.spinup.SpinUpPolicy`.
+
+    Raises `FileNotFoundError` naming `env_id` when no policy is shipped for it.
+    """
+    folder = Path(path) if path is not None else policy_dir(env_id)
+    where = "no shipped policy" if path is None else "no policy"
+    if not (folder / "config.yml").is_file():
+        raise FileNotFoundError(f"{where} for {env_id!r} in {folder} (missing config.yml)")
+    import yaml
+
+    with open(folder / "config.yml") as f:
+        config = yaml.safe_load(f) or {}
+    if config.get("env_id") not in (None, env_id):
+        raise ValueError(f"{folder}: the policy was trained on {config['env_id']!r}, not {env_id!r}")
+    algo = str(config.get("algo", "ppo")).lower()
+    if algo == "cmaes":
+        return _load_spin_up(env_id, folder, config)
+    missing = [n for n in ("model.zip", "vecnormalize.pkl") if not (folder / n).is_file()]
+    if missing:
+        raise FileNotFoundError(f"{where} for {env_id!r} in {folder} (missing {', '.join(missing)})")
+    from stable_baselines3 import PPO, SAC
+
+    from .learned import LearnedPolicy, ObsNormalizer
+
+    classes = {"ppo": PPO, "sac": SAC}
+    if algo not in classes:
+        raise ValueError(f"{folder / 'config.yml'}: unknown algo {algo!r}; expected one of {sorted(classes) + ['cmaes']}")
+    model = classes[algo].load(str(folder / "model.zip"), device="cpu")
+    return LearnedPolicy(model, ObsNormalizer.from_pickle(folder / "vecnormalize.pkl"), config, folder)
+
+
+def _load_spin_up(env_id: str, folder: Path, config: dict[str, Any]):
+    """A policy-search folder -> SpinUpPolicy for the env kwargs it was trained with."""
+    import gymnasium as gym
+
+    from ..spinup import SpinUpPolicy, SpinUpSchedule
+
+    if not (folder / "policy.json").is_file():
+        raise FileNotFoundError(f"no policy for {env_id!r} in {folder} (missing policy.json)")
+    law = SpinUpSchedule.load(folder / "policy.json")
+    env = gym.make(env_id, **(config.get("env_kwargs") or {}))
+    try:
+        return SpinUpPolicy.for_env(law, env)
+    finally:
+        env.close()
