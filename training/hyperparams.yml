@@ -35,7 +35,7 @@ default:
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0}
 
 propfail/LoseThree-v0:
-  # Chosen by the pilots in runs/pilot3* (numbers in the report):
+  # Chosen by the pilots in results/runs/pilot3* (numbers in RESULTS.md):
   # - Reward. With the registered weights (pos 0.004/m, vel 0.01 per m/s, crash 10) the shaping
   #   is weak next to the alive bonus, and a crash or leaving the box ~10 s ahead is discounted
   #   to nothing: PPO settled on "full thrust" (spins up to ~46 rad/s, climbs, drifts off at
@@ -49,7 +49,7 @@ propfail/LoseThree-v0:
   #   the periodic solution, or failures at r0 >= 20 rad/s) but falls from a level hover. So the
   #   agent outputs a correction, env action = clip(LQR + 2 a, -1, 1) (full authority), and
   #   learns the spin-up from hover while the LQR keeps the hold; small initial noise (std 0.14).
-  #   Without a cost on the correction the pilot (runs/pilot3f) let the hold of fast-yawing
+  #   Without a cost on the correction the pilot (results/runs/pilot3f) let the hold of fast-yawing
   #   failures degrade (altitude loss 3 -> 15 m at r0 >= 15, "success" 0.6 -> 0): a training
   #   cost of 0.2 per second at full correction keeps it near zero where the LQR works.
   # - Curriculum over the yaw rate at the failure r0 (the issue's suggestion): the whole range
