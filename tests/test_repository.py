@@ -1,0 +1,178 @@
+"""The repository stands alone: no machine paths, no lab notebook under version control, every
+cited run record, document and figure present. Plain file checks (no torch, no extension).
+
+The tracked-file checks use `git ls-files` and are skipped outside a git checkout (e.g. an
+unpacked sdist); the others read the working tree.
+"""
+
+from __future__ import annotations
+
+import glob
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+
+# Built from pieces so that this file does not match itself.
+_ROOTS = ("work", "root", "home", "tmp", "Users")
+ABSOLUTE_PATH = re.compile(r"(?<![\w.~-])/(?:" + "|".join(_ROOTS) + r")/")
+BINARY_SUFFIXES = {".png", ".jpg", ".jpeg", ".gif", ".pdf", ".zip", ".pkl", ".so", ".pyd", ".whl", ".gz", ".npz", ".npy"}
+RUN_RECORD = ("summary.json", "config.yml", "train_log.csv")
+RESULTS_MD = REPO / "RESULTS.md"
+
+
+def _tracked() -> list[str]:
+    if shutil.which("git") is None or not (REPO / ".git").exists():
+        pytest.skip("not a git checkout")
+    out = subprocess.run(["git", "ls-files", "-z"], cwd=REPO, capture_output=True, check=False)
+    if out.returncode != 0:
+        pytest.skip("git ls-files failed")
+    return [p for p in out.stdout.decode().split("\0") if p]
+
+
+def _text(path: Path) -> str | None:
+    if path.suffix.lower() in BINARY_SUFFIXES or not path.is_file():
+        return None
+    data = path.read_bytes()
+    if b"\0" in data[:8192]:
+        return None
+    return data.decode("utf-8", errors="replace")
+
+
+def _tracked_texts() -> dict[str, str]:
+    texts = {}
+    for p in _tracked():
+        t = _text(REPO / p)
+        if t is not None:
+            texts[p] = t
+    return texts
+
+
+def absolute_paths(texts: dict[str, str]) -> list[str]:
+    """`path:line: text` of every absolute machine path in the given files."""
+    hits = []
+    for p, t in texts.items():
+        for i, line in enumerate(t.splitlines(), 1):
+            if ABSOLUTE_PATH.search(line):
+                hits.append(f"{p}:{i}: {line.strip()[:160]}")
+    return hits
+
+
+def _expand(name: str) -> list[str]:
+    """Brace alternatives `a{b,c}d` -> [abd, acd] (one level, as RESULTS.md writes them)."""
+    m = re.search(r"\{([^{}]*)\}", name)
+    if not m:
+        return [name]
+    return [x for alt in m.group(1).split(",") for x in _expand(name[: m.start()] + alt + name[m.end():])]
+
+
+def cited_runs(text: str) -> set[str]:
+    """Run folder names cited as `runs/<name>` or `results/runs/<name>` (globs and braces kept)."""
+    names = set()
+    for m in re.finditer(r"(?<![\w.-])(?:results/)?runs/([A-Za-z0-9_.\-*{},]+)", text):
+        name = m.group(1).rstrip(".,")
+        if name:
+            names.add(name)
+    return names
+
+
+def missing_run_records(names: set[str], root: Path) -> list[str]:
+    problems = []
+    for cited in sorted(names):
+        for name in _expand(cited):
+            runs = sorted(glob.glob(str(root / name))) if "*" in name else [str(root / name)]
+            if not runs:
+                problems.append(f"{cited}: nothing matches under {root.relative_to(REPO)}")
+            for run in runs:
+                missing = [f for f in RUN_RECORD if not (Path(run) / f).is_file()]
+                if missing:
+                    problems.append(f"{cited}: {Path(run).relative_to(REPO)} lacks {', '.join(missing)}")
+    return problems
+
+
+DOC_REF = re.compile(r"(?<![\w.-])((?:\.\./|[\w.-]+/)*)docs/([\w.-]+(?:/[\w.-]+)*\.(?:md|rst|txt))")
+MD_LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def missing_docs(texts: dict[str, str]) -> list[str]:
+    """`docs/...` files cited anywhere that do not exist in the repository (or lie outside it)."""
+    problems = []
+    for p, t in texts.items():
+        for m in DOC_REF.finditer(t):
+            prefix, name = m.group(1), m.group(2)
+            if ".." in prefix:
+                problems.append(f"{p}: cites {m.group(0)}, outside the repository")
+            elif not ((REPO / prefix / "docs" / name).is_file() or (REPO / "docs" / name).is_file()):
+                problems.append(f"{p}: cites {m.group(0)}, which does not exist")
+    return problems
+
+
+def broken_markdown_links(texts: dict[str, str]) -> list[str]:
+    """Relative links and images of tracked Markdown files that do not resolve."""
+    problems = []
+    for p, t in texts.items():
+        if not p.endswith(".md"):
+            continue
+        for m in MD_LINK.finditer(t):
+            target = m.group(1).split("#", 1)[0]
+            if not target or re.match(r"^[a-z][a-z0-9+.-]*:", target):
+                continue
+            if not ((REPO / p).parent / target).exists():
+                problems.append(f"{p}: link to {m.group(1)}, which does not exist")
+    return problems
+
+
+def test_no_absolute_machine_paths_in_tracked_files():
+    hits = absolute_paths(_tracked_texts())
+    assert not hits, "absolute machine paths (write them relative to the repository root):\n" + "\n".join(hits)
+
+
+def test_runs_folder_is_not_tracked():
+    tracked = [p for p in _tracked() if p.startswith("runs/")]
+    assert not tracked, f"{len(tracked)} files under runs/ are tracked (the lab notebook stays out of git), e.g. {tracked[:3]}"
+
+
+def test_every_cited_run_has_its_record():
+    names = cited_runs(RESULTS_MD.read_text())
+    assert names, "RESULTS.md cites no runs: the pattern is broken"
+    for cmd in sorted(REPO.glob("policies/**/command.txt")):
+        names |= {m.group(1) for m in re.finditer(r"--out\s+(?:results/)?runs/(\S+)", cmd.read_text())}
+    problems = missing_run_records(names, REPO / "results" / "runs")
+    assert not problems, "cited runs without their record in results/runs/:\n" + "\n".join(problems)
+
+
+def test_cited_docs_exist():
+    problems = missing_docs(_tracked_texts())
+    assert not problems, "\n".join(problems)
+
+
+def test_markdown_links_resolve():
+    problems = broken_markdown_links(_tracked_texts())
+    assert not problems, "\n".join(problems)
+
+
+def test_every_figure_is_cited_with_its_command():
+    results = RESULTS_MD.read_text()
+    for fig in sorted((REPO / "figures").glob("*.png")):
+        rel = f"figures/{fig.name}"
+        assert re.search(rf"--out {re.escape(rel)}", results), f"RESULTS.md gives no command writing {rel}"
+
+
+def test_the_checks_catch_violations(tmp_path):
+    """The helpers flag what they should (so a passing suite means something)."""
+    bad_path = "/".join(["", "root", "x", "bin", "python"])
+    assert absolute_paths({"f.txt": f"ok\n{bad_path} train.py\n"}) == [f"f.txt:2: {bad_path} train.py"]
+    assert absolute_paths({"f.txt": "training/hyperparams.yml https://example.org/home/x ~/tmp/y"}) == []
+    assert cited_runs("see `runs/a__b`, `results/runs/c{1,2}` and results/runs/<run>/.") == {"a__b", "c{1,2}"}
+    assert _expand("x{03,10}") == ["x03", "x10"]
+    assert missing_run_records({"no_such_run_here"}, REPO / "results" / "runs")
+    outside = "../" + "shared/docs/" + "paper-" + "notes.md"
+    assert missing_docs({"f.md": f"see `{outside}`"})
+    assert missing_docs({"f.md": "see docs/no-such-document.md"})
+    assert not missing_docs({"f.md": "see docs/errata.md and docs/conventions.md"})
+    assert broken_markdown_links({"README.md": "[x](no/such/file.md) [y](RESULTS.md) [z](https://x.org)"}) == [
+        "README.md: link to no/such/file.md, which does not exist"]
