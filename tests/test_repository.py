@@ -1,5 +1,6 @@
 """The repository stands alone: no machine paths, no lab notebook under version control, every
-cited run record, document and figure present. Plain file checks (no torch, no extension).
+cited run record, document and figure present, and the learning-curve figures regenerate from
+`results/runs/`. Plain file checks (no torch, no extension; matplotlib for the figures).
 
 The tracked-file checks use `git ls-files` and are skipped outside a git checkout (e.g. an
 unpacked sdist); the others read the working tree.
@@ -11,6 +12,7 @@ import glob
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -162,6 +164,23 @@ def test_every_figure_is_cited_with_its_command():
         assert re.search(rf"--out {re.escape(rel)}", results), f"RESULTS.md gives no command writing {rel}"
 
 
+def test_curve_figures_regenerate_from_the_run_records(tmp_path):
+    """Each `plot_curves.py` command RESULTS.md gives runs on results/runs/ alone and draws a
+    figure of the committed figure's size."""
+    pytest.importorskip("matplotlib")
+    from PIL import Image
+
+    cmds = re.findall(r"python (training/plot_curves\.py [^`\n]*?) --out (figures/\S+\.png)", RESULTS_MD.read_text())
+    assert {fig for _, fig in cmds} >= {f"figures/{p.name}" for p in (REPO / "figures").glob("*.png") if not p.name.startswith("fig3")}
+    for args, fig in cmds:
+        runs = args.split()[1:]
+        assert all(r.startswith("results/runs/") for r in runs), f"{fig} is drawn from {runs}, not results/runs/"
+        out = tmp_path / Path(fig).name
+        subprocess.run([sys.executable, "training/plot_curves.py", *runs, "--out", str(out)], cwd=REPO, check=True,
+                       capture_output=True)
+        assert Image.open(out).size == Image.open(REPO / fig).size
+
+
 def test_the_checks_catch_violations(tmp_path):
     """The helpers flag what they should (so a passing suite means something)."""
     bad_path = "/".join(["", "root", "x", "bin", "python"])
@@ -172,7 +191,7 @@ def test_the_checks_catch_violations(tmp_path):
     assert missing_run_records({"no_such_run_here"}, REPO / "results" / "runs")
     outside = "../" + "shared/docs/" + "paper-" + "notes.md"
     assert missing_docs({"f.md": f"see `{outside}`"})
-    assert missing_docs({"f.md": "see docs/no-such-document.md"})
+    assert missing_docs({"f.md": "see " + "docs/" + "no-such-document.md"})
     assert not missing_docs({"f.md": "see docs/errata.md and docs/conventions.md"})
     assert broken_markdown_links({"README.md": "[x](no/such/file.md) [y](RESULTS.md) [z](https://x.org)"}) == [
         "README.md: link to no/such/file.md, which does not exist"]
