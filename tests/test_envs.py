@@ -98,7 +98,7 @@ def test_task_presets():
         assert np.array_equal(obs[22:26], [1.0 if p in expected else 0.0 for p in (1, 2, 3, 4)])
     three = gym.make(IDS[3]).unwrapped
     assert three.config.vehicle.f_max == 7.6
-    assert three.config.core["start_height"] >= 200.0 and three.config.max_episode_steps * three.config.control_dt >= 15.0
+    assert three.config.start_height >= 200.0 and three.config.max_episode_steps * three.config.control_dt >= 15.0
 
 
 def test_returned_observations_are_not_aliased():

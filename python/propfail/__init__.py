@@ -10,16 +10,17 @@ from __future__ import annotations
 from types import MappingProxyType
 
 from . import _core
-from ._core import OBS_DIM, OBS_LAYOUT, REASONS, BatchEnv
-from ._vehicle import Vehicle
-from .envs import register_envs
-
-__all__ = ["Vehicle", "BatchEnv", "OBS", "OBS_DIM", "REASONS", "load_policy", "register_envs"]
+from ._core import OBS_DIM, OBS_LAYOUT, REASONS, BatchEnv, EnvConfig, Vehicle
 
 #: The observation layout, read-only, from the core: name -> slice of the 26 values
 #: (`pos` m, `vel` m/s, `rot` body-to-inertial rotation row-major, `rates` rad/s, `thrust` N,
 #: `lost` mask). E.g. ``obs[..., OBS["rates"]]``.
 OBS: "MappingProxyType[str, slice]" = MappingProxyType({name: slice(a, b) for name, a, b, _, _ in OBS_LAYOUT})
+
+from .envs import register_envs  # noqa: E402  (needs OBS)
+
+__all__ = ["Vehicle", "EnvConfig", "BatchEnv", "OBS", "OBS_DIM", "REASONS", "load_policy", "register_envs"]
+
 __version__ = "0.1.0"
 
 register_envs()

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from .._core import REASONS, BatchEnv
-from ._config import build_config
+from ._config import action_space, build_config, observation_space
 
 
 def _core_seed(env: Any, seed: int | None, seeded: bool) -> int | None:
@@ -103,10 +103,10 @@ class QuadrocopterEnv(gym.Env):
             raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
         self.render_mode = None
         self.config = build_config(**kwargs)
-        self._batch = BatchEnv(self.config.core, 1, 0)
+        self._batch = BatchEnv(self.config, 1, 0)
         self._seeded = False
-        self.observation_space = self.config.observation_space()
-        self.action_space = self.config.action_space()
+        self.observation_space = observation_space(self.config)
+        self.action_space = action_space()
         self.metadata = {**self.metadata, "render_fps": self.config.control_hz}
 
     @property

@@ -9,7 +9,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .._core import BatchEnv
-from ._config import build_config
+from ._config import action_space, build_config, observation_space
 from .quadrocopter import _core_seed
 
 _MODES = {
@@ -60,11 +60,11 @@ class QuadrocopterVectorEnv(VectorEnv):
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.config = build_config(**kwargs)
         self.num_envs = int(num_envs)
-        self._batch = BatchEnv(self.config.core, self.num_envs, 0, num_threads)
+        self._batch = BatchEnv(self.config, self.num_envs, 0, num_threads)
         self._seeded = False
         self._mode = _MODES[self.autoreset_mode]
-        self.single_observation_space = self.config.observation_space()
-        self.single_action_space = self.config.action_space()
+        self.single_observation_space = observation_space(self.config)
+        self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode, "render_fps": self.config.control_hz}

@@ -18,4 +18,4 @@ pub mod vehicle;
 
 pub use error::{AnalysisError, ParamError};
 pub use failure::LostSet;
-pub use vehicle::Vehicle;
+pub use vehicle::{Vehicle, VEHICLE_FIELDS, VEHICLE_PRESETS};

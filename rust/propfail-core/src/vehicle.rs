@@ -40,7 +40,27 @@ impl Default for Vehicle {
     }
 }
 
+/// Names of the parameters, in the constructor's order (the same in Python).
+pub const VEHICLE_FIELDS: [&str; 11] = [
+    "mass", "arm_length", "inertia_total", "prop_inertia", "kappa_f", "kappa_tau", "gamma", "f_min", "f_max",
+    "sigma_mot", "gravity",
+];
+
+/// Named vehicles: "paper" is the Hummingbird of Section V-A.
+pub const VEHICLE_PRESETS: [&str; 1] = ["paper"];
+
 impl Vehicle {
+    /// A named vehicle of [`VEHICLE_PRESETS`].
+    pub fn preset(name: &str) -> Result<Self, ParamError> {
+        match name {
+            "paper" => Ok(Self::paper()),
+            other => Err(ParamError::new(
+                "vehicle",
+                format!("unknown preset {other:?}; known: {}", VEHICLE_PRESETS.join(", ")),
+            )),
+        }
+    }
+
     /// The Hummingbird of Section V-A (with the corrected I_zz^P unit).
     pub fn paper() -> Self {
         Vehicle {

@@ -3,17 +3,14 @@
 use crate::vehicle::PyVehicle;
 use numpy::{IntoPyArray, PyArray1};
 use propfail_core::dynamics::{Aero, Model, RigidBody, State};
+use propfail_core::env::Named;
 use propfail_core::integrator::rk4_step;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 /// `rigid_body` from its Python name ('paper' or 'exact').
 pub fn parse_rigid_body(name: &str) -> PyResult<RigidBody> {
-    match name {
-        "paper" => Ok(RigidBody::Paper),
-        "exact" => Ok(RigidBody::Exact),
-        other => Err(PyValueError::new_err(format!("rigid_body: must be 'paper' or 'exact', got {other:?}"))),
-    }
+    RigidBody::from_name(name).map_err(crate::errors::param)
 }
 
 fn model(vehicle: &PyVehicle, rigid_body: &str, linear_drag: f64, rotational_damping: f64) -> PyResult<Model> {

@@ -1,95 +1,14 @@
 //! `propfail._core.BatchEnv`: converts arrays, calls the core batched env with the GIL
 //! released, converts back. No physics here.
 
+use crate::config::PyEnvConfig;
 use crate::errors;
 use crate::vehicle::PyVehicle;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
-use propfail_core::dynamics::Aero;
-use propfail_core::env::{
-    Autoreset, BatchEnv, Ground, PeriodicStart, RewardWeights, StartDistribution, StartMode, TaskConfig, OBS_DIM,
-};
-use propfail_core::LostSet;
-use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
+use propfail_core::env::{Autoreset, BatchEnv, OBS_DIM};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
-
-fn get<'py, T: for<'a> FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
-    let v = d.get_item(key)?.ok_or_else(|| PyKeyError::new_err(format!("config is missing '{key}'")))?;
-    v.extract::<T>().map_err(|e| PyTypeError::new_err(format!("{key}: {}", Into::<PyErr>::into(e))))
-}
-
-fn arr<const N: usize>(d: &Bound<'_, PyDict>, key: &str) -> PyResult<[f64; N]> {
-    let v: Vec<f64> = get(d, key)?;
-    v.try_into().map_err(|v: Vec<f64>| PyValueError::new_err(format!("{key}: expected {N} values, got {}", v.len())))
-}
-
-/// Builds the core task from the dict that `propfail.envs._config` assembles.
-fn task_config(d: &Bound<'_, PyDict>) -> PyResult<TaskConfig> {
-    let vehicle: PyVehicle = get(d, "vehicle")?;
-    let lost: Vec<i64> = get(d, "lost")?;
-    let mode = match get::<String>(d, "start")?.as_str() {
-        "hover" => StartMode::Hover,
-        "periodic" => {
-            let p: Bound<PyDict> = get(d, "periodic")?;
-            StartMode::Periodic(PeriodicStart {
-                omega_body: arr(&p, "omega_body")?,
-                primary_axis: arr(&p, "primary_axis")?,
-                propeller_speeds: arr(&p, "propeller_speeds")?,
-            })
-        }
-        other => return Err(PyValueError::new_err(format!("start: must be 'hover' or 'periodic', got {other:?}"))),
-    };
-    let r: Bound<PyDict> = get(d, "reward")?;
-    let ground = match get::<String>(d, "ground")?.as_str() {
-        "crash" => Ground::Crash,
-        "contact" => Ground::Contact { max_landing_speed: get(d, "max_landing_speed")? },
-        other => return Err(PyValueError::new_err(format!("ground: must be 'crash' or 'contact', got {other:?}"))),
-    };
-    let rigid_body = crate::dynamics::parse_rigid_body(&get::<String>(d, "rigid_body")?)?;
-    let setpoint: Option<Vec<f64>> = get(d, "setpoint")?;
-    let setpoint = match setpoint {
-        None => None,
-        Some(v) => Some(<[f64; 3]>::try_from(v).map_err(|_| PyValueError::new_err("setpoint: expected 3 values (m)"))?),
-    };
-    Ok(TaskConfig {
-        vehicle: vehicle.inner,
-        lost: LostSet::from_propellers(&lost).map_err(errors::param)?,
-        failure_time: get(d, "failure_time")?,
-        control_dt: get(d, "control_dt")?,
-        physics_dt: get(d, "physics_dt")?,
-        max_episode_steps: get(d, "max_episode_steps")?,
-        start: StartDistribution {
-            mode,
-            height: get(d, "start_height")?,
-            offset: arr(d, "start_offset")?,
-            pos_max: get(d, "init_pos_max")?,
-            tilt_max: get(d, "init_tilt_max")?,
-            rate_max: get(d, "init_rate_max")?,
-            vel_max: get(d, "init_vel_max")?,
-            yaw_rate: arr(d, "start_yaw_rate")?,
-            random_yaw: get(d, "random_yaw")?,
-            mass_scale: arr(d, "mass_scale")?,
-            inertia_scale: arr(d, "inertia_scale")?,
-        },
-        setpoint,
-        reward: RewardWeights {
-            alive: get(&r, "alive")?,
-            pos: get(&r, "pos")?,
-            vel: get(&r, "vel")?,
-            tilt: get(&r, "tilt")?,
-            action: get(&r, "action")?,
-            crash: get(&r, "crash")?,
-            pos_clip: get(&r, "pos_clip")?,
-            vel_clip: get(&r, "vel_clip")?,
-        },
-        bounds: arr(d, "bounds")?,
-        max_body_rate: get(d, "max_body_rate")?,
-        aero: Aero { linear_drag: get(d, "linear_drag")?, rotational_damping: get(d, "rotational_damping")? },
-        rigid_body,
-        ground,
-    })
-}
 
 /// Actions as f64, shape checked: accepts float32 or float64 arrays.
 fn actions_f64(a: &Bound<'_, PyAny>, n: usize, single: bool) -> PyResult<Vec<f64>> {
@@ -144,12 +63,12 @@ type StepArrays<'py> = (
 
 #[pymethods]
 impl PyBatchEnv {
-    /// `config`: the dict built by `propfail.envs._config.build_config`; env i is seeded with
-    /// `seed + i`; `num_threads=None` uses rayon's global pool.
+    /// `num_envs` envs of the task `config` (an `EnvConfig`); env i is seeded with `seed + i`;
+    /// `num_threads=None` uses rayon's global pool.
     #[new]
     #[pyo3(signature = (config, num_envs, seed, num_threads=None))]
-    fn new(config: &Bound<'_, PyDict>, num_envs: usize, seed: u64, num_threads: Option<usize>) -> PyResult<Self> {
-        let cfg = task_config(config)?;
+    fn new(config: PyRef<'_, PyEnvConfig>, num_envs: usize, seed: u64, num_threads: Option<usize>) -> PyResult<Self> {
+        let cfg = config.task.clone();
         Ok(PyBatchEnv { inner: BatchEnv::new(cfg, num_envs, seed, num_threads).map_err(errors::param)? })
     }
 

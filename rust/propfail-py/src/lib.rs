@@ -4,7 +4,9 @@
 use pyo3::prelude::*;
 
 mod analysis;
+mod config;
 mod control;
+mod convert;
 mod dynamics;
 mod env;
 mod errors;
@@ -13,6 +15,7 @@ mod vehicle;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vehicle::PyVehicle>()?;
+    m.add_class::<config::PyEnvConfig>()?;
     m.add_class::<env::PyBatchEnv>()?;
     m.add_class::<control::PyLqrController>()?;
     analysis::register(m)?;

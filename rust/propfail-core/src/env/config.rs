@@ -63,20 +63,9 @@ pub struct StartDistribution {
 }
 
 impl Default for StartDistribution {
+    /// The start of the default task ([`super::spec::EnvSpec`]'s defaults).
     fn default() -> Self {
-        StartDistribution {
-            mode: StartMode::Hover,
-            height: 10.0,
-            offset: [0.0; 3],
-            pos_max: 0.0,
-            tilt_max: 0.0,
-            rate_max: 0.0,
-            vel_max: 0.0,
-            yaw_rate: [0.0, 0.0],
-            random_yaw: false,
-            mass_scale: [1.0, 1.0],
-            inertia_scale: [1.0, 1.0],
-        }
+        TaskConfig::default().start
     }
 }
 
@@ -126,8 +115,7 @@ pub struct TaskConfig {
     pub reward: RewardWeights,
     /// Half-widths of the box around the setpoint that ends the episode when left (m).
     pub bounds: [f64; 3],
-    /// Largest body rate magnitude before the state counts as diverged (rad/s): at 1 ms, RK4 of
-    /// a rotation beyond ~1000 rad/s takes over 1 rad per step and is no longer trustworthy.
+    /// Largest body rate magnitude before the state counts as diverged (rad/s).
     pub max_body_rate: f64,
     pub aero: Aero,
     pub rigid_body: RigidBody,
@@ -135,23 +123,9 @@ pub struct TaskConfig {
 }
 
 impl Default for TaskConfig {
+    /// The task of the default keywords ([`super::spec::EnvSpec`], the one place of defaults).
     fn default() -> Self {
-        TaskConfig {
-            vehicle: Vehicle::paper(),
-            lost: LostSet::NONE,
-            failure_time: 0.0,
-            control_dt: 0.01,
-            physics_dt: 0.001,
-            max_episode_steps: 1000,
-            start: StartDistribution::default(),
-            setpoint: None,
-            reward: RewardWeights::default(),
-            bounds: [10.0, 10.0, 10.0],
-            max_body_rate: 1000.0,
-            aero: Aero::default(),
-            rigid_body: RigidBody::Paper,
-            ground: Ground::Crash,
-        }
+        super::spec::EnvSpec::default().build().expect("the default keywords are valid")
     }
 }
 

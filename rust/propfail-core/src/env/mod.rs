@@ -6,8 +6,10 @@ mod config;
 pub mod obs;
 mod reset;
 mod slot;
+pub mod spec;
 
 pub use batch::{Autoreset, BatchEnv, EnvOutput};
 pub use config::{Ground, PeriodicStart, RewardWeights, StartDistribution, StartMode, TaskConfig};
 pub use obs::{Obs, OBS_DIM};
+pub use spec::{EnvSpec, GroundKind, Named, ParamDoc, StartKind, PARAMETERS, REWARD_PARAMETERS};
 pub use slot::{Reason, Slot, StepResult};

@@ -1,0 +1,364 @@
+//! The environment's keyword arguments as a user gives them, every default written once, and
+//! their resolution into a [`TaskConfig`]. The Python envs are built from this (through the
+//! `EnvConfig` binding); the README's keyword table is held against [`PARAMETERS`] by a test.
+
+use super::config::{Ground, PeriodicStart, RewardWeights, StartDistribution, StartMode, TaskConfig};
+use crate::analysis::periodic_solution;
+use crate::dynamics::{Aero, RigidBody};
+use crate::error::{AnalysisError, ParamError};
+use crate::failure::LostSet;
+use crate::vehicle::Vehicle;
+
+/// How an episode starts (`start`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum StartKind {
+    /// Level hover on four propellers.
+    #[default]
+    Hover,
+    /// On the periodic solution of the lost set (Section III), solved when the task is built.
+    Periodic,
+}
+
+/// What ground contact does (`ground`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum GroundKind {
+    #[default]
+    Crash,
+    Contact,
+}
+
+/// A name-valued keyword: its allowed names, and parsing that names the keyword when it fails.
+pub trait Named: Sized + Copy + 'static {
+    const FIELD: &'static str;
+    const NAMES: &'static [(&'static str, Self)];
+
+    fn from_name(name: &str) -> Result<Self, ParamError> {
+        Self::NAMES.iter().find(|(n, _)| *n == name).map(|(_, v)| *v).ok_or_else(|| {
+            let allowed: Vec<String> = Self::NAMES.iter().map(|(n, _)| format!("'{n}'")).collect();
+            ParamError::new(Self::FIELD, format!("must be one of {}, got {name:?}", allowed.join(", ")))
+        })
+    }
+
+    fn name(self) -> &'static str
+    where
+        Self: PartialEq,
+    {
+        Self::NAMES.iter().find(|(_, v)| *v == self).map(|(n, _)| *n).unwrap_or("?")
+    }
+}
+
+impl Named for StartKind {
+    const FIELD: &'static str = "start";
+    const NAMES: &'static [(&'static str, Self)] = &[("hover", StartKind::Hover), ("periodic", StartKind::Periodic)];
+}
+
+impl Named for GroundKind {
+    const FIELD: &'static str = "ground";
+    const NAMES: &'static [(&'static str, Self)] = &[("crash", GroundKind::Crash), ("contact", GroundKind::Contact)];
+}
+
+impl Named for RigidBody {
+    const FIELD: &'static str = "rigid_body";
+    const NAMES: &'static [(&'static str, Self)] = &[("paper", RigidBody::Paper), ("exact", RigidBody::Exact)];
+}
+
+/// The environment keyword arguments (SI units). `Default` is the one place of their defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvSpec {
+    pub lost: LostSet,
+    pub failure_time: f64,
+    pub vehicle: Vehicle,
+    pub f_max: Option<f64>,
+    pub control_hz: f64,
+    pub physics_dt: f64,
+    pub start_height: f64,
+    pub episode_seconds: f64,
+    pub max_episode_steps: Option<u64>,
+    pub setpoint: Option<[f64; 3]>,
+    pub start: StartKind,
+    pub periodic_rho: f64,
+    pub start_offset: [f64; 3],
+    pub start_yaw_rate: [f64; 2],
+    pub init_pos_max: f64,
+    pub init_tilt_max: f64,
+    pub init_rate_max: f64,
+    pub init_vel_max: f64,
+    pub random_yaw: bool,
+    pub mass_scale: [f64; 2],
+    pub inertia_scale: [f64; 2],
+    pub reward: RewardWeights,
+    pub bounds: [f64; 3],
+    pub max_body_rate: f64,
+    pub linear_drag: f64,
+    pub rotational_damping: f64,
+    pub rigid_body: RigidBody,
+    pub ground: GroundKind,
+    pub max_landing_speed: f64,
+}
+
+/// Name of the vehicle preset used when none is given.
+pub const DEFAULT_VEHICLE: &str = "paper";
+
+impl Default for EnvSpec {
+    fn default() -> Self {
+        EnvSpec {
+            lost: LostSet::NONE,
+            failure_time: 0.0,
+            vehicle: Vehicle::paper(),
+            f_max: None,
+            control_hz: 100.0,
+            physics_dt: 0.001,
+            start_height: 10.0,
+            episode_seconds: 10.0,
+            max_episode_steps: None,
+            setpoint: None,
+            start: StartKind::Hover,
+            periodic_rho: 0.5,
+            start_offset: [0.0; 3],
+            start_yaw_rate: [0.0, 0.0],
+            init_pos_max: 0.0,
+            init_tilt_max: 0.0,
+            init_rate_max: 0.0,
+            init_vel_max: 0.0,
+            random_yaw: false,
+            mass_scale: [1.0, 1.0],
+            inertia_scale: [1.0, 1.0],
+            reward: RewardWeights::default(),
+            bounds: [10.0; 3],
+            // At 1 ms, RK4 of a rotation beyond ~1000 rad/s turns over 1 rad per step and is no
+            // longer trustworthy.
+            max_body_rate: 1000.0,
+            linear_drag: 0.0,
+            rotational_damping: 0.0,
+            rigid_body: RigidBody::Paper,
+            ground: GroundKind::Crash,
+            max_landing_speed: 1.0,
+        }
+    }
+}
+
+/// A documented keyword: name, unit, meaning (the README's table holds the same rows).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ParamDoc {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub meaning: &'static str,
+}
+
+const fn doc(name: &'static str, unit: &'static str, meaning: &'static str) -> ParamDoc {
+    ParamDoc { name, unit, meaning }
+}
+
+/// Every keyword of [`EnvSpec`], in the README's order.
+pub const PARAMETERS: &[ParamDoc] = &[
+    doc("lost", "-", "lost propellers (1..4): one, two opposing, three, or none"),
+    doc("failure_time", "s", "when the propellers in `lost` stop (0: lost from the start)"),
+    doc("vehicle", "-", "preset name, dict of `Vehicle` parameters, or a `propfail.Vehicle`"),
+    doc("f_max", "N", "overrides the vehicle's largest thrust per propeller"),
+    doc("control_hz", "Hz", "control rate: one env step per period"),
+    doc("physics_dt", "s", "RK4 step; must divide the control period"),
+    doc("start_height", "m", "start height, and the default setpoint's height"),
+    doc("episode_seconds", "s", "truncation time (when `max_episode_steps` is not given)"),
+    doc("max_episode_steps", "-", "truncation after this many steps; wins over `episode_seconds`"),
+    doc("setpoint", "m", "position to hold (default: the start position without offset)"),
+    doc("start", "-", "'hover' (level, four propellers) or 'periodic' (on the lost set's periodic solution)"),
+    doc("periodic_rho", "-", "rho = f_opposite / f_side of the one-lost periodic start"),
+    doc("start_offset", "m", "start position minus setpoint"),
+    doc("start_yaw_rate", "rad/s", "yaw rate at the start: a value or a (lo, hi) range"),
+    doc("init_pos_max", "m", "largest random position offset per axis"),
+    doc("init_tilt_max", "rad", "largest random tilt of the body z axis (< pi/2)"),
+    doc("init_rate_max", "rad/s", "largest random body rate per axis"),
+    doc("init_vel_max", "m/s", "largest random speed per axis"),
+    doc("random_yaw", "-", "uniform random heading"),
+    doc("mass_scale", "-", "mass scale: a value or a (lo, hi) range drawn per episode"),
+    doc("inertia_scale", "-", "inertia scale: a value or a (lo, hi) range (I_xx = I_yy share a draw, I_zz another)"),
+    doc("reward", "1/s", "overrides of the reward weights (table below)"),
+    doc("bounds", "m", "half-widths of the box around the setpoint; leaving it ends the episode"),
+    doc("max_body_rate", "rad/s", "body rate beyond which the state counts as diverged"),
+    doc("linear_drag", "N s/m", "translational drag -c v (0: the paper's model)"),
+    doc("rotational_damping", "N m s/rad", "rotational damping on p, q, r (0: the paper's model)"),
+    doc("rigid_body", "-", "'paper' (Section II) or 'exact' (propeller inertia and motor reactions, docs/errata.md E8)"),
+    doc("ground", "-", "'crash' (contact ends the episode) or 'contact' (landing and lift-off)"),
+    doc("max_landing_speed", "m/s", "fastest touch-down that is not a crash (ground='contact')"),
+];
+
+/// The reward weights of [`RewardWeights`] (see its docs for the formula).
+pub const REWARD_PARAMETERS: &[ParamDoc] = &[
+    doc("alive", "1/s", "paid per second airborne"),
+    doc("pos", "1/(m s)", "times the position error, clipped at `pos_clip`"),
+    doc("vel", "1/(m/s s)", "times the speed, clipped at `vel_clip`"),
+    doc("tilt", "1/s", "times 1 - n_up (n_up: vertical component of the body z axis)"),
+    doc("action", "1/s", "times the mean squared normalised action"),
+    doc("crash", "-", "subtracted once when the episode terminates"),
+    doc("pos_clip", "m", "position error clip"),
+    doc("vel_clip", "m/s", "speed clip"),
+];
+
+impl RewardWeights {
+    /// The weight called `name` (as in [`REWARD_PARAMETERS`]).
+    pub fn get_mut(&mut self, name: &str) -> Result<&mut f64, ParamError> {
+        Ok(match name {
+            "alive" => &mut self.alive,
+            "pos" => &mut self.pos,
+            "vel" => &mut self.vel,
+            "tilt" => &mut self.tilt,
+            "action" => &mut self.action,
+            "crash" => &mut self.crash,
+            "pos_clip" => &mut self.pos_clip,
+            "vel_clip" => &mut self.vel_clip,
+            other => {
+                let known: Vec<&str> = REWARD_PARAMETERS.iter().map(|p| p.name).collect();
+                return Err(ParamError::new("reward", format!("unknown weight {other:?}; known: {}", known.join(", "))));
+            }
+        })
+    }
+
+    /// (name, value) in [`REWARD_PARAMETERS`] order.
+    pub fn items(&self) -> Vec<(&'static str, f64)> {
+        let mut copy = *self;
+        REWARD_PARAMETERS.iter().map(|p| (p.name, *copy.get_mut(p.name).expect("documented weight"))).collect()
+    }
+}
+
+impl EnvSpec {
+    /// The vehicle after the `f_max` override.
+    pub fn resolved_vehicle(&self) -> Vehicle {
+        let mut v = self.vehicle.clone();
+        if let Some(f) = self.f_max {
+            v.f_max = f;
+        }
+        v
+    }
+
+    /// Env steps before truncation: `max_episode_steps`, else `episode_seconds * control_hz`
+    /// rounded half to even.
+    fn episode_steps(&self) -> Result<u32, ParamError> {
+        let steps = match self.max_episode_steps {
+            Some(n) => n as f64,
+            None => {
+                if !(self.episode_seconds.is_finite() && self.episode_seconds > 0.0) {
+                    return Err(ParamError::new(
+                        "episode_seconds",
+                        format!("must be finite and > 0 s, got {}", self.episode_seconds),
+                    ));
+                }
+                (self.episode_seconds * self.control_hz).round_ties_even()
+            }
+        };
+        if !(steps >= 1.0 && steps <= u32::MAX as f64) {
+            return Err(ParamError::new("max_episode_steps", format!("must be in 1..={}, got {steps}", u32::MAX)));
+        }
+        Ok(steps as u32)
+    }
+
+    /// Validates and resolves the keywords; the periodic start is solved here.
+    pub fn build(&self) -> Result<TaskConfig, AnalysisError> {
+        let vehicle = self.resolved_vehicle();
+        vehicle.validate()?;
+        if !(self.control_hz.is_finite() && self.control_hz > 0.0) {
+            return Err(ParamError::new("control_hz", format!("must be finite and > 0 Hz, got {}", self.control_hz)).into());
+        }
+        let mode = match self.start {
+            StartKind::Hover => StartMode::Hover,
+            StartKind::Periodic => {
+                if self.lost == LostSet::NONE {
+                    return Err(ParamError::new(
+                        "start",
+                        "'periodic' needs a lost set (the periodic solutions are for 1-3 lost)",
+                    )
+                    .into());
+                }
+                let rho = if self.lost.count() == 1 { Some(self.periodic_rho) } else { None };
+                let sol = periodic_solution(&vehicle, self.lost, rho)?;
+                StartMode::Periodic(PeriodicStart {
+                    omega_body: sol.omega_body,
+                    primary_axis: sol.primary_axis,
+                    propeller_speeds: sol.propeller_speeds,
+                })
+            }
+        };
+        let cfg = TaskConfig {
+            vehicle,
+            lost: self.lost,
+            failure_time: self.failure_time,
+            control_dt: 1.0 / self.control_hz,
+            physics_dt: self.physics_dt,
+            max_episode_steps: self.episode_steps()?,
+            start: StartDistribution {
+                mode,
+                height: self.start_height,
+                offset: self.start_offset,
+                pos_max: self.init_pos_max,
+                tilt_max: self.init_tilt_max,
+                rate_max: self.init_rate_max,
+                vel_max: self.init_vel_max,
+                yaw_rate: self.start_yaw_rate,
+                random_yaw: self.random_yaw,
+                mass_scale: self.mass_scale,
+                inertia_scale: self.inertia_scale,
+            },
+            setpoint: self.setpoint,
+            reward: self.reward,
+            bounds: self.bounds,
+            max_body_rate: self.max_body_rate,
+            aero: Aero { linear_drag: self.linear_drag, rotational_damping: self.rotational_damping },
+            rigid_body: self.rigid_body,
+            ground: match self.ground {
+                GroundKind::Crash => Ground::Crash,
+                GroundKind::Contact => Ground::Contact { max_landing_speed: self.max_landing_speed },
+            },
+        };
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_build_and_match_the_task_default() {
+        let cfg = EnvSpec::default().build().unwrap();
+        assert_eq!(cfg, TaskConfig::default());
+        assert_eq!((cfg.max_episode_steps, cfg.substeps()), (1000, 10));
+    }
+
+    #[test]
+    fn names_parse_and_errors_name_the_field() {
+        assert_eq!(StartKind::from_name("periodic").unwrap(), StartKind::Periodic);
+        assert_eq!(RigidBody::Exact.name(), "exact");
+        let e = GroundKind::from_name("soft").unwrap_err();
+        assert_eq!(e.field, "ground");
+        assert!(e.message.contains("'crash', 'contact'"), "{e}");
+    }
+
+    #[test]
+    fn periodic_start_is_solved_and_needs_a_lost_set() {
+        let spec = EnvSpec { start: StartKind::Periodic, lost: LostSet::PAPER_TWO, ..EnvSpec::default() };
+        let StartMode::Periodic(p) = spec.build().unwrap().start.mode else { panic!("not periodic") };
+        assert!(p.omega_body[2].abs() > 10.0);
+        let none = EnvSpec { start: StartKind::Periodic, ..EnvSpec::default() };
+        assert!(matches!(none.build(), Err(AnalysisError::Param(e)) if e.field == "start"));
+    }
+
+    #[test]
+    fn steps_round_half_to_even_and_explicit_steps_win() {
+        let spec = EnvSpec { episode_seconds: 0.125, control_hz: 100.0, ..EnvSpec::default() };
+        assert_eq!(spec.build().unwrap().max_episode_steps, 12);
+        let spec = EnvSpec { max_episode_steps: Some(2000), ..EnvSpec::default() };
+        assert_eq!(spec.build().unwrap().max_episode_steps, 2000);
+        let spec = EnvSpec { max_episode_steps: Some(0), ..EnvSpec::default() };
+        assert!(spec.build().is_err());
+    }
+
+    #[test]
+    fn every_field_and_weight_is_documented_once() {
+        let mut names: Vec<&str> = PARAMETERS.iter().map(|p| p.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), PARAMETERS.len());
+        let w = RewardWeights::default();
+        assert_eq!(w.items()[0], ("alive", 1.0));
+    }
+}

@@ -1,0 +1,324 @@
+//! `propfail._core.EnvConfig`: the environment keyword arguments, converted strictly, resolved
+//! and validated once by the core (`EnvSpec::build`). Python keeps only the Gymnasium glue.
+
+use crate::convert;
+use crate::errors;
+use crate::vehicle::{self, PyVehicle};
+use propfail_core::env::{
+    EnvSpec, GroundKind, Named, ParamDoc, RewardWeights, StartKind, StartMode, TaskConfig, PARAMETERS,
+    REWARD_PARAMETERS,
+};
+use propfail_core::env::spec::DEFAULT_VEHICLE;
+use propfail_core::dynamics::RigidBody;
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+#[pyclass(name = "EnvConfig", module = "propfail._core", frozen, eq)]
+#[derive(Clone, PartialEq)]
+pub struct PyEnvConfig {
+    pub spec: EnvSpec,
+    pub task: TaskConfig,
+}
+
+fn reward_overrides(w: &mut RewardWeights, obj: &Bound<'_, PyAny>) -> PyResult<()> {
+    let d = obj
+        .cast::<PyDict>()
+        .map_err(|_| PyTypeError::new_err(format!("reward: expected a dict of weights, got {}", obj.get_type())))?;
+    for (k, v) in d.iter() {
+        let name = convert::text("reward weight name", &k)?;
+        let slot = w.get_mut(&name).map_err(errors::param)?;
+        *slot = convert::number(&format!("reward[{name:?}]"), &v)?;
+    }
+    Ok(())
+}
+
+/// Sets keyword `name` of `s` from a Python value (None where the keyword is optional).
+fn set(s: &mut EnvSpec, name: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
+    let none = v.is_none();
+    match name {
+        "lost" => s.lost = convert::lost(v)?,
+        "failure_time" => s.failure_time = convert::number(name, v)?,
+        "vehicle" => s.vehicle = vehicle::from_arg(v)?,
+        "f_max" => s.f_max = if none { None } else { Some(convert::number(name, v)?) },
+        "control_hz" => s.control_hz = convert::number(name, v)?,
+        "physics_dt" => s.physics_dt = convert::number(name, v)?,
+        "start_height" => s.start_height = convert::number(name, v)?,
+        "episode_seconds" => s.episode_seconds = convert::number(name, v)?,
+        "max_episode_steps" => {
+            s.max_episode_steps = if none { None } else { Some(convert::count(name, v, 1, u32::MAX as u64)?) }
+        }
+        "setpoint" => s.setpoint = if none { None } else { Some(convert::array(name, v)?) },
+        "start" => s.start = convert::named::<StartKind>(v)?,
+        "periodic_rho" => s.periodic_rho = convert::number(name, v)?,
+        "start_offset" => s.start_offset = convert::array(name, v)?,
+        "start_yaw_rate" => s.start_yaw_rate = convert::range(name, v)?,
+        "init_pos_max" => s.init_pos_max = convert::number(name, v)?,
+        "init_tilt_max" => s.init_tilt_max = convert::number(name, v)?,
+        "init_rate_max" => s.init_rate_max = convert::number(name, v)?,
+        "init_vel_max" => s.init_vel_max = convert::number(name, v)?,
+        "random_yaw" => s.random_yaw = convert::flag(name, v)?,
+        "mass_scale" => s.mass_scale = convert::range(name, v)?,
+        "inertia_scale" => s.inertia_scale = convert::range(name, v)?,
+        "reward" => {
+            s.reward = RewardWeights::default();
+            if !none {
+                reward_overrides(&mut s.reward, v)?;
+            }
+        }
+        "bounds" => s.bounds = convert::array(name, v)?,
+        "max_body_rate" => s.max_body_rate = convert::number(name, v)?,
+        "linear_drag" => s.linear_drag = convert::number(name, v)?,
+        "rotational_damping" => s.rotational_damping = convert::number(name, v)?,
+        "rigid_body" => s.rigid_body = convert::named::<RigidBody>(v)?,
+        "ground" => s.ground = convert::named::<GroundKind>(v)?,
+        "max_landing_speed" => s.max_landing_speed = convert::number(name, v)?,
+        other => {
+            let known: Vec<&str> = PARAMETERS.iter().map(|p| p.name).collect();
+            return Err(PyTypeError::new_err(format!(
+                "unexpected keyword argument {other:?}; known: {}",
+                known.join(", ")
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// A range as the user writes it: a value when lo == hi, else (lo, hi).
+fn range_value<'py>(py: Python<'py>, r: [f64; 2]) -> PyResult<Bound<'py, PyAny>> {
+    if r[0] == r[1] {
+        Ok(r[0].into_pyobject(py)?.into_any())
+    } else {
+        Ok(PyTuple::new(py, r)?.into_any())
+    }
+}
+
+fn reward_dict<'py>(py: Python<'py>, w: &RewardWeights) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in w.items() {
+        d.set_item(k, v)?;
+    }
+    Ok(d)
+}
+
+/// Keyword `name` of `s` as a Python value (what passing it back would reproduce).
+fn value<'py>(py: Python<'py>, s: &EnvSpec, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    let tuple = |v: &[f64]| -> PyResult<Bound<'py, PyAny>> { Ok(PyTuple::new(py, v)?.into_any()) };
+    let f = |v: f64| -> PyResult<Bound<'py, PyAny>> { Ok(v.into_pyobject(py)?.into_any()) };
+    Ok(match name {
+        "lost" => PyTuple::new(py, s.lost.propellers())?.into_any(),
+        "failure_time" => f(s.failure_time)?,
+        "vehicle" => Bound::new(py, PyVehicle { inner: s.vehicle.clone() })?.into_any(),
+        "f_max" => s.f_max.into_pyobject(py)?.into_any(),
+        "control_hz" => f(s.control_hz)?,
+        "physics_dt" => f(s.physics_dt)?,
+        "start_height" => f(s.start_height)?,
+        "episode_seconds" => f(s.episode_seconds)?,
+        "max_episode_steps" => s.max_episode_steps.into_pyobject(py)?.into_any(),
+        "setpoint" => match s.setpoint {
+            None => py.None().into_bound(py),
+            Some(p) => tuple(&p)?,
+        },
+        "start" => s.start.name().into_pyobject(py)?.into_any(),
+        "periodic_rho" => f(s.periodic_rho)?,
+        "start_offset" => tuple(&s.start_offset)?,
+        "start_yaw_rate" => range_value(py, s.start_yaw_rate)?,
+        "init_pos_max" => f(s.init_pos_max)?,
+        "init_tilt_max" => f(s.init_tilt_max)?,
+        "init_rate_max" => f(s.init_rate_max)?,
+        "init_vel_max" => f(s.init_vel_max)?,
+        "random_yaw" => s.random_yaw.into_pyobject(py)?.to_owned().into_any(),
+        "mass_scale" => range_value(py, s.mass_scale)?,
+        "inertia_scale" => range_value(py, s.inertia_scale)?,
+        "reward" => reward_dict(py, &s.reward)?.into_any(),
+        "bounds" => tuple(&s.bounds)?,
+        "max_body_rate" => f(s.max_body_rate)?,
+        "linear_drag" => f(s.linear_drag)?,
+        "rotational_damping" => f(s.rotational_damping)?,
+        "rigid_body" => s.rigid_body.name().into_pyobject(py)?.into_any(),
+        "ground" => s.ground.name().into_pyobject(py)?.into_any(),
+        "max_landing_speed" => f(s.max_landing_speed)?,
+        other => unreachable!("undocumented keyword {other}"),
+    })
+}
+
+fn doc_rows<'py>(
+    py: Python<'py>,
+    docs: &[ParamDoc],
+    default: impl Fn(&str) -> PyResult<Bound<'py, PyAny>>,
+) -> PyResult<Vec<Bound<'py, PyTuple>>> {
+    docs.iter()
+        .map(|p| PyTuple::new(py, [p.name.into_pyobject(py)?.into_any(), default(p.name)?, p.unit.into_pyobject(py)?.into_any(), p.meaning.into_pyobject(py)?.into_any()]))
+        .collect()
+}
+
+impl PyEnvConfig {
+    pub fn from_kwargs(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let mut spec = EnvSpec::default();
+        if let Some(d) = kwargs {
+            for (k, v) in d.iter() {
+                set(&mut spec, &convert::text("keyword", &k)?, &v)?;
+            }
+        }
+        let task = spec.build().map_err(errors::analysis)?;
+        Ok(PyEnvConfig { spec, task })
+    }
+}
+
+#[pymethods]
+impl PyEnvConfig {
+    /// Validates and resolves the environment keyword arguments (the README's table; see
+    /// `EnvConfig.parameters()`). Raises TypeError / ValueError naming the keyword.
+    #[new]
+    #[pyo3(signature = (**kwargs))]
+    fn new(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        Self::from_kwargs(kwargs)
+    }
+
+    /// (name, default, unit, meaning) of every keyword, from the core.
+    #[staticmethod]
+    fn parameters(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyTuple>>> {
+        let d = EnvSpec::default();
+        doc_rows(py, PARAMETERS, |name| match name {
+            "vehicle" => Ok(DEFAULT_VEHICLE.into_pyobject(py)?.into_any()),
+            "reward" => Ok(py.None().into_bound(py)),
+            _ => value(py, &d, name),
+        })
+    }
+
+    /// (name, default, unit, meaning) of every reward weight, from the core.
+    #[staticmethod]
+    fn reward_parameters(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyTuple>>> {
+        let w = RewardWeights::default();
+        let items = w.items();
+        doc_rows(py, REWARD_PARAMETERS, |name| {
+            let v = items.iter().find(|(n, _)| *n == name).map(|(_, v)| *v).unwrap_or(f64::NAN);
+            Ok(v.into_pyobject(py)?.into_any())
+        })
+    }
+
+    /// The default reward weights (dict, per second).
+    #[staticmethod]
+    fn default_reward(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        reward_dict(py, &RewardWeights::default())
+    }
+
+    /// Every keyword with its value (defaults filled in): `EnvConfig(**cfg.kwargs())` == cfg.
+    fn kwargs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for p in PARAMETERS {
+            d.set_item(p.name, value(py, &self.spec, p.name)?)?;
+        }
+        Ok(d)
+    }
+
+    /// The vehicle, `f_max` applied.
+    #[getter]
+    fn vehicle(&self) -> PyVehicle {
+        PyVehicle { inner: self.task.vehicle.clone() }
+    }
+    /// Lost propellers (1-based, ascending).
+    #[getter]
+    fn lost<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        PyTuple::new(py, self.task.lost.propellers())
+    }
+    /// Failure time (s).
+    #[getter]
+    fn failure_time(&self) -> f64 {
+        self.task.failure_time
+    }
+    /// Control rate (Hz).
+    #[getter]
+    fn control_hz(&self) -> f64 {
+        self.spec.control_hz
+    }
+    /// Control period (s).
+    #[getter]
+    fn control_dt(&self) -> f64 {
+        self.task.control_dt
+    }
+    /// RK4 step (s).
+    #[getter]
+    fn physics_dt(&self) -> f64 {
+        self.task.physics_dt
+    }
+    /// RK4 steps per env step.
+    #[getter]
+    fn substeps(&self) -> u32 {
+        self.task.substeps()
+    }
+    /// Env steps before truncation.
+    #[getter]
+    fn max_episode_steps(&self) -> u32 {
+        self.task.max_episode_steps
+    }
+    /// 'hover' or 'periodic'.
+    #[getter]
+    fn start(&self) -> &'static str {
+        self.spec.start.name()
+    }
+    /// Start height (m).
+    #[getter]
+    fn start_height(&self) -> f64 {
+        self.task.start.height
+    }
+    /// The setpoint (m), resolved.
+    #[getter]
+    fn setpoint(&self) -> (f64, f64, f64) {
+        let p = self.task.setpoint();
+        (p[0], p[1], p[2])
+    }
+    /// Half-widths of the bounding box (m).
+    #[getter]
+    fn bounds(&self) -> (f64, f64, f64) {
+        let b = self.task.bounds;
+        (b[0], b[1], b[2])
+    }
+    /// Divergence limit on |omega_body| (rad/s).
+    #[getter]
+    fn max_body_rate(&self) -> f64 {
+        self.task.max_body_rate
+    }
+    /// The reward weights in use (dict).
+    #[getter]
+    fn reward<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        reward_dict(py, &self.task.reward)
+    }
+    /// 'paper' or 'exact'.
+    #[getter]
+    fn rigid_body(&self) -> &'static str {
+        self.spec.rigid_body.name()
+    }
+    /// 'crash' or 'contact'.
+    #[getter]
+    fn ground(&self) -> &'static str {
+        self.spec.ground.name()
+    }
+    /// The periodic start, solved by the core: (omega_body rad/s, primary_axis, signed
+    /// propeller speeds rad/s), or None for a hover start.
+    #[getter]
+    #[allow(clippy::type_complexity)]
+    fn periodic_start(&self) -> Option<([f64; 3], [f64; 3], [f64; 4])> {
+        match self.task.start.mode {
+            StartMode::Hover => None,
+            StartMode::Periodic(p) => Some((p.omega_body, p.primary_axis, p.propeller_speeds)),
+        }
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let d = EnvSpec::default();
+        let mut parts = Vec::new();
+        for p in PARAMETERS {
+            let v = value(py, &self.spec, p.name)?;
+            if !v.eq(value(py, &d, p.name)?)? {
+                parts.push(format!("{}={}", p.name, v.repr()?));
+            }
+        }
+        Ok(format!("EnvConfig({})", parts.join(", ")))
+    }
+
+    /// Pickling and copying rebuild from the keywords.
+    fn __getnewargs_ex__<'py>(&self, py: Python<'py>) -> PyResult<((), Bound<'py, PyDict>)> {
+        Ok(((), self.kwargs(py)?))
+    }
+}
