@@ -188,13 +188,13 @@ def test_exact_jacobian(v):
     # Two lost: the paper's model is exact.
     s2 = an.periodic_solution(v, TWO)
     d = an.model_difference(v, s2)
-    assert d["a_relative"] < 1e-8 and d["b_relative"] < 1e-8
+    assert d.a_relative < 1e-8 and d.b_relative < 1e-8
     # One / three lost: entries change by several per cent (docs/conventions.md: ~8 % and ~20 % of the paper's
     # entries; measured 7.5 % and 16.5 % relative to the exact entries).
     d1 = an.model_difference(v, an.periodic_solution(v, ONE))
     d3 = an.model_difference(v, an.periodic_solution(v, THREE))
-    assert 0.03 < d1["a_max_entry_relative"] < 0.2
-    assert 0.1 < d3["a_max_entry_relative"] < 0.4
+    assert 0.03 < d1.a_max_entry_relative < 0.2
+    assert 0.1 < d3.a_max_entry_relative < 0.4
     s3 = an.periodic_solution(v, THREE)
     Ae, Be = an.reduced_attitude_model(v, s3, exact=True)
     p, _, r = s3.omega_body
@@ -215,9 +215,9 @@ def test_controllability(v):
         C = an.controllability_matrix(A, B)
         assert C.shape == (4, 4 * B.shape[1])
         c = an.uncontrollable_conditions(v, s)
-        assert c["controllable"]
-        if c["inputs"] == 1:
-            assert abs(np.linalg.det(C)) == pytest.approx(abs(c["determinant_37"]), rel=1e-9)
+        assert c.controllable
+        if c.inputs == 1:
+            assert abs(np.linalg.det(C)) == pytest.approx(abs(c.determinant_37), rel=1e-9)
         Ae, Be = an.extended_model(v, A, B)
         assert an.controllability_rank(Ae, Be) == Ae.shape[0]
 
@@ -230,7 +230,7 @@ def test_uncontrollable_configurations(v):
     s39 = an.periodic_solution(v39, TWO)
     A, B = an.reduced_attitude_model(v39, s39)
     assert an.controllability_rank(A, B) == 3
-    assert not an.uncontrollable_conditions(v39, s39)["controllable"]
+    assert not an.uncontrollable_conditions(v39, s39).controllable
     # (40): a-bar + r-bar = 0.
     izz = v.inertia_total[0] + v.inertia_body[0] - v.prop_inertia[1] * s.omega_sum / s.yaw_rate
     v40 = propfail.Vehicle(inertia_total=(3.2e-3, 3.2e-3, izz))
@@ -238,7 +238,7 @@ def test_uncontrollable_configurations(v):
     A, B = an.reduced_attitude_model(v40, s40)
     assert an.controllability_rank(A, B) == 2
     c = an.uncontrollable_conditions(v40, s40)
-    assert abs(c["a_bar"] + c["r_bar"]) < 1e-9 and not c["controllable"]
+    assert abs(c.a_bar + c.r_bar) < 1e-9 and not c.controllable
     # Erratum 4: the printed (41) does not give a-bar = 0, the sign-corrected one does.
     s3 = an.periodic_solution(v, THREE)
     w1, ip = s3.propeller_speeds[0], v.prop_inertia[1]

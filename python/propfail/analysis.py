@@ -24,13 +24,12 @@ Example::
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
 import numpy as np
 
 from . import _core
-from ._core import Vehicle
+from ._core import ControllabilityConditions, LqrDesign, ModelDifference, PaperDesign, PeriodicSolution, Vehicle
 
 __all__ = [
     "PAPER_RHO",
@@ -45,6 +44,8 @@ __all__ = [
     "controllability_matrix",
     "controllability_rank",
     "controllable",
+    "ControllabilityConditions",
+    "ModelDifference",
     "uncontrollable_conditions",
     "is_stabilisable",
     "extended_model",
@@ -56,6 +57,7 @@ __all__ = [
     "lqr_gain",
     "paper_costs",
     "LqrDesign",
+    "PaperDesign",
     "paper_design",
 ]
 
@@ -65,95 +67,10 @@ PAPER_RHO: float = _core.PAPER_RHO
 PAPER_CONTROL_DT: float = _core.PAPER_CONTROL_DT
 
 
-def _ro(x: Any) -> np.ndarray:
-    a = np.array(x, dtype=np.float64)
-    a.setflags(write=False)
-    return a
-
-
-@dataclass(frozen=True, eq=False)
-class PeriodicSolution:
-    """A periodic solution of Section III (body-frame vectors, SI units).
-
-    Attributes:
-        lost: the lost propellers (1-based, ascending).
-        rho: ``f_opposite / f_side`` for one lost propeller (``f2 / f1`` for the paper's
-            propeller 4 lost), else ``None``.
-        forces: (4,) thrust per propeller (N), 0 for lost ones.
-        propeller_speeds: (4,) signed speeds (rad/s): 1 and 3 negative, 2 and 4 positive.
-        omega_body: (3,) body rates (p, q, r) (rad/s).
-        primary_axis: (3,) unit primary axis n = epsilon * omega_body, n_z > 0 (16)-(17).
-        epsilon: epsilon of (16) (s/rad).
-        total_thrust: f_sum (N), with f_sum n_z = m g (18).
-        yaw_rate: r (rad/s), (21).
-        period: T_ps = 2 pi / |omega| (s), (19).
-        radius: R_ps of the horizontal orbit (m), (20).
-        within_limits: every running propeller's force lies in [f_min, f_max] (43).
-        residual: largest relative residual of the eleven equations at the solution.
-    """
-
-    lost: tuple[int, ...]
-    rho: float | None
-    forces: np.ndarray
-    propeller_speeds: np.ndarray
-    omega_body: np.ndarray
-    primary_axis: np.ndarray
-    epsilon: float
-    total_thrust: float
-    yaw_rate: float
-    period: float
-    radius: float
-    within_limits: bool
-    residual: float
-
-    @property
-    def omega_norm(self) -> float:
-        """|omega_body| (rad/s)."""
-        return float(np.linalg.norm(self.omega_body))
-
-    @property
-    def omega_sum(self) -> float:
-        """Sum of the signed propeller speeds (rad/s), as in (7)."""
-        return float(np.sum(self.propeller_speeds))
-
-    @classmethod
-    def _from_dict(cls, d: dict) -> "PeriodicSolution":
-        return cls(
-            lost=tuple(int(i) for i in d["lost"]),
-            rho=None if d["rho"] is None else float(d["rho"]),
-            forces=_ro(d["forces"]),
-            propeller_speeds=_ro(d["propeller_speeds"]),
-            omega_body=_ro(d["omega_body"]),
-            primary_axis=_ro(d["primary_axis"]),
-            epsilon=float(d["epsilon"]),
-            total_thrust=float(d["total_thrust"]),
-            yaw_rate=float(d["yaw_rate"]),
-            period=float(d["period"]),
-            radius=float(d["radius"]),
-            within_limits=bool(d["within_limits"]),
-            residual=float(d["residual"]),
-        )
-
-    def _to_dict(self) -> dict:
-        return {
-            "lost": list(self.lost),
-            "rho": self.rho,
-            "forces": [float(x) for x in self.forces],
-            "propeller_speeds": [float(x) for x in self.propeller_speeds],
-            "omega_body": [float(x) for x in self.omega_body],
-            "primary_axis": [float(x) for x in self.primary_axis],
-            "epsilon": self.epsilon,
-            "total_thrust": self.total_thrust,
-            "yaw_rate": self.yaw_rate,
-            "period": self.period,
-            "radius": self.radius,
-            "within_limits": self.within_limits,
-            "residual": self.residual,
-        }
-
-    def check(self, vehicle: Vehicle) -> float:
-        """Relative residual of the eleven equations for `vehicle` (tiny if it belongs to it)."""
-        return float(_core.analysis_check_solution(_vehicle(vehicle), self._to_dict()))
+# Results are frozen core classes (`propfail._core`), passed back into the core as they are:
+# `PeriodicSolution` (lost, rho, forces, propeller_speeds, omega_body, primary_axis, epsilon,
+# total_thrust, yaw_rate, period, radius, within_limits, residual, omega_norm, omega_sum,
+# check(vehicle)), `ModelDifference`, `ControllabilityConditions`, `LqrDesign`, `PaperDesign`.
 
 
 # ----------------------------------------------------------------------------- validation
@@ -163,18 +80,6 @@ def _vehicle(v: Any) -> Vehicle:
     if not isinstance(v, Vehicle):
         raise TypeError(f"vehicle: expected propfail.Vehicle, got {type(v).__name__}")
     return v
-
-
-def _lost(lost: Any) -> list[int]:
-    if isinstance(lost, (int, np.integer)):
-        lost = (int(lost),)
-    try:
-        items = [int(i) for i in lost]
-    except TypeError:
-        raise TypeError(f"lost: expected a tuple of propeller numbers 1..4, got {lost!r}") from None
-    if any(i != j for i, j in zip(items, lost)):
-        raise ValueError(f"lost: propeller numbers must be integers 1..4, got {lost!r}")
-    return items
 
 
 def _mat(name: str, x: Any, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
@@ -218,10 +123,10 @@ def _abqr(A: Any, B: Any, Q: Any, R: Any) -> tuple[np.ndarray, ...]:
     return A, B, Q, R
 
 
-def _solution(sol: Any) -> dict:
+def _solution(sol: Any) -> PeriodicSolution:
     if not isinstance(sol, PeriodicSolution):
         raise TypeError(f"solution: expected propfail.analysis.PeriodicSolution, got {type(sol).__name__}")
-    return sol._to_dict()
+    return sol
 
 
 # ----------------------------------------------------------------------------- Section III
@@ -243,8 +148,7 @@ def periodic_solution(vehicle: Vehicle, lost: Sequence[int], rho: float | None =
             (rho = 2, where r = 0 and n_z = 0; gamma = 0; kappa_tau = 0).
         RuntimeError: the Newton iteration did not reach its residual tolerance.
     """
-    d = _core.analysis_periodic_solution(_vehicle(vehicle), _lost(lost), None if rho is None else float(rho))
-    return PeriodicSolution._from_dict(d)
+    return _core.analysis_periodic_solution(_vehicle(vehicle), lost, None if rho is None else float(rho))
 
 
 def rho_sweep(vehicle: Vehicle, rhos: Iterable[float], lost: Sequence[int] = (4,)) -> list[PeriodicSolution | None]:
@@ -252,8 +156,8 @@ def rho_sweep(vehicle: Vehicle, rhos: Iterable[float], lost: Sequence[int] = (4,
     starts) between consecutive points on the same side of rho = 2. Points without a solution
     (rho = 2) are ``None``."""
     rhos = [float(r) for r in rhos]
-    out = _core.analysis_rho_sweep(_vehicle(vehicle), _lost(lost), rhos)
-    return [PeriodicSolution._from_dict(d) if isinstance(d, dict) else None for d in out]
+    out = _core.analysis_rho_sweep(_vehicle(vehicle), lost, rhos)
+    return [d if isinstance(d, PeriodicSolution) else None for d in out]
 
 
 # ----------------------------------------------------------------------------- Section IV
@@ -267,7 +171,7 @@ def input_map(lost: Sequence[int]) -> np.ndarray:
     propeller 4 lost: f2 = f2bar + u2, f1 = (f_sum - f2 - u1)/2, f3 = (f_sum - f2 + u1)/2.
     Two lost (m = 1): f1 = (f_sum - u1)/2, f3 = (f_sum + u1)/2 (36). Three lost (m = 1): (29) with
     the missing propeller at zero force, i.e. f = fbar - u1 (B then has the form of (35))."""
-    return _core.analysis_input_map(_lost(lost))
+    return _core.analysis_input_map(lost)
 
 
 def reduced_attitude_model(vehicle: Vehicle, solution: PeriodicSolution, exact: bool = False,
@@ -281,16 +185,15 @@ def reduced_attitude_model(vehicle: Vehicle, solution: PeriodicSolution, exact: 
     -omega x n) with n_z eliminated by |n| = 1 and r held at r-bar; the input changes the
     propeller speeds and hence the gyroscopic term. Units: A in 1/s, B in rad/(s^2 N) (rows 1-2).
     """
-    d = _solution(solution)
-    return _core.analysis_reduced_attitude_model(_vehicle(vehicle), d, bool(exact), str(rigid_body))
+    return _core.analysis_reduced_attitude_model(_vehicle(vehicle), _solution(solution), bool(exact), str(rigid_body))
 
 
-def model_difference(vehicle: Vehicle, solution: PeriodicSolution) -> dict[str, float]:
-    """How far the paper's (A, B) is from the exact Jacobian: relative Frobenius differences
+def model_difference(vehicle: Vehicle, solution: PeriodicSolution) -> ModelDifference:
+    """How far the paper's (A, B) is from the exact Jacobian (a `ModelDifference`): relative Frobenius differences
     ``a_relative``, ``b_relative``, largest entry differences over the largest entry
     ``a_max_entry``, ``b_max_entry``, and the largest relative change of a single non-zero entry
     ``a_max_entry_relative``, ``b_max_entry_relative``."""
-    return dict(_core.analysis_model_difference(_vehicle(vehicle), _solution(solution)))
+    return _core.analysis_model_difference(_vehicle(vehicle), _solution(solution))
 
 
 def coupling_constant(vehicle: Vehicle, r_bar: float, omega_sum: float, as_printed: bool = False) -> float:
@@ -319,8 +222,8 @@ def controllable(A: Any, B: Any) -> bool:
     return controllability_rank(A, B) == A.shape[0]
 
 
-def uncontrollable_conditions(vehicle: Vehicle, solution: PeriodicSolution) -> dict[str, Any]:
-    """The paper's analytic conditions at `solution` (Section IV), as a dict:
+def uncontrollable_conditions(vehicle: Vehicle, solution: PeriodicSolution) -> ControllabilityConditions:
+    """The paper's analytic conditions at `solution` (Section IV), a `ControllabilityConditions`:
 
     - ``inputs``: 2 for one lost (controllable iff l != 0 and n_z != 0), 1 otherwise;
     - ``a_bar`` (corrected (28)), ``a_bar_as_printed``, ``r_bar``, ``n_z``, ``omega_sum``,
@@ -331,7 +234,7 @@ def uncontrollable_conditions(vehicle: Vehicle, solution: PeriodicSolution) -> d
     - ``condition_a_plus_r_zero`` = I_xx^B (a-bar + r-bar): zero is (40) / corrected (42);
     - ``controllable``: the verdict of these conditions.
     """
-    return dict(_core.analysis_controllability_conditions(_vehicle(vehicle), _solution(solution)))
+    return _core.analysis_controllability_conditions(_vehicle(vehicle), _solution(solution))
 
 
 def is_stabilisable(A: Any, B: Any, discrete: bool = False) -> bool:
@@ -387,17 +290,6 @@ def discretize(A: Any, B: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return _core.analysis_discretize(A, B, dt)
 
 
-@dataclass(frozen=True, eq=False)
-class LqrDesign:
-    """An LQR design: gain ``K`` (m, n) for u = -K x, Riccati solution ``P`` (n, n), closed-loop
-    eigenvalues (of A - B K, or A_d - B_d K when discrete), and ``dt`` (s, None = continuous)."""
-
-    K: np.ndarray
-    P: np.ndarray
-    closed_loop_eigenvalues: np.ndarray
-    dt: float | None
-
-
 def lqr(A: Any, B: Any, Q: Any, R: Any, dt: float | None = None) -> LqrDesign:
     """LQR for the continuous-time pair (A, B). ``dt=None``: K = R^-1 B^T P (CARE). Otherwise
     (A, B) is discretised by zero-order hold at `dt` (s) and K = (R + B_d^T P B_d)^-1 B_d^T P A_d
@@ -407,8 +299,7 @@ def lqr(A: Any, B: Any, Q: Any, R: Any, dt: float | None = None) -> LqrDesign:
         dt = float(dt)
         if not np.isfinite(dt) or dt <= 0:
             raise ValueError(f"dt: must be finite and > 0 s, got {dt}")
-    K, P, eig = _core.analysis_lqr(A, B, Q, R, dt)
-    return LqrDesign(K=_ro(K), P=_ro(P), closed_loop_eigenvalues=eig, dt=dt)
+    return _core.analysis_lqr(A, B, Q, R, dt)
 
 
 def lqr_gain(A: Any, B: Any, Q: Any, R: Any, dt: float | None = None) -> np.ndarray:
@@ -421,17 +312,17 @@ def paper_costs(lost: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
     one lost (V-D) Q = diag(1, 1, 20, 20, 0, 0), R = I_2; two lost (V-E)
     Q = diag(0, 0, 1000, 2, 0), R = 0.75; three lost (V-F) Q = diag(1, 1, 100, 100, 0), R = 4.
     Units: s^2/rad^2 on rates, 1 on n, N^-2 on inputs."""
-    return _core.analysis_paper_costs(_lost(lost))
+    return _core.analysis_paper_costs(lost)
 
 
 def paper_design(vehicle: Vehicle, lost: Sequence[int], rho: float | None = None, dt: float | None = None,
-                 exact: bool = False) -> dict[str, Any]:
-    """The paper's complete inner-loop design for `lost`: a dict with ``solution``, ``A``, ``B``
-    (reduced model; exact Jacobian if `exact`), ``Ae``, ``Be`` (extended system with the vehicle's
-    sigma_mot), ``Q``, ``R`` (:func:`paper_costs`) and ``lqr`` (:class:`LqrDesign`, continuous if
-    `dt` is None, else ZOH-discrete at `dt`)."""
-    sol = periodic_solution(vehicle, lost, rho)
-    A, B = reduced_attitude_model(vehicle, sol, exact=exact)
-    Ae, Be = extended_model(vehicle, A, B)
-    Q, R = paper_costs(lost)
-    return {"solution": sol, "A": A, "B": B, "Ae": Ae, "Be": Be, "Q": Q, "R": R, "lqr": lqr(Ae, Be, Q, R, dt)}
+                 exact: bool = False) -> PaperDesign:
+    """The paper's complete inner-loop design for `lost`, computed in the core: a `PaperDesign`
+    with ``solution``, ``A``, ``B`` (reduced model; exact Jacobian if `exact`), ``Ae``, ``Be``
+    (extended system with the vehicle's sigma_mot), ``Q``, ``R`` (:func:`paper_costs`) and ``lqr``
+    (:class:`LqrDesign`, continuous if `dt` is None, else ZOH-discrete at `dt`)."""
+    if dt is not None:
+        dt = float(dt)
+        if not np.isfinite(dt) or dt <= 0:
+            raise ValueError(f"dt: must be finite and > 0 s, got {dt}")
+    return _core.analysis_paper_design(_vehicle(vehicle), lost, None if rho is None else float(rho), dt, bool(exact))

@@ -125,24 +125,24 @@ def control_rows(v: Vehicle) -> list[Row]:
         c = an.uncontrollable_conditions(v, s)
         rank = an.controllability_rank(A, B)
         rank_e = an.controllability_rank(Ae, Be)
-        if c["inputs"] == 2:
-            cond = f"l != 0, n_z = {c['n_z']:.3f} != 0"
+        if c.inputs == 2:
+            cond = f"l != 0, n_z = {c.n_z:.3f} != 0"
         else:
-            cond = (f"(37) = {c['determinant_37']:.3e}; I_xx^B a = {c['condition_a_zero']:.2e}, "
-                    f"I_xx^B (a + r) = {c['condition_a_plus_r_zero']:.2e} kg m^2/s")
+            cond = (f"(37) = {c.determinant_37:.3e}; I_xx^B a = {c.condition_a_zero:.2e}, "
+                    f"I_xx^B (a + r) = {c.condition_a_plus_r_zero:.2e} kg m^2/s")
         rows.append((f"{name}: rank C (paper model) / extended", "full (controllable)",
                      f"{rank}/4, {rank_e}/{Ae.shape[0]}", cond))
         rows.append((f"{name}: a-bar [rad/s] corrected (printed (28))", "-",
-                     f"{c['a_bar']:.3f} ({c['a_bar_as_printed']:.3f})", "erratum 3"))
+                     f"{c.a_bar:.3f} ({c.a_bar_as_printed:.3f})", "erratum 3"))
         if name != "two lost":
             d = an.model_difference(v, s)
             rows.append((f"{name}: exact Jacobian vs paper A, B", "-",
-                         f"A {100 * d['a_max_entry_relative']:.1f} %, B {100 * d['b_max_entry_relative']:.1f} %",
+                         f"A {100 * d.a_max_entry_relative:.1f} %, B {100 * d.b_max_entry_relative:.1f} %",
                          "largest change of one entry, relative to the exact entry"))
         else:
             d = an.model_difference(v, s)
             rows.append((f"{name}: exact Jacobian vs paper A, B", "-",
-                         f"A {d['a_relative']:.1e}, B {d['b_relative']:.1e}", "paper model exact here"))
+                         f"A {d.a_relative:.1e}, B {d.b_relative:.1e}", "paper model exact here"))
     return rows
 
 
@@ -152,14 +152,14 @@ def gain_rows(v: Vehicle) -> list[Row]:
         dc = an.paper_design(v, lost)
         dd = an.paper_design(v, lost, dt=an.PAPER_CONTROL_DT)
         de = an.paper_design(v, lost, exact=True)
-        Kc, Kd = dc["lqr"].K, dd["lqr"].K
+        Kc, Kd = dc.lqr.K, dd.lqr.K
         for i in range(Kc.shape[0]):
             rows.append((f"{name}: K row {i + 1}, continuous", "not printed", _vec(Kc[i], 3),
                          "state (p, q, n_x, n_y, motor)"))
             rows.append((f"{name}: K row {i + 1}, discrete 1 kHz", "not printed", _vec(Kd[i], 3), ""))
         rel = np.linalg.norm(Kd - Kc) / np.linalg.norm(Kc)
-        rel_e = np.linalg.norm(de["lqr"].K - Kc) / np.linalg.norm(Kc)
-        lam = dc["lqr"].closed_loop_eigenvalues
+        rel_e = np.linalg.norm(de.lqr.K - Kc) / np.linalg.norm(Kc)
+        lam = dc.lqr.closed_loop_eigenvalues
         rows.append((f"{name}: |K_d - K_c| / |K_c|; exact-model K", "-", f"{100 * rel:.1f} %; {100 * rel_e:.1f} %",
                      f"slowest closed-loop Re = {max(lam.real):.2f} 1/s"))
     return rows

@@ -1,6 +1,7 @@
 //! Bindings of `propfail_core::analysis`: conversion only. The documented Python API is
 //! `propfail.analysis`, which validates array arguments and wraps these `analysis_*` functions.
 
+use crate::convert;
 use crate::errors;
 use crate::vehicle::PyVehicle;
 use nalgebra::DMatrix;
@@ -9,9 +10,9 @@ use numpy::{Complex64, IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use propfail_core::analysis as an;
 use propfail_core::dynamics::RigidBody;
 use propfail_core::{AnalysisError, LostSet};
-use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
 type Arr2<'py> = Bound<'py, PyArray2<f64>>;
 
@@ -25,100 +26,369 @@ fn to_np<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Arr2<'py> {
     Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)
 }
 
-fn lost_set(lost: &[i64]) -> PyResult<LostSet> {
-    LostSet::from_propellers(lost).map_err(errors::param)
+fn lost_set(lost: &Bound<'_, PyAny>) -> PyResult<LostSet> {
+    convert::lost(lost)
 }
 
 use crate::dynamics::parse_rigid_body as rigid_body;
 
-fn solution_dict<'py>(py: Python<'py>, s: &an::PeriodicSolution) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("lost", s.lost.propellers())?;
-    d.set_item("rho", s.rho)?;
-    d.set_item("forces", s.forces.to_vec())?;
-    d.set_item("propeller_speeds", s.propeller_speeds.to_vec())?;
-    d.set_item("omega_body", s.omega_body.to_vec())?;
-    d.set_item("primary_axis", s.primary_axis.to_vec())?;
-    d.set_item("epsilon", s.epsilon)?;
-    d.set_item("total_thrust", s.total_thrust)?;
-    d.set_item("yaw_rate", s.yaw_rate)?;
-    d.set_item("period", s.period)?;
-    d.set_item("radius", s.radius)?;
-    d.set_item("within_limits", s.within_limits)?;
-    d.set_item("residual", s.residual)?;
-    Ok(d)
+/// Read-only float64 array: results are values, not buffers to edit.
+fn frozen<'py>(py: Python<'py>, x: &[f64]) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let a = PyArray1::from_slice(py, x);
+    let kw = PyDict::new(py);
+    kw.set_item("write", false)?;
+    a.call_method("setflags", (), Some(&kw))?;
+    Ok(a)
 }
 
-fn item<'py, T: for<'a> FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
-    let v = d.get_item(key)?.ok_or_else(|| PyKeyError::new_err(format!("solution: missing '{key}'")))?;
-    v.extract::<T>().map_err(|e| PyTypeError::new_err(format!("solution.{key}: {}", Into::<PyErr>::into(e))))
+fn frozen2<'py>(py: Python<'py>, m: &DMatrix<f64>) -> PyResult<Arr2<'py>> {
+    let a = to_np(py, m);
+    let kw = PyDict::new(py);
+    kw.set_item("write", false)?;
+    a.call_method("setflags", (), Some(&kw))?;
+    Ok(a)
 }
 
-fn arr<const N: usize>(d: &Bound<'_, PyDict>, key: &str) -> PyResult<[f64; N]> {
-    let v: Vec<f64> = item(d, key)?;
-    v.try_into()
-        .map_err(|v: Vec<f64>| PyValueError::new_err(format!("solution.{key}: expected {N} values, got {}", v.len())))
+/// A periodic solution of Section III (body-frame vectors, SI units); built by
+/// `periodic_solution`, passed back to the analysis functions as it is.
+#[pyclass(name = "PeriodicSolution", module = "propfail._core", frozen, eq)]
+#[derive(Clone, PartialEq)]
+pub struct PyPeriodicSolution {
+    pub inner: an::PeriodicSolution,
 }
 
-fn solution_from(d: &Bound<'_, PyDict>) -> PyResult<an::PeriodicSolution> {
-    let lost: Vec<i64> = item(d, "lost")?;
-    let forces: [f64; 4] = arr(d, "forces")?;
-    let omega_body: [f64; 3] = arr(d, "omega_body")?;
-    Ok(an::PeriodicSolution {
-        lost: lost_set(&lost)?,
-        rho: item(d, "rho")?,
-        forces,
-        propeller_speeds: arr(d, "propeller_speeds")?,
-        omega_body,
-        primary_axis: arr(d, "primary_axis")?,
-        epsilon: item(d, "epsilon")?,
-        total_thrust: item(d, "total_thrust")?,
-        yaw_rate: omega_body[2],
-        period: item(d, "period")?,
-        radius: item(d, "radius")?,
-        within_limits: item(d, "within_limits")?,
-        residual: item(d, "residual")?,
-    })
+#[pymethods]
+impl PyPeriodicSolution {
+    /// The lost propellers (1-based, ascending).
+    #[getter]
+    fn lost<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        PyTuple::new(py, self.inner.lost.propellers())
+    }
+    /// f_opposite / f_side for one lost propeller (f2 / f1 for the paper's propeller 4), else None.
+    #[getter]
+    fn rho(&self) -> Option<f64> {
+        self.inner.rho
+    }
+    /// (4,) thrust per propeller (N), 0 for lost ones.
+    #[getter]
+    fn forces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        frozen(py, &self.inner.forces)
+    }
+    /// (4,) signed speeds (rad/s): 1 and 3 negative, 2 and 4 positive.
+    #[getter]
+    fn propeller_speeds<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        frozen(py, &self.inner.propeller_speeds)
+    }
+    /// (3,) body rates (p, q, r) (rad/s).
+    #[getter]
+    fn omega_body<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        frozen(py, &self.inner.omega_body)
+    }
+    /// (3,) unit primary axis n = epsilon omega_body, n_z > 0, (16)-(17).
+    #[getter]
+    fn primary_axis<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        frozen(py, &self.inner.primary_axis)
+    }
+    /// epsilon of (16) (s/rad).
+    #[getter]
+    fn epsilon(&self) -> f64 {
+        self.inner.epsilon
+    }
+    /// f_sum (N), with f_sum n_z = m g (18).
+    #[getter]
+    fn total_thrust(&self) -> f64 {
+        self.inner.total_thrust
+    }
+    /// r (rad/s), (21).
+    #[getter]
+    fn yaw_rate(&self) -> f64 {
+        self.inner.yaw_rate
+    }
+    /// T_ps = 2 pi / |omega| (s), (19).
+    #[getter]
+    fn period(&self) -> f64 {
+        self.inner.period
+    }
+    /// R_ps of the horizontal orbit (m), (20).
+    #[getter]
+    fn radius(&self) -> f64 {
+        self.inner.radius
+    }
+    /// Every running propeller's force lies in [f_min, f_max] (43).
+    #[getter]
+    fn within_limits(&self) -> bool {
+        self.inner.within_limits
+    }
+    /// Largest relative residual of the eleven equations at the solution.
+    #[getter]
+    fn residual(&self) -> f64 {
+        self.inner.residual
+    }
+    /// |omega_body| (rad/s).
+    #[getter]
+    fn omega_norm(&self) -> f64 {
+        self.inner.omega_norm()
+    }
+    /// Sum of the signed propeller speeds (rad/s), as in (7).
+    #[getter]
+    fn omega_sum(&self) -> f64 {
+        self.inner.omega_sum()
+    }
+    /// Relative residual of the eleven equations for `vehicle` (tiny if it belongs to it).
+    fn check(&self, vehicle: PyVehicle) -> PyResult<f64> {
+        self.inner.check(&vehicle.inner).map_err(errors::analysis)
+    }
+    fn __repr__(&self) -> String {
+        let s = &self.inner;
+        format!(
+            "PeriodicSolution(lost={:?}, rho={:?}, forces={:?}, omega_body={:?}, primary_axis={:?})",
+            s.lost.propellers(),
+            s.rho,
+            s.forces,
+            s.omega_body,
+            s.primary_axis
+        )
+    }
 }
 
-/// Periodic solution as a dict (see `propfail.analysis.periodic_solution`).
+fn solution(py: Python<'_>, s: an::PeriodicSolution) -> PyResult<Bound<'_, PyAny>> {
+    Ok(Bound::new(py, PyPeriodicSolution { inner: s })?.into_any())
+}
+
+/// How far the paper's (A, B) is from the exact Jacobian.
+#[pyclass(name = "ModelDifference", module = "propfail._core", frozen, eq)]
+#[derive(Clone, PartialEq)]
+pub struct PyModelDifference {
+    inner: an::ModelDifference,
+}
+
+#[pymethods]
+impl PyModelDifference {
+    /// |A_exact - A_paper|_F / |A_exact|_F.
+    #[getter]
+    fn a_relative(&self) -> f64 {
+        self.inner.a_relative
+    }
+    /// |B_exact - B_paper|_F / |B_exact|_F.
+    #[getter]
+    fn b_relative(&self) -> f64 {
+        self.inner.b_relative
+    }
+    /// Largest entry difference of A over its largest entry.
+    #[getter]
+    fn a_max_entry(&self) -> f64 {
+        self.inner.a_max_entry
+    }
+    /// Largest entry difference of B over its largest entry.
+    #[getter]
+    fn b_max_entry(&self) -> f64 {
+        self.inner.b_max_entry
+    }
+    /// Largest relative change of a non-zero entry of A.
+    #[getter]
+    fn a_max_entry_relative(&self) -> f64 {
+        self.inner.a_max_entry_relative
+    }
+    /// Largest relative change of a non-zero entry of B.
+    #[getter]
+    fn b_max_entry_relative(&self) -> f64 {
+        self.inner.b_max_entry_relative
+    }
+    fn __repr__(&self) -> String {
+        format!("{:?}", self.inner)
+    }
+}
+
+/// The paper's analytic controllability conditions (37)-(42) at a periodic solution.
+#[pyclass(name = "ControllabilityConditions", module = "propfail._core", frozen, eq)]
+#[derive(Clone, PartialEq)]
+pub struct PyControllabilityConditions {
+    inner: an::ControllabilityConditions,
+}
+
+#[pymethods]
+impl PyControllabilityConditions {
+    /// 2 for one lost, 1 otherwise.
+    #[getter]
+    fn inputs(&self) -> usize {
+        self.inner.inputs
+    }
+    /// Corrected a-bar of (28) (rad/s), docs/errata.md E3.
+    #[getter]
+    fn a_bar(&self) -> f64 {
+        self.inner.a_bar
+    }
+    /// a-bar as (28) prints it (I_zz^B denominator).
+    #[getter]
+    fn a_bar_as_printed(&self) -> f64 {
+        self.inner.a_bar_as_printed
+    }
+    /// r-bar (rad/s).
+    #[getter]
+    fn r_bar(&self) -> f64 {
+        self.inner.r_bar
+    }
+    /// n_z-bar.
+    #[getter]
+    fn n_z(&self) -> f64 {
+        self.inner.n_z
+    }
+    /// omega_sum-bar (rad/s).
+    #[getter]
+    fn omega_sum(&self) -> f64 {
+        self.inner.omega_sum
+    }
+    /// l / I_xx^B (1/(kg m)).
+    #[getter]
+    fn l_over_ixx(&self) -> f64 {
+        self.inner.l_over_ixx
+    }
+    /// (37): a r n_z^2 (a + r)^2 (l/I_xx^B)^4 for a single input, else None.
+    #[getter]
+    fn determinant_37(&self) -> Option<f64> {
+        self.inner.determinant_37
+    }
+    /// I_xx^B a-bar (kg m^2/s): zero is (39) for two lost, the sign-corrected (41) for three.
+    #[getter]
+    fn condition_a_zero(&self) -> f64 {
+        self.inner.condition_a_zero
+    }
+    /// I_xx^B (a-bar + r-bar): zero is (40) / the corrected (42).
+    #[getter]
+    fn condition_a_plus_r_zero(&self) -> f64 {
+        self.inner.condition_a_plus_r_zero
+    }
+    /// The verdict of these conditions.
+    #[getter]
+    fn controllable(&self) -> bool {
+        self.inner.controllable
+    }
+    fn __repr__(&self) -> String {
+        format!("{:?}", self.inner)
+    }
+}
+
+/// An LQR design: gain K (m, n) for u = -K x, Riccati solution P (n, n), closed-loop
+/// eigenvalues (of A - B K, or A_d - B_d K when discrete), and dt (s, None = continuous).
+#[pyclass(name = "LqrDesign", module = "propfail._core", frozen, eq)]
+#[derive(Clone, PartialEq)]
+pub struct PyLqrDesign {
+    inner: an::Lqr,
+}
+
+#[pymethods]
+impl PyLqrDesign {
+    #[getter]
+    #[allow(non_snake_case)]
+    fn K<'py>(&self, py: Python<'py>) -> PyResult<Arr2<'py>> {
+        frozen2(py, &self.inner.k)
+    }
+    #[getter]
+    #[allow(non_snake_case)]
+    fn P<'py>(&self, py: Python<'py>) -> PyResult<Arr2<'py>> {
+        frozen2(py, &self.inner.p)
+    }
+    #[getter]
+    fn closed_loop_eigenvalues<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<Complex64>> {
+        let eig: Vec<Complex64> = self.inner.closed_loop_eigenvalues.iter().map(|z| Complex64::new(z.re, z.im)).collect();
+        eig.into_pyarray(py)
+    }
+    #[getter]
+    fn dt(&self) -> Option<f64> {
+        self.inner.dt
+    }
+    fn __repr__(&self) -> String {
+        format!("LqrDesign(K={}, dt={:?})", self.inner.k, self.inner.dt)
+    }
+}
+
+/// The paper's complete inner-loop design for a lost set (`paper_design`).
+#[pyclass(name = "PaperDesign", module = "propfail._core", frozen)]
+pub struct PyPaperDesign {
+    inner: an::Design,
+}
+
+#[pymethods]
+impl PyPaperDesign {
+    /// The periodic solution linearised about.
+    #[getter]
+    fn solution(&self) -> PyPeriodicSolution {
+        PyPeriodicSolution { inner: self.inner.solution.clone() }
+    }
+    /// Reduced-attitude A (4, 4).
+    #[getter]
+    #[allow(non_snake_case)]
+    fn A<'py>(&self, py: Python<'py>) -> PyResult<Arr2<'py>> {
+        frozen2(py, &self.inner.a)
+    }
+    /// Reduced-attitude B (4, m).
+    #[getter]
+    #[allow(non_snake_case)]
+    fn B<'py>(&self, py: Python<'py>) -> PyResult<Arr2<'py>> {
+        frozen2(py, &self.inner.b)
+    }
+    /// Extended A_e (4 + m, 4 + m), (47)-(49).
+    #[getter]
+    #[allow(non_snake_case)]
+    fn Ae<'py>(&self, py: Python<'py>) -> PyResult<Arr2<'py>> {
+        frozen2(py, &self.inner.a_ext)
+    }
+    /// Extended B_e (4 + m, m).
+    #[getter]
+    #[allow(non_snake_case)]
+    fn Be<'py>(&self, py: Python<'py>) -> PyResult<Arr2<'py>> {
+        frozen2(py, &self.inner.b_ext)
+    }
+    /// The paper's Q.
+    #[getter]
+    #[allow(non_snake_case)]
+    fn Q<'py>(&self, py: Python<'py>) -> PyResult<Arr2<'py>> {
+        frozen2(py, &self.inner.q)
+    }
+    /// The paper's R.
+    #[getter]
+    #[allow(non_snake_case)]
+    fn R<'py>(&self, py: Python<'py>) -> PyResult<Arr2<'py>> {
+        frozen2(py, &self.inner.r)
+    }
+    /// The LQR on (A_e, B_e, Q, R).
+    #[getter]
+    fn lqr(&self) -> PyLqrDesign {
+        PyLqrDesign { inner: self.inner.lqr.clone() }
+    }
+}
+
+/// Periodic solution of `lost` (see `propfail.analysis.periodic_solution`).
 #[pyfunction]
 #[pyo3(signature = (vehicle, lost, rho=None))]
 fn analysis_periodic_solution<'py>(
     py: Python<'py>,
     vehicle: PyVehicle,
-    lost: Vec<i64>,
+    lost: &Bound<'py, PyAny>,
     rho: Option<f64>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let l = lost_set(&lost)?;
+) -> PyResult<Bound<'py, PyAny>> {
+    let l = lost_set(lost)?;
     let s = an::periodic_solution(&vehicle.inner, l, rho).map_err(errors::analysis)?;
-    solution_dict(py, &s)
+    solution(py, s)
 }
 
-/// Sweep over rho: a list with a dict per solved point and the error message (str) otherwise.
+/// Sweep over rho: a solution per solved point and the error message (str) otherwise.
 #[pyfunction]
 fn analysis_rho_sweep<'py>(
     py: Python<'py>,
     vehicle: PyVehicle,
-    lost: Vec<i64>,
+    lost: &Bound<'py, PyAny>,
     rhos: Vec<f64>,
 ) -> PyResult<Vec<Bound<'py, PyAny>>> {
-    let l = lost_set(&lost)?;
+    let l = lost_set(lost)?;
     let v = vehicle.inner.clone();
     let res = py.detach(move || an::rho_sweep(&v, l, &rhos)).map_err(errors::analysis)?;
-    res.iter()
+    res.into_iter()
         .map(|r| match r {
-            Ok(s) => Ok(solution_dict(py, s)?.into_any()),
+            Ok(s) => solution(py, s),
             Err(e) => Ok(e.to_string().into_pyobject(py)?.into_any()),
         })
         .collect()
-}
-
-/// Relative residual of the eleven periodic-solution equations for this vehicle.
-#[pyfunction]
-fn analysis_check_solution(vehicle: PyVehicle, solution: &Bound<'_, PyDict>) -> PyResult<f64> {
-    let s = solution_from(solution)?;
-    s.check(&vehicle.inner).map_err(errors::analysis)
 }
 
 /// (A, B) of the reduced-attitude model: the paper's (27)/(33)/(35), or the exact Jacobian.
@@ -127,49 +397,37 @@ fn analysis_check_solution(vehicle: PyVehicle, solution: &Bound<'_, PyDict>) -> 
 fn analysis_reduced_attitude_model<'py>(
     py: Python<'py>,
     vehicle: PyVehicle,
-    solution: &Bound<'py, PyDict>,
+    solution: PyRef<'py, PyPeriodicSolution>,
     exact: bool,
     rigid_body: &str,
 ) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
-    let s = solution_from(solution)?;
+    let s = &solution.inner;
     let rb = self::rigid_body(rigid_body)?;
     let (a, b) = if exact {
-        an::exact_attitude_jacobian(&vehicle.inner, &s, rb)
+        an::exact_attitude_jacobian(&vehicle.inner, s, rb)
     } else {
         if rb != RigidBody::Paper {
             return Err(PyValueError::new_err(
                 "rigid_body: the paper's model (exact=False) is defined with rigid_body='paper' only",
             ));
         }
-        an::reduced_attitude_model(&vehicle.inner, &s)
+        an::reduced_attitude_model(&vehicle.inner, s)
     }
     .map_err(errors::analysis)?;
     Ok((to_np(py, &a), to_np(py, &b)))
 }
 
-/// Relative differences between the paper's model and the exact Jacobian (dict).
+/// Relative differences between the paper's model and the exact Jacobian.
 #[pyfunction]
-fn analysis_model_difference<'py>(
-    py: Python<'py>,
-    vehicle: PyVehicle,
-    solution: &Bound<'py, PyDict>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let s = solution_from(solution)?;
-    let m = an::model_difference(&vehicle.inner, &s).map_err(errors::analysis)?;
-    let d = PyDict::new(py);
-    d.set_item("a_relative", m.a_relative)?;
-    d.set_item("b_relative", m.b_relative)?;
-    d.set_item("a_max_entry", m.a_max_entry)?;
-    d.set_item("b_max_entry", m.b_max_entry)?;
-    d.set_item("a_max_entry_relative", m.a_max_entry_relative)?;
-    d.set_item("b_max_entry_relative", m.b_max_entry_relative)?;
-    Ok(d)
+fn analysis_model_difference(vehicle: PyVehicle, solution: PyRef<'_, PyPeriodicSolution>) -> PyResult<PyModelDifference> {
+    let inner = an::model_difference(&vehicle.inner, &solution.inner).map_err(errors::analysis)?;
+    Ok(PyModelDifference { inner })
 }
 
 /// The 4 x m input map (delta f = M u).
 #[pyfunction]
-fn analysis_input_map<'py>(py: Python<'py>, lost: Vec<i64>) -> PyResult<Arr2<'py>> {
-    let m = an::input_map(lost_set(&lost)?).map_err(errors::analysis)?;
+fn analysis_input_map<'py>(py: Python<'py>, lost: &Bound<'py, PyAny>) -> PyResult<Arr2<'py>> {
+    let m = an::input_map(lost_set(lost)?).map_err(errors::analysis)?;
     Ok(to_np(py, &m))
 }
 
@@ -184,28 +442,14 @@ fn analysis_coupling_constant(vehicle: PyVehicle, r_bar: f64, omega_sum: f64, as
     }
 }
 
-/// The analytic conditions (37)-(42) at a solution (dict).
+/// The analytic conditions (37)-(42) at a solution.
 #[pyfunction]
-fn analysis_controllability_conditions<'py>(
-    py: Python<'py>,
+fn analysis_controllability_conditions(
     vehicle: PyVehicle,
-    solution: &Bound<'py, PyDict>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let s = solution_from(solution)?;
-    let c = an::controllability_conditions(&vehicle.inner, &s).map_err(errors::analysis)?;
-    let d = PyDict::new(py);
-    d.set_item("inputs", c.inputs)?;
-    d.set_item("a_bar", c.a_bar)?;
-    d.set_item("a_bar_as_printed", c.a_bar_as_printed)?;
-    d.set_item("r_bar", c.r_bar)?;
-    d.set_item("n_z", c.n_z)?;
-    d.set_item("omega_sum", c.omega_sum)?;
-    d.set_item("l_over_ixx", c.l_over_ixx)?;
-    d.set_item("determinant_37", c.determinant_37)?;
-    d.set_item("condition_a_zero", c.condition_a_zero)?;
-    d.set_item("condition_a_plus_r_zero", c.condition_a_plus_r_zero)?;
-    d.set_item("controllable", c.controllable)?;
-    Ok(d)
+    solution: PyRef<'_, PyPeriodicSolution>,
+) -> PyResult<PyControllabilityConditions> {
+    let inner = an::controllability_conditions(&vehicle.inner, &solution.inner).map_err(errors::analysis)?;
+    Ok(PyControllabilityConditions { inner })
 }
 
 #[pyfunction]
@@ -323,10 +567,9 @@ fn analysis_discretize<'py>(
     Ok((to_np(py, &ad), to_np(py, &bd)))
 }
 
-/// (K, P, closed-loop eigenvalues) of the continuous (dt=None) or ZOH-discrete LQR.
+/// The continuous (dt=None) or ZOH-discrete LQR design.
 #[pyfunction]
 #[pyo3(signature = (a, b, q, r, dt=None))]
-#[allow(clippy::type_complexity)]
 fn analysis_lqr<'py>(
     py: Python<'py>,
     a: PyReadonlyArray2<'py, f64>,
@@ -334,24 +577,39 @@ fn analysis_lqr<'py>(
     q: PyReadonlyArray2<'py, f64>,
     r: PyReadonlyArray2<'py, f64>,
     dt: Option<f64>,
-) -> PyResult<(Arr2<'py>, Arr2<'py>, Bound<'py, PyArray1<Complex64>>)> {
+) -> PyResult<PyLqrDesign> {
     let [a, b, q, r] = four(a, b, q, r);
-    let d = py.detach(move || an::lqr(&a, &b, &q, &r, dt)).map_err(errors::analysis)?;
-    let eig: Vec<Complex64> = d.closed_loop_eigenvalues.iter().map(|z| Complex64::new(z.re, z.im)).collect();
-    Ok((to_np(py, &d.k), to_np(py, &d.p), eig.into_pyarray(py)))
+    let inner = py.detach(move || an::lqr(&a, &b, &q, &r, dt)).map_err(errors::analysis)?;
+    Ok(PyLqrDesign { inner })
+}
+
+/// The paper's complete inner-loop design for `lost`.
+#[pyfunction]
+#[pyo3(signature = (vehicle, lost, rho=None, dt=None, exact=false))]
+fn analysis_paper_design(
+    py: Python<'_>,
+    vehicle: PyVehicle,
+    lost: &Bound<'_, PyAny>,
+    rho: Option<f64>,
+    dt: Option<f64>,
+    exact: bool,
+) -> PyResult<PyPaperDesign> {
+    let l = lost_set(lost)?;
+    let v = vehicle.inner;
+    let inner = py.detach(move || an::paper_design(&v, l, rho, dt, exact)).map_err(errors::analysis)?;
+    Ok(PyPaperDesign { inner })
 }
 
 /// (Q, R) of the paper for the extended system of `lost`.
 #[pyfunction]
-fn analysis_paper_costs<'py>(py: Python<'py>, lost: Vec<i64>) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
-    let (q, r) = an::paper_costs(lost_set(&lost)?).map_err(errors::analysis)?;
+fn analysis_paper_costs<'py>(py: Python<'py>, lost: &Bound<'py, PyAny>) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
+    let (q, r) = an::paper_costs(lost_set(lost)?).map_err(errors::analysis)?;
     Ok((to_np(py, &q), to_np(py, &r)))
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis_periodic_solution, m)?)?;
     m.add_function(wrap_pyfunction!(analysis_rho_sweep, m)?)?;
-    m.add_function(wrap_pyfunction!(analysis_check_solution, m)?)?;
     m.add_function(wrap_pyfunction!(analysis_reduced_attitude_model, m)?)?;
     m.add_function(wrap_pyfunction!(analysis_model_difference, m)?)?;
     m.add_function(wrap_pyfunction!(analysis_input_map, m)?)?;
@@ -367,6 +625,12 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis_discretize, m)?)?;
     m.add_function(wrap_pyfunction!(analysis_lqr, m)?)?;
     m.add_function(wrap_pyfunction!(analysis_paper_costs, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis_paper_design, m)?)?;
+    m.add_class::<PyPeriodicSolution>()?;
+    m.add_class::<PyModelDifference>()?;
+    m.add_class::<PyControllabilityConditions>()?;
+    m.add_class::<PyLqrDesign>()?;
+    m.add_class::<PyPaperDesign>()?;
     m.add("PAPER_RHO", an::PAPER_RHO)?;
     m.add("PAPER_CONTROL_DT", an::PAPER_CONTROL_DT)?;
     Ok(())
