@@ -177,7 +177,7 @@ pub const PARAMETERS: &[ParamDoc] = &[
     doc("max_body_rate", "rad/s", "body rate beyond which the state counts as diverged"),
     doc("linear_drag", "N s/m", "translational drag -c v (0: the paper's model)"),
     doc("rotational_damping", "N m s/rad", "rotational damping on p, q, r (0: the paper's model)"),
-    doc("rigid_body", "-", "'paper' (Section II) or 'exact' (propeller inertia and motor reactions, docs/errata.md E8)"),
+    doc("rigid_body", "-", "'paper' (Section II) or 'exact' (propeller inertia and motor reactions; docs/errata.md, erratum 8)"),
     doc("ground", "-", "'crash' (contact ends the episode) or 'contact' (landing and lift-off)"),
     doc("max_landing_speed", "m/s", "fastest touch-down that is not a crash (ground='contact')"),
 ];
