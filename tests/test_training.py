@@ -121,12 +121,11 @@ def test_train_cmaes_smoke_subprocess_and_reload(tmp_path):
     obs, _ = env.reset(seed=0)
     action, _ = policy.predict(obs)
     assert action.shape == (4,) and action[0] == 1.0  # hover law: full thrust first
-    dest = tmp_path / "shipped"
-    sys.path.insert(0, str(REPO / "training"))
-    import common
+    from propfail.training import runs
 
-    common.ship(out, dest)
-    assert sorted(p.name for p in dest.iterdir()) == sorted(common.SHIPPED_FILES_CMAES)
+    dest = tmp_path / "shipped"
+    runs.ship(out, dest)
+    assert sorted(p.name for p in dest.iterdir()) == sorted(runs.SHIPPED_FILES_CMAES)
     with pytest.raises(ValueError, match="trained on"):
         load_policy("propfail/LoseOne-v0", path=dest)
 

@@ -17,9 +17,10 @@ from typing import Any
 
 import numpy as np
 
-import propfail  # noqa: F401  (registers the envs)
-from propfail.baselines import LqrPolicy
+import propfail
+from propfail import OBS
 from propfail.envs import QuadrocopterEnv
+from propfail.policies import LqrPolicy, up_in_body
 
 
 @dataclass
@@ -93,7 +94,7 @@ def fly(exp: Experiment, hz: float) -> dict[str, Any]:
     obs_log = np.zeros((n, 26), dtype=np.float32)
     spin = np.zeros(n, dtype=bool)
     setpoint = np.zeros((n, 3))
-    sp = np.array(env.config.core["setpoint"] or (0.0, 0.0, env.config.core["start_height"]))
+    sp = np.array(env.config.setpoint)
     end = "time limit"
     landed_at = None
     for k in range(n):
@@ -102,7 +103,7 @@ def fly(exp: Experiment, hz: float) -> dict[str, Any]:
             env.batch.set_setpoint(list(sp))
             obs = env.batch.observe()[0]
         action, _ = policy.predict(obs)
-        spin[k] = policy._controller.spinning_up()[0]
+        spin[k] = policy.spinning_up[0]
         obs, _, terminated, truncated, info = env.step(action)
         states[k] = env.batch.states()[0]
         obs_log[k] = obs
@@ -117,8 +118,8 @@ def fly(exp: Experiment, hz: float) -> dict[str, Any]:
     handover = float(t[np.argmin(spin)]) if (spin[0] and not spin.all()) else (0.0 if not spin[0] else None)
     hold = (t >= exp.hold[0]) & (t < exp.hold[1])
     err = states[:, 0:3] - setpoint
-    r_flat = obs_log[:, 6:15].reshape(-1, 3, 3)
-    n_body = r_flat[:, 2, :]  # R^T e_z: the inertial vertical in the body frame
+    n_body = up_in_body(obs_log)  # R^T e_z: the inertial vertical in the body frame
+    forces, rates = obs_log[:, OBS["thrust"]], obs_log[:, OBS["rates"]]
     lost = set(exp.env["lost"])
     running = [i for i in range(4) if i + 1 not in lost]
     out = {
@@ -133,8 +134,8 @@ def fly(exp: Experiment, hz: float) -> dict[str, Any]:
         "hold_window_s": list(exp.hold),
         "hold_position_error_rms_m": [float(v) for v in np.sqrt(np.mean(err[hold] ** 2, axis=0))] if hold.any() else None,
         "hold_mean_error_m": [float(v) for v in err[hold].mean(axis=0)] if hold.any() else None,
-        "hold_forces_N": [float(obs_log[hold, 18 + i].mean()) for i in running] if hold.any() else None,
-        "hold_omega_body": [float(v) for v in obs_log[hold, 15:18].mean(axis=0)] if hold.any() else None,
+        "hold_forces_N": [float(forces[hold, i].mean()) for i in running] if hold.any() else None,
+        "hold_omega_body": [float(v) for v in rates[hold].mean(axis=0)] if hold.any() else None,
         "hold_primary_axis": [float(v) for v in n_body[hold].mean(axis=0)] if hold.any() else None,
         "paper_hold": exp.paper_hold,
     }
@@ -154,10 +155,10 @@ def plot(run: dict[str, Any], path: str) -> None:
         ax[i].plot(t, sp[:, i], "k--", lw=0.8, label="setpoint")
         ax[i].set_ylabel(lab)
     ax[0].legend(loc="upper left", fontsize=8)
-    ax[3].plot(t, o[:, 15:18])
+    ax[3].plot(t, o[:, OBS["rates"]])
     ax[3].legend(["p", "q", "r"], fontsize=8, loc="upper left")
     ax[3].set_ylabel("rates [rad/s]")
-    ax[4].plot(t, o[:, 18:22])
+    ax[4].plot(t, o[:, OBS["thrust"]])
     ax[4].legend(["f1", "f2", "f3", "f4"], fontsize=8, loc="upper left")
     ax[4].set_ylabel("thrust [N]")
     ax[4].set_xlabel("time [s]")
@@ -171,12 +172,12 @@ def plot(run: dict[str, Any], path: str) -> None:
     plt.close(fig)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--hz", type=float, default=1000.0, help="controller / env rate (paper: 1000 Hz)")
     ap.add_argument("--out", default="results/paper_experiments", help="output folder")
     ap.add_argument("--no-plots", action="store_true")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     summaries = []
     for exp in experiments():

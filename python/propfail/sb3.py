@@ -48,6 +48,11 @@ class PropfailVecEnv(VecEnv):
     def batch(self):
         return self.venv.batch
 
+    @property
+    def config(self):
+        """The resolved `EnvConfig` every env of the batch shares."""
+        return self.venv.config
+
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         self._seed = seed
         return [None if seed is None else seed + i for i in range(self.num_envs)]

@@ -1,7 +1,7 @@
 # Hyperparameters keyed by env id, then algorithm (rl-baselines3-zoo style). Keys besides the
 # algorithm's own arguments: n_envs, n_timesteps, policy, policy_kwargs (activation_fn by name),
 # normalize (VecNormalize kwargs), env_kwargs (on top of the registered defaults) and
-# curriculum (stages {fraction, env_kwargs}); see training/common.py.
+# curriculum (stages {fraction, env_kwargs}); see propfail/training/hyperparams.py.
 
 default:
   ppo:
@@ -84,7 +84,7 @@ propfail/LoseThree-v0:
       - {fraction: 0.25, env_kwargs: {start_yaw_rate: [0.0, 15.0]}}
       - {fraction: 0.35, env_kwargs: {start_yaw_rate: [0.0, 6.0]}}
       - {fraction: 0.30, env_kwargs: {start_yaw_rate: [0.0, 35.0]}}
-  # Policy search (training/es.py) over propfail.spinup's law: full thrust, coast, a linear
+  # Policy search (propfail.training.search) over propfail.spinup's law: full thrust, coast, a linear
   # thrust law on 13 body-frame features, hand-over to the LQR near the periodic solution.
   # ~17 numbers; every candidate flies the same `episodes` fresh failures per generation. One
   # search per regime of the yaw rate r0 at the failure (the policy picks the law by r at its

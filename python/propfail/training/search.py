@@ -1,4 +1,4 @@
-"""CMA-ES policy search for the three-lost spin-up law (`train.py --algo cmaes`).
+"""CMA-ES policy search for the three-lost spin-up law (`training/train.py --algo cmaes`).
 
 PPO did not find the spin-up from hover (RESULTS.md section 4): the reward arrives seconds after
 the few decisive tenths of a second, and the search space of a 128x128 network is large. Here
@@ -10,7 +10,8 @@ failures (common random numbers, one native batch); the cost per episode is
     crash or leaving the box:  350 + 100 * (fraction of the episode not flown)
     otherwise:                 altitude lost (m) + 30 * (not a success) + 5 * min(max |v_z| of the last 2 s, 10)
 
-with success as in `training/evaluate.py` (descent arrested and holding, <= 100 m lost).
+with success the evaluation's (`propfail.training.metrics`: descent arrested and holding,
+<= 100 m lost).
 """
 
 from __future__ import annotations
@@ -25,9 +26,12 @@ from typing import Any
 
 import numpy as np
 
-import common
-import evaluate
-from propfail.spinup import N_FEATURES, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
+from .. import OBS
+from ..spinup import N_FEATURES, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
+from .evaluation import Scenario, run_scenario
+from .hyperparams import merge_env_kwargs, resolved_env_kwargs
+from .metrics import SuccessRule, episode_metrics
+from .runs import write_json, write_yaml
 
 #: Seeds of training episodes: generation g uses seed TRAIN_SEED0 + 1000 * (g + 1000 * run seed), far
 #: from the evaluation (2026 + i) and hand-over selection (777 + i) seeds.
@@ -79,24 +83,24 @@ class SearchSpace:
         return np.array([*head, *law.weights])
 
 
-def episode_costs(sc: evaluate.Scenario, log: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Per-episode cost (see the module doc) and `evaluate.metrics` of one batch."""
-    m = evaluate.metrics(sc, log)
+def episode_costs(sc: Scenario, log: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Per-episode cost (see the module doc) and `episode_metrics` of one batch."""
+    m = episode_metrics(sc.rule, log)
     alive = log["alive"]
-    last = max(1, int(round(2.0 / float(log["dt"]))))
-    vz_tail = np.abs(log["obs"][-last:, :, 5]).max(axis=0)
+    last = sc.rule.tail_steps(float(log["dt"]))
+    vz_tail = np.abs(log["obs"][-last:, :, OBS["vel"]][..., 2]).max(axis=0)
     flown = alive.sum(axis=0) / alive.shape[0]  # (of the logged steps)
     cost = np.where(m["terminated"], 350.0 + 100.0 * (1.0 - flown),
                     m["altitude_loss"] + 30.0 * ~m["success"] + 5.0 * np.minimum(vz_tail, 10.0))
     return cost, m
 
 
-def fly(space: SearchSpace, thetas: list[np.ndarray], sc: evaluate.Scenario, episodes: int, seed: int, vehicle: Any,
+def fly(space: SearchSpace, thetas: list[np.ndarray], sc: Scenario, episodes: int, seed: int, vehicle: Any,
         control_hz: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Costs (C, episodes) and metrics of every candidate on the same episodes."""
     laws = [space.law(th) for th in thetas]
     policy = SpinUpPolicy.population(laws, episodes, vehicle, control_hz)
-    log = evaluate.run_scenario(sc, policy, episodes, seed, repeat=len(laws))
+    log = run_scenario(sc, policy, episodes, seed, repeat=len(laws))
     cost, m = episode_costs(sc, log)
     shape = (len(laws), episodes)
     return cost.reshape(shape), {k: v.reshape(shape) for k, v in m.items()}
@@ -129,17 +133,17 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
     popsize = int(hp.get("popsize", 24))
     episodes = int(hp.get("episodes", 32))
     sigma0 = float(hp.get("sigma0", 0.5))
-    base_kwargs = common.merge_env_kwargs(hp.get("env_kwargs"), json.loads(args.env_kwargs))
+    base_kwargs = merge_env_kwargs(hp.get("env_kwargs"), json.loads(args.env_kwargs))
     regimes = _regimes(hp)
     if args.total_steps and len(regimes) > 1:
         raise ValueError("--total-steps: with several regimes set each one's generations with --params")
     config = {
         "env_id": args.env_id, "algo": "cmaes", "seed": args.seed, "policy": "spin_up",
         "hyperparams": {"hidden": hidden, "popsize": popsize, "episodes": episodes, "sigma0": sigma0, "regimes": regimes},
-        "env_kwargs": common.resolved_env_kwargs(args.env_id, base_kwargs),
+        "env_kwargs": resolved_env_kwargs(args.env_id, base_kwargs),
         "trained_agent": args.trained_agent,
     }
-    common.write_yaml(run / "config.yml", config)
+    write_yaml(run / "config.yml", config)
     start = SpinUpSchedule.load(Path(args.trained_agent) / "policy.json") if args.trained_agent else None
     (run / "checkpoints").mkdir(exist_ok=True)
     writer = _tensorboard(run)
@@ -151,9 +155,9 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
     validation: dict[str, Any] = {}
     for ri, reg in enumerate(regimes):
         space = SearchSpace(hidden=hidden, open_loop=reg["open_loop"])
-        env_kwargs = common.merge_env_kwargs(base_kwargs, reg["env_kwargs"])
-        sc = evaluate.Scenario(reg["name"], args.env_id, env_kwargs, arrest_rule=True,
-                               max_altitude_loss=float(hp.get("max_altitude_loss", 100.0)))
+        env_kwargs = merge_env_kwargs(base_kwargs, reg["env_kwargs"])
+        sc = Scenario(reg["name"], args.env_id, env_kwargs,
+                      SuccessRule(arrest=True, max_altitude_loss=float(hp.get("max_altitude_loss", 100.0))))
         probe = gym.make(args.env_id, **env_kwargs)
         cfg = probe.unwrapped.config
         probe.close()
@@ -182,7 +186,7 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
         "generations": {r["name"]: r["generations"] for r in regimes}, "total_env_steps": env_steps, "wall_clock_s": round(wall, 1),
         "env_steps_per_s": round(env_steps / max(wall, 1e-9), 1), "machine_cpus": os.cpu_count(), "validation": validation,
     }
-    common.write_json(run / "summary.json", summary)
+    write_json(run / "summary.json", summary)
     if writer is not None:
         writer.close()
     print(f"[train] done in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s): {run}", flush=True)

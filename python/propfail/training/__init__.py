@@ -1,0 +1,12 @@
+"""The library behind `training/train.py` and `training/evaluate.py` (the scripts only parse
+arguments). Importing it needs neither torch nor stable-baselines3; the modules that train do.
+
+- `metrics`: the success rule and the episode statistics evaluation, search and training share;
+- `evaluation`: the seeded evaluation scenarios, flying them, and the results table;
+  `plots`: its figures;
+- `hyperparams`: the hyperparameter file (`hyperparams.yml`, package data), env kwargs and
+  curricula;
+- `runs`: run folders (YAML/JSON records) and shipping a finished run into `policies/`;
+- `cli`: `training/train.py`'s arguments and dispatch; `sb3`: training with SB3 (PPO, SAC) and
+  `wrappers` (its VecEnv wrappers and callback); `search`: the CMA-ES spin-up search.
+"""

@@ -1,0 +1,182 @@
+"""The success rule and the episode statistics that evaluation, policy search and training share
+(numpy only: no torch, no stable-baselines3).
+
+Success (the evaluation's rule, the one behind RESULTS.md): the episode ran to its time limit
+without terminating, the vehicle was *settled* over the last `tail_s` = 2 s, and it lost at most
+`max_altitude_loss`. Settled means, with one or two propellers lost, within `radius` = 0.5 m of
+the setpoint; with three lost (`arrest`), descent arrested: |v_z| < 0.5 m/s and |v_xy| < 1 m/s.
+Altitude loss is the start height minus the lowest height flown.
+
+- `episode_metrics(rule, log)`: per-episode figures of a logged batch (`evaluation.run_scenario`);
+- `summarise(metrics)`: the figures of the evaluation table;
+- `EpisodeStats`: the same altitude loss and success for episodes stepped one step at a time
+  (the training wrappers, which never see a whole episode at once).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import OBS
+
+__all__ = ["SuccessRule", "HOLD", "ARREST", "episode_metrics", "summarise", "EpisodeStats"]
+
+#: Three lost: the largest |v_z| (m/s) and |v_xy| (m/s) of an arrested descent.
+ARREST_MAX_VZ = 0.5
+ARREST_MAX_VXY = 1.0
+
+
+@dataclass(frozen=True)
+class SuccessRule:
+    """When an episode counts as a success (see the module doc)."""
+
+    #: Position error (m) within which the vehicle holds (one or two lost).
+    radius: float = 0.5
+    #: Three lost: judge by arrested descent instead of the distance to the setpoint.
+    arrest: bool = False
+    #: Most altitude (m) an episode may lose and still succeed.
+    max_altitude_loss: float = math.inf
+    #: The end of the episode (s) over which the vehicle must stay settled.
+    tail_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.radius) and self.radius > 0):
+            raise ValueError(f"radius: must be a finite number > 0 m, got {self.radius!r}")
+        if not (self.max_altitude_loss >= 0):
+            raise ValueError(f"max_altitude_loss: must be >= 0 m, got {self.max_altitude_loss!r}")
+        if not (math.isfinite(self.tail_s) and self.tail_s > 0):
+            raise ValueError(f"tail_s: must be a finite number > 0 s, got {self.tail_s!r}")
+
+    @classmethod
+    def for_lost(cls, lost: tuple[int, ...]) -> "SuccessRule":
+        """The rule of the task with these propellers lost: arrest with three, hold otherwise."""
+        return ARREST if len(lost) == 3 else HOLD
+
+    def tail_steps(self, control_dt: float) -> int:
+        """The number of control steps in the last `tail_s`."""
+        return max(1, int(round(self.tail_s / control_dt)))
+
+    def recovered(self, obs: np.ndarray) -> np.ndarray:
+        """Per observation (..., 26): holding position (the clock of "time to recover")."""
+        if self.arrest:
+            return np.abs(obs[..., OBS["vel"]][..., 2]) < ARREST_MAX_VZ
+        return np.linalg.norm(obs[..., OBS["pos"]], axis=-1) < self.radius
+
+    def settled(self, obs: np.ndarray) -> np.ndarray:
+        """Per observation (..., 26): what must hold over the whole tail for a success."""
+        if self.arrest:
+            vel = obs[..., OBS["vel"]]
+            return (np.abs(vel[..., 2]) < ARREST_MAX_VZ) & (np.linalg.norm(vel[..., :2], axis=-1) < ARREST_MAX_VXY)
+        return self.recovered(obs)
+
+
+#: One or two propellers lost: hold within 0.5 m of the setpoint.
+HOLD = SuccessRule()
+#: Three lost: descent arrested, at most 100 m lost.
+ARREST = SuccessRule(arrest=True, max_altitude_loss=100.0)
+
+
+def episode_metrics(rule: SuccessRule, log: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per-episode figures of a logged batch: `log` holds `obs` (T, N, 26) after each step,
+    `z` (T, N) heights (m), `alive` (T, N) (alive before the step), `terminated` (N,),
+    `start_z` (N,) and the control period `dt` (s). Returns success, altitude loss (m), time to
+    recover (s; from when on the episode stays recovered, successes only), position RMS after
+    recovery (m), mean total thrust (N) and terminated, each (N,)."""
+    obs, z, alive, dt = log["obs"], log["z"], log["alive"], float(log["dt"])
+    t_len, n = alive.shape
+    err = np.linalg.norm(obs[..., OBS["pos"]], axis=2)
+    thrust = obs[..., OBS["thrust"]].sum(axis=2)
+    alt_loss = log["start_z"] - np.where(alive, z, np.inf).min(axis=0)
+    recovered = rule.recovered(obs) & alive
+    settled = rule.settled(obs)
+    last = rule.tail_steps(dt)
+    success = np.zeros(n, dtype=bool)
+    recover = np.full(n, np.nan)
+    rms = np.full(n, np.nan)
+    mean_thrust = np.zeros(n)
+    for i in range(n):
+        live = np.flatnonzero(alive[:, i])
+        k_end = live[-1] + 1 if live.size else 0
+        mean_thrust[i] = thrust[:k_end, i].mean() if k_end else 0.0
+        if log["terminated"][i] or k_end < t_len:
+            continue
+        ok = bool(settled[k_end - last:k_end, i].all()) and alt_loss[i] <= rule.max_altitude_loss
+        success[i] = ok
+        not_recovered = np.flatnonzero(~recovered[:k_end, i])
+        k_rec = 0 if not_recovered.size == 0 else not_recovered[-1] + 1
+        if ok and k_rec < k_end:
+            recover[i] = k_rec * dt
+            rms[i] = float(np.sqrt(np.mean(err[k_rec:k_end, i] ** 2)))
+    return {"success": success, "altitude_loss": alt_loss, "time_to_recover": recover, "rms_after_recovery": rms,
+            "mean_thrust": mean_thrust, "terminated": log["terminated"]}
+
+
+def summarise(m: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The evaluation table's figures of `episode_metrics` (percentiles over finite values)."""
+    def q(v, p):
+        v = v[np.isfinite(v)]
+        return float(np.percentile(v, p)) if v.size else None
+
+    return {
+        "episodes": int(m["success"].size),
+        "success_rate": float(m["success"].mean()),
+        "terminated_rate": float(m["terminated"].mean()),
+        "altitude_loss_median_m": q(m["altitude_loss"], 50),
+        "altitude_loss_p90_m": q(m["altitude_loss"], 90),
+        "altitude_loss_max_m": q(m["altitude_loss"], 100),
+        "altitude_loss_within_3m_rate": float((m["altitude_loss"] <= 3.0).mean()),
+        "altitude_loss_within_100m_rate": float((m["altitude_loss"] <= 100.0).mean()),
+        "time_to_recover_median_s": q(m["time_to_recover"], 50),
+        "rms_after_recovery_median_m": q(m["rms_after_recovery"], 50),
+        "mean_total_thrust_N": float(m["mean_thrust"].mean()),
+    }
+
+
+class EpisodeStats:
+    """`episode_metrics`' altitude loss and success, kept per env while a batch steps (training:
+    same-step autoreset, so a finished env's observation is already the next episode's first).
+
+    `start(obs)` at the first observations; `step(obs, dones, terminal_obs)` after every step
+    returns, for each finished env, `{alt_loss, success, final_dz, final_dxy, final_speed, r0}`
+    (`r0`: the body yaw rate at the episode's start, rad/s); heights are relative to the
+    setpoint, so the start height is the first observation's."""
+
+    def __init__(self, rule: SuccessRule, control_dt: float):
+        self.rule = rule
+        self.tail = rule.tail_steps(control_dt)
+
+    def start(self, obs: np.ndarray, mask: np.ndarray | None = None) -> None:
+        obs = np.asarray(obs)
+        if mask is None:
+            n = len(obs)
+            self._z0, self._min_z = np.zeros(n), np.full(n, np.inf)
+            self._run, self._r0 = np.zeros(n, dtype=np.int64), np.zeros(n)
+            mask = np.ones(n, dtype=bool)
+        self._z0[mask] = obs[mask][:, OBS["pos"]][:, 2]
+        self._min_z[mask] = np.inf
+        self._run[mask] = 0  # steps in a row settled, up to now
+        self._r0[mask] = obs[mask][:, OBS["rates"]][:, 2]
+
+    def step(self, obs: np.ndarray, dones: np.ndarray, terminal_obs: dict[int, np.ndarray], truncated: dict[int, bool]) -> dict[int, dict[str, Any]]:
+        """`obs` (N, 26) after the step (finished envs: the next episode's first), `dones` (N,),
+        `terminal_obs[i]` / `truncated[i]` (ended by the time limit) for each finished env i."""
+        last = np.array(obs, dtype=np.float64)
+        for i, o in terminal_obs.items():
+            last[i] = o
+        np.minimum(self._min_z, last[:, OBS["pos"]][:, 2], out=self._min_z)
+        self._run = np.where(self.rule.settled(last), self._run + 1, 0)
+        out: dict[int, dict[str, Any]] = {}
+        for i in np.flatnonzero(dones):
+            o = last[i]
+            alt_loss = float(self._z0[i] - self._min_z[i])
+            ok = bool(truncated[i]) and self._run[i] >= self.tail and alt_loss <= self.rule.max_altitude_loss
+            out[int(i)] = {"alt_loss": alt_loss, "success": ok, "final_dz": float(o[OBS["pos"]][2]),
+                           "final_dxy": float(np.hypot(*o[OBS["pos"]][:2])),
+                           "final_speed": float(np.linalg.norm(o[OBS["vel"]])), "r0": float(self._r0[i])}
+        if dones.any():
+            self.start(obs, np.asarray(dones, dtype=bool))
+        return out

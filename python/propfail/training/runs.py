@@ -1,0 +1,122 @@
+"""Run folders: the YAML/JSON records a run writes, and shipping a finished run into
+`policies/<EnvName>/`, where `propfail.load_policy(env_id)` finds it.
+
+    python -m propfail.training.runs ship RUN_DIR [DEST]
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..policies import POLICY_ROOT, policy_dir
+
+#: Where `training/train.py` puts run folders by default (`runs/`, next to `policies/`).
+RUNS_ROOT = POLICY_ROOT.parent / "runs"
+
+
+def env_name(env_id: str) -> str:
+    """`propfail/LoseThree-v0` -> `LoseThree-v0` (the folder name under `policies/`)."""
+    return env_id.split("/")[-1]
+
+
+def to_yaml_data(obj: Any) -> Any:
+    """Plain YAML-safe data (tuples -> lists, numpy scalars -> Python)."""
+    if isinstance(obj, dict):
+        return {str(k): to_yaml_data(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_yaml_data(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def write_yaml(path: Path, data: Any) -> None:
+    import yaml
+
+    with open(path, "w") as f:
+        yaml.safe_dump(to_yaml_data(data), f, sort_keys=False)
+
+
+def write_json(path: Path, data: Any) -> None:
+    with open(path, "w") as f:
+        json.dump(to_yaml_data(data), f, indent=2)
+        f.write("\n")
+
+
+#: What a shipped policy folder holds (copied from a run folder), by algorithm.
+SHIPPED_FILES = ("model.zip", "vecnormalize.pkl", "config.yml", "args.yml", "command.txt", "summary.json")
+SHIPPED_FILES_CMAES = ("policy.json", "config.yml", "args.yml", "command.txt", "summary.json", "train_log.csv")
+
+
+def ship(run_dir: str | Path, dest: str | Path | None = None) -> Path:
+    """Copies a finished run into `policies/<EnvName>/` (model, normalisation stats, config,
+    args, command, summary, and `progress.csv` as `train_log.csv`)."""
+    run = Path(run_dir)
+    import yaml
+
+    with open(run / "config.yml") as f:
+        cfg = yaml.safe_load(f)
+    out = Path(dest) if dest is not None else policy_dir(cfg["env_id"])
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in ("model.zip", "vecnormalize.pkl", "policy.json"):
+        (out / stale).unlink(missing_ok=True)
+    if cfg.get("algo") == "cmaes":
+        for name in SHIPPED_FILES_CMAES:
+            shutil.copy2(run / name, out / name)
+        return out
+    for name in SHIPPED_FILES:
+        shutil.copy2(run / name, out / name)
+    write_train_log(run / "progress.csv", out / "train_log.csv")
+    return out
+
+
+#: Columns of SB3's progress.csv kept in a shipped `train_log.csv` (the learning curve).
+TRAIN_LOG_PREFIXES = ("time/total_timesteps", "time/time_elapsed", "rollout/", "task/", "curriculum/", "train/std",
+                      "train/explained_variance", "train/approx_kl", "train/value_loss")
+
+
+def write_train_log(progress: Path, dest: Path) -> None:
+    """The learning-curve columns of `progress.csv` (rows of each rollout logged)."""
+    import csv
+
+    with open(progress, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        shutil.copy2(progress, dest)
+        return
+    def rank(c: str):
+        return next(i for i, p in enumerate(TRAIN_LOG_PREFIXES) if c.startswith(p)), c
+
+    cols = sorted((c for c in rows[0] if c.startswith(TRAIN_LOG_PREFIXES)), key=rank)
+    with open(dest, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([_short(r.get(c, "")) for c in cols])
+
+
+def _short(v: str) -> str:
+    try:
+        x = float(v)
+    except ValueError:
+        return v
+    return f"{x:.6g}"
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) not in (2, 3) or argv[0] != "ship":
+        sys.exit("usage: python -m propfail.training.runs ship RUN_DIR [DEST]")
+    print(ship(argv[1], argv[2] if len(argv) == 3 else None))
+
+
+if __name__ == "__main__":
+    main()
