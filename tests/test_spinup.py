@@ -70,6 +70,9 @@ def test_features_at_a_level_hover():
     # no body rates: the angular momentum is propeller 1's, which spins with omega_1 < 0
     np.testing.assert_allclose(phi[0, 7:11], [0, 0, -1, -1], atol=1e-6)
     assert phi[0, 12] == 1.0
+    assert phi[0, 11] == np.float64(1.25) / 7.6
+    # the thrust feature scales by the vehicle's own limit (not a fixed 7.6 N)
+    assert spin_up_features(obs, propfail.Vehicle.paper(f_max=5.0))[0, 11] == 0.25
 
 
 def _batch(n, seed, **kw):

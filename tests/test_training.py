@@ -130,6 +130,31 @@ def test_train_cmaes_smoke_subprocess_and_reload(tmp_path):
         load_policy("propfail/LoseOne-v0", path=dest)
 
 
+def test_with_handover_flies_as_a_policy_folder_with_that_setting(tmp_path):
+    """`LearnedPolicy.with_handover` (the hand-over sweeps) gives bit for bit the policy of a copied
+    folder whose config.yml has that hand-over, and the hand-over changes the flight."""
+    import dataclasses
+    import shutil
+
+    from propfail.training.evaluation import run_scenario, scenario
+
+    if not _shipped("propfail/LoseOne-v0"):
+        pytest.skip("no policy shipped for propfail/LoseOne-v0")
+    shipped = load_policy("propfail/LoseOne-v0")
+    if shipped.residual is None or not shipped.residual.handover:
+        pytest.skip("the shipped LoseOne policy has no hand-over")
+    h = {"min_yaw_rate": 12.0, "min_up": 0.8, "max_speed": 3.0, "hold_s": 0.5}
+    folder = tmp_path / "policy"
+    shutil.copytree(policy_dir("propfail/LoseOne-v0"), folder)
+    config = yaml.safe_load((folder / "config.yml").read_text())
+    config["residual"]["handover"] = h
+    (folder / "config.yml").write_text(yaml.safe_dump(config))
+    sc = dataclasses.replace(scenario("LoseOne-v0"), env_kwargs={"episode_seconds": 3.0})
+    swept = run_scenario(sc, shipped.with_handover(h), 4, 777)["obs"]
+    np.testing.assert_array_equal(swept, run_scenario(sc, load_policy(sc.env_id, folder), 4, 777)["obs"])
+    assert not np.array_equal(swept, run_scenario(sc, shipped.with_handover(None), 4, 777)["obs"])
+
+
 def test_load_policy_missing_names_env(tmp_path):
     with pytest.raises(FileNotFoundError, match="propfail/LoseOne-v0"):
         load_policy("propfail/LoseOne-v0", path=tmp_path)

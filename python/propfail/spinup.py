@@ -38,6 +38,8 @@ from .policies.observation import env_config, up_in_body
 
 #: Length of `spin_up_features`.
 N_FEATURES = 13
+#: Index of L_up (the vertical component of the angular momentum's direction) in the features.
+L_UP = 10
 #: The one lost set the law is defined for (propeller 1 at +x remains).
 LOST = (2, 3, 4)
 
@@ -288,7 +290,7 @@ class SpinUpPolicy(Policy):
         a_law = np.tanh(0.5 * np.clip(_law_output(self._hidden, p["w"], phi), -60.0, 60.0))
         a_law = np.where(t < p["t_full"], 1.0, np.where(t < p["t_coast"], -1.0, a_law))
         # hand over near the periodic solution, with the angular momentum pointing up
-        near = (np.linalg.norm(rates - self.omega_star, axis=1) < p["rate_err"]) & (phi[:, 10] > p["up"])
+        near = (np.linalg.norm(rates - self.omega_star, axis=1) < p["rate_err"]) & (phi[:, L_UP] > p["up"])
         latched = self._latch.update(near, np.maximum(1, np.round(p["hold_s"] / self.dt)))
         # the LQR sees zero position error until it takes over, then holds where that happened
         self._hold = np.where(latched[:, None], self._hold, pos)

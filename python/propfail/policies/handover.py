@@ -31,8 +31,8 @@ class LatchedHandover(EnvMemory):
 
     def update(self, inside: np.ndarray, hold_steps: Any) -> np.ndarray:
         """One step: `inside` (bool (n,)) says which envs are in the basin now; an env latches
-        once inside for `hold_steps` (scalar or (n,)) steps in a row. Returns the latch (n,),
-        read-only (the latch's own array)."""
+        once inside for `hold_steps` (scalar or (n,)) steps in a row. Returns the latch (n,)
+        itself, to read at once (`latched` gives a copy)."""
         inside = np.asarray(inside, dtype=bool)
         if self.num_envs != inside.shape[0]:
             raise ValueError(f"inside: expected {self.num_envs} flags (the holder starts the latch), got {inside.shape[0]}")
