@@ -190,3 +190,29 @@ def test_env_memory_parts_follow_their_holder():
     np.testing.assert_array_equal(h.part.steps, [1, 0])
     h.begin(5)
     assert h.part.num_envs == 5 and h.part.allocations == 2
+
+
+def test_residual_map_holds_the_lqr_memory_per_env():
+    """ResidualLqr with a zero correction flies exactly the LQR, restarts it with
+    `episode_start`, and its hand-over latches (silencing the correction) in the LQR's basin."""
+    from propfail.policies import ResidualLqr
+
+    kwargs = gym.spec("propfail/LoseOne-v0").kwargs
+    env = gym.make_vec("propfail/LoseOne-v0", num_envs=2, vectorization_mode="vector_entry_point", start="periodic")
+    obs, _ = env.reset(seed=4)
+    first = obs.copy()
+    res = ResidualLqr(kwargs, scale=2.0, handover={"min_yaw_rate": 5.0, "min_up": 0.5, "hold_s": 0.05})
+    lqr = LqrPolicy.for_env(env)
+    zero = np.zeros((2, 4), dtype=np.float32)
+    for _ in range(20):
+        a = res(obs, zero)
+        np.testing.assert_array_equal(a, lqr.predict(obs)[0])
+        obs = env.step(a)[0]
+    assert res.handed_over.all()  # on the periodic solution: in the basin from the start
+    np.testing.assert_array_equal(res(obs, np.ones((2, 4), dtype=np.float32)), lqr.predict(obs)[0])  # latched: no correction
+    again = res(first, zero, episode_start=np.array([True, False]))
+    fresh, _ = LqrPolicy.for_env(env).predict(first)
+    np.testing.assert_array_equal(again[0], fresh[0])
+    assert res.handed_over.tolist() == [False, True]
+    with pytest.raises(ValueError, match="residual"):
+        res(obs, np.zeros((3, 4)))
