@@ -14,10 +14,15 @@ evaluate: setup
 
 test: setup test-rust test-python
 
+# Formatting and lints first: they fail in seconds, the tests take minutes.
 test-rust:
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets -- -D warnings
 	cargo test --workspace
 
+# The stub is checked against the built module before the tests use it.
 test-python:
+	$(PYTHON) -m mypy.stubtest propfail._core
 	$(PYTHON) -m pytest -q
 
 bench: setup

@@ -94,22 +94,13 @@ impl Model {
         // tau_i = (-1)^(i+1) kappa_tau f_i: propellers 1, 3 push yaw positive.
         let yaw = v.kappa_tau * (f[0] - f[1] + f[2] - f[3]);
         let c = self.aero.rotational_damping;
-        Vector3::new(
-            (f[1] - f[3]) * l - c * omega.x,
-            (f[2] - f[0]) * l - c * omega.y,
-            yaw - v.gamma * omega.z,
-        )
+        Vector3::new((f[1] - f[3]) * l - c * omega.x, (f[2] - f[0]) * l - c * omega.y, yaw - v.gamma * omega.z)
     }
 
     /// d(omega_body)/dt from (4): general diagonal inertia, gyroscopic term (7).
     /// `prop_accel` are the motors' angular accelerations (only used by [`RigidBody::Exact`]).
     #[inline(always)]
-    pub fn omega_dot(
-        &self,
-        omega: &Vector3<f64>,
-        prop_speeds: &[f64; 4],
-        prop_accel: &[f64; 4],
-    ) -> Vector3<f64> {
+    pub fn omega_dot(&self, omega: &Vector3<f64>, prop_speeds: &[f64; 4], prop_accel: &[f64; 4]) -> Vector3<f64> {
         let f = self.forces(prop_speeds);
         let omega_sum: f64 = prop_speeds.iter().sum();
         // H = I^T omega + (0, 0, I_zz^P omega_sum): body plus propellers' angular momentum.
@@ -134,11 +125,7 @@ impl Model {
 
         // (1): m d'' = R z f_sum + m g (+ optional drag). Only R's third column is needed.
         let f_sum: f64 = self.forces(&w).iter().sum();
-        let bz = Vector3::new(
-            2.0 * (qx * qz + qw * qy),
-            2.0 * (qy * qz - qw * qx),
-            1.0 - 2.0 * (qx * qx + qy * qy),
-        );
+        let bz = Vector3::new(2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy));
         let acc = bz * (f_sum * self.inv_mass) - v * (self.aero.linear_drag * self.inv_mass)
             + Vector3::new(0.0, 0.0, -self.vehicle.gravity);
 

@@ -24,9 +24,8 @@ pub fn rk4_step(model: &Model, x: &State, speed_cmd: &[f64; 4], dt: f64) -> Stat
 
 #[inline(always)]
 pub fn normalize_quaternion(x: &mut State) {
-    let n = (x[QUAT] * x[QUAT] + x[QUAT + 1] * x[QUAT + 1] + x[QUAT + 2] * x[QUAT + 2]
-        + x[QUAT + 3] * x[QUAT + 3])
-        .sqrt();
+    let n =
+        (x[QUAT] * x[QUAT] + x[QUAT + 1] * x[QUAT + 1] + x[QUAT + 2] * x[QUAT + 2] + x[QUAT + 3] * x[QUAT + 3]).sqrt();
     if n > 0.0 && n.is_finite() {
         for i in 0..4 {
             x[QUAT + i] /= n;

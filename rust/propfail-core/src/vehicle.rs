@@ -42,8 +42,17 @@ impl Default for Vehicle {
 
 /// Names of the parameters, in the constructor's order (the same in Python).
 pub const VEHICLE_FIELDS: [&str; 11] = [
-    "mass", "arm_length", "inertia_total", "prop_inertia", "kappa_f", "kappa_tau", "gamma", "f_min", "f_max",
-    "sigma_mot", "gravity",
+    "mass",
+    "arm_length",
+    "inertia_total",
+    "prop_inertia",
+    "kappa_f",
+    "kappa_tau",
+    "gamma",
+    "f_min",
+    "f_max",
+    "sigma_mot",
+    "gravity",
 ];
 
 /// Named vehicles: "paper" is the Hummingbird of Section V-A.
@@ -108,10 +117,7 @@ impl Vehicle {
         non_negative("f_min", self.f_min)?;
         positive("f_max", self.f_max)?;
         if self.f_min > self.f_max {
-            return Err(ParamError::new(
-                "f_min",
-                format!("must be <= f_max ({}), got {}", self.f_max, self.f_min),
-            ));
+            return Err(ParamError::new("f_min", format!("must be <= f_max ({}), got {}", self.f_max, self.f_min)));
         }
         non_negative("sigma_mot", self.sigma_mot)?;
         positive("gravity", self.gravity)?;
@@ -130,11 +136,7 @@ impl Vehicle {
     /// Body inertia I^B = I^T - 4 I^P (Section II, below (7)).
     pub fn inertia_body(&self) -> [f64; 3] {
         let [ixx_p, izz_p] = self.prop_inertia;
-        [
-            self.inertia_total[0] - 4.0 * ixx_p,
-            self.inertia_total[1] - 4.0 * ixx_p,
-            self.inertia_total[2] - 4.0 * izz_p,
-        ]
+        [self.inertia_total[0] - 4.0 * ixx_p, self.inertia_total[1] - 4.0 * ixx_p, self.inertia_total[2] - 4.0 * izz_p]
     }
 
     /// Weight m ||g|| (N).
@@ -157,7 +159,7 @@ impl Vehicle {
     /// Sense of rotation of propeller `i` (0-based) about body z: propellers 1 and 3 spin with
     /// negative omega_i, 2 and 4 positive (Fig. 2B, eq. (23)).
     pub fn spin(i: usize) -> f64 {
-        if i % 2 == 0 {
+        if i.is_multiple_of(2) {
             -1.0
         } else {
             1.0
@@ -190,8 +192,8 @@ mod tests {
         v.validate().unwrap();
         let f = [1.0, 2.0, 3.0, 4.0];
         let mut tau = Vector3::zeros();
-        for i in 0..4 {
-            tau += v.rotor_position(i).cross(&Vector3::new(0.0, 0.0, f[i]));
+        for (i, fi) in f.iter().enumerate() {
+            tau += v.rotor_position(i).cross(&Vector3::new(0.0, 0.0, *fi));
         }
         assert!((tau.x - (f[1] - f[3]) * v.arm_length).abs() < 1e-15);
         assert!((tau.y - (f[2] - f[0]) * v.arm_length).abs() < 1e-15);

@@ -1,12 +1,18 @@
 //! The paper's controller on the nonlinear simulation: each case holds position.
 
 use propfail_core::control::{LqrController, LqrDesign, LqrOptions};
-use propfail_core::env::{Autoreset, BatchEnv, StartDistribution, StartMode, PeriodicStart, TaskConfig, OBS_DIM};
+use propfail_core::env::{Autoreset, BatchEnv, PeriodicStart, StartDistribution, StartMode, TaskConfig, OBS_DIM};
 use propfail_core::{analysis, LostSet, Vehicle};
 
 /// Flies `seconds` at 100 Hz; returns (terminated, final position error, lowest height,
 /// time the spin-up handed over).
-fn fly(vehicle: Vehicle, lost: LostSet, mode: StartMode, offset: [f64; 3], seconds: f64) -> (bool, f64, f64, Option<f64>) {
+fn fly(
+    vehicle: Vehicle,
+    lost: LostSet,
+    mode: StartMode,
+    offset: [f64; 3],
+    seconds: f64,
+) -> (bool, f64, f64, Option<f64>) {
     let cfg = TaskConfig {
         vehicle: vehicle.clone(),
         lost,
@@ -41,7 +47,11 @@ fn fly(vehicle: Vehicle, lost: LostSet, mode: StartMode, offset: [f64; 3], secon
 fn periodic(v: &Vehicle, lost: LostSet) -> StartMode {
     let rho = (lost.count() == 1).then_some(analysis::PAPER_RHO);
     let s = analysis::periodic_solution(v, lost, rho).unwrap();
-    StartMode::Periodic(PeriodicStart { omega_body: s.omega_body, primary_axis: s.primary_axis, propeller_speeds: s.propeller_speeds })
+    StartMode::Periodic(PeriodicStart {
+        omega_body: s.omega_body,
+        primary_axis: s.primary_axis,
+        propeller_speeds: s.propeller_speeds,
+    })
 }
 
 #[test]

@@ -179,8 +179,7 @@ fn bad_actions_leave_the_state_unchanged() {
 
 #[test]
 fn invalid_configs_name_the_field() {
-    let mut c = TaskConfig::default();
-    c.physics_dt = 0.003;
+    let c = TaskConfig { physics_dt: 0.003, ..TaskConfig::default() };
     assert_eq!(BatchEnv::new(c, 1, 0, None).err().unwrap().field, "physics_dt");
     let mut c = TaskConfig::default();
     c.vehicle.f_max = 0.1;

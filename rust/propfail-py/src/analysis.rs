@@ -290,7 +290,8 @@ impl PyLqrDesign {
     }
     #[getter]
     fn closed_loop_eigenvalues<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<Complex64>> {
-        let eig: Vec<Complex64> = self.inner.closed_loop_eigenvalues.iter().map(|z| Complex64::new(z.re, z.im)).collect();
+        let eig: Vec<Complex64> =
+            self.inner.closed_loop_eigenvalues.iter().map(|z| Complex64::new(z.re, z.im)).collect();
         eig.into_pyarray(py)
     }
     #[getter]
@@ -419,7 +420,10 @@ fn analysis_reduced_attitude_model<'py>(
 
 /// Relative differences between the paper's model and the exact Jacobian.
 #[pyfunction]
-fn analysis_model_difference(vehicle: PyVehicle, solution: PyRef<'_, PyPeriodicSolution>) -> PyResult<PyModelDifference> {
+fn analysis_model_difference(
+    vehicle: PyVehicle,
+    solution: PyRef<'_, PyPeriodicSolution>,
+) -> PyResult<PyModelDifference> {
     let inner = an::model_difference(&vehicle.inner, &solution.inner).map_err(errors::analysis)?;
     Ok(PyModelDifference { inner })
 }

@@ -4,12 +4,12 @@
 use crate::convert;
 use crate::errors;
 use crate::vehicle::{self, PyVehicle};
+use propfail_core::dynamics::RigidBody;
+use propfail_core::env::spec::DEFAULT_VEHICLE;
 use propfail_core::env::{
     EnvSpec, GroundKind, Named, ParamDoc, RewardWeights, StartKind, StartMode, TaskConfig, PARAMETERS,
     REWARD_PARAMETERS,
 };
-use propfail_core::env::spec::DEFAULT_VEHICLE;
-use propfail_core::dynamics::RigidBody;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -148,7 +148,17 @@ fn doc_rows<'py>(
     default: impl Fn(&str) -> PyResult<Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyTuple>>> {
     docs.iter()
-        .map(|p| PyTuple::new(py, [p.name.into_pyobject(py)?.into_any(), default(p.name)?, p.unit.into_pyobject(py)?.into_any(), p.meaning.into_pyobject(py)?.into_any()]))
+        .map(|p| {
+            PyTuple::new(
+                py,
+                [
+                    p.name.into_pyobject(py)?.into_any(),
+                    default(p.name)?,
+                    p.unit.into_pyobject(py)?.into_any(),
+                    p.meaning.into_pyobject(py)?.into_any(),
+                ],
+            )
+        })
         .collect()
 }
 

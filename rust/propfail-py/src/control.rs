@@ -6,7 +6,6 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use propfail_core::control::{LqrController, LqrDesign, LqrOptions};
 use propfail_core::env::OBS_DIM;
-use propfail_core::LostSet;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -16,26 +15,45 @@ pub struct PyLqrController {
     inner: LqrController,
 }
 
+/// The `LqrOptions` keywords, in the order `options()` lists them.
+const OPTIONS: [&str; 14] = [
+    "outer_hz",
+    "zeta",
+    "omega_n",
+    "q_rates",
+    "q_axis",
+    "r_input",
+    "discrete",
+    "exact_model",
+    "rho",
+    "spin_up_rate",
+    "spin_up_bandwidth",
+    "spin_up_thrust_max",
+    "max_tilt",
+    "orbit_filter",
+];
+
 fn set_option(o: &mut LqrOptions, key: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
+    use crate::convert::{array, flag, number};
     match key {
-        "outer_hz" => o.outer_hz = v.extract()?,
-        "zeta" => o.zeta = v.extract()?,
-        "omega_n" => o.omega_n = v.extract()?,
-        "q_rates" => o.q_rates = v.extract()?,
-        "q_axis" => o.q_axis = v.extract()?,
-        "r_input" => o.r_input = v.extract()?,
-        "discrete" => o.discrete = v.extract()?,
-        "exact_model" => o.exact_model = v.extract()?,
-        "rho" => o.rho = v.extract()?,
-        "spin_up_rate" => o.spin_up_rate = v.extract()?,
-        "spin_up_bandwidth" => o.spin_up_bandwidth = v.extract()?,
-        "spin_up_thrust_max" => o.spin_up_thrust_max = v.extract()?,
-        "max_tilt" => o.max_tilt = v.extract()?,
-        "orbit_filter" => o.orbit_filter = v.extract()?,
+        "outer_hz" => o.outer_hz = number(key, v)?,
+        "zeta" => o.zeta = number(key, v)?,
+        "omega_n" => o.omega_n = number(key, v)?,
+        "q_rates" => o.q_rates = number(key, v)?,
+        "q_axis" => o.q_axis = array(key, v)?,
+        "r_input" => o.r_input = number(key, v)?,
+        "discrete" => o.discrete = flag(key, v)?,
+        "exact_model" => o.exact_model = flag(key, v)?,
+        "rho" => o.rho = number(key, v)?,
+        "spin_up_rate" => o.spin_up_rate = number(key, v)?,
+        "spin_up_bandwidth" => o.spin_up_bandwidth = number(key, v)?,
+        "spin_up_thrust_max" => o.spin_up_thrust_max = number(key, v)?,
+        "max_tilt" => o.max_tilt = number(key, v)?,
+        "orbit_filter" => o.orbit_filter = flag(key, v)?,
         other => {
             return Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                "unknown LQR option {other:?}; known: outer_hz, zeta, omega_n, q_rates, q_axis, r_input, discrete, \
-                 exact_model, rho, spin_up_rate, spin_up_bandwidth, spin_up_thrust_max, max_tilt, orbit_filter"
+                "unknown LQR option {other:?}; known: {}",
+                OPTIONS.join(", ")
             )))
         }
     }
@@ -50,7 +68,7 @@ impl PyLqrController {
     #[pyo3(signature = (vehicle, lost, control_dt, num_envs=1, **options))]
     fn new(
         vehicle: PyVehicle,
-        lost: Vec<i64>,
+        lost: &Bound<'_, PyAny>,
         control_dt: f64,
         num_envs: usize,
         options: Option<&Bound<'_, PyDict>>,
@@ -58,11 +76,11 @@ impl PyLqrController {
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs: must be >= 1"));
         }
-        let lost = LostSet::from_propellers(&lost).map_err(errors::param)?;
+        let lost = crate::convert::lost(lost)?;
         let mut o = LqrOptions::paper(lost, control_dt).map_err(errors::analysis)?;
         if let Some(d) = options {
             for (k, v) in d.iter() {
-                set_option(&mut o, &k.extract::<String>()?, &v)?;
+                set_option(&mut o, &crate::convert::text("option name", &k)?, &v)?;
             }
         }
         let design = LqrDesign::new(&vehicle.inner, lost, o).map_err(errors::analysis)?;

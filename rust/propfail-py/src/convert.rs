@@ -53,7 +53,11 @@ pub fn integer(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<i64> {
 pub fn count(name: &str, obj: &Bound<'_, PyAny>, min: u64, max: u64) -> PyResult<u64> {
     let v = integer(name, obj).or_else(|e| {
         // Beyond i64 but an integer: report the allowed range below.
-        if e.is_instance_of::<PyValueError>(obj.py()) { Ok(i64::MAX) } else { Err(e) }
+        if e.is_instance_of::<PyValueError>(obj.py()) {
+            Ok(i64::MAX)
+        } else {
+            Err(e)
+        }
     })?;
     if v >= 0 && (min..=max).contains(&(v as u64)) && obj.extract::<u64>().is_ok() {
         return Ok(v as u64);
@@ -86,9 +90,8 @@ fn items<'py>(name: &str, obj: &Bound<'py, PyAny>, what: &str) -> PyResult<Vec<B
     if is_text_or_complex(obj) || obj.is_instance_of::<pyo3::types::PyDict>() {
         return Err(PyTypeError::new_err(format!("{name}: expected {what}, got {}", type_name(obj))));
     }
-    let it = obj
-        .try_iter()
-        .map_err(|_| PyTypeError::new_err(format!("{name}: expected {what}, got {}", type_name(obj))))?;
+    let it =
+        obj.try_iter().map_err(|_| PyTypeError::new_err(format!("{name}: expected {what}, got {}", type_name(obj))))?;
     it.collect()
 }
 
@@ -112,7 +115,10 @@ pub fn range(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
         return Ok([v, v]);
     }
     if is_bool(obj) || is_text_or_complex(obj) {
-        return Err(PyTypeError::new_err(format!("{name}: expected a number or a (lo, hi) pair, got {}", type_name(obj))));
+        return Err(PyTypeError::new_err(format!(
+            "{name}: expected a number or a (lo, hi) pair, got {}",
+            type_name(obj)
+        )));
     }
     array::<2>(name, obj)
 }

@@ -61,6 +61,9 @@ type StepArrays<'py> = (
     Option<Bound<'py, PyArray2<f32>>>,
 );
 
+/// (obs, reward, terminated, truncated, reason code) of one env.
+type SingleStep<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, bool, u8);
+
 #[pymethods]
 impl PyBatchEnv {
     /// `num_envs` envs of the task `config` (an `EnvConfig`); env i is seeded with `seed + i`;
@@ -100,7 +103,12 @@ impl PyBatchEnv {
     /// One control period for every env. Returns (obs, reward, terminated, truncated, reason,
     /// reset_mask, final_obs); `final_obs` is None unless autoreset is 'same_step'.
     #[pyo3(signature = (actions, autoreset_mode="next_step"))]
-    fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>, autoreset_mode: &str) -> PyResult<StepArrays<'py>> {
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        autoreset_mode: &str,
+    ) -> PyResult<StepArrays<'py>> {
         let mode = autoreset(autoreset_mode)?;
         let n = self.inner.num_envs();
         let acts = actions_f64(actions, n, false)?;
@@ -126,7 +134,7 @@ impl PyBatchEnv {
 
     /// Fast path of a single env (num_envs == 1, no autoreset): action (4,) ->
     /// (obs (26,), reward, terminated, truncated, reason code).
-    fn step_single<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, u8)> {
+    fn step_single<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<SingleStep<'py>> {
         if self.inner.num_envs() != 1 {
             return Err(PyValueError::new_err("step_single needs num_envs == 1"));
         }

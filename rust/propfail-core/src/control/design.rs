@@ -77,10 +77,18 @@ impl LqrOptions {
 
     fn validate(&self) -> Result<(), ParamError> {
         let pos = |field: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(ParamError::new(field, format!("must be finite and > 0, got {v}"))) }
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ParamError::new(field, format!("must be finite and > 0, got {v}")))
+            }
         };
         let nonneg = |field: &'static str, v: f64| {
-            if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(ParamError::new(field, format!("must be finite and >= 0, got {v}"))) }
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(ParamError::new(field, format!("must be finite and >= 0, got {v}")))
+            }
         };
         pos("control_dt", self.control_dt)?;
         pos("outer_hz", self.outer_hz)?;
@@ -93,7 +101,10 @@ impl LqrOptions {
         nonneg("spin_up_rate", self.spin_up_rate)?;
         pos("spin_up_bandwidth", self.spin_up_bandwidth)?;
         if !(self.spin_up_thrust_max > 0.0) {
-            return Err(ParamError::new("spin_up_thrust_max", format!("must be > 0 N, got {}", self.spin_up_thrust_max)));
+            return Err(ParamError::new(
+                "spin_up_thrust_max",
+                format!("must be > 0 N, got {}", self.spin_up_thrust_max),
+            ));
         }
         if !(self.max_tilt > 0.0 && self.max_tilt < std::f64::consts::FRAC_PI_2) {
             return Err(ParamError::new("max_tilt", format!("must be in (0, pi/2) rad, got {}", self.max_tilt)));
@@ -118,11 +129,7 @@ impl InputMap {
         let m = analysis::linear::input_map(lost)?;
         let t = analysis::linear::torque_map(vehicle);
         let tm = &t * &m;
-        let l = tm
-            .clone()
-            .pseudo_inverse(1e-12)
-            .map_err(|e| AnalysisError::NoSolution(format!("input map: {e}")))?
-            * t;
+        let l = tm.clone().pseudo_inverse(1e-12).map_err(|e| AnalysisError::NoSolution(format!("input map: {e}")))? * t;
         Ok(InputMap { case, m, l })
     }
 
@@ -153,9 +160,9 @@ impl InputMap {
     /// Forces (N) for inputs u and total thrust f_sum.
     pub fn forces(&self, u: &[f64], f_sum: f64, f_bar: &[f64; 4]) -> [f64; 4] {
         let mut f = self.base_forces(f_sum, f_bar);
-        for i in 0..4 {
+        for (i, fi) in f.iter_mut().enumerate() {
             for (j, uj) in u.iter().enumerate() {
-                f[i] += self.m[(i, j)] * uj;
+                *fi += self.m[(i, j)] * uj;
             }
         }
         f
@@ -237,7 +244,8 @@ impl LqrDesign {
         let dt = options.discrete.then_some(options.control_dt);
         let gain = analysis::riccati::lqr(&a_e, &b_e, &q, &r, dt)?.k;
         let outer_every = ((1.0 / options.outer_hz) / options.control_dt).round().max(1.0) as u64;
-        let filter_len = if options.orbit_filter { (solution.period / options.control_dt).round().max(1.0) as usize } else { 1 };
+        let filter_len =
+            if options.orbit_filter { (solution.period / options.control_dt).round().max(1.0) as usize } else { 1 };
         Ok(LqrDesign {
             lost,
             map: InputMap::new(vehicle, lost)?,
@@ -271,6 +279,10 @@ impl LqrDesign {
             return -1.0;
         }
         let a = 2.0 * (f - self.f_min) / (self.f_max - self.f_min) - 1.0;
-        if a.is_finite() { a.clamp(-1.0, 1.0) } else { -1.0 }
+        if a.is_finite() {
+            a.clamp(-1.0, 1.0)
+        } else {
+            -1.0
+        }
     }
 }

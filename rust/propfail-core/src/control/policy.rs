@@ -47,15 +47,15 @@ impl ControllerState {
         }
         if self.filled == n {
             let old = self.window[self.head];
-            for i in 0..6 {
-                self.sum[i] -= old[i];
+            for (s, o) in self.sum.iter_mut().zip(old) {
+                *s -= o;
             }
         } else {
             self.filled += 1;
         }
         self.window[self.head] = sample;
-        for i in 0..6 {
-            self.sum[i] += sample[i];
+        for (s, x) in self.sum.iter_mut().zip(sample) {
+            *s += x;
         }
         self.head = (self.head + 1) % n;
         std::array::from_fn(|i| self.sum[i] / self.filled as f64)
@@ -122,7 +122,7 @@ fn control_one(d: &LqrDesign, st: &mut ControllerState, o: &[f32]) -> [f64; 4] {
 
     // Outer loop (44)-(45), on the orbit-filtered feedback, sampled at outer_hz.
     let filt = st.filter([e.x, e.y, e.z, v.x, v.y, v.z]);
-    if st.steps % d.outer_every == 0 {
+    if st.steps.is_multiple_of(d.outer_every) {
         let (zeta, wn) = (d.options.zeta, d.options.omega_n);
         let ef = Vector3::new(filt[0], filt[1], filt[2]);
         let vf = Vector3::new(filt[3], filt[4], filt[5]);

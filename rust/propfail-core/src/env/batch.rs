@@ -94,7 +94,7 @@ impl BatchEnv {
             }
         }
         for (i, slot) in self.slots.iter_mut().enumerate() {
-            if mask.map_or(true, |m| m[i]) {
+            if mask.is_none_or(|m| m[i]) {
                 slot.reset(&self.cfg, seed.map(|s| s.wrapping_add(i as u64)));
             }
         }

@@ -70,12 +70,12 @@ impl Default for StartDistribution {
 }
 
 /// Shaped position-hold reward. Per control step the reward is
-/// `dt * (alive - pos * min(|e|, pos_clip) - vel * min(|v|, vel_clip) - tilt * (1 - n_up)
-/// - action * mean(a^2))` with `e` the position error (m), `v` the velocity (m/s), `n_up` the
-/// vertical component of the body z axis, `a` the normalised action; `crash` (unitless) is
-/// subtracted once on a terminal failure. Scaling by dt makes returns independent of the control
-/// rate (units: seconds). The defaults keep the shaping terms below `alive`, so staying in the
-/// air always pays more than ending the episode.
+/// `dt * (alive - pos * min(|e|, pos_clip) - vel * min(|v|, vel_clip) - tilt * (1 - n_up) - action * mean(a^2))`
+/// with `e` the position error (m), `v` the velocity (m/s), `n_up` the vertical component of the
+/// body z axis, `a` the normalised action; `crash` (unitless) is subtracted once on a terminal
+/// failure. Scaling by dt makes returns independent of the control rate (units: seconds). The
+/// defaults keep the shaping terms below `alive`, so staying in the air always pays more than
+/// ending the episode. Names, units and defaults: [`super::spec::REWARD_PARAMETERS`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RewardWeights {
     pub alive: f64,
@@ -92,7 +92,16 @@ pub struct RewardWeights {
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        RewardWeights { alive: 1.0, pos: 0.04, vel: 0.01, tilt: 0.0, action: 0.0, crash: 10.0, pos_clip: 10.0, vel_clip: 20.0 }
+        RewardWeights {
+            alive: 1.0,
+            pos: 0.04,
+            vel: 0.01,
+            tilt: 0.0,
+            action: 0.0,
+            crash: 10.0,
+            pos_clip: 10.0,
+            vel_clip: 20.0,
+        }
     }
 }
 
@@ -130,7 +139,11 @@ impl Default for TaskConfig {
 }
 
 fn finite(field: &'static str, v: f64) -> Result<(), ParamError> {
-    if v.is_finite() { Ok(()) } else { Err(ParamError::new(field, format!("must be finite, got {v}"))) }
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError::new(field, format!("must be finite, got {v}")))
+    }
 }
 
 fn range(field: &'static str, r: [f64; 2], lo: f64) -> Result<(), ParamError> {
@@ -155,7 +168,10 @@ impl TaskConfig {
     pub fn validate(&self) -> Result<(), ParamError> {
         self.vehicle.validate()?;
         if !(self.control_dt.is_finite() && self.control_dt > 0.0) {
-            return Err(ParamError::new("control_hz", format!("must give a positive period, got {} s", self.control_dt)));
+            return Err(ParamError::new(
+                "control_hz",
+                format!("must give a positive period, got {} s", self.control_dt),
+            ));
         }
         if !(self.physics_dt.is_finite() && self.physics_dt > 0.0 && self.physics_dt <= self.control_dt) {
             return Err(ParamError::new(
@@ -167,14 +183,20 @@ impl TaskConfig {
         if (n - n.round()).abs() > 1e-9 * n {
             return Err(ParamError::new(
                 "physics_dt",
-                format!("must divide the control period {} s into whole steps, got {}", self.control_dt, self.physics_dt),
+                format!(
+                    "must divide the control period {} s into whole steps, got {}",
+                    self.control_dt, self.physics_dt
+                ),
             ));
         }
         if self.max_episode_steps == 0 {
             return Err(ParamError::new("max_episode_steps", "must be >= 1"));
         }
         if !(self.failure_time.is_finite() && self.failure_time >= 0.0) {
-            return Err(ParamError::new("failure_time", format!("must be finite and >= 0 s, got {}", self.failure_time)));
+            return Err(ParamError::new(
+                "failure_time",
+                format!("must be finite and >= 0 s, got {}", self.failure_time),
+            ));
         }
         let s = &self.start;
         // Starting on the ground (height 0) needs the contact model; otherwise it is a crash.
@@ -188,7 +210,12 @@ impl TaskConfig {
         for v in s.offset {
             finite("start_offset", v)?;
         }
-        for (field, v) in [("init_pos_max", s.pos_max), ("init_tilt_max", s.tilt_max), ("init_rate_max", s.rate_max), ("init_vel_max", s.vel_max)] {
+        for (field, v) in [
+            ("init_pos_max", s.pos_max),
+            ("init_tilt_max", s.tilt_max),
+            ("init_rate_max", s.rate_max),
+            ("init_vel_max", s.vel_max),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(ParamError::new(field, format!("must be finite and >= 0, got {v}")));
             }
@@ -213,14 +240,29 @@ impl TaskConfig {
             return Err(ParamError::new("max_body_rate", format!("must be > 0 rad/s, got {}", self.max_body_rate)));
         }
         let r = &self.reward;
-        for (field, v) in [("reward_alive", r.alive), ("reward_pos", r.pos), ("reward_vel", r.vel), ("reward_tilt", r.tilt), ("reward_action", r.action), ("reward_crash", r.crash), ("reward_pos_clip", r.pos_clip), ("reward_vel_clip", r.vel_clip)] {
+        for (field, v) in [
+            ("reward_alive", r.alive),
+            ("reward_pos", r.pos),
+            ("reward_vel", r.vel),
+            ("reward_tilt", r.tilt),
+            ("reward_action", r.action),
+            ("reward_crash", r.crash),
+            ("reward_pos_clip", r.pos_clip),
+            ("reward_vel_clip", r.vel_clip),
+        ] {
             finite(field, v)?;
         }
         if !(self.aero.linear_drag >= 0.0 && self.aero.linear_drag.is_finite()) {
-            return Err(ParamError::new("linear_drag", format!("must be finite and >= 0 N s/m, got {}", self.aero.linear_drag)));
+            return Err(ParamError::new(
+                "linear_drag",
+                format!("must be finite and >= 0 N s/m, got {}", self.aero.linear_drag),
+            ));
         }
         if !(self.aero.rotational_damping >= 0.0 && self.aero.rotational_damping.is_finite()) {
-            return Err(ParamError::new("rotational_damping", format!("must be finite and >= 0 N m s/rad, got {}", self.aero.rotational_damping)));
+            return Err(ParamError::new(
+                "rotational_damping",
+                format!("must be finite and >= 0 N m s/rad, got {}", self.aero.rotational_damping),
+            ));
         }
         if let Ground::Contact { max_landing_speed } = self.ground {
             if !(max_landing_speed > 0.0) {

@@ -11,5 +11,5 @@ pub mod spec;
 pub use batch::{Autoreset, BatchEnv, EnvOutput};
 pub use config::{Ground, PeriodicStart, RewardWeights, StartDistribution, StartMode, TaskConfig};
 pub use obs::{Obs, OBS_DIM};
-pub use spec::{EnvSpec, GroundKind, Named, ParamDoc, StartKind, PARAMETERS, REWARD_PARAMETERS};
 pub use slot::{Reason, Slot, StepResult};
+pub use spec::{EnvSpec, GroundKind, Named, ParamDoc, StartKind, PARAMETERS, REWARD_PARAMETERS};

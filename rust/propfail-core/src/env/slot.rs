@@ -9,8 +9,8 @@ use crate::integrator::rk4_step;
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
-pub use super::obs::{Obs, OBS_DIM};
 use super::obs;
+pub use super::obs::{Obs, OBS_DIM};
 
 /// Why an episode terminated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -190,7 +190,8 @@ impl Slot {
         let v: f64 = (0..3).map(|i| self.x[VEL + i].powi(2)).sum::<f64>().sqrt();
         let n_up = rotation_matrix(&self.x)[8];
         let a2 = action.iter().map(|a| a.clamp(-1.0, 1.0).powi(2)).sum::<f64>() / 4.0;
-        let rate = w.alive - w.pos * e.min(w.pos_clip) - w.vel * v.min(w.vel_clip) - w.tilt * (1.0 - n_up) - w.action * a2;
+        let rate =
+            w.alive - w.pos * e.min(w.pos_clip) - w.vel * v.min(w.vel_clip) - w.tilt * (1.0 - n_up) - w.action * a2;
         cfg.control_dt * rate - if terminated { w.crash } else { 0.0 }
     }
 

@@ -177,7 +177,11 @@ pub const PARAMETERS: &[ParamDoc] = &[
     doc("max_body_rate", "rad/s", "body rate beyond which the state counts as diverged"),
     doc("linear_drag", "N s/m", "translational drag -c v (0: the paper's model)"),
     doc("rotational_damping", "N m s/rad", "rotational damping on p, q, r (0: the paper's model)"),
-    doc("rigid_body", "-", "'paper' (Section II) or 'exact' (propeller inertia and motor reactions; docs/errata.md, erratum 8)"),
+    doc(
+        "rigid_body",
+        "-",
+        "'paper' (Section II) or 'exact' (propeller inertia and motor reactions; docs/errata.md, erratum 8)",
+    ),
     doc("ground", "-", "'crash' (contact ends the episode) or 'contact' (landing and lift-off)"),
     doc("max_landing_speed", "m/s", "fastest touch-down that is not a crash (ground='contact')"),
 ];
@@ -208,7 +212,10 @@ impl RewardWeights {
             "vel_clip" => &mut self.vel_clip,
             other => {
                 let known: Vec<&str> = REWARD_PARAMETERS.iter().map(|p| p.name).collect();
-                return Err(ParamError::new("reward", format!("unknown weight {other:?}; known: {}", known.join(", "))));
+                return Err(ParamError::new(
+                    "reward",
+                    format!("unknown weight {other:?}; known: {}", known.join(", ")),
+                ));
             }
         })
     }
@@ -256,7 +263,9 @@ impl EnvSpec {
         let vehicle = self.resolved_vehicle();
         vehicle.validate()?;
         if !(self.control_hz.is_finite() && self.control_hz > 0.0) {
-            return Err(ParamError::new("control_hz", format!("must be finite and > 0 Hz, got {}", self.control_hz)).into());
+            return Err(
+                ParamError::new("control_hz", format!("must be finite and > 0 Hz, got {}", self.control_hz)).into()
+            );
         }
         let mode = match self.start {
             StartKind::Hover => StartMode::Hover,
