@@ -229,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.json:
         out = {"machine": info, "env_id": args.env_id, "control_hz": args.control_hz, "physics_dt": args.physics_dt,
-               "repeats": args.repeats, "min_time": args.min_time, "command": " ".join([sys.executable, *sys.argv]),
+               "repeats": args.repeats, "min_time": args.min_time, "command": " ".join(["python", os.path.relpath(sys.argv[0]), *sys.argv[1:]]),
                "vector": rows, "single": single, "targets": TARGETS}
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2, default=str)
