@@ -46,6 +46,9 @@ def main(argv: list[str] | None = None) -> None:
     extra = json.loads(args.env_kwargs)
     if not isinstance(extra, dict):
         ap.error("--env-kwargs: expected a JSON object")
+    unknown = sorted(set(args.tasks or ()) - {s.name for s in SCENARIOS})
+    if unknown:
+        ap.error(f"--tasks: unknown {unknown}; known: {[s.name for s in SCENARIOS]}")
     os.makedirs(args.out, exist_ok=True)
     scenarios = [dataclasses.replace(s, env_kwargs={**s.env_kwargs, **extra})
                  for s in SCENARIOS if args.tasks is None or s.name in args.tasks]
