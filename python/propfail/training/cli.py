@@ -46,8 +46,9 @@ class Args:
     """seed of python `random`, numpy, torch and the envs (env i gets seed + i)"""
     out: str | None = None
     """the run folder; default `runs/{env}__{algo}__{seed}__{time}`"""
-    hyperparams: str = str(DEFAULT_HYPERPARAMS)
-    """YAML file of hyperparameters keyed by env id, then algorithm (default: the package's `hyperparams.yml`)"""
+    hyperparams: str | None = None
+    """YAML file of hyperparameters keyed by env id, then algorithm; default the package's
+    `propfail/training/hyperparams.yml` (recorded as null, so run records hold no machine path)"""
     env_kwargs: str = "{}"
     """JSON object of env keyword arguments on top of the file's `env_kwargs` and of every
     curriculum stage's (a `reward` dict is merged key by key)"""
@@ -148,7 +149,7 @@ def _field_docs() -> dict[str, str]:
 
 def hyperparams(args: Args) -> dict[str, Any]:
     """The file's entry for the env id and algorithm, with `--params` on top."""
-    hp = load_hyperparams(args.hyperparams, args.env_id, args.algo)
+    hp = load_hyperparams(args.hyperparams or DEFAULT_HYPERPARAMS, args.env_id, args.algo)
     hp.update(json.loads(args.params))
     return hp
 
