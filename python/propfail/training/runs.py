@@ -14,10 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from ..policies import POLICY_ROOT, policy_dir
+from ..policies import policy_dir
 
-#: Where `training/train.py` puts run folders by default (`runs/`, next to `policies/`).
-RUNS_ROOT = POLICY_ROOT.parent / "runs"
+#: Where `training/train.py` puts run folders by default: `<repo>/runs/` (next to `python/`,
+#: found through the editable install; untracked).
+RUNS_ROOT = Path(__file__).resolve().parents[3] / "runs"
 
 
 def env_name(env_id: str) -> str:
