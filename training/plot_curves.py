@@ -2,7 +2,7 @@
 regime), from each run folder's `train_log.csv`. A PPO run folder written by `train.py` has SB3's
 `progress.csv` (logger + `task/*` stats) instead, which is read when there is no `train_log.csv`;
 the compact records kept in `results/runs/<run>/` hold its learning-curve columns as
-`train_log.csv` (`training/common.py`'s `write_train_log`). The figures of `figures/`:
+`train_log.csv` (`propfail.training.runs.write_train_log`). The figures of `figures/`:
 
     python training/plot_curves.py results/runs/LoseOne-v0__ppo__0__residual results/runs/LoseTwo-v0__ppo__0__residual results/runs/LoseOne-v0__ppo__0__plain --out figures/curves_LoseOne_LoseTwo.png
     python training/plot_curves.py results/runs/LoseThree-v0__ppo__0__main --out figures/curves_LoseThree-v0.png

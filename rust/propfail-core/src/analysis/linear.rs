@@ -269,11 +269,16 @@ pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMat
 
 /// Numerical rank of a matrix by SVD: singular values above `tol`, default
 /// `max(rows, cols) * sigma_max * machine epsilon` (as numpy's `matrix_rank`).
-pub fn numerical_rank(m: &DMatrix<f64>, tol: Option<f64>) -> usize {
-    let sv = m.clone().svd(false, false).singular_values;
+pub fn numerical_rank(m: &DMatrix<f64>, tol: Option<f64>) -> Result<usize, AnalysisError> {
+    if let Some(t) = tol {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(ParamError::new("tol", format!("must be finite and >= 0, got {t}")).into());
+        }
+    }
+    let sv = super::svd::singular_values("controllability matrix", m)?;
     let smax = sv.iter().cloned().fold(0.0, f64::max);
     let tol = tol.unwrap_or(m.nrows().max(m.ncols()) as f64 * smax * f64::EPSILON);
-    sv.iter().filter(|&&s| s > tol).count()
+    Ok(sv.iter().filter(|&&s| s > tol).count())
 }
 
 /// Rank of the controllability matrix (see [`numerical_rank`] for `tol`). The matrix is built
@@ -282,7 +287,7 @@ pub fn numerical_rank(m: &DMatrix<f64>, tol: Option<f64>) -> usize {
 pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>, tol: Option<f64>) -> Result<usize, AnalysisError> {
     check_ab(a, b)?;
     if tol.is_some() {
-        return Ok(numerical_rank(&controllability_matrix(a, b)?, tol));
+        return numerical_rank(&controllability_matrix(a, b)?, tol);
     }
     // Scale each block A^k B by 1 / |A|^k so that the columns of C have comparable size.
     let n = a.nrows();
@@ -294,7 +299,7 @@ pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>, tol: Option<f64>
         c.view_mut((0, k * m), (n, m)).copy_from(&blk);
         blk = (a * &blk) / na;
     }
-    Ok(numerical_rank(&c, None))
+    numerical_rank(&c, None)
 }
 
 /// The paper's analytic controllability conditions at a periodic solution (Section IV).

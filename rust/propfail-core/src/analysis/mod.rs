@@ -10,6 +10,7 @@ pub mod linear;
 pub mod periodic;
 pub mod presets;
 pub mod riccati;
+pub mod svd;
 
 pub use linear::{
     controllability_conditions, controllability_matrix, controllability_rank, coupling_constant,

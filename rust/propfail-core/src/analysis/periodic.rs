@@ -517,10 +517,12 @@ fn pole(sys: &System) -> Option<f64> {
 /// All sign changes of G on [lo, hi] (a logarithmic grid, then bisection), ascending.
 fn roots_in(sys: &System, lo: f64, hi: f64) -> Vec<f64> {
     let mut out = Vec::new();
-    if !(hi > lo) {
+    // A non-finite interval (an overflowed force scale) has no grid: nothing to search.
+    if !(hi > lo && lo > 0.0 && (hi / lo).is_finite()) {
         return out;
     }
-    let n = ((hi / lo).log10() * 600.0).ceil().max(50.0) as usize;
+    // 600 points a decade, at most ~600 decades of f64: the loop is bounded.
+    let n = ((hi / lo).log10() * 600.0).ceil().clamp(50.0, 400_000.0) as usize;
     let ratio = (hi / lo).ln() / n as f64;
     let mut fa = lo;
     let mut ga = sys.g_of(lo);

@@ -103,7 +103,7 @@ fn pbh_failure(a: &M, b: &M, discrete: bool, rel_tol: f64) -> Result<Option<Comp
                 c[(i, n + j)] = Complex::new(b[(i, j)], 0.0);
             }
         }
-        let sv = c.svd(false, false).singular_values;
+        let sv = super::svd::singular_values("[A - lambda I, B]", &c)?;
         let smax = sv.iter().cloned().fold(0.0, f64::max);
         let smin = sv.iter().cloned().fold(f64::INFINITY, f64::min);
         if smin <= rel_tol * smax.max(f64::MIN_POSITIVE) {
