@@ -141,7 +141,7 @@ def test_runs_folder_is_not_tracked():
 def test_every_cited_run_has_its_record():
     names = cited_runs(RESULTS_MD.read_text())
     assert names, "RESULTS.md cites no runs: the pattern is broken"
-    for cmd in sorted(REPO.glob("policies/**/command.txt")):
+    for cmd in sorted(REPO.glob("python/propfail/policies/shipped/**/command.txt")):
         names |= {m.group(1) for m in re.finditer(r"--out\s+(?:results/)?runs/(\S+)", cmd.read_text())}
     problems = missing_run_records(names, REPO / "results" / "runs")
     assert not problems, "cited runs without their record in results/runs/:\n" + "\n".join(problems)

@@ -8,7 +8,7 @@ One experiment per invocation (cleanrl style); hyperparameters are data in
 style). Every run folder (`runs/{env}__{algo}__{seed}__{time}` by default) holds what is needed
 to reproduce and use it: `command.txt`, `args.yml`, `config.yml` (resolved hyperparameters, env
 kwargs and curriculum), the policy, the logs and `summary.json`. `--ship` copies the finished
-run into `policies/<EnvName>/`, where `propfail.load_policy(env_id)` finds it.
+run into `python/propfail/policies/shipped/<EnvName>/` (or `$PROPFAIL_POLICIES/<EnvName>/`), where `propfail.load_policy(env_id)` finds it.
 """
 
 from propfail.training.cli import main

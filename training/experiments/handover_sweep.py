@@ -3,7 +3,7 @@ than the evaluation seed: LoseOne-v0, 100 episodes, three (min_yaw_rate, min_up,
 settings (hold 0.5 s). One line per setting: the setting, success rate, altitude loss median
 and max (m), RMS after recovery (m), time to recover (s).
 
-    python training/experiments/handover_sweep.py policies/LoseOne-v0 777 [--episodes 100]
+    python training/experiments/handover_sweep.py python/propfail/policies/shipped/LoseOne-v0 777 [--episodes 100]
 """
 
 from __future__ import annotations

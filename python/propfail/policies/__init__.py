@@ -17,11 +17,11 @@ from __future__ import annotations
 from .base import EnvMemory, Policy
 from .handover import LatchedHandover
 from .learned import LearnedPolicy, ObsNormalizer, ResidualLqr
-from .loading import POLICY_ROOT, load_policy, policy_dir
+from .loading import POLICY_ENV_VAR, POLICY_ROOT, load_policy, policy_dir, policy_root
 from .lqr import LqrPolicy
 from .observation import as_obs_batch, env_config, episode_mask, up_in_body
 
 __all__ = [
     "EnvMemory", "Policy", "LqrPolicy", "LearnedPolicy", "ObsNormalizer", "ResidualLqr", "LatchedHandover",
-    "POLICY_ROOT", "policy_dir", "load_policy", "as_obs_batch", "episode_mask", "env_config", "up_in_body",
+    "POLICY_ROOT", "POLICY_ENV_VAR", "policy_root", "policy_dir", "load_policy", "as_obs_batch", "episode_mask", "env_config", "up_in_body",
 ]

@@ -10,21 +10,33 @@ import os
 from pathlib import Path
 from typing import Any
 
-__all__ = ["POLICY_ROOT", "policy_dir", "load_policy"]
+__all__ = ["POLICY_ROOT", "POLICY_ENV_VAR", "policy_root", "policy_dir", "load_policy"]
 
-#: Where shipped policies live: `<repo>/policies/<EnvName>/` (next to `python/`, found through
-#: the editable install); the environment variable `PROPFAIL_POLICIES` overrides it.
-POLICY_ROOT = Path(__file__).resolve().parents[3] / "policies"
+#: Where shipped policies live: package data, `propfail/policies/shipped/<EnvName>/` (in the
+#: source tree `python/propfail/policies/shipped/`), so every install (wheel, sdist, editable)
+#: has them. The environment variable `PROPFAIL_POLICIES` (a folder holding `<EnvName>/`
+#: folders) overrides it; see `policy_root`.
+POLICY_ROOT = Path(__file__).resolve().parent / "shipped"
+
+#: The environment variable naming another root of `<EnvName>/` policy folders.
+POLICY_ENV_VAR = "PROPFAIL_POLICIES"
+
+
+def policy_root() -> Path:
+    """The folder `load_policy` looks in: `$PROPFAIL_POLICIES` when set (and not empty), else
+    the package's `POLICY_ROOT`."""
+    env = os.environ.get(POLICY_ENV_VAR)
+    return Path(env) if env else POLICY_ROOT
 
 
 def policy_dir(env_id: str) -> Path:
-    """The shipped folder of `env_id` (`propfail/LoseThree-v0` -> `policies/LoseThree-v0`)."""
-    root = Path(os.environ["PROPFAIL_POLICIES"]) if os.environ.get("PROPFAIL_POLICIES") else POLICY_ROOT
-    return root / env_id.split("/")[-1]
+    """The shipped folder of `env_id` (`propfail/LoseThree-v0` -> `<policy_root()>/LoseThree-v0`)."""
+    return policy_root() / env_id.split("/")[-1]
 
 
 def load_policy(env_id: str, path: str | Path | None = None):
-    """The learned policy for `env_id`: the shipped one in `policies/<EnvName>/`, or the run or
+    """The learned policy for `env_id`: the shipped one in `policy_dir(env_id)` (the package's
+    `policies/shipped/<EnvName>/`, or `$PROPFAIL_POLICIES/<EnvName>/`), or the run or
     policy folder `path`. An SB3 folder (`model.zip`, `vecnormalize.pkl`, `config.yml`) gives a
     `LearnedPolicy` (loaded on CPU; PPO or SAC from `config.yml`); a policy-search folder
     (`policy.json`, `config.yml` with algo `cmaes`) gives a `propfail.spinup.SpinUpPolicy`.

@@ -6,7 +6,7 @@ arguments). Importing it needs neither torch nor stable-baselines3; the modules 
   `plots`: its figures;
 - `hyperparams`: the hyperparameter file (`hyperparams.yml`, package data), env kwargs and
   curricula;
-- `runs`: run folders (YAML/JSON records) and shipping a finished run into `policies/`;
+- `runs`: run folders (YAML/JSON records) and shipping a finished run into `policies/shipped/` (package data);
 - `cli`: `training/train.py`'s arguments and dispatch; `sb3`: training with SB3 (PPO, SAC) and
   `wrappers` (its VecEnv wrappers and callback); `search`: the CMA-ES spin-up search.
 """

@@ -10,7 +10,8 @@ One experiment per invocation (cleanrl style); hyperparameters are data in the p
 holds what is needed to reproduce and use it: `command.txt`, `args.yml`, `config.yml` (resolved
 hyperparameters, env kwargs and curriculum), the policy (`model.zip` and `vecnormalize.pkl`, or
 `policy.json`), the logs and `summary.json`. `--ship` copies the finished run into
-`policies/<EnvName>/`, where `propfail.load_policy(env_id)` finds it.
+`propfail.policies.policy_dir(env_id)` (the package's `policies/shipped/<EnvName>/`, or
+`$PROPFAIL_POLICIES/<EnvName>/`), where `propfail.load_policy(env_id)` finds it.
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ class Args:
     verbose: int = 1
     """SB3 verbosity"""
     ship: bool = False
-    """copy the finished run into `policies/<EnvName>/`"""
+    """copy the finished run into `propfail/policies/shipped/<EnvName>/` (or `$PROPFAIL_POLICIES/<EnvName>/`)"""
 
 
 def parse_args(argv: list[str] | None = None) -> Args:

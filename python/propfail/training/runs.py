@@ -1,5 +1,6 @@
 """Run folders: the YAML/JSON records a run writes, and shipping a finished run into
-`policies/<EnvName>/`, where `propfail.load_policy(env_id)` finds it.
+`propfail.policies.policy_dir(env_id)` (the package's `policies/shipped/<EnvName>/`, or
+`$PROPFAIL_POLICIES/<EnvName>/`), where `propfail.load_policy(env_id)` finds it.
 
     python -m propfail.training.runs ship RUN_DIR [DEST]
 """
@@ -22,7 +23,7 @@ RUNS_ROOT = Path(__file__).resolve().parents[3] / "runs"
 
 
 def env_name(env_id: str) -> str:
-    """`propfail/LoseThree-v0` -> `LoseThree-v0` (the folder name under `policies/`)."""
+    """`propfail/LoseThree-v0` -> `LoseThree-v0` (the folder name under `policies/shipped/`)."""
     return env_id.split("/")[-1]
 
 
@@ -58,7 +59,7 @@ SHIPPED_FILES_CMAES = ("policy.json", "config.yml", "args.yml", "command.txt", "
 
 
 def ship(run_dir: str | Path, dest: str | Path | None = None) -> Path:
-    """Copies a finished run into `policies/<EnvName>/` (model, normalisation stats, config,
+    """Copies a finished run into `policy_dir(env_id)` (model, normalisation stats, config,
     args, command, summary, and `progress.csv` as `train_log.csv`)."""
     run = Path(run_dir)
     import yaml
