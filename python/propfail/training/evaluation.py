@@ -1,7 +1,10 @@
-"""Baseline vs learned on fixed, seeded, randomised scenarios (`training/evaluate.py`).
+"""Baseline vs learned on fixed, seeded, randomised scenarios (`propfail evaluate`,
+`training/evaluate.py`; the command line is `propfail.training.evaluate_cli`).
 
 For every scenario, all episodes run in one native vector env (env i seeded with seed + i), so
 every policy sees identical start states and vehicles; `propfail.training.metrics` judges them.
+`write_results` keeps the deterministic figures (`metrics.json`, `episodes.csv`) apart from the
+wall-clock timings (`timings.json`), so a rerun reproduces the tracked files byte for byte.
 """
 
 from __future__ import annotations
@@ -19,7 +22,53 @@ from .. import OBS_DIM
 from .metrics import ARREST, HOLD, SuccessRule, episode_metrics, summarise
 
 __all__ = ["Scenario", "SCENARIOS", "scenario", "run_scenario", "evaluate_policy", "evaluate_handovers", "evaluate",
-           "write_results", "markdown_table"]
+           "MissingPolicyError", "progress_bar", "write_results", "markdown_table", "TIMING_KEYS"]
+
+#: Summary keys that hold wall-clock timings: `write_results` puts them in `timings.json`, not in
+#: `metrics.json` (which stays the same from run to run).
+TIMING_KEYS = ("wall_s",)
+
+
+class MissingPolicyError(RuntimeError):
+    """A learned policy the evaluation was asked for cannot be loaded (not shipped, not found
+    under `$PROPFAIL_POLICIES`, or stable-baselines3 missing)."""
+
+
+class _NoBar:
+    """What `progress_bar` returns when bars are off (or tqdm is not installed)."""
+
+    total: int | None = None
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def refresh(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self) -> "_NoBar":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        pass
+
+
+def progress_bar(desc: str, enabled: bool | None = None, **kwargs: Any) -> Any:
+    """A tqdm bar on stderr (`update(n)`, `total`, `close()`), or a do-nothing stand-in when
+    `enabled` is False, when `enabled` is None and stderr is not a terminal, or without tqdm."""
+    import sys
+
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    if not enabled:
+        return _NoBar()
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        return _NoBar()
+    return tqdm(desc=desc, leave=False, dynamic_ncols=True, **kwargs)
 
 
 @dataclass(frozen=True)
@@ -50,12 +99,14 @@ def scenario(name: str) -> Scenario:
     raise ValueError(f"scenario: unknown {name!r}; known: {[s.name for s in SCENARIOS]}")
 
 
-def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: int = 1) -> dict[str, np.ndarray]:
+def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: int = 1, progress: Any = None) -> dict[str, np.ndarray]:
     """Flies `episodes` episodes in one vector env; returns per-step logs (T, N, ...): `obs` after
     each step, heights `z` (m), `alive` before it; and per env `terminated`, `first_obs`,
     `start_z` (m), and the control period `dt` (s).
     With `repeat` > 1 the batch holds `repeat` copies of the same episodes one after the other
-    (env c * episodes + j is seeded seed + j: common random numbers for a policy search)."""
+    (env c * episodes + j is seeded seed + j: common random numbers for a policy search).
+    `progress` (a `progress_bar`, optional) gets its `total` (control steps) and one `update`
+    per step; it changes nothing that is computed."""
     import gymnasium as gym
 
     n_envs = episodes * repeat
@@ -77,6 +128,9 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
     log_z = np.zeros((steps, n_envs))
     log_alive = np.zeros((steps, n_envs), dtype=bool)
     episode_start = np.ones(n_envs, dtype=bool)
+    if progress is not None:
+        progress.total = steps
+        progress.refresh()
     for k in range(steps):
         action, _ = policy.predict(obs, episode_start=episode_start, deterministic=True)
         episode_start[:] = False
@@ -86,6 +140,8 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
         log_z[k] = venv.batch.states()[:, 2]
         terminated_any |= term & alive
         alive &= ~(term | trunc)
+        if progress is not None:
+            progress.update(1)
         if not alive.any():
             break
     venv.close()
@@ -118,31 +174,61 @@ def load_learned(env_id: str, path: str | None = None, say: Callable[[str], None
         return None
 
 
+def _load_all_learned(env_ids: Sequence[str], learned: dict[str, str], allow_missing: bool,
+                      say: Callable[[str], None]) -> dict[str, Any]:
+    """Each task's learned policy, loaded before anything is flown; raises `MissingPolicyError`
+    naming every one that cannot be loaded (unless `allow_missing`: then they are skipped)."""
+    from ..policies import policy_root
+
+    found: dict[str, Any] = {}
+    missing: list[str] = []
+    for env_id in dict.fromkeys(env_ids):
+        policy = load_learned(env_id, learned.get(env_id), say=missing.append if not allow_missing else say)
+        if policy is not None:
+            found[env_id] = policy
+    if missing:
+        raise MissingPolicyError(
+            "learned policies were asked for but cannot be loaded:\n" + "\n".join(missing)
+            + f"\n(policy root: {policy_root()}; PROPFAIL_POLICIES overrides it; --policy ENV_ID=PATH gives one "
+              "folder; --no-learned evaluates the LQR alone; SB3 policies need the train extra)")
+    return found
+
+
 def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: dict[str, str] | None = None,
-             plot_dir: str | None = None, say: Callable[[str], None] = print) -> tuple[dict[str, dict[str, dict[str, Any]]], list[dict[str, Any]]]:
+             plot_dir: str | None = None, say: Callable[[str], None] = print, progress: bool | None = None,
+             allow_missing: bool = False) -> tuple[dict[str, dict[str, dict[str, Any]]], list[dict[str, Any]]]:
     """The LQR and (unless `learned` is None) the learned policy of each scenario's task
-    (`learned` maps env ids to policy folders; others get the shipped one). Returns the
-    summaries {scenario: {policy: summary (+ wall_s)}} and one row per episode; with
-    `plot_dir`, one trajectory plot per scenario and the bar chart."""
+    (`learned` maps env ids to policy folders; others get the shipped one). Every learned
+    policy is loaded first: one that cannot be raises `MissingPolicyError` before anything is
+    flown (with `allow_missing`, its scenarios run with the LQR alone). Returns the summaries
+    {scenario: {policy: summary (+ wall_s)}} and one row per episode; with `plot_dir`, one
+    trajectory plot per scenario and the bar chart. `progress`: a bar per scenario and policy
+    on stderr (None: when stderr is a terminal)."""
     import gymnasium as gym
 
     from ..policies import LqrPolicy
 
+    preloaded = {} if learned is None else _load_all_learned([sc.env_id for sc in scenarios], learned, allow_missing, say)
+    available = set(preloaded)
     results: dict[str, dict[str, dict[str, Any]]] = {}
     rows: list[dict[str, Any]] = []
     for sc in scenarios:
         say(f"{sc.name}: {episodes} episodes, seed {seed}")
         probe = gym.make(sc.env_id, **sc.env_kwargs)
         policies: dict[str, Any] = {"LQR": LqrPolicy.for_env(probe)}
-        if learned is not None:
-            policy = load_learned(sc.env_id, learned.get(sc.env_id), say)
+        if learned is not None and sc.env_id in available:
+            # A fresh policy per scenario (the first one's is the one the check loaded).
+            policy = preloaded.pop(sc.env_id, None)
+            if policy is None:
+                policy = load_learned(sc.env_id, learned.get(sc.env_id), say)
             if policy is not None:
                 policies["learned"] = policy
         logs = {}
         results[sc.name] = {}
         for name, pol in policies.items():
             t0 = time.perf_counter()
-            log = run_scenario(sc, pol, episodes, seed)
+            with progress_bar(f"{sc.name} / {name}", progress, unit="step") as bar:
+                log = run_scenario(sc, pol, episodes, seed, progress=bar)
             m = episode_metrics(sc.rule, log)
             s = summarise(m)
             s["wall_s"] = round(time.perf_counter() - t0, 2)
@@ -162,14 +248,24 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
     return results, rows
 
 
-def write_results(out: str, seed: int, episodes: int, results: dict[str, Any], rows: list[dict[str, Any]]) -> None:
-    """`<out>/metrics.json` (the summaries) and `<out>/episodes.csv` (one row per episode)."""
-    with open(os.path.join(out, "metrics.json"), "w") as f:
-        json.dump({"seed": seed, "episodes": episodes, "results": results}, f, indent=2)
-    with open(os.path.join(out, "episodes.csv"), "w", newline="") as f:
+def write_results(out: str, seed: int, episodes: int, results: dict[str, Any], rows: list[dict[str, Any]]) -> list[str]:
+    """`<out>/metrics.json` (the summaries, deterministic: the same seed gives the same file),
+    `<out>/episodes.csv` (one row per episode) and `<out>/timings.json` (the wall-clock seconds
+    per scenario and policy, `TIMING_KEYS`; git-ignored). Returns the paths written."""
+    figures = {sc: {p: {k: v for k, v in s.items() if k not in TIMING_KEYS} for p, s in per.items()} for sc, per in results.items()}
+    timings = {sc: {p: {k: s[k] for k in TIMING_KEYS if k in s} for p, s in per.items()} for sc, per in results.items()}
+    paths = [os.path.join(out, n) for n in ("metrics.json", "episodes.csv", "timings.json")]
+    with open(paths[0], "w") as f:
+        json.dump({"seed": seed, "episodes": episodes, "results": figures}, f, indent=2)
+    with open(paths[1], "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
+    with open(paths[2], "w") as f:
+        total = sum(t.get("wall_s", 0.0) for per in timings.values() for t in per.values())
+        json.dump({"seed": seed, "episodes": episodes, "total_wall_s": round(total, 2), "results": timings}, f, indent=2)
+        f.write("\n")
+    return paths
 
 
 def markdown_table(results: dict[str, dict[str, dict[str, Any]]]) -> str:
