@@ -1,0 +1,329 @@
+"""Seeds x hyperparameters as Ray Tune trials (`training/sweep.py`, `propfail sweep`; needs the
+`sweep` extra: `pip install -e ".[sweep]"`).
+
+    python training/sweep.py --env-id propfail/LoseOne-v0 --algo ppo --seeds 0 1 2 \\
+        --grid '{"learning_rate": [3e-4, 1e-4]}' --out sweeps/lr --total-steps 2e6
+
+Every trial is one `training/train.py` run (`propfail.training.cli.main`, the same code): seed s
+and grid point p give the run folder `<out>/<trial>/` that `train.py --seed s --params p` (on
+top of the sweep's own `--params`) would write, the same files and numbers but the wall-clock
+ones. Options the sweep does not know are passed to every trial as train.py options
+(`--total-steps`, `--env-kwargs`, `--params`, `--num-envs`, ...). At the end the trials'
+`summary.json` are collected into `<out>/summary.csv` and `<out>/summary.md`, best first by the
+run's headline metric (`headline`). Ray Tune's own records go to `<out>/ray/`.
+
+Ray: a local instance with `--cpus` CPUs (default all) by default; `--address auto` or
+`--address ray://HOST:10001` joins an existing cluster. On a cluster every node needs propfail
+installed, and `--out` must be storage that all nodes and this one see (a shared file system):
+run folders are written where the trial runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import itertools
+import json
+import math
+import os
+import re
+import shlex
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+__all__ = ["Trial", "plan", "headline", "run_sweep", "write_summary", "main"]
+
+#: Train.py options a sweep sets itself, per trial.
+_OWN_TRAIN_OPTIONS = ("--seed", "--out", "--ship")
+
+
+def _ray():
+    try:
+        import ray
+        from ray import tune
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError("propfail sweep needs Ray Tune: install the `sweep` extra (pip install -e \".[sweep]\", "
+                          "or pip install \"ray[tune]>=2.9\")") from e
+    return ray, tune
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One run: a seed and a grid point (hyperparameters on top of the sweep's `--params`)."""
+
+    name: str
+    seed: int
+    point: dict[str, Any]
+    #: `propfail.training.cli.main`'s arguments (the train.py command line of this run)
+    argv: list[str] = field(default_factory=list)
+
+
+def load_grid(grid: str | None) -> dict[str, list[Any]]:
+    """`--grid`: a JSON object, or a YAML/JSON file, of hyperparameter -> list of values (a
+    single value counts as a list of one)."""
+    if not grid:
+        return {}
+    path = Path(grid)
+    if not grid.lstrip().startswith("{") and path.is_file():
+        import yaml
+
+        data = yaml.safe_load(path.read_text())
+    else:
+        try:
+            data = json.loads(grid)
+        except json.JSONDecodeError as e:
+            raise ValueError(f"--grid: neither a file nor JSON ({e})") from None
+    if not isinstance(data, dict):
+        raise ValueError("--grid: expected an object of hyperparameter -> list of values")
+    return {str(k): list(v) if isinstance(v, (list, tuple)) else [v] for k, v in data.items()}
+
+
+def _slug(value: Any) -> str:
+    text = value if isinstance(value, str) else json.dumps(value, separators=(",", ":"))
+    return re.sub(r"[^A-Za-z0-9.+-]+", "-", text).strip("-")[:40] or "x"
+
+
+def plan(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list[Any]], out: str | Path,
+         train_argv: Sequence[str] = ()) -> list[Trial]:
+    """The trials (grid points x seeds, seeds innermost), named `seed{s}` or `{k}={v}__..__seed{s}`,
+    each with its train.py arguments: `train_argv` (train.py options, not --seed/--out/--ship)
+    with the grid point merged on top of its `--params`."""
+    from .cli import parse_args
+
+    train_argv = list(train_argv)
+    for opt in train_argv:
+        if opt.split("=")[0] in _OWN_TRAIN_OPTIONS or opt.split("=")[0] in ("--no-ship",):
+            raise ValueError(f"{opt}: a sweep sets it per trial (use --seeds and --out)")
+    base = parse_args(["--env-id", env_id, "--algo", algo, *train_argv])  # (errors now, not in every trial)
+    base_params = json.loads(base.params)
+    train_argv = _without_params(train_argv)  # (each trial's --params is the sweep's with its point on top)
+    out = Path(out).resolve()
+    keys = list(grid)
+    trials: list[Trial] = []
+    for values in itertools.product(*(grid[k] for k in keys)) if keys else [()]:
+        point = dict(zip(keys, values))
+        for seed in seeds:
+            name = "__".join([*(f"{k}={_slug(v)}" for k, v in point.items()), f"seed{seed}"])
+            if any(t.name == name for t in trials):
+                name = f"{name}__{len(trials)}"
+            params = {**base_params, **point}
+            argv = ["--env-id", env_id, "--algo", algo, "--no-progress-bar", *train_argv,
+                    "--params", json.dumps(params), "--seed", str(seed), "--out", str(out / name)]
+            trials.append(Trial(name, int(seed), point, argv))
+    return trials
+
+
+def _without_params(argv: list[str]) -> list[str]:
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a == "--params":
+            skip = True
+        elif not a.startswith("--params="):
+            out.append(a)
+    return out
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            flat.update(_flatten(v, key + "."))
+        else:
+            flat[key] = v
+    return flat
+
+
+def headline(summary: dict[str, Any]) -> tuple[str, float]:
+    """The run's headline metric (higher is better) from its summary.json: the validation
+    success rate (mean over the search's regimes, `validation.*.success_rate`), else the
+    training's last episodes (`last_episodes.survival_rate`, then `return_mean`)."""
+    val = summary.get("validation")
+    if isinstance(val, dict):
+        if isinstance(val.get("success_rate"), (int, float)):
+            return "validation.success_rate", float(val["success_rate"])
+        rates = [v["success_rate"] for v in val.values() if isinstance(v, dict) and isinstance(v.get("success_rate"), (int, float))]
+        if rates:
+            return "validation.success_rate", float(sum(rates) / len(rates))
+    last = summary.get("last_episodes") or {}
+    for key in ("survival_rate", "return_mean"):
+        if isinstance(last.get(key), (int, float)):
+            return f"last_episodes.{key}", float(last[key])
+    return "none", math.nan
+
+
+def _trial_name(trial: Any) -> str:
+    return str(trial.config["trial"]["name"])
+
+
+def _trainable(config: dict[str, Any]) -> None:
+    """A Ray Tune trial: one train.py run, then its summary as the trial's result."""
+    from ray import tune
+
+    from .cli import main as train_main
+
+    cwd = config.get("cwd")
+    if cwd and os.path.isdir(cwd):  # (relative --hyperparams / --trained-agent as from the sweep's folder)
+        os.chdir(cwd)
+    run = train_main(list(config["trial"]["argv"]))
+    summary = json.loads((Path(run) / "summary.json").read_text())
+    name, value = headline(summary)
+    metrics = {k: v for k, v in _flatten(summary).items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    tune.report({**metrics, "headline": value, "headline_metric": name, "run_dir": str(run),
+                 "summary_json": json.dumps(summary)})
+
+
+#: Summary-table columns moved to the end (wall-clock and machine facts).
+_LAST = ("total_env_steps", "num_timesteps", "wall_clock_s", "learn_s", "env_steps_per_s", "machine_cpus", "torch_threads")
+
+
+def write_summary(out: str | Path, rows: list[dict[str, Any]], grid_keys: Sequence[str] = ()) -> tuple[Path, Path]:
+    """`<out>/summary.csv` and `summary.md`: one row per trial (trial, seed, the grid's values,
+    status, the headline metric, the summary's numbers), best headline first."""
+    out = Path(out)
+
+    def key(r: dict[str, Any]):
+        h = r.get("headline")
+        return (r.get("status") != "ok", -(h if isinstance(h, (int, float)) and not math.isnan(h) else -math.inf), r["trial"])
+
+    rows = sorted(rows, key=key)
+    head = ["trial", "seed", *grid_keys, "status", "headline_metric", "headline"]
+    rest = sorted({k for r in rows for k in r} - set(head) - {"run_dir", "error", *_LAST})
+    cols = [*head, *rest, *[c for c in _LAST if any(c in r for r in rows)], "run_dir", "error"]
+
+    def cell(v: Any) -> str:
+        if v is None:
+            return ""
+        if isinstance(v, float):
+            return f"{v:.6g}"
+        if isinstance(v, (list, dict)):
+            return json.dumps(v, separators=(",", ":"))
+        return str(v)
+
+    csv_path, md_path = out / "summary.csv", out / "summary.md"
+    with open(csv_path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([cell(r.get(c)) for c in cols])
+    md_cols = [c for c in cols if c not in ("error",) or any(r.get("error") for r in rows)]
+    lines = ["| " + " | ".join(md_cols) + " |", "|" + "---|" * len(md_cols)]
+    for r in rows:
+        lines.append("| " + " | ".join(cell(r.get(c)).replace("|", "\\|").replace("\n", " ")[:200] for c in md_cols) + " |")
+    md_path.write_text("\n".join(lines) + "\n")
+    return csv_path, md_path
+
+
+def _row(trial: Trial, summary: dict[str, Any] | None, error: str | None) -> dict[str, Any]:
+    row: dict[str, Any] = {"trial": trial.name, "seed": trial.seed, **trial.point, "run_dir": trial.name}
+    if summary is None:
+        return {**row, "status": "error", "headline_metric": "", "headline": math.nan, "error": error or "no result"}
+    name, value = headline(summary)
+    flat = {k: v for k, v in _flatten(summary).items() if k not in ("env_id", "algo", "seed")}
+    return {**row, **flat, "status": "ok", "headline_metric": name, "headline": value}
+
+
+def run_sweep(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list[Any]], out: str | Path,
+              train_argv: Sequence[str] = (), address: str | None = None, cpus: int | None = None,
+              cpus_per_trial: float = 1.0, resume: bool = False, verbose: int = 1) -> tuple[Path, list[dict[str, Any]]]:
+    """Runs the trials of `plan(...)` as Ray Tune trials (a local Ray instance with `cpus` CPUs,
+    or the cluster at `address`) and writes the summary table; returns (summary.csv, rows).
+    `resume` skips trials whose run folder already has a summary.json."""
+    out = Path(out).resolve()
+    trials = plan(env_id, algo, seeds, grid, out, train_argv)
+    out.mkdir(parents=True, exist_ok=True)
+    done = {t.name for t in trials if (out / t.name / "summary.json").is_file()}
+    if not resume:
+        clash = [t.name for t in trials if (out / t.name).exists()]
+        if clash:
+            raise FileExistsError(f"{out}: run folders exist ({', '.join(clash[:3])}...); use --resume or another --out")
+        done = set()
+    from .runs import write_yaml
+
+    write_yaml(out / "sweep.yml", {"env_id": env_id, "algo": algo, "seeds": list(seeds), "grid": grid,
+                                   "train_argv": list(train_argv), "trials": [{"name": t.name, "argv": t.argv} for t in trials]})
+    todo = [t for t in trials if t.name not in done]
+    results: dict[str, tuple[dict[str, Any] | None, str | None]] = {}
+    if todo:
+        ray, tune = _ray()
+        started = False
+        if not ray.is_initialized():
+            if address:
+                ray.init(address=address)
+            else:
+                ray.init(address="local", num_cpus=cpus or os.cpu_count(), include_dashboard=False)
+            started = True
+        try:
+            tuner = tune.Tuner(
+                tune.with_resources(_trainable, {"cpu": cpus_per_trial}),
+                param_space={"trial": tune.grid_search([{"name": t.name, "argv": t.argv} for t in todo]), "cwd": os.getcwd()},
+                tune_config=tune.TuneConfig(trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
+                run_config=tune.RunConfig(name="tune", storage_path=str(out / "ray"), verbose=verbose,
+                                          failure_config=tune.FailureConfig(max_failures=0)),
+            )
+            for res in tuner.fit():
+                name = res.config["trial"]["name"]
+                m = res.metrics or {}
+                if res.error is None and "summary_json" in m:
+                    results[name] = (json.loads(m["summary_json"]), None)
+                else:
+                    results[name] = (None, str(res.error).strip().splitlines()[-1] if res.error else "no result")
+        finally:
+            if started:
+                ray.shutdown()
+    rows = []
+    for t in trials:
+        summary, error = results.get(t.name, (None, None))
+        path = out / t.name / "summary.json"
+        if summary is None and error is None and path.is_file():  # resumed (or only on disk)
+            summary = json.loads(path.read_text())
+        rows.append(_row(t, summary, error))
+    csv_path, _ = write_summary(out, rows, list(grid))
+    return csv_path, rows
+
+
+def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[str]]:
+    parser = argparse.ArgumentParser(
+        prog="propfail sweep", allow_abbrev=False, formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=__doc__.split("\n")[0],
+        epilog="Any other option is a train.py option given to every trial (python training/train.py --help), e.g. "
+               "--total-steps 2e6 --env-kwargs '{...}' --params '{...}' (the grid's values go on top).\n\n" + __doc__.split("\n\n", 2)[2])
+    parser.add_argument("--env-id", default="propfail/LoseThree-v0", help="the task (default %(default)s)")
+    parser.add_argument("--algo", default="ppo", help="ppo, sac or cmaes (default %(default)s)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="the seeds (default 0)")
+    parser.add_argument("--grid", default=None,
+                        help="hyperparameter -> list of values, JSON (e.g. '{\"learning_rate\": [3e-4, 1e-4]}') or a YAML/JSON file")
+    parser.add_argument("--out", required=True, help="the sweep folder: <out>/<trial>/ run folders, summary.csv/.md, ray/")
+    parser.add_argument("--address", default=None, help="an existing Ray cluster (auto, HOST:PORT, ray://HOST:10001); default a local one")
+    parser.add_argument("--cpus", type=int, default=None, help="CPUs of the local Ray instance (default os.cpu_count())")
+    parser.add_argument("--cpus-per-trial", type=float, default=1.0, help="CPUs each trial reserves (default 1)")
+    parser.add_argument("--resume", action="store_true", help="skip trials whose run folder has a summary.json")
+    parser.add_argument("--ray-verbose", type=int, default=1, help="Ray Tune verbosity 0-3 (default 1)")
+    return parser.parse_known_args(argv)
+
+
+def main(argv: list[str] | None = None) -> Path:
+    """`propfail sweep` / `training/sweep.py`: runs the sweep, prints and returns the summary
+    table's path (exit status 1 when a trial failed)."""
+    ns, train_argv = parse_args(argv)
+    try:
+        grid = load_grid(ns.grid)
+    except ValueError as e:
+        sys.exit(f"propfail sweep: {e}")
+    csv_path, rows = run_sweep(ns.env_id, ns.algo, ns.seeds, grid, ns.out, train_argv, address=ns.address, cpus=ns.cpus,
+                               cpus_per_trial=ns.cpus_per_trial, resume=ns.resume, verbose=ns.ray_verbose)
+    (csv_path.parent / "command.txt").write_text(shlex.join([sys.executable, "-m", __name__, *(sys.argv[1:] if argv is None else argv)]) + "\n")
+    failed = [r["trial"] for r in rows if r["status"] != "ok"]
+    print(f"[sweep] {len(rows) - len(failed)}/{len(rows)} trials done; summary: {csv_path} and {csv_path.with_suffix('.md')}", flush=True)
+    if failed:
+        print(f"[sweep] failed: {', '.join(failed)}", file=sys.stderr, flush=True)
+        raise SystemExit(1)
+    return csv_path
+
+
+if __name__ == "__main__":
+    main()
