@@ -214,7 +214,9 @@ def test_bad_num_envs_and_render_mode():
     with pytest.raises(ValueError):
         QuadrocopterVectorEnv(2, autoreset_mode="sometimes")
     with pytest.raises(ValueError, match="render_mode"):
-        QuadrocopterEnv(render_mode="human")
+        QuadrocopterEnv(render_mode="ansi")
+    with pytest.raises(ValueError, match="render_mode"):
+        QuadrocopterVectorEnv(2, render_mode="ansi")
 
 
 # ---------------------------------------------------------------- reset

@@ -92,18 +92,28 @@ class QuadrocopterEnv(gym.Env):
     `gymnasium.make_vec(id, num_envs)` returns `QuadrocopterVectorEnv`, a native batch stepped
     in Rust with rayon. Env i seeded with `seed + i` equals this env seeded with `seed + i`.
 
+    ## Rendering
+    `render_mode="rgb_array"`: `render()` returns a `(render_size, render_size, 3)` uint8 frame
+    (default 480; an int or `(width, height)`); `"human"`: a window, updated every step at
+    `render_fps`. Drawn with pygame-ce by `propfail.render` (the `render` extra).
+
     ## Version History
     * v0: initial version.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array", "human"]}
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any):
-        if render_mode is not None:
-            raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
-        self.render_mode = None
+    def __init__(self, render_mode: str | None = None, render_size: Any = 480, **kwargs: Any):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
         self.config = build_config(**kwargs)
         self._batch = BatchEnv(self.config, 1, 0)
+        self._view: Any = None
+        if render_mode is not None:
+            from ..render import EnvView  # pygame only when rendering
+
+            self._view = EnvView(self._batch, self.config, render_mode, size=render_size, fps=self.config.control_hz)
         self._seeded = False
         self.observation_space = observation_space(self.config)
         self.action_space = action_space()
@@ -118,6 +128,8 @@ class QuadrocopterEnv(gym.Env):
         super().reset(seed=seed)
         obs = self._batch.reset(_core_seed(self, seed, self._seeded))
         self._seeded = True
+        if self._view is not None:
+            self._view.on_reset()
         return obs[0], {}
 
     def step(self, action: Any):
@@ -125,4 +137,17 @@ class QuadrocopterEnv(gym.Env):
             action = np.asarray(action, dtype=np.float64)
         obs, reward, terminated, truncated, reason = self._batch.step_single(action)
         info = {"termination": REASONS[reason]} if terminated else {}
+        if self._view is not None:
+            self._view.on_step()
         return obs, reward, terminated, truncated, info
+
+    def render(self) -> Any:
+        """The current frame (`rgb_array`), or draws it in the window (`human`, returns None)."""
+        if self._view is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        return self._view.render()
+
+    def close(self) -> None:
+        if self._view is not None:
+            self._view.close()

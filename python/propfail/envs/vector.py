@@ -40,9 +40,13 @@ class QuadrocopterVectorEnv(VectorEnv):
     Infos (numpy arrays with `_key` masks, as gymnasium's vector envs):
     `termination` (int8 reason code, names in `propfail.REASONS`) where terminated; with
     SAME_STEP instead `final_obs` (object array) and `final_info` (holding `termination`).
+
+    Rendering (`render_mode` as the single env's, `render_size` likewise): `render()` returns a
+    tuple of frames of the first `render_envs` envs (default 1) for `rgb_array`, as gymnasium's
+    `SyncVectorEnv`; `human` shows them side by side in one window and returns None.
     """
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": ["rgb_array", "human"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self,
@@ -51,10 +55,14 @@ class QuadrocopterVectorEnv(VectorEnv):
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         num_threads: int | None = None,
         render_mode: str | None = None,
+        render_envs: int = 1,
+        render_size: Any = 480,
         **kwargs: Any,
     ):
-        if render_mode is not None:
-            raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        if not isinstance(render_envs, (int, np.integer)) or render_envs < 1:
+            raise ValueError(f"render_envs: must be an integer >= 1, got {render_envs!r}")
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
@@ -68,7 +76,13 @@ class QuadrocopterVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode, "render_fps": self.config.control_hz}
-        self.render_mode = None
+        self.render_mode = render_mode
+        self._view: Any = None
+        if render_mode is not None:
+            from ..render import VectorView  # pygame only when rendering
+
+            n = min(int(render_envs), self.num_envs)
+            self._view = VectorView(self._batch, self.config, render_mode, n, size=render_size, fps=self.config.control_hz)
 
     @property
     def batch(self) -> BatchEnv:
@@ -99,6 +113,8 @@ class QuadrocopterVectorEnv(VectorEnv):
                 self._batch.reset(base, one)
             obs = self._batch.observe()
         self._seeded = True
+        if self._view is not None:
+            self._view.on_reset(mask)
         return obs, {}
 
     def step(self, actions: Any):
@@ -122,4 +138,16 @@ class QuadrocopterVectorEnv(VectorEnv):
                 final_info = {"termination": reason.astype(np.int8), "_termination": terminated}
             infos["final_info"] = final_info
             infos["_final_info"] = reset
+        if self._view is not None:
+            self._view.on_step(reset)
         return obs, reward, terminated, truncated, infos
+
+    def render(self) -> Any:
+        """A tuple of the first `render_envs` envs' frames (`rgb_array`); None for `human`."""
+        if self._view is None:
+            return None
+        return self._view.render()
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._view is not None:
+            self._view.close()

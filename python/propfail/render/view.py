@@ -1,0 +1,216 @@
+"""The envs' render hooks: a trail per rendered env, snapshots from the core batch, and the
+`rgb_array` / `human` outputs. Imports pygame (through `_scene`) only when a view is made."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+#: Seconds of trail kept (positions are recorded every control step).
+TRAIL_SECONDS = 3.0
+
+_EXTRA_HINT = "rendering needs pygame-ce: pip install 'propfail[render]' (or pip install pygame-ce)"
+
+
+def import_pygame() -> Any:
+    """pygame, quietly, with a clear error naming the `render` extra if it is missing."""
+    import os
+
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    try:
+        import pygame
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ImportError(_EXTRA_HINT) from exc
+    return pygame
+
+
+def parse_size(size: Any) -> tuple[int, int]:
+    """(width, height) from an int or a pair; both in [16, 4096]."""
+    if isinstance(size, (int, np.integer)) and not isinstance(size, bool):
+        w = h = int(size)
+    else:
+        try:
+            w, h = (int(v) for v in size)
+        except (TypeError, ValueError):
+            raise ValueError(f"render_size: expected an int or (width, height), got {size!r}") from None
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise ValueError(f"render_size: width and height must be in [16, 4096], got {(w, h)}")
+    return w, h
+
+
+@dataclass
+class Snapshot:
+    """What one frame shows of one env (SI units, inertial frame z up)."""
+
+    pos: np.ndarray  # (3,) m
+    quat: np.ndarray  # (4,) w, x, y, z body-to-inertial
+    rates: np.ndarray  # (3,) body rates p, q, r, rad/s
+    thrust: np.ndarray  # (4,) N
+    lost: np.ndarray  # (4,) bool
+    time: float  # s
+    setpoint: np.ndarray  # (3,) m
+
+
+def snapshots(batch: Any, indices: Sequence[int]) -> list[Snapshot]:
+    """Snapshots of envs `indices` of a core `BatchEnv`: the state rows for position, attitude
+    and rates, the observation for thrust, lost mask and (position minus setpoint) the setpoint."""
+    from .. import OBS
+
+    states = batch.states()
+    obs = batch.observe()
+    times = batch.time()
+    out = []
+    for i in indices:
+        s, o = states[i], obs[i]
+        pos = np.array(s[0:3])
+        out.append(
+            Snapshot(
+                pos=pos,
+                quat=np.array(s[6:10]),
+                rates=np.array(s[10:13]),
+                thrust=np.asarray(o[OBS["thrust"]], dtype=np.float64),
+                lost=np.asarray(o[OBS["lost"]]) > 0.5,
+                time=float(times[i]),
+                setpoint=pos - np.asarray(o[OBS["pos"]], dtype=np.float64),
+            )
+        )
+    return out
+
+
+class Trail:
+    """The last `capacity` positions, in a ring buffer."""
+
+    def __init__(self, capacity: int):
+        self._buf = np.zeros((max(2, int(capacity)), 3))
+        self._n = 0
+        self._head = 0
+
+    def clear(self) -> None:
+        self._n = 0
+        self._head = 0
+
+    def append(self, pos: np.ndarray) -> None:
+        self._buf[self._head] = pos
+        self._head = (self._head + 1) % len(self._buf)
+        self._n = min(self._n + 1, len(self._buf))
+
+    def points(self) -> np.ndarray:
+        """(n, 3), oldest first."""
+        if self._n < len(self._buf):
+            return self._buf[: self._n]
+        return np.concatenate([self._buf[self._head :], self._buf[: self._head]])
+
+
+class _Window:
+    """The `human` window (one per view), opened on first use."""
+
+    def __init__(self, fps: float, title: str):
+        self.pygame = import_pygame()
+        self.fps = fps
+        self.title = title
+        self.screen = None
+        self.clock = None
+
+    def show(self, surfaces: list[Any]) -> None:
+        pg = self.pygame
+        w = sum(s.get_width() for s in surfaces)
+        h = max(s.get_height() for s in surfaces)
+        if self.screen is None:
+            pg.display.init()
+            pg.display.set_caption(self.title)
+            self.screen = pg.display.set_mode((w, h))
+            self.clock = pg.time.Clock()
+        x = 0
+        for s in surfaces:
+            self.screen.blit(s, (x, 0))
+            x += s.get_width()
+        pg.event.pump()
+        pg.display.flip()
+        self.clock.tick(self.fps)
+
+    def close(self) -> None:
+        if self.screen is not None:
+            self.pygame.display.quit()
+            self.screen = None
+
+
+class VectorView:
+    """Renders envs 0..n-1 of a core batch: trails updated on reset and step."""
+
+    def __init__(self, batch: Any, config: Any, mode: str, n: int = 1, *, size: Any = 480, fps: float = 100.0,
+                 labels: Sequence[str | None] | None = None):
+        import_pygame()
+        from ._scene import Scene
+
+        self.batch = batch
+        self.mode = mode
+        self.n = int(n)
+        self.width, self.height = parse_size(size)
+        f_max = float(config.vehicle.f_max)
+        arm = float(config.vehicle.arm_length)
+        labels = list(labels) if labels is not None else [None] * self.n
+        self.scenes = [Scene((self.width, self.height), arm_length=arm, f_max=f_max, label=labels[i]) for i in range(self.n)]
+        capacity = int(round(TRAIL_SECONDS * float(config.control_hz))) + 1
+        self.trails = [Trail(capacity) for _ in range(self.n)]
+        self._window = _Window(fps, "propfail") if mode == "human" else None
+
+    def _record(self, only: np.ndarray | None = None) -> None:
+        states = self.batch.states()
+        for i, trail in enumerate(self.trails):
+            if only is not None and not only[i]:
+                continue
+            trail.append(states[i, 0:3])
+
+    def on_reset(self, mask: np.ndarray | None = None) -> None:
+        for i, trail in enumerate(self.trails):
+            if mask is None or mask[i]:
+                trail.clear()
+        self._record(None if mask is None else np.asarray(mask[: self.n], dtype=bool))
+        if self.mode == "human":
+            self.render()
+
+    def on_step(self, reset: np.ndarray | None = None) -> None:
+        if reset is not None:
+            for i, trail in enumerate(self.trails):
+                if reset[i]:
+                    trail.clear()
+        self._record()
+        if self.mode == "human":
+            self.render()
+
+    def surfaces(self) -> list[Any]:
+        snaps = snapshots(self.batch, range(self.n))
+        return [scene.draw(snap, trail.points()) for scene, snap, trail in zip(self.scenes, snaps, self.trails)]
+
+    def frames(self) -> tuple[np.ndarray, ...]:
+        """One (H, W, 3) uint8 frame per rendered env."""
+        snaps = snapshots(self.batch, range(self.n))
+        return tuple(scene.frame(snap, trail.points()) for scene, snap, trail in zip(self.scenes, snaps, self.trails))
+
+    def render(self) -> Any:
+        if self.mode == "rgb_array":
+            return self.frames()
+        assert self._window is not None
+        self._window.show(self.surfaces())
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
+
+
+class EnvView(VectorView):
+    """The single env's view: `render()` returns one frame instead of a tuple."""
+
+    def __init__(self, batch: Any, config: Any, mode: str, *, size: Any = 480, fps: float = 100.0, label: str | None = None):
+        super().__init__(batch, config, mode, 1, size=size, fps=fps, labels=[label])
+
+    def on_reset(self, mask: np.ndarray | None = None) -> None:
+        super().on_reset(None)
+
+    def render(self) -> Any:
+        if self.mode == "rgb_array":
+            return self.frames()[0]
+        return super().render()
