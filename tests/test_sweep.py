@@ -23,14 +23,14 @@ PARAMS = {"popsize": 4, "episodes": 2, "regimes": [{"name": "hover", "generation
 TRAIN_ARGV = ["--params", json.dumps(PARAMS), "--env-kwargs", json.dumps({"episode_seconds": 0.5}), "--checkpoint-steps", "0"]
 
 
-def test_plan_names_grid_points_and_merges_params():
-    trials = sweep.plan(ENV, "cmaes", [0, 1], {"sigma0": [0.5, 0.3]}, "/tmp/s", TRAIN_ARGV)
+def test_plan_names_grid_points_and_merges_params(tmp_path):
+    trials = sweep.plan(ENV, "cmaes", [0, 1], {"sigma0": [0.5, 0.3]}, tmp_path, TRAIN_ARGV)
     assert [t.name for t in trials] == ["sigma0=0.5__seed0", "sigma0=0.5__seed1", "sigma0=0.3__seed0", "sigma0=0.3__seed1"]
     args = cli.parse_args(trials[3].argv)
-    assert args.seed == 1 and args.out == "/tmp/s/sigma0=0.3__seed1" and not args.progress_bar
+    assert args.seed == 1 and args.out == str(tmp_path.resolve() / "sigma0=0.3__seed1") and not args.progress_bar
     assert json.loads(args.params) == {**PARAMS, "sigma0": 0.3} and trials[3].argv.count("--params") == 1
     with pytest.raises(ValueError, match="per trial"):
-        sweep.plan(ENV, "cmaes", [0], {}, "/tmp/s", ["--seed", "3"])
+        sweep.plan(ENV, "cmaes", [0], {}, tmp_path, ["--seed", "3"])
     assert sweep.load_grid('{"a": [1, 2], "b": 3}') == {"a": [1, 2], "b": [3]}
 
 

@@ -9,4 +9,6 @@ arguments). Importing it needs neither torch nor stable-baselines3; the modules 
 - `runs`: run folders (YAML/JSON records) and shipping a finished run into `policies/shipped/` (package data);
 - `cli`: `training/train.py`'s arguments and dispatch; `sb3`: training with SB3 (PPO, SAC) and
   `wrappers` (its VecEnv wrappers and callback); `search`: the CMA-ES spin-up search.
+- `sweep`: seeds x hyperparameters as Ray Tune trials, each a `cli` run folder, and their
+  summary table (`training/sweep.py`, `propfail sweep`; the `sweep` extra).
 """
