@@ -1,4 +1,5 @@
-"""The paper's numbers side by side with ours: ``python -m propfail.paper [--markdown] [--out PATH]``.
+"""The paper's numbers side by side with ours: ``propfail paper [--markdown] [--out PATH]``
+(or ``python -m propfail.paper``).
 
 Prints eqs. (50)-(53) (one lost, rho = 0.5), the minima of Fig. 3, (57)-(59) (two lost),
 (62)-(64) (three lost), controllability per case, and the LQR gains of each case (continuous and
@@ -246,16 +247,17 @@ def plot_fig3(v: Vehicle, out: str) -> bool:
     return True
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m propfail.paper", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=os.path.join("figures", "fig3_rho_sweep.png"), help="path of the Fig. 3 plot")
+def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=prog or "python -m propfail.paper", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=os.path.join("figures", "fig3_rho_sweep.png"),
+                    help="path of the Fig. 3 plot (default: %(default)s, relative to the current folder)")
     ap.add_argument("--markdown", action="store_true", help="print the tables as markdown (for RESULTS.md)")
     ap.add_argument("--no-plot", action="store_true", help="do not write the plot")
     args = ap.parse_args(argv)
     v = Vehicle.paper() if hasattr(Vehicle, "paper") else Vehicle()
     print_table(all_rows(v), args.markdown)
     if not args.no_plot and plot_fig3(v, args.out):
-        print(f"\nwrote {args.out}")
+        print(f"\nwrote {os.path.abspath(args.out)}")
     return 0
 
 

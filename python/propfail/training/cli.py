@@ -75,41 +75,8 @@ class Args:
     """copy the finished run into `propfail/policies/shipped/<EnvName>/` (or `$PROPFAIL_POLICIES/<EnvName>/`)"""
 
 
-def parse_args(argv: list[str] | None = None) -> Args:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    docs = _field_docs()
-    for f in dataclasses.fields(Args):
-        flag = "--" + f.name.replace("_", "-")
-        default = f.default
-        help_ = docs.get(f.name, "")
-        if f.type in ("bool", bool):
-            parser.add_argument(flag, default=default, action=argparse.BooleanOptionalAction, help=help_)
-        else:
-            typ = {"int | None": int, "int": int, "str": str, "str | None": str}[f.type if isinstance(f.type, str) else f.type.__name__]
-            parser.add_argument(flag, type=typ, default=default, help=help_)
-    ns = parser.parse_args(argv)
-    args = Args(**vars(ns))
-    if args.algo not in ("ppo", "sac", "cmaes"):  # (not `choices`: the dataclass default stays the source)
-        parser.error(f"--algo: expected ppo, sac or cmaes, got {args.algo!r}")
-    return args
-
-
-def _field_docs() -> dict[str, str]:
-    """The docstring under each field of `Args` (cleanrl's convention), for `--help`."""
-    import ast
-    import inspect
-
-    tree = ast.parse(inspect.getsource(Args))
-    body = tree.body[0].body  # type: ignore[attr-defined]
-    docs = {}
-    for a, b in zip(body, body[1:]):
-        if isinstance(a, ast.AnnAssign) and isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant):
-            docs[a.target.id] = b.value.value  # type: ignore[union-attr]
-    return docs
-
-
-def parse_args(argv: list[str] | None = None) -> Args:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+def parse_args(argv: list[str] | None = None, prog: str | None = None) -> Args:
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     docs = _field_docs()
     for f in dataclasses.fields(Args):
         flag = "--" + f.name.replace("_", "-")
@@ -168,9 +135,9 @@ def start_run(args: Args, argv: list[str] | None) -> Path:
     return run
 
 
-def main(argv: list[str] | None = None) -> Path:
+def main(argv: list[str] | None = None, prog: str | None = None) -> Path:
     """Parses `argv` (default the command line), trains, and returns the run folder."""
-    args = parse_args(argv)
+    args = parse_args(argv, prog)
     hp = hyperparams(args)
     if args.algo == "cmaes":
         from . import search

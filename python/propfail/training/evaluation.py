@@ -19,6 +19,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .. import OBS_DIM
+from .._progress import progress_bar
 from .metrics import ARREST, HOLD, SuccessRule, episode_metrics, summarise
 
 __all__ = ["Scenario", "SCENARIOS", "scenario", "run_scenario", "evaluate_policy", "evaluate_handovers", "evaluate",
@@ -32,43 +33,6 @@ TIMING_KEYS = ("wall_s",)
 class MissingPolicyError(RuntimeError):
     """A learned policy the evaluation was asked for cannot be loaded (not shipped, not found
     under `$PROPFAIL_POLICIES`, or stable-baselines3 missing)."""
-
-
-class _NoBar:
-    """What `progress_bar` returns when bars are off (or tqdm is not installed)."""
-
-    total: int | None = None
-
-    def update(self, n: int = 1) -> None:
-        pass
-
-    def refresh(self) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-    def __enter__(self) -> "_NoBar":
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        pass
-
-
-def progress_bar(desc: str, enabled: bool | None = None, **kwargs: Any) -> Any:
-    """A tqdm bar on stderr (`update(n)`, `total`, `close()`), or a do-nothing stand-in when
-    `enabled` is False, when `enabled` is None and stderr is not a terminal, or without tqdm."""
-    import sys
-
-    if enabled is None:
-        enabled = sys.stderr.isatty()
-    if not enabled:
-        return _NoBar()
-    try:
-        from tqdm.auto import tqdm
-    except ImportError:
-        return _NoBar()
-    return tqdm(desc=desc, leave=False, dynamic_ncols=True, **kwargs)
 
 
 @dataclass(frozen=True)

@@ -17,9 +17,19 @@ import numpy as np
 
 from ..policies import policy_dir
 
-#: Where `training/train.py` puts run folders by default: `<repo>/runs/` (next to `python/`,
-#: found through the editable install; untracked).
-RUNS_ROOT = Path(__file__).resolve().parents[3] / "runs"
+def _runs_root() -> Path:
+    """`<repo>/runs/` when the package is a source checkout's (`<repo>/python/propfail`, the
+    editable install), else `runs/` in the current folder (a wheel: not inside site-packages)."""
+    package = Path(__file__).resolve().parents[1]
+    repo = package.parents[1]
+    if package.parent.name == "python" and (repo / "pyproject.toml").is_file():
+        return repo / "runs"
+    return Path("runs")
+
+
+#: Where `training/train.py` (`propfail train`) puts run folders by default: `<repo>/runs/` in a
+#: source checkout (untracked), `./runs/` for an installed wheel.
+RUNS_ROOT = _runs_root()
 
 
 def env_name(env_id: str) -> str:
