@@ -32,6 +32,8 @@ def test_plan_names_grid_points_and_merges_params(tmp_path):
     with pytest.raises(ValueError, match="per trial"):
         sweep.plan(ENV, "cmaes", [0], {}, tmp_path, ["--seed", "3"])
     assert sweep.load_grid('{"a": [1, 2], "b": 3}') == {"a": [1, 2], "b": [3]}
+    (t,) = sweep.plan(ENV, "cmaes", [2], {"--total-steps": [1e5]}, tmp_path, TRAIN_ARGV)  # a train.py option
+    assert t.name == "total-steps=100000__seed2" and cli.parse_args(t.argv).total_steps == 100000
 
 
 def test_headline_prefers_validation():

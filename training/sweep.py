@@ -2,7 +2,7 @@
 then a summary table; see `propfail.training.sweep` (or `--help`). Needs the `sweep` extra.
 
     python training/sweep.py --env-id propfail/LoseOne-v0 --algo ppo --seeds 0 1 2 \\
-        --grid '{"learning_rate": [3e-4, 1e-4]}' --out sweeps/lr --total-steps 2e6
+        --grid '{"learning_rate": [3e-4, 1e-4]}' --out sweeps/lr --total-steps 2000000
 
 Local Ray by default (`--cpus`, default all); `--address auto` (or HOST:PORT) joins a cluster.
 """

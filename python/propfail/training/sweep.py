@@ -2,13 +2,14 @@
 `sweep` extra: `pip install -e ".[sweep]"`).
 
     python training/sweep.py --env-id propfail/LoseOne-v0 --algo ppo --seeds 0 1 2 \\
-        --grid '{"learning_rate": [3e-4, 1e-4]}' --out sweeps/lr --total-steps 2e6
+        --grid '{"learning_rate": [3e-4, 1e-4]}' --out sweeps/lr --total-steps 2000000
 
 Every trial is one `training/train.py` run (`propfail.training.cli.main`, the same code): seed s
 and grid point p give the run folder `<out>/<trial>/` that `train.py --seed s --params p` (on
 top of the sweep's own `--params`) would write, the same files and numbers but the wall-clock
 ones. Options the sweep does not know are passed to every trial as train.py options
-(`--total-steps`, `--env-kwargs`, `--params`, `--num-envs`, ...). At the end the trials'
+(`--total-steps`, `--env-kwargs`, `--params`, `--num-envs`, ...); a grid key that starts with
+`--` is such an option too (`{"--total-steps": [1e6, 2e6]}`), the others are hyperparameters. At the end the trials'
 `summary.json` are collected into `<out>/summary.csv` and `<out>/summary.md`, best first by the
 run's headline metric (`headline`). Ray Tune's own records go to `<out>/ray/`.
 
@@ -81,7 +82,7 @@ def load_grid(grid: str | None) -> dict[str, list[Any]]:
 
 
 def _slug(value: Any) -> str:
-    text = value if isinstance(value, str) else json.dumps(value, separators=(",", ":"))
+    text = _option_value(value) if not isinstance(value, (list, dict)) else json.dumps(value, separators=(",", ":"))
     return re.sub(r"[^A-Za-z0-9.+-]+", "-", text).strip("-")[:40] or "x"
 
 
@@ -89,7 +90,11 @@ def plan(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list[Any]
          train_argv: Sequence[str] = ()) -> list[Trial]:
     """The trials (grid points x seeds, seeds innermost), named `seed{s}` or `{k}={v}__..__seed{s}`,
     each with its train.py arguments: `train_argv` (train.py options, not --seed/--out/--ship)
-    with the grid point merged on top of its `--params`."""
+    with the grid point merged on top of its `--params` (a grid key that starts with `--` is a
+    train.py option instead, e.g. `{"--total-steps": [1e5, 2e5]}`)."""
+    for k in grid:
+        if k.split("=")[0] in _OWN_TRAIN_OPTIONS:
+            raise ValueError(f"--grid: {k}: a sweep sets it per trial (use --seeds and --out)")
     from .cli import parse_args
 
     train_argv = list(train_argv)
@@ -105,14 +110,26 @@ def plan(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list[Any]
     for values in itertools.product(*(grid[k] for k in keys)) if keys else [()]:
         point = dict(zip(keys, values))
         for seed in seeds:
-            name = "__".join([*(f"{k}={_slug(v)}" for k, v in point.items()), f"seed{seed}"])
+            name = "__".join([*(f"{k.lstrip('-')}={_slug(v)}" for k, v in point.items()), f"seed{seed}"])
             if any(t.name == name for t in trials):
                 name = f"{name}__{len(trials)}"
-            params = {**base_params, **point}
-            argv = ["--env-id", env_id, "--algo", algo, "--no-progress-bar", *train_argv,
+            params = {**base_params, **{k: v for k, v in point.items() if not k.startswith("--")}}
+            options = [str(a) for k, v in point.items() if k.startswith("--")
+                       for a in (k, _option_value(v))]
+            argv = ["--env-id", env_id, "--algo", algo, "--no-progress-bar", *train_argv, *options,
                     "--params", json.dumps(params), "--seed", str(seed), "--out", str(out / name)]
+            if options:
+                parse_args(argv)  # (a grid option's error now)
             trials.append(Trial(name, int(seed), point, argv))
     return trials
+
+
+def _option_value(v: Any) -> str:
+    if isinstance(v, str):
+        return v
+    if isinstance(v, float) and v.is_integer():
+        return str(int(v))  # (1e5 from JSON/YAML: train.py's integer options)
+    return json.dumps(v)
 
 
 def _without_params(argv: list[str]) -> list[str]:
@@ -210,7 +227,10 @@ def write_summary(out: str | Path, rows: list[dict[str, Any]], grid_keys: Sequen
         w.writerow(cols)
         for r in rows:
             w.writerow([cell(r.get(c)) for c in cols])
-    md_cols = [c for c in cols if c not in ("error",) or any(r.get("error") for r in rows)]
+    # (the Markdown table: the outcome columns; the CSV has every number of the summaries)
+    outcome = [c for c in rest if c.startswith(("validation.", "last_episodes.")) and not c.endswith((".episodes", ".seed"))]
+    md_cols = [*head, *outcome, *[c for c in ("total_env_steps", "wall_clock_s") if c in cols],
+               *(["error"] if any(r.get("error") for r in rows) else [])]
     lines = ["| " + " | ".join(md_cols) + " |", "|" + "---|" * len(md_cols)]
     for r in rows:
         lines.append("| " + " | ".join(cell(r.get(c)).replace("|", "\\|").replace("\n", " ")[:200] for c in md_cols) + " |")
@@ -291,7 +311,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
         prog="propfail sweep", allow_abbrev=False, formatter_class=argparse.RawDescriptionHelpFormatter,
         description=__doc__.split("\n")[0],
         epilog="Any other option is a train.py option given to every trial (python training/train.py --help), e.g. "
-               "--total-steps 2e6 --env-kwargs '{...}' --params '{...}' (the grid's values go on top).\n\n" + __doc__.split("\n\n", 2)[2])
+               "--total-steps 2000000 --env-kwargs '{...}' --params '{...}' (the grid's values go on top).\n\n" + __doc__.split("\n\n", 2)[2])
     parser.add_argument("--env-id", default="propfail/LoseThree-v0", help="the task (default %(default)s)")
     parser.add_argument("--algo", default="ppo", help="ppo, sac or cmaes (default %(default)s)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="the seeds (default 0)")
@@ -313,6 +333,10 @@ def main(argv: list[str] | None = None) -> Path:
     try:
         grid = load_grid(ns.grid)
     except ValueError as e:
+        sys.exit(f"propfail sweep: {e}")
+    try:
+        _ray()
+    except ImportError as e:
         sys.exit(f"propfail sweep: {e}")
     csv_path, rows = run_sweep(ns.env_id, ns.algo, ns.seeds, grid, ns.out, train_argv, address=ns.address, cpus=ns.cpus,
                                cpus_per_trial=ns.cpus_per_trial, resume=ns.resume, verbose=ns.ray_verbose)
