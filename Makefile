@@ -4,13 +4,18 @@ PYTHON ?= python3
 .PHONY: setup setup-test evaluate test test-rust test-python bench paper
 
 # Installs the package (Rust extension built by maturin, abi3) with every extra. torch comes
-# with the train extra: pip skips it when this machine already has it.
+# with the train extra: pip skips it when this machine already has one (torch>=2.1); from the
+# registry it brings the CUDA stack (a ~5.7 GB environment). pip shows its downloads; the Rust build is
+# silent, so say how long it takes.
 setup:
-	$(PYTHON) -m pip install -q -e ".[train,test]"
+	@echo "setup: pip install -e \".[train,test]\" (the first time: downloads, incl. torch, and a release build of the Rust extension, ~3 minutes on 2 cores, silent)"
+	$(PYTHON) -m pip install -e ".[train,test]"
 
-# Main job: LQR baseline vs the shipped learned policies on the fixed evaluation scenarios.
+# Main job: LQR baseline vs the shipped learned policies on the fixed evaluation scenarios
+# (`propfail evaluate`, the same as training/evaluate.py). Rewrites results/evaluation/ as
+# committed; its wall-clock timings go to the git-ignored timings.json.
 evaluate: setup
-	$(PYTHON) training/evaluate.py
+	$(PYTHON) -m propfail evaluate --out results/evaluation
 
 test: setup test-rust test-python
 
@@ -27,7 +32,7 @@ test-python:
 
 bench: setup
 	cargo bench -p propfail-core --bench step
-	$(PYTHON) benchmarks/throughput.py
+	$(PYTHON) -m propfail bench --out target/bench/throughput.json
 
 paper: setup
-	$(PYTHON) -m propfail.paper
+	$(PYTHON) -m propfail paper --out figures/fig3_rho_sweep.png
