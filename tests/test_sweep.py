@@ -86,3 +86,12 @@ def test_sweep_two_trials_on_local_ray(tmp_path):
         sweep.run_sweep(ENV, "cmaes", [0, 1], {}, out, TRAIN_ARGV)
     again, rows2 = sweep.run_sweep(ENV, "cmaes", [0, 1], {}, out, TRAIN_ARGV, resume=True)
     assert again == summary_csv and [r["status"] for r in rows2] == ["ok", "ok"]
+
+
+def test_propfail_sweep_subcommand(capsys):
+    from propfail.__main__ import COMMANDS, main
+
+    assert "sweep" in COMMANDS
+    with pytest.raises(SystemExit) as e:
+        main(["sweep", "--help"])
+    assert e.value.code == 0 and "propfail sweep" in capsys.readouterr().out

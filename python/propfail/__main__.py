@@ -4,6 +4,7 @@
     propfail paper [--out figures/fig3_rho_sweep.png]   the paper's numbers next to ours, Fig. 3
     propfail animate ...                                an episode as an animation (render extra)
     propfail train [--out runs/...] ...                 train a policy (train extra)
+    propfail sweep --out sweeps/NAME ...                seeds x hyperparameters on Ray Tune (sweep extra)
     propfail bench [--out throughput.json] ...          env throughput vs a numpy RK4
 
 `propfail <command> --help` gives each command's arguments and its `--out` default (relative
@@ -54,6 +55,13 @@ def _train(argv: list[str], prog: str) -> int:
     return 0
 
 
+def _sweep(argv: list[str], prog: str) -> int:
+    from .training.sweep import main
+
+    main(argv, prog=prog)  # (prints the summary table's path; a failed trial exits 1)
+    return 0
+
+
 def _bench(argv: list[str], prog: str) -> int:
     from .bench import main
 
@@ -67,9 +75,9 @@ COMMANDS: dict[str, tuple[str, Callable[[list[str], str], int]]] = {
     "paper": ("the paper's numbers next to ours, and the Fig. 3 plot", _paper),
     "animate": ("an episode as an animation (propfail.render; the render extra)", _animate),
     "train": ("train a policy: PPO/SAC (SB3) or the CMA-ES spin-up search (the train extra)", _train),
+    "sweep": ("seeds x hyperparameters as Ray Tune trials of train, and their summary table (the sweep extra)", _sweep),
     "bench": ("throughput of the envs against a plain-numpy RK4", _bench),
-    # Further commands register here: name -> (summary, runner), e.g. the Ray sweep
-    # ("sweep": propfail.training.sweep).
+    # Further commands register here: name -> (summary, runner).
 }
 
 

@@ -306,9 +306,9 @@ def run_sweep(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list
     return csv_path, rows
 
 
-def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[str]]:
+def parse_args(argv: list[str] | None = None, prog: str | None = None) -> tuple[argparse.Namespace, list[str]]:
     parser = argparse.ArgumentParser(
-        prog="propfail sweep", allow_abbrev=False, formatter_class=argparse.RawDescriptionHelpFormatter,
+        prog=prog, allow_abbrev=False, formatter_class=argparse.RawDescriptionHelpFormatter,
         description=__doc__.split("\n")[0],
         epilog="Any other option is a train.py option given to every trial (python training/train.py --help), e.g. "
                "--total-steps 2000000 --env-kwargs '{...}' --params '{...}' (the grid's values go on top).\n\n" + __doc__.split("\n\n", 2)[2])
@@ -326,18 +326,18 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
     return parser.parse_known_args(argv)
 
 
-def main(argv: list[str] | None = None) -> Path:
+def main(argv: list[str] | None = None, prog: str | None = None) -> Path:
     """`propfail sweep` / `training/sweep.py`: runs the sweep, prints and returns the summary
     table's path (exit status 1 when a trial failed)."""
-    ns, train_argv = parse_args(argv)
+    ns, train_argv = parse_args(argv, prog)
     try:
         grid = load_grid(ns.grid)
     except ValueError as e:
-        sys.exit(f"propfail sweep: {e}")
+        sys.exit(f"{prog or 'sweep'}: {e}")
     try:
         _ray()
     except ImportError as e:
-        sys.exit(f"propfail sweep: {e}")
+        sys.exit(f"{prog or 'sweep'}: {e}")
     csv_path, rows = run_sweep(ns.env_id, ns.algo, ns.seeds, grid, ns.out, train_argv, address=ns.address, cpus=ns.cpus,
                                cpus_per_trial=ns.cpus_per_trial, resume=ns.resume, verbose=ns.ray_verbose)
     (csv_path.parent / "command.txt").write_text(shlex.join([sys.executable, "-m", __name__, *(sys.argv[1:] if argv is None else argv)]) + "\n")
