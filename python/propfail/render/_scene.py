@@ -24,10 +24,10 @@ TRAIL_NEW = (110, 40, 160)
 SETPOINT = (214, 40, 140)
 BODY = (40, 44, 52)
 ARM = (70, 74, 84)
-ARM_FRONT = (200, 50, 50)
+ARM_FRONT = (190, 70, 70)
 PROP = {1: (60, 120, 215), 2: (235, 140, 30), 3: (60, 120, 215), 4: (235, 140, 30)}
 LOST = (150, 150, 150)
-CROSS = (210, 30, 30)
+CROSS = (235, 0, 0)
 THRUST = (20, 150, 60)
 AXIS = (130, 30, 170)
 TEXT = (20, 22, 28)
@@ -60,7 +60,7 @@ class Camera:
     """Perspective camera `distance` m from the target, `elevation` above the horizontal, at
     `azimuth` (both degrees; fixed world-up, so the horizon stays level)."""
 
-    def __init__(self, size: tuple[int, int], *, fov_deg: float = 50.0, elevation_deg: float = 20.0,
+    def __init__(self, size: tuple[int, int], *, fov_deg: float = 50.0, elevation_deg: float = 28.0,
                  azimuth_deg: float = -60.0, distance: float = 1.6):
         self.w, self.h = size
         self.cx, self.cy = self.w / 2.0, self.h / 2.0
@@ -110,6 +110,28 @@ class Camera:
         return np.stack([self.screen(na), self.screen(nb)], 1)
 
 
+def clip_segments(segs: np.ndarray, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
+    """Screen segments (n, 2, 2) clipped to the rectangle [x0, x1] x [y0, y1] (Liang-Barsky);
+    the ones outside it are dropped."""
+    if len(segs) == 0:
+        return segs
+    a = segs[:, 0]
+    d = segs[:, 1] - a
+    lo = np.zeros(len(segs))
+    hi = np.ones(len(segs))
+    ok = np.all(np.isfinite(segs.reshape(len(segs), 4)), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for p, q in ((-d[:, 0], a[:, 0] - x0), (d[:, 0], x1 - a[:, 0]), (-d[:, 1], a[:, 1] - y0), (d[:, 1], y1 - a[:, 1])):
+            par = p == 0
+            ok &= ~(par & (q < 0))
+            r = np.where(par, 0.0, q / np.where(par, 1.0, p))
+            lo = np.where(~par & (p < 0), np.maximum(lo, r), lo)
+            hi = np.where(~par & (p > 0), np.minimum(hi, r), hi)
+    ok &= lo <= hi
+    a, d, lo, hi = a[ok], d[ok], lo[ok, None], hi[ok, None]
+    return np.stack([a + lo * d, a + hi * d], 1)
+
+
 def _nice_step(x: float) -> float:
     for s in _NICE:
         if s >= x:
@@ -131,7 +153,8 @@ class Scene:
         self.f_max = float(f_max)
         self.label = label
         self.camera = Camera((self.w, self.h), distance=distance if distance is not None else 9.5 * self.arm)
-        self.surface = pygame.Surface((self.w, self.h))
+        # 24-bit with R in the lowest byte: the pixel buffer is the RGB frame row by row.
+        self.surface = pygame.Surface((self.w, self.h), 0, 24, (0xFF, 0xFF00, 0xFF0000, 0))
         self.px = min(self.w, self.h) / 480.0  # pixel scale of line widths and text
         if not pygame.font.get_init():
             pygame.font.init()
@@ -163,8 +186,13 @@ class Scene:
     def frame(self, snap: Snapshot, trail: np.ndarray | None = None) -> np.ndarray:
         """The frame as a (height, width, 3) uint8 array."""
         surf = self.draw(snap, trail)
-        buf = pygame.image.tobytes(surf, "RGB")
-        return np.frombuffer(buf, dtype=np.uint8).reshape(self.h, self.w, 3).copy()
+        if surf.get_bytesize() == 3 and surf.get_masks()[:3] == (0xFF, 0xFF00, 0xFF0000):
+            proxy = surf.get_buffer()
+            raw = np.frombuffer(proxy, dtype=np.uint8).reshape(self.h, surf.get_pitch())
+            out = raw[:, : 3 * self.w].reshape(self.h, self.w, 3).copy()
+            del raw, proxy  # unlocks the surface
+            return out
+        return np.frombuffer(pygame.image.tobytes(surf, "RGB"), dtype=np.uint8).reshape(self.h, self.w, 3).copy()
 
     # ------------------------------------------------------------------ parts
 
@@ -192,10 +220,9 @@ class Scene:
         ys = y0 + step * np.arange(n)
         a = np.concatenate([np.stack([xs, np.full(n, ys[0]), np.zeros(n)], 1), np.stack([np.full(n, xs[0]), ys, np.zeros(n)], 1)])
         b = np.concatenate([np.stack([xs, np.full(n, ys[-1]), np.zeros(n)], 1), np.stack([np.full(n, xs[-1]), ys, np.zeros(n)], 1)])
-        segs = cam.segments(a, b)
+        segs = clip_segments(cam.segments(a, b), -2.0, max(hy, 0) - 2.0, self.w + 2.0, self.h + 2.0)
         w = max(1, int(round(self.px)))
-        lo, hi = -4.0 * self.w, 5.0 * self.w
-        for (p, q) in np.clip(segs, lo, hi):
+        for (p, q) in segs:
             pygame.draw.aaline(surf, GRID, p, q, w)
         # The shadow below the vehicle and a drop line to it, when the ground is near.
         if 0.0 < pos[2] < 40.0 * self.arm:
@@ -233,7 +260,6 @@ class Scene:
         segs = self.camera.segments(pts[:-1], pts[1:])
         if len(segs) == 0:
             return
-        segs = np.clip(segs, -4.0 * self.w, 5.0 * self.w)
         chunks = 6
         w = max(1, int(round(2 * self.px)))
         bounds = np.linspace(0, len(segs), chunks + 1).astype(int)
@@ -242,8 +268,9 @@ class Scene:
             if len(part) == 0:
                 continue
             colour = _mix(TRAIL_OLD, TRAIL_NEW, (c + 1) / chunks)
-            pts2 = np.concatenate([part[:, 0], part[-1:, 1]])
-            pygame.draw.lines(surf, colour, False, pts2, w)
+            # Joined where the clipping kept consecutive segments whole, as separate lines elsewhere.
+            for p, q in clip_segments(part, -2.0 * self.w, -2.0 * self.h, 3.0 * self.w, 3.0 * self.h):
+                pygame.draw.line(surf, colour, p, q, w)
 
     def _arrow(self, surf: Any, a: np.ndarray, b: np.ndarray, colour: tuple[int, int, int], width: int) -> None:
         d = b - a

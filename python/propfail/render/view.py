@@ -103,6 +103,12 @@ class Trail:
         return np.concatenate([self._buf[self._head :], self._buf[: self._head]])
 
 
+def _is_macos() -> bool:
+    import sys
+
+    return sys.platform == "darwin"
+
+
 class _Window:
     """The `human` window (one per view), opened on first use."""
 
@@ -118,6 +124,12 @@ class _Window:
         w = sum(s.get_width() for s in surfaces)
         h = max(s.get_height() for s in surfaces)
         if self.screen is None:
+            import os
+
+            if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or os.environ.get("SDL_VIDEODRIVER")):
+                if os.name == "posix" and not _is_macos():
+                    # No display: a window that goes nowhere (e.g. check_env's human-mode check in CI).
+                    os.environ["SDL_VIDEODRIVER"] = "dummy"
             pg.display.init()
             pg.display.set_caption(self.title)
             self.screen = pg.display.set_mode((w, h))

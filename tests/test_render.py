@@ -1,0 +1,247 @@
+"""Rendering (issue 13): rgb_array frames, the human window headless, the vector env's tuple of
+frames, and `propfail.render.animate`. Headless throughout; skipped without pygame-ce."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # human mode must not need a display here
+pygame = pytest.importorskip("pygame", reason="rendering needs pygame-ce (pip install 'propfail[render]')")
+
+import propfail  # noqa: E402
+from propfail.envs import QuadrocopterEnv, QuadrocopterVectorEnv  # noqa: E402
+from propfail.render import _scene  # noqa: E402
+
+IDS = ["propfail/Quadrocopter-v0", "propfail/LoseOne-v0", "propfail/LoseTwo-v0", "propfail/LoseThree-v0"]
+
+
+def n_colours(frame: np.ndarray) -> int:
+    return len(np.unique(frame.reshape(-1, 3), axis=0))
+
+
+def near(frame: np.ndarray, colour, tol: int = 30) -> int:
+    """How many pixels are within `tol` (per channel) of `colour`."""
+    return int(np.all(np.abs(frame.astype(int) - np.array(colour)) <= tol, axis=-1).sum())
+
+
+def hover_action(env) -> np.ndarray:
+    v = env.unwrapped.config.vehicle
+    f = v.mass * v.gravity / 4.0
+    return np.full(4, 2.0 * (f - v.f_min) / (v.f_max - v.f_min) - 1.0, dtype=np.float32)
+
+
+# ---------------------------------------------------------------- frames
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_frame_shape_dtype_not_blank(env_id):
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert isinstance(frame, np.ndarray)
+    assert frame.shape == (480, 480, 3) and frame.dtype == np.uint8
+    assert frame.flags.writeable and frame.flags.c_contiguous
+    # Sky, ground, grid, vehicle, anti-aliased edges and text: many colours, not one fill.
+    assert n_colours(frame) > 200
+    assert frame.std() > 10
+    # The vehicle's body (dark) is drawn near the centre of the view.
+    h, w, _ = frame.shape
+    centre = frame[h // 2 - 40 : h // 2 + 40, w // 2 - 40 : w // 2 + 40]
+    assert near(centre, _scene.BODY, 12) > 30
+
+
+def test_render_size():
+    env = QuadrocopterEnv(render_mode="rgb_array", render_size=(320, 200))
+    env.reset(seed=0)
+    assert env.render().shape == (200, 320, 3)
+    env = QuadrocopterEnv(render_mode="rgb_array", render_size=96)
+    env.reset(seed=0)
+    assert env.render().shape == (96, 96, 3)
+    for bad in (0, (10, 5000), "big", (1, 2, 3)):
+        with pytest.raises(ValueError, match="render_size"):
+            QuadrocopterEnv(render_mode="rgb_array", render_size=bad)
+
+
+def test_frames_change_with_the_state():
+    env = gym.make("propfail/LoseTwo-v0", render_mode="rgb_array")
+    env.reset(seed=1)
+    f0 = env.render()
+    assert np.array_equal(f0, env.render())  # same state, same frame
+    for _ in range(60):
+        env.step(hover_action(env))
+    f1 = env.render()
+    changed = np.any(f0 != f1, axis=-1).mean()
+    assert changed > 0.01, changed
+
+
+def test_frames_follow_the_attitude():
+    """Same position, two attitudes (set directly in the core): different frames; the readout
+    alone (same time, height and yaw rate) cannot make the difference."""
+    env = QuadrocopterEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    s = env.batch.states()[0].copy()
+    s[6:10] = [1.0, 0.0, 0.0, 0.0]
+    env.batch.set_state(0, s)
+    a = env.render()
+    c, sn = np.cos(np.pi / 8), np.sin(np.pi / 8)
+    s[6:10] = [c, sn, 0.0, 0.0]  # 45 degrees about x
+    env.batch.set_state(0, s)
+    b = env.render()
+    assert np.any(a != b, axis=-1).sum() > 500
+
+
+def test_lost_propellers_are_drawn_differently():
+    """Same seed and start, propeller 4 lost or not: only the lost one shows the red cross."""
+    healthy = QuadrocopterEnv(render_mode="rgb_array")
+    lost = QuadrocopterEnv(render_mode="rgb_array", lost=(4,))
+    healthy.reset(seed=3)
+    obs, _ = lost.reset(seed=3)
+    assert obs[propfail.OBS["lost"]][3] == 1.0
+    fh, fl = healthy.render(), lost.render()
+    assert near(fh, _scene.CROSS, 25) < 5
+    assert near(fl, _scene.CROSS, 25) > 40
+    # The lost disc is grey: more grey pixels, and no thrust arrow for it (fewer green ones).
+    assert near(fl, _scene.LOST, 12) > near(fh, _scene.LOST, 12) + 50
+    assert near(fl, _scene.THRUST, 25) < near(fh, _scene.THRUST, 25)
+
+
+def test_thrust_arrows_scale_with_thrust():
+    env = QuadrocopterEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    low = hover_action(env) * 0 - 1.0  # f_min
+    high = np.ones(4, dtype=np.float32)  # f_max
+    s0 = env.batch.states()[0].copy()
+    counts = []
+    for a in (low, high):
+        env.reset(seed=0)
+        for _ in range(30):
+            env.step(a)
+        s = env.batch.states()[0].copy()
+        s[0:10] = s0[0:10]  # same pose, only the propeller speeds differ
+        s[10:13] = 0.0
+        env.batch.set_state(0, s)
+        counts.append(near(env.render(), _scene.THRUST, 25))
+    assert counts[1] > 2 * counts[0] + 50, counts
+
+
+def test_trail_is_drawn_and_cleared_on_reset():
+    env = QuadrocopterEnv(render_mode="rgb_array", lost=(2, 4))
+    env.reset(seed=5)
+    first = env.render()
+    for _ in range(80):
+        env.step(np.full(4, -1.0, dtype=np.float32))  # falls: a trail above the vehicle
+    assert near(env.render(), _scene.TRAIL_NEW, 30) > 20
+    env.reset(seed=5)
+    assert np.array_equal(env.render(), first)
+
+
+def test_render_without_mode_returns_none():
+    env = QuadrocopterEnv()
+    env.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert env.render() is None
+
+
+@pytest.mark.parametrize("cls", [QuadrocopterEnv, QuadrocopterVectorEnv])
+def test_bad_render_mode_names_it(cls):
+    with pytest.raises(ValueError, match=r"render_mode.*rgb_array.*'ansi'"):
+        cls(render_mode="ansi")
+
+
+def test_human_mode_headless():
+    env = gym.make("propfail/LoseOne-v0", render_mode="human")
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(hover_action(env))
+    assert env.render() is None
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ["propfail/LoseOne-v0", "propfail/LoseThree-v0"])
+def test_check_env_with_rendering(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=r".*Box observation space (minimum|maximum) value is -?infinity")
+        warnings.filterwarnings("ignore", message=r".*is different from the unwrapped version")
+        check_env(gym.make(env_id, render_mode="rgb_array").unwrapped)
+
+
+def test_core_import_does_not_import_pygame():
+    code = (
+        "import sys, gymnasium as gym, propfail\n"
+        "env = gym.make('propfail/LoseOne-v0'); env.reset(seed=0); env.step(env.action_space.sample())\n"
+        "gym.make_vec('propfail/LoseOne-v0', 2).reset(seed=0)\n"
+        "assert 'pygame' not in sys.modules, 'pygame imported'\n"
+        "import propfail.render\n"
+        "assert 'pygame' not in sys.modules, 'pygame imported by propfail.render'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# ---------------------------------------------------------------- vector env
+
+
+def test_vector_render_is_a_tuple_of_the_first_envs():
+    env = gym.make_vec("propfail/LoseTwo-v0", 4, vectorization_mode="vector_entry_point", render_mode="rgb_array")
+    env.reset(seed=10)
+    frames = env.render()
+    assert isinstance(frames, tuple) and len(frames) == 1
+    env = gym.make_vec("propfail/LoseTwo-v0", 4, vectorization_mode="vector_entry_point", render_mode="rgb_array",
+                       render_envs=3)
+    env.reset(seed=10)
+    for _ in range(20):
+        env.step(np.zeros((4, 4), dtype=np.float32))
+    frames = env.render()
+    assert isinstance(frames, tuple) and len(frames) == 3
+    assert all(f.shape == (480, 480, 3) and f.dtype == np.uint8 for f in frames)
+    # Env i seeded with seed + i is the single env seeded with seed + i: so are its frames.
+    for i in (0, 2):
+        single = gym.make("propfail/LoseTwo-v0", render_mode="rgb_array")
+        single.reset(seed=10 + i)
+        for _ in range(20):
+            single.step(np.zeros(4, dtype=np.float32))
+        assert np.array_equal(frames[i], single.render()), i
+    assert not np.array_equal(frames[0], frames[1])
+    # More than num_envs: all of them.
+    env = QuadrocopterVectorEnv(2, render_mode="rgb_array", render_envs=5)
+    env.reset(seed=0)
+    assert len(env.render()) == 2
+    with pytest.raises(ValueError, match="render_envs"):
+        QuadrocopterVectorEnv(2, render_mode="rgb_array", render_envs=0)
+    assert QuadrocopterVectorEnv(2).render() is None
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+def test_vector_trail_restarts_with_the_episode(mode):
+    """After an autoreset the env's frame is the frame of a fresh episode: no trail from the
+    last one."""
+    kw = dict(lost=(2, 4), max_episode_steps=40, init_pos_max=0.0, init_tilt_max=0.0, init_rate_max=0.0, init_vel_max=0.0)
+    env = QuadrocopterVectorEnv(1, autoreset_mode=mode, render_mode="rgb_array", **kw)
+    env.reset(seed=0)
+    fresh = env.render()[0]
+    a = np.full((1, 4), -1.0, dtype=np.float32)
+    for _ in range(39):
+        env.step(a)
+    assert not np.array_equal(env.render()[0], fresh)
+    env.step(a)  # truncated (and reset, with same_step)
+    if mode == "next_step":
+        env.step(a)  # the reset step
+    assert np.array_equal(env.render()[0], fresh)
+
+
+def test_vector_human_mode_headless():
+    env = QuadrocopterVectorEnv(3, render_mode="human", render_envs=2, render_size=64)
+    env.reset(seed=0)
+    env.step(np.zeros((3, 4), dtype=np.float32))
+    assert env.render() is None
+    env.close()
