@@ -249,7 +249,7 @@ def _row(trial: Trial, summary: dict[str, Any] | None, error: str | None) -> dic
 
 def run_sweep(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list[Any]], out: str | Path,
               train_argv: Sequence[str] = (), address: str | None = None, cpus: int | None = None,
-              cpus_per_trial: float = 1.0, resume: bool = False, verbose: int = 1) -> tuple[Path, list[dict[str, Any]]]:
+              cpus_per_trial: float = 1.0, gpus_per_trial: float = 0.0, resume: bool = False, verbose: int = 1) -> tuple[Path, list[dict[str, Any]]]:
     """Runs the trials of `plan(...)` as Ray Tune trials (a local Ray instance with `cpus` CPUs,
     or the cluster at `address`) and writes the summary table; returns (summary.csv, rows).
     `resume` skips trials whose run folder already has a summary.json."""
@@ -260,7 +260,8 @@ def run_sweep(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list
     if not resume:
         clash = [t.name for t in trials if (out / t.name).exists()]
         if clash:
-            raise FileExistsError(f"{out}: run folders exist ({', '.join(clash[:3])}...); use --resume or another --out")
+            raise FileExistsError(f"{out}: run folders exist ({', '.join(clash[:3])}{', ...' if len(clash) > 3 else ''}); "
+                                  "use --resume or another --out")
         done = set()
     from .runs import write_yaml
 
@@ -279,7 +280,7 @@ def run_sweep(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list
             started = True
         try:
             tuner = tune.Tuner(
-                tune.with_resources(_trainable, {"cpu": cpus_per_trial}),
+                tune.with_resources(_trainable, {"cpu": cpus_per_trial, "gpu": gpus_per_trial}),
                 param_space={"trial": tune.grid_search([{"name": t.name, "argv": t.argv} for t in todo]), "cwd": os.getcwd()},
                 tune_config=tune.TuneConfig(trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
                 run_config=tune.RunConfig(name="tune", storage_path=str(out / "ray"), verbose=verbose,
@@ -321,6 +322,7 @@ def parse_args(argv: list[str] | None = None, prog: str | None = None) -> tuple[
     parser.add_argument("--address", default=None, help="an existing Ray cluster (auto, HOST:PORT, ray://HOST:10001); default a local one")
     parser.add_argument("--cpus", type=int, default=None, help="CPUs of the local Ray instance (default os.cpu_count())")
     parser.add_argument("--cpus-per-trial", type=float, default=1.0, help="CPUs each trial reserves (default 1)")
+    parser.add_argument("--gpus-per-trial", type=float, default=0.0, help="GPUs each trial reserves (default 0; with --device cuda)")
     parser.add_argument("--resume", action="store_true", help="skip trials whose run folder has a summary.json")
     parser.add_argument("--ray-verbose", type=int, default=1, help="Ray Tune verbosity 0-3 (default 1)")
     return parser.parse_known_args(argv)
@@ -338,8 +340,11 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> Path:
         _ray()
     except ImportError as e:
         sys.exit(f"{prog or 'sweep'}: {e}")
-    csv_path, rows = run_sweep(ns.env_id, ns.algo, ns.seeds, grid, ns.out, train_argv, address=ns.address, cpus=ns.cpus,
-                               cpus_per_trial=ns.cpus_per_trial, resume=ns.resume, verbose=ns.ray_verbose)
+    try:
+        csv_path, rows = run_sweep(ns.env_id, ns.algo, ns.seeds, grid, ns.out, train_argv, address=ns.address, cpus=ns.cpus,
+                                   cpus_per_trial=ns.cpus_per_trial, gpus_per_trial=ns.gpus_per_trial, resume=ns.resume, verbose=ns.ray_verbose)
+    except (FileExistsError, ValueError) as e:
+        sys.exit(f"{prog or 'sweep'}: {e}")
     (csv_path.parent / "command.txt").write_text(shlex.join([sys.executable, "-m", __name__, *(sys.argv[1:] if argv is None else argv)]) + "\n")
     failed = [r["trial"] for r in rows if r["status"] != "ok"]
     print(f"[sweep] {len(rows) - len(failed)}/{len(rows)} trials done; summary: {csv_path} and {csv_path.with_suffix('.md')}", flush=True)
