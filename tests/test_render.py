@@ -245,3 +245,63 @@ def test_vector_human_mode_headless():
     env.step(np.zeros((3, 4), dtype=np.float32))
     assert env.render() is None
     env.close()
+
+
+# ---------------------------------------------------------------- animate
+
+
+def test_animate_writes_a_gif(tmp_path, capsys):
+    import imageio.v3 as iio
+
+    from propfail.render import animate
+
+    out = tmp_path / "lqr.gif"
+    assert animate.main(["--env-id", "propfail/LoseOne-v0", "--policy", "lqr", "--seconds", "0.5", "--fps", "10",
+                         "--size", "64", "--seed", "2", "--out", str(out)]) == 0
+    assert capsys.readouterr().out.strip().endswith(str(out))
+    frames = iio.imread(out, index=None)
+    assert frames.shape[0] == 5 and frames.shape[1:3] == (64, 64)
+    assert not np.array_equal(frames[0], frames[-1])  # the clock and the vehicle move
+    assert out.stat().st_size < 200_000
+
+
+def test_animate_side_by_side_matches_the_single_panels():
+    from propfail.render import animate
+
+    kw = dict(seed=1, seconds=0.3, fps=10, size=48)
+    lqr = animate.episode_frames("propfail/LoseTwo-v0", "lqr", label="LQR", **kw)
+    assert len(lqr) == 3 and all(f.shape == (48, 48, 3) for f in lqr)
+    both = animate.side_by_side([lqr, lqr], gap=2)
+    assert len(both) == 3 and both[0].shape == (48, 98, 3)
+    assert np.array_equal(both[1][:, :48], lqr[1]) and np.array_equal(both[1][:, 50:], lqr[1])
+
+
+def test_animate_learned_and_both(tmp_path):
+    pytest.importorskip("stable_baselines3", reason="the learned policy needs the train extra")
+    from propfail.render import animate
+
+    out = tmp_path / "both.mp4"
+    pytest.importorskip("imageio_ffmpeg", reason="MP4 needs imageio-ffmpeg")
+    animate.main(["--env-id", "propfail/LoseThree-v0", "--policy", "both", "--seconds", "0.4", "--fps", "10",
+                  "--size", "63", "--out", str(out)])
+    import imageio.v3 as iio
+
+    frames = iio.imread(out, plugin="FFMPEG", index=None)
+    assert frames.shape == (4, 64, 128, 3)  # two 63 px panels and the 2 px gap, padded to even
+
+
+def test_animate_rejects_bad_arguments(tmp_path):
+    from propfail.render import animate
+
+    for argv in (["--out", str(tmp_path / "x.avi")], ["--seconds", "0"], ["--fps", "-1"], ["--size", "4"],
+                 ["--policy", "pid"]):
+        with pytest.raises(SystemExit):
+            animate.main(argv)
+
+
+def test_animate_runs_as_a_module(tmp_path):
+    out = tmp_path / "m.gif"
+    r = subprocess.run([sys.executable, "-m", "propfail.render.animate", "--env-id", "propfail/LoseOne-v0", "--policy",
+                        "lqr", "--seconds", "0.2", "--fps", "10", "--size", "32", "--out", str(out)],
+                       check=True, capture_output=True, text=True)
+    assert r.stdout.strip() == str(out) and out.is_file()

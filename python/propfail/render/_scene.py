@@ -152,7 +152,7 @@ class Scene:
         self.arm = float(arm_length)
         self.f_max = float(f_max)
         self.label = label
-        self.camera = Camera((self.w, self.h), distance=distance if distance is not None else 9.5 * self.arm)
+        self.camera = Camera((self.w, self.h), distance=distance if distance is not None else 8.5 * self.arm)
         # 24-bit with R in the lowest byte: the pixel buffer is the RGB frame row by row.
         self.surface = pygame.Surface((self.w, self.h), 0, 24, (0xFF, 0xFF00, 0xFF0000, 0))
         self.px = min(self.w, self.h) / 480.0  # pixel scale of line widths and text
@@ -161,7 +161,7 @@ class Scene:
         self.font = pygame.font.Font(None, max(10, int(round(22 * self.px))))
         self.label_font = pygame.font.Font(None, max(12, int(round(28 * self.px))))
         self.line_h = self.font.get_linesize()
-        self._panel = pygame.Surface((int(150 * self.px) + 8, 4 * self.line_h + 8), pygame.SRCALPHA)
+        self._panel = pygame.Surface((int(150 * self.px) + 8, 5 * self.line_h + 8), pygame.SRCALPHA)
         self._panel.fill((255, 255, 255, 150))
         self._label_img = self.label_font.render(label, True, TEXT) if label else None
 
@@ -223,7 +223,7 @@ class Scene:
         segs = clip_segments(cam.segments(a, b), -2.0, max(hy, 0) - 2.0, self.w + 2.0, self.h + 2.0)
         w = max(1, int(round(self.px)))
         for (p, q) in segs:
-            pygame.draw.aaline(surf, GRID, p, q, w)
+            pygame.draw.line(surf, GRID, p, q, w)
         # The shadow below the vehicle and a drop line to it, when the ground is near.
         if 0.0 < pos[2] < 40.0 * self.arm:
             (g, d) = cam.project(np.array([[pos[0], pos[1], 0.0]]))
@@ -358,6 +358,7 @@ class Scene:
             f"t  {snap.time:6.2f} s",
             f"z  {float(snap.pos[2]):6.1f} m",
             f"r  {float(snap.rates[2]):6.1f} rad/s",
+            f"\u03c9  {float(np.linalg.norm(snap.rates)):6.1f} rad/s",
             "lost  " + (" ".join(lost) if lost else "none"),
         ]
         y = 8
