@@ -25,6 +25,7 @@ def plot_trajectories(name: str, logs: dict[str, dict[str, np.ndarray]], path: s
     so in the legend; one that ran to the time limit just ends."""
     plt = _pyplot()
     fig, ax = plt.subplots(4, 1, figsize=(7, 8), sharex=True)
+    any_crashed = False
     for policy, log in logs.items():
         alive = log["alive"][:, 0]
         k = np.flatnonzero(alive)[-1] + 1 if alive.any() else 0
@@ -39,6 +40,7 @@ def plot_trajectories(name: str, logs: dict[str, dict[str, np.ndarray]], path: s
             if crashed:
                 ax[j].plot(t[-1], y[-1], marker="X", markersize=9, color=line.get_color(), markeredgecolor="k",
                            markeredgewidth=0.6, linestyle="none")
+        any_crashed |= crashed
         if crashed:
             ax[2].annotate("terminated", (t[-1], pos[-1, 2]), xytext=(6, 0), textcoords="offset points",
                            fontsize=8, va="center", color=line.get_color())
@@ -47,10 +49,16 @@ def plot_trajectories(name: str, logs: dict[str, dict[str, np.ndarray]], path: s
     ax[3].set_ylabel("|omega| [rad/s]")
     ax[3].set_xlabel("time [s]")
     ax[0].legend(fontsize=8)
-    fig.suptitle(f"{name}: episode 0 of the evaluation set (X: episode terminated)", fontsize=10)
+    note = " (X: the episode terminated)" if any_crashed else ""
+    fig.suptitle(f"{name}: episode 0 of the evaluation set{note}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def _metres(v: float) -> str:
+    """A bar label in metres: whole metres from 10 m, one decimal from 1 m, else 2 digits."""
+    return f"{v:.0f}" if v >= 10 else f"{v:.1f}" if v >= 1 else f"{v:.2g}"
 
 
 def plot_bars(results: dict[str, dict[str, dict[str, Any]]], path: str) -> None:
@@ -68,7 +76,7 @@ def plot_bars(results: dict[str, dict[str, dict[str, Any]]], path: str) -> None:
     for j, p in enumerate(policies):
         x = np.arange(len(names)) + j * w
         c = colors[j % len(colors)]
-        for a, key, fmt in ((ax[0], "success_rate", "{:.0%}"), (ax[1], "altitude_loss_median_m", "{:.3g}")):
+        for a, key, fmt in ((ax[0], "success_rate", "{:.0%}".format), (ax[1], "altitude_loss_median_m", _metres)):
             vals = [results[s].get(p, {}).get(key) for s in names]
             heights = [0.0 if v is None else v for v in vals]
             bars = a.bar(x, heights, w, label=p, color=c, edgecolor=c, linewidth=1.0)
@@ -77,7 +85,7 @@ def plot_bars(results: dict[str, dict[str, dict[str, Any]]], path: str) -> None:
             if zero:
                 floor = 0.012 if key == "success_rate" else 0.03
                 a.bar(zero, [floor] * len(zero), w, facecolor="none", edgecolor=c, linewidth=1.2)
-            labels = ["n/a" if v is None else fmt.format(v) for v in vals]
+            labels = ["n/a" if v is None else fmt(v) for v in vals]
             a.bar_label(bars, labels=labels, fontsize=7, padding=2)
     ax[0].set_ylabel("success rate")
     ax[0].set_ylim(0, 1.12)
