@@ -1,0 +1,721 @@
+"""Hypothesis strategies for the fuzz cases: plain picklable data (floats, ints, strings,
+tuples, lists, dicts, numpy scalars and arrays) with a tag saying what the product must do
+with each value (see `_fuzz_worker`: valid, type, value, error, maybe).
+
+Values are generated in the test process; the worker builds the objects. A keyword value is
+a pair ``(value, tag)``; an env case mutates up to three keywords of a registered task."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import strategies as st
+
+from _fuzz_worker import ERROR, MAYBE, TYPE, VALID, VALUE
+
+NAN, INF = float("nan"), float("inf")
+
+SPECIAL = [0.0, -0.0, 1.0, -1.0, 0.5, 2.0, 10.0, 100.0, 1e-3, 1e3, 1e-9, 1e9, 1e15, 1e-15, 1e-300, 5e-324, 1e300,
+           1.7976931348623157e308, -1e300, 3.5e38, 2.0 ** 63, 2.0 ** 64]
+NONFINITE = [NAN, INF, -INF]
+WRONG_TYPES = ["1.0", "abc", "", [1.0], {"a": 1.0}, 1 + 2j, b"1", (), [], {}]
+
+
+def log_floats(lo: int = -30, hi: int = 30) -> st.SearchStrategy[float]:
+    return st.builds(lambda m, e: m * 10.0 ** e, st.floats(-10.0, 10.0, allow_nan=False), st.integers(lo, hi))
+
+
+def finite_floats() -> st.SearchStrategy[float]:
+    return st.one_of(st.sampled_from(SPECIAL), log_floats(), st.floats(allow_nan=False, allow_infinity=False),
+                     st.floats(-10.0, 10.0))
+
+
+@st.composite
+def number(draw, domain: str = "pos", optional: bool = False, integral: bool = False):
+    """A float keyword value with its tag. domain 'pos': >= 0 (0 may still be rejected),
+    'any': any finite; 'posint': integer >= 1."""
+    kind = draw(st.sampled_from(["float"] * 7 + ["nonfinite", "wrongtype", "bool", "none", "npint"]))
+    if kind == "none":
+        return None, (VALID if optional else TYPE)
+    if kind == "bool":
+        return draw(st.sampled_from([True, False, np.bool_(True)])), TYPE
+    if kind == "wrongtype":
+        return draw(st.sampled_from(WRONG_TYPES)), TYPE
+    if kind == "nonfinite":
+        x = draw(st.sampled_from(NONFINITE))
+        return draw(st.sampled_from([x, np.float64(x), np.float32(x)])), VALUE
+    if kind == "npint":
+        i = draw(st.integers(-5, 10 ** 6))
+        v = draw(st.sampled_from([i, np.int64(i), np.int32(max(min(i, 2 ** 31 - 1), -2 ** 31))]))
+        x = float(int(v))
+    else:
+        x = draw(finite_floats())
+        rep = draw(st.sampled_from(["py", "np64", "np32"]))
+        if rep == "np64":
+            v = np.float64(x)
+        elif rep == "np32" and abs(x) < 3e38:
+            v = np.float32(x)
+            x = float(v)
+        else:
+            v = x
+    if domain == "any":
+        return v, VALID
+    if x < 0:
+        return v, VALUE
+    return v, VALID
+
+
+@st.composite
+def count(draw, optional: bool = True):
+    """An int keyword (max_episode_steps): >= 1."""
+    kind = draw(st.sampled_from(["small"] * 5 + ["big", "bad", "float", "wrongtype", "none"]))
+    if kind == "none":
+        return None, (VALID if optional else TYPE)
+    if kind == "small":
+        i = draw(st.integers(1, 3000))
+        return draw(st.sampled_from([i, np.int64(i), np.uint32(i)])), VALID
+    if kind == "big":
+        i = draw(st.sampled_from([2 ** 31, 2 ** 32, 2 ** 53 + 1, 2 ** 63 - 1, 2 ** 63, 2 ** 64 - 1, 2 ** 64, 10 ** 30, 10 ** 100]))
+        return i, (VALUE if i >= 2 ** 64 else MAYBE)
+    if kind == "bad":
+        return draw(st.sampled_from([0, -1, -(2 ** 63), -(10 ** 30)])), VALUE
+    if kind == "float":
+        x = draw(st.sampled_from([2.5, 100.0, 1e300, NAN, INF, -1.0]))
+        return x, (MAYBE if x == 100.0 else ERROR)
+    return draw(st.sampled_from(WRONG_TYPES + [True])), TYPE
+
+
+@st.composite
+def vec3(draw, domain: str = "any", optional: bool = False):
+    kind = draw(st.sampled_from(["ok"] * 6 + ["nonfinite", "length", "scalar", "wrongelem", "string", "none"]))
+    if kind == "none":
+        return None, (VALID if optional else TYPE)
+    if kind == "string":
+        return "abc", TYPE
+    if kind == "scalar":
+        return draw(st.floats(0.5, 5.0)), ERROR
+    if kind == "length":
+        n = draw(st.sampled_from([0, 1, 2, 4, 5]))
+        return tuple(1.0 for _ in range(n)), VALUE
+    xs = [draw(number(domain)) for _ in range(3)]
+    vals = [v for v, _ in xs]
+    tags = [t for _, t in xs]
+    if kind == "nonfinite":
+        vals[draw(st.integers(0, 2))] = draw(st.sampled_from(NONFINITE))
+        tags = [VALUE]
+    if kind == "wrongelem":
+        vals[draw(st.integers(0, 2))] = draw(st.sampled_from(["x", None, [1.0]]))
+        tags = [TYPE]
+    if TYPE in tags:
+        tag = TYPE
+    elif VALUE in tags:
+        tag = VALUE
+    else:
+        tag = VALID
+    form = draw(st.sampled_from(["tuple", "list", "array"]))
+    if form == "array" and tag == VALID:
+        return np.asarray([float(v) for v in vals]), tag
+    return (tuple(vals) if form == "tuple" else list(vals)), tag
+
+
+@st.composite
+def range_kw(draw, domain: str = "pos"):
+    """A value or a (lo, hi) pair."""
+    kind = draw(st.sampled_from(["value", "value", "pair", "pair", "reversed", "length", "wrongelem"]))
+    if kind == "value":
+        return draw(number(domain))
+    if kind == "length":
+        return tuple(1.0 for _ in range(draw(st.sampled_from([0, 1, 3])))), VALUE
+    if kind == "wrongelem":
+        return (1.0, "x"), TYPE
+    (a, ta), (b, tb) = draw(number(domain)), draw(number(domain))
+    if TYPE in (ta, tb):
+        return (a, b), TYPE
+    if VALUE in (ta, tb):
+        return (a, b), VALUE
+    lo, hi = sorted([float(a), float(b)])
+    if kind == "reversed":
+        return ((hi, lo), VALUE) if hi > lo else ((lo, hi), VALID)
+    return (lo, hi), VALID
+
+
+def enum_kw(valid: list[str]):
+    return st.one_of(
+        st.sampled_from(valid).map(lambda s: (s, VALID)),
+        st.sampled_from(["", "PAPER ", "nope", "Crash", "hover2"]).map(lambda s: (s, VALUE)),
+        st.sampled_from([1, 1.0, None, ["paper"], True]).map(lambda s: (s, TYPE)),
+    )
+
+
+def bool_kw():
+    return st.one_of(
+        st.sampled_from([True, False, np.bool_(True), np.bool_(False)]).map(lambda b: (b, VALID)),
+        st.sampled_from([0, 1]).map(lambda b: (b, MAYBE)),
+        st.sampled_from(["yes", "True", None, 0.5, [True]]).map(lambda b: (b, TYPE)),
+    )
+
+
+LOST_VALID = [(), (1,), (2,), (3,), (4,), (1, 3), (2, 4), (1, 2), (2, 3, 4), (1, 2, 3), (1, 3, 4), (1, 2, 4)]
+LOST_LQR = [(1,), (2,), (3,), (4,), (1, 3), (2, 4), (2, 3, 4), (1, 2, 3), (1, 3, 4), (1, 2, 4)]
+
+
+def lost_kw(sets=LOST_VALID):
+    return st.one_of(
+        st.sampled_from(sets).map(lambda t: (t, VALID)),
+        st.sampled_from(sets).map(lambda t: (list(t), VALID)),
+        st.sampled_from([(5,), (0,), (1, 1), (-1,), (1, 2, 3, 4), (4, 4, 4), (2 ** 64,), 7, -3]).map(lambda t: (t, VALUE)),
+        st.sampled_from([(1.5,), ("1",), "12", 4.0, ([1],), None, {"a": 1}, (True,)]).map(lambda t: (t, TYPE)),
+    )
+
+
+VEHICLE_FIELDS = {"mass": "pos", "arm_length": "pos", "kappa_f": "pos", "kappa_tau": "pos", "gamma": "pos",
+                  "f_min": "pos", "f_max": "pos", "sigma_mot": "pos", "gravity": "pos"}
+
+
+@st.composite
+def vehicle_dict(draw, f_max: float | None = None):
+    """Overrides of the paper's vehicle, with their combined tag."""
+    keys = draw(st.lists(st.sampled_from(sorted(VEHICLE_FIELDS) + ["inertia_total", "prop_inertia"]), max_size=3, unique=True))
+    d, tags = {}, []
+    if f_max is not None:
+        d["f_max"] = f_max
+    for k in keys:
+        if k == "inertia_total":
+            v, t = draw(vec3("pos"))
+        elif k == "prop_inertia":
+            v, t = draw(st.one_of(st.tuples(st.floats(0, 1e-3), st.floats(0, 1e-3)).map(lambda x: (x, VALID)),
+                                  st.just(((1e-5,), VALUE)), st.just(((-1e-5, 1e-5), VALUE))))
+        else:
+            v, t = draw(number(VEHICLE_FIELDS[k]))
+        d[k] = v
+        tags.append(t)
+    if draw(st.integers(0, 20)) == 0:
+        d["mas"] = 0.5
+        tags.append(VALUE)
+    return d, combine(tags)
+
+
+def combine(tags: list[str]) -> str:
+    bad = [t for t in tags if t in (TYPE, VALUE, ERROR)]
+    if len(bad) == 1:
+        return bad[0]
+    if bad:
+        return ERROR
+    return MAYBE if MAYBE in tags else VALID
+
+
+@st.composite
+def vehicle_kw(draw):
+    kind = draw(st.sampled_from(["paper", "dict", "dict", "object", "badname", "wrongtype"]))
+    if kind == "paper":
+        return "paper", VALID
+    if kind == "badname":
+        return draw(st.sampled_from(["hummingbird", "", "Paper"])), VALUE
+    if kind == "wrongtype":
+        return draw(st.sampled_from([1, 1.0, ["paper"], None, True])), TYPE
+    d, tag = draw(vehicle_dict())
+    return (("__vehicle__", d) if kind == "object" else d), tag
+
+
+REWARD_KEYS = ["alive", "pos", "vel", "tilt", "action", "crash", "pos_clip", "vel_clip"]
+
+
+@st.composite
+def reward_kw(draw):
+    kind = draw(st.sampled_from(["dict", "dict", "dict", "none", "unknown", "wrongtype", "wrongvalue"]))
+    if kind == "none":
+        return None, VALID
+    if kind == "wrongtype":
+        return draw(st.sampled_from([1.0, "pos", [("pos", 1.0)], True])), TYPE
+    keys = draw(st.lists(st.sampled_from(REWARD_KEYS), max_size=3, unique=True))
+    d, tags = {}, []
+    for k in keys:
+        v, t = draw(number("any"))
+        d[k] = v
+        tags.append(t)
+    if kind == "unknown":
+        d["bogus"] = 1.0
+        tags.append(VALUE)
+    if kind == "wrongvalue":
+        d["alive"] = draw(st.sampled_from(["1", None, [1.0]]))
+        tags.append(TYPE)
+    return d, combine(tags)
+
+
+def kw_strategies():
+    pos = lambda: number("pos")  # noqa: E731
+    return {
+        "lost": lost_kw(),
+        "failure_time": pos(),
+        "vehicle": vehicle_kw(),
+        "f_max": number("pos", optional=True),
+        "control_hz": pos(),
+        "physics_dt": pos(),
+        "start_height": pos(),
+        "episode_seconds": pos(),
+        "max_episode_steps": count(),
+        "setpoint": vec3("any", optional=True),
+        "start": enum_kw(["hover", "periodic"]),
+        "periodic_rho": pos(),
+        "start_offset": vec3("any"),
+        "start_yaw_rate": range_kw("any"),
+        "init_pos_max": pos(),
+        "init_tilt_max": pos(),
+        "init_rate_max": pos(),
+        "init_vel_max": pos(),
+        "random_yaw": bool_kw(),
+        "mass_scale": range_kw("pos"),
+        "inertia_scale": range_kw("pos"),
+        "reward": reward_kw(),
+        "bounds": vec3("pos"),
+        "max_body_rate": pos(),
+        "linear_drag": pos(),
+        "rotational_damping": pos(),
+        "rigid_body": enum_kw(["paper", "exact"]),
+        "ground": enum_kw(["crash", "contact"]),
+        "max_landing_speed": pos(),
+    }
+
+
+KW = kw_strategies()
+SUBNAMES = {"vehicle": tuple(VEHICLE_FIELDS) + ("inertia_total", "prop_inertia", "mas"), "reward": tuple(REWARD_KEYS) + ("bogus",)}
+KEYWORDS = sorted(KW)
+
+
+@st.composite
+def mutations(draw, max_keys: int = 3):
+    """Up to `max_keys` keywords with generated values; -> (kwargs, tag, names)."""
+    keys = draw(st.lists(st.sampled_from(KEYWORDS), max_size=max_keys, unique=True))
+    kw, tags, bad = {}, [], []
+    for k in keys:
+        v, t = draw(KW[k])
+        kw[k] = v
+        tags.append(t)
+        if t in (TYPE, VALUE, ERROR):
+            bad.append(k)
+            bad.extend(SUBNAMES.get(k, ()))  # a message may name the field inside
+    if draw(st.integers(0, 30)) == 0:
+        kw["not_a_setting"] = 1.0
+        tags.append(TYPE)
+        bad.append("not_a_setting")
+    return kw, combine(tags), tuple(bad)
+
+
+def task_ids():
+    from propfail.envs.tasks import TASKS
+
+    return sorted(TASKS)
+
+
+# ----------------------------------------------------------------------------- env ops
+
+
+@st.composite
+def action(draw, n: int | None):
+    shape = (4,) if n is None else (n, 4)
+    kind = draw(st.sampled_from(["ok"] * 8 + ["wide", "nonfinite", "shape", "dtype", "list", "wrongtype"]))
+    rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
+    a = rng.uniform(-1, 1, shape)
+    if kind == "ok":
+        return a.astype(draw(st.sampled_from([np.float32, np.float64]))), VALID
+    if kind == "wide":
+        a[np.unravel_index(draw(st.integers(0, a.size - 1)), shape)] = draw(st.sampled_from([1e30, -1e30, 3e38, -1e300, 5.0]))
+        return a, VALID
+    if kind == "list":
+        return a.tolist(), VALID
+    if kind == "nonfinite":
+        a = a.astype(draw(st.sampled_from([np.float32, np.float64])))
+        a[np.unravel_index(draw(st.integers(0, a.size - 1)), shape)] = draw(st.sampled_from(NONFINITE))
+        return a, VALUE
+    if kind == "shape":
+        bad = draw(st.sampled_from([(), (3,), (5,), (1, 4), (4, 1), (2, 4), (0, 4), (4, 4), (3, 4, 1), (12,)]))
+        if bad == shape:
+            bad = (5,)
+        return np.zeros(bad, dtype=np.float32), VALUE
+    if kind == "dtype":
+        dt = draw(st.sampled_from(["int64", "int32", "uint8", "bool", "complex128", "object", "float16"]))
+        if dt == "float16":
+            return a.astype(dt), MAYBE
+        return a.astype(dt), ERROR
+    return draw(st.sampled_from([None, "abc", {"a": 1}, 0.5])), ERROR
+
+
+@st.composite
+def seed(draw, n: int | None):
+    kind = draw(st.sampled_from(["ok"] * 4 + ["none", "neg", "big", "float", "wrongtype"] + (["list", "badlist", "listlen"] * 2 if n else [])))
+    if kind == "ok":
+        i = draw(st.integers(0, 2 ** 64 - 1))
+        return draw(st.sampled_from([i, np.uint64(i)] + ([np.int64(i)] if i < 2 ** 63 else []))), VALID
+    if kind == "none":
+        return None, VALID
+    if kind == "neg":
+        return draw(st.integers(-(2 ** 70), -1)), VALUE
+    if kind == "big":
+        return draw(st.integers(2 ** 64, 2 ** 200)), MAYBE
+    if kind == "float":
+        return draw(st.sampled_from([1.0, 1.5, NAN, INF])), ERROR
+    if kind == "wrongtype":
+        return draw(st.sampled_from(["7", "x", b"1", {"a": 1}, True, 1 + 1j])), TYPE
+    assert n is not None
+    seeds = [draw(st.integers(0, 2 ** 63)) for _ in range(n)]
+    if kind == "list":
+        return draw(st.sampled_from([seeds, tuple(seeds), np.asarray(seeds, dtype=np.uint64)])), VALID
+    if kind == "listlen":
+        return seeds + [1] if draw(st.booleans()) else seeds[:-1], VALUE
+    i = draw(st.integers(0, n - 1))
+    bad, tag = draw(st.sampled_from([("x", TYPE), (-1, VALUE), (1.5, ERROR), (2 ** 64, MAYBE), (None, MAYBE)]))
+    seeds[i] = bad
+    return seeds, tag
+
+
+@st.composite
+def options(draw, n: int | None):
+    kind = draw(st.sampled_from(["absent", "absent", "none", "empty", "unknown", "wrongtype"] + (["mask"] * 3 + ["badmask"] * 2 if n else [])))
+    if kind == "absent":
+        return "__absent__", VALID
+    if kind == "none":
+        return None, VALID
+    if kind == "empty":
+        return {}, VALID
+    if kind == "unknown":
+        return {"foo": 1}, MAYBE
+    if kind == "wrongtype":
+        return draw(st.sampled_from([5, "reset_mask", [1, 2]])), ERROR
+    assert n is not None
+    if kind == "mask":
+        return {"reset_mask": np.asarray(draw(st.lists(st.booleans(), min_size=n, max_size=n)), dtype=bool)}, VALID
+    bad, tag = draw(st.sampled_from([
+        (np.ones(n + 1, bool), VALUE), (np.ones(max(n - 1, 0), bool), VALUE), (np.ones((n, 1), bool), VALUE),
+        (np.ones(n, dtype=np.float64) * 0.5, ERROR), (["x"] * n, TYPE), (np.ones(n, dtype=np.int64), MAYBE), (None, MAYBE),
+    ]))
+    return {"reset_mask": bad}, tag
+
+
+@st.composite
+def env_op(draw, n: int | None):
+    kind = draw(st.sampled_from(["step"] * 8 + ["reset"] * 3 + ["setpoint", "state", "pickle", "copy", "deepcopy"]))
+    if kind == "step":
+        a, t = draw(action(n))
+        return ("step", a, t)
+    if kind == "reset":
+        (s, ts), (o, to) = draw(seed(n)), draw(options(n))
+        return ("reset", s, o, combine([ts, to]))
+    if kind == "setpoint":
+        (sp, t1) = draw(vec3("any"))
+        idx, t2 = draw(env_index(n))
+        return ("set_setpoint", sp, idx, combine([t1, t2]))
+    if kind == "state":
+        k = draw(st.integers(0, 16))
+        val, t1 = draw(st.one_of(finite_floats().map(lambda x: (x, MAYBE)), st.sampled_from(NONFINITE).map(lambda x: (x, VALUE))))
+        state = ("cur", k, val)
+        if draw(st.integers(0, 5)) == 0:
+            state, t1 = draw(st.sampled_from([([0.0] * 16, VALUE), ([0.0] * 18, VALUE), ("abc", TYPE), (None, TYPE)]))
+        idx, t2 = draw(env_index(n, optional=False))
+        return ("set_state", state, idx, combine([t1, t2]))
+    return (kind,)
+
+
+@st.composite
+def env_index(draw, n: int | None, optional: bool = True):
+    m = 1 if n is None else n
+    return draw(st.one_of(
+        st.integers(0, m - 1).map(lambda i: (i, VALID)),
+        st.just((None, VALID if optional else TYPE)),
+        st.sampled_from([m, m + 5, 2 ** 64, 2 ** 70]).map(lambda i: (i, VALUE)),
+        st.sampled_from([-1, -(2 ** 63)]).map(lambda i: (i, ERROR)),
+        st.sampled_from(["0", 0.0, 1.5]).map(lambda i: (i, TYPE)),
+    ))
+
+
+@st.composite
+def num_envs(draw):
+    return draw(st.one_of(
+        st.integers(1, 4).map(lambda i: (i, VALID)),
+        st.integers(1, 4).map(lambda i: (np.int64(i), VALID)),
+        st.sampled_from([0, -1, 10 ** 9, 10 ** 12, 2 ** 63, 2 ** 64, 10 ** 30]).map(lambda i: (i, VALUE)),
+        st.sampled_from([2.0, 2.5, "2", None, True, [2]]).map(lambda i: (i, TYPE)),
+    ))
+
+
+@st.composite
+def vector_extra(draw):
+    extra, tags, names = {}, [], []
+    if draw(st.booleans()):
+        v, t = draw(st.one_of(
+            st.sampled_from(["next_step", "same_step", "disabled", "NextStep", "SameStep"]).map(lambda s: (s, VALID)),
+            st.sampled_from(["NEXT_STEP", "SAME_STEP", "DISABLED"]).map(lambda s: (("__mode__", s), VALID)),
+            st.sampled_from(["sometimes", ""]).map(lambda s: (s, VALUE)),
+            st.sampled_from([0, 1.0, None, ["next_step"]]).map(lambda s: (s, ERROR)),
+        ))
+        extra["autoreset_mode"] = v
+        tags.append(t)
+        names.append("autoreset_mode")
+    if draw(st.booleans()):
+        v, t = draw(st.one_of(
+            st.sampled_from([None, 1, 2]).map(lambda s: (s, VALID)),
+            st.sampled_from([0, -1, 10 ** 6, 2 ** 64]).map(lambda s: (s, VALUE)),
+            st.sampled_from([1.5, "2", True]).map(lambda s: (s, TYPE)),
+        ))
+        extra["num_threads"] = v
+        tags.append(t)
+        names.append("num_threads")
+    return extra, tags, names
+
+
+# ----------------------------------------------------------------------------- analysis
+
+
+@st.composite
+def matrix(draw, rows: int, cols: int, name: str, kind: str = "any"):
+    """(array, tag): an (rows, cols) real matrix at some scale, or a corrupted one."""
+    rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
+    scale = 10.0 ** draw(st.sampled_from([0, 0, 0, 1, -1, 3, -3, 10, -10, 100, -100, 150, -150, 300, -300]))
+    m = rng.standard_normal((rows, cols))
+    if kind == "psd":
+        m = m @ m.T
+    elif kind == "pd":
+        m = m @ m.T + 0.1 * np.eye(rows)
+    m = m * scale
+    c = draw(st.sampled_from(["ok"] * 6 + ["zero", "entry", "nonfinite", "complex", "shape", "ndim", "dtype", "list"]))
+    if c == "zero":
+        return np.zeros((rows, cols)), VALID
+    if c == "entry":
+        m[draw(st.integers(0, rows - 1)), draw(st.integers(0, cols - 1))] = draw(st.sampled_from([1e308, -1e308, 5e-324, 1e200]))
+        return m, VALID
+    if c == "nonfinite":
+        m[draw(st.integers(0, rows - 1)), draw(st.integers(0, cols - 1))] = draw(st.sampled_from(NONFINITE))
+        return m, VALUE
+    if c == "complex":
+        return m + 1j * draw(st.sampled_from([0.0, 1.0])), ERROR
+    if c == "shape":
+        return np.ones((rows + 1, cols)), VALUE
+    if c == "ndim":
+        return draw(st.sampled_from([np.ones(rows), np.ones((rows, cols, 1)), np.float64(1.0)])), VALUE
+    if c == "dtype":
+        return draw(st.sampled_from([np.asarray([["a"] * cols] * rows), np.full((rows, cols), None, dtype=object)])), ERROR
+    if c == "list":
+        return m.tolist(), VALID
+    return m, VALID
+
+
+SOLUTION_LOST = [(4,), (1,), (2, 4), (1, 3), (2, 3, 4), (1, 2, 3)]
+
+
+@st.composite
+def solution_desc(draw):
+    lost = draw(st.sampled_from(SOLUTION_LOST))
+    rho = draw(st.sampled_from([None, 0.5, 0.1, 3.0])) if len(lost) == 1 else None
+    d, _ = draw(vehicle_dict(f_max=7.6 if len(lost) == 3 else None))
+    return ("__solution__", d, lost, rho)
+
+
+@st.composite
+def vehicle_arg(draw, f_max=None):
+    kind = draw(st.sampled_from(["v"] * 6 + ["wrong"]))
+    if kind == "wrong":
+        return draw(st.sampled_from(["paper", {"mass": 0.5}, None, 1.0])), TYPE
+    d, _ = draw(vehicle_dict(f_max=f_max))
+    return ("__vehicle__", d), VALID  # a bad dict fails while building: allowed there
+
+
+@st.composite
+def analysis_case(draw):
+    fn = draw(st.sampled_from([
+        "periodic_solution", "rho_sweep", "input_map", "paper_costs", "reduced_attitude_model", "model_difference",
+        "uncontrollable_conditions", "coupling_constant", "controllability_matrix", "controllability_rank",
+        "controllable", "is_stabilisable", "extended_model", "solve_care", "solve_dare", "riccati_residual",
+        "discretize", "lqr", "lqr_gain", "paper_design",
+    ]))
+    args, kwargs, tags, names = [], {}, [], []
+
+    def add(value_tag, name, kw=None):
+        v, t = value_tag
+        if kw is None:
+            args.append(v)
+        else:
+            kwargs[kw] = v
+        tags.append(t)
+        if t in (TYPE, VALUE, ERROR):
+            names.append(name)
+
+    if fn in ("periodic_solution", "paper_design"):
+        lost, tl = draw(lost_kw(LOST_LQR))
+        add(draw(vehicle_arg(7.6 if isinstance(lost, tuple) and len(lost) == 3 else None)), "vehicle")
+        add((lost, tl), "lost")
+        add(draw(st.one_of(st.just((None, VALID)), number("pos"))), "rho")
+        if fn == "paper_design":
+            add(draw(st.one_of(st.just((None, VALID)), number("pos"))), "dt")
+            add(draw(bool_kw()), "exact")
+        # rho with two or three lost is an error, documented
+        if len(tags) > 2 and args[2] is not None and isinstance(lost, tuple) and len(lost) > 1 and tl == VALID:
+            tags.append(MAYBE)
+    elif fn == "rho_sweep":
+        add(draw(vehicle_arg()), "vehicle")
+        rhos = draw(st.lists(st.one_of(log_floats(-3, 3).map(abs), st.sampled_from([2.0, 0.0, NAN, INF, -1.0])), max_size=8))
+        args.append(rhos)
+        tags.append(VALID if all(math.isfinite(r) and r > 0 for r in rhos) else MAYBE)
+        add(draw(lost_kw([(1,), (2,), (3,), (4,)])), "lost")
+    elif fn in ("input_map", "paper_costs"):
+        add(draw(lost_kw(LOST_LQR)), "lost")
+    elif fn in ("reduced_attitude_model", "model_difference", "uncontrollable_conditions"):
+        add(draw(vehicle_arg()), "vehicle")
+        add(draw(st.one_of(solution_desc().map(lambda s: (s, VALID)),
+                           st.sampled_from([None, "sol", 1.0]).map(lambda s: (s, TYPE)))), "solution")
+        if fn == "reduced_attitude_model":
+            add(draw(bool_kw()), "exact")
+            add(draw(enum_kw(["paper", "exact"])), "rigid_body")
+    elif fn == "coupling_constant":
+        add(draw(vehicle_arg()), "vehicle")
+        add(draw(number("any")), "r_bar")
+        add(draw(number("any")), "omega_sum")
+        add(draw(bool_kw()), "as_printed")
+    else:
+        n, m = draw(st.integers(1, 7)), draw(st.integers(1, 3))
+        if fn == "extended_model":
+            add(draw(st.one_of(number("pos"), vehicle_arg())), "sigma_mot")
+        add(draw(matrix(n, n, "A")), "A")
+        add(draw(matrix(n, m, "B")), "B")
+        if fn in ("solve_care", "solve_dare", "riccati_residual", "lqr", "lqr_gain"):
+            add(draw(matrix(n, n, "Q", "psd")), "Q")
+            add(draw(matrix(m, m, "R", "pd")), "R")
+        if fn == "riccati_residual":
+            add(draw(matrix(n, n, "P", "psd")), "P")
+            add(draw(bool_kw()), "discrete")
+        if fn == "controllability_rank":
+            add(draw(st.one_of(st.just((None, VALID)), number("pos"))), "tol")
+        if fn == "is_stabilisable":
+            add(draw(bool_kw()), "discrete")
+        if fn == "discretize":
+            add(draw(number("pos")), "dt")
+        if fn in ("lqr", "lqr_gain"):
+            add(draw(st.one_of(st.just((None, VALID)), number("pos"))), "dt")
+    tag = combine(tags)
+    others = ("vehicle", "lost", "rho", "dt", "exact", "solution", "rigid_body", "r_bar", "omega_sum", "A", "B", "Q", "R",
+              "P", "tol", "discrete", "sigma_mot") + SUBNAMES["vehicle"]
+    return {"kind": "analysis", "fn": fn, "args": args, "kwargs": kwargs, "tag": tag, "names": tuple(names),
+            "others": others}
+
+
+# ----------------------------------------------------------------------------- policies
+
+LQR_OPTIONS = {"outer_hz": "pos", "zeta": "pos", "omega_n": "pos", "q_rates": "pos", "r_input": "pos", "rho": "pos",
+               "spin_up_rate": "pos", "spin_up_bandwidth": "pos", "spin_up_thrust_max": "pos", "max_tilt": "pos"}
+
+
+@st.composite
+def lqr_options(draw):
+    keys = draw(st.lists(st.sampled_from(sorted(LQR_OPTIONS) + ["q_axis", "discrete", "exact_model", "orbit_filter"]),
+                         max_size=2, unique=True))
+    d, tags = {}, []
+    for k in keys:
+        if k == "q_axis":
+            v, t = draw(st.one_of(st.tuples(st.floats(0.1, 100), st.floats(0.1, 100)).map(lambda x: (list(x), VALID)),
+                                  st.just(([1.0], VALUE)), st.just((["a", 1.0], TYPE)), st.just(([NAN, 1.0], VALUE))))
+        elif k in ("discrete", "exact_model", "orbit_filter"):
+            v, t = draw(bool_kw())
+        else:
+            v, t = draw(number("pos"))
+        d[k] = v
+        tags.append(t)
+    if draw(st.integers(0, 20)) == 0:
+        d["bogus"] = 1.0
+        tags.append(TYPE)
+    return d, combine(tags), [k for k, t in zip(list(d), tags) if t in (TYPE, VALUE, ERROR)]
+
+
+@st.composite
+def control_hz(draw):
+    return draw(st.one_of(
+        st.sampled_from([50.0, 100.0, 200.0, 500.0, 1000.0]).map(lambda x: (x, VALID)),
+        st.sampled_from([100, np.float32(100.0), np.int64(200)]).map(lambda x: (x, VALID)),
+        st.sampled_from([1e-6, 1e-3, 1.0, 1e4, 1e5, 1e6, 1e9, 1e12, 1e300, 1.7976931348623157e308]).map(lambda x: (x, VALID)),
+        st.sampled_from([0.0, -0.0, -100.0, NAN, INF, -INF]).map(lambda x: (x, VALUE)),
+        st.sampled_from(["100", None, [100.0], True, 1 + 0j]).map(lambda x: (x, TYPE)),
+    ))
+
+
+@st.composite
+def policy_spec(draw):
+    kind = draw(st.sampled_from(["lqr"] * 6 + ["spinup", "learned"]))
+    tags, names = [], []
+    if kind == "spinup":
+        lost, tl = (2, 3, 4), VALID
+    else:
+        lost, tl = draw(lost_kw(LOST_LQR))
+    if kind != "lqr" and tl != VALID:
+        lost, tl = (4,), VALID
+    if kind == "learned" and len(lost) > 1 and tuple(sorted(lost)) not in ((1, 3), (2, 4)) and len(lost) != 3:
+        lost = (4,)
+    tags.append(tl)
+    if tl in (TYPE, VALUE, ERROR):
+        names.append("lost")
+    three = isinstance(lost, (tuple, list)) and len(lost) == 3
+    if draw(st.integers(0, 4)) == 0:
+        vd, tv = draw(vehicle_dict(f_max=7.6 if three else None))
+        tv = VALID if tv not in (TYPE, VALUE, ERROR) else tv
+    else:
+        vd, tv = ({"f_max": 7.6} if three else {}), VALID
+    vehicle = ("__vehicle__", vd) if kind != "learned" else vd
+    if kind != "learned" and draw(st.integers(0, 15)) == 0:
+        vehicle, tv = draw(st.sampled_from([("paper", TYPE), ({}, TYPE), (None, TYPE)]))
+        names.append("vehicle")
+    tags.append(tv)
+    if tv in (TYPE, VALUE, ERROR):
+        names.extend(("vehicle",) + SUBNAMES["vehicle"])
+    hz, th = draw(control_hz())
+    tags.append(th)
+    if th in (TYPE, VALUE, ERROR):
+        names.append("control_hz")
+    opts, to, bad = draw(lqr_options())
+    tags.append(to)
+    names += bad
+    obs_lost = tuple(lost) if tl == VALID else (4,)
+    others = ("vehicle", "lost", "control_hz", "control rate", "control_dt") + SUBNAMES["vehicle"] + tuple(LQR_OPTIONS) + (
+        "q_axis", "discrete", "exact_model", "orbit_filter")
+    return {"kind": kind, "vehicle": vehicle, "lost": lost, "control_hz": hz, "options": opts, "others": others,
+            "tag": combine(tags), "names": tuple(names), "obs_lost": obs_lost,
+            "obs_f_max": 7.6 if len(obs_lost) == 3 else None}
+
+
+@st.composite
+def episode_start(draw, n: int):
+    return draw(st.one_of(
+        st.just(("__absent__", VALID)), st.just((None, VALID)),
+        st.lists(st.booleans(), min_size=n, max_size=n).map(lambda x: (x, VALID)),
+        st.lists(st.booleans(), min_size=n, max_size=n).map(lambda x: (np.asarray(x), VALID)),
+        st.lists(st.booleans(), min_size=n, max_size=n).map(lambda x: (np.asarray(x, dtype=np.int64), MAYBE)),
+        st.sampled_from([[True] * (n + 1), [False] * max(n - 1, 0), np.ones((n, 2), bool)]).map(lambda x: (x, VALUE)),
+        st.sampled_from([[0.5] * n, [NAN] * n]).map(lambda x: (x, ERROR)),
+        st.sampled_from([["a"] * n, "yes", {"a": 1}]).map(lambda x: (x, TYPE)),
+    ))
+
+
+@st.composite
+def policy_op(draw, n: int, single: bool):
+    kind = draw(st.sampled_from(["predict"] * 8 + ["reset", "pickle", "deepcopy"]))
+    if kind in ("pickle", "deepcopy"):
+        return (kind,)
+    if kind == "reset":
+        mask, t = draw(st.one_of(
+            st.just((None, VALID)),
+            st.lists(st.booleans(), min_size=n, max_size=n).map(lambda x: (np.asarray(x), VALID)),
+            st.sampled_from([np.ones(n + 1, bool), [True] * (n + 2)]).map(lambda x: (x, VALUE)),
+            st.sampled_from([["x"] * n, "all"]).map(lambda x: (x, TYPE)),
+        ))
+        return ("reset", mask, t)
+    corrupt, tc = draw(st.one_of(
+        st.just((None, VALID)), st.just((None, VALID)), st.just((None, VALID)),
+        st.tuples(st.integers(0, 10 ** 4), st.sampled_from(NONFINITE)).map(lambda x: (("set", x), VALUE)),
+        st.tuples(st.integers(0, 10 ** 4), st.sampled_from([1e30, -1e30, 3e38, 1e-40, 100.0])).map(lambda x: (("set", x), VALID)),
+        st.sampled_from([(25,), (27,), (n, 25), (n, 26, 1), (0, 26), ()]).map(lambda s: (("shape", s), VALUE)),
+        st.sampled_from(["float64", "int64", "float16"]).map(lambda d: (("dtype", d), MAYBE)),
+        st.sampled_from(["complex128"]).map(lambda d: (("dtype", d), ERROR)),
+        st.just((("list", None), VALID)),
+    ))
+    obs = ("real", n, draw(st.integers(0, 3)), corrupt)
+    if draw(st.integers(0, 20)) == 0:
+        obs, tc = draw(st.sampled_from([(None, TYPE), ("abc", TYPE), (5.0, VALUE), ({"obs": 1}, TYPE)]))
+    es, te = draw(episode_start(n))
+    det = draw(st.sampled_from(["__absent__"] * 4 + [True, False]))
+    return ("predict", obs, es, det, combine([tc, te]))

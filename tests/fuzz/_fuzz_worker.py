@@ -1,0 +1,800 @@
+"""The fuzz worker: a long-lived process that builds propfail objects from plain case
+descriptions (made by hypothesis in the test process) and checks the properties on them.
+
+Run as a script by `_fuzz_harness.Worker`. Protocol on a private pipe (fd 1 is redirected to
+stderr so that nothing the product prints can corrupt it): the parent writes a 4-byte length
+and a pickled case; the worker answers with a 4-byte length and a pickled result
+``{"violations": [str, ...], "calls": int}``. A hang or a crash of the product is seen by the
+parent (watchdog timeout / EOF), not here.
+
+Properties checked per case:
+
+(a) every call either succeeds with finite outputs (observations inside the observation space,
+    rewards finite, termination reasons in `propfail.REASONS`, actions in [-1, 1]) or raises
+    TypeError / ValueError (a subclass included) whose message names the argument; a value
+    of the wrong type must raise TypeError, a wrong value of the right type ValueError;
+(b) twin oracle: two objects built alike get the same valid calls; a call rejected on one
+    leaves it bit-identical (`batch.states()`, `batch.time()`, the policy's actions from then
+    on) to the untouched twin;
+(c) determinism: the twins' outputs are bit-identical throughout; pickle / copy / deepcopy
+    give an object that continues bit-identically and independently.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import pickle
+import re
+import struct
+import sys
+import threading
+import traceback
+import warnings
+from typing import Any
+
+import numpy as np
+
+# Tags of generated values: what the product must do with them.
+VALID = "valid"   # may be rejected (combinations), then with ValueError
+TYPE = "type"     # must raise TypeError
+VALUE = "value"   # must raise ValueError
+ERROR = "error"   # must raise TypeError or ValueError
+MAYBE = "maybe"   # accepted, or TypeError / ValueError
+
+ALLOWED = (TypeError, ValueError)
+
+
+class Case:
+    """Collects the violations of one case."""
+
+    def __init__(self) -> None:
+        self.violations: list[str] = []
+        self.calls = 0
+
+    def fail(self, msg: str) -> None:
+        self.violations.append(msg)
+
+
+def _short(x: Any, n: int = 300) -> str:
+    s = repr(x)
+    return s if len(s) <= n else s[:n] + "..."
+
+
+def _exc(e: BaseException) -> str:
+    return f"{type(e).__module__}.{type(e).__name__}: {_short(str(e), 400)}"
+
+
+def check_error(case: Case, what: str, e: BaseException, tag: str, names: tuple[str, ...] = (),
+                allowed: tuple[type, ...] = ALLOWED, others: tuple[str, ...] = ()) -> None:
+    """A call raised `e`: is that the right kind of error, naming one of `names`?
+
+    `names`: the arguments generated bad; `others`: every other argument the case changed from
+    its default (an error may be about one of those first). The class must match the tag when
+    the message is about the bad argument (or nothing else was changed); the message must name
+    one of `names` + `others`."""
+    if not isinstance(e, allowed):
+        case.fail(f"{what}: raised {_exc(e)} (only {'/'.join(t.__name__ for t in allowed)} allowed)")
+        return
+    msg = str(e)
+    about_bad = not others or any(n in msg for n in names)
+    if tag == TYPE and about_bad and not isinstance(e, TypeError) and isinstance(e, ValueError):
+        case.fail(f"{what}: a value of the wrong type raised ValueError, expected TypeError: {_exc(e)}")
+    if tag == VALUE and about_bad and isinstance(e, TypeError) and not isinstance(e, ValueError):
+        case.fail(f"{what}: a value of the right type raised TypeError, expected ValueError: {_exc(e)}")
+    if tag == VALID and isinstance(e, TypeError) and not isinstance(e, ValueError):
+        case.fail(f"{what}: values of the right types raised TypeError, expected ValueError: {_exc(e)}")
+    if names and tag in (TYPE, VALUE, ERROR):
+        if not any(n in msg for n in names + tuple(others)):
+            case.fail(f"{what}: the message does not name {' or '.join(names)}: {_exc(e)}")
+
+
+def expect_raised(case: Case, what: str, tag: str) -> None:
+    """A call that must have raised succeeded."""
+    if tag in (TYPE, VALUE, ERROR):
+        case.fail(f"{what}: accepted silently (must raise {'TypeError' if tag == TYPE else 'ValueError' if tag == VALUE else 'TypeError/ValueError'})")
+
+
+def same_bytes(a: Any, b: Any) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+# ----------------------------------------------------------------------------- builders
+
+
+def build_value(desc: Any) -> Any:
+    """Plain data -> value; ("__vehicle__", dict) -> propfail.Vehicle, ("__mode__", name) ->
+    AutoresetMode, ("__solution__", vdict, lost, rho) -> PeriodicSolution."""
+    import propfail
+
+    if isinstance(desc, tuple) and desc and isinstance(desc[0], str) and desc[0].startswith("__"):
+        kind = desc[0]
+        if kind == "__vehicle__":
+            return propfail.Vehicle(**{k: build_value(v) for k, v in desc[1].items()})
+        if kind == "__mode__":
+            from gymnasium.vector import AutoresetMode
+
+            return AutoresetMode[desc[1]]
+        if kind == "__solution__":
+            from propfail import analysis as an
+
+            return an.periodic_solution(propfail.Vehicle(**desc[1]), desc[2], desc[3])
+        if kind == "__array__":
+            return np.asarray(desc[1], dtype=desc[2]) if desc[2] != "none" else np.asarray(desc[1])
+    if isinstance(desc, dict):
+        return {k: build_value(v) for k, v in desc.items()}
+    if isinstance(desc, list):
+        return [build_value(v) for v in desc]
+    if isinstance(desc, tuple):
+        return tuple(build_value(v) for v in desc)
+    return desc
+
+
+def make_env(spec: dict[str, Any]):
+    """Single or vector env from a case's env spec."""
+    import gymnasium as gym
+
+    from propfail.envs import QuadrocopterEnv, QuadrocopterVectorEnv
+
+    kwargs = build_value(spec["kwargs"])
+    if spec["vector"]:
+        extra = build_value(spec.get("vector_kwargs", {}))
+        if spec.get("via_gym"):
+            return gym.make_vec(spec["env_id"], num_envs=build_value(spec["num_envs"]), vectorization_mode="vector_entry_point",
+                                **extra, **kwargs)
+        return QuadrocopterVectorEnv(build_value(spec["num_envs"]), **extra, **kwargs)
+    if spec.get("via_gym"):
+        return gym.make(spec["env_id"], **kwargs)
+    return QuadrocopterEnv(**kwargs)
+
+
+def raw(env):
+    return getattr(env, "unwrapped", env)
+
+
+def snapshot(env) -> tuple[bytes, bytes]:
+    b = raw(env).batch
+    return np.asarray(b.states()).tobytes(), np.asarray(b.time()).tobytes()
+
+
+def valid_actions(env, k: int, seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    n = raw(env).num_envs if is_vector(env) else None
+    shape = (4,) if n is None else (n, 4)
+    return [rng.uniform(-1.0, 1.0, shape).astype(np.float32) for _ in range(k)]
+
+
+def is_vector(env) -> bool:
+    from gymnasium.vector import VectorEnv
+
+    return isinstance(raw(env), VectorEnv) or isinstance(env, VectorEnv)
+
+
+# ----------------------------------------------------------------------------- output checks
+
+
+def check_obs(case: Case, what: str, env, obs: Any) -> None:
+    u = raw(env)
+    obs = np.asarray(obs)
+    if obs.dtype != np.float32:
+        case.fail(f"{what}: observation dtype {obs.dtype}, expected float32")
+    if not np.isfinite(obs).all():
+        case.fail(f"{what}: non-finite observation {_short(obs)}")
+        return
+    space = u.observation_space
+    if obs.shape != space.shape:
+        case.fail(f"{what}: observation shape {obs.shape}, expected {space.shape}")
+    elif not space.contains(obs.astype(np.float32)):
+        lo, hi = space.low, space.high
+        bad = np.argwhere((obs < lo) | (obs > hi))
+        case.fail(f"{what}: observation outside observation_space at {bad[:4].tolist()}: {obs[tuple(bad[0])]!r}")
+
+
+def check_step(case: Case, what: str, env, out: Any) -> None:
+    import propfail
+
+    obs, reward, terminated, truncated, info = out
+    check_obs(case, what, env, obs)
+    if not np.isfinite(np.asarray(reward, dtype=np.float64)).all():
+        case.fail(f"{what}: non-finite reward {_short(reward)}")
+    if is_vector(env):
+        if "termination" in info:
+            codes = np.asarray(info["termination"])[np.asarray(info["_termination"], dtype=bool)]
+            if not all(0 < int(c) < len(propfail.REASONS) for c in codes):
+                case.fail(f"{what}: termination codes {codes.tolist()} not in REASONS")
+    else:
+        if terminated and info.get("termination") not in propfail.REASONS[1:]:
+            case.fail(f"{what}: terminated with reason {info.get('termination')!r}, not in REASONS")
+        if not isinstance(reward, float):
+            case.fail(f"{what}: reward of type {type(reward).__name__}, expected float")
+
+
+def outputs_equal(a: Any, b: Any) -> bool:
+    """Bit-identical step/reset outputs (infos compared key by key)."""
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(outputs_equal(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(outputs_equal(a[k], b[k]) for k in a)
+    if isinstance(a, np.ndarray) and a.dtype == object:
+        return isinstance(b, np.ndarray) and a.shape == b.shape and all(outputs_equal(x, y) for x, y in zip(a.ravel(), b.ravel()))
+    if a is None or b is None:
+        return a is b
+    if isinstance(a, str) or isinstance(b, str):
+        return a == b
+    return same_bytes(a, b)
+
+
+# ----------------------------------------------------------------------------- env cases
+
+
+def _names_for(op: str, spec: dict[str, Any]) -> tuple[str, ...]:
+    return {"step": ("action",), "reset": ("seed", "options", "reset_mask"), "set_setpoint": ("setpoint", "env_index"),
+            "set_state": ("state", "env_index")}.get(op, ())
+
+
+def apply_env_op(env, op: tuple) -> Any:
+    name = op[0]
+    if name == "step":
+        return env.step(build_value(op[1]))
+    if name == "reset":
+        kw = {}
+        if op[1] != "__absent__":
+            kw["seed"] = build_value(op[1])
+        if op[2] != "__absent__":
+            kw["options"] = build_value(op[2])
+        return env.reset(**kw)
+    if name == "set_setpoint":
+        return raw(env).batch.set_setpoint(build_value(op[1]), build_value(op[2]))
+    if name == "set_state":
+        state = op[1]
+        if isinstance(state, tuple) and state and state[0] == "cur":  # the current state, one entry changed
+            row = np.asarray(raw(env).batch.states())[0].copy()
+            row[state[1] % len(row)] = state[2]
+            state = row.tolist()
+        return raw(env).batch.set_state(build_value(op[2]), build_value(state))
+    raise AssertionError(f"unknown op {name}")
+
+
+def _roundtrip(env, how: str):
+    if how == "pickle":
+        return pickle.loads(pickle.dumps(env))
+    if how == "copy":
+        return copy.copy(env)
+    return copy.deepcopy(env)
+
+
+def run_env(case: Case, c: dict[str, Any]) -> None:
+    spec = c["env"]
+    tag = spec.get("tag", VALID)
+    names = tuple(spec.get("names", ()))
+    what = f"construct {spec.get('label', '')}"
+    try:
+        a = make_env(spec)
+    except BaseException as e:  # noqa: BLE001
+        case.calls += 1
+        check_error(case, what, e, tag, names, others=tuple(spec.get("others", ())))
+        return
+    case.calls += 1
+    if tag in (TYPE, VALUE, ERROR):
+        expect_raised(case, what, tag)
+    try:
+        b = make_env(spec)
+    except BaseException as e:  # noqa: BLE001
+        case.fail(f"construct the twin: raised {_exc(e)} where the first construction succeeded")
+        return
+    seed0 = c.get("seed0", 0)
+    oa, ob = a.reset(seed=seed0), b.reset(seed=seed0)
+    case.calls += 2
+    check_obs(case, "first reset", a, oa[0])
+    if not outputs_equal(oa, ob):
+        case.fail(f"determinism: reset(seed={seed0}) of twins differ")
+    closed = False
+    for i, op in enumerate(c["ops"]):
+        what = f"op {i} {_short(op, 200)}"
+        name = op[0]
+        if name in ("pickle", "copy", "deepcopy"):
+            check_roundtrip(case, what, a, b, name, c.get("seed0", 0) + i)
+            continue
+        if name == "close":
+            a.close()
+            b.close()
+            closed = True
+            for j, after in enumerate((("step", None), ("reset", 0, "__absent__"))):
+                call = ("step", valid_actions(a, 1, 0)[0]) if after[0] == "step" else after
+                try:
+                    apply_env_op(a, call)
+                except BaseException as e:  # noqa: BLE001
+                    if type(e).__name__ == "PanicException":
+                        case.fail(f"{after[0]} after close: raised {_exc(e)}")
+                    continue
+                case.fail(f"{after[0]} after close: works silently (must raise)")
+            break
+        optag, body = op[-1], op[:-1]  # call ops end with their tag
+        before = snapshot(a)
+        case.calls += 1
+        try:
+            out = apply_env_op(a, body)
+        except BaseException as e:  # noqa: BLE001
+            check_error(case, what, e, optag, _names_for(name, spec))
+            after = snapshot(a)
+            if after != before:
+                case.fail(f"{what}: rejected ({type(e).__name__}: {_short(str(e), 150)}) but changed the state (twin oracle)")
+            if after != snapshot(b):
+                case.fail(f"{what}: after the rejected call the env differs from its twin")
+            continue
+        if optag in (TYPE, VALUE, ERROR):
+            expect_raised(case, what, optag)
+        if name == "step":
+            check_step(case, what, a, out)
+        elif name == "reset":
+            check_obs(case, what, a, out[0])
+        try:
+            out_b = apply_env_op(b, body)
+        except BaseException as e:  # noqa: BLE001
+            case.fail(f"{what}: succeeded on one twin, raised {_exc(e)} on the other (determinism)")
+            return
+        if not outputs_equal(out, out_b) or snapshot(a) != snapshot(b):
+            case.fail(f"{what}: twins' outputs or states differ (determinism)")
+            return
+    if closed:
+        return
+    # both twins continue identically
+    for k, act in enumerate(valid_actions(a, c.get("tail", 3), 12345)):
+        try:
+            oa, ob = a.step(act), b.step(act)
+        except BaseException as e:  # noqa: BLE001
+            case.fail(f"continue step {k}: raised {_exc(e)} on valid actions")
+            return
+        case.calls += 2
+        check_step(case, f"continue step {k}", a, oa)
+        if not outputs_equal(oa, ob) or snapshot(a) != snapshot(b):
+            case.fail(f"continue step {k}: twins differ (determinism / twin oracle)")
+            return
+
+
+def check_roundtrip(case: Case, what: str, a, b, how: str, seed: int) -> None:
+    """`how` (pickle, copy, deepcopy) of `a` continues bit-identically and independently; `b`
+    gets the same treatment so that the twins stay in step."""
+    case.calls += 1
+    try:
+        a2 = _roundtrip(a, how)
+        b2 = _roundtrip(b, how)
+    except BaseException as e:  # noqa: BLE001
+        case.fail(f"{what}: {how} of the env raised {_exc(e)} (envs must pickle, copy and deepcopy)")
+        return
+    if snapshot(a2) != snapshot(a):
+        case.fail(f"{what}: {how} of the env has another state")
+        return
+    act = valid_actions(a, 2, seed)
+    try:
+        o1 = a.step(act[0])
+        before = snapshot(a)
+        o2 = a2.step(act[0])
+        b.step(act[0])
+        b2.step(act[0])
+    except BaseException as e:  # noqa: BLE001
+        case.fail(f"{what}: stepping after {how} raised {_exc(e)}")
+        return
+    if not outputs_equal(o1, o2):
+        case.fail(f"{what}: the {how} does not continue bit-identically")
+    if snapshot(a) != before:
+        case.fail(f"{what}: stepping the {how} moved the original (shared simulator)")
+    try:
+        a2.step(act[1])
+    except BaseException as e:  # noqa: BLE001
+        case.fail(f"{what}: stepping the {how} raised {_exc(e)}")
+    if snapshot(a) != before:
+        case.fail(f"{what}: stepping the {how} moved the original (shared simulator)")
+
+
+# ----------------------------------------------------------------------------- lifecycle cases
+
+
+def run_truncation(case: Case, c: dict[str, Any]) -> None:
+    """gym.make(id, max_episode_steps=M) truncates at step M (not at episode_seconds)."""
+    import gymnasium as gym
+
+    m = c["max_episode_steps"]
+    kw = dict(control_hz=100.0, physics_dt=0.01, ground="contact", bounds=(1e4, 1e4, 1e4), start_height=0.0)
+    if c["episode_seconds"] is not None:
+        kw["episode_seconds"] = c["episode_seconds"]
+    env = gym.make("propfail/Quadrocopter-v0", max_episode_steps=m, **kw)
+    env.reset(seed=0)
+    act = np.full(4, -1.0, dtype=np.float32)
+    for t in range(1, m + 2):
+        _, _, term, trunc, info = env.step(act)
+        case.calls += 1
+        if term:
+            return  # ended otherwise: no verdict
+        if trunc:
+            if t != m:
+                case.fail(f"gym.make(..., max_episode_steps={m}, episode_seconds={c['episode_seconds']}): truncated at step {t}, expected {m}")
+            return
+    case.fail(f"gym.make(..., max_episode_steps={m}): not truncated after {m + 1} steps")
+
+
+def run_threads(case: Case, c: dict[str, Any]) -> None:
+    """Two threads on one vector env: each call works or raises an error naming the cause
+    (never pyo3's bare 'Already borrowed', never a crash)."""
+    from propfail.envs import QuadrocopterVectorEnv
+
+    env = QuadrocopterVectorEnv(c["num_envs"], lost=(4,), control_hz=10.0)
+    env.reset(seed=0)
+    errors: list[BaseException] = []
+    act = np.zeros((c["num_envs"], 4), dtype=np.float32)
+
+    def work() -> None:
+        for _ in range(c["steps"]):
+            try:
+                if c["mix"]:
+                    env.reset(seed=1)
+                env.step(act)
+            except BaseException as e:  # noqa: BLE001
+                errors.append(e)
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    case.calls += 2 * c["steps"]
+    for e in errors[:3]:
+        msg = str(e)
+        if "Already borrowed" in msg or "already borrowed" in msg or not re.search(r"concurren|thread|in use|busy|another call", msg, re.I):
+            case.fail(f"concurrent use of one vector env: {_exc(e)} (expected a clear error naming the concurrent use)")
+            break
+
+
+# ----------------------------------------------------------------------------- analysis cases
+
+_RUNTIME_OK = {"periodic_solution", "rho_sweep", "solve_care", "solve_dare", "lqr", "lqr_gain", "paper_design"}
+
+
+def _finite_result(x: Any, depth: int = 0) -> str | None:
+    """None if every number reachable in `x` is finite, else a description."""
+    import propfail._core as core
+
+    if depth > 4:
+        return None
+    if isinstance(x, (bool, np.bool_, int, np.integer, str)) or x is None:
+        return None
+    if isinstance(x, (float, np.floating, complex, np.complexfloating)):
+        return None if np.isfinite(x) else f"non-finite {x!r}"
+    if isinstance(x, np.ndarray):
+        if x.dtype.kind in "fc" and not np.isfinite(x).all():
+            return f"non-finite array {_short(x, 160)}"
+        return None
+    if isinstance(x, (list, tuple)):
+        for v in x:
+            r = _finite_result(v, depth + 1)
+            if r:
+                return r
+        return None
+    if type(x).__module__ in ("propfail._core", "builtins") and hasattr(x, "__class__"):
+        for attr in dir(x):
+            if attr.startswith("_") or attr in ("check",):
+                continue
+            try:
+                v = getattr(x, attr)
+            except BaseException as e:  # noqa: BLE001
+                return f"attribute {attr} raised {_exc(e)}"
+            if callable(v):
+                continue
+            r = _finite_result(v, depth + 1)
+            if r:
+                # PeriodicSolution.period / radius are inf for a vanishing yaw rate (documented)
+                if attr in ("period", "radius", "rho", "determinant_37", "spin_up_thrust_max"):
+                    continue
+                return f"{type(x).__name__}.{attr}: {r}"
+    del core
+    return None
+
+
+def run_analysis(case: Case, c: dict[str, Any]) -> None:
+    from propfail import analysis as an
+
+    fn = getattr(an, c["fn"])
+    tag = c.get("tag", VALID)
+    names = tuple(c.get("names", ()))
+    what = f"analysis.{c['fn']}"
+    allowed = ALLOWED + ((RuntimeError,) if c["fn"] in _RUNTIME_OK else ())
+    results = []
+    for rep in range(2):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", np.exceptions.ComplexWarning if hasattr(np, "exceptions") else np.ComplexWarning)
+                args = [build_value(a) for a in c["args"]]
+                kwargs = {k: build_value(v) for k, v in c["kwargs"].items()}
+        except BaseException as e:  # noqa: BLE001
+            # building a solution argument may fail (bad vehicle): that is part of the case
+            case.calls += 1
+            check_error(case, f"{what} (building the arguments)", e, MAYBE, allowed=ALLOWED + (RuntimeError,))
+            return
+        case.calls += 1
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                out = fn(*args, **kwargs)
+        except BaseException as e:  # noqa: BLE001
+            if isinstance(e, Warning):
+                case.fail(f"{what}: emits {type(e).__name__} ({_short(str(e), 150)}) instead of rejecting the input")
+                return
+            if rep == 0:
+                check_error(case, what, e, tag if not isinstance(e, RuntimeError) else MAYBE, names, allowed,
+                            others=tuple(c.get("others", ())))
+            results.append(("raise", type(e).__name__))
+            continue
+        if tag in (TYPE, VALUE, ERROR):
+            expect_raised(case, what, tag)
+            return
+        r = _finite_result(out)
+        if r:
+            case.fail(f"{what}: accepted input gave {r}")
+            return
+        results.append(("ok", _digest(out)))
+    if len(results) == 2 and results[0] != results[1]:
+        case.fail(f"{what}: two identical calls differ ({results[0][0]} vs {results[1][0]})")
+
+
+def _digest(x: Any) -> Any:
+    if isinstance(x, np.ndarray):
+        return x.tobytes()
+    if isinstance(x, (list, tuple)):
+        return tuple(_digest(v) for v in x)
+    if type(x).__module__ == "propfail._core":
+        return tuple((a, _digest(getattr(x, a))) for a in dir(x) if not a.startswith("_") and not callable(getattr(x, a)))
+    return repr(x)
+
+
+# ----------------------------------------------------------------------------- policy cases
+
+_OBS_CACHE: dict[tuple, np.ndarray] = {}
+
+
+def obs_pool(lost: tuple, f_max: float | None, n: int, seed: int, steps: int = 6) -> list[np.ndarray]:
+    """`steps` real observations (n, 26) of an env with lost set `lost` and random actions."""
+    key = (lost, f_max, n, seed, steps)
+    if key not in _OBS_CACHE:
+        from propfail.envs import QuadrocopterVectorEnv
+
+        kw: dict[str, Any] = {"lost": lost, "init_tilt_max": 0.1, "init_rate_max": 0.5, "start_height": 50.0,
+                              "bounds": (100.0, 100.0, 100.0)}
+        if f_max is not None:
+            kw["f_max"] = f_max
+        env = QuadrocopterVectorEnv(n, **kw)
+        rng = np.random.default_rng(seed)
+        out = [env.reset(seed=seed)[0]]
+        for _ in range(steps - 1):
+            out.append(env.step(rng.uniform(-1, 1, (n, 4)).astype(np.float32))[0])
+        _OBS_CACHE[key] = np.stack(out)
+    return list(_OBS_CACHE[key])
+
+
+class ZeroModel:
+    """A stand-in SB3 model (picklable): zero actions, the recurrent state passed through."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros((len(obs), 4), dtype=np.float32), state
+
+
+def make_policy(p: dict[str, Any]):
+    import propfail
+    from propfail.baselines import LqrPolicy
+
+    kind = p["kind"]
+    if kind == "lqr":
+        return LqrPolicy(build_value(p["vehicle"]), build_value(p["lost"]), build_value(p["control_hz"]),
+                         **build_value(p["options"]))
+    if kind == "spinup":
+        from propfail.spinup import SpinUpLaw, SpinUpPolicy, n_weights
+
+        law = SpinUpLaw(full_thrust_s=0.3, coast_s=0.4, weights=tuple(np.linspace(-0.5, 0.5, n_weights(0))))
+        return SpinUpPolicy(law, build_value(p["vehicle"]), build_value(p["control_hz"]), **build_value(p["options"]))
+    if kind == "learned":
+        from propfail.policies import LearnedPolicy, ObsNormalizer
+        from pathlib import Path
+
+        norm = ObsNormalizer(mean=np.zeros(26), var=np.ones(26), clip_obs=10.0, epsilon=1e-8)
+        lost = build_value(p["lost"])
+        hz = build_value(p["control_hz"])
+        config = {"env_id": "propfail/LoseOne-v0", "algo": "ppo",
+                  "env_kwargs": {"lost": lost, "control_hz": hz, "vehicle": build_value(p["vehicle"]).to_dict()
+                                 if isinstance(build_value(p["vehicle"]), propfail.Vehicle) else build_value(p["vehicle"])},
+                  "residual": {"base": "lqr", "scale": 2.0, "lqr_options": build_value(p["options"])}}
+        return LearnedPolicy(ZeroModel(), norm, config, Path("fuzz"))
+    raise AssertionError(kind)
+
+
+def policy_obs(pol_spec: dict[str, Any], desc: Any, step: int) -> Any:
+    """An observation argument from its description: ("real", n, seed[, corruption]) or raw data."""
+    if isinstance(desc, tuple) and desc and desc[0] == "real":
+        _, n, seed, corrupt = desc
+        o = obs_pool(tuple(pol_spec["obs_lost"]), pol_spec.get("obs_f_max"), n, seed)[step % 6].copy()
+        if n == 1 and pol_spec.get("single"):
+            o = o[0]
+        if corrupt is None:
+            return o
+        kind, arg = corrupt
+        if kind == "set":
+            idx, val = arg
+            o.reshape(-1)[idx % o.size] = val
+            return o
+        if kind == "shape":
+            return o.reshape(-1)[: int(np.prod(arg))].reshape(arg) if int(np.prod(arg)) <= o.size else np.zeros(arg, np.float32)
+        if kind == "dtype":
+            return o.astype(arg)
+        if kind == "list":
+            return o.tolist()
+        raise AssertionError(kind)
+    return build_value(desc)
+
+
+def apply_policy_op(pol, spec, op, step):
+    name = op[0]
+    if name == "predict":
+        obs = policy_obs(spec, op[1], step)
+        kw: dict[str, Any] = {}
+        if op[2] != "__absent__":
+            kw["episode_start"] = build_value(op[2])
+        if op[3] != "__absent__":
+            kw["deterministic"] = build_value(op[3])
+        return pol.predict(obs, **kw)
+    if name == "reset":
+        return pol.reset(build_value(op[1]))
+    raise AssertionError(name)
+
+
+def check_actions(case: Case, what: str, out: Any) -> None:
+    actions = np.asarray(out[0])
+    if actions.dtype != np.float32:
+        case.fail(f"{what}: actions dtype {actions.dtype}, expected float32")
+    if not np.isfinite(actions).all() or (np.abs(actions) > 1.0).any():
+        case.fail(f"{what}: actions not finite in [-1, 1]: {_short(actions)}")
+
+
+def policy_tail(pol, spec, n: int, k: int = 3):
+    """k predictions on fresh real observations for n envs (the policy's memory shows)."""
+    pool = obs_pool(tuple(spec["obs_lost"]), spec.get("obs_f_max"), n, 99)
+    if n == 1 and spec.get("single"):
+        pool = [o[0] for o in pool]
+    return [np.asarray(pol.predict(pool[i])[0]) for i in range(k)]
+
+
+def run_policy(case: Case, c: dict[str, Any]) -> None:
+    spec = c["policy"]
+    tag = spec.get("tag", VALID)
+    what = f"construct {spec['kind']} policy"
+    try:
+        a = make_policy(spec)
+    except BaseException as e:  # noqa: BLE001
+        case.calls += 1
+        check_error(case, what, e, tag, tuple(spec.get("names", ())), others=tuple(spec.get("others", ())))
+        return
+    case.calls += 1
+    if tag in (TYPE, VALUE, ERROR):
+        expect_raised(case, what, tag)
+    b = make_policy(spec)
+    for i, op in enumerate(c["ops"]):
+        what = f"op {i} {_short(op, 200)}"
+        if op[0] in ("pickle", "deepcopy"):
+            check_policy_roundtrip(case, what, a, b, spec, op[0])
+            continue
+        optag = op[-1]
+        body = op[:-1]
+        case.calls += 1
+        try:
+            out = apply_policy_op(a, spec, body, i)
+        except BaseException as e:  # noqa: BLE001
+            names = ("observation", "episode_start", "deterministic") if body[0] == "predict" else ("mask",)
+            check_error(case, what, e, optag, names)
+            continue
+        if optag in (TYPE, VALUE, ERROR):
+            expect_raised(case, what, optag)
+        if body[0] == "predict":
+            check_actions(case, what, out)
+        try:
+            out_b = apply_policy_op(b, spec, body, i)
+        except BaseException as e:  # noqa: BLE001
+            case.fail(f"{what}: succeeded on one twin, raised {_exc(e)} on the other")
+            return
+        if body[0] == "predict" and not same_bytes(out[0], out_b[0]):
+            case.fail(f"{what}: twins' actions differ (determinism / twin oracle)")
+            return
+    n = a.num_envs or 2
+    try:
+        ta, tb = policy_tail(a, spec, n), policy_tail(b, spec, n)
+    except BaseException as e:  # noqa: BLE001
+        case.fail(f"continue: valid predictions raised {_exc(e)}")
+        return
+    case.calls += 6
+    if not all(same_bytes(x, y) for x, y in zip(ta, tb)):
+        case.fail("continue: after the case's calls the twins act differently (a rejected call changed the policy's memory)")
+
+
+def check_policy_roundtrip(case: Case, what: str, a, b, spec, how: str) -> None:
+    case.calls += 1
+    try:
+        a2 = pickle.loads(pickle.dumps(a)) if how == "pickle" else copy.deepcopy(a)
+        b2 = pickle.loads(pickle.dumps(b)) if how == "pickle" else copy.deepcopy(b)
+    except BaseException as e:  # noqa: BLE001
+        case.fail(f"{what}: {how} of {type(a).__name__} raised {_exc(e)} (policies must pickle and deepcopy)")
+        return
+    if a2.num_envs != a.num_envs:
+        case.fail(f"{what}: the {how} has num_envs {a2.num_envs}, the original {a.num_envs}")
+        return
+    n = a.num_envs or 2
+    pool = obs_pool(tuple(spec["obs_lost"]), spec.get("obs_f_max"), n, 7)
+    try:
+        x1 = a.predict(pool[0])[0]
+        x2 = a2.predict(pool[0])[0]
+        b.predict(pool[0])
+        b2.predict(pool[0])
+        y2 = a2.predict(pool[1])[0]  # only the copy moves on
+        y1 = a.predict(pool[1])[0]
+        b2.predict(pool[1])
+        b.predict(pool[1])
+    except BaseException as e:  # noqa: BLE001
+        case.fail(f"{what}: predict after {how} raised {_exc(e)}")
+        return
+    if not same_bytes(x1, x2) or not same_bytes(y1, y2):
+        case.fail(f"{what}: the {how} of {type(a).__name__} does not continue with the same memory")
+
+
+# ----------------------------------------------------------------------------- main loop
+
+RUNNERS = {"env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
+           "policy": run_policy}
+
+
+def run_case(c: dict[str, Any]) -> dict[str, Any]:
+    case = Case()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            RUNNERS[c["kind"]](case, c)
+    except BaseException as e:  # noqa: BLE001
+        tb = traceback.format_exc(limit=6)
+        case.fail(f"unexpected {_exc(e)} escaped the case\n{tb}")
+    return {"violations": case.violations, "calls": case.calls}
+
+
+def _read_exact(f, n: int) -> bytes:
+    buf = b""
+    while len(buf) < n:
+        chunk = f.read(n - len(buf))
+        if not chunk:
+            raise EOFError
+        buf += chunk
+    return buf
+
+
+def main() -> None:
+    limit = int(os.environ.get("PROPFAIL_FUZZ_MEMORY", str(6 << 30)))
+    try:
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    except (ImportError, ValueError, OSError):
+        pass
+    out_fd = os.dup(1)
+    os.dup2(2, 1)  # anything printed goes to stderr, the protocol keeps its own pipe
+    inp = os.fdopen(0, "rb", buffering=0)
+    out = os.fdopen(out_fd, "wb", buffering=0)
+    import propfail  # noqa: F401  (import once, before the first case)
+
+    out.write(b"RDY!")
+    while True:
+        try:
+            (n,) = struct.unpack("<I", _read_exact(inp, 4))
+        except EOFError:
+            return
+        c = pickle.loads(_read_exact(inp, n))
+        res = pickle.dumps(run_case(c))
+        out.write(struct.pack("<I", len(res)) + res)
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    main()

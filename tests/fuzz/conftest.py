@@ -1,0 +1,33 @@
+"""Fuzz suite settings: hypothesis profiles and the session's case counts.
+
+`CI=true` selects the derandomized profile (fixed seed, the same cases every run); otherwise
+the examples are random. `PROPFAIL_FUZZ_SCALE` multiplies every test's example count."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+import _fuzz_harness  # noqa: E402
+
+_COMMON = dict(deadline=None, suppress_health_check=list(HealthCheck), print_blob=True, database=None)
+settings.register_profile("ci", derandomize=True, **_COMMON)
+settings.register_profile("dev", **_COMMON)
+settings.load_profile("ci" if os.environ.get("CI", "").lower() in ("1", "true", "yes") else "dev")
+
+
+def pytest_terminal_summary(terminalreporter):
+    s = _fuzz_harness.STATS
+    if s["cases"]:
+        terminalreporter.write_line(
+            f"fuzz: {s['cases']} cases ({s['calls']} calls) in the worker, {s['seconds']:.1f} s there; "
+            f"{s['hangs']} hangs, {s['crashes']} crashes")
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _fuzz_harness.shutdown()

@@ -1,0 +1,151 @@
+"""Property-based fuzzing of the envs, the core bindings, the analysis and the policies (issue 10).
+
+Hypothesis generates plain-data case descriptions here; a long-lived worker process
+(`_fuzz_harness`, `_fuzz_worker`) builds the objects and checks the properties under a
+watchdog, so that a hang (a Rust loop holding the GIL) or a crash fails the test instead of
+stalling the run. Properties (see `_fuzz_worker`): (a) a call succeeds with finite outputs or
+raises TypeError / ValueError naming the argument; (b) a rejected call leaves the object
+bit-identical to an untouched twin; (c) twins, pickles and copies continue bit-identically.
+
+About 10^4 cases per run (`PROPFAIL_FUZZ_SCALE` scales the counts); `CI=true` fixes the seed.
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import _fuzz_strategies as S
+from _fuzz_harness import check
+from _fuzz_worker import ERROR, TYPE, VALUE
+
+pytestmark = pytest.mark.fuzz
+
+SCALE = float(os.environ.get("PROPFAIL_FUZZ_SCALE", "1"))
+
+
+def n(examples: int) -> int:
+    return max(1, int(examples * SCALE))
+
+
+TASKS = S.task_ids()
+
+
+def _env_spec(draw, vector: bool, max_keys: int):
+    env_id = draw(st.sampled_from(TASKS))
+    via_gym = draw(st.integers(0, 4)) == 0
+    kw, tag, bad = draw(S.mutations(max_keys))
+    from propfail.envs.tasks import TASKS as BASE
+
+    spec = {"vector": vector, "env_id": env_id, "via_gym": via_gym,
+            "kwargs": kw if via_gym else {**BASE[env_id], **kw}, "tag": tag, "names": bad,
+            "label": f"{env_id} {'vector' if vector else 'single'}{' via gymnasium' if via_gym else ''}",
+            "others": tuple(k2 for k in kw for k2 in (k,) + S.SUBNAMES.get(k, ()))}
+    if vector:
+        (ne, tn) = draw(S.num_envs())
+        extra, tags, names = draw(S.vector_extra())
+        spec["num_envs"] = ne
+        spec["vector_kwargs"] = extra
+        all_tags = [tag, tn] + tags
+        spec["tag"] = S.combine(all_tags)
+        bad_names = list(bad) + (["num_envs"] if tn in (TYPE, VALUE, ERROR) else []) + \
+            [nm for nm, t in zip(names, tags) if t in (TYPE, VALUE, ERROR)]
+        spec["names"] = tuple(bad_names)
+        spec["others"] = spec["others"] + ("num_envs",) + tuple(names)
+        if len([t for t in all_tags if t in (TYPE, VALUE, ERROR)]) > 1:
+            spec["tag"] = ERROR
+    return spec
+
+
+@st.composite
+def construction_case(draw):
+    vector = draw(st.integers(0, 3)) == 0
+    return {"kind": "env", "env": _env_spec(draw, vector, 3), "ops": [], "tail": 1, "seed0": draw(st.integers(0, 2 ** 32))}
+
+
+@st.composite
+def single_case(draw):
+    spec = _env_spec(draw, False, draw(st.sampled_from([0, 0, 1])))
+    ops = draw(st.lists(S.env_op(None), max_size=6))
+    if draw(st.integers(0, 12)) == 0:
+        ops.append(("close",))
+    return {"kind": "env", "env": spec, "ops": ops, "seed0": draw(st.integers(0, 2 ** 32))}
+
+
+@st.composite
+def vector_case(draw):
+    spec = _env_spec(draw, True, draw(st.sampled_from([0, 0, 1])))
+    ne = spec["num_envs"]
+    k = int(ne) if isinstance(ne, (int,)) or hasattr(ne, "dtype") else 1
+    k = k if 1 <= k <= 4 else 1
+    ops = draw(st.lists(S.env_op(k), max_size=6))
+    if draw(st.integers(0, 12)) == 0:
+        ops.append(("close",))
+    return {"kind": "env", "env": spec, "ops": ops, "seed0": draw(st.integers(0, 2 ** 32))}
+
+
+@st.composite
+def policy_case(draw):
+    spec = draw(S.policy_spec())
+    k = draw(st.integers(1, 3))
+    spec["single"] = k == 1 and draw(st.booleans())
+    first = ("predict", ("real", k, 0, None), "__absent__", "__absent__", "valid")
+    ops = [first] + draw(st.lists(S.policy_op(k, spec["single"]), max_size=6))
+    return {"kind": "policy", "policy": spec, "ops": ops}
+
+
+@settings(max_examples=n(4000))
+@given(construction_case())
+def test_env_construction(case):
+    """Any keyword values: the env builds and runs with finite outputs, or the constructor
+    raises TypeError / ValueError naming the keyword."""
+    check(case)
+
+
+@settings(max_examples=n(1800))
+@given(single_case())
+def test_single_env_calls(case):
+    """Steps, resets, setpoint and state changes, pickle / copy on one env, against its twin."""
+    check(case)
+
+
+@settings(max_examples=n(1800))
+@given(vector_case())
+def test_vector_env_calls(case):
+    """The same on the native vector env, with num_envs (huge too), autoreset modes and
+    seed lists."""
+    check(case)
+
+
+@settings(max_examples=n(1800))
+@given(S.analysis_case())
+def test_analysis_functions(case):
+    """The analysis functions on matrices of extreme scales, complex, NaN, wrong shapes, and on
+    vehicles with extreme parameters: finite results or TypeError / ValueError."""
+    check(case)
+
+
+@settings(max_examples=n(1500))
+@given(policy_case())
+def test_policies(case):
+    """LqrPolicy, SpinUpPolicy and LearnedPolicy (stand-in model): construction, predict with bad
+    observations / episode_start, reset masks, pickle and deepcopy, against a twin."""
+    check(case)
+
+
+@settings(max_examples=n(12))
+@given(st.integers(1, 2500), st.sampled_from([None, 5.0, 30.0]))
+def test_gym_make_max_episode_steps(m, episode_seconds):
+    """gym.make(id, max_episode_steps=M) truncates at step M, whatever episode_seconds says."""
+    check({"kind": "truncation", "max_episode_steps": m, "episode_seconds": episode_seconds})
+
+
+@settings(max_examples=n(4))
+@given(st.sampled_from([256, 2048]), st.booleans())
+def test_two_threads_on_one_vector_env(num_envs, mix):
+    """Two threads on one vector env: the calls work or raise an error naming the concurrent
+    use, never pyo3's bare 'Already borrowed' or a crash."""
+    check({"kind": "threads", "num_envs": num_envs, "steps": 30, "mix": mix})
