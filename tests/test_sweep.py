@@ -32,6 +32,8 @@ def test_plan_names_grid_points_and_merges_params(tmp_path):
     with pytest.raises(ValueError, match="per trial"):
         sweep.plan(ENV, "cmaes", [0], {}, tmp_path, ["--seed", "3"])
     assert sweep.load_grid('{"a": [1, 2], "b": 3}') == {"a": [1, 2], "b": [3]}
+    (tmp_path / "grid.yml").write_text("learning_rate: [3.0e-4, 1.0e-4]\npolicy_kwargs:\n  - {net_arch: [64, 64]}\n")
+    assert sweep.load_grid(str(tmp_path / "grid.yml")) == {"learning_rate": [3e-4, 1e-4], "policy_kwargs": [{"net_arch": [64, 64]}]}
     (t,) = sweep.plan(ENV, "cmaes", [2], {"--total-steps": [1e5]}, tmp_path, TRAIN_ARGV)  # a train.py option
     assert t.name == "total-steps=100000__seed2" and cli.parse_args(t.argv).total_steps == 100000
 
