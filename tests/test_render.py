@@ -137,7 +137,10 @@ def test_trail_is_drawn_and_cleared_on_reset():
     first = env.render()
     for _ in range(80):
         env.step(np.full(4, -1.0, dtype=np.float32))  # falls: a trail above the vehicle
-    assert near(env.render(), _scene.TRAIL_NEW, 30) > 20
+    frame = env.render()
+    top = frame[: frame.shape[0] // 3, frame.shape[1] // 3 :]  # above the vehicle, right of the readout
+    assert near(top, _scene.TRAIL_NEW, 30) > 20
+    assert near(first, _scene.TRAIL_NEW, 30) == 0
     env.reset(seed=5)
     assert np.array_equal(env.render(), first)
 
