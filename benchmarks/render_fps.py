@@ -4,7 +4,8 @@
 
 Each env id is stepped 150 control steps with random actions (a trail, a tilted vehicle), then
 `env.render()` is timed (drawing and the (H, W, 3) uint8 copy) in `--repeats` runs of
-`--frames` frames; prints each run and the median.
+`--frames` frames; prints each run and the median, by the wall clock and per CPU second of this
+process (the latter less sensitive to other load on a shared machine).
 """
 
 from __future__ import annotations
@@ -33,13 +34,15 @@ def main() -> None:
             env.step(env.action_space.sample())
         frame = env.render()
         assert frame.shape == (args.size, args.size, 3) and frame.dtype == np.uint8
-        runs = []
+        runs, cpu = [], []
         for _ in range(args.repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             for _ in range(args.frames):
                 env.render()
             runs.append(args.frames / (time.perf_counter() - t0))
-        print(f"{env_id} {args.size}x{args.size}: frames/s {[round(r) for r in runs]}, median {statistics.median(runs):.0f}")
+            cpu.append(args.frames / (time.process_time() - c0))
+        print(f"{env_id} {args.size}x{args.size}: frames/s (wall) {[round(r) for r in runs]}, median "
+              f"{statistics.median(runs):.0f}; per CPU second, median {statistics.median(cpu):.0f}")
 
 
 if __name__ == "__main__":

@@ -110,11 +110,11 @@ class Camera:
         return np.stack([self.screen(na), self.screen(nb)], 1)
 
 
-def clip_segments(segs: np.ndarray, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
+def clip_segments(segs: np.ndarray, x0: float, y0: float, x1: float, y1: float, *, index: bool = False) -> Any:
     """Screen segments (n, 2, 2) clipped to the rectangle [x0, x1] x [y0, y1] (Liang-Barsky);
-    the ones outside it are dropped."""
+    the ones outside it are dropped (with `index`, also returns the kept ones' indices)."""
     if len(segs) == 0:
-        return segs
+        return (segs, np.zeros(0, dtype=int)) if index else segs
     a = segs[:, 0]
     d = segs[:, 1] - a
     lo = np.zeros(len(segs))
@@ -129,7 +129,8 @@ def clip_segments(segs: np.ndarray, x0: float, y0: float, x1: float, y1: float) 
             hi = np.where(~par & (p > 0), np.minimum(hi, r), hi)
     ok &= lo <= hi
     a, d, lo, hi = a[ok], d[ok], lo[ok, None], hi[ok, None]
-    return np.stack([a + lo * d, a + hi * d], 1)
+    out = np.stack([a + lo * d, a + hi * d], 1)
+    return (out, np.flatnonzero(ok)) if index else out
 
 
 def _nice_step(x: float) -> float:
@@ -262,14 +263,25 @@ class Scene:
             return
         chunks = 6
         w = max(1, int(round(2 * self.px)))
+        x0, y0, x1, y1 = -2.0 * self.w, -2.0 * self.h, 3.0 * self.w, 3.0 * self.h
+        inside = np.all((segs[..., 0] >= x0) & (segs[..., 0] <= x1) & (segs[..., 1] >= y0) & (segs[..., 1] <= y1), axis=1)
+        joined = np.ones(len(segs), dtype=bool)
+        joined[1:] = np.all(segs[1:, 0] == segs[:-1, 1], axis=1)
+        clipped = kept = None
         bounds = np.linspace(0, len(segs), chunks + 1).astype(int)
         for c in range(chunks):
-            part = segs[bounds[c] : bounds[c + 1]]
-            if len(part) == 0:
+            lo, hi = bounds[c], bounds[c + 1]
+            if hi <= lo:
                 continue
             colour = _mix(TRAIL_OLD, TRAIL_NEW, (c + 1) / chunks)
-            # Joined where the clipping kept consecutive segments whole, as separate lines elsewhere.
-            for p, q in clip_segments(part, -2.0 * self.w, -2.0 * self.h, 3.0 * self.w, 3.0 * self.h):
+            part = segs[lo:hi]
+            if inside[lo:hi].all() and joined[lo + 1 : hi].all():
+                pygame.draw.lines(surf, colour, False, np.concatenate([part[:, 0], part[-1:, 1]]), w)
+                continue
+            # Clipped at the near plane or far off screen: separate lines.
+            if clipped is None:
+                clipped, kept = clip_segments(segs, x0, y0, x1, y1, index=True)
+            for p, q in clipped[(kept >= lo) & (kept < hi)]:
                 pygame.draw.line(surf, colour, p, q, w)
 
     def _arrow(self, surf: Any, a: np.ndarray, b: np.ndarray, colour: tuple[int, int, int], width: int) -> None:
