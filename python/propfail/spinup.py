@@ -31,6 +31,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import OBS
+from .policies import arguments
 from .policies.base import Policy
 from .policies.handover import LatchedHandover
 from .policies.lqr import LqrPolicy
@@ -220,8 +221,8 @@ class SpinUpPolicy(Policy):
     def _init(self, laws: SpinUpSchedule | list[SpinUpLaw], each: int | None, vehicle: Any, control_hz: float,
               lqr_options: dict[str, Any]) -> None:
         Policy.__init__(self)
-        if not (math.isfinite(control_hz) and control_hz > 0):
-            raise ValueError(f"control_hz: must be a finite number > 0 Hz, got {control_hz!r}")
+        control_hz = arguments.rate_hz("control_hz", control_hz)
+        vehicle = arguments.vehicle(vehicle)
         if each is None:
             self.schedule: SpinUpSchedule | None = laws  # type: ignore[assignment]
             self.laws = [law for _, law in laws.regimes]  # type: ignore[union-attr]
@@ -279,7 +280,20 @@ class SpinUpPolicy(Policy):
         """Per env, the position (relative to the setpoint, m) the LQR holds after the hand-over."""
         return self._hold.copy() if self.num_envs is not None else np.zeros((0, 3))
 
+    def _check_obs(self, obs: np.ndarray) -> None:
+        self.lqr._check_obs(obs)
+
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
+        # the memory this step changes, restored if the LQR below rejects what it is given
+        saved = ({k: v.copy() for k, v in self._p.items()}, self._step.copy(), self._hold.copy(), self.regime.copy(),
+                 self._latch._count.copy(), self._latch._latched.copy())
+        try:
+            return self._act_step(obs, state)
+        except BaseException:
+            self._p, self._step, self._hold, self.regime, self._latch._count, self._latch._latched = saved
+            raise
+
+    def _act_step(self, obs: np.ndarray, state: Any):
         x = obs.astype(np.float64)
         rates = x[:, OBS["rates"]]
         pos = x[:, OBS["pos"]]

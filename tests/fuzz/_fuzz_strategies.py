@@ -671,7 +671,7 @@ def policy_spec(draw):
     tags.append(to)
     names += bad
     obs_lost = tuple(lost) if tl == VALID else (4,)
-    others = ("vehicle", "lost", "control_hz", "control rate", "control_dt") + SUBNAMES["vehicle"] + tuple(LQR_OPTIONS) + (
+    others = ("vehicle", "lost", "control_hz", "control rate", "control_dt", "physics_dt", "max_episode_steps") + SUBNAMES["vehicle"] + tuple(LQR_OPTIONS) + (
         "q_axis", "discrete", "exact_model", "orbit_filter")
     return {"kind": kind, "vehicle": vehicle, "lost": lost, "control_hz": hz, "options": opts, "others": others,
             "tag": combine(tags), "names": tuple(names), "obs_lost": obs_lost,

@@ -234,15 +234,19 @@ def _names_for(op: str, spec: dict[str, Any]) -> tuple[str, ...]:
             "set_state": ("state", "env_index")}.get(op, ())
 
 
+def absent(x: Any) -> bool:
+    return isinstance(x, str) and x == "__absent__"
+
+
 def apply_env_op(env, op: tuple) -> Any:
     name = op[0]
     if name == "step":
         return env.step(build_value(op[1]))
     if name == "reset":
         kw = {}
-        if op[1] != "__absent__":
+        if not absent(op[1]):
             kw["seed"] = build_value(op[1])
-        if op[2] != "__absent__":
+        if not absent(op[2]):
             kw["options"] = build_value(op[2])
         return env.reset(**kw)
     if name == "set_setpoint":
@@ -636,9 +640,9 @@ def apply_policy_op(pol, spec, op, step):
     if name == "predict":
         obs = policy_obs(spec, op[1], step)
         kw: dict[str, Any] = {}
-        if op[2] != "__absent__":
+        if not absent(op[2]):
             kw["episode_start"] = build_value(op[2])
-        if op[3] != "__absent__":
+        if not absent(op[3]):
             kw["deterministic"] = build_value(op[3])
         return pol.predict(obs, **kw)
     if name == "reset":

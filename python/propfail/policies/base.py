@@ -86,15 +86,22 @@ class Policy(EnvMemory):
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
         """Actions for raw env observations of shape (26,) or (N, 26): returns `(actions,
         state)` with actions (4,) or (N, 4) float32 in [-1, 1]. Pass `episode_start` (bool
-        (N,)) at episode starts, as SB3's `evaluate_policy` does, or call `reset()`."""
+        (N,)) at episode starts, as SB3's `evaluate_policy` does, or call `reset()`.
+
+        Everything is checked (the observation, `episode_start`, what `_act` would reject)
+        before the memory changes: a call that raises leaves the policy as it was."""
         obs, single = as_obs_batch(observation)
-        if not np.isfinite(obs).all():
-            raise ValueError("observation: must be finite")
+        episode_mask(episode_start, len(obs))
+        self._check_obs(obs)
         starts = self.begin(len(obs), episode_start)
         actions, state = self._act(obs, state, starts, deterministic)
         return (actions[0] if single else actions), state
 
     __call__ = predict
+
+    def _check_obs(self, obs: np.ndarray) -> None:
+        """Raises (ValueError) for finite (N, 26) observations `_act` would reject; called
+        before any memory changes."""
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool) -> tuple[np.ndarray, Any]:
         """(N, 26) float32 observations -> ((N, 4) float32 actions, next state). The memory of

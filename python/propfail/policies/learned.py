@@ -21,7 +21,7 @@ from .. import OBS
 from .base import EnvMemory, Policy
 from .handover import LatchedHandover
 from .lqr import LqrPolicy
-from .observation import as_obs_batch, up_in_body
+from .observation import _numbers, as_obs_batch, episode_mask, up_in_body
 
 __all__ = ["ObsNormalizer", "ResidualLqr", "LearnedPolicy"]
 
@@ -103,9 +103,15 @@ class ResidualLqr(EnvMemory):
     def __call__(self, obs: Any, residual: Any, episode_start: Any = None) -> np.ndarray:
         """obs (N, 26) raw, residual (N, 4) in [-1, 1] -> env actions (N, 4) float32."""
         obs, _ = as_obs_batch(obs)
-        res = self.scale * np.asarray(residual, dtype=np.float32)
-        if res.shape != (len(obs), 4):
-            raise ValueError(f"residual: expected shape ({len(obs)}, 4), got {np.shape(residual)}")
+        raw = _numbers("residual", residual)
+        if raw.shape != (len(obs), 4):
+            raise ValueError(f"residual: expected shape ({len(obs)}, 4), got {raw.shape}")
+        if not np.isfinite(raw).all():
+            raise ValueError("residual: must be finite")
+        res = self.scale * raw.astype(np.float32)
+        # everything checked before the memory (the LQR's, the latch) changes
+        episode_mask(episode_start, len(obs))
+        self.lqr._check_obs(obs)
         self.begin(len(obs), episode_start)
         base, _ = self.lqr.predict(obs)
         if self.handover:
@@ -155,6 +161,10 @@ class LearnedPolicy(Policy):
     def _restart(self, mask: np.ndarray) -> None:
         if self.residual is not None:
             self.residual.reset(mask)
+
+    def _check_obs(self, obs: np.ndarray) -> None:
+        if self.residual is not None:
+            self.residual.lqr._check_obs(obs)
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
         actions, state = self.model.predict(self.normalizer(obs), state=state, episode_start=starts, deterministic=deterministic)

@@ -12,9 +12,17 @@ from typing import Any
 
 import numpy as np
 
+from .. import OBS
 from .._core import LqrController
+from . import arguments
 from .base import Policy
 from .observation import env_config
+
+# The ranges the core's `LqrController.act` accepts (it checks them too, but only as part of
+# acting): checked here before the policy's memory changes, until the core offers the check
+# on its own (`LqrController.check_obs`, used when present).
+_OBS_LIMITS = {"rot": 1.0 + 1e-6, "lost": 1.0 + 1e-6, "thrust": 1e7}
+_OBS_LIMIT_OTHER = 1e9
 
 __all__ = ["LqrPolicy"]
 
@@ -32,11 +40,9 @@ class LqrPolicy(Policy):
 
     def __init__(self, vehicle: Any, lost: tuple[int, ...], control_hz: float, **options: Any):
         super().__init__()
-        if not lost:
-            raise ValueError("lost: the LQR baseline needs a lost set; (4,), (2, 4), (2, 3, 4) or their symmetric images")
-        self.vehicle = vehicle
-        self.lost = tuple(lost)
-        self.control_hz = float(control_hz)
+        self.vehicle = arguments.vehicle(vehicle)
+        self.lost = arguments.lost_set(lost)
+        self.control_hz = arguments.rate_hz("control_hz", control_hz)
         self._options = dict(options)
         # The design (gain, equilibrium, resolved options) is the same for every batch size:
         # made here, so bad options fail at construction; each batch gets its own controller.
@@ -78,6 +84,18 @@ class LqrPolicy(Policy):
 
     def _restart(self, mask: np.ndarray) -> None:
         self._controller.reset(mask)
+
+    def _check_obs(self, obs: np.ndarray) -> None:
+        check = getattr(self._controller, "check_obs", None)
+        if check is not None:
+            check(np.ascontiguousarray(obs))
+            return
+        for name, sl in OBS.items():
+            lim = _OBS_LIMITS.get(name, _OBS_LIMIT_OTHER)
+            part = np.abs(obs[:, sl].astype(np.float64))
+            if (part > lim).any():
+                k, j = np.argwhere(part > lim)[0]
+                raise ValueError(f"observation: '{name}' of env {k} is {obs[k, sl][j]}, outside the controller's range |x| <= {lim:e}")
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
         return self._controller.act(np.ascontiguousarray(obs)), state
