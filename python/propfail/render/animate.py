@@ -43,7 +43,7 @@ def episode_frames(env_id: str, policy: str, *, seed: int = 0, seconds: float = 
     from .view import EnvView
 
     env = gym.make(env_id, **(env_kwargs or {}))
-    core = env.unwrapped
+    core: Any = env.unwrapped
     view = EnvView(core.batch, core.config, "rgb_array", size=size, label=label)
     pol = _policy(policy, env_id, env)
     n_frames = max(1, int(round(seconds * fps)))

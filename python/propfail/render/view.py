@@ -116,8 +116,8 @@ class _Window:
         self.pygame = import_pygame()
         self.fps = fps
         self.title = title
-        self.screen = None
-        self.clock = None
+        self.screen: Any = None
+        self.clock: Any = None
 
     def show(self, surfaces: list[Any]) -> None:
         pg = self.pygame
