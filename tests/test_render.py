@@ -168,6 +168,22 @@ def test_human_mode_headless():
     env.close()
 
 
+def test_human_window_closed_by_the_user_stays_closed_until_reset():
+    env = QuadrocopterEnv(render_mode="human", render_size=64)
+    env.reset(seed=0)
+    window = env._view._window
+    assert window.screen is not None
+    pygame.event.post(pygame.event.Event(pygame.QUIT))
+    env.step(np.zeros(4, dtype=np.float32))
+    assert window.screen is None
+    env.step(np.zeros(4, dtype=np.float32))
+    assert window.screen is None
+    env.reset(seed=1)
+    assert window.screen is not None
+    env.close()
+    assert window.screen is None
+
+
 @pytest.mark.parametrize("env_id", ["propfail/LoseOne-v0", "propfail/LoseThree-v0"])
 def test_check_env_with_rendering(env_id):
     from gymnasium.utils.env_checker import check_env

@@ -159,10 +159,10 @@ class Scene:
         self.px = min(self.w, self.h) / 480.0  # pixel scale of line widths and text
         if not pygame.font.get_init():
             pygame.font.init()
-        self.font = pygame.font.Font(None, max(10, int(round(22 * self.px))))
+        self.font = pygame.font.Font(None, max(13, int(round(22 * self.px))))
         self.label_font = pygame.font.Font(None, max(12, int(round(28 * self.px))))
         self.line_h = self.font.get_linesize()
-        self._panel = pygame.Surface((int(150 * self.px) + 8, 5 * self.line_h + 8), pygame.SRCALPHA)
+        self._panel = pygame.Surface((max(int(150 * self.px), self.font.size("\u03c9  -100.0 rad/s")[0]) + 12, 5 * self.line_h + 8), pygame.SRCALPHA)
         self._panel.fill((255, 255, 255, 150))
         self._label_img = self.label_font.render(label, True, TEXT) if label else None
 

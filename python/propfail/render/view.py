@@ -118,8 +118,12 @@ class _Window:
         self.title = title
         self.screen: Any = None
         self.clock: Any = None
+        #: Closed by the user: `show` does nothing until the next reset.
+        self.dismissed = False
 
     def show(self, surfaces: list[Any]) -> None:
+        if self.dismissed:
+            return
         pg = self.pygame
         w = sum(s.get_width() for s in surfaces)
         h = max(s.get_height() for s in surfaces)
@@ -138,7 +142,11 @@ class _Window:
         for s in surfaces:
             self.screen.blit(s, (x, 0))
             x += s.get_width()
-        pg.event.pump()
+        for event in pg.event.get():
+            if event.type == pg.QUIT:  # the window's close button: stop showing until reset
+                self.close()
+                self.dismissed = True
+                return
         pg.display.flip()
         self.clock.tick(self.fps)
 
@@ -180,6 +188,8 @@ class VectorView:
             if mask is None or mask[i]:
                 trail.clear()
         self._record(None if mask is None else np.asarray(mask[: self.n], dtype=bool))
+        if self._window is not None:
+            self._window.dismissed = False
         if self.mode == "human":
             self.render()
 
