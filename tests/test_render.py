@@ -313,9 +313,18 @@ def test_animate_rejects_bad_arguments(tmp_path):
     from propfail.render import animate
 
     for argv in (["--out", str(tmp_path / "x.avi")], ["--seconds", "0"], ["--fps", "-1"], ["--size", "4"],
-                 ["--policy", "pid"]):
+                 ["--policy", "pid"], ["--env-id", "propfail/LoseFive-v0"]):
         with pytest.raises(SystemExit):
             animate.main(argv)
+
+
+def test_animate_reports_a_policy_it_cannot_make(tmp_path, capsys):
+    from propfail.render import animate
+
+    out = tmp_path / "none.gif"
+    # The LQR baseline needs a lost set; the healthy vehicle has none.
+    rc = animate.main(["--env-id", "propfail/Quadrocopter-v0", "--policy", "lqr", "--seconds", "0.1", "--out", str(out)])
+    assert rc == 1 and "lost" in capsys.readouterr().err and not out.exists()
 
 
 def test_animate_runs_as_a_module(tmp_path):

@@ -126,17 +126,29 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         p.error(f"--size: must be in [16, 4096], got {args.size}")
     if Path(args.out).suffix.lower() not in (".gif", ".mp4"):
         p.error(f"--out: expected a .gif or .mp4 path, got {args.out!r}")
+    import gymnasium as gym
+
+    from .. import register_envs
+
+    register_envs()
+    if args.env_id not in gym.registry:
+        known = sorted(k for k in gym.registry if k.startswith("propfail/"))
+        p.error(f"--env-id: unknown id {args.env_id!r} (propfail's: {', '.join(known)})")
     return args
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     names = ["lqr", "learned"] if args.policy == "both" else [args.policy]
-    panels = [
-        episode_frames(args.env_id, name, seed=args.seed, seconds=args.seconds, fps=args.fps, size=args.size,
-                       label=LABELS[name])
-        for name in names
-    ]
+    try:
+        panels = [
+            episode_frames(args.env_id, name, seed=args.seed, seconds=args.seconds, fps=args.fps, size=args.size,
+                           label=LABELS[name])
+            for name in names
+        ]
+    except (ValueError, FileNotFoundError, ImportError) as exc:  # no policy for this env, a missing extra
+        print(f"propfail animate: error: {exc}", file=sys.stderr)
+        return 1
     frames = side_by_side(panels) if len(panels) > 1 else panels[0]
     path = write(args.out, frames, args.fps)
     print(path)
