@@ -1,9 +1,10 @@
-"""The library behind `training/train.py` and `training/evaluate.py` (the scripts only parse
-arguments). Importing it needs neither torch nor stable-baselines3; the modules that train do.
+"""The library behind `propfail train`/`evaluate` and `training/train.py`/`evaluate.py` (the
+scripts are thin entries). Importing it needs neither torch nor stable-baselines3; the modules
+that train do.
 
 - `metrics`: the success rule and the episode statistics evaluation, search and training share;
 - `evaluation`: the seeded evaluation scenarios, flying them, and the results table;
-  `plots`: its figures;
+  `plots`: its figures; `evaluate_cli`: the command line of `propfail evaluate`;
 - `hyperparams`: the hyperparameter file (`hyperparams.yml`, package data), env kwargs and
   curricula;
 - `runs`: run folders (YAML/JSON records) and shipping a finished run into `policies/shipped/` (package data);
