@@ -342,7 +342,7 @@ def _check_random(A, B, Q, R, discrete):
     rs = an.riccati_residual(A, B, Q, R, Ps, discrete)
     try:
         P = ours(A, B, Q, R)
-    except RuntimeError:  # residual check failed: only acceptable where scipy fails it too
+    except propfail.ConvergenceError:  # residual check failed: only acceptable where scipy fails it too
         assert rs > 1e-8
         return None
     ro = an.riccati_residual(A, B, Q, R, P, discrete)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from types import MappingProxyType
 
 from . import _core
-from ._core import OBS_DIM, OBS_LAYOUT, REASONS, BatchEnv, EnvConfig, Vehicle
+from ._core import OBS_DIM, OBS_LAYOUT, REASONS, BatchEnv, ConvergenceError, EnvConfig, InternalError, Vehicle
 
 #: The observation layout, read-only, from the core: name -> slice of the 26 values
 #: (`pos` m, `vel` m/s, `rot` body-to-inertial rotation row-major, `rates` rad/s, `thrust` N,
@@ -19,7 +19,7 @@ OBS: "MappingProxyType[str, slice]" = MappingProxyType({name: slice(a, b) for na
 
 from .envs import register_envs  # noqa: E402  (needs OBS)
 
-__all__ = ["Vehicle", "EnvConfig", "BatchEnv", "OBS", "OBS_DIM", "REASONS", "load_policy", "register_envs"]
+__all__ = ["Vehicle", "EnvConfig", "BatchEnv", "ConvergenceError", "InternalError", "OBS", "OBS_DIM", "REASONS", "load_policy", "register_envs"]
 
 __version__ = "0.1.0"
 

@@ -11,7 +11,9 @@ _F64 = npt.NDArray[np.float64]
 __all__ = [
     "BatchEnv",
     "ControllabilityConditions",
+    "ConvergenceError",
     "EnvConfig",
+    "InternalError",
     "LqrController",
     "LqrDesign",
     "ModelDifference",
@@ -46,6 +48,12 @@ __all__ = [
 ]
 
 OBS_DIM: int
+
+class ConvergenceError(ValueError):
+    """A numerical method did not reach its tolerance for these inputs."""
+
+class InternalError(RuntimeError):
+    """A Rust panic caught at the binding boundary (a bug)."""
 OBS_LAYOUT: list[tuple[str, int, int, str, str]]
 REASONS: list[str]
 PAPER_RHO: float
@@ -155,8 +163,15 @@ class EnvConfig:
 class BatchEnv:
     def __new__(cls, config: EnvConfig, num_envs: int, seed: int, num_threads: int | None = None) -> BatchEnv: ...
     @property
+    def config(self) -> EnvConfig: ...
+    def __getnewargs__(self) -> tuple[EnvConfig, int, int, int | None]: ...
+    def __getstate__(self) -> list[dict[str, Any]]: ...
+    def __setstate__(self, state: list[dict[str, Any]]) -> None: ...
+    @property
     def num_envs(self) -> int: ...
-    def reset(self, seed: int | None = None, mask: npt.NDArray[np.bool_] | None = None) -> npt.NDArray[np.float32]: ...
+    def reset(
+        self, seed: int | None = None, mask: npt.NDArray[np.bool_] | None = None, seeds: Sequence[int | None] | None = None
+    ) -> npt.NDArray[np.float32]: ...
     def observe(self) -> npt.NDArray[np.float32]: ...
     def step(
         self, actions: npt.NDArray[np.floating[Any]], autoreset_mode: str = "next_step"
@@ -179,7 +194,12 @@ class BatchEnv:
 
 @final
 class LqrController:
-    def __new__(cls, vehicle: Vehicle, lost: int | Sequence[int], control_dt: float, num_envs: int = 1, **options: Any) -> LqrController: ...
+    def __new__(
+        cls, vehicle: Vehicle, lost: int | Sequence[int], control_dt: float, num_envs: int | None = None, **options: Any
+    ) -> LqrController: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[Vehicle, list[int], float, int], dict[str, Any]]: ...
+    def __getstate__(self) -> list[list[float]]: ...
+    def __setstate__(self, state: list[list[float]]) -> None: ...
     @property
     def num_envs(self) -> int: ...
     @property

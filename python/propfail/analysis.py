@@ -84,6 +84,10 @@ def _vehicle(v: Any) -> Vehicle:
 
 def _mat(name: str, x: Any, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
     """A float64 2-D array; `shape` entries None mean any size. ValueError names `name`."""
+    if np.iscomplexobj(x):
+        raise TypeError(f"{name}: expected a real array, got a complex one (its imaginary part would be lost)")
+    if isinstance(x, (str, bytes)) or (isinstance(x, np.ndarray) and x.dtype.kind not in "biuf"):
+        raise TypeError(f"{name}: expected a real 2-D array, got {getattr(x, 'dtype', type(x).__name__)}")
     try:
         a = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError):

@@ -10,19 +10,10 @@ import numpy as np
 
 from .._core import REASONS, BatchEnv
 from ._config import action_space, build_config, observation_space
+from ._lifecycle import CoreEnvLifecycle, core_seed, make_time_limit, reset_options, seed_value
 
 
-def _core_seed(env: Any, seed: int | None, seeded: bool) -> int | None:
-    """The core seed for a reset: the given seed, else (first reset) one drawn from the env's
-    `np_random` so that seeding gymnasium's generator alone also fixes the episode."""
-    if seed is not None:
-        return int(seed) % 2**64
-    if not seeded:
-        return int(env.np_random.integers(0, 2**63))
-    return None
-
-
-class QuadrocopterEnv(gym.Env):
+class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
     """A quadrocopter hovering until it loses propellers, after Mueller & D'Andrea (ICRA 2014).
 
     ## Description
@@ -107,17 +98,22 @@ class QuadrocopterEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
+        self._render_size = render_size
+        steps = make_time_limit()
+        if steps is not None and "max_episode_steps" not in kwargs:
+            kwargs = {**kwargs, "max_episode_steps": steps}
         self.config = build_config(**kwargs)
         self._batch = BatchEnv(self.config, 1, 0)
-        self._view: Any = None
-        if render_mode is not None:
-            from ..render import EnvView  # pygame only when rendering
-
-            self._view = EnvView(self._batch, self.config, render_mode, size=render_size, fps=self.config.control_hz)
+        self._view: Any = self._make_view() if render_mode is not None else None
         self._seeded = False
         self.observation_space = observation_space(self.config)
         self.action_space = action_space()
         self.metadata = {**self.metadata, "render_fps": self.config.control_hz}
+
+    def _make_view(self) -> Any:
+        from ..render import EnvView  # pygame only when rendering
+
+        return EnvView(self._batch, self.config, self.render_mode, size=self._render_size, fps=self.config.control_hz)
 
     @property
     def batch(self) -> BatchEnv:
@@ -125,14 +121,18 @@ class QuadrocopterEnv(gym.Env):
         return self._batch
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        self._check_open()
+        seed = seed_value(seed)
+        reset_options(options, ())
         super().reset(seed=seed)
-        obs = self._batch.reset(_core_seed(self, seed, self._seeded))
+        obs = self._batch.reset(core_seed(self, seed, self._seeded))
         self._seeded = True
         if self._view is not None:
             self._view.on_reset()
         return obs[0], {}
 
     def step(self, action: Any):
+        self._check_open()
         if type(action) is not np.ndarray:
             action = np.asarray(action, dtype=np.float64)
         obs, reward, terminated, truncated, reason = self._batch.step_single(action)
@@ -149,5 +149,4 @@ class QuadrocopterEnv(gym.Env):
         return self._view.render()
 
     def close(self) -> None:
-        if self._view is not None:
-            self._view.close()
+        self._mark_closed()

@@ -50,7 +50,9 @@ def register_envs() -> None:
 
     No `max_episode_steps` is registered: the envs truncate themselves after `episode_seconds`
     (or a `max_episode_steps` kwarg), so overriding `episode_seconds` or `control_hz` in
-    `gym.make` / `make_vec` is honoured instead of being capped by a registered TimeLimit.
+    `gym.make` / `make_vec` is honoured instead of being capped by a registered TimeLimit;
+    `gym.make(id, max_episode_steps=n)` wins over both (`QuadrocopterEnv` reads it from
+    the `make` call that builds it, since make keeps it for its outer `TimeLimit`).
     """
     for env_id, kwargs in TASKS.items():
         if env_id in gym.registry:

@@ -10,7 +10,7 @@ from gymnasium.vector.utils import batch_space
 
 from .._core import BatchEnv
 from ._config import action_space, build_config, observation_space
-from .quadrocopter import _core_seed
+from ._lifecycle import CoreEnvLifecycle, core_seed, reset_options, seed_value
 
 _MODES = {
     AutoresetMode.NEXT_STEP: "next_step",
@@ -29,7 +29,7 @@ def _autoreset_mode(value: str | AutoresetMode) -> AutoresetMode:
     raise ValueError(f"autoreset_mode: expected one of {[m.name.lower() for m in AutoresetMode]}, got {value!r}")
 
 
-class QuadrocopterVectorEnv(VectorEnv):
+class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
     """`num_envs` copies of `QuadrocopterEnv` (same keyword arguments) in one Rust batch.
 
     Stepped in parallel with rayon with the GIL released; results are bit-identical for any
@@ -63,12 +63,11 @@ class QuadrocopterVectorEnv(VectorEnv):
             raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         if not isinstance(render_envs, (int, np.integer)) or render_envs < 1:
             raise ValueError(f"render_envs: must be an integer >= 1, got {render_envs!r}")
-        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.config = build_config(**kwargs)
-        self.num_envs = int(num_envs)
-        self._batch = BatchEnv(self.config, self.num_envs, 0, num_threads)
+        # The core checks num_envs (an integer in 1..MAX) and num_threads before allocating.
+        self._batch = BatchEnv(self.config, num_envs, 0, num_threads)
+        self.num_envs = self._batch.num_envs
         self._seeded = False
         self._mode = _MODES[self.autoreset_mode]
         self.single_observation_space = observation_space(self.config)
@@ -77,12 +76,16 @@ class QuadrocopterVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode, "render_fps": self.config.control_hz}
         self.render_mode = render_mode
-        self._view: Any = None
-        if render_mode is not None:
-            from ..render import VectorView  # pygame only when rendering
+        self._render_envs = min(int(render_envs), self.num_envs)
+        self._render_size = render_size
+        self._view: Any = self._make_view() if render_mode is not None else None
 
-            n = min(int(render_envs), self.num_envs)
-            self._view = VectorView(self._batch, self.config, render_mode, n, size=render_size, fps=self.config.control_hz)
+    def _make_view(self) -> Any:
+        from ..render import VectorView  # pygame only when rendering
+
+        return VectorView(
+            self._batch, self.config, self.render_mode, self._render_envs, size=self._render_size, fps=self.config.control_hz
+        )
 
     @property
     def batch(self) -> BatchEnv:
@@ -90,34 +93,37 @@ class QuadrocopterVectorEnv(VectorEnv):
         return self._batch
 
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None):
+        """`seed`: an int (env i gets seed + i), a sequence of `num_envs` ints or Nones (env i gets
+        seed[i]; None continues its stream), or None. Everything is checked before any env or
+        generator changes."""
+        self._check_open()
+        opts = reset_options(options, ("reset_mask",))
         mask = None
-        if options is not None and "reset_mask" in options:
-            mask = np.asarray(options["reset_mask"], dtype=bool)
-            if mask.shape != (self.num_envs,):
-                raise ValueError(f"options['reset_mask']: expected shape ({self.num_envs},), got {mask.shape}")
-        if seed is None or isinstance(seed, (int, np.integer)):
-            super().reset(seed=None if seed is None else int(seed))
-            obs = self._batch.reset(_core_seed(self, seed, self._seeded), mask)
+        if "reset_mask" in opts:
+            mask = np.asarray(opts["reset_mask"])
+            if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
+                raise ValueError(
+                    f"options['reset_mask']: expected a bool array of shape ({self.num_envs},), got {mask.dtype} {mask.shape}"
+                )
+        if seed is None or isinstance(seed, (int, np.integer, bool, np.bool_)):
+            base = seed_value(seed)
+            super().reset(seed=base)
+            obs = self._batch.reset(core_seed(self, base, self._seeded), mask)
         else:
-            seeds = list(seed)
+            if isinstance(seed, (str, bytes)) or not hasattr(seed, "__len__"):
+                raise TypeError(f"seed: expected an int, a sequence of {self.num_envs} ints or None, got {type(seed).__name__}")
+            seeds = [seed_value(s, f"seed[{i}]") for i, s in enumerate(seed)]
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed: expected an int or {self.num_envs} ints, got {len(seeds)}")
-            super().reset(seed=None if seeds[0] is None else int(seeds[0]))
-            for i, s in enumerate(seeds):
-                if mask is not None and not mask[i]:
-                    continue
-                one = np.zeros(self.num_envs, dtype=bool)
-                one[i] = True
-                # The core seeds env i with base + i; choose base so env i gets s.
-                base = None if s is None else (int(s) - i) % 2**64
-                self._batch.reset(base, one)
-            obs = self._batch.observe()
+            super().reset(seed=seeds[0])
+            obs = self._batch.reset(seeds=seeds, mask=mask)
         self._seeded = True
         if self._view is not None:
             self._view.on_reset(mask)
         return obs, {}
 
     def step(self, actions: Any):
+        self._check_open()
         if type(actions) is not np.ndarray:
             actions = np.asarray(actions, dtype=np.float64)
         obs, reward, terminated, truncated, reason, reset, final_obs = self._batch.step(actions, self._mode)
@@ -149,5 +155,4 @@ class QuadrocopterVectorEnv(VectorEnv):
         return self._view.render()
 
     def close_extras(self, **kwargs: Any) -> None:
-        if self._view is not None:
-            self._view.close()
+        self._mark_closed()

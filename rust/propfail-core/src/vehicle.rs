@@ -87,40 +87,39 @@ impl Vehicle {
         }
     }
 
-    /// Checks that every parameter is physical; the error names the field and the allowed range.
+    /// Checks that every parameter is physical and within the range the model (and float32
+    /// observations) can represent; the error names the field and the allowed range. The upper
+    /// bounds are generous (a 1000 kg multirotor passes) but keep every product in the
+    /// dynamics far from overflow.
     pub fn validate(&self) -> Result<(), ParamError> {
-        fn positive(field: &'static str, v: f64) -> Result<(), ParamError> {
-            if v.is_finite() && v > 0.0 {
+        // (lo, lo_inclusive, hi): every value must be finite and in that interval.
+        fn within(field: &'static str, v: f64, lo: f64, lo_inclusive: bool, hi: f64) -> Result<(), ParamError> {
+            let above = if lo_inclusive { v >= lo } else { v > lo };
+            if v.is_finite() && above && v <= hi {
                 Ok(())
             } else {
-                Err(ParamError::new(field, format!("must be finite and > 0, got {v}")))
+                let open = if lo_inclusive { "[" } else { "(" };
+                Err(ParamError::new(field, format!("must be finite and in {open}{lo}, {hi:e}], got {v:?}")))
             }
         }
-        fn non_negative(field: &'static str, v: f64) -> Result<(), ParamError> {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(ParamError::new(field, format!("must be finite and >= 0, got {v}")))
-            }
-        }
-        positive("mass", self.mass)?;
-        positive("arm_length", self.arm_length)?;
+        within("mass", self.mass, 0.0, false, 1e3)?;
+        within("arm_length", self.arm_length, 0.0, false, 10.0)?;
         for v in self.inertia_total {
-            positive("inertia_total", v)?;
+            within("inertia_total", v, 0.0, false, 1e3)?;
         }
         for v in self.prop_inertia {
-            non_negative("prop_inertia", v)?;
+            within("prop_inertia", v, 0.0, true, 1e2)?;
         }
-        positive("kappa_f", self.kappa_f)?;
-        non_negative("kappa_tau", self.kappa_tau)?;
-        non_negative("gamma", self.gamma)?;
-        non_negative("f_min", self.f_min)?;
-        positive("f_max", self.f_max)?;
+        within("kappa_f", self.kappa_f, 0.0, false, 1.0)?;
+        within("kappa_tau", self.kappa_tau, 0.0, true, 10.0)?;
+        within("gamma", self.gamma, 0.0, true, 1e3)?;
+        within("f_min", self.f_min, 0.0, true, 1e5)?;
+        within("f_max", self.f_max, 0.0, false, 1e5)?;
+        within("sigma_mot", self.sigma_mot, 0.0, true, 10.0)?;
+        within("gravity", self.gravity, 0.0, false, 1e3)?;
         if self.f_min > self.f_max {
             return Err(ParamError::new("f_min", format!("must be <= f_max ({}), got {}", self.f_max, self.f_min)));
         }
-        non_negative("sigma_mot", self.sigma_mot)?;
-        positive("gravity", self.gravity)?;
         let body = self.inertia_body();
         for (axis, v) in ["xx", "yy", "zz"].iter().zip(body.iter()) {
             if *v <= 0.0 {

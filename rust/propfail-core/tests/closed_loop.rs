@@ -23,7 +23,7 @@ fn fly(
     };
     let mut env = BatchEnv::new(cfg, 1, 0, None).unwrap();
     let design = LqrDesign::new(&vehicle, lost, LqrOptions::paper(lost, 0.01).unwrap()).unwrap();
-    let mut ctrl = LqrController::new(design, 1);
+    let mut ctrl = LqrController::new(design, 1).unwrap();
     let mut obs = vec![0f32; OBS_DIM];
     env.observe_into(&mut obs);
     let mut actions = vec![0.0; 4];

@@ -136,7 +136,7 @@ impl PyPeriodicSolution {
     }
     /// Relative residual of the eleven equations for `vehicle` (tiny if it belongs to it).
     fn check(&self, vehicle: PyVehicle) -> PyResult<f64> {
-        self.inner.check(&vehicle.inner).map_err(errors::analysis)
+        errors::guard(|| self.inner.check(&vehicle.inner).map_err(errors::analysis))
     }
     fn __repr__(&self) -> String {
         let s = &self.inner;
@@ -369,7 +369,7 @@ fn analysis_periodic_solution<'py>(
     rho: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let l = lost_set(lost)?;
-    let s = an::periodic_solution(&vehicle.inner, l, rho).map_err(errors::analysis)?;
+    let s = errors::guard(|| an::periodic_solution(&vehicle.inner, l, rho).map_err(errors::analysis))?;
     solution(py, s)
 }
 
@@ -383,7 +383,7 @@ fn analysis_rho_sweep<'py>(
 ) -> PyResult<Vec<Bound<'py, PyAny>>> {
     let l = lost_set(lost)?;
     let v = vehicle.inner.clone();
-    let res = py.detach(move || an::rho_sweep(&v, l, &rhos)).map_err(errors::analysis)?;
+    let res = errors::guard(|| py.detach(move || an::rho_sweep(&v, l, &rhos)).map_err(errors::analysis))?;
     res.into_iter()
         .map(|r| match r {
             Ok(s) => solution(py, s),
@@ -424,14 +424,14 @@ fn analysis_model_difference(
     vehicle: PyVehicle,
     solution: PyRef<'_, PyPeriodicSolution>,
 ) -> PyResult<PyModelDifference> {
-    let inner = an::model_difference(&vehicle.inner, &solution.inner).map_err(errors::analysis)?;
+    let inner = errors::guard(|| an::model_difference(&vehicle.inner, &solution.inner).map_err(errors::analysis))?;
     Ok(PyModelDifference { inner })
 }
 
 /// The 4 x m input map (delta f = M u).
 #[pyfunction]
 fn analysis_input_map<'py>(py: Python<'py>, lost: &Bound<'py, PyAny>) -> PyResult<Arr2<'py>> {
-    let m = an::input_map(lost_set(lost)?).map_err(errors::analysis)?;
+    let m = errors::guard(|| an::input_map(lost_set(lost)?).map_err(errors::analysis))?;
     Ok(to_np(py, &m))
 }
 
@@ -452,7 +452,8 @@ fn analysis_controllability_conditions(
     vehicle: PyVehicle,
     solution: PyRef<'_, PyPeriodicSolution>,
 ) -> PyResult<PyControllabilityConditions> {
-    let inner = an::controllability_conditions(&vehicle.inner, &solution.inner).map_err(errors::analysis)?;
+    let inner =
+        errors::guard(|| an::controllability_conditions(&vehicle.inner, &solution.inner).map_err(errors::analysis))?;
     Ok(PyControllabilityConditions { inner })
 }
 
@@ -462,7 +463,7 @@ fn analysis_controllability_matrix<'py>(
     a: PyReadonlyArray2<'py, f64>,
     b: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Arr2<'py>> {
-    let c = an::controllability_matrix(&to_dm(&a), &to_dm(&b)).map_err(errors::analysis)?;
+    let c = errors::guard(|| an::controllability_matrix(&to_dm(&a), &to_dm(&b)).map_err(errors::analysis))?;
     Ok(to_np(py, &c))
 }
 
@@ -473,7 +474,7 @@ fn analysis_controllability_rank(
     b: PyReadonlyArray2<'_, f64>,
     tol: Option<f64>,
 ) -> PyResult<usize> {
-    an::controllability_rank(&to_dm(&a), &to_dm(&b), tol).map_err(errors::analysis)
+    errors::guard(|| an::controllability_rank(&to_dm(&a), &to_dm(&b), tol).map_err(errors::analysis))
 }
 
 #[pyfunction]
@@ -483,7 +484,7 @@ fn analysis_is_stabilisable(
     b: PyReadonlyArray2<'_, f64>,
     discrete: bool,
 ) -> PyResult<bool> {
-    an::is_stabilisable(&to_dm(&a), &to_dm(&b), discrete).map_err(errors::analysis)
+    errors::guard(|| an::is_stabilisable(&to_dm(&a), &to_dm(&b), discrete).map_err(errors::analysis))
 }
 
 #[pyfunction]
@@ -493,7 +494,7 @@ fn analysis_extended_model<'py>(
     b: PyReadonlyArray2<'py, f64>,
     sigma_mot: f64,
 ) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
-    let (ae, be) = an::extended_model(&to_dm(&a), &to_dm(&b), sigma_mot).map_err(errors::analysis)?;
+    let (ae, be) = errors::guard(|| an::extended_model(&to_dm(&a), &to_dm(&b), sigma_mot).map_err(errors::analysis))?;
     Ok((to_np(py, &ae), to_np(py, &be)))
 }
 
@@ -515,7 +516,7 @@ fn analysis_solve_care<'py>(
     r: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Arr2<'py>> {
     let [a, b, q, r] = four(a, b, q, r);
-    let p = py.detach(move || an::solve_care(&a, &b, &q, &r)).map_err(errors::analysis)?;
+    let p = errors::guard(|| py.detach(move || an::solve_care(&a, &b, &q, &r)).map_err(errors::analysis))?;
     Ok(to_np(py, &p))
 }
 
@@ -528,7 +529,7 @@ fn analysis_solve_dare<'py>(
     r: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Arr2<'py>> {
     let [a, b, q, r] = four(a, b, q, r);
-    let p = py.detach(move || an::solve_dare(&a, &b, &q, &r)).map_err(errors::analysis)?;
+    let p = errors::guard(|| py.detach(move || an::solve_dare(&a, &b, &q, &r)).map_err(errors::analysis))?;
     Ok(to_np(py, &p))
 }
 
@@ -567,7 +568,7 @@ fn analysis_discretize<'py>(
     b: PyReadonlyArray2<'py, f64>,
     dt: f64,
 ) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
-    let (ad, bd) = an::discretize_zoh(&to_dm(&a), &to_dm(&b), dt).map_err(errors::analysis)?;
+    let (ad, bd) = errors::guard(|| an::discretize_zoh(&to_dm(&a), &to_dm(&b), dt).map_err(errors::analysis))?;
     Ok((to_np(py, &ad), to_np(py, &bd)))
 }
 
@@ -583,7 +584,7 @@ fn analysis_lqr<'py>(
     dt: Option<f64>,
 ) -> PyResult<PyLqrDesign> {
     let [a, b, q, r] = four(a, b, q, r);
-    let inner = py.detach(move || an::lqr(&a, &b, &q, &r, dt)).map_err(errors::analysis)?;
+    let inner = errors::guard(|| py.detach(move || an::lqr(&a, &b, &q, &r, dt)).map_err(errors::analysis))?;
     Ok(PyLqrDesign { inner })
 }
 
@@ -600,14 +601,14 @@ fn analysis_paper_design(
 ) -> PyResult<PyPaperDesign> {
     let l = lost_set(lost)?;
     let v = vehicle.inner;
-    let inner = py.detach(move || an::paper_design(&v, l, rho, dt, exact)).map_err(errors::analysis)?;
+    let inner = errors::guard(|| py.detach(move || an::paper_design(&v, l, rho, dt, exact)).map_err(errors::analysis))?;
     Ok(PyPaperDesign { inner })
 }
 
 /// (Q, R) of the paper for the extended system of `lost`.
 #[pyfunction]
 fn analysis_paper_costs<'py>(py: Python<'py>, lost: &Bound<'py, PyAny>) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
-    let (q, r) = an::paper_costs(lost_set(lost)?).map_err(errors::analysis)?;
+    let (q, r) = errors::guard(|| an::paper_costs(lost_set(lost)?).map_err(errors::analysis))?;
     Ok((to_np(py, &q), to_np(py, &r)))
 }
 

@@ -170,7 +170,7 @@ impl PyEnvConfig {
                 set(&mut spec, &convert::text("keyword", &k)?, &v)?;
             }
         }
-        let task = spec.build().map_err(errors::analysis)?;
+        let task = errors::guard(|| spec.build().map_err(errors::analysis))?;
         Ok(PyEnvConfig { spec, task })
     }
 }

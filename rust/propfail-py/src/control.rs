@@ -5,7 +5,7 @@ use crate::vehicle::PyVehicle;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use propfail_core::control::{LqrController, LqrDesign, LqrOptions};
-use propfail_core::env::OBS_DIM;
+use propfail_core::env::{obs, OBS_DIM};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -13,6 +13,10 @@ use pyo3::types::PyDict;
 #[pyclass(name = "LqrController", module = "propfail._core")]
 pub struct PyLqrController {
     inner: LqrController,
+    /// The constructor's arguments, to rebuild the design when unpickling.
+    vehicle: PyVehicle,
+    lost: Vec<usize>,
+    options: Py<PyDict>,
 }
 
 /// The `LqrOptions` keywords, in the order `options()` lists them.
@@ -60,22 +64,29 @@ fn set_option(o: &mut LqrOptions, key: &str, v: &Bound<'_, PyAny>) -> PyResult<(
     Ok(())
 }
 
+/// (vehicle, lost, control_dt, num_envs): the constructor's positional arguments.
+type ControllerArgs = (PyVehicle, Vec<usize>, f64, usize);
+
 #[pymethods]
 impl PyLqrController {
     /// The paper's controller for `vehicle` with propellers `lost` (1-based) at `control_dt` (s)
     /// for `num_envs` envs; keyword `options` override Section V's settings (see `options()`).
     #[new]
-    #[pyo3(signature = (vehicle, lost, control_dt, num_envs=1, **options))]
+    #[pyo3(signature = (vehicle, lost, control_dt, num_envs=None, **options))]
     fn new(
+        py: Python<'_>,
         vehicle: PyVehicle,
         lost: &Bound<'_, PyAny>,
-        control_dt: f64,
-        num_envs: usize,
+        control_dt: &Bound<'_, PyAny>,
+        num_envs: Option<&Bound<'_, PyAny>>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        if num_envs == 0 {
-            return Err(PyValueError::new_err("num_envs: must be >= 1"));
-        }
+        let max = propfail_core::env::limits::MAX_NUM_ENVS as u64;
+        let num_envs = match num_envs.filter(|n| !n.is_none()) {
+            None => 1,
+            Some(n) => crate::convert::count("num_envs", n, 1, max)? as usize,
+        };
+        let control_dt = crate::convert::number("control_dt", control_dt)?;
         let lost = crate::convert::lost(lost)?;
         let mut o = LqrOptions::paper(lost, control_dt).map_err(errors::analysis)?;
         if let Some(d) = options {
@@ -83,8 +94,27 @@ impl PyLqrController {
                 set_option(&mut o, &crate::convert::text("option name", &k)?, &v)?;
             }
         }
-        let design = LqrDesign::new(&vehicle.inner, lost, o).map_err(errors::analysis)?;
-        Ok(PyLqrController { inner: LqrController::new(design, num_envs) })
+        let v = vehicle.inner.clone();
+        let design = errors::guard(|| py.detach(|| LqrDesign::new(&v, lost, o)).map_err(errors::analysis))?;
+        let inner = LqrController::new(design, num_envs).map_err(errors::param)?;
+        let options = options.map(|d| d.copy()).transpose()?.unwrap_or_else(|| PyDict::new(py)).unbind();
+        Ok(PyLqrController { inner, vehicle, lost: lost.propellers(), options })
+    }
+
+    /// Rebuilding for pickle and copy: the constructor's arguments ...
+    fn __getnewargs_ex__<'py>(&self, py: Python<'py>) -> PyResult<(ControllerArgs, Bound<'py, PyDict>)> {
+        let args =
+            (self.vehicle.clone(), self.lost.clone(), self.inner.design.options.control_dt, self.inner.num_envs());
+        Ok((args, self.options.bind(py).copy()?))
+    }
+
+    /// ... and the per-env memory.
+    fn __getstate__(&self) -> Vec<Vec<f64>> {
+        self.inner.states().iter().map(|s| s.to_vec()).collect()
+    }
+
+    fn __setstate__(&mut self, state: Vec<Vec<f64>>) -> PyResult<()> {
+        self.inner.set_states(&state).map_err(errors::param)
     }
 
     #[getter]
@@ -168,6 +198,24 @@ impl PyLqrController {
         let o: Vec<f32> = ro.as_array().iter().copied().collect();
         if o.iter().any(|v| !v.is_finite()) {
             return Err(PyValueError::new_err("obs: must be finite"));
+        }
+        // Checked before the controller's memory changes: inside these ranges every quantity
+        // of the cascade stays finite.
+        for (name, r, _, _) in obs::LAYOUT {
+            let lim = match name {
+                "rot" | "lost" => 1.0 + 1e-6,
+                "thrust" => 1e7,
+                _ => 1e9,
+            };
+            if let Some((k, v)) = o
+                .chunks_exact(OBS_DIM)
+                .enumerate()
+                .find_map(|(k, row)| row[r.clone()].iter().find(|v| v.abs() as f64 > lim).map(|v| (k, *v)))
+            {
+                return Err(PyValueError::new_err(format!(
+                    "obs: '{name}' of env {k} is {v}, outside the controller's range |x| <= {lim:e}"
+                )));
+            }
         }
         let mut a = vec![0.0f64; n * 4];
         let inner = &mut self.inner;

@@ -2,13 +2,17 @@
 //! released, converts back. No physics here.
 
 use crate::config::PyEnvConfig;
+use crate::convert;
 use crate::errors;
 use crate::vehicle::PyVehicle;
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
-use propfail_core::env::{Autoreset, BatchEnv, OBS_DIM};
-use pyo3::exceptions::PyValueError;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use propfail_core::env::{limits, Autoreset, BatchEnv, SlotState, OBS_DIM};
+use propfail_core::LostSet;
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::{Mutex, MutexGuard, TryLockError};
 
 /// Actions as f64, shape checked: accepts float32 or float64 arrays.
 fn actions_f64(a: &Bound<'_, PyAny>, n: usize, single: bool) -> PyResult<Vec<f64>> {
@@ -48,7 +52,11 @@ fn autoreset(mode: &str) -> PyResult<Autoreset> {
 
 #[pyclass(name = "BatchEnv", module = "propfail._core")]
 pub struct PyBatchEnv {
-    inner: BatchEnv,
+    /// Locked for every call: a second thread gets a clear error instead of racing (pyo3 would
+    /// say only "Already borrowed").
+    inner: Mutex<BatchEnv>,
+    config: Py<PyEnvConfig>,
+    num_threads: Option<usize>,
 }
 
 type StepArrays<'py> = (
@@ -64,57 +72,143 @@ type StepArrays<'py> = (
 /// (obs, reward, terminated, truncated, reason code) of one env.
 type SingleStep<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, bool, u8);
 
+/// A single env's step keeps the GIL below this many substeps (the cheap, common path);
+/// longer steps release it.
+const SINGLE_STEP_GIL_SUBSTEPS: u32 = 100;
+
+/// A seed: an integer in [0, 2^64) (no aliasing of larger ones, no bools or strings).
+fn seed_arg(obj: &Bound<'_, PyAny>) -> PyResult<u64> {
+    convert::count("seed", obj, 0, u64::MAX)
+}
+
+fn optional_seed(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u64>> {
+    match obj {
+        Some(o) if !o.is_none() => Ok(Some(seed_arg(o)?)),
+        _ => Ok(None),
+    }
+}
+
+fn mask_arg(mask: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Option<Vec<bool>>> {
+    let Some(m) = mask.filter(|m| !m.is_none()) else { return Ok(None) };
+    let arr = m
+        .cast::<numpy::PyArray1<bool>>()
+        .map_err(|_| PyTypeError::new_err(format!("mask: expected a bool array of shape ({n},)")))?;
+    let v = arr.readonly().as_array().to_vec();
+    if v.len() != n {
+        return Err(PyValueError::new_err(format!("mask: expected shape ({n},), got ({},)", v.len())));
+    }
+    Ok(Some(v))
+}
+
+impl PyBatchEnv {
+    fn lock(&self) -> PyResult<MutexGuard<'_, BatchEnv>> {
+        self.inner.try_lock().map_err(|e| match e {
+            TryLockError::WouldBlock => PyRuntimeError::new_err(
+                "BatchEnv: in use by another thread; one env (or vector env) cannot be stepped or reset \
+                 concurrently (give each thread its own env)",
+            ),
+            TryLockError::Poisoned(_) => {
+                errors::InternalError::new_err("BatchEnv: a previous call panicked; the env state is unusable")
+            }
+        })
+    }
+}
+
 #[pymethods]
 impl PyBatchEnv {
     /// `num_envs` envs of the task `config` (an `EnvConfig`); env i is seeded with `seed + i`;
     /// `num_threads=None` uses rayon's global pool.
     #[new]
     #[pyo3(signature = (config, num_envs, seed, num_threads=None))]
-    fn new(config: PyRef<'_, PyEnvConfig>, num_envs: usize, seed: u64, num_threads: Option<usize>) -> PyResult<Self> {
-        let cfg = config.task.clone();
-        Ok(PyBatchEnv { inner: BatchEnv::new(cfg, num_envs, seed, num_threads).map_err(errors::param)? })
+    fn new(
+        config: Bound<'_, PyEnvConfig>,
+        num_envs: &Bound<'_, PyAny>,
+        seed: &Bound<'_, PyAny>,
+        num_threads: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        // Checked before anything is allocated (Linux does not reliably refuse a huge one).
+        let max = limits::MAX_NUM_ENVS as u64;
+        let num_envs = convert::count("num_envs", num_envs, 1, max)? as usize;
+        let seed = seed_arg(seed)?;
+        let num_threads = match num_threads.filter(|t| !t.is_none()) {
+            None => None,
+            Some(t) => Some(convert::count("num_threads", t, 1, 1024)? as usize),
+        };
+        let cfg = config.get().task.clone();
+        let inner = errors::guard(|| BatchEnv::new(cfg, num_envs, seed, num_threads).map_err(errors::param))?;
+        Ok(PyBatchEnv { inner: Mutex::new(inner), config: config.unbind(), num_threads })
+    }
+
+    /// The task's configuration.
+    #[getter]
+    fn config(&self, py: Python<'_>) -> Py<PyEnvConfig> {
+        self.config.clone_ref(py)
     }
 
     #[getter]
-    fn num_envs(&self) -> usize {
-        self.inner.num_envs()
+    fn num_envs(&self) -> PyResult<usize> {
+        Ok(self.lock()?.num_envs())
     }
 
     /// Resets all envs (or those in `mask`); returns observations (num_envs, 26) float32.
-    #[pyo3(signature = (seed=None, mask=None))]
+    /// `seed`: env i restarts from `seed + i`; `seeds`: env i from `seeds[i]` (None: continue).
+    /// Every argument is checked before any env changes.
+    #[pyo3(signature = (seed=None, mask=None, seeds=None))]
     fn reset<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
-        seed: Option<u64>,
-        mask: Option<PyReadonlyArray1<'py, bool>>,
+        seed: Option<&Bound<'py, PyAny>>,
+        mask: Option<&Bound<'py, PyAny>>,
+        seeds: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let mask: Option<Vec<bool>> = mask.map(|m| m.as_array().to_vec());
-        self.inner.reset(seed, mask.as_deref()).map_err(errors::param)?;
-        Ok(self.observe(py))
+        let mut env = self.lock()?;
+        let n = env.num_envs();
+        let mask = mask_arg(mask, n)?;
+        let seed = optional_seed(seed)?;
+        let per_env: Option<Vec<Option<u64>>> = match seeds.filter(|s| !s.is_none()) {
+            None => None,
+            Some(list) => {
+                if seed.is_some() {
+                    return Err(PyTypeError::new_err("reset: give `seed` or `seeds`, not both"));
+                }
+                let items: Vec<Bound<'py, PyAny>> = list
+                    .try_iter()
+                    .map_err(|_| PyTypeError::new_err("seed: expected an int or a sequence of ints"))?
+                    .collect::<PyResult<_>>()?;
+                Some(items.iter().map(|o| optional_seed(Some(o))).collect::<PyResult<_>>()?)
+            }
+        };
+        errors::guard(|| {
+            match &per_env {
+                Some(s) => env.reset_each(s, mask.as_deref()),
+                None => env.reset(seed, mask.as_deref()),
+            }
+            .map_err(errors::param)
+        })?;
+        Ok(observe(py, &env))
     }
 
     /// Current observations (num_envs, 26) float32.
-    fn observe<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
-        let mut obs = vec![0f32; self.inner.num_envs() * OBS_DIM];
-        self.inner.observe_into(&mut obs);
-        to_2d(py, obs, OBS_DIM)
+    fn observe<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        Ok(observe(py, &*self.lock()?))
     }
 
     /// One control period for every env. Returns (obs, reward, terminated, truncated, reason,
     /// reset_mask, final_obs); `final_obs` is None unless autoreset is 'same_step'.
     #[pyo3(signature = (actions, autoreset_mode="next_step"))]
     fn step<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
         autoreset_mode: &str,
     ) -> PyResult<StepArrays<'py>> {
         let mode = autoreset(autoreset_mode)?;
-        let n = self.inner.num_envs();
+        let mut guard = self.lock()?;
+        let n = guard.num_envs();
         let acts = actions_f64(actions, n, false)?;
-        let inner = &mut self.inner;
-        py.detach(|| inner.step(&acts, mode).map(|_| ())).map_err(errors::param)?;
-        let outs = self.inner.outputs();
+        let env = &mut *guard;
+        errors::guard(|| py.detach(|| env.step(&acts, mode).map(|_| ())).map_err(errors::param))?;
+        let outs = guard.outputs();
         let mut obs = Vec::with_capacity(n * OBS_DIM);
         let mut fin = if mode == Autoreset::SameStep { Some(vec![0f32; n * OBS_DIM]) } else { None };
         for (i, o) in outs.iter().enumerate() {
@@ -133,66 +227,130 @@ impl PyBatchEnv {
     }
 
     /// Fast path of a single env (num_envs == 1, no autoreset): action (4,) ->
-    /// (obs (26,), reward, terminated, truncated, reason code).
-    fn step_single<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<SingleStep<'py>> {
-        if self.inner.num_envs() != 1 {
+    /// (obs (26,), reward, terminated, truncated, reason code). Releases the GIL when the step
+    /// is long (many substeps).
+    fn step_single<'py>(&self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<SingleStep<'py>> {
+        let mut guard = self.lock()?;
+        if guard.num_envs() != 1 {
             return Err(PyValueError::new_err("step_single needs num_envs == 1"));
         }
         let acts = actions_f64(action, 1, true)?;
-        let out = self.inner.step(&acts, Autoreset::Disabled).map_err(errors::param)?[0];
+        let env = &mut *guard;
+        let long = env.config().substeps() >= SINGLE_STEP_GIL_SUBSTEPS;
+        let out = errors::guard(|| {
+            let mut run = || env.step(&acts, Autoreset::Disabled).map(|o| o[0]);
+            if long { py.detach(run) } else { run() }.map_err(errors::param)
+        })?;
         let r = out.result;
         Ok((PyArray1::from_slice(py, &out.obs), r.reward, r.terminated, r.truncated, r.reason as u8))
     }
 
     /// Full states (num_envs, 17) float64: position, velocity, quaternion (w, x, y, z),
     /// body rates, signed propeller speeds.
-    fn states<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let v: Vec<f64> = self.inner.slots().iter().flat_map(|s| s.x.iter().copied()).collect();
-        to_2d(py, v, 17)
+    fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let env = self.lock()?;
+        let v: Vec<f64> = env.slots().iter().flat_map(|s| s.x.iter().copied()).collect();
+        Ok(to_2d(py, v, 17))
     }
 
     /// Overwrites env `env_index`'s full state (17 values, as in `states`).
-    fn set_state(&mut self, env_index: usize, state: Vec<f64>) -> PyResult<()> {
+    fn set_state(&self, env_index: usize, state: Vec<f64>) -> PyResult<()> {
         if state.len() != 17 || state.iter().any(|v| !v.is_finite()) {
             return Err(PyValueError::new_err(format!("state: expected 17 finite values, got {}", state.len())));
         }
-        let slot = self.inner.slot_mut(env_index).map_err(errors::param)?;
+        let mut env = self.lock()?;
+        let slot = env.slot_mut(env_index).map_err(errors::param)?;
         slot.x.copy_from_slice(&state);
         propfail_core::integrator::normalize_quaternion(&mut slot.x);
         Ok(())
     }
 
     /// Simulated time since each env's reset (s).
-    fn time<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        Array1::from_iter(self.inner.slots().iter().map(|s| s.t)).into_pyarray(py)
+    fn time<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(Array1::from_iter(self.lock()?.slots().iter().map(|s| s.t)).into_pyarray(py))
     }
 
     /// Whether each env is resting on the ground (ground='contact').
-    fn on_ground<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
-        Array1::from_iter(self.inner.slots().iter().map(|s| s.on_ground)).into_pyarray(py)
+    fn on_ground<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        Ok(Array1::from_iter(self.lock()?.slots().iter().map(|s| s.on_ground)).into_pyarray(py))
     }
 
     /// Each env's (randomised) vehicle of the current episode.
-    fn vehicles(&self) -> Vec<PyVehicle> {
-        self.inner.slots().iter().map(|s| PyVehicle { inner: s.model.vehicle.clone() }).collect()
+    fn vehicles(&self) -> PyResult<Vec<PyVehicle>> {
+        Ok(self.lock()?.slots().iter().map(|s| PyVehicle { inner: s.model.vehicle.clone() }).collect())
     }
 
     /// Moves the setpoint (m) of one env, or of all when `env_index` is None.
     #[pyo3(signature = (setpoint, env_index=None))]
-    fn set_setpoint(&mut self, setpoint: [f64; 3], env_index: Option<usize>) -> PyResult<()> {
+    fn set_setpoint(&self, setpoint: [f64; 3], env_index: Option<usize>) -> PyResult<()> {
         if setpoint.iter().any(|v| !v.is_finite()) {
             return Err(PyValueError::new_err(format!("setpoint: must be finite, got {setpoint:?}")));
         }
+        let mut env = self.lock()?;
         match env_index {
-            Some(i) => self.inner.slot_mut(i).map_err(errors::param)?.setpoint = setpoint,
+            Some(i) => env.slot_mut(i).map_err(errors::param)?.setpoint = setpoint,
             None => {
-                for i in 0..self.inner.num_envs() {
-                    self.inner.slot_mut(i).map_err(errors::param)?.setpoint = setpoint;
+                for i in 0..env.num_envs() {
+                    env.slot_mut(i).map_err(errors::param)?.setpoint = setpoint;
                 }
             }
         }
         Ok(())
     }
+
+    /// Rebuilding for pickle and copy: the task, size and thread setting ...
+    fn __getnewargs__(&self, py: Python<'_>) -> PyResult<(Py<PyEnvConfig>, usize, u64, Option<usize>)> {
+        Ok((self.config.clone_ref(py), self.lock()?.num_envs(), 0, self.num_threads))
+    }
+
+    /// ... and every env's state (its random stream included), so a copy continues bit-identically.
+    fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.lock()?.slots().iter().map(|s| slot_state_dict(py, &s.snapshot())).collect()
+    }
+
+    fn __setstate__(&self, state: Vec<Bound<'_, PyDict>>) -> PyResult<()> {
+        let states: Vec<SlotState> = state.iter().map(slot_state_from).collect::<PyResult<_>>()?;
+        self.lock()?.restore(&states).map_err(errors::param)
+    }
+}
+
+fn slot_state_dict<'py>(py: Python<'py>, s: &SlotState) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("x", s.x.to_vec())?;
+    d.set_item("vehicle", PyVehicle { inner: s.vehicle.clone() })?;
+    d.set_item("lost_now", s.lost_now.bits())?;
+    d.set_item("steps", s.steps)?;
+    d.set_item("t", s.t)?;
+    d.set_item("setpoint", s.setpoint.to_vec())?;
+    d.set_item("rng", &s.rng)?;
+    d.set_item("on_ground", s.on_ground)?;
+    d.set_item("done", s.done)?;
+    Ok(d)
+}
+
+fn slot_state_from(d: &Bound<'_, PyDict>) -> PyResult<SlotState> {
+    let item = |k: &str| -> PyResult<Bound<'_, PyAny>> {
+        d.get_item(k)?.ok_or_else(|| PyValueError::new_err(format!("state: missing {k:?}")))
+    };
+    let x: Vec<f64> = item("x")?.extract()?;
+    let setpoint: Vec<f64> = item("setpoint")?.extract()?;
+    Ok(SlotState {
+        x: x.try_into().map_err(|_| PyValueError::new_err("state: x must have 17 values"))?,
+        vehicle: item("vehicle")?.extract::<PyVehicle>()?.inner,
+        lost_now: LostSet::from_bits(item("lost_now")?.extract()?).map_err(errors::param)?,
+        steps: item("steps")?.extract()?,
+        t: item("t")?.extract()?,
+        setpoint: setpoint.try_into().map_err(|_| PyValueError::new_err("state: setpoint must have 3 values"))?,
+        rng: item("rng")?.extract()?,
+        on_ground: item("on_ground")?.extract()?,
+        done: item("done")?.extract()?,
+    })
+}
+
+fn observe<'py>(py: Python<'py>, env: &BatchEnv) -> Bound<'py, PyArray2<f32>> {
+    let mut obs = vec![0f32; env.num_envs() * OBS_DIM];
+    env.observe_into(&mut obs);
+    to_2d(py, obs, OBS_DIM)
 }
 
 fn to_2d<T: numpy::Element>(py: Python<'_>, v: Vec<T>, cols: usize) -> Bound<'_, PyArray2<T>> {

@@ -14,6 +14,8 @@ mod vehicle;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ConvergenceError", m.py().get_type::<errors::ConvergenceError>())?;
+    m.add("InternalError", m.py().get_type::<errors::InternalError>())?;
     m.add_class::<vehicle::PyVehicle>()?;
     m.add_class::<config::PyEnvConfig>()?;
     m.add_class::<env::PyBatchEnv>()?;

@@ -264,6 +264,13 @@ pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMat
         c.view_mut((0, k * m), (n, m)).copy_from(&blk);
         blk = a * &blk;
     }
+    if c.iter().any(|v| !v.is_finite()) {
+        return Err(ParamError::new(
+            "A",
+            "the controllability matrix [B, AB, ..., A^(n-1) B] overflows f64 (scale A and B down)",
+        )
+        .into());
+    }
     Ok(c)
 }
 

@@ -434,9 +434,18 @@ pub fn discretize_zoh(a: &M, b: &M, dt: f64) -> Result<(M, M), AnalysisError> {
     let mut big = DMatrix::zeros(n + m, n + m);
     big.view_mut((0, 0), (n, n)).copy_from(&(a * dt));
     big.view_mut((0, n), (n, m)).copy_from(&(b * dt));
+    // Scaling and squaring takes log2 |M| squarings: bound |M| so the work (and the result's
+    // magnitude) stays bounded instead of overflowing or running away.
+    let size = big.norm();
+    if !(size.is_finite() && size <= 1e6) {
+        return Err(param("dt", format!("too long for this (A, B): |[A B]| dt = {size:e} > 1e6")));
+    }
     let e = big.exp();
     if e.iter().any(|v| !v.is_finite()) {
-        return Err(AnalysisError::NotConverged("matrix exponential overflowed".into()));
+        return Err(param(
+            "dt",
+            format!("too long for this A: the matrix exponential overflows (|[A B]| dt = {size:e})"),
+        ));
     }
     Ok((e.view((0, 0), (n, n)).into_owned(), e.view((0, n), (n, m)).into_owned()))
 }

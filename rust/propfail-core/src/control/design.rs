@@ -91,7 +91,21 @@ impl LqrOptions {
             }
         };
         pos("control_dt", self.control_dt)?;
+        // The orbit filter keeps one period of samples: the rate bounds its memory.
+        let max_hz = crate::env::limits::MAX_CONTROL_HZ;
+        if self.control_dt < 1.0 / max_hz {
+            return Err(ParamError::new(
+                "control_hz",
+                format!("must be <= {max_hz} Hz, got {} Hz", 1.0 / self.control_dt),
+            ));
+        }
         pos("outer_hz", self.outer_hz)?;
+        if self.outer_hz > 1.0 / self.control_dt {
+            return Err(ParamError::new(
+                "outer_hz",
+                format!("must not exceed the control rate {} Hz, got {}", 1.0 / self.control_dt, self.outer_hz),
+            ));
+        }
         pos("zeta", self.zeta)?;
         pos("omega_n", self.omega_n)?;
         nonneg("q_rates", self.q_rates)?;

@@ -25,6 +25,50 @@ pub struct ControllerState {
 }
 
 impl ControllerState {
+    /// The memory as numbers, for pickling: spin_up, steps, n_des (3), f_sum, head, filled,
+    /// sum (6), then the window (6 per sample).
+    pub fn to_vec(&self) -> Vec<f64> {
+        let mut v = vec![f64::from(u8::from(self.spin_up)), self.steps as f64];
+        v.extend_from_slice(self.n_des.as_slice());
+        v.extend_from_slice(&[self.f_sum, self.head as f64, self.filled as f64]);
+        v.extend_from_slice(&self.sum);
+        for w in &self.window {
+            v.extend_from_slice(w);
+        }
+        v
+    }
+
+    /// The inverse of [`Self::to_vec`] for a controller of this design; checked.
+    pub fn from_vec(design: &LqrDesign, v: &[f64]) -> Result<Self, crate::ParamError> {
+        let mut s = ControllerState::new(design);
+        let n = s.window.len();
+        let bad = |why: &str| crate::ParamError::new("state", format!("controller memory: {why}"));
+        if v.len() != 12 + 6 * n {
+            return Err(bad(&format!("expected {} numbers, got {}", 12 + 6 * n, v.len())));
+        }
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(bad("must be finite"));
+        }
+        let index = |x: f64, max: usize| -> Result<usize, crate::ParamError> {
+            if x >= 0.0 && x.fract() == 0.0 && x <= max as f64 {
+                Ok(x as usize)
+            } else {
+                Err(bad("counter out of range"))
+            }
+        };
+        s.spin_up = v[0] != 0.0;
+        s.steps = index(v[1], u64::MAX as usize)? as u64;
+        s.n_des = Vector3::new(v[2], v[3], v[4]);
+        s.f_sum = v[5];
+        s.head = index(v[6], n.saturating_sub(1))?;
+        s.filled = index(v[7], n)?;
+        s.sum.copy_from_slice(&v[8..14]);
+        for (k, w) in s.window.iter_mut().enumerate() {
+            w.copy_from_slice(&v[14 + 6 * k..20 + 6 * k]);
+        }
+        Ok(s)
+    }
+
     fn new(design: &LqrDesign) -> Self {
         ControllerState {
             spin_up: design.options.spin_up_rate > 0.0,
@@ -69,9 +113,13 @@ pub struct LqrController {
 }
 
 impl LqrController {
-    pub fn new(design: LqrDesign, num_envs: usize) -> Self {
+    pub fn new(design: LqrDesign, num_envs: usize) -> Result<Self, crate::ParamError> {
+        let max = crate::env::limits::MAX_NUM_ENVS;
+        if num_envs == 0 || num_envs > max {
+            return Err(crate::ParamError::new("num_envs", format!("must be in 1..={max}, got {num_envs}")));
+        }
         let states = (0..num_envs).map(|_| ControllerState::new(&design)).collect();
-        LqrController { design, states }
+        Ok(LqrController { design, states })
     }
 
     pub fn num_envs(&self) -> usize {
@@ -80,6 +128,20 @@ impl LqrController {
 
     pub fn states(&self) -> &[ControllerState] {
         &self.states
+    }
+
+    /// Replaces every env's memory (as from [`ControllerState::to_vec`]); checked first.
+    pub fn set_states(&mut self, states: &[Vec<f64>]) -> Result<(), crate::ParamError> {
+        if states.len() != self.states.len() {
+            return Err(crate::ParamError::new(
+                "state",
+                format!("expected memory of {} envs, got {}", self.states.len(), states.len()),
+            ));
+        }
+        let new: Vec<ControllerState> =
+            states.iter().map(|v| ControllerState::from_vec(&self.design, v)).collect::<Result<_, _>>()?;
+        self.states = new;
+        Ok(())
     }
 
     /// Forgets the memory of the envs in `mask` (episode starts).

@@ -4,7 +4,7 @@
 //! results do not depend on the thread count, the batch size or the env's neighbours.
 
 use super::config::TaskConfig;
-use super::slot::{Obs, Slot, StepResult, OBS_DIM};
+use super::slot::{Obs, Slot, SlotState, StepResult, OBS_DIM};
 use crate::error::ParamError;
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -51,8 +51,11 @@ impl BatchEnv {
     /// pool, `Some(k)` a private pool of k threads.
     pub fn new(cfg: TaskConfig, num_envs: usize, seed: u64, threads: Option<usize>) -> Result<Self, ParamError> {
         cfg.validate()?;
-        if num_envs == 0 {
-            return Err(ParamError::new("num_envs", "must be >= 1"));
+        if num_envs == 0 || num_envs > super::config::limits::MAX_NUM_ENVS {
+            return Err(ParamError::new(
+                "num_envs",
+                format!("must be in 1..={}, got {num_envs}", super::config::limits::MAX_NUM_ENVS),
+            ));
         }
         let pool = match threads {
             None => None,
@@ -98,6 +101,39 @@ impl BatchEnv {
                 slot.reset(&self.cfg, seed.map(|s| s.wrapping_add(i as u64)));
             }
         }
+        Ok(())
+    }
+
+    /// Resets the envs selected by `mask` (all when `None`), env i from its own `seeds[i]`
+    /// (`None`: continue its stream). Everything is checked before any env changes.
+    pub fn reset_each(&mut self, seeds: &[Option<u64>], mask: Option<&[bool]>) -> Result<(), ParamError> {
+        let n = self.slots.len();
+        if seeds.len() != n {
+            return Err(ParamError::new("seed", format!("expected {n} seeds, got {}", seeds.len())));
+        }
+        if let Some(m) = mask {
+            if m.len() != n {
+                return Err(ParamError::new("mask", format!("expected length {n}, got {}", m.len())));
+            }
+        }
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            if mask.is_none_or(|m| m[i]) {
+                slot.reset(&self.cfg, seeds[i]);
+            }
+        }
+        Ok(())
+    }
+
+    /// Replaces every env's state (as from [`Slot::snapshot`]); checked before any change.
+    pub fn restore(&mut self, states: &[SlotState]) -> Result<(), ParamError> {
+        if states.len() != self.slots.len() {
+            return Err(ParamError::new(
+                "state",
+                format!("expected {} env states, got {}", self.slots.len(), states.len()),
+            ));
+        }
+        let restored: Vec<Slot> = states.iter().map(|s| Slot::restore(&self.cfg, s)).collect::<Result<_, _>>()?;
+        self.slots = restored;
         Ok(())
     }
 

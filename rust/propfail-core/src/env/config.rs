@@ -138,12 +138,25 @@ impl Default for TaskConfig {
     }
 }
 
-fn finite(field: &'static str, v: f64) -> Result<(), ParamError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(ParamError::new(field, format!("must be finite, got {v}")))
-    }
+/// Caps on work and memory, checked before anything is allocated or stepped.
+pub mod limits {
+    /// Largest batch (envs); 2^20 envs use about 1 GB.
+    pub const MAX_NUM_ENVS: usize = 1 << 20;
+    /// Largest number of RK4 substeps per control step (work per env step, GIL held or not).
+    pub const MAX_SUBSTEPS: u32 = 10_000;
+    /// Fastest control rate (Hz): ten times the paper's 1 kHz.
+    pub const MAX_CONTROL_HZ: f64 = 10_000.0;
+    /// Largest `max_body_rate` (rad/s): RK4 at 0.1 ms still turns less than 1 rad per step.
+    pub const MAX_BODY_RATE: f64 = 1e4;
+    /// Largest distance (m) any position setting may have: far inside float32's range.
+    pub const MAX_DISTANCE: f64 = 1e6;
+    /// Largest speed (m/s) of the start distribution.
+    pub const MAX_SPEED: f64 = 1e3;
+    /// Largest |reward weight|, so that a reward stays finite.
+    pub const MAX_WEIGHT: f64 = 1e6;
+    /// Explicit RK4 is stable for real eigenvalues with |lambda| dt < 2.78; settings whose
+    /// damping would exceed this are rejected instead of producing an overflow.
+    pub const MAX_STIFFNESS: f64 = 2.5;
 }
 
 fn range(field: &'static str, r: [f64; 2], lo: f64) -> Result<(), ParamError> {
@@ -179,7 +192,23 @@ impl TaskConfig {
                 format!("must be in (0, control period = {} s], got {}", self.control_dt, self.physics_dt),
             ));
         }
+        if self.control_dt < 1.0 / limits::MAX_CONTROL_HZ {
+            return Err(ParamError::new(
+                "control_hz",
+                format!("must be <= {} Hz, got {} Hz", limits::MAX_CONTROL_HZ, 1.0 / self.control_dt),
+            ));
+        }
         let n = self.control_dt / self.physics_dt;
+        if n > limits::MAX_SUBSTEPS as f64 {
+            return Err(ParamError::new(
+                "physics_dt",
+                format!(
+                    "gives {n:.0} RK4 substeps per control step; at most {} (physics_dt >= control period / {})",
+                    limits::MAX_SUBSTEPS,
+                    limits::MAX_SUBSTEPS
+                ),
+            ));
+        }
         if (n - n.round()).abs() > 1e-9 * n {
             return Err(ParamError::new(
                 "physics_dt",
@@ -198,46 +227,12 @@ impl TaskConfig {
                 format!("must be finite and >= 0 s, got {}", self.failure_time),
             ));
         }
-        let s = &self.start;
-        // Starting on the ground (height 0) needs the contact model; otherwise it is a crash.
-        let on_ground_ok = matches!(self.ground, Ground::Contact { .. });
-        if !(s.height.is_finite() && (s.height > 0.0 || (on_ground_ok && s.height == 0.0))) {
+        self.validate_start()?;
+        if !(self.max_body_rate > 0.0 && self.max_body_rate <= limits::MAX_BODY_RATE) {
             return Err(ParamError::new(
-                "start_height",
-                format!("must be finite and > 0 m (or 0 with ground='contact'), got {}", s.height),
+                "max_body_rate",
+                format!("must be in (0, {}] rad/s, got {}", limits::MAX_BODY_RATE, self.max_body_rate),
             ));
-        }
-        for v in s.offset {
-            finite("start_offset", v)?;
-        }
-        for (field, v) in [
-            ("init_pos_max", s.pos_max),
-            ("init_tilt_max", s.tilt_max),
-            ("init_rate_max", s.rate_max),
-            ("init_vel_max", s.vel_max),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ParamError::new(field, format!("must be finite and >= 0, got {v}")));
-            }
-        }
-        if s.tilt_max >= std::f64::consts::FRAC_PI_2 {
-            return Err(ParamError::new("init_tilt_max", format!("must be < pi/2 rad, got {}", s.tilt_max)));
-        }
-        range("start_yaw_rate", s.yaw_rate, f64::NEG_INFINITY)?;
-        range("mass_scale", s.mass_scale, 1e-3)?;
-        range("inertia_scale", s.inertia_scale, 1e-3)?;
-        if let Some(sp) = self.setpoint {
-            for v in sp {
-                finite("setpoint", v)?;
-            }
-        }
-        for v in self.bounds {
-            if !(v > 0.0) {
-                return Err(ParamError::new("bounds", format!("half-widths must be > 0 m, got {:?}", self.bounds)));
-            }
-        }
-        if !(self.max_body_rate > 0.0) {
-            return Err(ParamError::new("max_body_rate", format!("must be > 0 rad/s, got {}", self.max_body_rate)));
         }
         let r = &self.reward;
         for (field, v) in [
@@ -250,8 +245,146 @@ impl TaskConfig {
             ("reward_pos_clip", r.pos_clip),
             ("reward_vel_clip", r.vel_clip),
         ] {
-            finite(field, v)?;
+            if !(v.is_finite() && v.abs() <= limits::MAX_WEIGHT) {
+                return Err(ParamError::new(
+                    field,
+                    format!("must be finite with |w| <= {:e}, got {v}", limits::MAX_WEIGHT),
+                ));
+            }
         }
+        if let Ground::Contact { max_landing_speed } = self.ground {
+            if !(max_landing_speed > 0.0 && max_landing_speed <= limits::MAX_SPEED) {
+                return Err(ParamError::new(
+                    "max_landing_speed",
+                    format!("must be in (0, {}] m/s, got {max_landing_speed}", limits::MAX_SPEED),
+                ));
+            }
+        }
+        self.validate_stiffness()?;
+        Ok(())
+    }
+
+    /// The start distribution: finite, representable, inside the bounds box and above the
+    /// ground, with rates below the divergence limit, and a positive-definite body inertia at
+    /// the smallest inertia scale.
+    fn validate_start(&self) -> Result<(), ParamError> {
+        let s = &self.start;
+        // Starting on the ground (height 0) needs the contact model; otherwise it is a crash.
+        let on_ground_ok = matches!(self.ground, Ground::Contact { .. });
+        if !(s.height.is_finite()
+            && (s.height > 0.0 || (on_ground_ok && s.height == 0.0))
+            && s.height <= limits::MAX_DISTANCE)
+        {
+            return Err(ParamError::new(
+                "start_height",
+                format!(
+                    "must be finite, in (0, {:e}] m (or 0 with ground='contact'), got {}",
+                    limits::MAX_DISTANCE,
+                    s.height
+                ),
+            ));
+        }
+        let distance = |field: &'static str, v: f64| -> Result<(), ParamError> {
+            if v.is_finite() && v.abs() <= limits::MAX_DISTANCE {
+                Ok(())
+            } else {
+                Err(ParamError::new(field, format!("must be finite with |x| <= {:e} m, got {v}", limits::MAX_DISTANCE)))
+            }
+        };
+        for v in s.offset {
+            distance("start_offset", v)?;
+        }
+        if let Some(sp) = self.setpoint {
+            for v in sp {
+                distance("setpoint", v)?;
+            }
+        }
+        for v in self.bounds {
+            if !(v > 0.0 && v <= limits::MAX_DISTANCE) {
+                return Err(ParamError::new(
+                    "bounds",
+                    format!("half-widths must be in (0, {:e}] m, got {:?}", limits::MAX_DISTANCE, self.bounds),
+                ));
+            }
+        }
+        for (field, v, hi) in [
+            ("init_pos_max", s.pos_max, limits::MAX_DISTANCE),
+            ("init_tilt_max", s.tilt_max, std::f64::consts::FRAC_PI_2),
+            ("init_rate_max", s.rate_max, limits::MAX_BODY_RATE),
+            ("init_vel_max", s.vel_max, limits::MAX_SPEED),
+        ] {
+            if !(v.is_finite() && v >= 0.0 && v <= hi) {
+                return Err(ParamError::new(field, format!("must be finite and in [0, {hi}], got {v}")));
+            }
+        }
+        if s.tilt_max >= std::f64::consts::FRAC_PI_2 {
+            return Err(ParamError::new("init_tilt_max", format!("must be < pi/2 rad, got {}", s.tilt_max)));
+        }
+        range("start_yaw_rate", s.yaw_rate, -limits::MAX_BODY_RATE)?;
+        range("mass_scale", s.mass_scale, 1e-3)?;
+        range("inertia_scale", s.inertia_scale, 1e-3)?;
+        for (field, r) in [("mass_scale", s.mass_scale), ("inertia_scale", s.inertia_scale)] {
+            if r[1] > 1e3 {
+                return Err(ParamError::new(field, format!("must be <= 1000, got {r:?}")));
+            }
+        }
+        // The smallest scaled total inertia must still exceed the propellers' (I^B > 0).
+        let v = &self.vehicle;
+        let lo = s.inertia_scale[0];
+        let ib = [v.inertia_total[0] * lo - 4.0 * v.prop_inertia[0], v.inertia_total[2] * lo - 4.0 * v.prop_inertia[1]];
+        if ib.iter().any(|&i| !(i > 0.0)) {
+            return Err(ParamError::new(
+                "inertia_scale",
+                format!("lo = {lo} leaves a non-positive body inertia (I^B = scale I^T - 4 I^P = {ib:?} kg m^2)"),
+            ));
+        }
+        // Inside the bounds box, with margin for the random offset, and above the ground.
+        let sp = self.setpoint();
+        let start = [s.offset[0], s.offset[1], s.height + s.offset[2] - sp[2]];
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            if start[i].abs() + s.pos_max >= self.bounds[i] {
+                return Err(ParamError::new(
+                    "bounds",
+                    format!(
+                        "the start (offset {:.3} m from the setpoint in {axis}, +- init_pos_max {} m) must lie inside \
+                         the box half-width {} m",
+                        start[i], s.pos_max, self.bounds[i]
+                    ),
+                ));
+            }
+        }
+        if !on_ground_ok && s.height + s.offset[2] - s.pos_max <= 0.0 {
+            return Err(ParamError::new(
+                "start_height",
+                format!(
+                    "the start (height {} m + offset {} m - init_pos_max {} m) must be above the ground",
+                    s.height, s.offset[2], s.pos_max
+                ),
+            ));
+        }
+        // Start rates below the divergence limit (p, q up to rate_max, r up to |yaw| + rate_max).
+        let yaw = s.yaw_rate[0].abs().max(s.yaw_rate[1].abs());
+        let mut rate = (2.0 * s.rate_max * s.rate_max + (yaw + s.rate_max).powi(2)).sqrt();
+        if let StartMode::Periodic(p) = s.mode {
+            rate = rate.max(p.omega_body.iter().map(|w| w * w).sum::<f64>().sqrt());
+        }
+        if rate >= self.max_body_rate {
+            return Err(ParamError::new(
+                "start_yaw_rate",
+                format!(
+                    "the start's body rate can reach {rate:.1} rad/s, not below max_body_rate = {} rad/s",
+                    self.max_body_rate
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Damping terms that explicit RK4 at `physics_dt` can integrate (see
+    /// [`limits::MAX_STIFFNESS`]), at the lightest mass and inertia of the start distribution.
+    fn validate_stiffness(&self) -> Result<(), ParamError> {
+        let v = &self.vehicle;
+        let dt = self.physics_dt;
         if !(self.aero.linear_drag >= 0.0 && self.aero.linear_drag.is_finite()) {
             return Err(ParamError::new(
                 "linear_drag",
@@ -264,9 +397,28 @@ impl TaskConfig {
                 format!("must be finite and >= 0 N m s/rad, got {}", self.aero.rotational_damping),
             ));
         }
-        if let Ground::Contact { max_landing_speed } = self.ground {
-            if !(max_landing_speed > 0.0) {
-                return Err(ParamError::new("max_landing_speed", format!("must be > 0 m/s, got {max_landing_speed}")));
+        let mass = v.mass * self.start.mass_scale[0];
+        let lo = self.start.inertia_scale[0];
+        let ib = v.inertia_body();
+        let i_min =
+            (v.inertia_total[0] * lo - 4.0 * v.prop_inertia[0]).min(v.inertia_total[2] * lo - 4.0 * v.prop_inertia[1]);
+        let izz = (v.inertia_total[2] * lo - 4.0 * v.prop_inertia[1]).min(ib[2]);
+        let checks = [
+            ("linear_drag", self.aero.linear_drag / mass, "linear_drag / m"),
+            ("rotational_damping", self.aero.rotational_damping / i_min, "rotational_damping / I^B"),
+            ("vehicle", v.gamma / izz, "gamma / I_zz^B"),
+            ("vehicle", if v.sigma_mot > 0.0 { 1.0 / v.sigma_mot } else { 0.0 }, "1 / sigma_mot"),
+        ];
+        for (field, rate, what) in checks {
+            if rate * dt > limits::MAX_STIFFNESS {
+                return Err(ParamError::new(
+                    field,
+                    format!(
+                        "{what} = {rate:.4e} 1/s is too stiff for RK4 at physics_dt = {dt} s (needs rate * dt <= {}); \
+                         lower it or the step",
+                        limits::MAX_STIFFNESS
+                    ),
+                ));
             }
         }
         Ok(())

@@ -9,7 +9,7 @@ mod slot;
 pub mod spec;
 
 pub use batch::{Autoreset, BatchEnv, EnvOutput};
-pub use config::{Ground, PeriodicStart, RewardWeights, StartDistribution, StartMode, TaskConfig};
+pub use config::{limits, Ground, PeriodicStart, RewardWeights, StartDistribution, StartMode, TaskConfig};
 pub use obs::{Obs, OBS_DIM};
-pub use slot::{Reason, Slot, StepResult};
+pub use slot::{Reason, Slot, SlotState, StepResult};
 pub use spec::{EnvSpec, GroundKind, Named, ParamDoc, StartKind, PARAMETERS, REWARD_PARAMETERS};

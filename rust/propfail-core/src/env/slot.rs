@@ -4,8 +4,10 @@
 use super::config::{Ground, TaskConfig};
 use super::reset::sample_start;
 use crate::dynamics::{rotation_matrix, speed_commands, Model, State, OMEGA, POS, PROP, QUAT, VEL};
+use crate::error::ParamError;
 use crate::failure::LostSet;
 use crate::integrator::rk4_step;
+use crate::vehicle::Vehicle;
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
@@ -48,6 +50,21 @@ pub struct StepResult {
     pub reason: Reason,
 }
 
+/// Everything an env carries between steps, for pickling and copying; `rng` is the random
+/// stream's state in JSON (PCG's u128 state and increment).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SlotState {
+    pub x: [f64; 17],
+    pub vehicle: Vehicle,
+    pub lost_now: LostSet,
+    pub steps: u32,
+    pub t: f64,
+    pub setpoint: [f64; 3],
+    pub rng: String,
+    pub on_ground: bool,
+    pub done: bool,
+}
+
 #[derive(Clone, Debug)]
 pub struct Slot {
     pub x: State,
@@ -81,6 +98,44 @@ impl Slot {
         };
         slot.reset(cfg, None);
         slot
+    }
+
+    /// Everything this env carries between steps.
+    pub fn snapshot(&self) -> SlotState {
+        let mut x = [0.0; 17];
+        x.copy_from_slice(self.x.as_slice());
+        SlotState {
+            x,
+            vehicle: self.model.vehicle.clone(),
+            lost_now: self.lost_now,
+            steps: self.steps,
+            t: self.t,
+            setpoint: self.setpoint,
+            rng: serde_json::to_string(&self.rng).expect("a PCG state serialises"),
+            on_ground: self.on_ground,
+            done: self.done,
+        }
+    }
+
+    /// An env of task `cfg` in the state `s` (validated: a bad state is an error, not a panic).
+    pub fn restore(cfg: &TaskConfig, s: &SlotState) -> Result<Self, ParamError> {
+        s.vehicle.validate()?;
+        if !(s.x.iter().all(|v| v.is_finite()) && s.t.is_finite() && s.setpoint.iter().all(|v| v.is_finite())) {
+            return Err(ParamError::new("state", "must be finite"));
+        }
+        let rng: Pcg64Mcg = serde_json::from_str(&s.rng)
+            .map_err(|e| ParamError::new("state", format!("random stream state unreadable: {e}")))?;
+        Ok(Slot {
+            x: State::from_column_slice(&s.x),
+            model: Model::new(s.vehicle.clone(), cfg.aero, cfg.rigid_body),
+            lost_now: s.lost_now,
+            steps: s.steps,
+            t: s.t,
+            setpoint: s.setpoint,
+            rng,
+            on_ground: s.on_ground,
+            done: s.done,
+        })
     }
 
     /// Starts a new episode; `seed` restarts this env's random stream first.
@@ -120,6 +175,7 @@ impl Slot {
     /// Advances one control period with a normalised action held constant (zero-order hold).
     pub fn step(&mut self, cfg: &TaskConfig, action: &[f64; 4]) -> StepResult {
         let f_cmd = self.thrust_commands(action);
+        let x_start = self.x;
         let n_sub = cfg.substeps();
         let mut reason = Reason::None;
         for k in 0..n_sub {
@@ -156,10 +212,21 @@ impl Slot {
         if reason == Reason::None && self.out_of_bounds(cfg) {
             reason = Reason::OutOfBounds;
         }
-        let terminated = reason != Reason::None;
+        let mut terminated = reason != Reason::None;
+        let mut reward = self.reward(cfg, action, terminated);
+        // Whatever leaves the env is finite. The state is (checked every substep), and the
+        // validated settings keep positions, speeds and thrusts inside float32's range, so the
+        // observation is; a non-finite reward ends the episode as diverged instead.
+        debug_assert!(self.observe().iter().all(|v| v.is_finite()));
+        if !reward.is_finite() {
+            self.x = x_start;
+            reason = Reason::Diverged;
+            terminated = true;
+            reward = -cfg.reward.crash;
+        }
         let truncated = !terminated && self.steps >= cfg.max_episode_steps;
         self.done = terminated || truncated;
-        StepResult { reward: self.reward(cfg, action, terminated), terminated, truncated, reason }
+        StepResult { reward, terminated, truncated, reason }
     }
 
     /// Ground contact constraint: level on its legs, no translation, free to yaw; lifts off as
