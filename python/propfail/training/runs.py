@@ -70,7 +70,9 @@ SHIPPED_FILES_CMAES = ("policy.json", "config.yml", "args.yml", "command.txt", "
 
 def ship(run_dir: str | Path, dest: str | Path | None = None) -> Path:
     """Copies a finished run into `policy_dir(env_id)` (model, normalisation stats, config,
-    args, command, summary, and `progress.csv` as `train_log.csv`)."""
+    args, command, summary, and `progress.csv` as `train_log.csv`). In a source checkout that is
+    `python/propfail/policies/shipped/<EnvName>/` (commit it); for an installed wheel it would be
+    inside site-packages, so set `PROPFAIL_POLICIES` (or pass `dest`) there."""
     run = Path(run_dir)
     import yaml
 
