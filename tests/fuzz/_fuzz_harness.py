@@ -113,13 +113,11 @@ class Worker:
             sig = f" (signal {signal.Signals(-rc).name})" if rc < 0 else ""
             tail = self._stderr_tail()
             self.proc = None
-            STATS["crashes"] += 1
             return {"crash": f"worker exited with {rc}{sig}; stderr tail:\n{tail}"}
         finally:
             STATS["seconds"] += time.monotonic() - t0
         if head is None or body is None:
             self.kill()
-            STATS["hangs"] += 1
             return {"hang": self.timeout}
         return pickle.loads(body)
 
@@ -149,6 +147,8 @@ def check(case: dict[str, Any]) -> None:
     res = worker().run(case)
     STATS["cases"] += 1
     msg = None
+    STATS["hangs"] += "hang" in res
+    STATS["crashes"] += "crash" in res
     if "hang" in res:
         msg = f"HANG: no answer within {res['hang']:.0f} s (worker killed)"
     elif "crash" in res:

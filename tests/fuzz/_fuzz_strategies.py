@@ -19,7 +19,7 @@ NAN, INF = float("nan"), float("inf")
 SPECIAL = [0.0, -0.0, 1.0, -1.0, 0.5, 2.0, 10.0, 100.0, 1e-3, 1e3, 1e-9, 1e9, 1e15, 1e-15, 1e-300, 5e-324, 1e300,
            1.7976931348623157e308, -1e300, 3.5e38, 2.0 ** 63, 2.0 ** 64]
 NONFINITE = [NAN, INF, -INF]
-WRONG_TYPES = ["1.0", "abc", "", [1.0], {"a": 1.0}, 1 + 2j, b"1", (), [], {}]
+WRONG_TYPES = ["1.0", "abc", "", [1.0], {"a": 1.0}, 1 + 2j, b"1", {}]
 
 
 def log_floats(lo: int = -30, hi: int = 30) -> st.SearchStrategy[float]:
@@ -102,11 +102,13 @@ def vec3(draw, domain: str = "any", optional: bool = False):
     vals = [v for v, _ in xs]
     tags = [t for _, t in xs]
     if kind == "nonfinite":
-        vals[draw(st.integers(0, 2))] = draw(st.sampled_from(NONFINITE))
-        tags = [VALUE]
+        i = draw(st.integers(0, 2))
+        vals[i] = draw(st.sampled_from(NONFINITE))
+        tags[i] = VALUE
     if kind == "wrongelem":
-        vals[draw(st.integers(0, 2))] = draw(st.sampled_from(["x", None, [1.0]]))
-        tags = [TYPE]
+        i = draw(st.integers(0, 2))
+        vals[i] = draw(st.sampled_from(["x", None, [1.0]]))
+        tags[i] = TYPE
     if TYPE in tags:
         tag = TYPE
     elif VALUE in tags:

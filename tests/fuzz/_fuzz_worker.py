@@ -748,7 +748,16 @@ def check_policy_roundtrip(case: Case, what: str, a, b, spec, how: str) -> None:
 
 # ----------------------------------------------------------------------------- main loop
 
-RUNNERS = {"env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
+def run_selftest(case: Case, c: dict[str, Any]) -> None:
+    """The harness's own check: a hang (a loop that never yields) or an abort of the worker."""
+    if c["what"] == "hang":
+        while True:
+            pass
+    if c["what"] == "abort":
+        os.abort()
+
+
+RUNNERS = {"selftest": run_selftest, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
            "policy": run_policy}
 
 

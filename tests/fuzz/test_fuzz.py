@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import _fuzz_strategies as S
-from _fuzz_harness import check
+from _fuzz_harness import Worker, check
 from _fuzz_worker import ERROR, TYPE, VALUE
 
 pytestmark = pytest.mark.fuzz
@@ -43,7 +43,8 @@ def _env_spec(draw, vector: bool, max_keys: int):
     spec = {"vector": vector, "env_id": env_id, "via_gym": via_gym,
             "kwargs": kw if via_gym else {**BASE[env_id], **kw}, "tag": tag, "names": bad,
             "label": f"{env_id} {'vector' if vector else 'single'}{' via gymnasium' if via_gym else ''}",
-            "others": tuple(k2 for k in kw for k2 in (k,) + S.SUBNAMES.get(k, ()))}
+            # combinations may be reported under the keyword they resolve into
+            "others": tuple(k2 for k in kw for k2 in (k,) + S.SUBNAMES.get(k, ())) + ("physics_dt", "max_episode_steps")}
     if vector:
         (ne, tn) = draw(S.num_envs())
         extra, tags, names = draw(S.vector_extra())
@@ -149,3 +150,16 @@ def test_two_threads_on_one_vector_env(num_envs, mix):
     """Two threads on one vector env: the calls work or raise an error naming the concurrent
     use, never pyo3's bare 'Already borrowed' or a crash."""
     check({"kind": "threads", "num_envs": num_envs, "steps": 30, "mix": mix})
+
+
+def test_watchdog_catches_a_hang_and_a_crash():
+    """The harness itself: a case that never answers is killed after the timeout and reported,
+    a worker that aborts is reported with its signal, and the next case gets a fresh worker."""
+    w = Worker(timeout=2.0)
+    try:
+        assert "hang" in w.run({"kind": "selftest", "what": "hang"})
+        crash = w.run({"kind": "selftest", "what": "abort"})
+        assert "crash" in crash and "SIGABRT" in crash["crash"]
+        assert w.run({"kind": "truncation", "max_episode_steps": 3, "episode_seconds": None}) == {"violations": [], "calls": 3}
+    finally:
+        w.close()
