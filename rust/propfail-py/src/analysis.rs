@@ -141,9 +141,9 @@ impl PyPeriodicSolution {
     fn __repr__(&self) -> String {
         let s = &self.inner;
         format!(
-            "PeriodicSolution(lost={:?}, rho={:?}, forces={:?}, omega_body={:?}, primary_axis={:?})",
+            "PeriodicSolution(lost={:?}, rho={}, forces={:?}, omega_body={:?}, primary_axis={:?})",
             s.lost.propellers(),
-            s.rho,
+            s.rho.map_or("None".to_string(), |r| r.to_string()),
             s.forces,
             s.omega_body,
             s.primary_axis

@@ -76,7 +76,7 @@ fn set(s: &mut EnvSpec, name: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
         other => {
             let known: Vec<&str> = PARAMETERS.iter().map(|p| p.name).collect();
             return Err(PyTypeError::new_err(format!(
-                "unexpected keyword argument {other:?}; known: {}",
+                "unexpected keyword argument '{other}'; known: {}",
                 known.join(", ")
             )));
         }

@@ -299,9 +299,18 @@ pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>, tol: Option<f64>
     // Scale each block A^k B by 1 / |A|^k so that the columns of C have comparable size.
     let n = a.nrows();
     let m = b.ncols();
-    let na = a.norm().max(f64::MIN_POSITIVE);
+    // Frobenius norms without underflow (entries ~1e-200 would square to 0).
+    let norm = |m: &DMatrix<f64>| {
+        let s = m.amax();
+        if s > 0.0 {
+            s * (m / s).norm()
+        } else {
+            f64::MIN_POSITIVE
+        }
+    };
+    let na = norm(a);
     let mut c = DMatrix::zeros(n, n * m);
-    let mut blk = b.clone() / b.norm().max(f64::MIN_POSITIVE);
+    let mut blk = b.clone() / norm(b);
     for k in 0..n {
         c.view_mut((0, k * m), (n, m)).copy_from(&blk);
         blk = (a * &blk) / na;

@@ -43,8 +43,8 @@ impl ControllerState {
         let mut s = ControllerState::new(design);
         let n = s.window.len();
         let bad = |why: &str| crate::ParamError::new("state", format!("controller memory: {why}"));
-        if v.len() != 12 + 6 * n {
-            return Err(bad(&format!("expected {} numbers, got {}", 12 + 6 * n, v.len())));
+        if v.len() != 14 + 6 * n {
+            return Err(bad(&format!("expected {} numbers, got {}", 14 + 6 * n, v.len())));
         }
         if !v.iter().all(|x| x.is_finite()) {
             return Err(bad("must be finite"));

@@ -186,16 +186,16 @@ impl TaskConfig {
                 format!("must give a positive period, got {} s", self.control_dt),
             ));
         }
-        if !(self.physics_dt.is_finite() && self.physics_dt > 0.0 && self.physics_dt <= self.control_dt) {
-            return Err(ParamError::new(
-                "physics_dt",
-                format!("must be in (0, control period = {} s], got {}", self.control_dt, self.physics_dt),
-            ));
-        }
         if self.control_dt < 1.0 / limits::MAX_CONTROL_HZ {
             return Err(ParamError::new(
                 "control_hz",
                 format!("must be <= {} Hz, got {} Hz", limits::MAX_CONTROL_HZ, 1.0 / self.control_dt),
+            ));
+        }
+        if !(self.physics_dt.is_finite() && self.physics_dt > 0.0 && self.physics_dt <= self.control_dt) {
+            return Err(ParamError::new(
+                "physics_dt",
+                format!("must be in (0, control period = {} s], got {}", self.control_dt, self.physics_dt),
             ));
         }
         let n = self.control_dt / self.physics_dt;
