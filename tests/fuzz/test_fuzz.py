@@ -44,7 +44,7 @@ def _env_spec(draw, vector: bool, max_keys: int):
             "kwargs": kw if via_gym else {**BASE[env_id], **kw}, "tag": tag, "names": bad,
             "label": f"{env_id} {'vector' if vector else 'single'}{' via gymnasium' if via_gym else ''}",
             # combinations may be reported under the keyword they resolve into
-            "others": tuple(k2 for k in kw for k2 in (k,) + S.SUBNAMES.get(k, ())) + ("physics_dt", "max_episode_steps")}
+            "others": tuple(k2 for k in kw for k2 in (k,) + S.SUBNAMES.get(k, ())) + ("physics_dt", "max_episode_steps", "bounds")}
     if vector:
         (ne, tn) = draw(S.num_envs())
         extra, tags, names = draw(S.vector_extra())
