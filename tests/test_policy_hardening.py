@@ -147,3 +147,20 @@ def test_spin_up_policy_pickles_with_its_memory():
     q = pickle.loads(pickle.dumps(p2))
     for x, y in zip(_trajectory(q, obs[5:]), _trajectory(p2, obs[5:])):
         np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.train
+@pytest.mark.parametrize("env_id", ["propfail/LoseOne-v0", "propfail/LoseTwo-v0"])
+def test_shipped_learned_policy_pickles_with_its_memory(env_id):
+    pytest.importorskip("stable_baselines3")
+    p = propfail.load_policy(env_id)
+    env = gym.make_vec(env_id, num_envs=2)
+    obs = [env.reset(seed=0)[0]]
+    for _ in range(6):
+        obs.append(env.step(np.zeros((2, 4), np.float32))[0])
+    for o in obs[:3]:
+        p.predict(o)
+    q, r = pickle.loads(pickle.dumps(p)), copy.deepcopy(p)
+    for x, y, z in zip(_trajectory(q, obs[3:]), _trajectory(r, obs[3:]), _trajectory(p, obs[3:])):
+        np.testing.assert_array_equal(x, z)
+        np.testing.assert_array_equal(y, z)
