@@ -304,6 +304,21 @@ def mutations(draw, max_keys: int = 3):
     return kw, combine(tags), tuple(bad)
 
 
+@st.composite
+def valid_mutations(draw, max_keys: int = 3):
+    """Up to `max_keys` keywords with values tagged valid (which the validator may still
+    reject as a combination): settings that, when accepted, must simulate cleanly."""
+    keys = draw(st.lists(st.sampled_from(KEYWORDS), max_size=max_keys, unique=True))
+    kw = {}
+    for k in keys:
+        for _ in range(8):
+            v, t = draw(KW[k])
+            if t == VALID:
+                kw[k] = v
+                break
+    return kw
+
+
 def task_ids():
     from propfail.envs.tasks import TASKS
 

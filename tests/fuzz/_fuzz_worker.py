@@ -748,6 +748,34 @@ def check_policy_roundtrip(case: Case, what: str, a, b, spec, how: str) -> None:
 
 # ----------------------------------------------------------------------------- main loop
 
+def run_long(case: Case, c: dict[str, Any]) -> None:
+    """An accepted configuration flown for many steps with random actions and autoreset: every
+    observation and reward stays finite and inside the space; twins end bit-identical."""
+    spec = c["env"]
+    try:
+        a = make_env(spec)
+    except BaseException as e:  # noqa: BLE001
+        case.calls += 1
+        check_error(case, "construct", e, VALID, others=tuple(spec.get("others", ())))
+        return
+    b = make_env(spec)
+    a.reset(seed=c["seed0"])
+    b.reset(seed=c["seed0"])
+    rng = np.random.default_rng(c["seed0"])
+    n = raw(a).num_envs
+    for k in range(c["steps"]):
+        act = rng.uniform(-1.0, 1.0, (n, 4)).astype(np.float32)
+        out = a.step(act)
+        b.step(act)
+        case.calls += 2
+        before = len(case.violations)
+        check_step(case, f"long run step {k}", a, out)
+        if len(case.violations) > before:
+            return
+    if snapshot(a) != snapshot(b):
+        case.fail(f"long run: twins differ after {c['steps']} steps (determinism)")
+
+
 def run_selftest(case: Case, c: dict[str, Any]) -> None:
     """The harness's own check: a hang (a loop that never yields) or an abort of the worker."""
     if c["what"] == "hang":
@@ -757,7 +785,7 @@ def run_selftest(case: Case, c: dict[str, Any]) -> None:
         os.abort()
 
 
-RUNNERS = {"selftest": run_selftest, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
+RUNNERS = {"selftest": run_selftest, "long": run_long, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
            "policy": run_policy}
 
 

@@ -137,6 +137,33 @@ def test_policies(case):
     check(case)
 
 
+@st.composite
+def long_case(draw):
+    env_id = draw(st.sampled_from(TASKS))
+    from propfail.envs.tasks import TASKS as BASE
+
+    kw = draw(S.valid_mutations())
+    mode = draw(st.sampled_from(["next_step", "same_step"]))
+    spec = {"vector": True, "env_id": env_id, "via_gym": False, "kwargs": {**BASE[env_id], **kw}, "num_envs": 4,
+            "vector_kwargs": {"autoreset_mode": mode}, "tag": "valid", "names": (),
+            "others": tuple(kw) + ("physics_dt", "max_episode_steps", "bounds")}
+    return {"kind": "long", "env": spec, "steps": draw(st.sampled_from([50, 200])), "seed0": draw(st.integers(0, 2 ** 32))}
+
+
+@settings(max_examples=n(800))
+@given(long_case())
+def test_accepted_settings_simulate_cleanly(case):
+    """Settings the validator accepts, flown for 50-200 steps with random actions and autoreset:
+    observations and rewards stay finite and inside the space, twins stay identical."""
+    check(case)
+
+
+def test_every_readme_keyword_is_fuzzed():
+    import propfail
+
+    assert sorted(S.KEYWORDS) == sorted(name for name, *_ in propfail.EnvConfig.parameters())
+
+
 @settings(max_examples=n(12))
 @given(st.integers(1, 2500), st.sampled_from([None, 5.0, 30.0]))
 def test_gym_make_max_episode_steps(m, episode_seconds):
