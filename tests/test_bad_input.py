@@ -27,11 +27,11 @@ def vector():
     return env
 
 
-def _unchanged(env, fn):
-    """Runs fn (which must raise ValueError) and checks state and time did not move."""
+def _unchanged(env, fn, error=ValueError):
+    """Runs fn (which must raise `error`) and checks state and time did not move."""
     b = env.unwrapped.batch
     s0, t0 = b.states().copy(), b.time().copy()
-    with pytest.raises(ValueError) as exc:
+    with pytest.raises(error) as exc:
         fn()
     assert np.array_equal(b.states(), s0) and np.array_equal(b.time(), t0)
     return str(exc.value)
@@ -54,12 +54,12 @@ def test_vector_wrong_action_shape(vector, shape):
 
 @pytest.mark.parametrize("dtype", [np.int64, np.int32, np.uint8, object, np.bool_])
 def test_single_bad_action_dtype(single, dtype):
-    _unchanged(single, lambda: single.step(np.zeros(4, dtype=dtype)))
+    assert "dtype" in _unchanged(single, lambda: single.step(np.zeros(4, dtype=dtype)), TypeError)
 
 
 @pytest.mark.parametrize("dtype", [np.int64, object])
 def test_vector_bad_action_dtype(vector, dtype):
-    _unchanged(vector, lambda: vector.step(np.zeros((3, 4), dtype=dtype)))
+    assert "dtype" in _unchanged(vector, lambda: vector.step(np.zeros((3, 4), dtype=dtype)), TypeError)
 
 
 def test_single_list_of_wrong_length(single):

@@ -336,13 +336,19 @@ def test_non_finite_state_is_diverged_and_state_kept():
     env = QuadrocopterEnv()
     env.reset(seed=0)
     s = env.batch.states()[0].copy()
-    s[13:17] = [-1e200, 1e200, -1e200, 1e200]  # thrust kappa_f w^2 overflows to inf
+    bad = s.copy()
+    bad[13:17] = [-1e200, 1e200, -1e200, 1e200]  # would overflow kappa_f w^2: refused outright
+    with pytest.raises(ValueError, match="state"):
+        env.batch.set_state(0, list(bad))
+    # The largest speeds set_state takes spin the body past max_body_rate within one substep.
+    s[13:17] = [-1e6, 1e6, -1e6, -1e6]
     env.batch.set_state(0, list(s))
-    before = env.batch.states().copy()
     obs, r, te, tr, info = env.step(hover_action())
     assert te and info["termination"] == "diverged"
-    assert np.array_equal(env.batch.states(), before)
-    assert not np.any(np.isnan(obs)) and np.isfinite(r)
+    # The last sane state is kept: finite, with the body rate still below the limit.
+    kept = env.batch.states()[0]
+    assert np.all(np.isfinite(kept)) and np.linalg.norm(kept[10:13]) <= env.config.max_body_rate
+    assert np.all(np.isfinite(obs)) and np.isfinite(r)
 
 
 def test_truncation_at_episode_length():

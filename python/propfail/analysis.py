@@ -127,6 +127,33 @@ def _abqr(A: Any, B: Any, Q: Any, R: Any) -> tuple[np.ndarray, ...]:
     return A, B, Q, R
 
 
+def _real(name: str, x: Any) -> float:
+    """A real number (Python or numpy; not a bool, str or complex), as float."""
+    if isinstance(x, (bool, np.bool_, str, bytes, complex, np.complexfloating)) or not isinstance(
+        x, (int, float, np.integer, np.floating)
+    ):
+        raise TypeError(f"{name}: expected a real number, got {type(x).__name__}")
+    return float(x)
+
+
+def _opt_real(name: str, x: Any) -> float | None:
+    return None if x is None else _real(name, x)
+
+
+def _flag(name: str, x: Any) -> bool:
+    """A bool (Python or numpy); numbers and strings are not taken for truth values."""
+    if not isinstance(x, (bool, np.bool_)):
+        raise TypeError(f"{name}: expected a bool, got {type(x).__name__}")
+    return bool(x)
+
+
+def _positive_dt(dt: Any) -> float:
+    dt = _real("dt", dt)
+    if not np.isfinite(dt) or dt <= 0:
+        raise ValueError(f"dt: must be finite and > 0 s, got {dt}")
+    return dt
+
+
 def _solution(sol: Any) -> PeriodicSolution:
     if not isinstance(sol, PeriodicSolution):
         raise TypeError(f"solution: expected propfail.analysis.PeriodicSolution, got {type(sol).__name__}")
@@ -152,14 +179,14 @@ def periodic_solution(vehicle: Vehicle, lost: Sequence[int], rho: float | None =
             (rho = 2, where r = 0 and n_z = 0; gamma = 0; kappa_tau = 0).
         RuntimeError: the Newton iteration did not reach its residual tolerance.
     """
-    return _core.analysis_periodic_solution(_vehicle(vehicle), lost, None if rho is None else float(rho))
+    return _core.analysis_periodic_solution(_vehicle(vehicle), lost, _opt_real("rho", rho))
 
 
 def rho_sweep(vehicle: Vehicle, rhos: Iterable[float], lost: Sequence[int] = (4,)) -> list[PeriodicSolution | None]:
     """Periodic solutions for one lost propeller over `rhos` (Fig. 3), with continuation (warm
     starts) between consecutive points on the same side of rho = 2. Points without a solution
     (rho = 2) are ``None``."""
-    rhos = [float(r) for r in rhos]
+    rhos = [_real("rhos", r) for r in rhos]
     out = _core.analysis_rho_sweep(_vehicle(vehicle), lost, rhos)
     return [d if isinstance(d, PeriodicSolution) else None for d in out]
 
@@ -189,7 +216,7 @@ def reduced_attitude_model(vehicle: Vehicle, solution: PeriodicSolution, exact: 
     -omega x n) with n_z eliminated by |n| = 1 and r held at r-bar; the input changes the
     propeller speeds and hence the gyroscopic term. Units: A in 1/s, B in rad/(s^2 N) (rows 1-2).
     """
-    return _core.analysis_reduced_attitude_model(_vehicle(vehicle), _solution(solution), bool(exact), str(rigid_body))
+    return _core.analysis_reduced_attitude_model(_vehicle(vehicle), _solution(solution), _flag("exact", exact), rigid_body)
 
 
 def model_difference(vehicle: Vehicle, solution: PeriodicSolution) -> ModelDifference:
@@ -203,7 +230,9 @@ def model_difference(vehicle: Vehicle, solution: PeriodicSolution) -> ModelDiffe
 def coupling_constant(vehicle: Vehicle, r_bar: float, omega_sum: float, as_printed: bool = False) -> float:
     """a-bar of (28) (rad/s): ((I_xx^T - I_zz^T) r - I_zz^P omega_sum) / I_xx^B (corrected,
     erratum 3); ``as_printed=True`` divides by I_zz^B as (28) prints."""
-    return float(_core.analysis_coupling_constant(_vehicle(vehicle), float(r_bar), float(omega_sum), bool(as_printed)))
+    return float(_core.analysis_coupling_constant(
+        _vehicle(vehicle), _real("r_bar", r_bar), _real("omega_sum", omega_sum), _flag("as_printed", as_printed)
+    ))
 
 
 def controllability_matrix(A: Any, B: Any) -> np.ndarray:
@@ -217,7 +246,7 @@ def controllability_rank(A: Any, B: Any, tol: float | None = None) -> int:
     eps on the column-balanced matrix (blocks A^k B scaled by 1/|A|^k, a change of units that
     leaves the rank unchanged); an explicit `tol` applies to the raw matrix's singular values."""
     A, B = _ab(A, B)
-    return int(_core.analysis_controllability_rank(A, B, None if tol is None else float(tol)))
+    return int(_core.analysis_controllability_rank(A, B, _opt_real("tol", tol)))
 
 
 def controllable(A: Any, B: Any) -> bool:
@@ -245,14 +274,14 @@ def is_stabilisable(A: Any, B: Any, discrete: bool = False) -> bool:
     """PBH test on the eigenvalues of A outside the open left half plane (unit disc if
     `discrete`)."""
     A, B = _ab(A, B)
-    return bool(_core.analysis_is_stabilisable(A, B, bool(discrete)))
+    return bool(_core.analysis_is_stabilisable(A, B, _flag("discrete", discrete)))
 
 
 def extended_model(vehicle_or_sigma: Vehicle | float, A: Any, B: Any) -> tuple[np.ndarray, np.ndarray]:
     """The extended system (47)-(49) with first-order motor states:
     A_e = [[A, B], [0, -I/sigma_mot]], B_e = [0; I/sigma_mot]. The first argument is a Vehicle
     (its ``sigma_mot``, s) or sigma_mot itself (s, > 0)."""
-    sigma = vehicle_or_sigma.sigma_mot if isinstance(vehicle_or_sigma, Vehicle) else float(vehicle_or_sigma)
+    sigma = vehicle_or_sigma.sigma_mot if isinstance(vehicle_or_sigma, Vehicle) else _real("sigma_mot", vehicle_or_sigma)
     A, B = _ab(A, B)
     return _core.analysis_extended_model(A, B, sigma)
 
@@ -281,17 +310,17 @@ def riccati_residual(A: Any, B: Any, Q: Any, R: Any, P: Any, discrete: bool = Fa
     """Relative residual |Ric(P)|_F / (sum of the terms' norms) of the CARE (or DARE)."""
     A, B, Q, R = _abqr(A, B, Q, R)
     P = _mat("P", P, (A.shape[0], A.shape[0]))
-    return float(_core.analysis_riccati_residual(A, B, Q, R, P, bool(discrete)))
+    res = float(_core.analysis_riccati_residual(A, B, Q, R, P, _flag("discrete", discrete)))
+    if not np.isfinite(res):
+        raise ValueError("P: the residual overflows for matrices of this scale (scale A, B, Q, R, P down)")
+    return res
 
 
 def discretize(A: Any, B: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-order-hold discretisation (A_d, B_d) at sample time `dt` (s) via the matrix
     exponential of [[A, B], [0, 0]] dt."""
     A, B = _ab(A, B)
-    dt = float(dt)
-    if not np.isfinite(dt) or dt <= 0:
-        raise ValueError(f"dt: must be finite and > 0 s, got {dt}")
-    return _core.analysis_discretize(A, B, dt)
+    return _core.analysis_discretize(A, B, _positive_dt(dt))
 
 
 def lqr(A: Any, B: Any, Q: Any, R: Any, dt: float | None = None) -> LqrDesign:
@@ -299,11 +328,7 @@ def lqr(A: Any, B: Any, Q: Any, R: Any, dt: float | None = None) -> LqrDesign:
     (A, B) is discretised by zero-order hold at `dt` (s) and K = (R + B_d^T P B_d)^-1 B_d^T P A_d
     (DARE) with the same Q and R per step (scaling Q and R together does not change K)."""
     A, B, Q, R = _abqr(A, B, Q, R)
-    if dt is not None:
-        dt = float(dt)
-        if not np.isfinite(dt) or dt <= 0:
-            raise ValueError(f"dt: must be finite and > 0 s, got {dt}")
-    return _core.analysis_lqr(A, B, Q, R, dt)
+    return _core.analysis_lqr(A, B, Q, R, None if dt is None else _positive_dt(dt))
 
 
 def lqr_gain(A: Any, B: Any, Q: Any, R: Any, dt: float | None = None) -> np.ndarray:
@@ -325,8 +350,5 @@ def paper_design(vehicle: Vehicle, lost: Sequence[int], rho: float | None = None
     with ``solution``, ``A``, ``B`` (reduced model; exact Jacobian if `exact`), ``Ae``, ``Be``
     (extended system with the vehicle's sigma_mot), ``Q``, ``R`` (:func:`paper_costs`) and ``lqr``
     (:class:`LqrDesign`, continuous if `dt` is None, else ZOH-discrete at `dt`)."""
-    if dt is not None:
-        dt = float(dt)
-        if not np.isfinite(dt) or dt <= 0:
-            raise ValueError(f"dt: must be finite and > 0 s, got {dt}")
-    return _core.analysis_paper_design(_vehicle(vehicle), lost, None if rho is None else float(rho), dt, bool(exact))
+    dt = None if dt is None else _positive_dt(dt)
+    return _core.analysis_paper_design(_vehicle(vehicle), lost, _opt_real("rho", rho), dt, _flag("exact", exact))

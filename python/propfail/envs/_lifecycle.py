@@ -58,6 +58,19 @@ def make_time_limit() -> int | None:
     return None
 
 
+def as_action(action: Any, name: str = "action") -> np.ndarray:
+    """A numeric array from what a caller passes as actions (lists too); the core checks shape,
+    dtype and finiteness. Anything that is not numbers is a TypeError naming `name`."""
+    if type(action) is np.ndarray:
+        return action
+    if isinstance(action, (str, bytes, dict)):
+        raise TypeError(f"{name}: expected an array of numbers, got {type(action).__name__}")
+    try:
+        return np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected an array of numbers, got {type(action).__name__}") from None
+
+
 def reset_options(options: Any, known: tuple[str, ...]) -> dict[str, Any]:
     """`options` as a dict with only the keys this env understands."""
     if options is None:

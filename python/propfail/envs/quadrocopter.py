@@ -10,7 +10,7 @@ import numpy as np
 
 from .._core import REASONS, BatchEnv
 from ._config import action_space, build_config, observation_space
-from ._lifecycle import CoreEnvLifecycle, core_seed, make_time_limit, reset_options, seed_value
+from ._lifecycle import CoreEnvLifecycle, as_action, core_seed, make_time_limit, reset_options, seed_value
 
 
 class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
@@ -133,8 +133,7 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
 
     def step(self, action: Any):
         self._check_open()
-        if type(action) is not np.ndarray:
-            action = np.asarray(action, dtype=np.float64)
+        action = as_action(action, "action")
         obs, reward, terminated, truncated, reason = self._batch.step_single(action)
         info = {"termination": REASONS[reason]} if terminated else {}
         if self._view is not None:

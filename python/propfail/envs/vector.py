@@ -10,7 +10,7 @@ from gymnasium.vector.utils import batch_space
 
 from .._core import BatchEnv
 from ._config import action_space, build_config, observation_space
-from ._lifecycle import CoreEnvLifecycle, core_seed, reset_options, seed_value
+from ._lifecycle import CoreEnvLifecycle, as_action, core_seed, reset_options, seed_value
 
 _MODES = {
     AutoresetMode.NEXT_STEP: "next_step",
@@ -124,8 +124,7 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
 
     def step(self, actions: Any):
         self._check_open()
-        if type(actions) is not np.ndarray:
-            actions = np.asarray(actions, dtype=np.float64)
+        actions = as_action(actions, "actions")
         obs, reward, terminated, truncated, reason, reset, final_obs = self._batch.step(actions, self._mode)
         infos: dict[str, Any] = {}
         # With SAME_STEP a terminated env is already reset: its reason goes into final_info only,

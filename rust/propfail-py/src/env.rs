@@ -17,9 +17,9 @@ use std::sync::{Mutex, MutexGuard, TryLockError};
 /// Actions as f64, shape checked: accepts float32 or float64 arrays.
 fn actions_f64(a: &Bound<'_, PyAny>, n: usize, single: bool) -> PyResult<Vec<f64>> {
     let expected = if single { "(4,)".to_string() } else { format!("({n}, 4)") };
-    let arr = a
-        .cast::<numpy::PyUntypedArray>()
-        .map_err(|_| PyValueError::new_err(format!("action: expected a numpy array of shape {expected}")))?;
+    let arr = a.cast::<numpy::PyUntypedArray>().map_err(|_| {
+        PyTypeError::new_err(format!("action: expected a numpy array of shape {expected}, got {}", a.get_type()))
+    })?;
     let shape = arr.shape().to_vec();
     let ok = if single { shape == [4] } else { shape == [n, 4] };
     if !ok {
@@ -33,7 +33,7 @@ fn actions_f64(a: &Bound<'_, PyAny>, n: usize, single: bool) -> PyResult<Vec<f64
         let ro = x.readonly();
         return Ok(ro.as_array().iter().copied().collect());
     }
-    Err(PyValueError::new_err(format!(
+    Err(PyTypeError::new_err(format!(
         "action: expected dtype float32 or float64 with shape {expected}, got dtype {}",
         arr.dtype()
     )))
@@ -86,6 +86,10 @@ fn optional_seed(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u64>> {
         Some(o) if !o.is_none() => Ok(Some(seed_arg(o)?)),
         _ => Ok(None),
     }
+}
+
+fn env_index_arg(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<usize> {
+    Ok(convert::count("env_index", obj, 0, n as u64 - 1)? as usize)
 }
 
 fn mask_arg(mask: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Option<Vec<bool>>> {
@@ -254,12 +258,21 @@ impl PyBatchEnv {
     }
 
     /// Overwrites env `env_index`'s full state (17 values, as in `states`).
-    fn set_state(&self, env_index: usize, state: Vec<f64>) -> PyResult<()> {
-        if state.len() != 17 || state.iter().any(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err(format!("state: expected 17 finite values, got {}", state.len())));
+    fn set_state(&self, env_index: &Bound<'_, PyAny>, state: &Bound<'_, PyAny>) -> PyResult<()> {
+        let state: [f64; 17] = convert::array("state", state)?;
+        // Magnitudes the observation (float32) and the integrator can take.
+        if state.iter().any(|v| !(v.is_finite() && v.abs() <= limits::MAX_DISTANCE)) {
+            return Err(PyValueError::new_err(format!(
+                "state: every value must be finite with |x| <= {:e}",
+                limits::MAX_DISTANCE
+            )));
+        }
+        if state[6..10].iter().all(|q| *q == 0.0) {
+            return Err(PyValueError::new_err("state: the quaternion (values 6:10) must not be zero"));
         }
         let mut env = self.lock()?;
-        let slot = env.slot_mut(env_index).map_err(errors::param)?;
+        let i = env_index_arg(env_index, env.num_envs())?;
+        let slot = env.slot_mut(i).map_err(errors::param)?;
         slot.x.copy_from_slice(&state);
         propfail_core::integrator::normalize_quaternion(&mut slot.x);
         Ok(())
@@ -282,11 +295,17 @@ impl PyBatchEnv {
 
     /// Moves the setpoint (m) of one env, or of all when `env_index` is None.
     #[pyo3(signature = (setpoint, env_index=None))]
-    fn set_setpoint(&self, setpoint: [f64; 3], env_index: Option<usize>) -> PyResult<()> {
-        if setpoint.iter().any(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err(format!("setpoint: must be finite, got {setpoint:?}")));
+    fn set_setpoint(&self, setpoint: &Bound<'_, PyAny>, env_index: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        let setpoint: [f64; 3] = convert::array("setpoint", setpoint)?;
+        if setpoint.iter().any(|v| !(v.is_finite() && v.abs() <= limits::MAX_DISTANCE)) {
+            return Err(PyValueError::new_err(format!(
+                "setpoint: must be finite with |x| <= {:e} m, got {setpoint:?}",
+                limits::MAX_DISTANCE
+            )));
         }
         let mut env = self.lock()?;
+        let n = env.num_envs();
+        let env_index = env_index.filter(|i| !i.is_none()).map(|i| env_index_arg(i, n)).transpose()?;
         match env_index {
             Some(i) => env.slot_mut(i).map_err(errors::param)?.setpoint = setpoint,
             None => {

@@ -99,6 +99,7 @@ impl LqrOptions {
                 format!("must be <= {max_hz} Hz, got {} Hz", 1.0 / self.control_dt),
             ));
         }
+        pos("rho", self.rho)?;
         pos("outer_hz", self.outer_hz)?;
         if self.outer_hz > 1.0 / self.control_dt {
             return Err(ParamError::new(

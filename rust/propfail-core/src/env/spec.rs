@@ -262,6 +262,24 @@ impl EnvSpec {
     pub fn build(&self) -> Result<TaskConfig, AnalysisError> {
         let vehicle = self.resolved_vehicle();
         vehicle.validate()?;
+        if self.lost.count() == 4 {
+            return Err(
+                ParamError::new("lost", "at most three propellers can be lost (none, one, two or three)").into()
+            );
+        }
+        // Checked even where unused (a hover start, ground='crash'): a NaN setting is a mistake.
+        if !(self.periodic_rho.is_finite() && self.periodic_rho > 0.0) {
+            return Err(
+                ParamError::new("periodic_rho", format!("must be finite and > 0, got {}", self.periodic_rho)).into()
+            );
+        }
+        if !(self.max_landing_speed.is_finite() && self.max_landing_speed > 0.0) {
+            return Err(ParamError::new(
+                "max_landing_speed",
+                format!("must be finite and > 0 m/s, got {}", self.max_landing_speed),
+            )
+            .into());
+        }
         if !(self.control_hz.is_finite() && self.control_hz > 0.0) {
             return Err(
                 ParamError::new("control_hz", format!("must be finite and > 0 Hz, got {}", self.control_hz)).into()
