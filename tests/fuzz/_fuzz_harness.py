@@ -139,12 +139,16 @@ def shutdown() -> None:
         _WORKER = None
 
 
-def check(case: dict[str, Any]) -> None:
+def check(case: dict[str, Any], other: Worker | None = None) -> None:
     """Runs `case` in the worker; fails (AssertionError) on any violation, hang or crash.
 
     With `PROPFAIL_FUZZ_SURVEY=<file>` failures are appended to that file instead (one line of
     repr per failure) and the test goes on: a survey of everything the product does not meet yet."""
     res = worker().run(case)
+    if other is not None and "digest" in res:  # determinism across processes
+        res2 = other.run(case)
+        if "digest" in res2 and res2["digest"] != res["digest"]:
+            res["violations"] = res["violations"] + ["determinism: the same case in a second worker process gave other outputs"]
     STATS["cases"] += 1
     msg = None
     STATS["hangs"] += "hang" in res

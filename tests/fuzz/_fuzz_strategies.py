@@ -198,8 +198,13 @@ def vehicle_dict(draw, f_max: float | None = None):
     return d, combine(tags)
 
 
-def combine(tags: list[str]) -> str:
+def combine(tags: list[str], strict: bool = False) -> str:
+    """The tag of a call with several generated arguments. One bad argument: its tag, unless
+    (`strict`) another argument is not plainly valid either (then the call may fail on that one
+    first, and only 'error' is required)."""
     bad = [t for t in tags if t in (TYPE, VALUE, ERROR)]
+    if len(bad) == 1 and strict and any(t == MAYBE for t in tags):
+        return ERROR
     if len(bad) == 1:
         return bad[0]
     if bad:
@@ -417,11 +422,12 @@ def env_op(draw, n: int | None):
         return ("step", a, t)
     if kind == "reset":
         (s, ts), (o, to) = draw(seed(n)), draw(options(n))
-        return ("reset", s, o, combine([ts, to]))
+        return ("reset", s, o, combine([ts, to], strict=True))
     if kind == "setpoint":
         (sp, t1) = draw(vec3("any"))
         idx, t2 = draw(env_index(n))
-        return ("set_setpoint", sp, idx, combine([t1, t2]))
+        # two generated arguments, either may be checked first: only 'error' is required
+        return ("set_setpoint", sp, idx, ERROR if combine([t1, t2]) in (TYPE, VALUE, ERROR) else combine([t1, t2]))
     if kind == "state":
         k = draw(st.integers(0, 16))
         val, t1 = draw(st.one_of(finite_floats().map(lambda x: (x, MAYBE)), st.sampled_from(NONFINITE).map(lambda x: (x, VALUE))))
@@ -429,7 +435,7 @@ def env_op(draw, n: int | None):
         if draw(st.integers(0, 5)) == 0:
             state, t1 = draw(st.sampled_from([([0.0] * 16, VALUE), ([0.0] * 18, VALUE), ("abc", TYPE), (None, TYPE)]))
         idx, t2 = draw(env_index(n, optional=False))
-        return ("set_state", state, idx, combine([t1, t2]))
+        return ("set_state", state, idx, ERROR if combine([t1, t2]) in (TYPE, VALUE, ERROR) else combine([t1, t2]))
     return (kind,)
 
 
@@ -735,4 +741,4 @@ def policy_op(draw, n: int, single: bool):
         obs, tc = draw(st.sampled_from([(None, TYPE), ("abc", TYPE), (5.0, VALUE), ({"obs": 1}, TYPE)]))
     es, te = draw(episode_start(n))
     det = draw(st.sampled_from(["__absent__"] * 4 + [True, False]))
-    return ("predict", obs, es, det, combine([tc, te]))
+    return ("predict", obs, es, det, combine([tc, te], strict=True))

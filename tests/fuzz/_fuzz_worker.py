@@ -23,6 +23,7 @@ Properties checked per case:
 from __future__ import annotations
 
 import copy
+import hashlib
 import math
 import os
 import pickle
@@ -52,6 +53,28 @@ class Case:
     def __init__(self) -> None:
         self.violations: list[str] = []
         self.calls = 0
+        self._digest = hashlib.sha256()
+
+    def record(self, out: Any) -> None:
+        """Feeds an output into the case's digest (the same case in another process must give
+        the same digest: determinism across processes)."""
+        if isinstance(out, (tuple, list)):
+            for x in out:
+                self.record(x)
+        elif isinstance(out, dict):
+            for k in sorted(out, key=str):
+                self._digest.update(str(k).encode())
+                self.record(out[k])
+        elif isinstance(out, np.ndarray) and out.dtype != object:
+            self._digest.update(np.ascontiguousarray(out).tobytes())
+        elif isinstance(out, np.ndarray):
+            self.record(list(out.ravel()))
+        else:
+            self._digest.update(repr(out).encode())
+
+    @property
+    def digest(self) -> str:
+        return self._digest.hexdigest()
 
     def fail(self, msg: str) -> None:
         self.violations.append(msg)
@@ -330,6 +353,7 @@ def run_env(case: Case, c: dict[str, Any]) -> None:
             continue
         if optag in (TYPE, VALUE, ERROR):
             expect_raised(case, what, optag)
+        case.record(out)
         if name == "step":
             check_step(case, what, a, out)
         elif name == "reset":
@@ -352,6 +376,7 @@ def run_env(case: Case, c: dict[str, Any]) -> None:
             case.fail(f"continue step {k}: raised {_exc(e)} on valid actions")
             return
         case.calls += 2
+        case.record(oa)
         check_step(case, f"continue step {k}", a, oa)
         if not outputs_equal(oa, ob) or snapshot(a) != snapshot(b):
             case.fail(f"continue step {k}: twins differ (determinism / twin oracle)")
@@ -768,6 +793,7 @@ def run_long(case: Case, c: dict[str, Any]) -> None:
         out = a.step(act)
         b.step(act)
         case.calls += 2
+        case.record(out)
         before = len(case.violations)
         check_step(case, f"long run step {k}", a, out)
         if len(case.violations) > before:
@@ -798,7 +824,7 @@ def run_case(c: dict[str, Any]) -> dict[str, Any]:
     except BaseException as e:  # noqa: BLE001
         tb = traceback.format_exc(limit=6)
         case.fail(f"unexpected {_exc(e)} escaped the case\n{tb}")
-    return {"violations": case.violations, "calls": case.calls}
+    return {"violations": case.violations, "calls": case.calls, "digest": case.digest}
 
 
 def _read_exact(f, n: int) -> bytes:

@@ -158,6 +158,23 @@ def test_accepted_settings_simulate_cleanly(case):
     check(case)
 
 
+_SECOND: list[Worker] = []
+
+
+def _second() -> Worker:
+    if not _SECOND:
+        _SECOND.append(Worker())
+    return _SECOND[0]
+
+
+@settings(max_examples=n(300))
+@given(st.one_of(single_case(), vector_case(), long_case()))
+def test_same_case_in_another_process_is_bit_identical(case):
+    """Determinism beyond one process: a second long-lived worker runs the same case; every
+    output (observations, rewards, flags, infos) must hash the same."""
+    check(case, other=_second())
+
+
 def test_every_readme_keyword_is_fuzzed():
     import propfail
 
@@ -179,6 +196,14 @@ def test_two_threads_on_one_vector_env(num_envs, mix):
     check({"kind": "threads", "num_envs": num_envs, "steps": 30, "mix": mix})
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _close_second_worker():
+    yield
+    for w in _SECOND:
+        w.close()
+    _SECOND.clear()
+
+
 def test_watchdog_catches_a_hang_and_a_crash():
     """The harness itself: a case that never answers is killed after the timeout and reported,
     a worker that aborts is reported with its signal, and the next case gets a fresh worker."""
@@ -187,6 +212,7 @@ def test_watchdog_catches_a_hang_and_a_crash():
         assert "hang" in w.run({"kind": "selftest", "what": "hang"})
         crash = w.run({"kind": "selftest", "what": "abort"})
         assert "crash" in crash and "SIGABRT" in crash["crash"]
-        assert w.run({"kind": "truncation", "max_episode_steps": 3, "episode_seconds": None}) == {"violations": [], "calls": 3}
+        res = w.run({"kind": "truncation", "max_episode_steps": 3, "episode_seconds": None})
+        assert res["violations"] == [] and res["calls"] == 3
     finally:
         w.close()
