@@ -207,8 +207,14 @@ class SpinUpPolicy(Policy):
 
     @classmethod
     def population(cls, laws: Sequence[SpinUpLaw], each: int, vehicle: Any, control_hz: float, **lqr_options: Any) -> "SpinUpPolicy":
+        if isinstance(each, (bool, np.bool_)) or not isinstance(each, (int, np.integer)):
+            raise TypeError(f"each: expected an int >= 1 (envs per law), got {type(each).__name__} {each!r}")
+        laws = list(laws)
+        bad = [type(law).__name__ for law in laws if not isinstance(law, SpinUpLaw)]
+        if bad:
+            raise TypeError(f"laws: expected SpinUpLaw objects, got {bad[0]}")
         self = cls.__new__(cls)
-        self._init(list(laws), int(each), vehicle, control_hz, lqr_options)
+        self._init(laws, int(each), vehicle, control_hz, lqr_options)
         return self
 
     @classmethod

@@ -659,7 +659,52 @@ def control_hz(draw):
 
 
 @st.composite
+def handover_kw(draw):
+    """The residual policies' hand-over settings (hold_s, min_yaw_rate, min_up, max_speed)."""
+    kind = draw(st.sampled_from(["ok", "ok", "unknown", "wrongtype", "badvalue", "notdict"]))
+    if kind == "notdict":
+        return draw(st.sampled_from([1.0, "on", [("hold_s", 0.5)]])), TYPE
+    d = {k: draw(st.floats(0.0, 30.0)) for k in draw(st.lists(st.sampled_from(["hold_s", "min_yaw_rate", "min_up", "max_speed"]),
+                                                                unique=True, min_size=1))}
+    if kind == "unknown":
+        d["hold"] = 0.5
+        return d, VALUE
+    if kind == "wrongtype":
+        d[next(iter(d))] = draw(st.sampled_from(["0.5", None, [0.5], True]))
+        return d, TYPE
+    if kind == "badvalue":
+        d[next(iter(d))] = draw(st.sampled_from([NAN, -INF]))
+        return d, VALUE
+    return d, VALID
+
+
+SAFE_OPTIONS = [{}, {}, {"omega_n": 1.5}, {"zeta": 0.9}, {"discrete": False}, {"orbit_filter": False}, {"q_axis": [10.0, 10.0]}]
+
+
+@st.composite
+def nominal_policy_spec(draw):
+    """A policy that builds: the ops (predict, reset, pickle) are what is fuzzed."""
+    kind = draw(st.sampled_from(["lqr"] * 4 + ["spinup", "learned"]))
+    if kind == "spinup":
+        lost = (2, 3, 4)
+    elif kind == "learned":
+        lost = draw(st.sampled_from([(4,), (1,), (2, 4), (1, 3), (2, 3, 4)]))
+    else:
+        lost = draw(st.sampled_from(LOST_LQR))
+    three = len(lost) == 3
+    vd = {"f_max": 7.6} if three else {}
+    handover = draw(st.one_of(st.none(), handover_kw().filter(lambda h: h[1] == VALID).map(lambda h: h[0]))) \
+        if kind == "learned" else None
+    return {"kind": kind, "vehicle": vd if kind == "learned" else ("__vehicle__", vd), "lost": lost,
+            "control_hz": draw(st.sampled_from([50.0, 100.0, 200.0, 500.0, np.float32(100.0), 100])),
+            "options": draw(st.sampled_from(SAFE_OPTIONS)), "handover": handover, "others": (), "tag": VALID, "names": (),
+            "obs_lost": lost, "obs_f_max": 7.6 if three else None}
+
+
+@st.composite
 def policy_spec(draw):
+    if draw(st.integers(0, 9)) < 6:
+        return draw(nominal_policy_spec())
     kind = draw(st.sampled_from(["lqr"] * 6 + ["spinup", "learned"]))
     tags, names = [], []
     if kind == "spinup":
@@ -693,10 +738,17 @@ def policy_spec(draw):
     opts, to, bad = draw(lqr_options())
     tags.append(to)
     names += bad
+    handover = None
+    if kind == "learned" and draw(st.booleans()):
+        handover, th = draw(handover_kw())
+        tags.append(th)
+        if th in (TYPE, VALUE, ERROR):
+            names.append("handover")
     obs_lost = tuple(lost) if tl == VALID else (4,)
     others = ("vehicle", "lost", "control_hz", "control rate", "control_dt", "physics_dt", "max_episode_steps") + SUBNAMES["vehicle"] + tuple(LQR_OPTIONS) + (
         "q_axis", "discrete", "exact_model", "orbit_filter")
     return {"kind": kind, "vehicle": vehicle, "lost": lost, "control_hz": hz, "options": opts, "others": others,
+            "handover": handover,
             "tag": combine(tags), "names": tuple(names), "obs_lost": obs_lost,
             "obs_f_max": 7.6 if len(obs_lost) == 3 else None}
 
@@ -740,5 +792,6 @@ def policy_op(draw, n: int, single: bool):
     if draw(st.integers(0, 20)) == 0:
         obs, tc = draw(st.sampled_from([(None, TYPE), ("abc", TYPE), (5.0, VALUE), ({"obs": 1}, TYPE)]))
     es, te = draw(episode_start(n))
-    det = draw(st.sampled_from(["__absent__"] * 4 + [True, False]))
-    return ("predict", obs, es, det, combine([tc, te], strict=True))
+    det, td = draw(st.one_of(st.sampled_from(["__absent__"] * 4 + [True, False, np.bool_(False)]).map(lambda d: (d, VALID)),
+                             st.sampled_from(["yes", 1, None, 0.0]).map(lambda d: (d, TYPE))))
+    return ("predict", obs, es, det, combine([tc, te, td], strict=True))

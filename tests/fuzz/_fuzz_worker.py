@@ -631,7 +631,8 @@ def make_policy(p: dict[str, Any]):
         config = {"env_id": "propfail/LoseOne-v0", "algo": "ppo",
                   "env_kwargs": {"lost": lost, "control_hz": hz, "vehicle": build_value(p["vehicle"]).to_dict()
                                  if isinstance(build_value(p["vehicle"]), propfail.Vehicle) else build_value(p["vehicle"])},
-                  "residual": {"base": "lqr", "scale": 2.0, "lqr_options": build_value(p["options"])}}
+                  "residual": {"base": "lqr", "scale": 2.0, "lqr_options": build_value(p["options"]),
+                               "handover": build_value(p.get("handover"))}}
         return LearnedPolicy(ZeroModel(), norm, config, Path("fuzz"))
     raise AssertionError(kind)
 

@@ -92,6 +92,8 @@ class Policy(EnvMemory):
         before the memory changes: a call that raises leaves the policy as it was."""
         obs, single = as_obs_batch(observation)
         episode_mask(episode_start, len(obs))
+        if not isinstance(deterministic, (bool, np.bool_)):
+            raise TypeError(f"deterministic: expected a bool, got {type(deterministic).__name__} {deterministic!r}")
         self._check_obs(obs)
         starts = self.begin(len(obs), episode_start)
         actions, state = self._act(obs, state, starts, deterministic)

@@ -10,6 +10,7 @@ observations.
 
 from __future__ import annotations
 
+import math
 import pickle
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from .. import OBS
+from . import arguments
 from .base import EnvMemory, Policy
 from .handover import LatchedHandover
 from .lqr import LqrPolicy
@@ -57,6 +59,30 @@ class ObsNormalizer:
         return out.astype(np.float32)
 
 
+#: The hand-over settings and their defaults (s, rad/s, -, m/s).
+HANDOVER_DEFAULTS = {"hold_s": 0.5, "min_yaw_rate": 20.0, "min_up": 0.8, "max_speed": float("inf")}
+
+
+def _handover(handover: Any) -> dict[str, float] | None:
+    """The hand-over settings checked: None / {} (none), or a dict of known keys with real values
+    (`hold_s` finite >= 0, `min_yaw_rate` / `min_up` finite, `max_speed` >= 0, inf allowed)."""
+    if handover is None:
+        return None
+    if not isinstance(handover, dict):
+        raise TypeError(f"handover: expected a dict of {sorted(HANDOVER_DEFAULTS)} or None, got {type(handover).__name__}")
+    unknown = sorted(set(handover) - set(HANDOVER_DEFAULTS), key=str)
+    if unknown:
+        raise ValueError(f"handover: unknown settings {unknown}; known: {sorted(HANDOVER_DEFAULTS)}")
+    out = {}
+    for k, v in handover.items():
+        x = arguments.real_number(f"handover.{k}", v)
+        ok = (x >= 0.0 and not math.isnan(x)) if k == "max_speed" else (math.isfinite(x) and (k != "hold_s" or x >= 0.0))
+        if not ok:
+            raise ValueError(f"handover.{k}: out of range, got {v!r}")
+        out[k] = x
+    return out or None
+
+
 class ResidualLqr(EnvMemory):
     """The action map of a residual policy: env action = clip(LQR action + scale * a, -1, 1),
     with the paper's LQR (`LqrPolicy`) for the env's vehicle, lost set and control rate. The LQR
@@ -68,14 +94,19 @@ class ResidualLqr(EnvMemory):
         from ..envs import build_config
 
         super().__init__()
+        if not isinstance(env_kwargs, dict):
+            raise TypeError(f"env_kwargs: expected a dict of env keyword arguments, got {type(env_kwargs).__name__}")
         cfg = build_config(**env_kwargs)
-        self.scale = float(scale)
+        self.scale = arguments.real_number("scale", scale)
+        if not (math.isfinite(self.scale) and self.scale >= 0.0):
+            raise ValueError(f"scale: must be finite and >= 0, got {scale!r}")
         self.lqr = LqrPolicy(cfg.vehicle, cfg.lost, cfg.control_hz, **lqr_options)
         #: Optional hand-over to the plain LQR (latched per episode) once the vehicle has been
         #: in the LQR's basin for `hold_s`: body yaw rate >= `min_yaw_rate` (rad/s), vertical
         #: component of the body z axis >= `min_up`, speed <= `max_speed` (m/s).
-        self.handover = dict(handover) if handover else None
-        self._hold_steps = 0 if not self.handover else max(1, int(round(float(self.handover.get("hold_s", 0.5)) * cfg.control_hz)))
+        self.handover = _handover(handover)
+        hold = 0.0 if not self.handover else self.handover.get("hold_s", HANDOVER_DEFAULTS["hold_s"]) * cfg.control_hz
+        self._hold_steps = 0 if not self.handover else max(1, int(round(min(hold, 2.0 ** 62))))
         self._latch = LatchedHandover()
 
     def _allocate(self, n: int) -> None:
