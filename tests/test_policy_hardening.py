@@ -164,3 +164,45 @@ def test_shipped_learned_policy_pickles_with_its_memory(env_id):
     for x, y, z in zip(_trajectory(q, obs[3:]), _trajectory(r, obs[3:]), _trajectory(p, obs[3:])):
         np.testing.assert_array_equal(x, z)
         np.testing.assert_array_equal(y, z)
+
+
+@pytest.mark.parametrize("det", ["yes", 1, None, 0.0])
+def test_deterministic_must_be_a_bool(det):
+    p = LqrPolicy(V, (4,), 100.0)
+    with pytest.raises(TypeError, match="deterministic"):
+        p.predict(_obs(1)[0], deterministic=det)
+    assert p.num_envs is None  # nothing allocated by the rejected call
+
+
+@pytest.mark.parametrize("handover, exc", [({"hold": 0.5}, ValueError), ({"hold_s": "0.5"}, TypeError), ({"min_up": None}, TypeError),
+                                           ({"hold_s": float("nan")}, ValueError), ({"hold_s": -1.0}, ValueError),
+                                           ({"max_speed": -1.0}, ValueError), (1.0, TypeError)])
+def test_residual_handover_settings_are_checked(handover, exc):
+    from propfail.policies import ResidualLqr
+
+    with pytest.raises(exc, match="handover"):
+        ResidualLqr({"lost": (4,)}, handover=handover)
+
+
+def test_residual_handover_accepts_known_settings_and_a_huge_hold():
+    from propfail.policies import ResidualLqr
+
+    r = ResidualLqr({"lost": (4,)}, handover={"hold_s": 1e300, "max_speed": float("inf"), "min_up": 0.9})
+    assert r.handover == {"hold_s": 1e300, "max_speed": float("inf"), "min_up": 0.9}
+
+
+@pytest.mark.parametrize("scale, exc", [("2", TypeError), (float("nan"), ValueError), (-1.0, ValueError)])
+def test_residual_scale_is_checked(scale, exc):
+    from propfail.policies import ResidualLqr
+
+    with pytest.raises(exc, match="scale"):
+        ResidualLqr({"lost": (4,)}, scale=scale)
+
+
+@pytest.mark.parametrize("each, exc", [(2.5, TypeError), ("2", TypeError), (True, TypeError), (0, ValueError)])
+def test_population_each_is_checked(each, exc):
+    from propfail.spinup import SpinUpLaw, SpinUpPolicy, n_weights
+
+    law = SpinUpLaw(full_thrust_s=0.02, coast_s=0.03, weights=tuple(np.zeros(n_weights(0))))
+    with pytest.raises(exc, match="each"):
+        SpinUpPolicy.population([law], each, propfail.Vehicle.paper(f_max=7.6), 100.0)
