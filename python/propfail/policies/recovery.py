@@ -1,0 +1,521 @@
+"""The baseline for the whole flight: healthy hover, failure detection and identification from the
+observation alone, and the paper's controller for the identified case (issue 11).
+
+`RecoveryController` flies a batch of envs. Each env is in one of two modes:
+
+- **healthy**: a hover LQR on four propellers (derived here, below), under the outer loop;
+- **recovering**: the paper's cascade (`propfail._core.LqrController`) for the identified lost set,
+  spin-up (Section V-D) included, under the same outer loop.
+
+A failure is detected (healthy -> recovering) and a further one again (recovering for {i} ->
+recovering for {i, j}, or for three lost), each time by the same detector.
+
+**Outer loop.** Both modes use the paper's (44), acc = -2 zeta omega_n v - omega_n^2 e, plus
+integral action -k_i int(e) dt (`integral_gain` k_i, 1/s^3, on by default here; anti-windup: each
+axis of int(e) is clamped to `integral_limit` (m s) and only integrates while |e| < `integral_band`).
+In recovery the integral enters the core's outer loop as a shift of the position error it is
+given, e + (k_i / omega_n^2) int(e), which is exactly the same law; the integrator is kept per env
+and carried over across the switch, so what it learned about the mass error while healthy is not
+lost at the failure (the core's own `integral_gain` option, which would restart at zero on the
+switch, is therefore not needed).
+
+**Healthy inner loop.** The small-angle model about a level hover, state s = (p, q, r, n_x, n_y,
+df_1..df_4): body rates, the horizontal components of the desired thrust axis in the body (n = R^T
+n_des, as the paper's reduced attitude), and the four first-order motor states (force deviations,
+N, from the measured thrusts); inputs the four force commands' deviations from f_sum / 4. With
+tau = ((f2 - f4) l, (f3 - f1) l, kappa_tau (f1 - f2 + f3 - f4)): dp/dt = tau_x / I_xx^B, dq/dt =
+tau_y / I_yy^B, dr/dt = (tau_z - gamma r) / I_zz^B, dn_x/dt = -q, dn_y/dt = p (from (15)), d(df)/dt
+= (u - df) / sigma_mot. LQR (`propfail.analysis.lqr`, the core's DARE at the control rate) with the
+paper's weights: Q = diag(1, 1, `q_yaw_rate`, 20, 20, 0, 0, 0, 0), R = I_4 (N^-2) (q_rates = 1,
+q_axis = 20, r_input = 1 of Section V). The common mode of the forces does not act on the attitude
+(its motor mode is stable), so the gain spreads no collective thrust; the yaw angle is free, only
+the yaw rate is damped.
+
+**Detector.** Every control step compares the measured mean angular acceleration over the last
+step, (omega_k - omega_{k-1}) / dt from the gyro, with the one the rigid-body model (12)-(14)
+predicts for an intact vehicle from the thrusts over that step (`thrust_model`: "command", the
+default, runs the nominal first-order motor model on this controller's own commands, exact over
+the zero-order-hold step; "obs" uses the reported thrusts, trapezoidal, which in
+`observe_failure="none"` are the motor model's thrust as if intact; identified-lost propellers are
+predicted at zero thrust). The residual torque tau_res = I^B (measured - predicted), in force
+units r = (tau_x / l, tau_y / l, tau_z / kappa_tau) (N), is what the lost thrust leaves: propeller
+i lost with thrust f_i shows as r = -f_i g_i, g_1 = (0, -1, 1), g_2 = (1, 0, -1), g_3 = (0, 1, 1),
+g_4 = (-1, 0, -1). An alarm is |r| > `threshold` (N; `threshold_recovering` while recovering,
+where the spinning vehicle's model errors are larger) on `persist` consecutive steps, and not
+within `holdoff` s after a switch (the spin-up transient). With gyro noise sigma_g per sample the
+noise of |r| is about sqrt(2) sigma_g / dt * I / l: 0.003 N on roll / pitch and 0.05 N on yaw
+for sigma_g = 1e-3 rad/s; a hover propeller leaves 1.2 N * sqrt(2).
+
+**Identification.** Over the steps of the alarm, the summed residual R is compared with each
+candidate set's signature S_c = -sum_i (summed predicted thrust of i) g_i, scaled by the best
+alpha in [0, 1.5]; the candidate with the smallest relative misfit |R - alpha S_c| / |R| wins if
+below `max_misfit` (otherwise the alarm is dropped). Candidates: healthy: the four singles and
+the two opposing pairs; one lost: the other three singles; two lost: the two remaining. A new set
+that is an adjacent pair (outside the paper) is flown as three lost: the lower-numbered of the two
+remaining propellers is switched off too (its thrust is then commanded to f_min).
+
+**Per env** (for metrics): `mode` ("healthy" / "recovering"), `detected_at` (control step of the
+latest detection, -1 if none), `identified` (the identified lost propellers), `detections` (every
+(step, propellers) detection of the episode), `controlled_lost` (the lost set the active
+controller flies).
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+
+from .. import OBS
+from .._core import LqrController
+from . import arguments
+from .base import Policy
+from .observation import env_config
+
+__all__ = ["RecoveryController", "HEALTHY", "RECOVERING", "DEFAULT_CASE_OPTIONS"]
+
+HEALTHY = 0
+RECOVERING = 1
+_MODE_NAMES = {HEALTHY: "healthy", RECOVERING: "recovering"}
+
+# Spin sense of propellers 1..4 (1 and 3 negative) and their torque signatures per N of thrust,
+# in force units (tau_x / l, tau_y / l, tau_z / kappa_tau).
+_SPIN = np.array([-1.0, 1.0, -1.0, 1.0])
+_SIG = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [0.0, 1.0, 1.0], [-1.0, 0.0, -1.0]])
+
+#: Options of the recovery `LqrController` per number of lost propellers (overridable with
+#: `case_options`; `lqr_options` wins over both). One lost: the spin-up hands over to the LQR at
+#: 15 rad/s instead of V-D's 10: on LoseOne-v0 with mass_scale=1.1 (32 seeds) the median largest
+#: deviation falls from 6.4 m to 3.7 m and all end within 0.5 m (10: 20 of 32; 12: 32, 4.3 m;
+#: 18: 29, 4.9 m; 20: 17; 25: the LQR no longer catches it). Two and three lost: the core's.
+DEFAULT_CASE_OPTIONS: dict[int, dict[str, Any]] = {1: {"spin_up_rate": 15.0}}
+
+
+def _bits(props) -> int:
+    return sum(1 << (p - 1) for p in props)
+
+
+def _props(bits: int) -> tuple[int, ...]:
+    return tuple(i + 1 for i in range(4) if bits >> i & 1)
+
+
+def _valid(bits: int) -> bool:
+    """One lost, two opposing, or three lost."""
+    n = bin(bits).count("1")
+    return n in (1, 3) or bits in (0b0101, 0b1010)
+
+
+def _flown_set(bits: int) -> int:
+    """The lost set the controller flies for the lost set `bits`: itself when it is a paper case;
+    an adjacent pair is flown as three lost (the lower-numbered remaining propeller off too)."""
+    if _valid(bits):
+        return bits
+    remaining = [i for i in range(4) if not bits >> i & 1]
+    return bits | (1 << remaining[0])
+
+
+def _candidates(lost_bits: int) -> list[int]:
+    """New lost sets (bits of the newly lost propellers) the identification considers."""
+    if lost_bits == 0:
+        return [1 << i for i in range(4)] + [0b0101, 0b1010]
+    n = bin(lost_bits).count("1")
+    if n >= 3:
+        return []
+    return [1 << i for i in range(4) if not lost_bits >> i & 1]
+
+
+class RecoveryController(Policy):
+    """Healthy hover, failure detection and identification, and the paper's controller for the
+    identified lost set (module docstring). `RecoveryController.for_env(env)` reads the vehicle
+    (with the env's f_max) and the control rate; `predict` as `LqrPolicy`'s.
+
+    Detection settings (defaults tuned for no false alarm in healthy hovers under "mocap" noise
+    and a detection within about 20-30 ms of a full loss):
+    `threshold` 0.4 N (|r| while healthy), `threshold_recovering` 0.8 N, `persist` 2 steps,
+    `holdoff` 0.5 s after a switch, `max_misfit` 0.5, `thrust_model` "command".
+    Outer loop: `omega_n` 1 rad/s and `zeta` 0.7 (Section V's) for the healthy flight (the
+    recovery controllers use the core's per-case values), `integral_gain` 0.25 1/s^3 (0: the
+    paper's PD), `integral_limit` 4 m s, `integral_band` 3 m, `max_tilt` 0.5 rad.
+    Healthy LQR: `q_rates` 1, `q_yaw_rate` 1, `q_axis` 20, `r_input` 1. `lqr_options`: extra
+    options of every recovery `LqrController` (e.g. `{"spin_up_rate": 10.0}` for V-D's value);
+    `case_options`: per number lost (default `DEFAULT_CASE_OPTIONS`: one lost spins up to
+    15 rad/s).
+    """
+
+    def __init__(
+        self,
+        vehicle: Any,
+        control_hz: float,
+        *,
+        threshold: float = 0.4,
+        threshold_recovering: float = 0.8,
+        persist: int = 2,
+        holdoff: float = 0.5,
+        max_misfit: float = 0.5,
+        thrust_model: str = "command",
+        integral_gain: float = 0.25,
+        integral_limit: float = 4.0,
+        integral_band: float = 3.0,
+        omega_n: float = 1.0,
+        zeta: float = 0.7,
+        max_tilt: float = 0.5,
+        q_rates: float = 1.0,
+        q_yaw_rate: float = 1.0,
+        q_axis: float = 20.0,
+        r_input: float = 1.0,
+        lqr_options: dict[str, Any] | None = None,
+        case_options: dict[int, dict[str, Any]] | None = None,
+    ):
+        super().__init__()
+        self.vehicle = arguments.vehicle(vehicle)
+        self.control_hz = arguments.rate_hz("control_hz", control_hz)
+        self.dt = 1.0 / self.control_hz
+        if thrust_model not in ("command", "obs"):
+            raise ValueError(f"thrust_model: expected 'command' or 'obs', got {thrust_model!r}")
+        for name, val in (("threshold", threshold), ("threshold_recovering", threshold_recovering), ("max_misfit", max_misfit),
+                          ("omega_n", omega_n), ("zeta", zeta), ("max_tilt", max_tilt), ("integral_limit", integral_limit),
+                          ("integral_band", integral_band)):
+            if not (isinstance(val, (int, float)) and np.isfinite(val) and val > 0):
+                raise ValueError(f"{name}: expected a positive number, got {val!r}")
+        if not (isinstance(integral_gain, (int, float)) and np.isfinite(integral_gain) and integral_gain >= 0):
+            raise ValueError(f"integral_gain: expected a number >= 0, got {integral_gain!r}")
+        if not (isinstance(persist, int) and persist >= 1):
+            raise ValueError(f"persist: expected an int >= 1, got {persist!r}")
+        if not (isinstance(holdoff, (int, float)) and holdoff >= 0):
+            raise ValueError(f"holdoff: expected a number >= 0, got {holdoff!r}")
+        self.threshold = float(threshold)
+        self.threshold_recovering = float(threshold_recovering)
+        self.persist = persist
+        self.holdoff_steps = int(round(holdoff / self.dt))
+        self.max_misfit = float(max_misfit)
+        self.thrust_model = thrust_model
+        self.integral_gain = float(integral_gain)
+        self.integral_limit = float(integral_limit)
+        self.integral_band = float(integral_band)
+        self.omega_n = float(omega_n)
+        self.zeta = float(zeta)
+        self.max_tilt = float(max_tilt)
+        self.lqr_options = dict(lqr_options or {})
+        self.case_options = {k: dict(v) for k, v in (DEFAULT_CASE_OPTIONS if case_options is None else case_options).items()}
+        v = self.vehicle
+        self._m = v.mass
+        self._g = v.gravity
+        self._l = v.arm_length
+        self._kt = v.kappa_tau
+        self._kf = v.kappa_f
+        self._gamma = v.gamma
+        self._sigma = v.sigma_mot
+        self._ib = np.array(v.inertia_body)
+        self._it = np.array(v.inertia_total)
+        self._ipz = v.prop_inertia[1]
+        self._fmin, self._fmax = v.f_min, v.f_max
+        self.healthy_gain = self._design_healthy(q_rates, q_yaw_rate, q_axis, r_input)
+        # One core controller design per flown lost set, made on first use (checks the options).
+        self._designs: dict[int, LqrController] = {}
+        self._controllers: dict[int, LqrController] = {}
+        self._wn: dict[int, float] = {}
+        self._design(0b1000)
+
+    @classmethod
+    def for_env(cls, env: Any, **kwargs: Any) -> "RecoveryController":
+        cfg = env_config(env)
+        return cls(cfg.vehicle, cfg.control_hz, **kwargs)
+
+    # ---- design ----------------------------------------------------------------------------
+
+    def _design_healthy(self, q_rates: float, q_yaw_rate: float, q_axis: float, r_input: float) -> np.ndarray:
+        from ..analysis import lqr
+
+        l, kt, ib = self._l, self._kt, self._ib
+        a = np.zeros((9, 9))
+        b = np.zeros((9, 4))
+        m = np.array([[0.0, l, 0.0, -l], [-l, 0.0, l, 0.0], [kt, -kt, kt, -kt]])
+        a[0, 5:] = m[0] / ib[0]
+        a[1, 5:] = m[1] / ib[1]
+        a[2, 5:] = m[2] / ib[2]
+        a[2, 2] = -self._gamma / ib[2]
+        a[3, 1] = -1.0
+        a[4, 0] = 1.0
+        if self._sigma > 0:
+            a[5:, 5:] = -np.eye(4) / self._sigma
+            b[5:, :] = np.eye(4) / self._sigma
+        else:  # ideal motors: the inputs act directly
+            a = a[:5, :5].copy()
+            b = np.zeros((5, 4))
+            b[0:3] = m / ib[:, None]
+        q = np.zeros((len(a), len(a)))
+        q[np.arange(5), np.arange(5)] = [q_rates, q_rates, q_yaw_rate, q_axis, q_axis]
+        return np.asarray(lqr(a, b, q, r_input * np.eye(4), dt=self.dt).K)
+
+    def _design(self, bits: int) -> LqrController:
+        if bits not in self._designs:
+            c = LqrController(self.vehicle, list(_props(bits)), self.dt, 1, **self._options_for(bits))
+            self._designs[bits] = c
+            self._wn[bits] = float(c.options()["omega_n"])
+        return self._designs[bits]
+
+    def _options_for(self, bits: int) -> dict[str, Any]:
+        """The recovery controller's options for a lost set: the case's defaults
+        (`case_options`, by the number lost), then `lqr_options`."""
+        return {**self.case_options.get(bin(bits).count("1"), {}), **self.lqr_options}
+
+    def _controller(self, bits: int) -> LqrController:
+        c = self._controllers.get(bits)
+        if c is None:
+            self._design(bits)
+            c = LqrController(self.vehicle, list(_props(bits)), self.dt, self._n, **self._options_for(bits))
+            self._controllers[bits] = c
+        return c
+
+    # ---- memory ----------------------------------------------------------------------------
+
+    def _allocate(self, n: int) -> None:
+        self._n = n
+        self._controllers = {}
+        self._mode = np.zeros(n, dtype=np.int8)
+        self._lost = np.zeros(n, dtype=np.int64)  # identified lost set (bits)
+        self._flown = np.zeros(n, dtype=np.int64)  # lost set the controller flies (bits)
+        self._detected_at = np.full(n, -1, dtype=np.int64)
+        self._detections: list[list[tuple[int, tuple[int, ...]]]] = [[] for _ in range(n)]
+        self._steps = np.zeros(n, dtype=np.int64)
+        self._quiet_until = np.zeros(n, dtype=np.int64)
+        self._prev_rates = np.zeros((n, 3))
+        self._prev_thrust = np.zeros((n, 4))
+        self._w = np.zeros((n, 4))  # motor model speeds |omega_i| (rad/s)
+        self._cmd = np.zeros((n, 4))  # last commanded forces (N)
+        self._run = np.zeros(n, dtype=np.int64)
+        self._run_r = np.zeros((n, 3))
+        self._run_f = np.zeros((n, 4))
+        self._integral = np.zeros((n, 3))
+        self.last_residual = np.zeros((n, 3))
+
+    def _restart(self, mask: np.ndarray) -> None:
+        self._mode[mask] = HEALTHY
+        self._lost[mask] = 0
+        self._flown[mask] = 0
+        self._detected_at[mask] = -1
+        for k in np.flatnonzero(mask):
+            self._detections[k] = []
+        self._steps[mask] = 0
+        self._quiet_until[mask] = 0
+        self._run[mask] = 0
+        self._run_r[mask] = 0.0
+        self._run_f[mask] = 0.0
+        self._integral[mask] = 0.0
+        self.last_residual[mask] = 0.0
+
+    # ---- accessors -------------------------------------------------------------------------
+
+    @property
+    def mode(self) -> np.ndarray:
+        """Per env: "healthy" or "recovering"."""
+        if self.num_envs is None:
+            return np.zeros(0, dtype=object)
+        return np.array([_MODE_NAMES[int(m)] for m in self._mode], dtype=object)
+
+    @property
+    def detected_at(self) -> np.ndarray:
+        """Per env: the control step (of the episode, the first observation is step 0) at which
+        the latest failure was detected, -1 if none."""
+        if self.num_envs is None:
+            return np.zeros(0, dtype=np.int64)
+        return self._detected_at.copy()
+
+    @property
+    def identified(self) -> list[tuple[int, ...]]:
+        """Per env: the propellers identified as lost (empty while healthy)."""
+        if self.num_envs is None:
+            return []
+        return [_props(int(b)) for b in self._lost]
+
+    @property
+    def controlled_lost(self) -> list[tuple[int, ...]]:
+        """Per env: the lost set the active controller flies (an adjacent pair is flown as three)."""
+        if self.num_envs is None:
+            return []
+        return [_props(int(b)) for b in self._flown]
+
+    @property
+    def detections(self) -> list[list[tuple[int, tuple[int, ...]]]]:
+        """Per env: every detection of the episode, (control step, identified lost propellers)."""
+        if self.num_envs is None:
+            return []
+        return [list(d) for d in self._detections]
+
+    # ---- the step --------------------------------------------------------------------------
+
+    def _check_obs(self, obs: np.ndarray) -> None:
+        rot = np.abs(obs[:, OBS["rot"]])
+        if (rot > 1.0 + 1e-6).any():
+            raise ValueError("observation: 'rot' entries must be within [-1, 1]")
+
+    def _predicted_thrust(self, obs: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Mean thrust over the last step, and the propellers' signed speed sum at its start and
+        end, for an intact vehicle (zero for the identified-lost propellers)."""
+        kf, dt = self._kf, self.dt
+        lostmask = (self._lost[:, None] >> np.arange(4)) & 1 == 1
+        if self.thrust_model == "obs":
+            f1 = obs[:, OBS["thrust"]].astype(np.float64)
+            f0 = self._prev_thrust
+            favg = 0.5 * (f0 + f1)
+            w0, w1 = np.sqrt(np.maximum(f0, 0) / kf), np.sqrt(np.maximum(f1, 0) / kf)
+        else:
+            w0 = self._w
+            wc = np.sqrt(np.maximum(self._cmd, 0.0) / kf)
+            if self._sigma > 0:
+                a = np.exp(-dt / self._sigma)
+                c1 = self._sigma / dt * (1 - a)
+                c2 = self._sigma / (2 * dt) * (1 - a * a)
+                d = w0 - wc
+                w1 = wc + d * a
+                favg = kf * (wc * wc + 2 * wc * d * c1 + d * d * c2)
+            else:
+                w1 = wc
+                favg = kf * wc * wc
+            self._w = np.where(starts[:, None], self._w, w1)
+        favg = np.where(lostmask, 0.0, favg)
+        w0 = np.where(lostmask, 0.0, w0)
+        w1 = np.where(lostmask, 0.0, w1)
+        return favg, (w0 * _SPIN).sum(1), (w1 * _SPIN).sum(1)
+
+    def _omega_dot(self, om: np.ndarray, f: np.ndarray, wsum: np.ndarray) -> np.ndarray:
+        l, kt = self._l, self._kt
+        tau = np.stack([(f[:, 1] - f[:, 3]) * l, (f[:, 2] - f[:, 0]) * l,
+                        kt * (f[:, 0] - f[:, 1] + f[:, 2] - f[:, 3]) - self._gamma * om[:, 2]], axis=1)
+        h = om * self._it
+        h[:, 2] += self._ipz * wsum
+        return (tau - np.cross(om, h)) / self._ib
+
+    def _detect(self, obs: np.ndarray, starts: np.ndarray) -> None:
+        rates = obs[:, OBS["rates"]].astype(np.float64)
+        favg, ws0, ws1 = self._predicted_thrust(obs, starts)
+        # Mean predicted angular acceleration over the step (trapezoid of the rigid-body model).
+        pred = 0.5 * (self._omega_dot(self._prev_rates, favg, ws0) + self._omega_dot(rates, favg, ws1))
+        meas = (rates - self._prev_rates) / self.dt
+        tau = (meas - pred) * self._ib
+        r = tau / np.array([self._l, self._l, self._kt])
+        r[starts] = 0.0
+        self.last_residual = r
+        mag = np.linalg.norm(r, axis=1)
+        thr = np.where(self._mode == HEALTHY, self.threshold, self.threshold_recovering)
+        armed = (~starts) & (self._steps >= self._quiet_until) & (bin_count(self._lost) < 3)
+        alarm = armed & (mag > thr)
+        self._run = np.where(alarm, self._run + 1, 0)
+        self._run_r = np.where(alarm[:, None], self._run_r + r, 0.0)
+        self._run_f = np.where(alarm[:, None], self._run_f + favg, 0.0)
+        for k in np.flatnonzero(self._run >= self.persist):
+            new = self._identify(k)
+            if new is None:
+                self._run[k] = 0
+                self._run_r[k] = 0.0
+                self._run_f[k] = 0.0
+                continue
+            self._switch(k, int(self._lost[k]) | new)
+        self._prev_rates = rates
+        self._prev_thrust = obs[:, OBS["thrust"]].astype(np.float64)
+
+    def _identify(self, k: int) -> int | None:
+        big_r = self._run_r[k]
+        nr = float(big_r @ big_r)
+        best, best_err = None, np.inf
+        for cand in _candidates(int(self._lost[k])):
+            idx = [i for i in range(4) if cand >> i & 1]
+            s = -(self._run_f[k, idx, None] * _SIG[idx]).sum(0)
+            ns = float(s @ s)
+            if ns <= 0:
+                continue
+            alpha = min(max(float(big_r @ s) / ns, 0.0), 1.5)
+            err = float(np.sum((big_r - alpha * s) ** 2)) / max(nr, 1e-12)
+            if err < best_err - 1e-9:
+                best, best_err = cand, err
+        if best is None or np.sqrt(best_err) > self.max_misfit:
+            return None
+        return best
+
+    def _switch(self, k: int, bits: int) -> None:
+        flown = _flown_set(bits)
+        self._lost[k] = bits
+        self._flown[k] = flown
+        self._mode[k] = RECOVERING
+        self._detected_at[k] = self._steps[k]
+        self._detections[k].append((int(self._steps[k]), _props(bits)))
+        self._quiet_until[k] = self._steps[k] + self.holdoff_steps
+        self._run[k] = 0
+        self._run_r[k] = 0.0
+        self._run_f[k] = 0.0
+        mask = np.zeros(self._n, dtype=bool)
+        mask[k] = True
+        self._controller(flown).reset(mask)
+        # The motor model: the newly lost propellers have stopped.
+        for i in range(4):
+            if bits >> i & 1:
+                self._w[k, i] = 0.0
+
+    def _update_integral(self, e: np.ndarray, starts: np.ndarray) -> None:
+        if self.integral_gain <= 0:
+            return
+        inside = np.abs(e) < self.integral_band
+        self._integral = np.where(inside & ~starts[:, None], self._integral + e * self.dt, self._integral)
+        np.clip(self._integral, -self.integral_limit, self.integral_limit, out=self._integral)
+
+    def _healthy_forces(self, obs: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        o = obs[idx].astype(np.float64)
+        e, v = o[:, OBS["pos"]], o[:, OBS["vel"]]
+        rot = o[:, OBS["rot"]].reshape(-1, 3, 3)
+        om = o[:, OBS["rates"]]
+        f_meas = o[:, OBS["thrust"]]
+        wn, z = self.omega_n, self.zeta
+        acc = -2 * z * wn * v - wn * wn * e - self.integral_gain * self._integral[idx]
+        h = np.hypot(acc[:, 0], acc[:, 1])
+        h_max = np.maximum(acc[:, 2] + self._g, 0.1 * self._g) * np.tan(self.max_tilt)
+        scale = np.where(h > h_max, h_max / np.maximum(h, 1e-12), 1.0)
+        acc[:, 0] *= scale
+        acc[:, 1] *= scale
+        td = acc + np.array([0.0, 0.0, self._g])
+        norm = np.maximum(np.linalg.norm(td, axis=1), 1e-6)
+        n_des = td / norm[:, None]
+        f_sum = self._m * norm
+        nb = np.einsum("nji,nj->ni", rot, n_des)  # R^T n_des
+        base = f_sum / 4.0
+        s = np.concatenate([om, nb[:, :2], f_meas - base[:, None]], axis=1)[:, : self.healthy_gain.shape[1]]
+        u = -s @ self.healthy_gain.T
+        return base[:, None] + u
+
+    def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
+        n = len(obs)
+        if starts.any():
+            th = obs[starts][:, OBS["thrust"]].astype(np.float64)
+            self._w[starts] = np.sqrt(np.maximum(th, 0.0) / self._kf)
+            self._prev_rates[starts] = obs[starts][:, OBS["rates"]]
+            self._prev_thrust[starts] = th
+        self._detect(obs, starts)
+        e = obs[:, OBS["pos"]].astype(np.float64)
+        self._update_integral(e, starts)
+        forces = np.zeros((n, 4))
+        healthy = np.flatnonzero(self._mode == HEALTHY)
+        if len(healthy):
+            forces[healthy] = self._healthy_forces(obs, healthy)
+        actions = np.zeros((n, 4), dtype=np.float32)
+        span = self._fmax - self._fmin
+        forces = np.clip(forces, self._fmin, self._fmax)
+        if len(healthy):
+            actions[healthy] = (2.0 * (forces[healthy] - self._fmin) / span - 1.0).astype(np.float32)
+        for bits in np.unique(self._flown[self._mode == RECOVERING]):
+            bits = int(bits)
+            rows = self._flown == bits
+            rows &= self._mode == RECOVERING
+            shifted = np.array(obs, dtype=np.float32, copy=True)
+            if self.integral_gain > 0:
+                shifted[:, OBS["pos"]] += (self.integral_gain / self._wn[bits] ** 2 * self._integral).astype(np.float32)
+            a = np.asarray(self._controller(bits).act(np.ascontiguousarray(shifted)), dtype=np.float32)
+            actions[rows] = a[rows]
+        # The forces commanded (what the motor model follows), from the actions as the env maps them.
+        self._cmd = self._fmin + 0.5 * (np.clip(actions.astype(np.float64), -1, 1) + 1.0) * span
+        self._steps += 1
+        return actions, state
+
+
+def bin_count(bits: np.ndarray) -> np.ndarray:
+    """Number of set bits per entry (0..15)."""
+    return np.array([bin(int(b)).count("1") for b in bits], dtype=np.int64) if len(bits) else np.zeros(0, dtype=np.int64)
