@@ -88,8 +88,12 @@ _SIG = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [0.0, 1.0, 1.0], [-1.0, 0.0
 #: `case_options`; `lqr_options` wins over both). One lost: the spin-up hands over to the LQR at
 #: 15 rad/s instead of V-D's 10: on LoseOne-v0 with mass_scale=1.1 (32 seeds) the median largest
 #: deviation falls from 6.4 m to 3.7 m and all end within 0.5 m (10: 20 of 32; 12: 32, 4.3 m;
-#: 18: 29, 4.9 m; 20: 17; 25: the LQR no longer catches it). Two and three lost: the core's.
-DEFAULT_CASE_OPTIONS: dict[int, dict[str, Any]] = {1: {"spin_up_rate": 15.0}}
+#: 18: 29, 4.9 m; 20: 17; 25: the LQR no longer catches it). Two lost: the paper's axis weights
+#: (1000, 2) are fragile to I_zz +-10 %: on LoseTwo-v0 with failure_time=2, mass and inertia
+#: +-10 %, a growing nutation leaves 8 of 64 seeds (4 of 32 of another seed set) metres off at
+#: the end (LqrPolicy from t = 0 as well); q_axis (20, 20) (10, 40, 80 alike): all 64 within
+#: 0.02 m. Three lost: the core's.
+DEFAULT_CASE_OPTIONS: dict[int, dict[str, Any]] = {1: {"spin_up_rate": 15.0}, 2: {"q_axis": [20.0, 20.0]}}
 
 
 def _bits(props) -> int:
@@ -136,11 +140,11 @@ class RecoveryController(Policy):
     `holdoff` 0.5 s after a switch, `max_misfit` 0.5, `thrust_model` "command".
     Outer loop: `omega_n` 1 rad/s and `zeta` 0.7 (Section V's) for the healthy flight (the
     recovery controllers use the core's per-case values), `integral_gain` 0.25 1/s^3 (0: the
-    paper's PD), `integral_limit` 4 m s, `integral_band` 3 m, `max_tilt` 0.5 rad.
+    paper's PD), `integral_limit` 8 m s (k_i * 8 = 0.2 g), `integral_band` 3 m, `max_tilt` 0.5 rad.
     Healthy LQR: `q_rates` 1, `q_yaw_rate` 1, `q_axis` 20, `r_input` 1. `lqr_options`: extra
     options of every recovery `LqrController` (e.g. `{"spin_up_rate": 10.0}` for V-D's value);
     `case_options`: per number lost (default `DEFAULT_CASE_OPTIONS`: one lost spins up to
-    15 rad/s).
+    15 rad/s, two lost weighs the axis (20, 20)).
     """
 
     def __init__(
@@ -155,7 +159,7 @@ class RecoveryController(Policy):
         max_misfit: float = 0.5,
         thrust_model: str = "command",
         integral_gain: float = 0.25,
-        integral_limit: float = 4.0,
+        integral_limit: float = 8.0,
         integral_band: float = 3.0,
         omega_n: float = 1.0,
         zeta: float = 0.7,
