@@ -416,7 +416,7 @@ def options(draw, n: int | None):
 
 @st.composite
 def env_op(draw, n: int | None):
-    kind = draw(st.sampled_from(["step"] * 8 + ["reset"] * 3 + ["setpoint", "state", "pickle", "copy", "deepcopy"]))
+    kind = draw(st.sampled_from(["step"] * 8 + ["reset"] * 3 + ["setpoint", "state", "pickle", "copy", "deepcopy", "render"]))
     if kind == "step":
         a, t = draw(action(n))
         return ("step", a, t)
@@ -459,6 +459,33 @@ def num_envs(draw):
         st.sampled_from([0, -1, 10 ** 9, 10 ** 12, 2 ** 63, 2 ** 64, 10 ** 30]).map(lambda i: (i, VALUE)),
         st.sampled_from([2.0, 2.5, "2", None, True, [2]]).map(lambda i: (i, TYPE)),
     ))
+
+
+@st.composite
+def render_extra(draw, via_gym: bool = False):
+    """render_mode / render_size, sometimes ('human' is left out: it opens a window). Through
+    gym.make a render_mode that is not a string fails inside gymnasium's own make (AttributeError
+    on .endswith), before propfail sees it: not generated there."""
+    extra, tags, names = {}, [], []
+    if draw(st.integers(0, 3)) == 0:
+        v, t = draw(st.one_of(
+            st.sampled_from([None, "rgb_array"]).map(lambda s: (s, VALID)),
+            st.sampled_from(["bogus", "RGB_ARRAY", ""]).map(lambda s: (s, VALUE)),
+            *([] if via_gym else [st.sampled_from([1, True, ["rgb_array"]]).map(lambda s: (s, TYPE))]),
+        ))
+        extra["render_mode"] = v
+        tags.append(t)
+        names.append("render_mode")
+        if draw(st.booleans()):
+            v, t = draw(st.one_of(
+                st.sampled_from([16, 64, 100, np.int64(32)]).map(lambda s: (s, VALID)),
+                st.sampled_from([0, -1, 10 ** 6, 10 ** 12, 2 ** 64]).map(lambda s: (s, VALUE)),
+                st.sampled_from(["64", None, 64.5, True, [64]]).map(lambda s: (s, ERROR)),
+            ))
+            extra["render_size"] = v
+            tags.append(t)
+            names.append("render_size")
+    return extra, tags, names
 
 
 @st.composite

@@ -168,9 +168,10 @@ def make_env(spec: dict[str, Any]):
             return gym.make_vec(spec["env_id"], num_envs=build_value(spec["num_envs"]), vectorization_mode="vector_entry_point",
                                 **extra, **kwargs)
         return QuadrocopterVectorEnv(build_value(spec["num_envs"]), **extra, **kwargs)
+    render = build_value(spec.get("render_kwargs", {}))
     if spec.get("via_gym"):
-        return gym.make(spec["env_id"], **kwargs)
-    return QuadrocopterEnv(**kwargs)
+        return gym.make(spec["env_id"], **render, **kwargs)
+    return QuadrocopterEnv(**render, **kwargs)
 
 
 def raw(env):
@@ -324,6 +325,9 @@ def run_env(case: Case, c: dict[str, Any]) -> None:
         if name in ("pickle", "copy", "deepcopy"):
             check_roundtrip(case, what, a, b, name, c.get("seed0", 0) + i)
             continue
+        if name == "render":
+            check_render(case, what, a, b)
+            continue
         if name == "close":
             a.close()
             b.close()
@@ -381,6 +385,29 @@ def run_env(case: Case, c: dict[str, Any]) -> None:
         if not outputs_equal(oa, ob) or snapshot(a) != snapshot(b):
             case.fail(f"continue step {k}: twins differ (determinism / twin oracle)")
             return
+
+
+def check_render(case: Case, what: str, a, b) -> None:
+    """render(): a (size, size, 3) uint8 frame for 'rgb_array' (None otherwise); never changes
+    the simulation."""
+    before = snapshot(a)
+    case.calls += 1
+    try:
+        frame = a.render()
+        b.render()
+    except BaseException as e:  # noqa: BLE001
+        case.fail(f"{what}: render() raised {_exc(e)}")
+        return
+    mode = getattr(raw(a), "render_mode", None)
+    if mode == "rgb_array":
+        frames = frame if isinstance(frame, (list, tuple)) else [frame]
+        for f in frames:
+            f = np.asarray(f)
+            if f.dtype != np.uint8 or f.ndim != 3 or f.shape[2] != 3:
+                case.fail(f"{what}: render() gave {f.dtype} {f.shape}, expected (size, size, 3) uint8")
+                break
+    if snapshot(a) != before:
+        case.fail(f"{what}: render() changed the simulation")
 
 
 def check_roundtrip(case: Case, what: str, a, b, how: str, seed: int) -> None:

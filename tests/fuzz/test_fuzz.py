@@ -45,9 +45,18 @@ def _env_spec(draw, vector: bool, max_keys: int):
             "label": f"{env_id} {'vector' if vector else 'single'}{' via gymnasium' if via_gym else ''}",
             # combinations may be reported under the keyword they resolve into
             "others": tuple(k2 for k in kw for k2 in (k,) + S.SUBNAMES.get(k, ())) + ("physics_dt", "max_episode_steps", "bounds")}
+    rextra, rtags, rnames = draw(S.render_extra(via_gym))
+    if not vector:
+        spec["render_kwargs"] = rextra
+        spec["tag"] = S.combine([tag] + rtags)
+        spec["names"] = tuple(bad) + tuple(nm for nm, t in zip(rnames, rtags) if t in (TYPE, VALUE, ERROR))
+        spec["others"] = spec["others"] + tuple(rnames)
+        if len([t for t in [tag] + rtags if t in (TYPE, VALUE, ERROR)]) > 1:
+            spec["tag"] = ERROR
     if vector:
         (ne, tn) = draw(S.num_envs())
         extra, tags, names = draw(S.vector_extra())
+        extra, tags, names = {**extra, **rextra}, tags + rtags, names + rnames
         spec["num_envs"] = ne
         spec["vector_kwargs"] = extra
         all_tags = [tag, tn] + tags
