@@ -159,9 +159,10 @@ class RecoveryController(Policy):
         max_misfit: float = 0.5,
         thrust_model: str = "command",
         integral_gain: float = 0.25,
-        integral_limit: float = 8.0,
+        healthy_integral_gain: float = 1.0,
+        integral_limit: float = 2.0,
         integral_band: float = 3.0,
-        omega_n: float = 1.0,
+        omega_n: float = 2.0,
         zeta: float = 0.7,
         max_tilt: float = 0.5,
         q_rates: float = 1.0,
@@ -182,8 +183,9 @@ class RecoveryController(Policy):
                           ("integral_band", integral_band)):
             if not (isinstance(val, (int, float)) and np.isfinite(val) and val > 0):
                 raise ValueError(f"{name}: expected a positive number, got {val!r}")
-        if not (isinstance(integral_gain, (int, float)) and np.isfinite(integral_gain) and integral_gain >= 0):
-            raise ValueError(f"integral_gain: expected a number >= 0, got {integral_gain!r}")
+        for name, val in (("integral_gain", integral_gain), ("healthy_integral_gain", healthy_integral_gain)):
+            if not (isinstance(val, (int, float)) and np.isfinite(val) and val >= 0):
+                raise ValueError(f"{name}: expected a number >= 0, got {val!r}")
         if not (isinstance(persist, int) and persist >= 1):
             raise ValueError(f"persist: expected an int >= 1, got {persist!r}")
         if not (isinstance(holdoff, (int, float)) and holdoff >= 0):
@@ -195,6 +197,7 @@ class RecoveryController(Policy):
         self.max_misfit = float(max_misfit)
         self.thrust_model = thrust_model
         self.integral_gain = float(integral_gain)
+        self.healthy_integral_gain = float(healthy_integral_gain)
         self.integral_limit = float(integral_limit)
         self.integral_band = float(integral_band)
         self.omega_n = float(omega_n)
@@ -457,10 +460,10 @@ class RecoveryController(Policy):
                 self._w[k, i] = 0.0
 
     def _update_integral(self, e: np.ndarray, starts: np.ndarray) -> None:
-        if self.integral_gain <= 0:
-            return
-        inside = np.abs(e) < self.integral_band
-        self._integral = np.where(inside & ~starts[:, None], self._integral + e * self.dt, self._integral)
+        """The integral term a_I = k_i int(e) dt (m/s^2), with the gain of the env's mode."""
+        k = np.where(self._mode == HEALTHY, self.healthy_integral_gain, self.integral_gain)[:, None]
+        inside = (np.abs(e) < self.integral_band) & ~starts[:, None]
+        self._integral = np.where(inside, self._integral + k * e * self.dt, self._integral)
         np.clip(self._integral, -self.integral_limit, self.integral_limit, out=self._integral)
 
     def _healthy_forces(self, obs: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -470,7 +473,7 @@ class RecoveryController(Policy):
         om = o[:, OBS["rates"]]
         f_meas = o[:, OBS["thrust"]]
         wn, z = self.omega_n, self.zeta
-        acc = -2 * z * wn * v - wn * wn * e - self.integral_gain * self._integral[idx]
+        acc = -2 * z * wn * v - wn * wn * e - self._integral[idx]
         h = np.hypot(acc[:, 0], acc[:, 1])
         h_max = np.maximum(acc[:, 2] + self._g, 0.1 * self._g) * np.tan(self.max_tilt)
         scale = np.where(h > h_max, h_max / np.maximum(h, 1e-12), 1.0)
@@ -510,8 +513,7 @@ class RecoveryController(Policy):
             rows = self._flown == bits
             rows &= self._mode == RECOVERING
             shifted = np.array(obs, dtype=np.float32, copy=True)
-            if self.integral_gain > 0:
-                shifted[:, OBS["pos"]] += (self.integral_gain / self._wn[bits] ** 2 * self._integral).astype(np.float32)
+            shifted[:, OBS["pos"]] += (self._integral / self._wn[bits] ** 2).astype(np.float32)
             a = np.asarray(self._controller(bits).act(np.ascontiguousarray(shifted)), dtype=np.float32)
             actions[rows] = a[rows]
         # The forces commanded (what the motor model follows), from the actions as the env maps them.
