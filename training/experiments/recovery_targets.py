@@ -120,7 +120,9 @@ def run_groups(name: str, groups: list[Group], policy_kwargs: dict[str, Any], se
                 ft = np.asarray(info["failure_time"], dtype=float)
                 ftime[g.rows] = np.where(np.isfinite(ft).any(axis=1), np.where(np.isfinite(ft), ft, np.inf).min(axis=1), np.inf)
                 for j, row in enumerate(range(g.rows.start, g.rows.stop)):
-                    truth[row] = tuple(int(i) + 1 for i in np.flatnonzero(np.isfinite(ft[j])))
+                    # the first failure's propellers (all of them for a simultaneous loss)
+                    first_t = ft[j].min()
+                    truth[row] = tuple(int(i) + 1 for i in np.flatnonzero(np.isfinite(ft[j]) & (ft[j] == first_t)))
             g.obs = o
         if done.all():
             break

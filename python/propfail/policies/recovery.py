@@ -11,13 +11,17 @@ A failure is detected (healthy -> recovering) and a further one again (recoverin
 recovering for {i, j}, or for three lost), each time by the same detector.
 
 **Outer loop.** Both modes use the paper's (44), acc = -2 zeta omega_n v - omega_n^2 e, plus
-integral action -k_i int(e) dt (`integral_gain` k_i, 1/s^3, on by default here; anti-windup: each
-axis of int(e) is clamped to `integral_limit` (m s) and only integrates while |e| < `integral_band`).
-In recovery the integral enters the core's outer loop as a shift of the position error it is
-given, e + (k_i / omega_n^2) int(e), which is exactly the same law; the integrator is kept per env
-and carried over across the switch, so what it learned about the mass error while healthy is not
-lost at the failure (the core's own `integral_gain` option, which would restart at zero on the
-switch, is therefore not needed).
+integral action: acc -= a_I with a_I = k_i int(e) dt (m/s^2), k_i = `healthy_integral_gain`
+while healthy and `integral_gain` (1/s^3, on by default here; 0: the paper's PD) while
+recovering. Anti-windup: each axis of a_I is clamped to `integral_limit` (m/s^2) and integrates
+only while that axis of |e| < `integral_band` (the spin-up sag is not integrated). While healthy the
+outer loop is the controller's own, at `omega_n` (3 rad/s by default: a healthy vehicle can hold
+position tighter than the paper's 1 rad/s of the damaged one). In recovery a_I enters the core's
+outer loop as a shift of the position error it is given, e + a_I / omega_n^2 (omega_n the core's
+for that case), which is exactly the law acc = -2 zeta omega_n v - omega_n^2 e - a_I. The integral
+is kept per env and carried over the switch, so what it learned about the mass error while
+healthy is not lost at the failure; the core's `integral_gain` option (issue 11), which starts
+at zero when the controller is reset at the switch, is therefore not used.
 
 **Healthy inner loop.** The small-angle model about a level hover, state s = (p, q, r, n_x, n_y,
 df_1..df_4): body rates, the horizontal components of the desired thrust axis in the body (n = R^T
@@ -32,26 +36,34 @@ q_axis = 20, r_input = 1 of Section V). The common mode of the forces does not a
 the yaw rate is damped.
 
 **Detector.** Every control step compares the measured mean angular acceleration over the last
-step, (omega_k - omega_{k-1}) / dt from the gyro, with the one the rigid-body model (12)-(14)
-predicts for an intact vehicle from the thrusts over that step (`thrust_model`: "command", the
-default, runs the nominal first-order motor model on this controller's own commands, exact over
-the zero-order-hold step; "obs" uses the reported thrusts, trapezoidal, which in
-`observe_failure="none"` are the motor model's thrust as if intact; identified-lost propellers are
-predicted at zero thrust). The residual torque tau_res = I^B (measured - predicted), in force
-units r = (tau_x / l, tau_y / l, tau_z / kappa_tau) (N), is what the lost thrust leaves: propeller
-i lost with thrust f_i shows as r = -f_i g_i, g_1 = (0, -1, 1), g_2 = (1, 0, -1), g_3 = (0, 1, 1),
-g_4 = (-1, 0, -1). An alarm is |r| > `threshold` (N; `threshold_recovering` while recovering,
-where the spinning vehicle's model errors are larger) on `persist` consecutive steps, and not
-within `holdoff` s after a switch (the spin-up transient). With gyro noise sigma_g per sample the
-noise of |r| is about sqrt(2) sigma_g / dt * I / l: 0.003 N on roll / pitch and 0.05 N on yaw
-for sigma_g = 1e-3 rad/s; a hover propeller leaves 1.2 N * sqrt(2).
+step, (omega_k - omega_{k-1}) / dt from the gyro (a constant gyro bias cancels), with the one the
+rigid-body model (12)-(14) predicts for an intact vehicle from the thrusts over that step
+(trapezoid of the model at both ends; `thrust_model`: "command", the default, runs the nominal
+first-order motor model on this controller's own commands, exact over the zero-order-hold step, so
+it works with `observe_failure` "mask" and "none" alike; "obs" uses the reported thrusts,
+trapezoidal, which in "none" are the motor model's thrust as if intact; identified-lost
+propellers are predicted at zero thrust). The residual torque tau_res = I^B (measured -
+predicted), in force units r = (tau_x / l, tau_y / l, tau_z / kappa_tau) (N), is what the lost
+thrust leaves: propeller i lost with thrust f_i shows as r = -f_i g_i, g_1 = (0, -1, 1), g_2 =
+(1, 0, -1), g_3 = (0, 1, 1), g_4 = (-1, 0, -1). Slow model errors (the inertia in the gyroscopic
+terms of a spinning vehicle: 0.17 N rms on roll / pitch in one-lost flight with inertia +-10 %)
+are a bias in the body frame: a low-pass of r with time constant `bias_time` (frozen during an
+alarm, restarted at a switch) is subtracted, which leaves 0.005 N there. An alarm is |r| >
+`threshold` + `relative_threshold` |predicted I^B d(omega)/dt| (in the same force units: the
+inertia and motor errors grow with the predicted torques) on `persist` consecutive steps, with
+`threshold_recovering` instead of `threshold` while recovering, and none within `holdoff` s after
+a switch (the spin-up and the LQR catching the attitude: model errors up to 2.4 N at 7.6 N). With
+gyro noise sigma_g per sample the noise of r is about sqrt(2) sigma_g / dt * I / (l or kappa_tau):
+0.003 N on roll / pitch and 0.05 N on yaw for "mocap" (1e-3 rad/s); a lost hover propeller leaves
+|r| = 1.2 N * sqrt(2), so one full step after the loss is enough and the detection comes 2 steps
+after it (20 ms at 100 Hz, 10-30 ms with the loss inside a step).
 
 **Identification.** Over the steps of the alarm, the summed residual R is compared with each
 candidate set's signature S_c = -sum_i (summed predicted thrust of i) g_i, scaled by the best
 alpha in [0, 1.5]; the candidate with the smallest relative misfit |R - alpha S_c| / |R| wins if
-below `max_misfit` (otherwise the alarm is dropped). Candidates: healthy: the four singles and
-the two opposing pairs; one lost: the other three singles; two lost: the two remaining. A new set
-that is an adjacent pair (outside the paper) is flown as three lost: the lower-numbered of the two
+below `max_misfit` (otherwise the alarm is dropped). Candidates: healthy: the four singles,
+the two opposing pairs and the four triples; one lost: the other three singles; two lost: the
+two remaining. A new set that is an adjacent pair (outside the paper) is flown as three lost: the lower-numbered of the two
 remaining propellers is switched off too (its thrust is then commanded to f_min).
 
 **Per env** (for metrics): `mode` ("healthy" / "recovering"), `detected_at` (control step of the
@@ -62,7 +74,6 @@ controller flies).
 
 from __future__ import annotations
 
-from itertools import combinations
 from typing import Any
 
 import numpy as np
@@ -122,7 +133,7 @@ def _flown_set(bits: int) -> int:
 def _candidates(lost_bits: int) -> list[int]:
     """New lost sets (bits of the newly lost propellers) the identification considers."""
     if lost_bits == 0:
-        return [1 << i for i in range(4)] + [0b0101, 0b1010]
+        return [1 << i for i in range(4)] + [0b0101, 0b1010] + [0b1111 ^ (1 << i) for i in range(4)]
     n = bin(lost_bits).count("1")
     if n >= 3:
         return []
@@ -135,16 +146,18 @@ class RecoveryController(Policy):
     (with the env's f_max) and the control rate; `predict` as `LqrPolicy`'s.
 
     Detection settings (defaults tuned for no false alarm in healthy hovers under "mocap" noise
-    and a detection within about 20-30 ms of a full loss):
-    `threshold` 0.4 N (|r| while healthy), `threshold_recovering` 0.8 N, `persist` 2 steps,
-    `holdoff` 0.5 s after a switch, `max_misfit` 0.5, `thrust_model` "command".
-    Outer loop: `omega_n` 1 rad/s and `zeta` 0.7 (Section V's) for the healthy flight (the
-    recovery controllers use the core's per-case values), `integral_gain` 0.25 1/s^3 (0: the
-    paper's PD), `integral_limit` 8 m s (k_i * 8 = 0.2 g), `integral_band` 3 m, `max_tilt` 0.5 rad.
-    Healthy LQR: `q_rates` 1, `q_yaw_rate` 1, `q_axis` 20, `r_input` 1. `lqr_options`: extra
-    options of every recovery `LqrController` (e.g. `{"spin_up_rate": 10.0}` for V-D's value);
-    `case_options`: per number lost (default `DEFAULT_CASE_OPTIONS`: one lost spins up to
-    15 rad/s, two lost weighs the axis (20, 20)).
+    and a detection within about 20-30 ms of a full loss): `threshold` 0.4 N (|r| while healthy),
+    `threshold_recovering` 0.8 N, `relative_threshold` 0.15, `bias_time` 0.2 s (0: no bias
+    removal), `persist` 2 steps, `holdoff` 1.5 s after a switch, `max_misfit` 0.5,
+    `thrust_model` "command".
+    Outer loop: `omega_n` 3 rad/s and `zeta` 0.7 for the healthy flight (the recovery controllers
+    use the core's per-case values: 1 rad/s, 0.5 for three lost), `healthy_integral_gain` 2 1/s^3,
+    `integral_gain` 0.25 1/s^3 while recovering (0: the paper's PD), `integral_limit` 2 m/s^2
+    (0.2 g), `integral_band` 3 m, `max_tilt` 0.5 rad (healthy; the core's likewise).
+    Healthy LQR: `q_rates` 1, `q_yaw_rate` 1, `q_axis` 20, `r_input` 1 (`healthy_gain`).
+    `lqr_options`: extra options of every recovery `LqrController` (e.g. `{"spin_up_rate": 10.0}`
+    for V-D's value); `case_options`: per number lost (default `DEFAULT_CASE_OPTIONS`: one lost
+    spins up to 15 rad/s, two lost weighs the axis (20, 20)).
     """
 
     def __init__(
@@ -154,15 +167,17 @@ class RecoveryController(Policy):
         *,
         threshold: float = 0.4,
         threshold_recovering: float = 0.8,
+        relative_threshold: float = 0.15,
+        bias_time: float = 0.2,
         persist: int = 2,
-        holdoff: float = 0.5,
+        holdoff: float = 1.5,
         max_misfit: float = 0.5,
         thrust_model: str = "command",
         integral_gain: float = 0.25,
-        healthy_integral_gain: float = 1.0,
+        healthy_integral_gain: float = 2.0,
         integral_limit: float = 2.0,
         integral_band: float = 3.0,
-        omega_n: float = 2.0,
+        omega_n: float = 3.0,
         zeta: float = 0.7,
         max_tilt: float = 0.5,
         q_rates: float = 1.0,
@@ -179,6 +194,7 @@ class RecoveryController(Policy):
         if thrust_model not in ("command", "obs"):
             raise ValueError(f"thrust_model: expected 'command' or 'obs', got {thrust_model!r}")
         for name, val in (("threshold", threshold), ("threshold_recovering", threshold_recovering), ("max_misfit", max_misfit),
+                          ("relative_threshold", relative_threshold),
                           ("omega_n", omega_n), ("zeta", zeta), ("max_tilt", max_tilt), ("integral_limit", integral_limit),
                           ("integral_band", integral_band)):
             if not (isinstance(val, (int, float)) and np.isfinite(val) and val > 0):
@@ -188,10 +204,14 @@ class RecoveryController(Policy):
                 raise ValueError(f"{name}: expected a number >= 0, got {val!r}")
         if not (isinstance(persist, int) and persist >= 1):
             raise ValueError(f"persist: expected an int >= 1, got {persist!r}")
+        if not (isinstance(bias_time, (int, float)) and np.isfinite(bias_time) and bias_time >= 0):
+            raise ValueError(f"bias_time: expected a number >= 0, got {bias_time!r}")
         if not (isinstance(holdoff, (int, float)) and holdoff >= 0):
             raise ValueError(f"holdoff: expected a number >= 0, got {holdoff!r}")
         self.threshold = float(threshold)
         self.threshold_recovering = float(threshold_recovering)
+        self.relative_threshold = float(relative_threshold)
+        self.bias_time = float(bias_time)
         self.persist = persist
         self.holdoff_steps = int(round(holdoff / self.dt))
         self.max_misfit = float(max_misfit)
@@ -296,6 +316,8 @@ class RecoveryController(Policy):
         self._run_f = np.zeros((n, 4))
         self._integral = np.zeros((n, 3))
         self.last_residual = np.zeros((n, 3))
+        self.last_scale = np.zeros(n)
+        self._bias = np.zeros((n, 3))
 
     def _restart(self, mask: np.ndarray) -> None:
         self._mode[mask] = HEALTHY
@@ -310,6 +332,7 @@ class RecoveryController(Policy):
         self._run_r[mask] = 0.0
         self._run_f[mask] = 0.0
         self._integral[mask] = 0.0
+        self._bias[mask] = 0.0
         self.last_residual[mask] = 0.0
 
     # ---- accessors -------------------------------------------------------------------------
@@ -401,13 +424,24 @@ class RecoveryController(Policy):
         pred = 0.5 * (self._omega_dot(self._prev_rates, favg, ws0) + self._omega_dot(rates, favg, ws1))
         meas = (rates - self._prev_rates) / self.dt
         tau = (meas - pred) * self._ib
-        r = tau / np.array([self._l, self._l, self._kt])
-        r[starts] = 0.0
+        units = np.array([self._l, self._l, self._kt])
+        raw = tau / units
+        raw[starts] = 0.0
+        # Slow model errors (inertia in the gyroscopic terms of a spinning vehicle, a centre-of-
+        # mass offset) are a bias of the residual in the body frame: tracked by a low-pass of time
+        # constant `bias_time` (frozen during an alarm) and removed; a loss is a step.
+        r = raw - self._bias
         self.last_residual = r
         mag = np.linalg.norm(r, axis=1)
-        thr = np.where(self._mode == HEALTHY, self.threshold, self.threshold_recovering)
+        # The model's errors (inertia, motor lag) grow with what it predicts: the threshold too.
+        scale = np.linalg.norm(pred * self._ib / units, axis=1)
+        self.last_scale = scale
+        thr = np.where(self._mode == HEALTHY, self.threshold, self.threshold_recovering) + self.relative_threshold * scale
         armed = (~starts) & (self._steps >= self._quiet_until) & (bin_count(self._lost) < 3)
         alarm = armed & (mag > thr)
+        if self.bias_time > 0:
+            track = ~alarm & ~starts
+            self._bias = np.where(track[:, None], self._bias + min(self.dt / self.bias_time, 1.0) * (raw - self._bias), self._bias)
         self._run = np.where(alarm, self._run + 1, 0)
         self._run_r = np.where(alarm[:, None], self._run_r + r, 0.0)
         self._run_f = np.where(alarm[:, None], self._run_f + favg, 0.0)
@@ -451,6 +485,7 @@ class RecoveryController(Policy):
         self._run[k] = 0
         self._run_r[k] = 0.0
         self._run_f[k] = 0.0
+        self._bias[k] = 0.0
         mask = np.zeros(self._n, dtype=bool)
         mask[k] = True
         self._controller(flown).reset(mask)
