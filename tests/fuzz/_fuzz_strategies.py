@@ -250,6 +250,89 @@ def reward_kw(draw):
     return d, combine(tags)
 
 
+@st.composite
+def failures_kw(draw):
+    """Failure events [{time, propeller, effectiveness}] or a draw {case, time, gap}."""
+    kind = draw(st.sampled_from(["none", "events", "events", "draw", "draw", "bad_event", "bad_draw", "wrongtype"]))
+    if kind == "none":
+        return None, VALID
+    if kind == "wrongtype":
+        return draw(st.sampled_from(["any-one", 4, [4], [("time", 1.0)], True])), TYPE
+    if kind in ("events", "bad_event"):
+        events, tags = [], []
+        for _ in range(draw(st.integers(1, 3))):
+            (t, tt) = draw(number("pos"))
+            e = {"time": t, "propeller": draw(st.integers(1, 4)), "effectiveness": draw(st.floats(0.0, 1.0))}
+            events.append(e)
+            tags.append(tt)
+        if kind == "bad_event":
+            k, v, t = draw(st.sampled_from([("propeller", 5, VALUE), ("propeller", 0, VALUE), ("propeller", 1.5, TYPE),
+                                             ("effectiveness", 1.5, VALUE), ("effectiveness", -0.1, VALUE),
+                                             ("effectiveness", NAN, VALUE), ("time", NAN, VALUE), ("time", -1.0, VALUE),
+                                             ("time", "2", TYPE), ("bogus", 1.0, VALUE)]))
+            events[0][k] = v
+            tags.append(t)
+        return events, combine(tags)
+    d = {"case": draw(st.sampled_from(["any-one", "any-opposing-pair", "any-three", "successive"])),
+         "time": sorted([draw(st.floats(0.0, 5.0)), draw(st.floats(0.0, 5.0))])}
+    if draw(st.booleans()):
+        d["gap"] = sorted([draw(st.floats(0.0, 2.0)), draw(st.floats(0.0, 2.0))])
+    if kind == "bad_draw":
+        k, v, t = draw(st.sampled_from([("case", "any-two", VALUE), ("case", 3, TYPE), ("time", [2.0, 1.0], VALUE),
+                                         ("time", [NAN, 1.0], VALUE), ("time", [1.0], VALUE), ("gap", [-1.0, 1.0], VALUE),
+                                         ("time", "soon", TYPE), ("extra", 1, VALUE)]))
+        d[k] = v
+        return d, t
+    return d, VALID
+
+
+SENSOR_FIELDS = ["pos_std", "pos_drift", "vel_std", "att_std", "gyro_std", "gyro_bias_std", "gyro_bias_walk", "gyro_range"]
+
+
+@st.composite
+def sensors_kw(draw):
+    kind = draw(st.sampled_from(["preset", "preset", "dict", "dict", "badname", "unknown", "wrongtype"]))
+    if kind == "preset":
+        return draw(st.sampled_from(["ideal", "mocap", "onboard"])), VALID
+    if kind == "badname":
+        return draw(st.sampled_from(["perfect", "", "MOCAP"])), VALUE
+    if kind == "wrongtype":
+        return draw(st.sampled_from([1, None, ["mocap"], True])), TYPE
+    d, tags = {}, []
+    if draw(st.booleans()):
+        d["preset"] = draw(st.sampled_from(["ideal", "mocap", "onboard"]))
+    for k in draw(st.lists(st.sampled_from(SENSOR_FIELDS), max_size=3, unique=True)):
+        v, t = draw(number("pos"))
+        d[k] = v
+        tags.append(t)
+    if kind == "unknown":
+        d["lidar_std"] = 0.1
+        tags.append(VALUE)
+    return d, combine(tags)
+
+
+@st.composite
+def wind_kw(draw):
+    kind = draw(st.sampled_from(["none", "dict", "dict", "unknown", "wrongtype"]))
+    if kind == "none":
+        return None, VALID
+    if kind == "wrongtype":
+        return draw(st.sampled_from([1.0, "gusty", [1.0, 0.0, 0.0], True])), TYPE
+    d, tags = {}, []
+    for k in draw(st.lists(st.sampled_from(["mean", "gust_std", "gust_time"]), max_size=3, unique=True)):
+        v, t = draw(vec3("any")) if k == "mean" else draw(number("pos"))
+        d[k] = v
+        tags.append(t)
+    if kind == "unknown":
+        d["direction"] = 1.0
+        tags.append(VALUE)
+    return d, combine(tags)
+
+
+def thrust_loss_kw():
+    return st.one_of(number("pos"), st.just(("paper", VALID)), st.sampled_from(["Paper", "none"]).map(lambda s: (s, VALUE)))
+
+
 def kw_strategies():
     pos = lambda: number("pos")  # noqa: E731
     return {
@@ -282,11 +365,24 @@ def kw_strategies():
         "rigid_body": enum_kw(["paper", "exact"]),
         "ground": enum_kw(["crash", "contact"]),
         "max_landing_speed": pos(),
+        "failures": failures_kw(),
+        "observe_failure": enum_kw(["mask", "none"]),
+        "sensors": sensors_kw(),
+        "obs_delay": pos(),
+        "action_delay": pos(),
+        "motor_time_scale": range_kw("pos"),
+        "kappa_f_scale": range_kw("pos"),
+        "arm_length_scale": range_kw("pos"),
+        "com_offset_max": pos(),
+        "wind": wind_kw(),
+        "thrust_loss": thrust_loss_kw(),
     }
 
 
 KW = kw_strategies()
-SUBNAMES = {"vehicle": tuple(VEHICLE_FIELDS) + ("inertia_total", "prop_inertia", "mas"), "reward": tuple(REWARD_KEYS) + ("bogus",)}
+SUBNAMES = {"vehicle": tuple(VEHICLE_FIELDS) + ("inertia_total", "prop_inertia", "mas"), "reward": tuple(REWARD_KEYS) + ("bogus",),
+            "failures": ("time", "propeller", "effectiveness", "case", "gap", "bogus", "extra"),
+            "sensors": tuple(SENSOR_FIELDS) + ("preset", "lidar_std"), "wind": ("mean", "gust_std", "gust_time", "direction")}
 KEYWORDS = sorted(KW)
 
 
