@@ -194,12 +194,12 @@ class RecoveryController(Policy):
         if thrust_model not in ("command", "obs"):
             raise ValueError(f"thrust_model: expected 'command' or 'obs', got {thrust_model!r}")
         for name, val in (("threshold", threshold), ("threshold_recovering", threshold_recovering), ("max_misfit", max_misfit),
-                          ("relative_threshold", relative_threshold),
                           ("omega_n", omega_n), ("zeta", zeta), ("max_tilt", max_tilt), ("integral_limit", integral_limit),
                           ("integral_band", integral_band)):
             if not (isinstance(val, (int, float)) and np.isfinite(val) and val > 0):
                 raise ValueError(f"{name}: expected a positive number, got {val!r}")
-        for name, val in (("integral_gain", integral_gain), ("healthy_integral_gain", healthy_integral_gain)):
+        for name, val in (("integral_gain", integral_gain), ("healthy_integral_gain", healthy_integral_gain),
+                          ("relative_threshold", relative_threshold)):
             if not (isinstance(val, (int, float)) and np.isfinite(val) and val >= 0):
                 raise ValueError(f"{name}: expected a number >= 0, got {val!r}")
         if not (isinstance(persist, int) and persist >= 1):
@@ -242,7 +242,8 @@ class RecoveryController(Policy):
         self._designs: dict[int, LqrController] = {}
         self._controllers: dict[int, LqrController] = {}
         self._wn: dict[int, float] = {}
-        self._design(0b1000)
+        for bits in (0b1000, 0b1010, 0b1110):  # one design per case now: bad options fail here
+            self._design(bits)
 
     @classmethod
     def for_env(cls, env: Any, **kwargs: Any) -> "RecoveryController":
