@@ -804,12 +804,40 @@ def handover_kw(draw):
 SAFE_OPTIONS = [{}, {}, {"omega_n": 1.5}, {"zeta": 0.9}, {"discrete": False}, {"orbit_filter": False}, {"q_axis": [10.0, 10.0]}]
 
 
+RECOVERY_NUMBERS = ["threshold", "threshold_recovering", "relative_threshold", "bias_time", "holdoff", "max_misfit",
+                    "integral_gain", "healthy_integral_gain", "integral_limit", "integral_band", "omega_n", "zeta", "max_tilt",
+                    "q_rates", "q_yaw_rate", "q_axis", "r_input"]
+
+
+@st.composite
+def recovery_options(draw):
+    """Keyword settings of propfail.policies.RecoveryController (issue 11)."""
+    keys = draw(st.lists(st.sampled_from(RECOVERY_NUMBERS + ["persist", "thrust_model", "lqr_options"]), max_size=2, unique=True))
+    d, tags = {}, []
+    for k in keys:
+        if k == "persist":
+            v, t = draw(st.one_of(st.sampled_from([1, 2, 5, np.int64(3)]).map(lambda x: (x, VALID)),
+                                  st.sampled_from([0, -1]).map(lambda x: (x, VALUE)),
+                                  st.sampled_from([2.5, "2", None, True]).map(lambda x: (x, TYPE))))
+        elif k == "thrust_model":
+            v, t = draw(enum_kw(["command", "obs"]))
+        elif k == "lqr_options":
+            v, t = draw(st.sampled_from([({}, VALID), ({"spin_up_rate": 10.0}, VALID), ({"bogus": 1.0}, TYPE), ("x", TYPE)]))
+        else:
+            v, t = draw(number("pos"))
+        d[k] = v
+        tags.append(t)
+    return d, combine(tags), [k for k, t in zip(list(d), tags) if t in (TYPE, VALUE, ERROR)]
+
+
 @st.composite
 def nominal_policy_spec(draw):
     """A policy that builds: the ops (predict, reset, pickle) are what is fuzzed."""
-    kind = draw(st.sampled_from(["lqr"] * 4 + ["spinup", "learned"]))
+    kind = draw(st.sampled_from(["lqr"] * 4 + ["spinup", "learned", "recovery"]))
     if kind == "spinup":
         lost = (2, 3, 4)
+    elif kind == "recovery":  # the env the observations come from: healthy or any lost set
+        lost = draw(st.sampled_from([(), (4,), (2, 4), (2, 3, 4)]))
     elif kind == "learned":
         lost = draw(st.sampled_from([(4,), (1,), (2, 4), (1, 3), (2, 3, 4)]))
     else:
@@ -820,7 +848,8 @@ def nominal_policy_spec(draw):
         if kind == "learned" else None
     return {"kind": kind, "vehicle": vd if kind == "learned" else ("__vehicle__", vd), "lost": lost,
             "control_hz": draw(st.sampled_from([50.0, 100.0, 200.0, 500.0, np.float32(100.0), 100])),
-            "options": draw(st.sampled_from(SAFE_OPTIONS)), "handover": handover, "others": (), "tag": VALID, "names": (),
+            "options": draw(st.sampled_from(SAFE_OPTIONS)) if kind != "recovery" else {}, "handover": handover, "others": (),
+            "tag": VALID, "names": (),
             "obs_lost": lost, "obs_f_max": 7.6 if three else None}
 
 
@@ -828,7 +857,7 @@ def nominal_policy_spec(draw):
 def policy_spec(draw):
     if draw(st.integers(0, 9)) < 6:
         return draw(nominal_policy_spec())
-    kind = draw(st.sampled_from(["lqr"] * 6 + ["spinup", "learned"]))
+    kind = draw(st.sampled_from(["lqr"] * 6 + ["spinup", "learned", "recovery"]))
     tags, names = [], []
     if kind == "spinup":
         lost, tl = (2, 3, 4), VALID
@@ -838,6 +867,8 @@ def policy_spec(draw):
         lost, tl = (4,), VALID
     if kind == "learned" and len(lost) > 1 and tuple(sorted(lost)) not in ((1, 3), (2, 4)) and len(lost) != 3:
         lost = (4,)
+    if kind == "recovery":  # takes no lost set
+        lost, tl = (), VALID
     tags.append(tl)
     if tl in (TYPE, VALUE, ERROR):
         names.append("lost")
@@ -858,7 +889,7 @@ def policy_spec(draw):
     tags.append(th)
     if th in (TYPE, VALUE, ERROR):
         names.append("control_hz")
-    opts, to, bad = draw(lqr_options())
+    opts, to, bad = draw(lqr_options() if kind != "recovery" else recovery_options())
     tags.append(to)
     names += bad
     handover = None
@@ -868,8 +899,10 @@ def policy_spec(draw):
         if th in (TYPE, VALUE, ERROR):
             names.append("handover")
     obs_lost = tuple(lost) if tl == VALID else (4,)
+    if kind == "recovery":
+        obs_lost = ()
     others = ("vehicle", "lost", "control_hz", "control rate", "control_dt", "physics_dt", "max_episode_steps") + SUBNAMES["vehicle"] + tuple(LQR_OPTIONS) + (
-        "q_axis", "discrete", "exact_model", "orbit_filter")
+        "q_axis", "discrete", "exact_model", "orbit_filter") + tuple(RECOVERY_NUMBERS) + ("persist", "thrust_model", "lqr_options")
     return {"kind": kind, "vehicle": vehicle, "lost": lost, "control_hz": hz, "options": opts, "others": others,
             "handover": handover,
             "tag": combine(tags), "names": tuple(names), "obs_lost": obs_lost,

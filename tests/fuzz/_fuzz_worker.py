@@ -648,6 +648,10 @@ def make_policy(p: dict[str, Any]):
 
         law = SpinUpLaw(full_thrust_s=0.3, coast_s=0.4, weights=tuple(np.linspace(-0.5, 0.5, n_weights(0))))
         return SpinUpPolicy(law, build_value(p["vehicle"]), build_value(p["control_hz"]), **build_value(p["options"]))
+    if kind == "recovery":
+        from propfail.policies.recovery import RecoveryController
+
+        return RecoveryController(build_value(p["vehicle"]), build_value(p["control_hz"]), **build_value(p["options"]))
     if kind == "learned":
         from propfail.policies import LearnedPolicy, ObsNormalizer
         from pathlib import Path
