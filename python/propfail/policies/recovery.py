@@ -12,8 +12,9 @@ recovering for {i, j}, or for three lost), each time by the same detector.
 
 **Outer loop.** Both modes use the paper's (44), acc = -2 zeta omega_n v - omega_n^2 e, plus
 integral action: acc -= a_I with a_I = k_i int(e) dt (m/s^2), k_i = `healthy_integral_gain`
-while healthy and `integral_gain` (1/s^3, on by default here; 0: the paper's PD) while
-recovering. Anti-windup: each axis of a_I is clamped to `integral_limit` (m/s^2) and integrates
+while healthy and `integral_gain` * omega_n^3 while recovering (`integral_gain` in 1/s^3 at the
+paper's omega_n = 1 rad/s, on by default here, 0: the paper's PD; scaled with the case's omega_n
+so that the outer loop's poles scale together: three lost, at 0.5 rad/s, gets 1/8 of it). Anti-windup: each axis of a_I is clamped to `integral_limit` (m/s^2) and integrates
 only while that axis of |e| < `integral_band` (the spin-up sag is not integrated). While healthy the
 outer loop is the controller's own, at `omega_n` (3 rad/s by default: a healthy vehicle can hold
 position tighter than the paper's 1 rad/s of the damaged one). In recovery a_I enters the core's
@@ -152,7 +153,7 @@ class RecoveryController(Policy):
     `thrust_model` "command".
     Outer loop: `omega_n` 3 rad/s and `zeta` 0.7 for the healthy flight (the recovery controllers
     use the core's per-case values: 1 rad/s, 0.5 for three lost), `healthy_integral_gain` 2 1/s^3,
-    `integral_gain` 0.25 1/s^3 while recovering (0: the paper's PD), `integral_limit` 2 m/s^2
+    `integral_gain` 0.25 1/s^3 while recovering (times omega_n^3; 0: the paper's PD), `integral_limit` 2 m/s^2
     (0.2 g), `integral_band` 3 m, `max_tilt` 0.5 rad (healthy; the core's likewise).
     Healthy LQR: `q_rates` 1, `q_yaw_rate` 1, `q_axis` 20, `r_input` 1 (`healthy_gain`).
     `lqr_options`: extra options of every recovery `LqrController` (e.g. `{"spin_up_rate": 10.0}`
@@ -497,7 +498,11 @@ class RecoveryController(Policy):
 
     def _update_integral(self, e: np.ndarray, starts: np.ndarray) -> None:
         """The integral term a_I = k_i int(e) dt (m/s^2), with the gain of the env's mode."""
-        k = np.where(self._mode == HEALTHY, self.healthy_integral_gain, self.integral_gain)[:, None]
+        # Recovering: integral_gain at omega_n = 1 rad/s, scaled by omega_n^3 of the case flown, so
+        # that s^3 + 2 zeta omega_n s^2 + omega_n^2 s + k_i keeps its shape (stable for k_i <
+        # 2 zeta omega_n^3: the unscaled 0.25 would be unstable at three lost's 0.5 rad/s).
+        wn = np.array([self._wn.get(int(b), 1.0) for b in self._flown])
+        k = np.where(self._mode == HEALTHY, self.healthy_integral_gain, self.integral_gain * wn**3)[:, None]
         inside = (np.abs(e) < self.integral_band) & ~starts[:, None]
         self._integral = np.where(inside, self._integral + k * e * self.dt, self._integral)
         np.clip(self._integral, -self.integral_limit, self.integral_limit, out=self._integral)
