@@ -402,7 +402,7 @@ def mutations(draw, max_keys: int = 3):
         kw["not_a_setting"] = 1.0
         tags.append(TYPE)
         bad.append("not_a_setting")
-    return kw, combine(tags), tuple(bad)
+    return kw, combine(tags, strict=True), tuple(bad)
 
 
 @st.composite

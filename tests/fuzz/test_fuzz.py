@@ -48,7 +48,7 @@ def _env_spec(draw, vector: bool, max_keys: int):
     rextra, rtags, rnames = draw(S.render_extra(via_gym))
     if not vector:
         spec["render_kwargs"] = rextra
-        spec["tag"] = S.combine([tag] + rtags)
+        spec["tag"] = S.combine([tag] + rtags, strict=True)
         spec["names"] = tuple(bad) + tuple(nm for nm, t in zip(rnames, rtags) if t in (TYPE, VALUE, ERROR))
         spec["others"] = spec["others"] + tuple(rnames)
         if len([t for t in [tag] + rtags if t in (TYPE, VALUE, ERROR)]) > 1:
@@ -60,7 +60,7 @@ def _env_spec(draw, vector: bool, max_keys: int):
         spec["num_envs"] = ne
         spec["vector_kwargs"] = extra
         all_tags = [tag, tn] + tags
-        spec["tag"] = S.combine(all_tags)
+        spec["tag"] = S.combine(all_tags, strict=True)
         bad_names = list(bad) + (["num_envs"] if tn in (TYPE, VALUE, ERROR) else []) + \
             [nm for nm, t in zip(names, tags) if t in (TYPE, VALUE, ERROR)]
         spec["names"] = tuple(bad_names)
