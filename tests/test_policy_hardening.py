@@ -206,3 +206,9 @@ def test_population_each_is_checked(each, exc):
     law = SpinUpLaw(full_thrust_s=0.02, coast_s=0.03, weights=tuple(np.zeros(n_weights(0))))
     with pytest.raises(exc, match="each"):
         SpinUpPolicy.population([law], each, propfail.Vehicle.paper(f_max=7.6), 100.0)
+
+
+@pytest.mark.parametrize("mask, exc", [("x", TypeError), (["a"], TypeError), ([0.5], ValueError), (np.ones((2, 2), bool), ValueError)])
+def test_reset_mask_is_checked_before_the_first_batch_too(mask, exc):
+    with pytest.raises(exc, match="mask"):
+        LqrPolicy(V, (4,), 100.0).reset(mask)

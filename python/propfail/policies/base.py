@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .observation import as_obs_batch, episode_mask
+from .observation import _numbers, as_obs_batch, episode_mask
 
 __all__ = ["EnvMemory", "Policy"]
 
@@ -74,6 +74,12 @@ class EnvMemory:
         """Starts the episodes of all envs (or those in `mask`, bool (n,)) afresh; before the
         first batch there is nothing to forget."""
         if self._n is None:
+            if mask is not None:  # nothing to forget, but a mask that is no mask is still an error
+                arr = _numbers("mask", mask)
+                if arr.ndim > 1:
+                    raise ValueError(f"mask: expected shape (n,), got {arr.shape}")
+                if arr.dtype.kind != "b" and not ((arr == 0) | (arr == 1)).all():
+                    raise ValueError("mask: expected bool flags (or 0 / 1)")
             return
         m = np.ones(self._n, dtype=bool) if mask is None else episode_mask(mask, self._n, "mask")
         if m.any():
