@@ -195,6 +195,14 @@ def test_arguments_checked():
         RecoveryController.for_env(env, persist=0)
     with pytest.raises(ValueError, match="threshold"):
         RecoveryController.for_env(env, threshold=-1.0)
+    with pytest.raises(TypeError, match="persist"):
+        RecoveryController.for_env(env, persist=True)
+    with pytest.raises(TypeError, match="threshold"):
+        RecoveryController.for_env(env, threshold="0.4")
+    with pytest.raises(TypeError, match="lqr_options"):
+        RecoveryController.for_env(env, lqr_options="spin_up_rate=10")
+    with pytest.raises(ValueError, match="case_options"):
+        RecoveryController.for_env(env, case_options={4: {}})
     with pytest.raises((TypeError, ValueError), match="no_such_option"):
         RecoveryController.for_env(env, lqr_options={"no_such_option": 1.0})
     with pytest.raises((TypeError, ValueError), match="no_such_option"):  # the three-lost design too

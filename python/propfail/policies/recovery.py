@@ -75,6 +75,7 @@ controller flies).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -83,6 +84,7 @@ from .. import OBS
 from .._core import LqrController
 from . import arguments
 from .base import Policy
+from .lqr import _OBS_LIMIT_OTHER, _OBS_LIMITS
 from .observation import env_config
 
 __all__ = ["RecoveryController", "HEALTHY", "RECOVERING", "DEFAULT_CASE_OPTIONS"]
@@ -106,6 +108,20 @@ _SIG = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [0.0, 1.0, 1.0], [-1.0, 0.0
 #: the end (LqrPolicy from t = 0 as well); q_axis (20, 20) (10, 40, 80 alike): all 64 within
 #: 0.02 m. Three lost: the core's.
 DEFAULT_CASE_OPTIONS: dict[int, dict[str, Any]] = {1: {"spin_up_rate": 15.0}, 2: {"q_axis": [20.0, 20.0]}}
+
+
+#: The largest value of a numeric setting (beyond it the arithmetic would overflow).
+_SETTING_MAX = 1e6
+
+
+def _setting(name: str, x: Any, strict: bool) -> float:
+    """A numeric setting: a real number (TypeError otherwise), finite, > 0 (`strict`) or >= 0, and
+    at most `_SETTING_MAX` (ValueError otherwise)."""
+    v = arguments.real_number(name, x)
+    if not (math.isfinite(v) and (v > 0 if strict else v >= 0) and v <= _SETTING_MAX):
+        rel = "> 0" if strict else ">= 0"
+        raise ValueError(f"{name}: must be finite, {rel} and <= {_SETTING_MAX:g}, got {x!r}")
+    return v
 
 
 def _bits(props) -> int:
@@ -192,40 +208,52 @@ class RecoveryController(Policy):
         self.vehicle = arguments.vehicle(vehicle)
         self.control_hz = arguments.rate_hz("control_hz", control_hz)
         self.dt = 1.0 / self.control_hz
+        if not isinstance(thrust_model, str):
+            raise TypeError(f"thrust_model: expected 'command' or 'obs', got {type(thrust_model).__name__} {thrust_model!r}")
         if thrust_model not in ("command", "obs"):
             raise ValueError(f"thrust_model: expected 'command' or 'obs', got {thrust_model!r}")
-        for name, val in (("threshold", threshold), ("threshold_recovering", threshold_recovering), ("max_misfit", max_misfit),
-                          ("omega_n", omega_n), ("zeta", zeta), ("max_tilt", max_tilt), ("integral_limit", integral_limit),
-                          ("integral_band", integral_band)):
-            if not (isinstance(val, (int, float)) and np.isfinite(val) and val > 0):
-                raise ValueError(f"{name}: expected a positive number, got {val!r}")
-        for name, val in (("integral_gain", integral_gain), ("healthy_integral_gain", healthy_integral_gain),
-                          ("relative_threshold", relative_threshold)):
-            if not (isinstance(val, (int, float)) and np.isfinite(val) and val >= 0):
-                raise ValueError(f"{name}: expected a number >= 0, got {val!r}")
-        if not (isinstance(persist, int) and persist >= 1):
-            raise ValueError(f"persist: expected an int >= 1, got {persist!r}")
-        if not (isinstance(bias_time, (int, float)) and np.isfinite(bias_time) and bias_time >= 0):
-            raise ValueError(f"bias_time: expected a number >= 0, got {bias_time!r}")
-        if not (isinstance(holdoff, (int, float)) and holdoff >= 0):
-            raise ValueError(f"holdoff: expected a number >= 0, got {holdoff!r}")
-        self.threshold = float(threshold)
-        self.threshold_recovering = float(threshold_recovering)
-        self.relative_threshold = float(relative_threshold)
-        self.bias_time = float(bias_time)
-        self.persist = persist
-        self.holdoff_steps = int(round(holdoff / self.dt))
-        self.max_misfit = float(max_misfit)
+        positive = {"threshold": threshold, "threshold_recovering": threshold_recovering, "max_misfit": max_misfit,
+                    "omega_n": omega_n, "zeta": zeta, "integral_limit": integral_limit, "integral_band": integral_band,
+                    "q_axis": q_axis, "r_input": r_input}
+        non_negative = {"relative_threshold": relative_threshold, "bias_time": bias_time, "holdoff": holdoff,
+                        "integral_gain": integral_gain, "healthy_integral_gain": healthy_integral_gain, "q_rates": q_rates,
+                        "q_yaw_rate": q_yaw_rate}
+        vals = {k: _setting(k, x, strict=True) for k, x in positive.items()}
+        vals.update({k: _setting(k, x, strict=False) for k, x in non_negative.items()})
+        tilt = _setting("max_tilt", max_tilt, strict=True)
+        if not tilt < 1.5:
+            raise ValueError(f"max_tilt: must be in (0, 1.5) rad, got {max_tilt!r}")
+        if isinstance(persist, (bool, np.bool_)) or not isinstance(persist, (int, np.integer)):
+            raise TypeError(f"persist: expected an int >= 1, got {type(persist).__name__} {persist!r}")
+        if not 1 <= persist <= 1000:
+            raise ValueError(f"persist: expected an int in 1..1000, got {persist!r}")
+        self.threshold = vals["threshold"]
+        self.threshold_recovering = vals["threshold_recovering"]
+        self.relative_threshold = vals["relative_threshold"]
+        self.bias_time = vals["bias_time"]
+        self.persist = int(persist)
+        self.holdoff_steps = int(min(round(vals["holdoff"] / self.dt), 2**53))
+        self.max_misfit = vals["max_misfit"]
         self.thrust_model = thrust_model
-        self.integral_gain = float(integral_gain)
-        self.healthy_integral_gain = float(healthy_integral_gain)
-        self.integral_limit = float(integral_limit)
-        self.integral_band = float(integral_band)
-        self.omega_n = float(omega_n)
-        self.zeta = float(zeta)
-        self.max_tilt = float(max_tilt)
+        self.integral_gain = vals["integral_gain"]
+        self.healthy_integral_gain = vals["healthy_integral_gain"]
+        self.integral_limit = vals["integral_limit"]
+        self.integral_band = vals["integral_band"]
+        self.omega_n = vals["omega_n"]
+        self.zeta = vals["zeta"]
+        self.max_tilt = tilt
+        q_rates, q_yaw_rate, q_axis, r_input = vals["q_rates"], vals["q_yaw_rate"], vals["q_axis"], vals["r_input"]
+        if lqr_options is not None and not isinstance(lqr_options, dict):
+            raise TypeError(f"lqr_options: expected a dict of LqrController options, got {type(lqr_options).__name__}")
+        if case_options is not None and not isinstance(case_options, dict):
+            raise TypeError(f"case_options: expected a dict {{number lost: options}}, got {type(case_options).__name__}")
+        for k, o in (case_options or {}).items():
+            if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)) or not isinstance(o, dict):
+                raise TypeError(f"case_options: expected {{1 | 2 | 3: dict of options}}, got {k!r}: {type(o).__name__}")
+            if k not in (1, 2, 3):
+                raise ValueError(f"case_options: keys are the number lost, 1, 2 or 3, got {k!r}")
         self.lqr_options = dict(lqr_options or {})
-        self.case_options = {k: dict(v) for k, v in (DEFAULT_CASE_OPTIONS if case_options is None else case_options).items()}
+        self.case_options = {int(k): dict(o) for k, o in (DEFAULT_CASE_OPTIONS if case_options is None else case_options).items()}
         v = self.vehicle
         self._m = v.mass
         self._g = v.gravity
@@ -275,7 +303,10 @@ class RecoveryController(Policy):
             b[0:3] = m / ib[:, None]
         q = np.zeros((len(a), len(a)))
         q[np.arange(5), np.arange(5)] = [q_rates, q_rates, q_yaw_rate, q_axis, q_axis]
-        return np.asarray(lqr(a, b, q, r_input * np.eye(4), dt=self.dt).K)
+        k = np.asarray(lqr(a, b, q, r_input * np.eye(4), dt=self.dt).K)
+        if not np.isfinite(k).all():
+            raise ValueError(f"healthy LQR: no finite gain for q_rates={q_rates}, q_yaw_rate={q_yaw_rate}, q_axis={q_axis}, r_input={r_input}")
+        return k
 
     def _design(self, bits: int) -> LqrController:
         if bits not in self._designs:
@@ -378,9 +409,18 @@ class RecoveryController(Policy):
     # ---- the step --------------------------------------------------------------------------
 
     def _check_obs(self, obs: np.ndarray) -> None:
-        rot = np.abs(obs[:, OBS["rot"]])
-        if (rot > 1.0 + 1e-6).any():
-            raise ValueError("observation: 'rot' entries must be within [-1, 1]")
+        """The ranges the core's `LqrController.act` accepts, checked before the memory changes
+        (as `LqrPolicy` does)."""
+        check = getattr(self._designs[0b1000], "check_obs", None)
+        if check is not None:
+            check(np.ascontiguousarray(obs))
+            return
+        for name, sl in OBS.items():
+            lim = _OBS_LIMITS.get(name, _OBS_LIMIT_OTHER)
+            part = np.abs(obs[:, sl].astype(np.float64))
+            if (part > lim).any():
+                k, j = np.argwhere(part > lim)[0]
+                raise ValueError(f"observation: '{name}' of env {k} is {obs[k, sl][j]}, outside the controller's range |x| <= {lim:e}")
 
     def _predicted_thrust(self, obs: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Mean thrust over the last step, and the propellers' signed speed sum at its start and
