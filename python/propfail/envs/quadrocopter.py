@@ -129,13 +129,21 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
         self._seeded = True
         if self._view is not None:
             self._view.on_reset()
-        return obs[0], {}
+        return obs[0], self._truth()
+
+    def _truth(self) -> dict[str, Any]:
+        """What really failed, for metrics and tests (never part of the observation):
+        per-propeller effectiveness (1 = intact) and failure time (s; inf while intact)."""
+        eff, times = self._batch.truth()
+        return {"effectiveness": eff[0], "failure_time": times[0]}
 
     def step(self, action: Any):
         self._check_open()
         action = as_action(action, "action")
         obs, reward, terminated, truncated, reason = self._batch.step_single(action)
-        info = {"termination": REASONS[reason]} if terminated else {}
+        info = self._truth()
+        if terminated:
+            info["termination"] = REASONS[reason]
         if self._view is not None:
             self._view.on_step()
         return obs, reward, terminated, truncated, info

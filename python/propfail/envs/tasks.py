@@ -18,6 +18,27 @@ RANDOM_HOVER: dict[str, Any] = {
     "inertia_scale": (0.95, 1.05),
 }
 
+#: Issue 11's in-flight tasks: a healthy randomised hover, the failure at an unknown moment
+#: (uniform in 1-4 s) drawn over the symmetry, nothing in the observation revealing it, motion-
+#: capture sensors, and a wider vehicle spread (mass and inertia +-10 %, motor time constant
+#: +-20 %). Episodes are long enough to show the hold after the failure.
+IN_FLIGHT: dict[str, Any] = {
+    **RANDOM_HOVER,
+    "mass_scale": (0.9, 1.1),
+    "inertia_scale": (0.9, 1.1),
+    "motor_time_scale": (0.8, 1.2),
+    "observe_failure": "none",
+    "sensors": "mocap",
+}
+
+#: A three-lost fall costs tens of metres (see LoseThree-v0): start high, wide box.
+HIGH_START: dict[str, Any] = {
+    "f_max": 7.6,
+    "start_height": 250.0,
+    "bounds": (100.0, 100.0, 300.0),
+    "reward": {"pos": 0.004, "pos_clip": 100.0},
+}
+
 TASKS: dict[str, dict[str, Any]] = {
     # Everything configurable; defaults are a nominal hover with no failure.
     "propfail/Quadrocopter-v0": {},
@@ -41,6 +62,34 @@ TASKS: dict[str, dict[str, Any]] = {
         # instead of 10 m, scaled so the shaping still stays below the alive bonus.
         "reward": {"pos": 0.004, "pos_clip": 100.0},
         **RANDOM_HOVER,
+    },
+    # In flight: one propeller (any of the four) fails at 1-4 s; 3.8 N, hover at 10 m.
+    "propfail/MidFlightOne-v0": {
+        **IN_FLIGHT,
+        "failures": {"case": "any-one", "time": (1.0, 4.0)},
+        "start_height": 10.0,
+        "episode_seconds": 15.0,
+    },
+    # In flight: an opposing pair, (1, 3) or (2, 4), fails at once at 1-4 s.
+    "propfail/MidFlightTwo-v0": {
+        **IN_FLIGHT,
+        "failures": {"case": "any-opposing-pair", "time": (1.0, 4.0)},
+        "start_height": 10.0,
+        "episode_seconds": 15.0,
+    },
+    # In flight: three propellers fail at once at 1-4 s; 7.6 N as LoseThree-v0, from 250 m.
+    "propfail/MidFlightThree-v0": {
+        **IN_FLIGHT,
+        **HIGH_START,
+        "failures": {"case": "any-three", "time": (1.0, 4.0)},
+        "episode_seconds": 25.0,
+    },
+    # Successive: one propeller at 1-4 s, the opposite one 2-4 s later, then a third 2-4 s later.
+    "propfail/Successive-v0": {
+        **IN_FLIGHT,
+        **HIGH_START,
+        "failures": {"case": "successive", "time": (1.0, 4.0), "gap": (2.0, 4.0)},
+        "episode_seconds": 25.0,
     },
 }
 

@@ -120,7 +120,15 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
         self._seeded = True
         if self._view is not None:
             self._view.on_reset(mask)
-        return obs, {}
+        return obs, self._truth({})
+
+    def _truth(self, infos: dict[str, Any]) -> dict[str, Any]:
+        """Adds each env's failure truth (effectiveness (N, 4), failure_time (N, 4), s, inf while
+        intact) to `infos`, for metrics; it is never part of the observation."""
+        eff, times = self._batch.truth()
+        every = np.ones(self.num_envs, dtype=bool)
+        infos.update({"effectiveness": eff, "_effectiveness": every, "failure_time": times, "_failure_time": every})
+        return infos
 
     def step(self, actions: Any):
         self._check_open()
@@ -145,7 +153,7 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
             infos["_final_info"] = reset
         if self._view is not None:
             self._view.on_step(reset)
-        return obs, reward, terminated, truncated, infos
+        return obs, reward, terminated, truncated, self._truth(infos)
 
     def render(self) -> Any:
         """A tuple of the first `render_envs` envs' frames (`rgb_array`); None for `human`."""

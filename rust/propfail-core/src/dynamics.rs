@@ -48,6 +48,30 @@ pub struct Model {
     izz_p: f64,
     inv_mass: f64,
     inv_sigma: f64,
+    /// Per-episode and in-flight changes beyond the paper's model ([`Perturbation`]); the
+    /// paper's equations run unchanged (bit for bit) while it is the default.
+    perturbation: Perturbation,
+    perturbed: bool,
+}
+
+/// Departures from the nominal model that vary per episode or during it. All default to none.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Perturbation {
+    /// Thrust and reaction-torque factor per propeller: effectiveness after a partial failure
+    /// times the episode's thrust-coefficient scale (1 = nominal).
+    pub gain: [f64; 4],
+    /// Centre-of-mass offset (x, y) in the body frame (m): shifts every thrust's moment arm.
+    pub com_offset: [f64; 2],
+    /// Thrust lost at high body rates: thrust times 1 / (1 + c |omega|^2), c in s^2/rad^2.
+    pub thrust_loss: f64,
+    /// Air velocity (m/s, inertial) that the linear drag acts against.
+    pub wind: [f64; 3],
+}
+
+impl Default for Perturbation {
+    fn default() -> Self {
+        Perturbation { gain: [1.0; 4], com_offset: [0.0; 2], thrust_loss: 0.0, wind: [0.0; 3] }
+    }
 }
 
 impl Model {
@@ -64,6 +88,8 @@ impl Model {
             inv_mass: 1.0 / vehicle.mass,
             // sigma_mot = 0 means ideal motors; the integrator then sets speeds directly.
             inv_sigma: if vehicle.sigma_mot > 0.0 { 1.0 / vehicle.sigma_mot } else { 0.0 },
+            perturbation: Perturbation::default(),
+            perturbed: false,
             vehicle,
             aero,
             rigid_body,
@@ -79,14 +105,38 @@ impl Model {
         self.inv_sigma == 0.0
     }
 
-    /// Thrust of each propeller (N) from signed speeds, eq. (10).
+    pub fn perturbation(&self) -> &Perturbation {
+        &self.perturbation
+    }
+
+    pub fn set_perturbation(&mut self, p: Perturbation) {
+        self.perturbed = p != Perturbation::default();
+        self.perturbation = p;
+    }
+
+    /// Thrust of each propeller (N) from signed speeds, eq. (10), times its gain.
     #[inline(always)]
     pub fn forces(&self, prop_speeds: &[f64; 4]) -> [f64; 4] {
         let k = self.vehicle.kappa_f;
+        if self.perturbed {
+            let g = self.perturbation.gain;
+            return std::array::from_fn(|i| k * g[i] * prop_speeds[i] * prop_speeds[i]);
+        }
         std::array::from_fn(|i| k * prop_speeds[i] * prop_speeds[i])
     }
 
+    /// The fraction of thrust left at body rate `omega` (1 without a thrust-loss model).
+    #[inline(always)]
+    fn thrust_factor(&self, omega: &Vector3<f64>) -> f64 {
+        if self.perturbed && self.perturbation.thrust_loss > 0.0 {
+            1.0 / (1.0 + self.perturbation.thrust_loss * omega.norm_squared())
+        } else {
+            1.0
+        }
+    }
+
     /// Body torque from propeller forces: arm moments (8) and reaction torques (9), plus drag.
+    /// `eta` scales the thrust (not the rotors' drag torque) at high body rates.
     #[inline(always)]
     pub fn torque(&self, f: &[f64; 4], omega: &Vector3<f64>) -> Vector3<f64> {
         let v = &self.vehicle;
@@ -94,6 +144,16 @@ impl Model {
         // tau_i = (-1)^(i+1) kappa_tau f_i: propellers 1, 3 push yaw positive.
         let yaw = v.kappa_tau * (f[0] - f[1] + f[2] - f[3]);
         let c = self.aero.rotational_damping;
+        if self.perturbed {
+            let eta = self.thrust_factor(omega);
+            let [cx, cy] = self.perturbation.com_offset;
+            let f_sum = (f[0] + f[1] + f[2] + f[3]) * eta;
+            return Vector3::new(
+                (f[1] - f[3]) * l * eta - cy * f_sum - c * omega.x,
+                (f[2] - f[0]) * l * eta + cx * f_sum - c * omega.y,
+                yaw - v.gamma * omega.z,
+            );
+        }
         Vector3::new((f[1] - f[3]) * l - c * omega.x, (f[2] - f[0]) * l - c * omega.y, yaw - v.gamma * omega.z)
     }
 
@@ -126,8 +186,15 @@ impl Model {
         // (1): m d'' = R z f_sum + m g (+ optional drag). Only R's third column is needed.
         let f_sum: f64 = self.forces(&w).iter().sum();
         let bz = Vector3::new(2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy));
-        let acc = bz * (f_sum * self.inv_mass) - v * (self.aero.linear_drag * self.inv_mass)
-            + Vector3::new(0.0, 0.0, -self.vehicle.gravity);
+        let acc = if self.perturbed {
+            let air = Vector3::from(self.perturbation.wind) - v;
+            bz * (f_sum * self.thrust_factor(&omega) * self.inv_mass)
+                + air * (self.aero.linear_drag * self.inv_mass)
+                + Vector3::new(0.0, 0.0, -self.vehicle.gravity)
+        } else {
+            bz * (f_sum * self.inv_mass) - v * (self.aero.linear_drag * self.inv_mass)
+                + Vector3::new(0.0, 0.0, -self.vehicle.gravity)
+        };
 
         let om_dot = self.omega_dot(&omega, &w, &w_dot);
 

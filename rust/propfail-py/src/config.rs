@@ -5,12 +5,16 @@ use crate::convert;
 use crate::errors;
 use crate::vehicle::{self, PyVehicle};
 use propfail_core::dynamics::RigidBody;
+use propfail_core::env::realism::{
+    paper_thrust_loss, FailureCase, FailureEvent, FailureSpec, ObserveFailure, SensorModel, WindModel,
+};
 use propfail_core::env::spec::DEFAULT_VEHICLE;
 use propfail_core::env::{
     EnvSpec, GroundKind, Named, ParamDoc, RewardWeights, StartKind, StartMode, TaskConfig, PARAMETERS,
     REWARD_PARAMETERS,
 };
-use pyo3::exceptions::PyTypeError;
+use propfail_core::Vehicle;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
@@ -33,6 +37,134 @@ fn reward_overrides(w: &mut RewardWeights, obj: &Bound<'_, PyAny>) -> PyResult<(
     Ok(())
 }
 
+fn dict_arg<'py>(name: &str, obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    obj.cast::<PyDict>()
+        .cloned()
+        .map_err(|_| PyTypeError::new_err(format!("{name}: expected a dict, got {}", obj.get_type())))
+}
+
+fn item<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
+    Ok(d.get_item(key)?.filter(|v| !v.is_none()))
+}
+
+fn known_keys(name: &str, d: &Bound<'_, PyDict>, known: &[&str]) -> PyResult<()> {
+    for k in d.keys() {
+        let k = convert::text(&format!("{name} key"), &k)?;
+        if !known.contains(&k.as_str()) {
+            return Err(PyValueError::new_err(format!("{name}: unknown key {k:?}; known: {}", known.join(", "))));
+        }
+    }
+    Ok(())
+}
+
+/// `failures`: a list of events `{"time", "propeller" (1..4), "effectiveness"}` or a draw
+/// `{"case", "time": [t0, t1], "gap": [g0, g1]}`.
+fn failures_arg(obj: &Bound<'_, PyAny>) -> PyResult<FailureSpec> {
+    if let Ok(d) = obj.cast::<PyDict>() {
+        known_keys("failures", d, &["case", "time", "gap"])?;
+        let case = item(d, "case")?.ok_or_else(|| PyValueError::new_err("failures: a draw needs a 'case'"))?;
+        let case = FailureCase::from_name(&convert::text("failures['case']", &case)?).map_err(errors::param)?;
+        let time = match item(d, "time")? {
+            Some(t) => convert::range("failures['time']", &t)?,
+            None => return Err(PyValueError::new_err("failures: a draw needs a 'time' range (s)")),
+        };
+        let gap = match item(d, "gap")? {
+            Some(g) => convert::range("failures['gap']", &g)?,
+            None if case == FailureCase::Successive => {
+                return Err(PyValueError::new_err("failures: 'successive' needs a 'gap' range (s)"))
+            }
+            None => [0.0, 0.0],
+        };
+        return Ok(FailureSpec::Random { case, time, gap });
+    }
+    if convert::is_text(obj) {
+        return Err(PyTypeError::new_err("failures: expected a list of event dicts or a draw dict, got str"));
+    }
+    let list = obj.try_iter().map_err(|_| {
+        PyTypeError::new_err(format!("failures: expected a list of event dicts or a draw dict, got {}", obj.get_type()))
+    })?;
+    let mut events = Vec::new();
+    for (k, e) in list.enumerate() {
+        let e = e?;
+        let name = format!("failures[{k}]");
+        let d = dict_arg(&name, &e)?;
+        known_keys(&name, &d, &["time", "propeller", "effectiveness"])?;
+        let time = item(&d, "time")?.ok_or_else(|| PyValueError::new_err(format!("{name}: needs a 'time' (s)")))?;
+        let prop = item(&d, "propeller")?
+            .ok_or_else(|| PyValueError::new_err(format!("{name}: needs a 'propeller' (1..4)")))?;
+        let p = convert::count(&format!("{name}['propeller']"), &prop, 1, 4)? as usize;
+        let eff = match item(&d, "effectiveness")? {
+            Some(v) => convert::number(&format!("{name}['effectiveness']"), &v)?,
+            None => 0.0,
+        };
+        events.push(FailureEvent {
+            time: convert::number(&format!("{name}['time']"), &time)?,
+            propeller: p - 1,
+            effectiveness: eff,
+        });
+    }
+    Ok(FailureSpec::Schedule(events))
+}
+
+/// `sensors`: a preset name or a dict of the model's fields (over "ideal", or over the dict's
+/// "preset").
+fn sensors_arg(obj: &Bound<'_, PyAny>) -> PyResult<SensorModel> {
+    let preset = |name: &str| {
+        SensorModel::PRESETS.iter().find(|(n, _)| *n == name).map(|(_, m)| *m).ok_or_else(|| {
+            let known: Vec<&str> = SensorModel::PRESETS.iter().map(|(n, _)| *n).collect();
+            PyValueError::new_err(format!("sensors: unknown preset {name:?}; known: {}", known.join(", ")))
+        })
+    };
+    if convert::is_text(obj) {
+        return preset(&convert::text("sensors", obj)?);
+    }
+    let d = dict_arg("sensors", obj)?;
+    let mut m = match item(&d, "preset")? {
+        Some(p) => preset(&convert::text("sensors['preset']", &p)?)?,
+        None => SensorModel::IDEAL,
+    };
+    for (k, v) in d.iter() {
+        let k = convert::text("sensors key", &k)?;
+        if k == "preset" {
+            continue;
+        }
+        let slot = m.get_mut(&k).map_err(errors::param)?;
+        *slot = convert::number(&format!("sensors[{k:?}]"), &v)?;
+    }
+    Ok(m)
+}
+
+fn wind_arg(obj: &Bound<'_, PyAny>) -> PyResult<WindModel> {
+    let d = dict_arg("wind", obj)?;
+    known_keys("wind", &d, &WindModel::FIELDS)?;
+    Ok(WindModel {
+        mean: match item(&d, "mean")? {
+            Some(v) => convert::array("wind['mean']", &v)?,
+            None => [0.0; 3],
+        },
+        gust_std: match item(&d, "gust_std")? {
+            Some(v) => convert::number("wind['gust_std']", &v)?,
+            None => 0.0,
+        },
+        gust_time: match item(&d, "gust_time")? {
+            Some(v) => convert::number("wind['gust_time']", &v)?,
+            None => 1.0,
+        },
+    })
+}
+
+fn thrust_loss_arg(obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    if convert::is_text(obj) {
+        return match convert::text("thrust_loss", obj)?.as_str() {
+            "paper" => Ok(paper_thrust_loss(&Vehicle::paper())),
+            other => {
+                Err(PyValueError::new_err(format!("thrust_loss: a coefficient (s^2/rad^2) or 'paper', got {other:?}")))
+            }
+        };
+    }
+    convert::number("thrust_loss", obj)
+}
+
 /// Sets keyword `name` of `s` from a Python value (None where the keyword is optional).
 fn set(s: &mut EnvSpec, name: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
     let none = v.is_none();
@@ -40,7 +172,18 @@ fn set(s: &mut EnvSpec, name: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
         "lost" => s.lost = convert::lost(v)?,
         "failure_time" => s.failure_time = convert::number(name, v)?,
         "vehicle" => s.vehicle = vehicle::from_arg(v)?,
-        "f_max" => s.f_max = if none { None } else { Some(convert::number(name, v)?) },
+        "f_max" => s.f_max = if none { None } else { Some(convert::range(name, v)?) },
+        "failures" => s.failures = if none { None } else { Some(failures_arg(v)?) },
+        "observe_failure" => s.observe_failure = convert::named::<ObserveFailure>(v)?,
+        "sensors" => s.sensors = sensors_arg(v)?,
+        "obs_delay" => s.obs_delay = convert::number(name, v)?,
+        "action_delay" => s.action_delay = convert::number(name, v)?,
+        "motor_time_scale" => s.motor_time_scale = convert::range(name, v)?,
+        "kappa_f_scale" => s.kappa_f_scale = convert::range(name, v)?,
+        "arm_length_scale" => s.arm_length_scale = convert::range(name, v)?,
+        "com_offset_max" => s.com_offset_max = convert::number(name, v)?,
+        "wind" => s.wind = if none { None } else { Some(wind_arg(v)?) },
+        "thrust_loss" => s.thrust_loss = if none { 0.0 } else { thrust_loss_arg(v)? },
         "control_hz" => s.control_hz = convert::number(name, v)?,
         "physics_dt" => s.physics_dt = convert::number(name, v)?,
         "start_height" => s.start_height = convert::number(name, v)?,
@@ -109,7 +252,30 @@ fn value<'py>(py: Python<'py>, s: &EnvSpec, name: &str) -> PyResult<Bound<'py, P
         "lost" => PyTuple::new(py, s.lost.propellers())?.into_any(),
         "failure_time" => f(s.failure_time)?,
         "vehicle" => Bound::new(py, PyVehicle { inner: s.vehicle.clone() })?.into_any(),
-        "f_max" => s.f_max.into_pyobject(py)?.into_any(),
+        "f_max" => match s.f_max {
+            None => py.None().into_bound(py),
+            Some(r) => range_value(py, r)?,
+        },
+        "failures" => failures_value(py, s.failures.as_ref())?,
+        "observe_failure" => s.observe_failure.name().into_pyobject(py)?.into_any(),
+        "sensors" => sensors_value(py, &s.sensors)?,
+        "obs_delay" => f(s.obs_delay)?,
+        "action_delay" => f(s.action_delay)?,
+        "motor_time_scale" => range_value(py, s.motor_time_scale)?,
+        "kappa_f_scale" => range_value(py, s.kappa_f_scale)?,
+        "arm_length_scale" => range_value(py, s.arm_length_scale)?,
+        "com_offset_max" => f(s.com_offset_max)?,
+        "wind" => match s.wind {
+            None => py.None().into_bound(py),
+            Some(w) => {
+                let d = PyDict::new(py);
+                d.set_item("mean", PyTuple::new(py, w.mean)?)?;
+                d.set_item("gust_std", w.gust_std)?;
+                d.set_item("gust_time", w.gust_time)?;
+                d.into_any()
+            }
+        },
+        "thrust_loss" => f(s.thrust_loss)?,
         "control_hz" => f(s.control_hz)?,
         "physics_dt" => f(s.physics_dt)?,
         "start_height" => f(s.start_height)?,
@@ -140,6 +306,42 @@ fn value<'py>(py: Python<'py>, s: &EnvSpec, name: &str) -> PyResult<Bound<'py, P
         "max_landing_speed" => f(s.max_landing_speed)?,
         other => unreachable!("undocumented keyword {other}"),
     })
+}
+
+fn failures_value<'py>(py: Python<'py>, spec: Option<&FailureSpec>) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match spec {
+        None => py.None().into_bound(py),
+        Some(FailureSpec::Random { case, time, gap }) => {
+            let d = PyDict::new(py);
+            d.set_item("case", case.name())?;
+            d.set_item("time", PyTuple::new(py, time)?)?;
+            d.set_item("gap", PyTuple::new(py, gap)?)?;
+            d.into_any()
+        }
+        Some(FailureSpec::Schedule(events)) => {
+            let l = pyo3::types::PyList::empty(py);
+            for e in events {
+                let d = PyDict::new(py);
+                d.set_item("time", e.time)?;
+                d.set_item("propeller", e.propeller + 1)?;
+                d.set_item("effectiveness", e.effectiveness)?;
+                l.append(d)?;
+            }
+            l.into_any()
+        }
+    })
+}
+
+/// A preset's name when the model is one, else the dict of its fields.
+fn sensors_value<'py>(py: Python<'py>, m: &SensorModel) -> PyResult<Bound<'py, PyAny>> {
+    if let Some((name, _)) = SensorModel::PRESETS.iter().find(|(_, p)| p == m) {
+        return Ok(name.into_pyobject(py)?.into_any());
+    }
+    let d = PyDict::new(py);
+    for (k, v) in SensorModel::FIELDS.iter().zip(m.values()) {
+        d.set_item(k, v)?;
+    }
+    Ok(d.into_any())
 }
 
 fn doc_rows<'py>(

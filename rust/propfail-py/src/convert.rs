@@ -26,6 +26,11 @@ fn is_text_or_complex(obj: &Bound<'_, PyAny>) -> bool {
         || type_name(obj).starts_with("complex")
 }
 
+/// Whether `obj` is a str (or bytes).
+pub fn is_text(obj: &Bound<'_, PyAny>) -> bool {
+    obj.is_instance_of::<PyString>() || obj.is_instance_of::<pyo3::types::PyBytes>()
+}
+
 /// A real number (f64).
 pub fn number(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
     if is_bool(obj) || is_text_or_complex(obj) {

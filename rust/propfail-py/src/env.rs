@@ -69,6 +69,9 @@ type StepArrays<'py> = (
     Option<Bound<'py, PyArray2<f32>>>,
 );
 
+/// (effectiveness, failure_time), each (num_envs, 4).
+type Truth<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
 /// (obs, reward, terminated, truncated, reason code) of one env.
 type SingleStep<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, bool, u8);
 
@@ -288,6 +291,21 @@ impl PyBatchEnv {
         Ok(Array1::from_iter(self.lock()?.slots().iter().map(|s| s.on_ground)).into_pyarray(py))
     }
 
+    /// The failure truth of each env, for metrics (never observed by a policy): effectiveness
+    /// of each propeller now (num_envs, 4; 1 = intact) and when it last changed (num_envs, 4;
+    /// s since the episode start, inf while intact).
+    fn truth<'py>(&self, py: Python<'py>) -> PyResult<Truth<'py>> {
+        let env = self.lock()?;
+        let mut eff = Vec::with_capacity(4 * env.num_envs());
+        let mut times = Vec::with_capacity(4 * env.num_envs());
+        for s in env.slots() {
+            let (e, t) = s.flight.truth();
+            eff.extend_from_slice(&e);
+            times.extend_from_slice(&t);
+        }
+        Ok((to_2d(py, eff, 4), to_2d(py, times, 4)))
+    }
+
     /// Each env's (randomised) vehicle of the current episode.
     fn vehicles(&self) -> PyResult<Vec<PyVehicle>> {
         Ok(self.lock()?.slots().iter().map(|s| PyVehicle { inner: s.model.vehicle.clone() }).collect())
@@ -344,6 +362,7 @@ fn slot_state_dict<'py>(py: Python<'py>, s: &SlotState) -> PyResult<Bound<'py, P
     d.set_item("rng", &s.rng)?;
     d.set_item("on_ground", s.on_ground)?;
     d.set_item("done", s.done)?;
+    d.set_item("flight", &s.flight)?;
     Ok(d)
 }
 
@@ -363,6 +382,7 @@ fn slot_state_from(d: &Bound<'_, PyDict>) -> PyResult<SlotState> {
         rng: item("rng")?.extract()?,
         on_ground: item("on_ground")?.extract()?,
         done: item("done")?.extract()?,
+        flight: item("flight")?.extract()?,
     })
 }
 

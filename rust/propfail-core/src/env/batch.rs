@@ -140,7 +140,7 @@ impl BatchEnv {
     /// Current observations into `obs` (num_envs x 26).
     pub fn observe_into(&self, obs: &mut [f32]) {
         for (slot, o) in self.slots.iter().zip(obs.chunks_exact_mut(OBS_DIM)) {
-            o.copy_from_slice(&slot.observe());
+            o.copy_from_slice(&slot.observe_with(&self.cfg));
         }
     }
 
@@ -196,16 +196,16 @@ fn step_one(cfg: &TaskConfig, slot: &mut Slot, action: [f64; 4], mode: Autoreset
     let mut out = EnvOutput::default();
     if mode == Autoreset::NextStep && slot.done {
         slot.reset(cfg, None);
-        out.obs = slot.observe();
+        out.obs = slot.observe_with(cfg);
         out.reset = true;
         return out;
     }
     out.result = slot.step(cfg, &action);
-    out.obs = slot.observe();
+    out.obs = slot.observe_with(cfg);
     if mode == Autoreset::SameStep && slot.done {
         out.final_obs = out.obs;
         slot.reset(cfg, None);
-        out.obs = slot.observe();
+        out.obs = slot.observe_with(cfg);
         out.reset = true;
     }
     out

@@ -129,6 +129,8 @@ pub struct TaskConfig {
     pub aero: Aero,
     pub rigid_body: RigidBody,
     pub ground: Ground,
+    /// Failures as they happen, sensors, latency, randomisation, wind, thrust loss.
+    pub realism: super::realism::Realism,
 }
 
 impl Default for TaskConfig {
@@ -168,6 +170,18 @@ fn range(field: &'static str, r: [f64; 2], lo: f64) -> Result<(), ParamError> {
 }
 
 impl TaskConfig {
+    /// The failures of each episode: `realism.failures`, or (when that is empty) the `lost` /
+    /// `failure_time` shorthand.
+    pub fn failures(&self) -> std::borrow::Cow<'_, super::realism::FailureSpec> {
+        use super::realism::FailureSpec;
+        match &self.realism.failures {
+            FailureSpec::Schedule(e) if e.is_empty() => {
+                std::borrow::Cow::Owned(FailureSpec::from_lost(self.lost, self.failure_time))
+            }
+            other => std::borrow::Cow::Borrowed(other),
+        }
+    }
+
     /// Number of RK4 substeps per env step.
     pub fn substeps(&self) -> u32 {
         (self.control_dt / self.physics_dt).round() as u32
@@ -261,6 +275,23 @@ impl TaskConfig {
             }
         }
         self.validate_stiffness()?;
+        self.realism.validate()?;
+        if self.realism.wind.is_some() && !(self.aero.linear_drag > 0.0) {
+            return Err(ParamError::new("wind", "acts through the linear drag: set linear_drag > 0 N s/m"));
+        }
+        for (field, d) in [("obs_delay", self.realism.obs_delay), ("action_delay", self.realism.action_delay)] {
+            if d > limits::MAX_SUBSTEPS {
+                return Err(ParamError::new(field, format!("at most {} physics steps, got {d}", limits::MAX_SUBSTEPS)));
+            }
+        }
+        if let Some(r) = self.realism.f_max {
+            if r[0] < self.vehicle.f_min {
+                return Err(ParamError::new(
+                    "f_max",
+                    format!("must be >= f_min = {} N, got {r:?}", self.vehicle.f_min),
+                ));
+            }
+        }
         Ok(())
     }
 

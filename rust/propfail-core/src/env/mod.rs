@@ -3,7 +3,9 @@
 
 mod batch;
 mod config;
+mod flight;
 pub mod obs;
+pub mod realism;
 mod reset;
 mod slot;
 pub mod spec;

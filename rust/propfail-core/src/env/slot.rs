@@ -2,6 +2,8 @@
 //! a vector of these, so a single env and env i of a batch run exactly the same code.
 
 use super::config::{Ground, TaskConfig};
+use super::flight::Flight;
+use super::realism::ObserveFailure;
 use super::reset::sample_start;
 use crate::dynamics::{rotation_matrix, speed_commands, Model, State, OMEGA, POS, PROP, QUAT, VEL};
 use crate::error::ParamError;
@@ -63,6 +65,8 @@ pub struct SlotState {
     pub rng: String,
     pub on_ground: bool,
     pub done: bool,
+    /// The flight-as-it-happens state in JSON.
+    pub flight: String,
 }
 
 #[derive(Clone, Debug)]
@@ -81,6 +85,8 @@ pub struct Slot {
     pub on_ground: bool,
     /// The episode ended; the batch resets it according to its autoreset mode.
     pub done: bool,
+    /// Failures, sensors, delays and gusts of this episode (second random stream).
+    pub flight: Flight,
 }
 
 impl Slot {
@@ -95,6 +101,7 @@ impl Slot {
             rng: Pcg64Mcg::seed_from_u64(seed),
             on_ground: false,
             done: false,
+            flight: Flight::new(seed),
         };
         slot.reset(cfg, None);
         slot
@@ -114,6 +121,7 @@ impl Slot {
             rng: serde_json::to_string(&self.rng).expect("a PCG state serialises"),
             on_ground: self.on_ground,
             done: self.done,
+            flight: serde_json::to_string(&self.flight).expect("the flight state serialises"),
         }
     }
 
@@ -125,9 +133,14 @@ impl Slot {
         }
         let rng: Pcg64Mcg = serde_json::from_str(&s.rng)
             .map_err(|e| ParamError::new("state", format!("random stream state unreadable: {e}")))?;
+        let flight: Flight = serde_json::from_str(&s.flight)
+            .map_err(|e| ParamError::new("state", format!("flight state unreadable: {e}")))?;
+        let mut model = Model::new(s.vehicle.clone(), cfg.aero, cfg.rigid_body);
+        model.set_perturbation(flight.perturbation(cfg));
         Ok(Slot {
+            flight,
             x: State::from_column_slice(&s.x),
-            model: Model::new(s.vehicle.clone(), cfg.aero, cfg.rigid_body),
+            model,
             lost_now: s.lost_now,
             steps: s.steps,
             t: s.t,
@@ -143,26 +156,22 @@ impl Slot {
         if let Some(s) = seed {
             self.rng = Pcg64Mcg::seed_from_u64(s);
         }
-        let (x, vehicle) = sample_start(cfg, &mut self.rng);
+        let (mut x, mut vehicle) = sample_start(cfg, &mut self.rng);
+        let perturbation = self.flight.reset(cfg, seed, &mut vehicle, &mut x);
         self.x = x;
         self.model = Model::new(vehicle, cfg.aero, cfg.rigid_body);
+        self.model.set_perturbation(perturbation);
         self.lost_now = LostSet::NONE;
         self.steps = 0;
         self.t = 0.0;
         self.setpoint = cfg.setpoint();
         self.on_ground = matches!(cfg.ground, Ground::Contact { .. }) && self.x[POS + 2] <= 0.0;
         self.done = false;
-        self.apply_failure_if_due(cfg);
-    }
-
-    fn apply_failure_if_due(&mut self, cfg: &TaskConfig) {
-        if self.lost_now != cfg.lost && self.t + 1e-12 >= cfg.failure_time {
-            self.lost_now = cfg.lost;
-            for i in 0..4 {
-                if cfg.lost.is_lost(i) {
-                    self.x[PROP + i] = 0.0;
-                }
-            }
+        self.flight.apply_due(self.t, &mut self.x, &mut self.lost_now, &mut self.model);
+        self.flight.draw_noise(cfg, cfg.control_dt);
+        if cfg.realism.obs_delay > 0 {
+            let clean = self.clean_obs();
+            self.flight.after_substep(cfg, &self.model, self.lost_now, &[0.0; 4], || clean);
         }
     }
 
@@ -178,9 +187,23 @@ impl Slot {
         let x_start = self.x;
         let n_sub = cfg.substeps();
         let mut reason = Reason::None;
+        let re = &cfg.realism;
+        // The paper's loop, unless a delay line, gusts or hidden-failure telemetry need per-substep work.
+        let plain = re.action_delay == 0
+            && re.obs_delay == 0
+            && re.wind.is_none()
+            && re.observe_failure == ObserveFailure::Mask;
         for k in 0..n_sub {
-            self.apply_failure_if_due(cfg);
-            let cmd = speed_commands(&self.model.vehicle, self.lost_now, &f_cmd);
+            self.flight.apply_due(self.t, &mut self.x, &mut self.lost_now, &mut self.model);
+            let f_now = if plain {
+                f_cmd
+            } else {
+                self.flight.delayed_command(re.action_delay, f_cmd, &self.x, &self.model.vehicle)
+            };
+            let cmd = speed_commands(&self.model.vehicle, self.lost_now, &f_now);
+            if !plain {
+                self.flight.advance_wind(cfg, cfg.physics_dt, &mut self.model);
+            }
             let next = rk4_step(&self.model, &self.x, &cmd, cfg.physics_dt);
             // Time from the step count, not accumulated, so it does not drift.
             self.t = self.steps as f64 * cfg.control_dt + (k + 1) as f64 * cfg.physics_dt;
@@ -189,6 +212,11 @@ impl Slot {
                 break;
             }
             self.x = next;
+            if !plain {
+                let intact = Flight::intact_speeds(&self.model.vehicle, &f_now);
+                let clean = if re.obs_delay > 0 { Some(self.clean_obs()) } else { None };
+                self.flight.after_substep(cfg, &self.model, self.lost_now, &intact, || clean.unwrap_or([0.0; OBS_DIM]));
+            }
             if self.x[POS + 2] <= 0.0 {
                 match cfg.ground {
                     Ground::Crash => {
@@ -226,6 +254,7 @@ impl Slot {
         }
         let truncated = !terminated && self.steps >= cfg.max_episode_steps;
         self.done = terminated || truncated;
+        self.flight.draw_noise(cfg, cfg.control_dt);
         StepResult { reward, terminated, truncated, reason }
     }
 
@@ -262,8 +291,18 @@ impl Slot {
         cfg.control_dt * rate - if terminated { w.crash } else { 0.0 }
     }
 
-    /// The observation (layout in `env::obs`).
+    /// The observation as the policy sees it (layout in `env::obs`): the true one, then the
+    /// failure display, delay and sensor model of the task.
+    pub fn observe_with(&self, cfg: &TaskConfig) -> Obs {
+        self.flight.measure(cfg, &self.model, self.lost_now, self.clean_obs())
+    }
+
+    /// The noise-free, undelayed observation of the true state (mask showing complete losses).
     pub fn observe(&self) -> Obs {
+        self.clean_obs()
+    }
+
+    fn clean_obs(&self) -> Obs {
         let mut o = [0f32; OBS_DIM];
         for i in 0..3 {
             o[obs::POS.start + i] = (self.x[POS + i] - self.setpoint[i]) as f32;

@@ -3,6 +3,7 @@
 //! `EnvConfig` binding); the README's keyword table is held against [`PARAMETERS`] by a test.
 
 use super::config::{Ground, PeriodicStart, RewardWeights, StartDistribution, StartMode, TaskConfig};
+use super::realism::{FailureSpec, ObserveFailure, Realism, SensorModel, WindModel};
 use crate::analysis::periodic_solution;
 use crate::dynamics::{Aero, RigidBody};
 use crate::error::{AnalysisError, ParamError};
@@ -57,6 +58,11 @@ impl Named for GroundKind {
     const NAMES: &'static [(&'static str, Self)] = &[("crash", GroundKind::Crash), ("contact", GroundKind::Contact)];
 }
 
+impl Named for ObserveFailure {
+    const FIELD: &'static str = "observe_failure";
+    const NAMES: &'static [(&'static str, Self)] = &ObserveFailure::NAMES;
+}
+
 impl Named for RigidBody {
     const FIELD: &'static str = "rigid_body";
     const NAMES: &'static [(&'static str, Self)] = &[("paper", RigidBody::Paper), ("exact", RigidBody::Exact)];
@@ -67,8 +73,22 @@ impl Named for RigidBody {
 pub struct EnvSpec {
     pub lost: LostSet,
     pub failure_time: f64,
+    /// Failures beyond the `lost` / `failure_time` shorthand (None: the shorthand).
+    pub failures: Option<FailureSpec>,
+    pub observe_failure: ObserveFailure,
+    pub sensors: SensorModel,
+    /// Delays (s), multiples of `physics_dt`.
+    pub obs_delay: f64,
+    pub action_delay: f64,
+    pub motor_time_scale: [f64; 2],
+    pub kappa_f_scale: [f64; 2],
+    pub arm_length_scale: [f64; 2],
+    pub com_offset_max: f64,
+    pub wind: Option<WindModel>,
+    pub thrust_loss: f64,
     pub vehicle: Vehicle,
-    pub f_max: Option<f64>,
+    /// The largest thrust (N): a value overrides the vehicle's, a range is drawn per episode.
+    pub f_max: Option<[f64; 2]>,
     pub control_hz: f64,
     pub physics_dt: f64,
     pub start_height: f64,
@@ -104,6 +124,17 @@ impl Default for EnvSpec {
         EnvSpec {
             lost: LostSet::NONE,
             failure_time: 0.0,
+            failures: None,
+            observe_failure: ObserveFailure::Mask,
+            sensors: SensorModel::IDEAL,
+            obs_delay: 0.0,
+            action_delay: 0.0,
+            motor_time_scale: [1.0, 1.0],
+            kappa_f_scale: [1.0, 1.0],
+            arm_length_scale: [1.0, 1.0],
+            com_offset_max: 0.0,
+            wind: None,
+            thrust_loss: 0.0,
             vehicle: Vehicle::paper(),
             f_max: None,
             control_hz: 100.0,
@@ -153,8 +184,31 @@ const fn doc(name: &'static str, unit: &'static str, meaning: &'static str) -> P
 pub const PARAMETERS: &[ParamDoc] = &[
     doc("lost", "-", "lost propellers (1..4): one, two opposing, three, or none"),
     doc("failure_time", "s", "when the propellers in `lost` stop (0: lost from the start)"),
+    doc(
+        "failures",
+        "-",
+        "failure events `[{time, propeller, effectiveness}]`, or a draw `{case, time, gap}` (table below)",
+    ),
+    doc(
+        "observe_failure",
+        "-",
+        "'mask' (the mask shows 1 - effectiveness) or 'none' (no trace of a failure in the observation)",
+    ),
+    doc("sensors", "-", "'ideal', 'mocap', 'onboard', or a dict of the sensor model (table below)"),
+    doc("obs_delay", "s", "observation latency (a multiple of physics_dt)"),
+    doc("action_delay", "s", "actuation latency (a multiple of physics_dt)"),
     doc("vehicle", "-", "preset name, dict of `Vehicle` parameters, or a `propfail.Vehicle`"),
-    doc("f_max", "N", "overrides the vehicle's largest thrust per propeller"),
+    doc("f_max", "N", "overrides the vehicle's largest thrust per propeller: a value or a (lo, hi) range per episode"),
+    doc("motor_time_scale", "-", "motor time constant scale: a value or a (lo, hi) range per episode"),
+    doc("kappa_f_scale", "-", "thrust coefficient scale, drawn per propeller: a value or a (lo, hi) range"),
+    doc("arm_length_scale", "-", "arm length scale: a value or a (lo, hi) range per episode"),
+    doc("com_offset_max", "m", "largest centre-of-mass offset per body axis x, y (uniform per episode)"),
+    doc("wind", "-", "None, or `{mean (m/s, 3), gust_std (m/s), gust_time (s)}` acting through linear_drag"),
+    doc(
+        "thrust_loss",
+        "s^2/rad^2",
+        "thrust times 1 / (1 + c omega^2), omega the body rate (rad/s); 'paper': the preset of the paper's 6.1 N hold",
+    ),
     doc("control_hz", "Hz", "control rate: one env step per period"),
     doc("physics_dt", "s", "RK4 step; must divide the control period"),
     doc("start_height", "m", "start height, and the default setpoint's height"),
@@ -232,9 +286,64 @@ impl EnvSpec {
     pub fn resolved_vehicle(&self) -> Vehicle {
         let mut v = self.vehicle.clone();
         if let Some(f) = self.f_max {
-            v.f_max = f;
+            // A range's upper end: the largest thrust any episode can have (observation bound).
+            v.f_max = f[1];
         }
         v
+    }
+
+    /// A delay (s) in whole physics steps.
+    fn substeps_of(&self, field: &'static str, d: f64) -> Result<u32, ParamError> {
+        let n = d / self.physics_dt;
+        if !(d.is_finite() && d >= 0.0 && (n - n.round()).abs() <= 1e-9 * n.max(1.0) && n <= 1e4) {
+            return Err(ParamError::new(
+                field,
+                format!(
+                    "must be a whole multiple of physics_dt = {} s, in [0, 1e4 physics steps], got {d}",
+                    self.physics_dt
+                ),
+            ));
+        }
+        Ok(n.round() as u32)
+    }
+
+    /// The flight-as-it-happens part of the task.
+    fn realism(&self) -> Result<Realism, ParamError> {
+        if self.failures.is_some() && self.lost != LostSet::NONE {
+            return Err(ParamError::new("failures", "give `lost` / `failure_time` or `failures`, not both"));
+        }
+        Ok(Realism {
+            // Empty: the task's `lost` / `failure_time` (TaskConfig::failures).
+            failures: self.failures.clone().unwrap_or(FailureSpec::Schedule(Vec::new())),
+            observe_failure: self.observe_failure,
+            sensors: self.sensors,
+            obs_delay: self.substeps_of("obs_delay", self.obs_delay)?,
+            action_delay: self.substeps_of("action_delay", self.action_delay)?,
+            motor_time_scale: self.motor_time_scale,
+            kappa_f_scale: self.kappa_f_scale,
+            arm_length_scale: self.arm_length_scale,
+            f_max: self.f_max.filter(|r| r[0] != r[1]),
+            com_offset_max: self.com_offset_max,
+            wind: self.wind,
+            thrust_loss: self.thrust_loss,
+        })
+    }
+
+    /// The lost set the task ends with when it is fixed (a schedule's complete losses), for
+    /// the periodic start and the paper's controller; none for a random draw.
+    fn final_lost(&self) -> LostSet {
+        match &self.failures {
+            None => self.lost,
+            Some(FailureSpec::Random { .. }) => LostSet::NONE,
+            Some(FailureSpec::Schedule(events)) => {
+                let mut eff = [1.0; 4];
+                for e in events {
+                    eff[e.propeller] = e.effectiveness;
+                }
+                let bits = (0..4).filter(|&i| eff[i] == 0.0).fold(0u8, |b, i| b | (1 << i));
+                LostSet::from_bits(bits).expect("4 bits")
+            }
+        }
     }
 
     /// Env steps before truncation: `max_episode_steps`, else `episode_seconds * control_hz`
@@ -285,18 +394,24 @@ impl EnvSpec {
                 ParamError::new("control_hz", format!("must be finite and > 0 Hz, got {}", self.control_hz)).into()
             );
         }
+        let realism = self.realism()?;
+        let lost = self.final_lost();
+        let failure_time = match &self.failures {
+            None => self.failure_time,
+            Some(_) => 0.0,
+        };
         let mode = match self.start {
             StartKind::Hover => StartMode::Hover,
             StartKind::Periodic => {
-                if self.lost == LostSet::NONE {
+                if lost == LostSet::NONE {
                     return Err(ParamError::new(
                         "start",
                         "'periodic' needs a lost set (the periodic solutions are for 1-3 lost)",
                     )
                     .into());
                 }
-                let rho = if self.lost.count() == 1 { Some(self.periodic_rho) } else { None };
-                let sol = periodic_solution(&vehicle, self.lost, rho)?;
+                let rho = if lost.count() == 1 { Some(self.periodic_rho) } else { None };
+                let sol = periodic_solution(&vehicle, lost, rho)?;
                 StartMode::Periodic(PeriodicStart {
                     omega_body: sol.omega_body,
                     primary_axis: sol.primary_axis,
@@ -306,8 +421,9 @@ impl EnvSpec {
         };
         let cfg = TaskConfig {
             vehicle,
-            lost: self.lost,
-            failure_time: self.failure_time,
+            lost,
+            failure_time,
+            realism,
             control_dt: 1.0 / self.control_hz,
             physics_dt: self.physics_dt,
             max_episode_steps: self.episode_steps()?,

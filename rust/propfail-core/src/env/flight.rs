@@ -1,0 +1,307 @@
+//! A slot's flight-as-it-happens state: this episode's failures and how far they have come,
+//! the sensors' bias, drift and noise, the gusts, and the delay lines. All of it draws from the
+//! slot's second random stream, so the first stream (start states) is the same with or
+//! without these options.
+
+use super::config::TaskConfig;
+use super::obs::{self, Obs};
+use super::realism::{FailureEvent, ObserveFailure, MAX_EVENTS};
+use crate::dynamics::{Model, Perturbation, State, PROP};
+use crate::failure::LostSet;
+use crate::vehicle::Vehicle;
+use nalgebra::{Rotation3, Vector3};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// The second stream's seed from the slot's seed (any fixed bijection keeps streams apart).
+fn aux_seed(seed: u64) -> u64 {
+    seed ^ 0x9E37_79B9_7F4A_7C15
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Flight {
+    aux: Pcg64Mcg,
+    events: [FailureEvent; MAX_EVENTS],
+    n_events: usize,
+    next_event: usize,
+    /// Effectiveness of each propeller now (1 = intact).
+    pub effectiveness: [f64; 4],
+    /// When each propeller's effectiveness last changed (s); None while intact.
+    failure_time: [Option<f64>; 4],
+    kappa_scale: [f64; 4],
+    com_offset: [f64; 2],
+    /// Motor speed a lost propeller's speed controller would report (rad/s, as if intact).
+    telemetry: [f64; 4],
+    pos_drift: [f64; 3],
+    gyro_bias: [f64; 3],
+    /// This step's measurement noise: position, velocity, attitude (rotation vector), gyro.
+    noise: [f64; 12],
+    gust: [f64; 3],
+    /// Thrust commands (N) waiting out the action delay, oldest first.
+    cmd_line: VecDeque<[f64; 4]>,
+    /// Noise-free observations of the last `obs_delay + 1` substeps, oldest first.
+    obs_line: VecDeque<Obs>,
+}
+
+impl Flight {
+    pub fn new(seed: u64) -> Self {
+        let none = FailureEvent { time: f64::MAX, propeller: 0, effectiveness: 1.0 };
+        Flight {
+            aux: Pcg64Mcg::seed_from_u64(aux_seed(seed)),
+            events: [none; MAX_EVENTS],
+            n_events: 0,
+            next_event: 0,
+            effectiveness: [1.0; 4],
+            failure_time: [None; 4],
+            kappa_scale: [1.0; 4],
+            com_offset: [0.0; 2],
+            telemetry: [0.0; 4],
+            pos_drift: [0.0; 3],
+            gyro_bias: [0.0; 3],
+            noise: [0.0; 12],
+            gust: [0.0; 3],
+            cmd_line: VecDeque::new(),
+            obs_line: VecDeque::new(),
+        }
+    }
+
+    /// A standard normal draw (Box-Muller; one pair of uniforms per draw keeps the stream's
+    /// use simple to follow).
+    fn normal(&mut self) -> f64 {
+        let u1: f64 = 1.0 - self.aux.random::<f64>(); // (0, 1]
+        let u2: f64 = self.aux.random();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    fn uniform(&mut self, r: [f64; 2]) -> f64 {
+        let u: f64 = self.aux.random();
+        r[0] + (r[1] - r[0]) * u
+    }
+
+    /// A new episode: `seed` restarts the second stream; the vehicle and the start state get
+    /// this episode's parameter draws. Returns the model perturbation to fly with.
+    pub fn reset(&mut self, cfg: &TaskConfig, seed: Option<u64>, vehicle: &mut Vehicle, x: &mut State) -> Perturbation {
+        if let Some(s) = seed {
+            self.aux = Pcg64Mcg::seed_from_u64(aux_seed(s));
+        }
+        let re = &cfg.realism;
+        let (events, n) = cfg.failures().draw(&mut self.aux);
+        self.events = events;
+        self.n_events = n;
+        self.next_event = 0;
+        self.effectiveness = [1.0; 4];
+        self.failure_time = [None; 4];
+        self.kappa_scale = [1.0; 4];
+        self.com_offset = [0.0; 2];
+        self.pos_drift = [0.0; 3];
+        self.gyro_bias = [0.0; 3];
+        self.noise = [0.0; 12];
+        self.gust = [0.0; 3];
+        if re.draws() {
+            vehicle.sigma_mot *= self.uniform(re.motor_time_scale);
+            vehicle.arm_length *= self.uniform(re.arm_length_scale);
+            if let Some(r) = re.f_max {
+                vehicle.f_max = self.uniform(r);
+            }
+            for i in 0..4 {
+                self.kappa_scale[i] = self.uniform(re.kappa_f_scale);
+                // Keep the start's thrusts: the speed that gives them with this propeller.
+                x[PROP + i] /= self.kappa_scale[i].sqrt();
+            }
+            let c = re.com_offset_max;
+            self.com_offset = [self.uniform([-c, c]), self.uniform([-c, c])];
+            let b = re.sensors.gyro_bias_std;
+            for i in 0..3 {
+                self.gyro_bias[i] = b * self.normal();
+            }
+            if let Some(w) = re.wind {
+                for i in 0..3 {
+                    self.gust[i] = w.gust_std * self.normal();
+                }
+            }
+        } else if let Some(r) = re.f_max {
+            vehicle.f_max = r[0];
+        }
+        self.telemetry = std::array::from_fn(|i| x[PROP + i]);
+        self.cmd_line.clear();
+        self.obs_line.clear();
+        self.perturbation(cfg)
+    }
+
+    /// The model perturbation of this state: thrust gains, CoM offset, thrust loss, wind.
+    pub fn perturbation(&self, cfg: &TaskConfig) -> Perturbation {
+        let re = &cfg.realism;
+        Perturbation {
+            gain: std::array::from_fn(|i| self.effectiveness[i] * self.kappa_scale[i]),
+            com_offset: self.com_offset,
+            thrust_loss: re.thrust_loss,
+            wind: match re.wind {
+                Some(w) => std::array::from_fn(|i| w.mean[i] + self.gust[i]),
+                None => [0.0; 3],
+            },
+        }
+    }
+
+    /// Applies the failures due at time `t` (s): effectiveness, the lost set (e = 0 stops the
+    /// propeller, as the paper's complete loss), and the model's thrust gains.
+    pub fn apply_due(&mut self, t: f64, x: &mut State, lost: &mut LostSet, model: &mut Model) {
+        let mut changed = false;
+        while self.next_event < self.n_events && t + 1e-12 >= self.events[self.next_event].time {
+            let e = self.events[self.next_event];
+            self.next_event += 1;
+            let i = e.propeller;
+            self.effectiveness[i] = e.effectiveness;
+            self.failure_time[i] = Some(t);
+            if e.effectiveness == 0.0 {
+                self.telemetry[i] = x[PROP + i];
+                x[PROP + i] = 0.0;
+                let mut bits = lost.bits() | (1 << i);
+                bits &= 0b1111;
+                *lost = LostSet::from_bits(bits).expect("4 bits");
+            }
+            changed = true;
+        }
+        if changed {
+            let mut p = *model.perturbation();
+            p.gain = std::array::from_fn(|i| self.effectiveness[i] * self.kappa_scale[i]);
+            model.set_perturbation(p);
+        }
+    }
+
+    /// The thrust command (N) the motors see this substep: `f_cmd` after the action delay.
+    pub fn delayed_command(&mut self, delay: u32, f_cmd: [f64; 4], x: &State, vehicle: &Vehicle) -> [f64; 4] {
+        if delay == 0 {
+            return f_cmd;
+        }
+        if self.cmd_line.is_empty() {
+            // Before the first delayed command arrives the motors hold the start's thrust.
+            let held: [f64; 4] = std::array::from_fn(|i| vehicle.kappa_f * x[PROP + i] * x[PROP + i]);
+            self.cmd_line.extend(std::iter::repeat_n(held, delay as usize));
+        }
+        self.cmd_line.push_back(f_cmd);
+        self.cmd_line.pop_front().expect("delay line holds delay + 1 commands")
+    }
+
+    /// Advances the gusts by `dt` (exact OU step) and hands the wind to the model.
+    pub fn advance_wind(&mut self, cfg: &TaskConfig, dt: f64, model: &mut Model) {
+        let Some(w) = cfg.realism.wind else { return };
+        if w.gust_std > 0.0 {
+            let a = (-dt / w.gust_time).exp();
+            let s = w.gust_std * (1.0 - a * a).sqrt();
+            for i in 0..3 {
+                let n = self.normal();
+                self.gust[i] = a * self.gust[i] + s * n;
+            }
+        }
+        let mut p = *model.perturbation();
+        p.wind = std::array::from_fn(|i| w.mean[i] + self.gust[i]);
+        model.set_perturbation(p);
+    }
+
+    /// After a substep: the motor telemetry of lost propellers (their commanded speed, through
+    /// the motor lag as if intact) and the observation delay line.
+    pub fn after_substep(
+        &mut self,
+        cfg: &TaskConfig,
+        model: &Model,
+        lost: LostSet,
+        speed_cmd_intact: &[f64; 4],
+        clean: impl FnOnce() -> Obs,
+    ) {
+        if cfg.realism.observe_failure == ObserveFailure::Hidden && lost != LostSet::NONE {
+            let v = &model.vehicle;
+            let a = if v.sigma_mot > 0.0 { 1.0 - (-cfg.physics_dt / v.sigma_mot).exp() } else { 1.0 };
+            for (i, (w, cmd)) in self.telemetry.iter_mut().zip(speed_cmd_intact).enumerate() {
+                if lost.is_lost(i) {
+                    *w += (cmd - *w) * a;
+                }
+            }
+        }
+        if cfg.realism.obs_delay > 0 {
+            self.obs_line.push_back(clean());
+            while self.obs_line.len() > cfg.realism.obs_delay as usize + 1 {
+                self.obs_line.pop_front();
+            }
+        }
+    }
+
+    /// At the end of a control step (and at reset): this step's sensor noise, and the drift and
+    /// bias random walks over `dt`.
+    pub fn draw_noise(&mut self, cfg: &TaskConfig, dt: f64) {
+        let s = cfg.realism.sensors;
+        if s.is_ideal() {
+            return;
+        }
+        let sq = dt.sqrt();
+        for i in 0..3 {
+            let n = self.normal();
+            self.pos_drift[i] += s.pos_drift * sq * n;
+            let n = self.normal();
+            self.gyro_bias[i] += s.gyro_bias_walk * sq * n;
+        }
+        let stds = [s.pos_std, s.vel_std, s.att_std, s.gyro_std];
+        for (k, std) in stds.iter().enumerate() {
+            for i in 0..3 {
+                self.noise[3 * k + i] = std * self.normal();
+            }
+        }
+    }
+
+    /// The observation as measured: the (possibly delayed) clean one, the failure display
+    /// (mask or telemetry), then the sensor errors. Stays inside the observation space.
+    pub fn measure(&self, cfg: &TaskConfig, model: &Model, lost: LostSet, clean: Obs) -> Obs {
+        let re = &cfg.realism;
+        let mut o = if re.obs_delay > 0 { *self.obs_line.front().unwrap_or(&clean) } else { clean };
+        let v = &model.vehicle;
+        match re.observe_failure {
+            ObserveFailure::Mask => {
+                for i in 0..4 {
+                    o[obs::LOST.start + i] = (1.0 - self.effectiveness[i]) as f32;
+                }
+            }
+            ObserveFailure::Hidden => {
+                for i in 0..4 {
+                    o[obs::LOST.start + i] = 0.0;
+                    if lost.is_lost(i) {
+                        let w = self.telemetry[i];
+                        o[obs::THRUST.start + i] = (v.kappa_f * w * w).min(v.f_max) as f32;
+                    }
+                }
+            }
+        }
+        let s = re.sensors;
+        if s.is_ideal() {
+            return o;
+        }
+        let n = &self.noise;
+        for i in 0..3 {
+            o[obs::POS.start + i] += (n[i] + self.pos_drift[i]) as f32;
+            o[obs::VEL.start + i] += n[3 + i] as f32;
+            let rate = o[obs::RATES.start + i] as f64 + n[9 + i] + self.gyro_bias[i];
+            o[obs::RATES.start + i] = rate.clamp(-s.gyro_range, s.gyro_range) as f32;
+        }
+        if s.att_std > 0.0 {
+            let r = obs::ROT.start;
+            let m = Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_fn(|i, j| o[r + 3 * i + j] as f64));
+            let noisy = m * Rotation3::new(Vector3::new(n[6], n[7], n[8]));
+            for i in 0..3 {
+                for j in 0..3 {
+                    o[r + 3 * i + j] = noisy[(i, j)].clamp(-1.0, 1.0) as f32;
+                }
+            }
+        }
+        o
+    }
+
+    /// The truth for metrics: effectiveness and failure times.
+    pub fn truth(&self) -> ([f64; 4], [f64; 4]) {
+        (self.effectiveness, self.failure_time.map(|t| t.unwrap_or(f64::INFINITY)))
+    }
+
+    /// The intact-propeller speed command of the current thrust commands (for telemetry).
+    pub fn intact_speeds(vehicle: &Vehicle, f_cmd: &[f64; 4]) -> [f64; 4] {
+        std::array::from_fn(|i| vehicle.speed_for_force(i, f_cmd[i].clamp(vehicle.f_min, vehicle.f_max)))
+    }
+}

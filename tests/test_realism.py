@@ -1,0 +1,210 @@
+"""Issue 11's simulator options, each against what it promises: failure timing and scaling,
+hidden failures, sensor statistics, exact delays, per-episode spreads, wind, thrust loss, the
+in-flight tasks, and determinism with all of them on."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import propfail
+from propfail import OBS, EnvConfig
+from propfail.envs import QuadrocopterEnv
+
+V = propfail.Vehicle.paper()
+F_HOVER = V.weight / 4
+
+
+def hover_action(f=F_HOVER, f_max=V.f_max):
+    return np.full(4, 2 * (f - V.f_min) / (f_max - V.f_min) - 1, dtype=np.float64)
+
+
+def run(env, steps, action=None, seed=0):
+    obs, info = env.reset(seed=seed)
+    out = [(obs, info)]
+    for _ in range(steps):
+        o, r, te, tr, info = env.step(hover_action() if action is None else action)
+        out.append((o, info))
+        if te:
+            break
+    return out
+
+
+def test_an_event_appears_at_its_time_in_the_mask_and_the_truth():
+    env = QuadrocopterEnv(failures=[{"time": 0.5, "propeller": 2, "effectiveness": 0.0}])
+    out = run(env, 60)
+    masks = np.array([o[OBS["lost"]] for o, _ in out])
+    # Applied at the first substep at t >= 0.5 s, i.e. during step 51 (t = 0.50 to 0.51 s).
+    assert not masks[:51].any() and np.array_equal(masks[51], [0, 1, 0, 0])
+    assert out[51][1]["failure_time"][1] == pytest.approx(0.5) and np.isinf(out[50][1]["failure_time"]).all()
+    assert np.array_equal(out[-1][1]["effectiveness"], [1, 0, 1, 1])
+    # The shorthand is the same failure.
+    short = run(QuadrocopterEnv(lost=(2,), failure_time=0.5), 60)
+    assert all(np.array_equal(a[0], b[0]) for a, b in zip(out, short))
+
+
+def test_effectiveness_scales_thrust_and_reaction_torque():
+    # Half the thrust on all four at t = 0: the hover accelerates down at g / 2.
+    half = [{"time": 0.0, "propeller": i, "effectiveness": 0.5} for i in (1, 2, 3, 4)]
+    env = QuadrocopterEnv(failures=half)
+    env.reset(seed=0)
+    env.step(hover_action())
+    vz = env.batch.states()[0][5]
+    assert vz == pytest.approx(-0.5 * V.gravity * 0.01, rel=1e-6)
+    # Propeller 2 at 50 %: tau_x = -(f2 / 2) l (roll, negative p) and the yaw reaction of
+    # f2 / 2 missing (propeller 2 pushes yaw negative, so r turns positive).
+    env = QuadrocopterEnv(failures=[{"time": 0.0, "propeller": 2, "effectiveness": 0.5}], physics_dt=0.0001)
+    env.reset(seed=0)
+    env.step(hover_action())
+    p, q, r = env.batch.states()[0][10:13]
+    ib = V.inertia_body
+    assert p == pytest.approx(-0.5 * F_HOVER * V.arm_length / ib[0] * 0.01, rel=2e-3)
+    assert r == pytest.approx(0.5 * V.kappa_tau * F_HOVER / ib[2] * 0.01, rel=2e-2)
+    assert abs(q) < 1e-3 * abs(p)  # only the gyroscopic coupling
+
+
+def test_hidden_failures_leave_no_trace_in_the_observation():
+    kw = dict(failures=[{"time": 0.2, "propeller": 4}], init_tilt_max=0.0)
+    shown = run(QuadrocopterEnv(**kw), 40)
+    hidden = run(QuadrocopterEnv(observe_failure="none", **kw), 40)
+    assert shown[-1][0][OBS["lost"]][3] == 1.0 and shown[-1][0][OBS["thrust"]][3] == 0.0
+    o = hidden[-1][0]
+    assert not o[OBS["lost"]].any()
+    # The stopped propeller's channel reports the commanded thrust through the motor lag.
+    assert o[OBS["thrust"]][3] == pytest.approx(F_HOVER, rel=1e-3)
+    # Everything else is the same state.
+    assert np.array_equal(o[:18], shown[-1][0][:18])
+
+
+def test_sensor_noise_has_the_documented_statistics():
+    n = 4000
+    envs = gym.make_vec("propfail/Quadrocopter-v0", num_envs=n, sensors="mocap")
+    obs, _ = envs.reset(seed=1)
+    s = envs.batch.states()
+    rates_err = obs[:, OBS["rates"]] - s[:, 10:13]
+    pos_err = obs[:, OBS["pos"]] - (s[:, 0:3] - np.array(envs.config.setpoint))
+    # Across envs: the per-episode bias (8.7e-3) plus the white noise (1e-3).
+    assert np.std(rates_err) == pytest.approx(np.hypot(8.7e-3, 1e-3), rel=0.05)
+    assert np.std(pos_err) == pytest.approx(1e-3, rel=0.05)
+    # Within one env over time the bias is constant: the spread is the white noise alone.
+    env = QuadrocopterEnv(sensors="mocap")
+    errs = []
+    env.reset(seed=3)
+    for _ in range(3000):
+        o, *_ = env.step(hover_action())
+        errs.append(o[OBS["rates"]] - env.batch.states()[0][10:13])
+    assert np.std(np.array(errs), axis=0) == pytest.approx([1e-3] * 3, rel=0.1)
+    # The onboard gyro saturates at its range, and observations stay inside their space.
+    env = QuadrocopterEnv(sensors="onboard", start_yaw_rate=40.0)
+    o, _ = env.reset(seed=0)
+    assert np.max(np.abs(o[OBS["rates"]])) <= 34.9 + 1e-5 and env.observation_space.contains(o)
+
+
+def test_observation_delay_is_exact():
+    clean = run(QuadrocopterEnv(init_rate_max=0.5, lost=(4,)), 30, seed=5)
+    late = run(QuadrocopterEnv(init_rate_max=0.5, lost=(4,), obs_delay=0.02), 30, seed=5)
+    # 0.02 s = two control steps: step k shows what step k - 2 showed (the mask is not delayed).
+    for k in range(3, 30):
+        assert np.array_equal(late[k][0][:22], clean[k - 2][0][:22]), k
+
+
+def test_action_delay_shifts_the_commands():
+    a, b = hover_action(F_HOVER * 1.2), hover_action(F_HOVER * 0.9)
+    plain, late = QuadrocopterEnv(), QuadrocopterEnv(action_delay=0.01)
+    plain.reset(seed=0), late.reset(seed=0)
+    plain.step(hover_action())  # the delayed env holds the start's (hover) thrust for 10 ms
+    late.step(a)
+    for act_plain, act_late in ((a, b), (b, b), (b, a)):
+        plain.step(act_plain)
+        late.step(act_late)
+        assert np.allclose(plain.batch.states(), late.batch.states(), rtol=1e-9, atol=1e-12)
+    with pytest.raises(ValueError, match="obs_delay"):
+        EnvConfig(obs_delay=0.0015)
+
+
+def test_per_episode_spreads_and_the_f_max_range():
+    envs = gym.make_vec(
+        "propfail/Quadrocopter-v0", num_envs=200, motor_time_scale=(0.8, 1.2), f_max=(3.5, 4.5),
+        arm_length_scale=(0.9, 1.1), kappa_f_scale=(0.9, 1.1), com_offset_max=0.01,
+    )
+    envs.reset(seed=0)
+    vs = envs.batch.vehicles()
+    sig = np.array([v.sigma_mot for v in vs]) / V.sigma_mot
+    fmax = np.array([v.f_max for v in vs])
+    arm = np.array([v.arm_length for v in vs]) / V.arm_length
+    for x, lo, hi in ((sig, 0.8, 1.2), (fmax, 3.5, 4.5), (arm, 0.9, 1.1)):
+        assert x.min() >= lo and x.max() <= hi and x.std() > 0.05 * (hi - lo)
+    assert envs.config.vehicle.f_max == 4.5  # the observation bound is the range's top
+    # The first stream (start states) is unchanged by the second stream's draws.
+    plain = gym.make_vec("propfail/Quadrocopter-v0", num_envs=200)
+    plain.reset(seed=0)
+    assert np.array_equal(plain.batch.states()[:, :13], envs.batch.states()[:, :13])
+
+
+def test_wind_pushes_through_the_drag_and_needs_it():
+    with pytest.raises(ValueError, match="linear_drag"):
+        EnvConfig(wind={"mean": (2.0, 0.0, 0.0)})
+    env = QuadrocopterEnv(wind={"mean": (2.0, 0.0, 0.0)}, linear_drag=0.1)
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(hover_action())
+    # Starting at rest, drag accelerates it along the wind at c (w - v) / m ~ 0.4 m/s^2.
+    vx = env.batch.states()[0][3]
+    assert vx == pytest.approx(0.1 * 2.0 / V.mass * 0.1, rel=0.02)
+    gusty = gym.make_vec("propfail/Quadrocopter-v0", num_envs=2, linear_drag=0.1, wind={"gust_std": 1.0, "gust_time": 0.5})
+    gusty.reset(seed=0)
+    twin = gym.make_vec("propfail/Quadrocopter-v0", num_envs=2, linear_drag=0.1, wind={"gust_std": 1.0, "gust_time": 0.5})
+    twin.reset(seed=0)
+    act = np.tile(hover_action(), (2, 1))
+    for _ in range(20):
+        gusty.step(act)
+        twin.step(act)
+    assert np.array_equal(gusty.batch.states(), twin.batch.states()) and np.abs(gusty.batch.states()[:, 3]).max() > 1e-3
+
+
+def test_thrust_loss_preset_is_the_paper_calibration():
+    cfg = EnvConfig(thrust_loss="paper")
+    assert cfg.kwargs()["thrust_loss"] == pytest.approx(1.7336e-4, rel=1e-4)
+    # A steady yaw at 10 rad/s on four propellers, held for 1 ms: the weight-balancing thrusts
+    # give only 1 / (1 + c 100) of the weight.
+    env = QuadrocopterEnv(thrust_loss="paper", start_yaw_rate=10.0, control_hz=1000.0, physics_dt=1e-4)
+    obs, _ = env.reset(seed=0)
+    f = obs[OBS["thrust"]].astype(np.float64)
+    env.step(2 * (f - V.f_min) / (V.f_max - V.f_min) - 1)
+    vz = env.batch.states()[0][5]
+    eta = 1 / (1 + 1.7336e-4 * 100)
+    assert vz == pytest.approx((eta - 1) * V.gravity * 1e-3, rel=1e-3)
+
+
+@pytest.mark.parametrize("env_id", ["propfail/MidFlightOne-v0", "propfail/MidFlightTwo-v0",
+                                    "propfail/MidFlightThree-v0", "propfail/Successive-v0"])
+def test_in_flight_tasks_and_their_determinism(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    a = gym.make_vec(env_id, num_envs=64, num_threads=1)
+    b = gym.make_vec(env_id, num_envs=64, num_threads=2)
+    for e in (a, b):
+        e.reset(seed=9)
+    rng = np.random.default_rng(0)
+    hover = hover_action(f_max=a.config.vehicle.f_max)
+    seen = []
+    for _ in range(450):
+        act = (hover + rng.uniform(-0.05, 0.05, (64, 4))).astype(np.float32)
+        oa, ra, *_ , ia = a.step(act)
+        ob, rb, *_ , ib = b.step(act)
+        assert np.array_equal(oa, ob) and np.array_equal(ra, rb)
+        assert not oa[:, OBS["lost"]].any()
+        t0 = ia["failure_time"].min(axis=1)
+        seen.extend(t0[np.isfinite(t0)])
+    # Every first failure falls in 1-4 s.
+    seen = np.array(seen)
+    assert len(np.unique(seen)) >= 32 and np.all((seen >= 1.0 - 1e-9) & (seen <= 4.0 + 1e-9))
+    # Env i of a batch equals the single env seeded i.
+    single = gym.make(env_id).unwrapped
+    o, _ = single.reset(seed=9 + 5)
+    vec = gym.make_vec(env_id, num_envs=8)
+    ov, _ = vec.reset(seed=9)
+    assert np.array_equal(o, ov[5])
