@@ -187,6 +187,18 @@ def test_batch_size_change_and_episode_start():
     assert action.shape == (4,) and action.dtype == np.float32 and rc.num_envs == 1
 
 
+def test_healthy_lqr_stabilises_its_model_and_spreads_no_collective_thrust():
+    from propfail.analysis import discretize
+
+    rc = RecoveryController(propfail.Vehicle.paper(), 100.0)
+    a, b = rc.healthy_model
+    ad, bd = discretize(a, b, DT)
+    eig = np.abs(np.linalg.eigvals(ad - bd @ rc.healthy_gain))
+    assert eig.max() < 1.0, eig
+    # A rate or axis error moves the forces differentially only (their sum is f_sum's).
+    np.testing.assert_allclose(rc.healthy_gain[:, :5].sum(axis=0), 0.0, atol=1e-9)
+
+
 def test_arguments_checked():
     env = _vec("propfail/LoseOne-v0", 1)
     with pytest.raises(ValueError, match="thrust_model"):

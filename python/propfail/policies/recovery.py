@@ -303,6 +303,8 @@ class RecoveryController(Policy):
             b[0:3] = m / ib[:, None]
         q = np.zeros((len(a), len(a)))
         q[np.arange(5), np.arange(5)] = [q_rates, q_rates, q_yaw_rate, q_axis, q_axis]
+        #: The healthy hover model (A, B) the gain is designed on (continuous time; module docstring).
+        self.healthy_model = (a, b)
         k = np.asarray(lqr(a, b, q, r_input * np.eye(4), dt=self.dt).K)
         if not np.isfinite(k).all():
             raise ValueError(f"healthy LQR: no finite gain for q_rates={q_rates}, q_yaw_rate={q_yaw_rate}, q_axis={q_axis}, r_input={r_input}")
