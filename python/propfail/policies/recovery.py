@@ -30,11 +30,14 @@ n_des, as the paper's reduced attitude), and the four first-order motor states (
 N, from the measured thrusts); inputs the four force commands' deviations from f_sum / 4. With
 tau = ((f2 - f4) l, (f3 - f1) l, kappa_tau (f1 - f2 + f3 - f4)): dp/dt = tau_x / I_xx^B, dq/dt =
 tau_y / I_yy^B, dr/dt = (tau_z - gamma r) / I_zz^B, dn_x/dt = -q, dn_y/dt = p (from (15)), d(df)/dt
-= (u - df) / sigma_mot. LQR (`propfail.analysis.lqr`, the core's DARE at the control rate) with the
-paper's weights: Q = diag(1, 1, `q_yaw_rate`, 20, 20, 0, 0, 0, 0), R = I_4 (N^-2) (q_rates = 1,
-q_axis = 20, r_input = 1 of Section V). The common mode of the forces does not act on the attitude
-(its motor mode is stable), so the gain spreads no collective thrust; the yaw angle is free, only
-the yaw rate is damped.
+= (u - df) / sigma_mot. LQR (`propfail.analysis.lqr`, the core's DARE at the control rate) with
+Q = diag(q_rates, q_rates, q_yaw_rate, q_axis, q_axis, 0, 0, 0, 0) = diag(1, 1, 1, 100, 100, 0, 0,
+0, 0) and R = r_input I_4 = I_4 (N^-2): the paper's q_rates = 1 and r_input = 1 of Section V, but
+q_axis = 100 instead of its 20, which puts the axis poles at 10 rad/s (20: 4.5 rad/s, too close
+to the healthy outer loop's 3 rad/s; healthy hover RMS 0.034 -> 0.027 m on MidFlightOne-v0 with
+`failures=[]`, 100 seeds); the yaw-rate pole is at 6.3 rad/s, the rate / motor poles at 60-67
+rad/s. The common mode of the forces does not act on the attitude (its motor mode is stable), so
+the gain spreads no collective thrust; the yaw angle is free, only the yaw rate is damped.
 
 **Detector.** Every control step compares the measured mean angular acceleration over the last
 step, (omega_k - omega_{k-1}) / dt from the gyro (a constant gyro bias cancels), with the one the
@@ -171,7 +174,8 @@ class RecoveryController(Policy):
     use the core's per-case values: 1 rad/s, 0.5 for three lost), `healthy_integral_gain` 2 1/s^3,
     `integral_gain` 0.25 1/s^3 while recovering (times omega_n^3; 0: the paper's PD), `integral_limit` 2 m/s^2
     (0.2 g), `integral_band` 3 m, `max_tilt` 0.5 rad (healthy; the core's likewise).
-    Healthy LQR: `q_rates` 1, `q_yaw_rate` 1, `q_axis` 20, `r_input` 1 (`healthy_gain`).
+    Healthy LQR: `q_rates` 1, `q_yaw_rate` 1, `q_axis` 100, `r_input` 1 (`healthy_gain`,
+    `healthy_model`).
     `lqr_options`: extra options of every recovery `LqrController` (e.g. `{"spin_up_rate": 10.0}`
     for V-D's value); `case_options`: per number lost (default `DEFAULT_CASE_OPTIONS`: one lost
     spins up to 15 rad/s, two lost weighs the axis (20, 20)).
@@ -199,7 +203,7 @@ class RecoveryController(Policy):
         max_tilt: float = 0.5,
         q_rates: float = 1.0,
         q_yaw_rate: float = 1.0,
-        q_axis: float = 20.0,
+        q_axis: float = 100.0,
         r_input: float = 1.0,
         lqr_options: dict[str, Any] | None = None,
         case_options: dict[int, dict[str, Any]] | None = None,
