@@ -580,7 +580,11 @@ class RecoveryController(Policy):
         n = len(obs)
         if starts.any():
             th = obs[starts][:, OBS["thrust"]].astype(np.float64)
-            self._w[starts] = np.sqrt(np.maximum(th, 0.0) / self._kf)
+            # The intact-motor model starts at the reported thrust; a running motor never reports
+            # less than f_min, so a reading below it (a propeller already lost at the start, with
+            # observe_failure="mask") starts at the median of the four instead.
+            model = np.where(th < self._fmin, np.median(th, axis=1, keepdims=True), th)
+            self._w[starts] = np.sqrt(np.maximum(model, 0.0) / self._kf)
             self._prev_rates[starts] = obs[starts][:, OBS["rates"]]
             self._prev_thrust[starts] = th
         self._detect(obs, starts)
