@@ -1,7 +1,7 @@
 """Fuzz suite settings: hypothesis profiles and the session's case counts.
 
 `CI=true` selects the derandomized profile (fixed seed, the same cases every run); otherwise
-the examples are random. `PROPFAIL_FUZZ_SCALE` multiplies every test's example count."""
+the examples are random. `PROPFAIL_FUZZ_TIMEOUT` sets the watchdog (s per case, default 10). `PROPFAIL_FUZZ_SCALE` multiplies every test's example count."""
 
 from __future__ import annotations
 
@@ -15,10 +15,12 @@ from hypothesis import HealthCheck, settings  # noqa: E402
 
 import _fuzz_harness  # noqa: E402
 
+# Registered, not loaded: test_fuzz.py applies the profile to its own tests only, so other
+# hypothesis tests of the session keep their settings.
 _COMMON = dict(deadline=None, suppress_health_check=list(HealthCheck), print_blob=True, database=None)
-settings.register_profile("ci", derandomize=True, **_COMMON)
-settings.register_profile("dev", **_COMMON)
-settings.load_profile("ci" if os.environ.get("CI", "").lower() in ("1", "true", "yes") else "dev")
+settings.register_profile("propfail-fuzz-ci", derandomize=True, **_COMMON)
+settings.register_profile("propfail-fuzz-dev", **_COMMON)
+PROFILE = "propfail-fuzz-ci" if os.environ.get("CI", "").lower() in ("1", "true", "yes") else "propfail-fuzz-dev"
 
 
 def pytest_terminal_summary(terminalreporter):

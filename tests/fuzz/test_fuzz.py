@@ -25,6 +25,8 @@ from _fuzz_worker import ERROR, TYPE, VALUE
 pytestmark = pytest.mark.fuzz
 
 SCALE = float(os.environ.get("PROPFAIL_FUZZ_SCALE", "1"))
+_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+BASE = settings.get_profile("propfail-fuzz-ci" if _CI else "propfail-fuzz-dev")  # registered in conftest.py
 
 
 def n(examples: int) -> int:
@@ -107,7 +109,7 @@ def policy_case(draw):
     return {"kind": "policy", "policy": spec, "ops": ops}
 
 
-@settings(max_examples=n(4000))
+@settings(BASE, max_examples=n(4000))
 @given(construction_case())
 def test_env_construction(case):
     """Any keyword values: the env builds and runs with finite outputs, or the constructor
@@ -115,14 +117,14 @@ def test_env_construction(case):
     check(case)
 
 
-@settings(max_examples=n(1800))
+@settings(BASE, max_examples=n(1800))
 @given(single_case())
 def test_single_env_calls(case):
     """Steps, resets, setpoint and state changes, pickle / copy on one env, against its twin."""
     check(case)
 
 
-@settings(max_examples=n(1800))
+@settings(BASE, max_examples=n(1800))
 @given(vector_case())
 def test_vector_env_calls(case):
     """The same on the native vector env, with num_envs (huge too), autoreset modes and
@@ -130,7 +132,7 @@ def test_vector_env_calls(case):
     check(case)
 
 
-@settings(max_examples=n(1800))
+@settings(BASE, max_examples=n(1800))
 @given(S.analysis_case())
 def test_analysis_functions(case):
     """The analysis functions on matrices of extreme scales, complex, NaN, wrong shapes, and on
@@ -138,7 +140,7 @@ def test_analysis_functions(case):
     check(case)
 
 
-@settings(max_examples=n(1500))
+@settings(BASE, max_examples=n(1500))
 @given(policy_case())
 def test_policies(case):
     """LqrPolicy, SpinUpPolicy and LearnedPolicy (stand-in model): construction, predict with bad
@@ -159,7 +161,7 @@ def long_case(draw):
     return {"kind": "long", "env": spec, "steps": draw(st.sampled_from([50, 200])), "seed0": draw(st.integers(0, 2 ** 32))}
 
 
-@settings(max_examples=n(800))
+@settings(BASE, max_examples=n(800))
 @given(long_case())
 def test_accepted_settings_simulate_cleanly(case):
     """Settings the validator accepts, flown for 50-200 steps with random actions and autoreset:
@@ -176,7 +178,7 @@ def _second() -> Worker:
     return _SECOND[0]
 
 
-@settings(max_examples=n(300))
+@settings(BASE, max_examples=n(300))
 @given(st.one_of(single_case(), vector_case(), long_case()))
 def test_same_case_in_another_process_is_bit_identical(case):
     """Determinism beyond one process: a second long-lived worker runs the same case; every
@@ -190,14 +192,14 @@ def test_every_readme_keyword_is_fuzzed():
     assert sorted(S.KEYWORDS) == sorted(name for name, *_ in propfail.EnvConfig.parameters())
 
 
-@settings(max_examples=n(12))
+@settings(BASE, max_examples=n(12))
 @given(st.integers(1, 2500), st.sampled_from([None, 5.0, 30.0]))
 def test_gym_make_max_episode_steps(m, episode_seconds):
     """gym.make(id, max_episode_steps=M) truncates at step M, whatever episode_seconds says."""
     check({"kind": "truncation", "max_episode_steps": m, "episode_seconds": episode_seconds})
 
 
-@settings(max_examples=n(4))
+@settings(BASE, max_examples=n(4))
 @given(st.sampled_from([256, 2048]), st.booleans())
 def test_two_threads_on_one_vector_env(num_envs, mix):
     """Two threads on one vector env: the calls work or raise an error naming the concurrent
