@@ -718,6 +718,8 @@ def analysis_case(draw):
         add(draw(bool_kw()), "as_printed")
     else:
         n, m = draw(st.integers(1, 7)), draw(st.integers(1, 3))
+        if draw(st.integers(0, 15)) == 0:  # now and then a large system (iteration caps, cost)
+            n, m = draw(st.sampled_from([(20, 2), (40, 4), (64, 8)]))
         if fn == "extended_model":
             add(draw(st.one_of(number("pos"), vehicle_arg())), "sigma_mot")
         add(draw(matrix(n, n, "A")), "A")
