@@ -91,3 +91,40 @@ fn three_lost_from_hover_is_beyond_the_lqr() {
     let (crashed, e, _, _) = fly(v, LostSet::PAPER_THREE, StartMode::Hover, [0.0; 3], 20.0);
     assert!(crashed || e > 5.0, "unexpectedly recovered (error {e} m)");
 }
+
+/// Final height error (m) of the two-lost hover when the simulated vehicle is 10 % heavier
+/// than the one the controller was designed for.
+fn heavy_two_lost_height_error(integral_gain: f64) -> f64 {
+    let design_vehicle = Vehicle::paper();
+    let lost = LostSet::PAPER_TWO;
+    let cfg = TaskConfig {
+        vehicle: design_vehicle.clone(),
+        lost,
+        start: StartDistribution { height: 20.0, mass_scale: [1.1, 1.1], ..StartDistribution::default() },
+        bounds: [50.0; 3],
+        max_episode_steps: 100_000,
+        ..TaskConfig::default()
+    };
+    let mut env = BatchEnv::new(cfg, 1, 0, None).unwrap();
+    let options = LqrOptions { integral_gain, ..LqrOptions::paper(lost, 0.01).unwrap() };
+    let mut ctrl = LqrController::new(LqrDesign::new(&design_vehicle, lost, options).unwrap(), 1).unwrap();
+    let mut obs = vec![0f32; OBS_DIM];
+    env.observe_into(&mut obs);
+    let mut actions = vec![0.0; 4];
+    for _ in 0..4000 {
+        ctrl.act(&obs, &mut actions);
+        let out = env.step(&actions, Autoreset::Disabled).unwrap()[0];
+        assert!(!out.result.terminated);
+        obs.copy_from_slice(&out.obs);
+    }
+    obs[2] as f64
+}
+
+#[test]
+fn integral_action_removes_the_mass_error_offset() {
+    // PD: a steady offset of -delta g / omega_n^2 ~ -0.9 m; with integral action it vanishes.
+    let pd = heavy_two_lost_height_error(0.0);
+    let pid = heavy_two_lost_height_error(0.4);
+    assert!(pd < -0.6, "PD offset {pd} m");
+    assert!(pid.abs() < 0.05, "PID offset {pid} m");
+}

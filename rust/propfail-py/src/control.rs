@@ -20,7 +20,7 @@ pub struct PyLqrController {
 }
 
 /// The `LqrOptions` keywords, in the order `options()` lists them.
-const OPTIONS: [&str; 14] = [
+const OPTIONS: [&str; 16] = [
     "outer_hz",
     "zeta",
     "omega_n",
@@ -35,6 +35,8 @@ const OPTIONS: [&str; 14] = [
     "spin_up_thrust_max",
     "max_tilt",
     "orbit_filter",
+    "integral_gain",
+    "integral_limit",
 ];
 
 fn set_option(o: &mut LqrOptions, key: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
@@ -54,6 +56,8 @@ fn set_option(o: &mut LqrOptions, key: &str, v: &Bound<'_, PyAny>) -> PyResult<(
         "spin_up_thrust_max" => o.spin_up_thrust_max = number(key, v)?,
         "max_tilt" => o.max_tilt = number(key, v)?,
         "orbit_filter" => o.orbit_filter = flag(key, v)?,
+        "integral_gain" => o.integral_gain = number(key, v)?,
+        "integral_limit" => o.integral_limit = number(key, v)?,
         other => {
             return Err(pyo3::exceptions::PyTypeError::new_err(format!(
                 "unknown LQR option {other:?}; known: {}",
@@ -153,6 +157,8 @@ impl PyLqrController {
         d.set_item("spin_up_thrust_max", o.spin_up_thrust_max)?;
         d.set_item("max_tilt", o.max_tilt)?;
         d.set_item("orbit_filter", o.orbit_filter)?;
+        d.set_item("integral_gain", o.integral_gain)?;
+        d.set_item("integral_limit", o.integral_limit)?;
         Ok(d)
     }
 

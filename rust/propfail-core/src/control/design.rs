@@ -40,6 +40,11 @@ pub struct LqrOptions {
     pub max_tilt: f64,
     /// Average the outer loop's feedback over one orbit period (docs/conventions.md, "Orbit filter").
     pub orbit_filter: bool,
+    /// Integral action on the position error in the outer loop (1/s^3): acc -= k_i int(e) dt.
+    /// 0 (the paper's PD loop) by default; it removes the steady offset of a mass error.
+    pub integral_gain: f64,
+    /// Anti-windup: each axis of int(e) dt is clamped to this (m s).
+    pub integral_limit: f64,
 }
 
 impl LqrOptions {
@@ -72,6 +77,8 @@ impl LqrOptions {
             spin_up_thrust_max: f64::INFINITY,
             max_tilt: 0.5,
             orbit_filter: true,
+            integral_gain: 0.0,
+            integral_limit: 5.0,
         })
     }
 
@@ -121,6 +128,8 @@ impl LqrOptions {
                 format!("must be > 0 N, got {}", self.spin_up_thrust_max),
             ));
         }
+        nonneg("integral_gain", self.integral_gain)?;
+        pos("integral_limit", self.integral_limit)?;
         if !(self.max_tilt > 0.0 && self.max_tilt < std::f64::consts::FRAC_PI_2) {
             return Err(ParamError::new("max_tilt", format!("must be in (0, pi/2) rad, got {}", self.max_tilt)));
         }

@@ -17,6 +17,8 @@ pub struct ControllerState {
     pub n_des: Vector3<f64>,
     /// Commanded total thrust (N), held between outer-loop updates.
     pub f_sum: f64,
+    /// Integral of the (filtered) position error (m s), for the optional integral action.
+    pub integral: [f64; 3],
     /// Ring buffer of (position error, velocity) for the orbit filter.
     window: Vec<[f64; 6]>,
     sum: [f64; 6],
@@ -32,6 +34,7 @@ impl ControllerState {
         v.extend_from_slice(self.n_des.as_slice());
         v.extend_from_slice(&[self.f_sum, self.head as f64, self.filled as f64]);
         v.extend_from_slice(&self.sum);
+        v.extend_from_slice(&self.integral);
         for w in &self.window {
             v.extend_from_slice(w);
         }
@@ -43,8 +46,8 @@ impl ControllerState {
         let mut s = ControllerState::new(design);
         let n = s.window.len();
         let bad = |why: &str| crate::ParamError::new("state", format!("controller memory: {why}"));
-        if v.len() != 14 + 6 * n {
-            return Err(bad(&format!("expected {} numbers, got {}", 14 + 6 * n, v.len())));
+        if v.len() != 17 + 6 * n {
+            return Err(bad(&format!("expected {} numbers, got {}", 17 + 6 * n, v.len())));
         }
         if !v.iter().all(|x| x.is_finite()) {
             return Err(bad("must be finite"));
@@ -63,8 +66,9 @@ impl ControllerState {
         s.head = index(v[6], n.saturating_sub(1))?;
         s.filled = index(v[7], n)?;
         s.sum.copy_from_slice(&v[8..14]);
+        s.integral.copy_from_slice(&v[14..17]);
         for (k, w) in s.window.iter_mut().enumerate() {
-            w.copy_from_slice(&v[14 + 6 * k..20 + 6 * k]);
+            w.copy_from_slice(&v[17 + 6 * k..23 + 6 * k]);
         }
         Ok(s)
     }
@@ -75,6 +79,7 @@ impl ControllerState {
             steps: 0,
             n_des: Vector3::z(),
             f_sum: design.weight / design.n_bar[2],
+            integral: [0.0; 3],
             window: vec![[0.0; 6]; design.filter_len],
             sum: [0.0; 6],
             head: 0,
@@ -184,11 +189,21 @@ fn control_one(d: &LqrDesign, st: &mut ControllerState, o: &[f32]) -> [f64; 4] {
 
     // Outer loop (44)-(45), on the orbit-filtered feedback, sampled at outer_hz.
     let filt = st.filter([e.x, e.y, e.z, v.x, v.y, v.z]);
+    let ki = d.options.integral_gain;
+    if ki > 0.0 {
+        let lim = d.options.integral_limit;
+        for (acc, e) in st.integral.iter_mut().zip(filt) {
+            *acc = (*acc + e * d.options.control_dt).clamp(-lim, lim);
+        }
+    }
     if st.steps.is_multiple_of(d.outer_every) {
         let (zeta, wn) = (d.options.zeta, d.options.omega_n);
         let ef = Vector3::new(filt[0], filt[1], filt[2]);
         let vf = Vector3::new(filt[3], filt[4], filt[5]);
         let mut acc = -vf * (2.0 * zeta * wn) - ef * (wn * wn);
+        if ki > 0.0 {
+            acc -= Vector3::from(st.integral) * ki;
+        }
         // Keep the commanded tilt of the primary axis within max_tilt (not in the paper; only
         // matters for large offsets).
         let h = (acc.x * acc.x + acc.y * acc.y).sqrt();
