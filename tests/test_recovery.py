@@ -179,6 +179,15 @@ def test_batch_size_change_and_episode_start():
     # reset(mask) likewise
     rc.reset(np.array([True, False, False]))
     assert list(rc.mode)[0] == "healthy"
+    # after reset(), the next observation starts the episode even without episode_start: no
+    # residual against the spinning vehicle's last rates
+    rc.reset()
+    actions, _ = rc.predict(obs)
+    assert (rc.last_residual == 0).all() and list(rc.mode) == ["healthy"] * 3
+    for _ in range(5):
+        obs, *_ = env.step(actions)
+        actions, _ = rc.predict(obs)
+    assert (rc.detected_at == -1).all()
     # a new batch size starts every env afresh
     rc.predict(obs[:2])
     assert rc.num_envs == 2 and list(rc.mode) == ["healthy", "healthy"] and (rc.detected_at == -1).all()

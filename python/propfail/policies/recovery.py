@@ -357,6 +357,7 @@ class RecoveryController(Policy):
         self.last_residual = np.zeros((n, 3))
         self.last_scale = np.zeros(n)
         self._bias = np.zeros((n, 3))
+        self._fresh = np.ones(n, dtype=bool)  # restarted, no observation of the episode yet
 
     def _restart(self, mask: np.ndarray) -> None:
         self._mode[mask] = HEALTHY
@@ -373,6 +374,7 @@ class RecoveryController(Policy):
         self._integral[mask] = 0.0
         self._bias[mask] = 0.0
         self.last_residual[mask] = 0.0
+        self._fresh[mask] = True
 
     # ---- accessors -------------------------------------------------------------------------
 
@@ -578,6 +580,9 @@ class RecoveryController(Policy):
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
         n = len(obs)
+        # An env restarted by reset(mask) starts its episode at this observation, flagged or not.
+        starts = starts | self._fresh
+        self._fresh[:] = False
         if starts.any():
             th = obs[starts][:, OBS["thrust"]].astype(np.float64)
             # The intact-motor model starts at the reported thrust; a running motor never reports
