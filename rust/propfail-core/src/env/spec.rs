@@ -207,7 +207,7 @@ pub const PARAMETERS: &[ParamDoc] = &[
     doc(
         "thrust_loss",
         "s^2/rad^2",
-        "thrust times 1 / (1 + c omega^2), omega the body rate (rad/s); 'paper': the preset of the paper's 6.1 N hold",
+        "thrust times 1 / (1 + c omega^2), omega the body rate (rad/s); 'paper': the preset of the paper's 6.1 N hold; 0 or None: off",
     ),
     doc("control_hz", "Hz", "control rate: one env step per period"),
     doc("physics_dt", "s", "RK4 step; must divide the control period"),
@@ -309,6 +309,9 @@ impl EnvSpec {
 
     /// The flight-as-it-happens part of the task.
     fn realism(&self) -> Result<Realism, ParamError> {
+        if !(self.failure_time.is_finite() && self.failure_time >= 0.0) {
+            return Err(ParamError::new("failure_time", format!("must be finite and >= 0 s, got {}", self.failure_time)));
+        }
         if self.failures.is_some() && self.lost != LostSet::NONE {
             return Err(ParamError::new("failures", "give `lost` / `failure_time` or `failures`, not both"));
         }
