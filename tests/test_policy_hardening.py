@@ -212,3 +212,30 @@ def test_population_each_is_checked(each, exc):
 def test_reset_mask_is_checked_before_the_first_batch_too(mask, exc):
     with pytest.raises(exc, match="mask"):
         LqrPolicy(V, (4,), 100.0).reset(mask)
+
+
+def test_concurrent_predict_on_one_policy_is_a_clear_error():
+    import threading
+
+    obs = _obs(4096, steps=1)[0]
+    p = LqrPolicy(V, (4,), 100.0)
+    p.predict(obs)
+    errors: list[BaseException] = []
+
+    def work():
+        for _ in range(30):
+            try:
+                p.predict(obs)
+            except BaseException as e:  # noqa: BLE001
+                errors.append(e)
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for e in errors:
+        assert isinstance(e, RuntimeError) and "another thread" in str(e), repr(e)
+    assert p.predict(obs)[0].shape == (4096, 4)  # and it works again afterwards
+    q = pickle.loads(pickle.dumps(p))  # the lock does not travel
+    assert q.predict(obs)[0].shape == (4096, 4)

@@ -476,14 +476,25 @@ def run_threads(case: Case, c: dict[str, Any]) -> None:
     (never pyo3's bare 'Already borrowed', never a crash)."""
     from propfail.envs import QuadrocopterVectorEnv
 
-    env = QuadrocopterVectorEnv(c["num_envs"], lost=(4,), control_hz=10.0)
-    env.reset(seed=0)
+    env = QuadrocopterVectorEnv(c["num_envs"], lost=(4,), control_hz=10.0 if c.get("target") != "policy" else 100.0)
+    obs, _ = env.reset(seed=0)
     errors: list[BaseException] = []
     act = np.zeros((c["num_envs"], 4), dtype=np.float32)
+    policy = None
+    if c.get("target") == "policy":  # one LqrPolicy shared by two threads
+        from propfail.baselines import LqrPolicy
+
+        policy = LqrPolicy.for_env(env)
+        policy.predict(obs)
 
     def work() -> None:
         for _ in range(c["steps"]):
             try:
+                if policy is not None:
+                    if c["mix"]:
+                        policy.reset()
+                    policy.predict(obs)
+                    continue
                 if c["mix"]:
                     env.reset(seed=1)
                 env.step(act)

@@ -199,12 +199,12 @@ def test_gym_make_max_episode_steps(m, episode_seconds):
     check({"kind": "truncation", "max_episode_steps": m, "episode_seconds": episode_seconds})
 
 
-@settings(BASE, max_examples=n(4))
-@given(st.sampled_from([256, 2048]), st.booleans())
-def test_two_threads_on_one_vector_env(num_envs, mix):
-    """Two threads on one vector env: the calls work or raise an error naming the concurrent
-    use, never pyo3's bare 'Already borrowed' or a crash."""
-    check({"kind": "threads", "num_envs": num_envs, "steps": 30, "mix": mix})
+@settings(BASE, max_examples=n(8))
+@given(st.sampled_from([256, 2048]), st.booleans(), st.sampled_from(["env", "policy"]))
+def test_two_threads_on_one_vector_env_or_policy(num_envs, mix, target):
+    """Two threads on one vector env (or one LqrPolicy): the calls work or raise an error naming
+    the concurrent use, never pyo3's bare 'Already borrowed' or a crash."""
+    check({"kind": "threads", "num_envs": num_envs, "steps": 30, "mix": mix, "target": target})
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -15,6 +15,7 @@ state) to `_act`, which returns the next one; memoryless networks pass it throug
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,24 @@ class EnvMemory:
 
     def __init__(self) -> None:
         self._n: int | None = None
+
+    # ---- one caller at a time -------------------------------------------------------------
+    # The memory (and the core controllers holding it) is not safe for concurrent calls: a
+    # second thread gets a clear error instead of pyo3's "Already borrowed" or torn memory.
+
+    def _busy(self) -> "_Busy":
+        lock = self.__dict__.get("_lock")
+        if lock is None:
+            lock = self.__dict__.setdefault("_lock", threading.RLock())
+        return _Busy(lock, type(self).__name__)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state.pop("_lock", None)  # a lock does not pickle; the copy gets its own
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
 
     @property
     def num_envs(self) -> int | None:
@@ -73,6 +92,10 @@ class EnvMemory:
     def reset(self, mask: Any = None) -> None:
         """Starts the episodes of all envs (or those in `mask`, bool (n,)) afresh; before the
         first batch there is nothing to forget."""
+        with self._busy():
+            self._reset(mask)
+
+    def _reset(self, mask: Any) -> None:
         if self._n is None:
             if mask is not None:  # nothing to forget, but a mask that is no mask is still an error
                 arr = _numbers("mask", mask)
@@ -86,6 +109,23 @@ class EnvMemory:
             self._restart(m)
 
 
+class _Busy:
+    """Holds a policy's lock for one call; raises RuntimeError if another thread holds it."""
+
+    __slots__ = ("lock", "name")
+
+    def __init__(self, lock: Any, name: str) -> None:
+        self.lock, self.name = lock, name
+
+    def __enter__(self) -> None:
+        if not self.lock.acquire(blocking=False):
+            raise RuntimeError(f"{self.name}: in use by another thread; one policy cannot predict or reset concurrently "
+                               "(give each thread its own policy, e.g. copy.deepcopy(policy))")
+
+    def __exit__(self, *exc: Any) -> None:
+        self.lock.release()
+
+
 class Policy(EnvMemory):
     """A batched policy with SB3's `predict` call shape; subclasses implement `_act`."""
 
@@ -95,7 +135,12 @@ class Policy(EnvMemory):
         (N,)) at episode starts, as SB3's `evaluate_policy` does, or call `reset()`.
 
         Everything is checked (the observation, `episode_start`, what `_act` would reject)
-        before the memory changes: a call that raises leaves the policy as it was."""
+        before the memory changes: a call that raises leaves the policy as it was. One thread
+        at a time: a concurrent call raises RuntimeError."""
+        with self._busy():
+            return self._predict(observation, state, episode_start, deterministic)
+
+    def _predict(self, observation: Any, state: Any, episode_start: Any, deterministic: Any):
         obs, single = as_obs_batch(observation)
         episode_mask(episode_start, len(obs))
         if not isinstance(deterministic, (bool, np.bool_)):

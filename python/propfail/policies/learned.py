@@ -133,6 +133,10 @@ class ResidualLqr(EnvMemory):
 
     def __call__(self, obs: Any, residual: Any, episode_start: Any = None) -> np.ndarray:
         """obs (N, 26) raw, residual (N, 4) in [-1, 1] -> env actions (N, 4) float32."""
+        with self._busy():
+            return self._call(obs, residual, episode_start)
+
+    def _call(self, obs: Any, residual: Any, episode_start: Any) -> np.ndarray:
         obs, _ = as_obs_batch(obs)
         raw = _numbers("residual", residual)
         if raw.shape != (len(obs), 4):
