@@ -926,9 +926,11 @@ def episode_start(draw, n: int):
 
 @st.composite
 def policy_op(draw, n: int, single: bool):
-    kind = draw(st.sampled_from(["predict"] * 8 + ["reset", "pickle", "deepcopy"]))
+    kind = draw(st.sampled_from(["predict"] * 8 + ["reset", "pickle", "deepcopy", "resize"]))
     if kind in ("pickle", "deepcopy"):
         return (kind,)
+    if kind == "resize":  # another batch size (fresh memory), then back to n (fresh again)
+        return ("resize", draw(st.sampled_from([m for m in (1, 2, 3, 5) if m != n])))
     if kind == "reset":
         mask, t = draw(st.one_of(
             st.just((None, VALID)),

@@ -753,6 +753,26 @@ def run_policy(case: Case, c: dict[str, Any]) -> None:
         if op[0] in ("pickle", "deepcopy"):
             check_policy_roundtrip(case, what, a, b, spec, op[0])
             continue
+        if op[0] == "resize":
+            n0 = a.num_envs or 1
+            case.calls += 4
+            try:
+                outs = []
+                for m in (op[1], n0):
+                    o = obs_pool(tuple(spec["obs_lost"]), spec.get("obs_f_max"), m, 5)[i % 6]
+                    o = o[0] if m == 1 and spec.get("single") else o
+                    outs.append((a.predict(o)[0], b.predict(o)[0]))
+            except BaseException as e:  # noqa: BLE001
+                case.fail(f"{what}: predict on another batch size raised {_exc(e)}")
+                return
+            for x, y in outs:
+                check_actions(case, what, (x,))
+                if not same_bytes(x, y):
+                    case.fail(f"{what}: twins' actions differ after a batch-size change")
+                    return
+            if a.num_envs != n0:
+                case.fail(f"{what}: num_envs {a.num_envs} after flying {n0} envs again")
+            continue
         optag = op[-1]
         body = op[:-1]
         case.calls += 1
