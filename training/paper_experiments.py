@@ -65,6 +65,19 @@ def experiments() -> list[Experiment]:
             paper_hold={"forces": [2.98, 3.10], "omega_body": [0.22, -0.72, 27.1]},
         ),
         Experiment(
+            "fig5_two_lost_thrust_loss",
+            # The paper gives no setpoint height; its 2.4 m error needs one above 2.4 m to fly at
+            # all, so this run holds 5 m (the error does not depend on it).
+            "Fig. 5 with thrust lost at high body rates (thrust_loss='paper': the measured 6.1 N hold), setpoint 5 m",
+            {"lost": (2, 4), "start_height": 0.0, "ground": "contact", "setpoint": (0.0, 0.0, 5.0),
+             "thrust_loss": "paper"},
+            duration=20.0,
+            setpoints=[(5.6, (1.0, 0.0, 5.0))],
+            policy={"spin_up_thrust_max": 0.9 * weight},
+            hold=(15.0, 20.0),
+            paper_hold={"forces": [2.98, 3.10], "omega_body": [0.22, -0.72, 27.1]},
+        ),
+        Experiment(
             "fig6_three_lost",
             "Fig. 6: one propeller left (f_max 7.6 N), from the periodic solution, 1 m horizontal and vertical offsets",
             fig6_env,
