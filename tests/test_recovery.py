@@ -120,6 +120,26 @@ def test_no_false_alarm_in_healthy_hovers_under_mocap_noise():
     assert rms.max() <= 0.1, rms
 
 
+@needs_realism
+@pytest.mark.skipif(not _accepts(obs_delay=0.01, action_delay=0.01), reason="the core has no obs_delay / action_delay yet")
+def test_loop_delay_is_modelled_no_false_alarm_and_detection():
+    kwargs = {**IN_FLIGHT, **REALISM, "obs_delay": 0.01, "action_delay": 0.01}
+    env = _vec("propfail/Quadrocopter-v0", 8, episode_seconds=3.0, **kwargs)
+    rc = RecoveryController.for_env(env)
+    assert rc.delay == pytest.approx(0.02)
+    _fly(rc, env, 300, seed=3)
+    assert (rc.detected_at == -1).all(), rc.detections
+    # without the delay in its motor model the detector mistakes the latency for a failure
+    blind = RecoveryController.for_env(env, delay=0.0)
+    _fly(blind, env, 300, seed=3)
+    assert (blind.detected_at >= 0).any()
+    env = _failure_env([(2.0, 3)], 4, 3.0, obs_delay=0.01, action_delay=0.01)
+    rc = RecoveryController.for_env(env)
+    _fly(rc, env, 240, seed=4)
+    assert rc.identified == [(3,)] * 4
+    assert np.median(rc.detected_at * DT - 2.0) <= 0.05
+
+
 def test_detector_alarms_when_the_threshold_is_below_the_noise():
     """The false-alarm check can fail: with a threshold under the model's errors it alarms."""
     kwargs = REALISM if HAS_REALISM else {}

@@ -169,7 +169,9 @@ class RecoveryController(Policy):
     and a detection within about 20-30 ms of a full loss): `threshold` 0.4 N (|r| while healthy),
     `threshold_recovering` 0.8 N, `relative_threshold` 0.15, `bias_time` 0.2 s (0: no bias
     removal), `persist` 2 steps, `holdoff` 1.5 s after a switch, `max_misfit` 0.5,
-    `thrust_model` "command".
+    `thrust_model` "command", `delay` 0 s (the loop's latency, observation plus actuation, that
+    the motor model delays the commands by; `for_env` reads the env's `obs_delay` +
+    `action_delay`).
     Outer loop: `omega_n` 3 rad/s and `zeta` 0.7 for the healthy flight (the recovery controllers
     use the core's per-case values: 1 rad/s, 0.5 for three lost), `healthy_integral_gain` 2 1/s^3,
     `integral_gain` 0.25 1/s^3 while recovering (times omega_n^3; 0: the paper's PD), `integral_limit` 2 m/s^2
@@ -194,6 +196,7 @@ class RecoveryController(Policy):
         holdoff: float = 1.5,
         max_misfit: float = 0.5,
         thrust_model: str = "command",
+        delay: float = 0.0,
         integral_gain: float = 0.25,
         healthy_integral_gain: float = 2.0,
         integral_limit: float = 2.0,
@@ -224,6 +227,14 @@ class RecoveryController(Policy):
                         "q_yaw_rate": q_yaw_rate}
         vals = {k: _setting(k, x, strict=True) for k, x in positive.items()}
         vals.update({k: _setting(k, x, strict=False) for k, x in non_negative.items()})
+        d = _setting("delay", delay, strict=False)
+        if d > 1.0:
+            raise ValueError(f"delay: at most 1 s, got {delay!r}")
+        self.delay = d
+        self._delay_steps = int(np.floor(d / self.dt + 1e-9))
+        self._delay_frac = max(d - self._delay_steps * self.dt, 0.0)
+        if self._delay_frac < 1e-12:
+            self._delay_frac = 0.0
         tilt = _setting("max_tilt", max_tilt, strict=True)
         if not tilt < 1.5:
             raise ValueError(f"max_tilt: must be in (0, 1.5) rad, got {max_tilt!r}")
@@ -280,7 +291,12 @@ class RecoveryController(Policy):
 
     @classmethod
     def for_env(cls, env: Any, **kwargs: Any) -> "RecoveryController":
+        """For a propfail env: its vehicle (with its f_max), control rate and loop delay
+        (`obs_delay` + `action_delay`, where the core has them) unless `delay` is given."""
         cfg = env_config(env)
+        if "delay" not in kwargs:
+            known = cfg.kwargs()
+            kwargs["delay"] = float(known.get("obs_delay", 0.0) or 0.0) + float(known.get("action_delay", 0.0) or 0.0)
         return cls(cfg.vehicle, cfg.control_hz, **kwargs)
 
     # ---- design ----------------------------------------------------------------------------
@@ -349,7 +365,8 @@ class RecoveryController(Policy):
         self._prev_rates = np.zeros((n, 3))
         self._prev_thrust = np.zeros((n, 4))
         self._w = np.zeros((n, 4))  # motor model speeds |omega_i| (rad/s)
-        self._cmd = np.zeros((n, 4))  # last commanded forces (N)
+        # the commanded forces (N), latest first, as many as the loop's delay needs
+        self._hist = np.zeros((n, self._delay_steps + 2, 4))
         self._run = np.zeros(n, dtype=np.int64)
         self._run_r = np.zeros((n, 3))
         self._run_f = np.zeros((n, 4))
@@ -430,6 +447,19 @@ class RecoveryController(Policy):
                 k, j = np.argwhere(part > lim)[0]
                 raise ValueError(f"observation: '{name}' of env {k} is {obs[k, sl][j]}, outside the controller's range |x| <= {lim:e}")
 
+    def _motor(self, w0: np.ndarray, cmd: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
+        """The nominal first-order motor from speeds w0 under the constant force command `cmd`
+        for `duration` s: (end speeds, mean thrust), exact."""
+        kf = self._kf
+        wc = np.sqrt(np.maximum(cmd, 0.0) / kf)
+        if self._sigma <= 0:
+            return wc, kf * wc * wc
+        a = np.exp(-duration / self._sigma)
+        c1 = self._sigma / duration * (1 - a)
+        c2 = self._sigma / (2 * duration) * (1 - a * a)
+        d = w0 - wc
+        return wc + d * a, kf * (wc * wc + 2 * wc * d * c1 + d * d * c2)
+
     def _predicted_thrust(self, obs: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Mean thrust over the last step, and the propellers' signed speed sum at its start and
         end, for an intact vehicle (zero for the identified-lost propellers)."""
@@ -441,18 +471,16 @@ class RecoveryController(Policy):
             favg = 0.5 * (f0 + f1)
             w0, w1 = np.sqrt(np.maximum(f0, 0) / kf), np.sqrt(np.maximum(f1, 0) / kf)
         else:
+            # The command applied over the measured interval: with the loop's delay D = m dt +
+            # delta (observation plus actuation latency), c_{k-2-m} for delta, then c_{k-1-m}.
+            m, delta = self._delay_steps, self._delay_frac
             w0 = self._w
-            wc = np.sqrt(np.maximum(self._cmd, 0.0) / kf)
-            if self._sigma > 0:
-                a = np.exp(-dt / self._sigma)
-                c1 = self._sigma / dt * (1 - a)
-                c2 = self._sigma / (2 * dt) * (1 - a * a)
-                d = w0 - wc
-                w1 = wc + d * a
-                favg = kf * (wc * wc + 2 * wc * d * c1 + d * d * c2)
+            if delta > 0:
+                wm, f_first = self._motor(w0, self._hist[:, m + 1], delta)
+                w1, f_second = self._motor(wm, self._hist[:, m], dt - delta)
+                favg = (delta * f_first + (dt - delta) * f_second) / dt
             else:
-                w1 = wc
-                favg = kf * wc * wc
+                w1, favg = self._motor(w0, self._hist[:, m], dt)
             self._w = np.where(starts[:, None], self._w, w1)
         favg = np.where(lostmask, 0.0, favg)
         w0 = np.where(lostmask, 0.0, w0)
@@ -590,6 +618,7 @@ class RecoveryController(Policy):
             # observe_failure="mask") starts at the median of the four instead.
             model = np.where(th < self._fmin, np.median(th, axis=1, keepdims=True), th)
             self._w[starts] = np.sqrt(np.maximum(model, 0.0) / self._kf)
+            self._hist[starts] = model[:, None, :]  # before the episode: holding that thrust
             self._prev_rates[starts] = obs[starts][:, OBS["rates"]]
             self._prev_thrust[starts] = th
         self._detect(obs, starts)
@@ -613,7 +642,9 @@ class RecoveryController(Policy):
             a = np.asarray(self._controller(bits).act(np.ascontiguousarray(shifted)), dtype=np.float32)
             actions[rows] = a[rows]
         # The forces commanded (what the motor model follows), from the actions as the env maps them.
-        self._cmd = self._fmin + 0.5 * (np.clip(actions.astype(np.float64), -1, 1) + 1.0) * span
+        cmd = self._fmin + 0.5 * (np.clip(actions.astype(np.float64), -1, 1) + 1.0) * span
+        self._hist = np.roll(self._hist, 1, axis=1)
+        self._hist[:, 0] = cmd
         self._steps += 1
         return actions, state
 
