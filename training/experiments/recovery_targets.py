@@ -6,15 +6,17 @@ each, seed 2026):
 - healthy 15 s hovers under "mocap" noise: no false alarm, position RMS <= 0.1 m;
 - `LoseOne-v0` with `mass_scale=1.1`: >= 95 % by the 0.5 m rule.
 
-and, not targets but the baseline column of the other new ids, `MidFlightThree-v0` (the paper's
-three-lost LQR falls from a hover) and `Successive-v0`.
+and, not targets: `LqrPolicy` (the paper's PD cascade, told the lost set) on the same heavy
+`LoseOne-v0` episodes for comparison, and the baseline column of the other new ids,
+`MidFlightThree-v0` (the paper's three-lost LQR falls from a hover) and `Successive-v0`.
 
 One table row per env: episodes, success (within 0.5 m over the last 2 s, not terminated),
 median / p90 delay (ms) of every failure event's detection, identified (episodes whose detections
 are the truth's cumulative lost sets, in order: the first loss, then the larger set after each
 further one / episodes with a failure), episodes with a false alarm (a detection before its
 failure, one too many, or any in a healthy flight), position RMS (m, over the whole episode,
-median and max), largest deviation from the setpoint (m, median).
+median and max), largest deviation from the setpoint (m, median), mean height error over the
+last 2 s (m, median; the mass-error offset shows here).
 
     python training/experiments/recovery_targets.py [--episodes 100] [--seed 2026] [--only mid-one,healthy,...]
 
@@ -38,7 +40,7 @@ import numpy as np
 
 import propfail
 from propfail import OBS
-from propfail.baselines import RecoveryController
+from propfail.baselines import LqrPolicy, RecoveryController
 
 #: The mid-flight ids as the issue defines them (used where they are not registered yet).
 MID_FLIGHT = {"start_height": 10.0, "episode_seconds": 15.0, "observe_failure": "none", "sensors": "mocap", "mass_scale": (0.9, 1.1),
@@ -73,6 +75,7 @@ class Result:
     false_alarm: np.ndarray  # a detection before its failure, one too many, or in a healthy flight
     rms: np.ndarray
     max_dev: np.ndarray
+    height_last: np.ndarray  # mean height error over the last 2 s (m)
     notes: list[str] = field(default_factory=list)
 
 
@@ -82,14 +85,17 @@ def events(failure_time: np.ndarray) -> list[tuple[float, tuple[int, ...]]]:
     return [(t, tuple(int(i) + 1 for i in np.flatnonzero(failure_time <= t))) for t in times]
 
 
-def run(name: str, env: Any, seed: int, notes: list[str] | None = None, **policy_kwargs: Any) -> Result:
-    """Flies one vector env's episodes with one RecoveryController; the truth from `info`."""
+def run(name: str, env: Any, seed: int, notes: list[str] | None = None, policy_class: Any = RecoveryController,
+        **policy_kwargs: Any) -> Result:
+    """Flies one vector env's episodes with one policy (a RecoveryController unless
+    `policy_class` says otherwise); the truth from `info`."""
     obs, _ = env.reset(seed=seed)
     n = len(obs)
     cfg = propfail.policies.env_config(env)
     dt, steps = cfg.control_dt, cfg.max_episode_steps
-    policy = RecoveryController.for_env(env, **policy_kwargs)
+    policy = policy_class.for_env(env, **policy_kwargs)
     errs = np.full((steps, n), np.nan)
+    z = np.full((steps, n), np.nan)
     done = np.zeros(n, dtype=bool)
     terminated = np.zeros(n, dtype=bool)
     ftime = np.full((n, 4), math.inf)
@@ -98,6 +104,7 @@ def run(name: str, env: Any, seed: int, notes: list[str] | None = None, **policy
         obs, _, te, tr, info = env.step(actions)
         live = ~done
         errs[t] = np.where(live, np.linalg.norm(obs[:, OBS["pos"]], axis=1), np.nan)
+        z[t] = np.where(live, obs[:, OBS["pos"]][:, 2], np.nan)
         terminated |= te & live
         if "failure_time" in info:
             ftime = np.where(live[:, None], np.asarray(info["failure_time"], dtype=float), ftime)
@@ -112,7 +119,7 @@ def run(name: str, env: Any, seed: int, notes: list[str] | None = None, **policy
     correct = np.zeros(n, dtype=bool)
     false_alarm = np.zeros(n, dtype=bool)
     failed = np.zeros(n, dtype=bool)
-    for j, dets in enumerate(policy.detections):
+    for j, dets in enumerate(getattr(policy, "detections", [[] for _ in range(n)])):
         truth = events(ftime[j])
         failed[j] = bool(truth)
         ok = len(dets) == len(truth)
@@ -125,7 +132,9 @@ def run(name: str, env: Any, seed: int, notes: list[str] | None = None, **policy
             ok &= tuple(sorted(props)) == truth[i][1]
         correct[j] = ok and failed[j]
     rms = np.sqrt(np.nanmean(errs**2, axis=0))
-    return Result(name, n, success, delays, correct, failed, false_alarm, rms, np.nanmax(errs, axis=0), notes or [])
+    with np.errstate(all="ignore"):
+        height = np.nanmean(z[-last:], axis=0)
+    return Result(name, n, success, delays, correct, failed, false_alarm, rms, np.nanmax(errs, axis=0), height, notes or [])
 
 
 def make_vec(env_id: str, n: int, **kwargs: Any):
@@ -153,17 +162,27 @@ def lose_one_heavy(episodes: int, seed: int) -> Result:
     return run("LoseOne-v0 mass_scale=1.1", make_vec("propfail/LoseOne-v0", episodes, mass_scale=1.1), seed)
 
 
+def lose_one_heavy_lqr(episodes: int, seed: int) -> Result:
+    """The paper's PD cascade on the same episodes, for comparison (it knows the lost set)."""
+    r = run("LoseOne-v0 mass_scale=1.1, LqrPolicy", make_vec("propfail/LoseOne-v0", episodes, mass_scale=1.1), seed,
+            policy_class=LqrPolicy)
+    r.failed[:] = False  # it detects nothing: no identification column
+    return r
+
+
 def table(results: list[Result]) -> str:
     head = ("| env | episodes | success (0.5 m, last 2 s) | detection delay median / p90 (ms) | identified | false alarms "
-            "| position RMS median / max (m) | largest deviation median (m) |")
-    lines = [head, "|" + "---|" * 8]
+            "| position RMS median / max (m) | largest deviation median (m) | height error last 2 s median (m) |")
+    lines = [head, "|" + "---|" * 9]
     notes: list[str] = []
     for r in results:
         d = np.asarray(r.delay_ms)
         delay = f"{np.median(d):.0f} / {np.percentile(d, 90):.0f}" if len(d) else "-"
         ident = f"{int(r.correct.sum())}/{int(r.failed.sum())}" if r.failed.any() else "-"
+        h = r.height_last[np.isfinite(r.height_last)]  # episodes that lasted
+        height = f"{np.median(h):+.2f}" if len(h) else "-"
         lines.append(f"| {r.name} | {r.episodes} | {100 * r.success.mean():.0f} % | {delay} | {ident} | {int(r.false_alarm.sum())} | "
-                     f"{np.median(r.rms):.3f} / {r.rms.max():.3f} | {np.median(r.max_dev):.2f} |")
+                     f"{np.median(r.rms):.3f} / {r.rms.max():.3f} | {np.median(r.max_dev):.2f} | {height} |")
         notes += r.notes
     return "\n".join(lines + [f"\n* {n}" for n in dict.fromkeys(notes)])
 
@@ -173,6 +192,7 @@ TARGETS = {
     "mid-two": lambda a: new_id("two", a.episodes, a.seed),
     "healthy": lambda a: healthy(a.episodes, a.seed),
     "lose-one-heavy": lambda a: lose_one_heavy(a.episodes, a.seed),
+    "lose-one-heavy-lqr": lambda a: lose_one_heavy_lqr(a.episodes, a.seed),
     # Not targets: the baseline column of the other new ids (three lost falls from a hover).
     "mid-three": lambda a: new_id("three", a.episodes, a.seed),
     "successive": lambda a: new_id("successive", a.episodes, a.seed),
