@@ -43,8 +43,10 @@ the gain spreads no collective thrust; the yaw angle is free, only the yaw rate 
 step, (omega_k - omega_{k-1}) / dt from the gyro (a constant gyro bias cancels), with the one the
 rigid-body model (12)-(14) predicts for an intact vehicle from the thrusts over that step
 (trapezoid of the model at both ends; `thrust_model`: "command", the default, runs the nominal
-first-order motor model on this controller's own commands, exact over the zero-order-hold step, so
-it works with `observe_failure` "mask" and "none" alike; "obs" uses the reported thrusts,
+first-order motor model on this controller's own commands, exact over the zero-order-hold step and
+delayed by the loop's latency `delay` (observation plus actuation), so it works with
+`observe_failure` "mask" and "none" alike; it starts at the reported thrusts (a reading below
+f_min, impossible for a running motor, at the median of the four); "obs" uses the reported thrusts,
 trapezoidal, which in "none" are the motor model's thrust as if intact; identified-lost
 propellers are predicted at zero thrust). The residual torque tau_res = I^B (measured -
 predicted), in force units r = (tau_x / l, tau_y / l, tau_z / kappa_tau) (N), is what the lost
@@ -60,15 +62,25 @@ a switch (the spin-up and the LQR catching the attitude: model errors up to 2.4 
 gyro noise sigma_g per sample the noise of r is about sqrt(2) sigma_g / dt * I / (l or kappa_tau):
 0.003 N on roll / pitch and 0.05 N on yaw for "mocap" (1e-3 rad/s); a lost hover propeller leaves
 |r| = 1.2 N * sqrt(2), so one full step after the loss is enough and the detection comes 2 steps
-after it (20 ms at 100 Hz, 10-30 ms with the loss inside a step).
+after it (20 ms at 100 Hz, 10-30 ms with the loss inside a step). Margins (100 healthy 15 s
+hovers of MidFlightOne-v0 with `failures=[]`): the largest two-step statistic is 0.19 N under
+"mocap" (threshold 0.4 N) and 0.54 N under "onboard" (use `threshold=0.8` there: no false alarm in
+100, the detection still 19 ms).
 
 **Identification.** Over the steps of the alarm, the summed residual R is compared with each
 candidate set's signature S_c = -sum_i (summed predicted thrust of i) g_i, scaled by the best
 alpha in [0, 1.5]; the candidate with the smallest relative misfit |R - alpha S_c| / |R| wins if
 below `max_misfit` (otherwise the alarm is dropped). Candidates: healthy: the four singles,
 the two opposing pairs and the four triples; one lost: the other three singles; two lost: the
-two remaining. A new set that is an adjacent pair (outside the paper) is flown as three lost: the lower-numbered of the two
-remaining propellers is switched off too (its thrust is then commanded to f_min).
+two remaining. A new set that is an adjacent pair (outside the paper) is flown as three lost:
+the lower-numbered of the two remaining propellers is switched off too (its thrust is then
+commanded to f_min). A partial loss (effectiveness 0.3-0.7) is identified the same way and flown
+as the full loss of that propeller.
+
+**Switching.** At a detection the env's mode becomes recovering for the identified set, the core
+controller of that set (one per set flown, batched over all envs and stepped only while some env
+flies it; rows of other envs are ignored) restarts that env's memory, so the spin-up of Section
+V-D begins, and the detector holds off; the integral carries over.
 
 **Per env** (for metrics): `mode` ("healthy" / "recovering"), `detected_at` (control step of the
 latest detection, -1 if none), `identified` (the identified lost propellers), `detections` (every
