@@ -239,3 +239,18 @@ def test_concurrent_predict_on_one_policy_is_a_clear_error():
     assert p.predict(obs)[0].shape == (4096, 4)  # and it works again afterwards
     q = pickle.loads(pickle.dumps(p))  # the lock does not travel
     assert q.predict(obs)[0].shape == (4096, 4)
+
+
+def test_a_model_with_non_finite_output_is_an_error_not_nan_actions():
+    from pathlib import Path
+
+    from propfail.policies import LearnedPolicy, ObsNormalizer
+
+    class NanModel:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.full((len(obs), 4), np.nan, dtype=np.float32), state
+
+    norm = ObsNormalizer(mean=np.zeros(26), var=np.ones(26), clip_obs=10.0, epsilon=1e-8)
+    p = LearnedPolicy(NanModel(), norm, {"env_id": "propfail/LoseOne-v0", "algo": "ppo"}, Path("nan-model"))
+    with pytest.raises(RuntimeError, match="model"):
+        p.predict(_obs(2)[0])

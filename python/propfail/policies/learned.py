@@ -203,7 +203,11 @@ class LearnedPolicy(Policy):
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
         actions, state = self.model.predict(self.normalizer(obs), state=state, episode_start=starts, deterministic=deterministic)
-        actions = np.clip(np.asarray(actions, dtype=np.float32), -1.0, 1.0)
+        actions = np.asarray(actions, dtype=np.float32)
+        if actions.shape != (len(obs), 4) or not np.isfinite(actions).all():
+            raise RuntimeError(f"model: {self.path} gave actions of shape {actions.shape} that are not all finite / (N, 4); "
+                               "a model with non-finite weights?")
+        actions = np.clip(actions, -1.0, 1.0)
         if self.residual is not None:
             actions = self.residual(obs, actions)
         return actions, state
