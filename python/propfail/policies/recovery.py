@@ -112,6 +112,8 @@ _MODE_NAMES = {HEALTHY: "healthy", RECOVERING: "recovering"}
 # in force units (tau_x / l, tau_y / l, tau_z / kappa_tau).
 _SPIN = np.array([-1.0, 1.0, -1.0, 1.0])
 _SIG = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [0.0, 1.0, 1.0], [-1.0, 0.0, -1.0]])
+#: Number of propellers in each lost set 0..15 (bit i: propeller i + 1).
+_POPCOUNT = np.array([bin(b).count("1") for b in range(16)])
 
 #: Options of the recovery `LqrController` per number of lost propellers (overridable with
 #: `case_options`; `lqr_options` wins over both). One lost: the spin-up hands over to the LQR at
@@ -300,6 +302,10 @@ class RecoveryController(Policy):
         self._wn: dict[int, float] = {}
         for bits in (0b1000, 0b1010, 0b1110):  # one design per case now: bad options fail here
             self._design(bits)
+        # omega_n of the outer loop flown for each lost set 0..15 (the same for every set of a
+        # case, whose options are per number lost; 1 for the healthy entry, never used)
+        case_bits = {1: 0b1000, 2: 0b1010, 3: 0b1110}
+        self._wn_table = np.array([1.0] + [self._wn[case_bits.get(int(_POPCOUNT[b]), 0b1010)] for b in range(1, 16)])
 
     @classmethod
     def for_env(cls, env: Any, **kwargs: Any) -> "RecoveryController":
@@ -527,7 +533,7 @@ class RecoveryController(Policy):
         scale = np.linalg.norm(pred * self._ib / units, axis=1)
         self.last_scale = scale
         thr = np.where(self._mode == HEALTHY, self.threshold, self.threshold_recovering) + self.relative_threshold * scale
-        armed = (~starts) & (self._steps >= self._quiet_until) & (bin_count(self._lost) < 3)
+        armed = (~starts) & (self._steps >= self._quiet_until) & (_POPCOUNT[self._lost] < 3)
         alarm = armed & (mag > thr)
         if self.bias_time > 0:
             track = ~alarm & ~starts
@@ -589,7 +595,7 @@ class RecoveryController(Policy):
         # Recovering: integral_gain at omega_n = 1 rad/s, scaled by omega_n^3 of the case flown, so
         # that s^3 + 2 zeta omega_n s^2 + omega_n^2 s + k_i keeps its shape (stable for k_i <
         # 2 zeta omega_n^3: the unscaled 0.25 would be unstable at three lost's 0.5 rad/s).
-        wn = np.array([self._wn.get(int(b), 1.0) for b in self._flown])
+        wn = self._wn_table[self._flown]
         k = np.where(self._mode == HEALTHY, self.healthy_integral_gain, self.integral_gain * wn**3)[:, None]
         inside = (np.abs(e) < self.integral_band) & ~starts[:, None]
         self._integral = np.where(inside, self._integral + k * e * self.dt, self._integral)
@@ -660,7 +666,3 @@ class RecoveryController(Policy):
         self._steps += 1
         return actions, state
 
-
-def bin_count(bits: np.ndarray) -> np.ndarray:
-    """Number of set bits per entry (0..15)."""
-    return np.array([bin(int(b)).count("1") for b in bits], dtype=np.int64) if len(bits) else np.zeros(0, dtype=np.int64)
