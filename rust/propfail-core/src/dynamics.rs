@@ -139,13 +139,17 @@ impl Model {
     /// `eta` scales the thrust (not the rotors' drag torque) at high body rates.
     #[inline(always)]
     pub fn torque(&self, f: &[f64; 4], omega: &Vector3<f64>) -> Vector3<f64> {
+        self.torque_at(f, omega, self.thrust_factor(omega))
+    }
+
+    #[inline(always)]
+    fn torque_at(&self, f: &[f64; 4], omega: &Vector3<f64>, eta: f64) -> Vector3<f64> {
         let v = &self.vehicle;
         let l = v.arm_length;
         // tau_i = (-1)^(i+1) kappa_tau f_i: propellers 1, 3 push yaw positive.
         let yaw = v.kappa_tau * (f[0] - f[1] + f[2] - f[3]);
         let c = self.aero.rotational_damping;
         if self.perturbed {
-            let eta = self.thrust_factor(omega);
             let [cx, cy] = self.perturbation.com_offset;
             let f_sum = (f[0] + f[1] + f[2] + f[3]) * eta;
             return Vector3::new(
@@ -161,12 +165,24 @@ impl Model {
     /// `prop_accel` are the motors' angular accelerations (only used by [`RigidBody::Exact`]).
     #[inline(always)]
     pub fn omega_dot(&self, omega: &Vector3<f64>, prop_speeds: &[f64; 4], prop_accel: &[f64; 4]) -> Vector3<f64> {
-        let f = self.forces(prop_speeds);
+        self.omega_dot_with(omega, prop_speeds, prop_accel, &self.forces(prop_speeds), self.thrust_factor(omega))
+    }
+
+    /// [`Self::omega_dot`] with the forces and thrust factor already computed.
+    #[inline(always)]
+    fn omega_dot_with(
+        &self,
+        omega: &Vector3<f64>,
+        prop_speeds: &[f64; 4],
+        prop_accel: &[f64; 4],
+        f: &[f64; 4],
+        eta: f64,
+    ) -> Vector3<f64> {
         let omega_sum: f64 = prop_speeds.iter().sum();
         // H = I^T omega + (0, 0, I_zz^P omega_sum): body plus propellers' angular momentum.
         let mut h = self.inertia_total.component_mul(omega);
         h.z += self.izz_p * omega_sum;
-        let mut rhs = self.torque(&f, omega) - omega.cross(&h);
+        let mut rhs = self.torque_at(f, omega, eta) - omega.cross(&h);
         if self.rigid_body == RigidBody::Exact {
             rhs.z -= self.izz_p * prop_accel.iter().sum::<f64>();
         }
@@ -184,11 +200,13 @@ impl Model {
         let w_dot: [f64; 4] = std::array::from_fn(|i| (speed_cmd[i] - w[i]) * self.inv_sigma);
 
         // (1): m d'' = R z f_sum + m g (+ optional drag). Only R's third column is needed.
-        let f_sum: f64 = self.forces(&w).iter().sum();
+        let f = self.forces(&w);
+        let eta = self.thrust_factor(&omega);
+        let f_sum: f64 = f.iter().sum();
         let bz = Vector3::new(2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy));
         let acc = if self.perturbed {
             let air = Vector3::from(self.perturbation.wind) - v;
-            bz * (f_sum * self.thrust_factor(&omega) * self.inv_mass)
+            bz * (f_sum * eta * self.inv_mass)
                 + air * (self.aero.linear_drag * self.inv_mass)
                 + Vector3::new(0.0, 0.0, -self.vehicle.gravity)
         } else {
@@ -196,7 +214,7 @@ impl Model {
                 + Vector3::new(0.0, 0.0, -self.vehicle.gravity)
         };
 
-        let om_dot = self.omega_dot(&omega, &w, &w_dot);
+        let om_dot = self.omega_dot_with(&omega, &w, &w_dot, &f, eta);
 
         // q' = 1/2 q (x) (0, omega)
         let (p, q, r) = (omega.x, omega.y, omega.z);

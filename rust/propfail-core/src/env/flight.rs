@@ -41,8 +41,16 @@ pub struct Flight {
     gust: [f64; 3],
     /// Thrust commands (N) waiting out the action delay, oldest first.
     cmd_line: VecDeque<[f64; 4]>,
-    /// Noise-free observations of the last `obs_delay + 1` substeps, oldest first.
-    obs_line: VecDeque<Obs>,
+    /// States of the last `obs_delay + 1` substeps, oldest first (the observation is made from
+    /// the oldest only when it is read).
+    state_line: VecDeque<[f64; 17]>,
+    /// Per-episode constants of the per-substep updates: gust decay and noise scale, and the
+    /// motor-lag gain of the telemetry model.
+    gust_decay: f64,
+    gust_scale: f64,
+    telemetry_gain: f64,
+    /// The second normal of the last Box-Muller pair.
+    spare_normal: Option<f64>,
 }
 
 impl Flight {
@@ -63,16 +71,25 @@ impl Flight {
             noise: [0.0; 12],
             gust: [0.0; 3],
             cmd_line: VecDeque::new(),
-            obs_line: VecDeque::new(),
+            state_line: VecDeque::new(),
+            gust_decay: 1.0,
+            gust_scale: 0.0,
+            telemetry_gain: 1.0,
+            spare_normal: None,
         }
     }
 
-    /// A standard normal draw (Box-Muller; one pair of uniforms per draw keeps the stream's
-    /// use simple to follow).
+    /// A standard normal draw (Box-Muller: a pair of uniforms gives two normals).
     fn normal(&mut self) -> f64 {
+        if let Some(n) = self.spare_normal.take() {
+            return n;
+        }
         let u1: f64 = 1.0 - self.aux.random::<f64>(); // (0, 1]
         let u2: f64 = self.aux.random();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+        self.spare_normal = Some(r * s);
+        r * c
     }
 
     fn uniform(&mut self, r: [f64; 2]) -> f64 {
@@ -126,7 +143,17 @@ impl Flight {
         }
         self.telemetry = std::array::from_fn(|i| x[PROP + i]);
         self.cmd_line.clear();
-        self.obs_line.clear();
+        self.state_line.clear();
+        self.spare_normal = None;
+        let dt = cfg.physics_dt;
+        (self.gust_decay, self.gust_scale) = match re.wind {
+            Some(w) => {
+                let a = (-dt / w.gust_time).exp();
+                (a, w.gust_std * (1.0 - a * a).sqrt())
+            }
+            None => (1.0, 0.0),
+        };
+        self.telemetry_gain = if vehicle.sigma_mot > 0.0 { 1.0 - (-dt / vehicle.sigma_mot).exp() } else { 1.0 };
         self.perturbation(cfg)
     }
 
@@ -185,14 +212,12 @@ impl Flight {
     }
 
     /// Advances the gusts by `dt` (exact OU step) and hands the wind to the model.
-    pub fn advance_wind(&mut self, cfg: &TaskConfig, dt: f64, model: &mut Model) {
+    pub fn advance_wind(&mut self, cfg: &TaskConfig, model: &mut Model) {
         let Some(w) = cfg.realism.wind else { return };
         if w.gust_std > 0.0 {
-            let a = (-dt / w.gust_time).exp();
-            let s = w.gust_std * (1.0 - a * a).sqrt();
             for i in 0..3 {
                 let n = self.normal();
-                self.gust[i] = a * self.gust[i] + s * n;
+                self.gust[i] = self.gust_decay * self.gust[i] + self.gust_scale * n;
             }
         }
         let mut p = *model.perturbation();
@@ -202,28 +227,37 @@ impl Flight {
 
     /// After a substep: the motor telemetry of lost propellers (their commanded speed, through
     /// the motor lag as if intact) and the observation delay line.
-    pub fn after_substep(
-        &mut self,
-        cfg: &TaskConfig,
-        model: &Model,
-        lost: LostSet,
-        speed_cmd_intact: &[f64; 4],
-        clean: impl FnOnce() -> Obs,
-    ) {
+    pub fn after_substep(&mut self, cfg: &TaskConfig, lost: LostSet, f_cmd: &[f64; 4], vehicle: &Vehicle, x: &State) {
         if cfg.realism.observe_failure == ObserveFailure::Hidden && lost != LostSet::NONE {
-            let v = &model.vehicle;
-            let a = if v.sigma_mot > 0.0 { 1.0 - (-cfg.physics_dt / v.sigma_mot).exp() } else { 1.0 };
-            for (i, (w, cmd)) in self.telemetry.iter_mut().zip(speed_cmd_intact).enumerate() {
+            let a = self.telemetry_gain;
+            for (i, w) in self.telemetry.iter_mut().enumerate() {
                 if lost.is_lost(i) {
+                    let cmd = vehicle.speed_for_force(i, f_cmd[i].clamp(vehicle.f_min, vehicle.f_max));
                     *w += (cmd - *w) * a;
                 }
             }
         }
-        if cfg.realism.obs_delay > 0 {
-            self.obs_line.push_back(clean());
-            while self.obs_line.len() > cfg.realism.obs_delay as usize + 1 {
-                self.obs_line.pop_front();
+        self.record_state(cfg, x);
+    }
+
+    /// Keeps the last `obs_delay + 1` states for the delayed observation.
+    pub fn record_state(&mut self, cfg: &TaskConfig, x: &State) {
+        let d = cfg.realism.obs_delay as usize;
+        if d > 0 {
+            if self.state_line.len() > d {
+                self.state_line.pop_front();
             }
+            let mut a = [0.0; 17];
+            a.copy_from_slice(x.as_slice());
+            self.state_line.push_back(a);
+        }
+    }
+
+    /// The state the observation shows: `obs_delay` substeps old (the current one without delay).
+    pub fn observed_state(&self, cfg: &TaskConfig, current: &State) -> State {
+        match self.state_line.front() {
+            Some(old) if cfg.realism.obs_delay > 0 => State::from_column_slice(old),
+            _ => *current,
         }
     }
 
@@ -253,7 +287,7 @@ impl Flight {
     /// (mask or telemetry), then the sensor errors. Stays inside the observation space.
     pub fn measure(&self, cfg: &TaskConfig, model: &Model, lost: LostSet, clean: Obs) -> Obs {
         let re = &cfg.realism;
-        let mut o = if re.obs_delay > 0 { *self.obs_line.front().unwrap_or(&clean) } else { clean };
+        let mut o = clean;
         let v = &model.vehicle;
         match re.observe_failure {
             ObserveFailure::Mask => {
@@ -298,10 +332,5 @@ impl Flight {
     /// The truth for metrics: effectiveness and failure times.
     pub fn truth(&self) -> ([f64; 4], [f64; 4]) {
         (self.effectiveness, self.failure_time.map(|t| t.unwrap_or(f64::INFINITY)))
-    }
-
-    /// The intact-propeller speed command of the current thrust commands (for telemetry).
-    pub fn intact_speeds(vehicle: &Vehicle, f_cmd: &[f64; 4]) -> [f64; 4] {
-        std::array::from_fn(|i| vehicle.speed_for_force(i, f_cmd[i].clamp(vehicle.f_min, vehicle.f_max)))
     }
 }

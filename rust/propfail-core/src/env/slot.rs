@@ -169,10 +169,7 @@ impl Slot {
         self.done = false;
         self.flight.apply_due(self.t, &mut self.x, &mut self.lost_now, &mut self.model);
         self.flight.draw_noise(cfg, cfg.control_dt);
-        if cfg.realism.obs_delay > 0 {
-            let clean = self.clean_obs();
-            self.flight.after_substep(cfg, &self.model, self.lost_now, &[0.0; 4], || clean);
-        }
+        self.flight.record_state(cfg, &self.x);
     }
 
     /// Thrust commands (N) from a normalised action in [-1, 1] (clipped), linear to [f_min, f_max].
@@ -202,7 +199,7 @@ impl Slot {
             };
             let cmd = speed_commands(&self.model.vehicle, self.lost_now, &f_now);
             if !plain {
-                self.flight.advance_wind(cfg, cfg.physics_dt, &mut self.model);
+                self.flight.advance_wind(cfg, &mut self.model);
             }
             let next = rk4_step(&self.model, &self.x, &cmd, cfg.physics_dt);
             // Time from the step count, not accumulated, so it does not drift.
@@ -213,9 +210,7 @@ impl Slot {
             }
             self.x = next;
             if !plain {
-                let intact = Flight::intact_speeds(&self.model.vehicle, &f_now);
-                let clean = if re.obs_delay > 0 { Some(self.clean_obs()) } else { None };
-                self.flight.after_substep(cfg, &self.model, self.lost_now, &intact, || clean.unwrap_or([0.0; OBS_DIM]));
+                self.flight.after_substep(cfg, self.lost_now, &f_now, &self.model.vehicle, &self.x);
             }
             if self.x[POS + 2] <= 0.0 {
                 match cfg.ground {
@@ -294,7 +289,12 @@ impl Slot {
     /// The observation as the policy sees it (layout in `env::obs`): the true one, then the
     /// failure display, delay and sensor model of the task.
     pub fn observe_with(&self, cfg: &TaskConfig) -> Obs {
-        self.flight.measure(cfg, &self.model, self.lost_now, self.clean_obs())
+        let clean = if cfg.realism.obs_delay > 0 {
+            self.obs_of(&self.flight.observed_state(cfg, &self.x))
+        } else {
+            self.obs_of(&self.x)
+        };
+        self.flight.measure(cfg, &self.model, self.lost_now, clean)
     }
 
     /// The noise-free, undelayed observation of the true state (mask showing complete losses).
@@ -303,19 +303,24 @@ impl Slot {
     }
 
     fn clean_obs(&self) -> Obs {
+        self.obs_of(&self.x)
+    }
+
+    /// The true observation of state `x` (this env's setpoint, vehicle and lost set).
+    fn obs_of(&self, x: &State) -> Obs {
         let mut o = [0f32; OBS_DIM];
         for i in 0..3 {
-            o[obs::POS.start + i] = (self.x[POS + i] - self.setpoint[i]) as f32;
-            o[obs::VEL.start + i] = self.x[VEL + i] as f32;
-            o[obs::RATES.start + i] = self.x[OMEGA + i] as f32;
+            o[obs::POS.start + i] = (x[POS + i] - self.setpoint[i]) as f32;
+            o[obs::VEL.start + i] = x[VEL + i] as f32;
+            o[obs::RATES.start + i] = x[OMEGA + i] as f32;
         }
-        let r = rotation_matrix(&self.x);
+        let r = rotation_matrix(x);
         for i in 0..9 {
             o[obs::ROT.start + i] = r[i].clamp(-1.0, 1.0) as f32;
         }
         let v = &self.model.vehicle;
         for i in 0..4 {
-            let w = self.x[PROP + i];
+            let w = x[PROP + i];
             o[obs::THRUST.start + i] = (v.kappa_f * w * w).min(v.f_max) as f32;
             o[obs::LOST.start + i] = if self.lost_now.is_lost(i) { 1.0 } else { 0.0 };
         }

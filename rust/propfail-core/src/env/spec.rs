@@ -310,7 +310,10 @@ impl EnvSpec {
     /// The flight-as-it-happens part of the task.
     fn realism(&self) -> Result<Realism, ParamError> {
         if !(self.failure_time.is_finite() && self.failure_time >= 0.0) {
-            return Err(ParamError::new("failure_time", format!("must be finite and >= 0 s, got {}", self.failure_time)));
+            return Err(ParamError::new(
+                "failure_time",
+                format!("must be finite and >= 0 s, got {}", self.failure_time),
+            ));
         }
         if self.failures.is_some() && self.lost != LostSet::NONE {
             return Err(ParamError::new("failures", "give `lost` / `failure_time` or `failures`, not both"));

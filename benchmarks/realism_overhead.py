@@ -1,0 +1,83 @@
+"""What the flight-as-it-happens options cost (issue 11): the native vector env with every option
+off and with all of them on, in the same build and run, as physics substeps per second.
+
+    python benchmarks/realism_overhead.py [--envs 4096] [--steps 200] [--repeats 5] [--out FILE]
+    python benchmarks/realism_overhead.py --off-only   # also runs on a build without the options
+
+Run it with nothing else busy on the machine; BENCHMARKS.md quotes the medians."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import propfail  # noqa: F401  (registers the ids)
+
+#: Every option of issue 11 switched on at once.
+ALL_ON = {
+    "failures": {"case": "successive", "time": (1.0, 4.0), "gap": (2.0, 4.0)},
+    "observe_failure": "none",
+    "sensors": "onboard",
+    "obs_delay": 0.005,
+    "action_delay": 0.003,
+    "motor_time_scale": (0.8, 1.2),
+    "kappa_f_scale": (0.95, 1.05),
+    "f_max": (7.0, 8.0),
+    "arm_length_scale": (0.98, 1.02),
+    "com_offset_max": 0.005,
+    "linear_drag": 0.05,
+    "wind": {"mean": (1.0, 0.0, 0.0), "gust_std": 0.5, "gust_time": 1.0},
+    "thrust_loss": "paper",
+}
+BASE = {"f_max": 7.6, "start_height": 250.0, "bounds": (100.0, 100.0, 300.0), "episode_seconds": 25.0}
+
+
+def substeps_per_s(kwargs: dict, envs: int, steps: int, repeats: int) -> float:
+    env = gym.make_vec("propfail/Quadrocopter-v0", num_envs=envs, **{**BASE, **kwargs})
+    env.reset(seed=0)
+    act = np.zeros((envs, 4), dtype=np.float32)
+    sub = env.unwrapped.config.substeps
+    env.step(act)
+    rates = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(steps):
+            env.step(act)
+        rates.append(envs * steps * sub / (time.perf_counter() - t))
+    return statistics.median(rates)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--envs", type=int, default=4096)
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--off-only", action="store_true", help="only the options-off case (for an older build)")
+    ap.add_argument("--out", default=None, help="JSON output file (default: print only)")
+    a = ap.parse_args(argv)
+    off = substeps_per_s({}, a.envs, a.steps, a.repeats)
+    out = {"envs": a.envs, "steps": a.steps, "repeats": a.repeats, "off_substeps_per_s": off,
+           "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+           "command": " ".join(["python", os.path.relpath(sys.argv[0]), *sys.argv[1:]])}
+    print(f"options off: {off / 1e6:.2f} M substeps/s")
+    if not a.off_only:
+        on = substeps_per_s(ALL_ON, a.envs, a.steps, a.repeats)
+        out.update({"all_on_substeps_per_s": on, "all_on_over_off": on / off})
+        print(f"all options on: {on / 1e6:.2f} M substeps/s ({on / off:.1%} of off)")
+    if a.out:
+        with open(a.out, "w") as f:
+            json.dump(out, f, indent=1)
+        print(f"wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
