@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -132,7 +133,8 @@ def run(name: str, env: Any, seed: int, notes: list[str] | None = None, policy_c
             ok &= tuple(sorted(props)) == truth[i][1]
         correct[j] = ok and failed[j]
     rms = np.sqrt(np.nanmean(errs**2, axis=0))
-    with np.errstate(all="ignore"):
+    with warnings.catch_warnings():  # episodes that ended early have no last 2 s: nan
+        warnings.simplefilter("ignore", RuntimeWarning)
         height = np.nanmean(z[-last:], axis=0)
     return Result(name, n, success, delays, correct, failed, false_alarm, rms, np.nanmax(errs, axis=0), height, notes or [])
 
