@@ -244,6 +244,8 @@ def test_arguments_checked():
         RecoveryController.for_env(env, lqr_options="spin_up_rate=10")
     with pytest.raises(ValueError, match="case_options"):
         RecoveryController.for_env(env, case_options={4: {}})
+    with pytest.raises(ValueError, match="integral"):  # not twice: the core's integral too
+        RecoveryController.for_env(env, lqr_options={"integral_gain": 0.1})
     with pytest.raises((TypeError, ValueError), match="no_such_option"):
         RecoveryController.for_env(env, lqr_options={"no_such_option": 1.0})
     with pytest.raises((TypeError, ValueError), match="no_such_option"):  # the three-lost design too

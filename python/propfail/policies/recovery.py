@@ -281,6 +281,10 @@ class RecoveryController(Policy):
                 raise TypeError(f"case_options: expected {{1 | 2 | 3: dict of options}}, got {k!r}: {type(o).__name__}")
             if k not in (1, 2, 3):
                 raise ValueError(f"case_options: keys are the number lost, 1, 2 or 3, got {k!r}")
+        for opts in [lqr_options or {}, *(case_options or {}).values()]:
+            if "integral_gain" in opts or "integral_limit" in opts:
+                raise ValueError("lqr_options / case_options: the integral action is the RecoveryController's own "
+                                 "(integral_gain, integral_limit; it carries over the switch), not the core LqrController's")
         self.lqr_options = dict(lqr_options or {})
         self.case_options = {int(k): dict(o) for k, o in (DEFAULT_CASE_OPTIONS if case_options is None else case_options).items()}
         v = self.vehicle
