@@ -17,6 +17,14 @@ both controllers see identical start states and vehicles. Metrics per episode
   radius, or for three lost |v_z| < 0.5 m/s);
 - position RMS after recovery (m); mean total thrust (N).
 
+In-flight scenarios (issue 11: MidFlightOne/Two/Three-v0, Successive-v0, LoseOne-v0 with
+mass_scale=1.1, healthy 15 s hovers under the ideal / mocap / onboard sensors) are judged on the
+true state and the failure truth in `info`, with the `RecoveryController` as the baseline (for
+three lost also the spin-up schedule started at its detection) and, besides, the detection delay
+(median / p90, ms), missed detections and identification errors (per failure event) and false
+alarms (the controller leaving its healthy mode before any failure); a second table prints them
+("n/a" for a learned policy that does not ship).
+
 Writes into --out: `metrics.json` (the summaries; the same seed gives the same file),
 `episodes.csv` (one row per episode), `timings.json` (wall-clock seconds, git-ignored), a
 trajectory plot per scenario and the bar chart `baseline_vs_learned.png`; prints the table and,
@@ -59,7 +67,7 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Parses `argv` (default the command line), evaluates, writes into `--out`; returns the exit
     status (1 when a learned policy that was asked for cannot be loaded)."""
-    from .evaluation import SCENARIOS, MissingPolicyError, evaluate, markdown_table, write_results
+    from .evaluation import SCENARIOS, MissingPolicyError, evaluate, in_flight_table, markdown_table, write_results
 
     ap = build_parser(prog)
     args = ap.parse_args(argv)
@@ -89,9 +97,15 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         print(f"{ap.prog}: error: {e}", file=sys.stderr)
         return 1
     paths = write_results(args.out, args.seed, args.episodes, results, rows)
-    print()
-    print(markdown_table(results))
-    plots = 0 if args.no_plots else len(scenarios) + 1
+    first = any(not s.in_flight for s in scenarios)
+    later = any(s.in_flight for s in scenarios)
+    if first:
+        print()
+        print(markdown_table(results))
+    if later:
+        print()
+        print(in_flight_table(results))
+    plots = 0 if args.no_plots else len(scenarios) + int(first) + int(later)
     names = ", ".join(os.path.basename(p) for p in paths) + (f" and {plots} plots" if plots else "")
     print(f"\nwrote {names} to {os.path.abspath(args.out)}", flush=True)
     return 0

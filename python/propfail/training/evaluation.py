@@ -5,6 +5,19 @@ For every scenario, all episodes run in one native vector env (env i seeded with
 every policy sees identical start states and vehicles; `propfail.training.metrics` judges them.
 `write_results` keeps the deterministic figures (`metrics.json`, `episodes.csv`) apart from the
 wall-clock timings (`timings.json`), so a rerun reproduces the tracked files byte for byte.
+
+In-flight scenarios (issue 11, `Scenario.in_flight`, appended after the original five, which are
+flown and written exactly as before): the failure comes at an unknown moment (or never: healthy
+hovers under each sensor preset), so the baseline is `propfail.baselines.RecoveryController`
+(healthy hover, detection, the paper's LQR for the identified case; for three lost that LQR
+falls from a hover), with `Scenario.spin_up` also the searched spin-up schedule started at the
+detection (`propfail.policies.spinup_handover.DetectedSpinUp`), the paper's LQR where the
+scenario's lost set is fixed, and the learned policy where one ships (else an "n/a" entry).
+Their figures come from the truth only: the logged "observations" are rebuilt from the true
+state (`batch.states()`: position, velocity, attitude, rates, and thrusts from the propeller
+speeds times `info["effectiveness"]`), never from the noisy or failure-hiding observation the
+policy sees, and the failure times from `info["failure_time"]`; the detection figures
+(`metrics.detection_metrics`) compare them with the controller's `detections`.
 """
 
 from __future__ import annotations
@@ -18,12 +31,14 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .. import OBS_DIM
+from .. import OBS, OBS_DIM
 from .._progress import progress_bar
-from .metrics import ARREST, HOLD, SuccessRule, episode_metrics, summarise
+from ..envs.tasks import RANDOM_HOVER
+from .metrics import ARREST, HOLD, SuccessRule, detection_metrics, episode_metrics, summarise, summarise_detections
 
 __all__ = ["Scenario", "SCENARIOS", "scenario", "run_scenario", "evaluate_policy", "evaluate_handovers", "evaluate",
-           "MissingPolicyError", "progress_bar", "write_results", "markdown_table", "TIMING_KEYS"]
+           "MissingPolicyError", "progress_bar", "write_results", "markdown_table", "in_flight_table", "TIMING_KEYS",
+           "BASELINE", "SPIN_UP_AFTER_DETECTION", "NO_LEARNED_IN_FLIGHT"]
 
 #: Summary keys that hold wall-clock timings: `write_results` puts them in `timings.json`, not in
 #: `metrics.json` (which stays the same from run to run).
@@ -43,15 +58,38 @@ class Scenario:
     env_id: str
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     rule: SuccessRule = HOLD
+    #: Issue 11's flight as it happens: judged on the true state, with detection figures, the
+    #: `RecoveryController` as the baseline (module doc).
+    in_flight: bool = False
+    #: In flight with three lost: also the spin-up schedule started at the detection.
+    spin_up: bool = False
 
 
-#: The evaluation set (RESULTS.md).
+#: The in-flight baseline's name in the results.
+BASELINE = "RecoveryController"
+#: The spin-up schedule started at the RecoveryController's three-lost detection.
+SPIN_UP_AFTER_DETECTION = "spin-up after detection"
+#: The "learned" entry of an in-flight scenario without a shipped policy.
+NO_LEARNED_IN_FLIGHT = "no in-flight learned policy ships yet (issue 12)"
+
+#: Healthy 15 s hovers at 10 m with issue 5's start spread (Quadrocopter-v0, no failure).
+HEALTHY_HOVER: dict[str, Any] = {"start_height": 10.0, "episode_seconds": 15.0, **RANDOM_HOVER}
+
+#: The evaluation set (RESULTS.md): the original five, then issue 11's in-flight scenarios.
 SCENARIOS = (
     Scenario("LoseOne-v0", "propfail/LoseOne-v0"),
     Scenario("LoseTwo-v0", "propfail/LoseTwo-v0"),
     Scenario("LoseThree-v0", "propfail/LoseThree-v0", rule=ARREST),
     Scenario("LoseThree-v0 r0 10-20", "propfail/LoseThree-v0", {"start_yaw_rate": (10.0, 20.0)}, rule=ARREST),
     Scenario("LoseThree-v0 r0 20-35", "propfail/LoseThree-v0", {"start_yaw_rate": (20.0, 35.0)}, rule=ARREST),
+    Scenario("MidFlightOne-v0", "propfail/MidFlightOne-v0", in_flight=True),
+    Scenario("MidFlightTwo-v0", "propfail/MidFlightTwo-v0", in_flight=True),
+    Scenario("MidFlightThree-v0", "propfail/MidFlightThree-v0", rule=ARREST, in_flight=True, spin_up=True),
+    Scenario("Successive-v0", "propfail/Successive-v0", rule=ARREST, in_flight=True),
+    Scenario("LoseOne-v0 mass 1.1", "propfail/LoseOne-v0", {"mass_scale": 1.1}, in_flight=True),
+    Scenario("healthy hover ideal", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "ideal"}, in_flight=True),
+    Scenario("healthy hover mocap", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "mocap"}, in_flight=True),
+    Scenario("healthy hover onboard", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "onboard"}, in_flight=True),
 )
 
 
@@ -67,6 +105,10 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
     """Flies `episodes` episodes in one vector env; returns per-step logs (T, N, ...): `obs` after
     each step, heights `z` (m), `alive` before it; and per env `terminated`, `first_obs`,
     `start_z` (m), and the control period `dt` (s).
+    An in-flight scenario (`sc.in_flight`) logs the truth instead (`true_obs`: the observation
+    layout rebuilt from the true state, the mask zero) and adds per env `failure_time` (N, 4; s,
+    inf while intact, from `info`), `end_step` (the last control step of the episode) and, where
+    the policy has them, its `detections`.
     With `repeat` > 1 the batch holds `repeat` copies of the same episodes one after the other
     (env c * episodes + j is seeded seed + j: common random numbers for a policy search).
     `progress` (a `progress_bar`, optional) gets its `total` (control steps) and one `update`
@@ -92,16 +134,26 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
     log_z = np.zeros((steps, n_envs))
     log_alive = np.zeros((steps, n_envs), dtype=bool)
     episode_start = np.ones(n_envs, dtype=bool)
+    truth = sc.in_flight
+    if truth:
+        setpoint, kappa_f = np.array(cfg.setpoint), float(cfg.vehicle.kappa_f)
+        failure_time = np.full((n_envs, 4), np.inf)
+        first_obs = true_obs(venv.batch.states(), setpoint, kappa_f, venv.batch.truth()[0])
     if progress is not None:
         progress.total = steps
         progress.refresh()
     for k in range(steps):
         action, _ = policy.predict(obs, episode_start=episode_start, deterministic=True)
         episode_start[:] = False
-        obs, _, term, trunc, _ = venv.step(np.asarray(action, dtype=np.float32))
+        obs, _, term, trunc, info = venv.step(np.asarray(action, dtype=np.float32))
         log_alive[k] = alive
-        log_obs[k] = obs
-        log_z[k] = venv.batch.states()[:, 2]
+        states = venv.batch.states()
+        if truth:
+            log_obs[k] = true_obs(states, setpoint, kappa_f, np.asarray(info["effectiveness"]))
+            failure_time = np.where(alive[:, None], np.asarray(info["failure_time"], dtype=np.float64), failure_time)
+        else:
+            log_obs[k] = obs
+        log_z[k] = states[:, 2]
         terminated_any |= term & alive
         alive &= ~(term | trunc)
         if progress is not None:
@@ -109,8 +161,59 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
         if not alive.any():
             break
     venv.close()
-    return {"obs": log_obs[: k + 1], "z": log_z[: k + 1], "alive": log_alive[: k + 1], "terminated": terminated_any,
-            "first_obs": first_obs, "start_z": start_z, "dt": np.array(cfg.control_dt)}
+    log = {"obs": log_obs[: k + 1], "z": log_z[: k + 1], "alive": log_alive[: k + 1], "terminated": terminated_any,
+           "first_obs": first_obs, "start_z": start_z, "dt": np.array(cfg.control_dt)}
+    if truth:
+        live = log["alive"]
+        # control steps flown: the observation at step end_step (after the last one) is the episode's last
+        log["end_step"] = np.where(live.any(axis=0), live.shape[0] - np.argmax(live[::-1], axis=0), 0)
+        log["failure_time"] = failure_time
+        detections = getattr(policy, "detections", None)
+        if detections is not None:
+            log["detections"] = detections
+    return log
+
+
+def true_obs(states: np.ndarray, setpoint: np.ndarray, kappa_f: float, effectiveness: np.ndarray) -> np.ndarray:
+    """The observation layout (N, 26) float32 of the true state (`batch.states()`: position,
+    velocity, quaternion (w, x, y, z), body rates, signed propeller speeds): position relative to
+    `setpoint`, the rotation matrix body-to-inertial row-major, thrusts kappa_f omega^2 times the
+    true `effectiveness` (N, 4), the mask zero. What an ideal sensor shows, whatever the env's
+    sensors and `observe_failure` hide."""
+    x = np.asarray(states, dtype=np.float64)
+    w, a, b, c = x[:, 6], x[:, 7], x[:, 8], x[:, 9]
+    rot = np.stack([1 - 2 * (b * b + c * c), 2 * (a * b - w * c), 2 * (a * c + w * b),
+                    2 * (a * b + w * c), 1 - 2 * (a * a + c * c), 2 * (b * c - w * a),
+                    2 * (a * c - w * b), 2 * (b * c + w * a), 1 - 2 * (a * a + b * b)], axis=1)
+    out = np.zeros((len(x), OBS_DIM), dtype=np.float32)
+    out[:, OBS["pos"]] = x[:, 0:3] - setpoint
+    out[:, OBS["vel"]] = x[:, 3:6]
+    out[:, OBS["rot"]] = rot
+    out[:, OBS["rates"]] = x[:, 10:13]
+    out[:, OBS["thrust"]] = kappa_f * x[:, 13:17] ** 2 * effectiveness
+    return out
+
+
+def in_flight_metrics(sc: Scenario, log: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """`episode_metrics` of an in-flight log, the time to recover after the first failure (s),
+    and, where the policy reported detections, `detection_metrics`."""
+    m = episode_metrics(sc.rule, log)
+    first = log["failure_time"].min(axis=1)
+    m["recover_after_failure"] = np.where(np.isfinite(first), m["time_to_recover"] - first, np.nan)
+    if "detections" in log:
+        m.update(detection_metrics(log["detections"], log["failure_time"], float(log["dt"]), log["end_step"]))
+    return m
+
+
+def summarise_in_flight(m: dict[str, np.ndarray]) -> dict[str, Any]:
+    """`summarise`, the median time to recover after the failure and, with detections,
+    `summarise_detections`."""
+    s = summarise(m)
+    v = m["recover_after_failure"][np.isfinite(m["recover_after_failure"])]
+    s["recover_after_failure_median_s"] = float(np.median(v)) if v.size else None
+    if "false_alarm" in m:
+        s.update(summarise_detections(m))
+    return s
 
 
 def evaluate_policy(sc: Scenario, policy: Any, episodes: int, seed: int) -> dict[str, Any]:
@@ -167,40 +270,65 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
     flown (with `allow_missing`, its scenarios run with the LQR alone). Returns the summaries
     {scenario: {policy: summary (+ wall_s)}} and one row per episode; with `plot_dir`, one
     trajectory plot per scenario and the bar chart. `progress`: a bar per scenario and policy
-    on stderr (None: when stderr is a terminal)."""
+    on stderr (None: when stderr is a terminal).
+    In-flight scenarios (module doc) fly the `RecoveryController` (`BASELINE`), the spin-up
+    after detection (`Scenario.spin_up`), the LQR where the lost set is fixed and the learned
+    policy where one loads (a shipped one missing is no error there: its entry is
+    `{"available": False, "note": NO_LEARNED_IN_FLIGHT}`, "n/a" in the tables); with
+    `plot_dir` their bar chart is `in_flight.png`."""
     import gymnasium as gym
 
     from ..policies import LqrPolicy
 
-    preloaded = {} if learned is None else _load_all_learned([sc.env_id for sc in scenarios], learned, allow_missing, say)
+    # In-flight tasks have no shipped learned policy yet: only one asked for by path must load.
+    checked = [sc.env_id for sc in scenarios if not sc.in_flight or (learned is not None and sc.env_id in learned)]
+    preloaded = {} if learned is None else _load_all_learned(checked, learned, allow_missing, say)
     available = set(preloaded)
     results: dict[str, dict[str, dict[str, Any]]] = {}
     rows: list[dict[str, Any]] = []
     for sc in scenarios:
         say(f"{sc.name}: {episodes} episodes, seed {seed}")
         probe = gym.make(sc.env_id, **sc.env_kwargs)
-        policies: dict[str, Any] = {"LQR": LqrPolicy.for_env(probe)}
-        if learned is not None and sc.env_id in available:
-            # A fresh policy per scenario (the first one's is the one the check loaded).
-            policy = preloaded.pop(sc.env_id, None)
-            if policy is None:
-                policy = load_learned(sc.env_id, learned.get(sc.env_id), say)
-            if policy is not None:
-                policies["learned"] = policy
+        missing: dict[str, dict[str, Any]] = {}
+        if sc.in_flight:
+            policies = _in_flight_policies(sc, probe)
+            if learned is not None:
+                policy = preloaded.pop(sc.env_id, None) if sc.env_id in learned else None
+                if policy is None:
+                    policy = load_learned(sc.env_id, learned.get(sc.env_id), say)
+                if policy is not None:
+                    policies["learned"] = policy
+                else:
+                    missing["learned"] = {"available": False, "note": NO_LEARNED_IN_FLIGHT}
+        else:
+            policies = {"LQR": LqrPolicy.for_env(probe)}
+            if learned is not None and sc.env_id in available:
+                # A fresh policy per scenario (the first one's is the one the check loaded).
+                policy = preloaded.pop(sc.env_id, None)
+                if policy is None:
+                    policy = load_learned(sc.env_id, learned.get(sc.env_id), say)
+                if policy is not None:
+                    policies["learned"] = policy
+        probe.close()
         logs = {}
         results[sc.name] = {}
         for name, pol in policies.items():
             t0 = time.perf_counter()
             with progress_bar(f"{sc.name} / {name}", progress, unit="step") as bar:
                 log = run_scenario(sc, pol, episodes, seed, progress=bar)
-            m = episode_metrics(sc.rule, log)
-            s = summarise(m)
+            if sc.in_flight:
+                m = in_flight_metrics(sc, log)
+                s = summarise_in_flight(m)
+            else:
+                m = episode_metrics(sc.rule, log)
+                s = summarise(m)
             s["wall_s"] = round(time.perf_counter() - t0, 2)
             results[sc.name][name] = s
             logs[name] = log
             for i in range(episodes):
                 rows.append({"scenario": sc.name, "policy": name, "episode": i, "seed": seed + i,
-                             **{k: (float(v[i]) if v.dtype != bool else bool(v[i])) for k, v in m.items()}})
+                             **{k: _cell(v[i]) for k, v in m.items()}})
+        results[sc.name].update(missing)
         if plot_dir is not None:
             from .plots import plot_trajectories
 
@@ -208,8 +336,46 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
     if plot_dir is not None:
         from .plots import plot_bars
 
-        plot_bars(results, os.path.join(plot_dir, "baseline_vs_learned.png"))
+        first = {n: r for n, r in results.items() if not _is_in_flight(n, r)}
+        later = {n: r for n, r in results.items() if _is_in_flight(n, r)}
+        if first:
+            plot_bars(first, os.path.join(plot_dir, "baseline_vs_learned.png"))
+        if later:
+            plot_bars(later, os.path.join(plot_dir, "in_flight.png"))
     return results, rows
+
+
+def _cell(v: Any) -> Any:
+    """One episode's figure as a CSV cell: bool, int or float."""
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (np.integer, int)):
+        return int(v)
+    return float(v)
+
+
+def _in_flight_policies(sc: Scenario, env: Any) -> dict[str, Any]:
+    """The baselines of an in-flight scenario: the RecoveryController; with `spin_up`, the
+    spin-up schedule after its detection; where the env's lost set is fixed, the paper's LQR."""
+    from ..baselines import LqrPolicy, RecoveryController, env_config
+
+    policies: dict[str, Any] = {BASELINE: RecoveryController.for_env(env)}
+    if env_config(env).lost:
+        policies["LQR"] = LqrPolicy.for_env(env)
+    if sc.spin_up:
+        from ..policies.spinup_handover import DetectedSpinUp
+
+        policies[SPIN_UP_AFTER_DETECTION] = DetectedSpinUp.for_env(env)
+    return policies
+
+
+def _is_in_flight(name: str, per: dict[str, dict[str, Any]]) -> bool:
+    """Whether a result belongs to an in-flight scenario: by its name in `SCENARIOS`, else by
+    its figures (a summary with detection or truth-only figures)."""
+    for sc in SCENARIOS:
+        if sc.name == name:
+            return sc.in_flight
+    return any("recover_after_failure_median_s" in s or s.get("available") is False for s in per.values())
 
 
 def write_results(out: str, seed: int, episodes: int, results: dict[str, Any], rows: list[dict[str, Any]]) -> list[str]:
@@ -222,7 +388,9 @@ def write_results(out: str, seed: int, episodes: int, results: dict[str, Any], r
     with open(paths[0], "w") as f:
         json.dump({"seed": seed, "episodes": episodes, "results": figures}, f, indent=2)
     with open(paths[1], "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        # the first rows' columns first (the original scenarios' rows unchanged), then what the
+        # in-flight ones add (empty where a row has none)
+        w = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in rows for k in r)), restval="")
         w.writeheader()
         w.writerows(rows)
     with open(paths[2], "w") as f:
@@ -233,14 +401,43 @@ def write_results(out: str, seed: int, episodes: int, results: dict[str, Any], r
 
 
 def markdown_table(results: dict[str, dict[str, dict[str, Any]]]) -> str:
-    """The evaluation table of RESULTS.md."""
+    """The evaluation table of RESULTS.md (the original scenarios; `in_flight_table` has the
+    in-flight ones)."""
     fmt = lambda v, d=2: "-" if v is None else f"{v:.{d}f}"  # noqa: E731
     lines = ["| scenario | policy | success | terminated | alt. loss median / p90 / max (m) | lost <= 3 m | recover median (s) | RMS after (m) | mean thrust (N) |",
              "|---|---|---|---|---|---|---|---|---|"]
     for sc_name, per in results.items():
+        if _is_in_flight(sc_name, per):
+            continue
         for name, s in per.items():
             lines.append(f"| {sc_name} | {name} | {s['success_rate']:.0%} | {s['terminated_rate']:.0%} | "
                          f"{fmt(s['altitude_loss_median_m'])} / {fmt(s['altitude_loss_p90_m'])} / {fmt(s['altitude_loss_max_m'])} | "
                          f"{s['altitude_loss_within_3m_rate']:.0%} | "
                          f"{fmt(s['time_to_recover_median_s'])} | {fmt(s['rms_after_recovery_median_m'], 3)} | {fmt(s['mean_total_thrust_N'])} |")
+    return "\n".join(lines)
+
+
+def in_flight_table(results: dict[str, dict[str, dict[str, Any]]]) -> str:
+    """The in-flight scenarios' table (truth-based figures; "-" where a figure does not apply,
+    "n/a" for a policy that is not there). False alarms: episodes whose controller left its
+    healthy mode before the first failure (with no failure: at all)."""
+    fmt = lambda v, d=2: "-" if v is None else f"{v:.{d}f}"  # noqa: E731
+    pct = lambda v: "-" if v is None else f"{v:.0%}"  # noqa: E731
+    lines = ["| scenario | policy | success | terminated | alt. loss median / max (m) | RMS after (m) | recover after failure median (s) "
+             "| detection delay median / p90 (ms) | missed | identification errors | false alarms |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for sc_name, per in results.items():
+        if not _is_in_flight(sc_name, per):
+            continue
+        for name, s in per.items():
+            if s.get("available") is False:
+                lines.append(f"| {sc_name} | {name} | n/a | n/a | n/a | n/a | n/a | n/a | n/a | n/a | n/a |")
+                continue
+            delay = "-" if s.get("detection_delay_median_ms") is None else \
+                f"{s['detection_delay_median_ms']:.0f} / {s['detection_delay_p90_ms']:.0f}"
+            fa = "-" if "false_alarm_rate" not in s else f"{s['false_alarm_rate']:.0%}"
+            lines.append(f"| {sc_name} | {name} | {s['success_rate']:.0%} | {s['terminated_rate']:.0%} | "
+                         f"{fmt(s['altitude_loss_median_m'])} / {fmt(s['altitude_loss_max_m'])} | "
+                         f"{fmt(s['rms_after_recovery_median_m'], 3)} | {fmt(s.get('recover_after_failure_median_s'))} | {delay} | "
+                         f"{pct(s.get('missed_detection_rate'))} | {pct(s.get('identification_error_rate'))} | {fa} |")
     return "\n".join(lines)

@@ -10,7 +10,18 @@ Altitude loss is the start height minus the lowest height flown.
 - `episode_metrics(rule, log)`: per-episode figures of a logged batch (`evaluation.run_scenario`);
 - `summarise(metrics)`: the figures of the evaluation table;
 - `EpisodeStats`: the same altitude loss and success for episodes stepped one step at a time
-  (the training wrappers, which never see a whole episode at once).
+  (the training wrappers, which never see a whole episode at once);
+- `failure_events`, `detection_metrics`, `summarise_detections`: the in-flight scenarios'
+  detection figures (issue 11), from the truth in `info` and a controller's detections.
+
+In flight (failure at an unknown moment): the same rules, judged on the true state (the
+evaluation logs it in place of noisy or failure-hiding observations). A failure *event* is a
+moment at which one or more propellers fail; its true set is every propeller lost by then
+(cumulative). For each event, the detections between it and the next event count: the first
+gives the detection delay (detection step times the control period minus the failure time),
+the last the identified set (an identification error where it is not the true set, or where
+nothing was detected). A detection before the episode's first failure is a false alarm: in a
+flight with no failure, any detection (the controller left its healthy mode).
 """
 
 from __future__ import annotations
@@ -23,7 +34,8 @@ import numpy as np
 
 from .. import OBS
 
-__all__ = ["SuccessRule", "HOLD", "ARREST", "episode_metrics", "summarise", "EpisodeStats"]
+__all__ = ["SuccessRule", "HOLD", "ARREST", "episode_metrics", "summarise", "EpisodeStats", "failure_events",
+           "detection_metrics", "summarise_detections"]
 
 #: Three lost: the largest |v_z| (m/s) and |v_xy| (m/s) of an arrested descent.
 ARREST_MAX_VZ = 0.5
@@ -133,6 +145,73 @@ def summarise(m: dict[str, np.ndarray]) -> dict[str, Any]:
         "time_to_recover_median_s": q(m["time_to_recover"], 50),
         "rms_after_recovery_median_m": q(m["rms_after_recovery"], 50),
         "mean_total_thrust_N": float(m["mean_thrust"].mean()),
+    }
+
+
+def failure_events(failure_time: Any) -> list[tuple[float, tuple[int, ...]]]:
+    """An episode's failure events from its true failure times (4,) (s, inf while intact, as
+    `info["failure_time"]`): [(time, every propeller (1..4) lost by then)], in time order."""
+    ft = np.asarray(failure_time, dtype=np.float64).reshape(4)
+    times = sorted({float(t) for t in ft if math.isfinite(t)})
+    return [(t, tuple(int(i) + 1 for i in np.flatnonzero(ft <= t))) for t in times]
+
+
+def detection_metrics(detections: Any, failure_time: np.ndarray, dt: float,
+                      end_step: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Per episode (module doc): `detections[i]` is env i's [(control step, identified lost
+    propellers)] (`RecoveryController.detections`; step k is the k-th observation, at k * dt s),
+    `failure_time` (N, 4) the truth, `end_step` (N,) the last step that counts (later
+    detections, after the episode ended, are ignored; None: all). Returns
+    `detection_delay_ms` (the first failure's, NaN if none or undetected), `failure_events`,
+    `missed_detections` and `identification_errors` (counts of events), `false_alarm` (bool)."""
+    failure_time = np.asarray(failure_time, dtype=np.float64)
+    n = len(failure_time)
+    if len(detections) != n:
+        raise ValueError(f"detections: expected {n} lists (one per episode), got {len(detections)}")
+    eps = 1e-9
+    delay = np.full(n, np.nan)
+    events_n = np.zeros(n, dtype=np.int64)
+    missed = np.zeros(n, dtype=np.int64)
+    id_err = np.zeros(n, dtype=np.int64)
+    false_alarm = np.zeros(n, dtype=bool)
+    for i in range(n):
+        dets = sorted((int(k), tuple(sorted(int(p) for p in props))) for k, props in detections[i]
+                      if end_step is None or k <= end_step[i])
+        events = failure_events(failure_time[i])
+        events_n[i] = len(events)
+        first = events[0][0] if events else math.inf
+        false_alarm[i] = any(k * dt < first - eps for k, _ in dets)
+        for j, (t, truth) in enumerate(events):
+            t_next = events[j + 1][0] if j + 1 < len(events) else math.inf
+            inside = [(k, props) for k, props in dets if t - eps <= k * dt < t_next - eps]
+            if not inside:
+                missed[i] += 1
+                id_err[i] += 1
+                continue
+            if j == 0:
+                delay[i] = (inside[0][0] * dt - t) * 1e3
+            id_err[i] += inside[-1][1] != truth
+    return {"detection_delay_ms": delay, "failure_events": events_n, "missed_detections": missed,
+            "identification_errors": id_err, "false_alarm": false_alarm}
+
+
+def summarise_detections(d: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The evaluation table's detection figures of `detection_metrics`: delay median / p90
+    (ms, over detected first failures), missed and identification-error rates (per failure
+    event; None without any), the false-alarm rate (over all episodes) and the episodes without
+    a failure with their false-alarm rate (None without any)."""
+    delay = d["detection_delay_ms"][np.isfinite(d["detection_delay_ms"])]
+    events = int(d["failure_events"].sum())
+    healthy = d["failure_events"] == 0
+    return {
+        "detection_delay_median_ms": float(np.percentile(delay, 50)) if delay.size else None,
+        "detection_delay_p90_ms": float(np.percentile(delay, 90)) if delay.size else None,
+        "failure_events": events,
+        "missed_detection_rate": float(d["missed_detections"].sum() / events) if events else None,
+        "identification_error_rate": float(d["identification_errors"].sum() / events) if events else None,
+        "false_alarm_rate": float(d["false_alarm"].mean()),
+        "episodes_without_failure": int(healthy.sum()),
+        "false_alarm_rate_without_failure": float(d["false_alarm"][healthy].mean()) if healthy.any() else None,
     }
 
 

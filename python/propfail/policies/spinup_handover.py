@@ -1,0 +1,175 @@
+"""The three-lost spin-up, started by a detection: `DetectedSpinUp` flies a
+`RecoveryController` until it has three propellers down for an env (identified, or flown as
+three after an adjacent pair), then hands that env to the searched spin-up schedule
+(`propfail.spinup.SpinUpPolicy`, `propfail.load_policy("propfail/LoseThree-v0")`) with the
+schedule's memory restarted, so the schedule's clock (full thrust, coast, law, LQR) starts at the
+detection instead of at the episode start it was searched for.
+
+The schedule is defined for propellers (2, 3, 4) lost (propeller 1 at +x left). Any other
+remaining propeller is mapped there by the vehicle's symmetry (docs/conventions.md: propeller i
+at +x, +y, -x, -y for i = 1..4, spins -, +, -, +):
+
+- propeller 3 left: a half turn of the body frame about z (B = diag(-1, -1, 1));
+- propeller 2 or 4 left: a mirror (B swaps x and y, or x and -y, in body and world alike), which
+  also reverses every spin, so the remaining propeller turns the way propeller 1 does.
+
+The observation is mapped into that frame (world vectors x' = W x, body rates w' = det(B) B w as a
+pseudo-vector, R' = W R B^T, thrusts and mask permuted) and the schedule's actions back
+(permuted). Envs not handed over fly the `RecoveryController`; the schedule also flies them (its
+output is unused) and restarts at the hand-over.
+
+Not exported from `propfail.policies` (it imports `propfail.spinup`, which imports the policies).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .. import OBS
+from .base import Policy
+from .recovery import RecoveryController
+
+__all__ = ["DetectedSpinUp", "symmetry_map", "to_canonical", "from_canonical"]
+
+
+def _maps() -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per remaining propeller j (1..4): (B body map, W world map, perm) with canonical
+    propeller c (0-based) = real propeller perm[c] (0-based)."""
+    eye = np.eye(3)
+    half = np.diag([-1.0, -1.0, 1.0])
+    swap = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    swap_neg = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    return {
+        1: (eye, eye, np.array([0, 1, 2, 3])),
+        2: (swap, swap, np.array([1, 0, 3, 2])),
+        3: (half, eye, np.array([2, 3, 0, 1])),
+        4: (swap_neg, swap_neg, np.array([3, 2, 1, 0])),
+    }
+
+
+_MAPS = _maps()
+
+
+def symmetry_map(remaining: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(B, W, perm) of the map that puts propeller `remaining` (1..4) where propeller 1 is."""
+    if remaining not in _MAPS:
+        raise ValueError(f"remaining: expected a propeller 1..4, got {remaining!r}")
+    return _MAPS[remaining]
+
+
+def to_canonical(obs: np.ndarray, remaining: np.ndarray) -> np.ndarray:
+    """(N, 26) observations in the frame where each env's `remaining` propeller (N,) is
+    propeller 1."""
+    out = np.array(obs, dtype=np.float64, copy=True)
+    for j in (2, 3, 4):
+        rows = remaining == j
+        if not rows.any():
+            continue
+        b, w, perm = _MAPS[j]
+        o = np.asarray(obs, dtype=np.float64)[rows]
+        det = np.linalg.det(b)
+        rot = o[:, OBS["rot"]].reshape(-1, 3, 3)
+        out[np.ix_(rows, range(0, 3))] = o[:, OBS["pos"]] @ w.T
+        out[np.ix_(rows, range(3, 6))] = o[:, OBS["vel"]] @ w.T
+        out[np.ix_(rows, range(6, 15))] = np.einsum("ij,njk,lk->nil", w, rot, b).reshape(-1, 9)
+        out[np.ix_(rows, range(15, 18))] = det * (o[:, OBS["rates"]] @ b.T)
+        out[np.ix_(rows, range(18, 22))] = o[:, OBS["thrust"]][:, perm]
+        out[np.ix_(rows, range(22, 26))] = o[:, OBS["lost"]][:, perm]
+    return out.astype(np.float32)
+
+
+def from_canonical(actions: np.ndarray, remaining: np.ndarray) -> np.ndarray:
+    """(N, 4) actions of the canonical frame back to the real propellers."""
+    out = np.array(actions, dtype=np.float32, copy=True)
+    for j in (2, 3, 4):
+        rows = remaining == j
+        if rows.any():
+            perm = _MAPS[j][2]
+            real = np.empty_like(out[rows])
+            real[:, perm] = out[rows]
+            out[rows] = real
+    return out
+
+
+class DetectedSpinUp(Policy):
+    """`RecoveryController` until three are down, then the spin-up schedule (module doc).
+
+    `DetectedSpinUp(recovery, spin_up)`; `DetectedSpinUp.for_env(env)` builds both (the shipped
+    LoseThree-v0 schedule, which needs the env's vehicle to be the 7.6 N one it was searched on).
+    Per env: `handed_over` (bool), `handover_step` (control step, -1 if none), `remaining`
+    (the propeller the spin-up flies, 0 if none); `detections`, `detected_at`, `identified`,
+    `mode` are the recovery controller's (the detections are its alone)."""
+
+    def __init__(self, recovery: RecoveryController, spin_up: Any):
+        super().__init__()
+        if not isinstance(recovery, RecoveryController):
+            raise TypeError(f"recovery: expected a RecoveryController, got {type(recovery).__name__}")
+        if not hasattr(spin_up, "predict"):
+            raise TypeError(f"spin_up: expected a policy with predict, got {type(spin_up).__name__}")
+        self.recovery = recovery
+        self.spin_up = spin_up
+
+    @classmethod
+    def for_env(cls, env: Any, spin_up: Any = None, **recovery_options: Any) -> "DetectedSpinUp":
+        if spin_up is None:
+            import propfail
+
+            spin_up = propfail.load_policy("propfail/LoseThree-v0")
+        return cls(RecoveryController.for_env(env, **recovery_options), spin_up)
+
+    def _allocate(self, n: int) -> None:
+        self._remaining = np.zeros(n, dtype=np.int64)
+        self._handover_step = np.full(n, -1, dtype=np.int64)
+        self._steps = np.zeros(n, dtype=np.int64)
+
+    def _restart(self, mask: np.ndarray) -> None:
+        self._remaining[mask] = 0
+        self._handover_step[mask] = -1
+        self._steps[mask] = 0
+
+    @property
+    def handed_over(self) -> np.ndarray:
+        return self._remaining > 0 if self.num_envs is not None else np.zeros(0, dtype=bool)
+
+    @property
+    def handover_step(self) -> np.ndarray:
+        return self._handover_step.copy() if self.num_envs is not None else np.zeros(0, dtype=np.int64)
+
+    @property
+    def remaining(self) -> np.ndarray:
+        return self._remaining.copy() if self.num_envs is not None else np.zeros(0, dtype=np.int64)
+
+    @property
+    def detections(self):
+        return self.recovery.detections
+
+    @property
+    def detected_at(self):
+        return self.recovery.detected_at
+
+    @property
+    def identified(self):
+        return self.recovery.identified
+
+    @property
+    def mode(self):
+        return self.recovery.mode
+
+    def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
+        n = len(obs)
+        a_rec, _ = self.recovery.predict(obs, episode_start=starts)
+        flown = self.recovery.controlled_lost
+        new = np.zeros(n, dtype=bool)
+        for k in np.flatnonzero(self._remaining == 0):
+            if len(flown[k]) == 3:
+                self._remaining[k] = ({1, 2, 3, 4} - set(flown[k])).pop()
+                self._handover_step[k] = self._steps[k]
+                new[k] = True
+        canonical = to_canonical(obs, self._remaining)
+        a_spin, _ = self.spin_up.predict(canonical, episode_start=starts | new)
+        a_spin = from_canonical(np.asarray(a_spin, dtype=np.float32), self._remaining)
+        actions = np.where((self._remaining > 0)[:, None], a_spin, np.asarray(a_rec, dtype=np.float32))
+        self._steps += 1
+        return actions.astype(np.float32), state
