@@ -689,9 +689,9 @@ def analysis_case(draw):
         lost, tl = draw(lost_kw(LOST_LQR))
         add(draw(vehicle_arg(7.6 if isinstance(lost, tuple) and len(lost) == 3 else None)), "vehicle")
         add((lost, tl), "lost")
-        add(draw(st.one_of(st.just((None, VALID)), number("pos"))), "rho")
+        add(draw(number("pos", optional=True)), "rho")
         if fn == "paper_design":
-            add(draw(st.one_of(st.just((None, VALID)), number("pos"))), "dt")
+            add(draw(number("pos", optional=True)), "dt")
             add(draw(bool_kw()), "exact")
         # rho with two or three lost is an error, documented
         if len(tags) > 2 and args[2] is not None and isinstance(lost, tuple) and len(lost) > 1 and tl == VALID:
@@ -731,13 +731,13 @@ def analysis_case(draw):
             add(draw(matrix(n, n, "P", "psd")), "P")
             add(draw(bool_kw()), "discrete")
         if fn == "controllability_rank":
-            add(draw(st.one_of(st.just((None, VALID)), number("pos"))), "tol")
+            add(draw(number("pos", optional=True)), "tol")
         if fn == "is_stabilisable":
             add(draw(bool_kw()), "discrete")
         if fn == "discretize":
             add(draw(number("pos")), "dt")
         if fn in ("lqr", "lqr_gain"):
-            add(draw(st.one_of(st.just((None, VALID)), number("pos"))), "dt")
+            add(draw(number("pos", optional=True)), "dt")
     tag = combine(tags)
     others = ("vehicle", "lost", "rho", "dt", "exact", "solution", "rigid_body", "r_bar", "omega_sum", "A", "B", "Q", "R",
               "P", "tol", "discrete", "sigma_mot") + SUBNAMES["vehicle"]
