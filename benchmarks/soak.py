@@ -49,6 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--num-envs", type=int, default=4096, help="batch size (default %(default)s)")
     p.add_argument("--substeps", type=float, default=1e9, help="physics substeps to run in all (default %(default).0e)")
     p.add_argument("--autoreset", default="next_step", choices=["next_step", "same_step"], help="autoreset mode")
+    p.add_argument("--policy", default="random", choices=["random", "lqr"],
+                   help="actions: uniform random, or the paper's LQR (propfail.baselines.LqrPolicy, episode_start from "
+                        "the autoreset) so that the policy's memory is soaked too")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--sample-every", type=int, default=200, help="batch steps between memory samples")
     p.add_argument("--warmup", type=int, default=200, help="batch steps before the reference memory sample")
@@ -65,8 +68,15 @@ def main(argv: list[str] | None = None) -> int:
     low, high = space.low[None, :], space.high[None, :]
     rng = np.random.default_rng(args.seed)
 
+    policy = None
+    if args.policy == "lqr":
+        from propfail.baselines import LqrPolicy
+
+        policy = LqrPolicy.for_env(envs)
     rss0 = rss_mb()
     obs, _ = envs.reset(seed=args.seed)
+    starts = np.ones(args.num_envs, dtype=bool)
+    pending = np.zeros(args.num_envs, dtype=bool)
     samples: list[tuple[int, float]] = [(0, rss_mb())]
     ref = None
     nonfinite_obs = nonfinite_reward = out_of_space = 0
@@ -75,7 +85,10 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     done_steps = 0
     for k in range(1, batch_steps + 1):
-        actions = rng.uniform(-1.0, 1.0, (args.num_envs, 4)).astype(np.float32)
+        if policy is None:
+            actions = rng.uniform(-1.0, 1.0, (args.num_envs, 4)).astype(np.float32)
+        else:
+            actions, _ = policy.predict(obs, episode_start=starts)
         obs, reward, terminated, truncated, info = envs.step(actions)
         if not np.isfinite(obs).all():
             nonfinite_obs += int((~np.isfinite(obs)).any(axis=1).sum())
@@ -84,6 +97,12 @@ def main(argv: list[str] | None = None) -> int:
         if not np.isfinite(reward).all():
             nonfinite_reward += int((~np.isfinite(reward)).sum())
         ended = terminated | truncated
+        # SAME_STEP: obs is already the reset one. NEXT_STEP: the next step resets an env that ended
+        # (its action ignored), so the observation after that one starts the episode.
+        if args.autoreset == "same_step":
+            starts = ended
+        else:
+            starts, pending = pending, ended
         if ended.any():
             episodes += int(ended.sum())
             codes = info.get("termination")
@@ -114,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         "env_id": args.env,
         "num_envs": args.num_envs,
         "autoreset": args.autoreset,
+        "policy": args.policy,
         "substeps_per_env_step": int(cfg.substeps),
         "substeps": int(substeps),
         "env_steps": int(done_steps * args.num_envs),
