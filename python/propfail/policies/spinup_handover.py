@@ -113,10 +113,20 @@ class DetectedSpinUp(Policy):
 
     @classmethod
     def for_env(cls, env: Any, spin_up: Any = None, **recovery_options: Any) -> "DetectedSpinUp":
-        if spin_up is None:
-            import propfail
+        """The RecoveryController for `env` and `spin_up` (default: the schedule that ships in
+        the package, `POLICY_ROOT/LoseThree-v0`, whatever `$PROPFAIL_POLICIES` says: a fixed
+        baseline); the env's nominal f_max must be the schedule's (7.6 N)."""
+        from .loading import POLICY_ROOT, load_policy
+        from .observation import env_config
 
-            spin_up = propfail.load_policy("propfail/LoseThree-v0")
+        if spin_up is None:
+            spin_up = load_policy("propfail/LoseThree-v0", POLICY_ROOT / "LoseThree-v0")
+        f_env, f_law = env_config(env).vehicle.f_max, getattr(getattr(spin_up, "vehicle", None), "f_max", None)
+        if f_law is not None and abs(f_env - f_law) > 1e-9:
+            raise ValueError(f"env: the spin-up schedule was searched with f_max {f_law} N, the env has {f_env} N")
+        dt_env, dt_law = env_config(env).control_dt, getattr(spin_up, "dt", None)
+        if dt_law is not None and abs(dt_env - dt_law) > 1e-12:
+            raise ValueError(f"env: the spin-up schedule flies at a control period of {dt_law} s, the env at {dt_env} s")
         return cls(RecoveryController.for_env(env, **recovery_options), spin_up)
 
     def _allocate(self, n: int) -> None:
