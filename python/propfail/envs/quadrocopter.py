@@ -106,6 +106,12 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
         self._batch = BatchEnv(self.config, 1, 0)
         self._view: Any = self._make_view() if render_mode is not None else None
         self._seeded = False
+        # Nothing can fail: one read-only all-intact truth instead of a copy per step.
+        self._intact: dict[str, Any] | None = None
+        if not self.config.can_fail:
+            eff, times = self._batch.truth()
+            eff[0].setflags(write=False), times[0].setflags(write=False)
+            self._intact = {"effectiveness": eff[0], "failure_time": times[0]}
         self.observation_space = observation_space(self.config)
         self.action_space = action_space()
         self.metadata = {**self.metadata, "render_fps": self.config.control_hz}
@@ -134,6 +140,8 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
     def _truth(self) -> dict[str, Any]:
         """What really failed, for metrics and tests (never part of the observation):
         per-propeller effectiveness (1 = intact) and failure time (s; inf while intact)."""
+        if self._intact is not None:
+            return dict(self._intact)
         eff, times = self._batch.truth()
         return {"effectiveness": eff[0], "failure_time": times[0]}
 

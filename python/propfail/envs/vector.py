@@ -75,6 +75,13 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode, "render_fps": self.config.control_hz}
+        self._intact: dict[str, Any] | None = None
+        if not self.config.can_fail:
+            eff, times = self._batch.truth()
+            every = np.ones(self.num_envs, dtype=bool)
+            for a in (eff, times, every):
+                a.setflags(write=False)
+            self._intact = {"effectiveness": eff, "_effectiveness": every, "failure_time": times, "_failure_time": every}
         self.render_mode = render_mode
         self._render_envs = min(int(render_envs), self.num_envs)
         self._render_size = render_size
@@ -124,7 +131,11 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
 
     def _truth(self, infos: dict[str, Any]) -> dict[str, Any]:
         """Adds each env's failure truth (effectiveness (N, 4), failure_time (N, 4), s, inf while
-        intact) to `infos`, for metrics; it is never part of the observation."""
+        intact) to `infos`, for metrics; it is never part of the observation. A task in which
+        nothing can fail shares one read-only all-intact pair instead of copying it each step."""
+        if self._intact is not None:
+            infos.update(self._intact)
+            return infos
         eff, times = self._batch.truth()
         every = np.ones(self.num_envs, dtype=bool)
         infos.update({"effectiveness": eff, "_effectiveness": every, "failure_time": times, "_failure_time": every})

@@ -506,6 +506,15 @@ impl PyEnvConfig {
     fn ground(&self) -> &'static str {
         self.spec.ground.name()
     }
+    /// Whether any propeller can fail in an episode of this task (else the failure truth is
+    /// constant: every propeller intact).
+    #[getter]
+    fn can_fail(&self) -> bool {
+        match &*self.task.failures() {
+            propfail_core::env::realism::FailureSpec::Schedule(e) => !e.is_empty(),
+            propfail_core::env::realism::FailureSpec::Random { .. } => true,
+        }
+    }
     /// The periodic start, solved by the core: (omega_body rad/s, primary_axis, signed
     /// propeller speeds rad/s), or None for a hover start.
     #[getter]
