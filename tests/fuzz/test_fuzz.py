@@ -8,6 +8,16 @@ raises TypeError / ValueError naming the argument; (b) a rejected call leaves th
 bit-identical to an untouched twin; (c) twins, pickles and copies continue bit-identically.
 
 About 10^4 cases per run (`PROPFAIL_FUZZ_SCALE` scales the counts); `CI=true` fixes the seed.
+
+    CI=true python -m pytest tests/fuzz -q                      # what CI runs (~1.5 min, 2 cores)
+    PROPFAIL_FUZZ_SURVEY=/tmp/s.txt python -m pytest tests/fuzz  # every failing case, one line each,
+                                                                 # instead of stopping at the first
+    cd tests/fuzz && python -c "import _fuzz_harness as h; print(h.worker().run(CASE))"
+                                                                 # one case (CASE: the dict printed
+                                                                 # after `case` in a failure)
+
+The cross-process determinism test compares two worker processes: rebuilding the extension while
+it runs makes the two load different builds.
 """
 
 from __future__ import annotations
