@@ -106,7 +106,7 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
         self._batch = BatchEnv(self.config, 1, 0)
         self._view: Any = self._make_view() if render_mode is not None else None
         self._seeded = False
-        # Nothing can fail: one read-only all-intact truth instead of a copy per step.
+        # Nothing can fail: the all-intact truth is copied, not fetched from the core, per step.
         self._intact: dict[str, Any] | None = None
         if not self.config.can_fail:
             eff, times = self._batch.truth()
@@ -140,8 +140,8 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
     def _truth(self) -> dict[str, Any]:
         """What really failed, for metrics and tests (never part of the observation):
         per-propeller effectiveness (1 = intact) and failure time (s; inf while intact)."""
-        if self._intact is not None:
-            return dict(self._intact)
+        if self._intact is not None:  # fresh arrays: callers keep what they are given
+            return {k: v.copy() for k, v in self._intact.items()}
         eff, times = self._batch.truth()
         return {"effectiveness": eff[0], "failure_time": times[0]}
 

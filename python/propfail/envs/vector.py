@@ -132,9 +132,9 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
     def _truth(self, infos: dict[str, Any]) -> dict[str, Any]:
         """Adds each env's failure truth (effectiveness (N, 4), failure_time (N, 4), s, inf while
         intact) to `infos`, for metrics; it is never part of the observation. A task in which
-        nothing can fail shares one read-only all-intact pair instead of copying it each step."""
-        if self._intact is not None:
-            infos.update(self._intact)
+        nothing can fail copies a stored all-intact pair instead of asking the core."""
+        if self._intact is not None:  # fresh arrays: callers keep what they are given
+            infos.update({k: v.copy() for k, v in self._intact.items()})
             return infos
         eff, times = self._batch.truth()
         every = np.ones(self.num_envs, dtype=bool)
