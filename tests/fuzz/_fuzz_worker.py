@@ -237,7 +237,7 @@ def check_step(case: Case, what: str, env, out: Any) -> None:
 
 def outputs_equal(a: Any, b: Any) -> bool:
     """Bit-identical step/reset outputs (infos compared key by key)."""
-    if isinstance(a, tuple) and isinstance(b, tuple):
+    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
         return len(a) == len(b) and all(outputs_equal(x, y) for x, y in zip(a, b))
     if isinstance(a, dict) and isinstance(b, dict):
         return a.keys() == b.keys() and all(outputs_equal(a[k], b[k]) for k in a)
@@ -865,6 +865,81 @@ def run_long(case: Case, c: dict[str, Any]) -> None:
         case.fail(f"long run: twins differ after {c['steps']} steps (determinism)")
 
 
+def run_sb3(case: Case, c: dict[str, Any]) -> None:
+    """The SB3 adapter (propfail.sb3.PropfailVecEnv): construction, step (step_async + step_wait),
+    seed, reset, close, against a twin; needs stable-baselines3 (skipped without it)."""
+    try:
+        from propfail.sb3 import PropfailVecEnv
+    except ImportError:
+        return
+    kw = build_value(c["kwargs"])
+
+    def make():
+        return PropfailVecEnv(c["env_id"], build_value(c["num_envs"]), seed=build_value(c["seed"]), **kw)
+
+    try:
+        a = make()
+    except BaseException as e:  # noqa: BLE001
+        case.calls += 1
+        check_error(case, "construct PropfailVecEnv", e, c["tag"], tuple(c["names"]), others=tuple(c["names"]))
+        return
+    case.calls += 1
+    if c["tag"] in (TYPE, VALUE, ERROR):
+        expect_raised(case, "construct PropfailVecEnv", c["tag"])
+    b = make()
+    try:
+        oa, ob = a.reset(), b.reset()
+    except BaseException as e:  # noqa: BLE001
+        check_error(case, "first reset", e, MAYBE, ("seed",))  # a seed checked only here: the construction already failed the case
+        return
+    seeded = build_value(c["seed"]) is not None
+    if seeded and not same_bytes(oa, ob):
+        case.fail("determinism: first reset of twins differ")
+    n = a.num_envs
+    for i, op in enumerate(c["ops"]):
+        what = f"op {i} {_short(op, 200)}"
+        name, tag = op[0], op[-1]
+        snap = np.asarray(a.batch.states()).tobytes(), np.asarray(a.batch.time()).tobytes()
+        case.calls += 1
+        try:
+            if name == "step":
+                out = a.step(build_value(op[1]))
+            elif name == "seed":
+                out = a.seed(build_value(op[1]))
+            elif name == "reset":
+                out = a.reset()
+            elif name == "close":
+                a.close()
+                b.close()
+                try:
+                    a.step(np.zeros((n, 4), np.float32))
+                except BaseException as e:  # noqa: BLE001
+                    if type(e).__name__ == "PanicException":
+                        case.fail(f"step after close: {_exc(e)}")
+                    return
+                case.fail("PropfailVecEnv: step after close() works silently (must raise)")
+                return
+        except BaseException as e:  # noqa: BLE001
+            check_error(case, what, e, tag, ("action", "seed"))
+            if (np.asarray(a.batch.states()).tobytes(), np.asarray(a.batch.time()).tobytes()) != snap:
+                case.fail(f"{what}: rejected but changed the state (twin oracle)")
+            continue
+        if tag in (TYPE, VALUE, ERROR):
+            expect_raised(case, what, tag)
+        if name == "step":
+            obs, rew, dones, infos = out
+            if not np.isfinite(obs).all() or not np.isfinite(rew).all():
+                case.fail(f"{what}: non-finite observation or reward")
+        try:
+            out_b = b.step(build_value(op[1])) if name == "step" else b.seed(build_value(op[1])) if name == "seed" else b.reset()
+        except BaseException as e:  # noqa: BLE001
+            case.fail(f"{what}: succeeded on one twin, raised {_exc(e)} on the other")
+            return
+        if seeded and name != "seed" and not outputs_equal(out, out_b):
+            case.fail(f"{what}: twins differ (determinism)")
+            return
+
+
 def run_selftest(case: Case, c: dict[str, Any]) -> None:
     """The harness's own check: a hang (a loop that never yields) or an abort of the worker."""
     if c["what"] == "hang":
@@ -874,7 +949,7 @@ def run_selftest(case: Case, c: dict[str, Any]) -> None:
         os.abort()
 
 
-RUNNERS = {"selftest": run_selftest, "long": run_long, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
+RUNNERS = {"selftest": run_selftest, "long": run_long, "sb3": run_sb3, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
            "policy": run_policy}
 
 

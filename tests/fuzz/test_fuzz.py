@@ -196,6 +196,40 @@ def test_same_case_in_another_process_is_bit_identical(case):
     check(case, other=_second())
 
 
+@st.composite
+def sb3_case(draw):
+    (ne, tn) = draw(st.one_of(st.integers(1, 3).map(lambda i: (i, "valid")), S.num_envs()))
+    seed, ts = draw(st.one_of(st.just((None, "valid")), st.integers(0, 2 ** 32).map(lambda i: (i, "valid")),
+                              st.sampled_from([(-1, VALUE), ("7", TYPE), (1.5, ERROR)])))
+    k = ne if isinstance(ne, int) and not isinstance(ne, bool) and 1 <= ne <= 4 else 1
+    ops = []
+    for _ in range(draw(st.integers(0, 5))):
+        kind = draw(st.sampled_from(["step"] * 4 + ["seed", "reset"]))
+        if kind == "step":
+            a, t = draw(S.action(k))
+            ops.append(("step", a, t))
+        elif kind == "seed":
+            sd, t = draw(st.one_of(st.integers(0, 2 ** 32).map(lambda i: (i, "valid")),
+                                   st.sampled_from([(-1, VALUE), ("x", TYPE), (2 ** 70, "maybe"), (None, "valid")])))
+            ops.append(("seed", sd, t))
+        else:
+            ops.append(("reset", "valid"))
+    if draw(st.integers(0, 8)) == 0:
+        ops.append(("close",))
+    tags = [tn, ts]
+    names = [nm for nm, t in (("num_envs", tn), ("seed", ts)) if t in (TYPE, VALUE, ERROR)]
+    return {"kind": "sb3", "env_id": draw(st.sampled_from(["propfail/LoseOne-v0", "propfail/LoseThree-v0"])), "num_envs": ne,
+            "seed": seed, "kwargs": {}, "tag": S.combine(tags, strict=True), "names": names, "ops": ops}
+
+
+@settings(BASE, max_examples=n(300))
+@given(sb3_case())
+def test_sb3_adapter(case):
+    """propfail.sb3.PropfailVecEnv (SB3's VecEnv over the native batch): construction, step,
+    seed, reset and close obey the same properties (skipped inside the worker without SB3)."""
+    check(case)
+
+
 def test_every_readme_keyword_is_fuzzed():
     import propfail
 
