@@ -10,7 +10,7 @@ bit-identical to an untouched twin; (c) twins, pickles and copies continue bit-i
 About 10^4 cases per run (`PROPFAIL_FUZZ_SCALE` scales the counts); `CI=true` fixes the seed.
 
     CI=true python -m pytest tests/fuzz -q                      # what CI runs (~1.5 min, 2 cores)
-    PROPFAIL_FUZZ_SURVEY=/tmp/s.txt python -m pytest tests/fuzz  # every failing case, one line each,
+    PROPFAIL_FUZZ_SURVEY=survey.txt python -m pytest tests/fuzz  # every failing case, one line each,
                                                                  # instead of stopping at the first
     cd tests/fuzz && python -c "import _fuzz_harness as h; print(h.worker().run(CASE))"
                                                                  # one case (CASE: the dict printed
