@@ -15,6 +15,9 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv
 
+from gymnasium.error import ClosedEnvironmentError
+
+from .envs._lifecycle import as_action, seed_value
 from .envs.vector import QuadrocopterVectorEnv
 from ._core import REASONS
 
@@ -40,8 +43,9 @@ class PropfailVecEnv(VecEnv):
         self.env_kwargs = _spec_kwargs(env_id, env_kwargs)
         self.venv = QuadrocopterVectorEnv(num_envs, autoreset_mode=AutoresetMode.SAME_STEP, num_threads=num_threads, **self.env_kwargs)
         self.render_mode = None
-        self._seed = seed
+        self._seed = seed_value(seed)  # checked now, not at the first reset
         self._actions: np.ndarray | None = None
+        self._closed = False
         super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
 
     @property
@@ -53,22 +57,32 @@ class PropfailVecEnv(VecEnv):
         """The resolved `EnvConfig` every env of the batch shares."""
         return self.venv.config
 
+    def _check_open(self) -> None:
+        if self._closed:
+            raise ClosedEnvironmentError("PropfailVecEnv: the environment is closed; make a new one")
+
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        seed = seed_value(seed)
         self._seed = seed
         return [None if seed is None else seed + i for i in range(self.num_envs)]
 
     def reset(self) -> np.ndarray:
+        self._check_open()
         obs, _ = self.venv.reset(seed=self._seed)
         self._seed = None  # later resets continue each env's stream
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
+        self._check_open()
+        self._actions = as_action(actions)  # TypeError for what is not numbers; the core checks the rest
 
     def step_wait(self):
-        assert self._actions is not None, "step_async must be called first"
-        obs, reward, terminated, truncated, reason, reset, final_obs = self.batch.step(self._actions, "same_step")
+        self._check_open()
+        if self._actions is None:
+            raise RuntimeError("PropfailVecEnv: step_async must be called before step_wait")
+        actions, self._actions = self._actions, None
+        obs, reward, terminated, truncated, reason, reset, final_obs = self.batch.step(actions, "same_step")
         dones = terminated | truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i in np.flatnonzero(dones):
@@ -80,7 +94,9 @@ class PropfailVecEnv(VecEnv):
         return obs, reward.astype(np.float32), dones, infos
 
     def close(self) -> None:
-        pass
+        if not self._closed:
+            self.venv.close()
+            self._closed = True
 
     # SB3's attribute plumbing: every env shares one config, so attributes come from the batch.
     def _targets(self, indices) -> Iterable[int]:
