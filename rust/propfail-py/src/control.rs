@@ -9,10 +9,12 @@ use propfail_core::env::{obs, OBS_DIM};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::{Mutex, MutexGuard, TryLockError};
 
 #[pyclass(name = "LqrController", module = "propfail._core")]
 pub struct PyLqrController {
-    inner: LqrController,
+    /// Locked for every call: a second thread gets a clear error, not pyo3's "Already borrowed".
+    inner: Mutex<LqrController>,
     /// The constructor's arguments, to rebuild the design when unpickling.
     vehicle: PyVehicle,
     lost: Vec<usize>,
@@ -68,8 +70,22 @@ fn set_option(o: &mut LqrOptions, key: &str, v: &Bound<'_, PyAny>) -> PyResult<(
     Ok(())
 }
 
+/// (A_e, B_e) as arrays.
+type MatrixPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
 /// (vehicle, lost, control_dt, num_envs): the constructor's positional arguments.
 type ControllerArgs = (PyVehicle, Vec<usize>, f64, usize);
+
+impl PyLqrController {
+    fn lock(&self) -> PyResult<MutexGuard<'_, LqrController>> {
+        self.inner.try_lock().map_err(|e| match e {
+            TryLockError::WouldBlock => pyo3::exceptions::PyRuntimeError::new_err(
+                "LqrController: in use by another thread; give each thread its own controller",
+            ),
+            TryLockError::Poisoned(_) => errors::InternalError::new_err("LqrController: a previous call panicked"),
+        })
+    }
+}
 
 #[pymethods]
 impl PyLqrController {
@@ -102,45 +118,47 @@ impl PyLqrController {
         let design = errors::guard(|| py.detach(|| LqrDesign::new(&v, lost, o)).map_err(errors::analysis))?;
         let inner = LqrController::new(design, num_envs).map_err(errors::param)?;
         let options = options.map(|d| d.copy()).transpose()?.unwrap_or_else(|| PyDict::new(py)).unbind();
-        Ok(PyLqrController { inner, vehicle, lost: lost.propellers(), options })
+        Ok(PyLqrController { inner: Mutex::new(inner), vehicle, lost: lost.propellers(), options })
     }
 
     /// Rebuilding for pickle and copy: the constructor's arguments ...
     fn __getnewargs_ex__<'py>(&self, py: Python<'py>) -> PyResult<(ControllerArgs, Bound<'py, PyDict>)> {
         let args =
-            (self.vehicle.clone(), self.lost.clone(), self.inner.design.options.control_dt, self.inner.num_envs());
+            (self.vehicle.clone(), self.lost.clone(), self.lock()?.design.options.control_dt, self.lock()?.num_envs());
         Ok((args, self.options.bind(py).copy()?))
     }
 
     /// ... and the per-env memory.
-    fn __getstate__(&self) -> Vec<Vec<f64>> {
-        self.inner.states().iter().map(|s| s.to_vec()).collect()
+    fn __getstate__(&self) -> PyResult<Vec<Vec<f64>>> {
+        Ok(self.lock()?.states().iter().map(|s| s.to_vec()).collect())
     }
 
-    fn __setstate__(&mut self, state: Vec<Vec<f64>>) -> PyResult<()> {
-        self.inner.set_states(&state).map_err(errors::param)
+    fn __setstate__(&self, state: Vec<Vec<f64>>) -> PyResult<()> {
+        self.lock()?.set_states(&state).map_err(errors::param)
     }
 
     #[getter]
-    fn num_envs(&self) -> usize {
-        self.inner.num_envs()
+    fn num_envs(&self) -> PyResult<usize> {
+        Ok(self.lock()?.num_envs())
     }
 
     /// LQR gain K (m x (4 + m)): u = -K s_e.
     #[getter]
-    fn gain<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        dmatrix(py, &self.inner.design.gain)
+    fn gain<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        Ok(dmatrix(py, &self.lock()?.design.gain))
     }
 
     /// The extended system (A_e, B_e) of (47)-(49) the gain was designed on.
     #[getter]
-    fn extended_system<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>) {
-        (dmatrix(py, &self.inner.design.a_e), dmatrix(py, &self.inner.design.b_e))
+    fn extended_system<'py>(&self, py: Python<'py>) -> PyResult<MatrixPair<'py>> {
+        let c = self.lock()?;
+        Ok((dmatrix(py, &c.design.a_e), dmatrix(py, &c.design.b_e)))
     }
 
     /// The settings in use.
     fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let o = &self.inner.design.options;
+        let c = self.lock()?;
+        let o = &c.design.options;
         let d = PyDict::new(py);
         d.set_item("control_dt", o.control_dt)?;
         d.set_item("outer_hz", o.outer_hz)?;
@@ -163,20 +181,22 @@ impl PyLqrController {
     }
 
     /// Periodic-solution values the controller regulates to: (forces, omega_body, primary_axis).
-    fn equilibrium(&self) -> ([f64; 4], [f64; 3], [f64; 3]) {
-        let d = &self.inner.design;
-        (d.f_bar, d.omega_bar, d.n_bar)
+    #[allow(clippy::type_complexity)]
+    fn equilibrium(&self) -> PyResult<([f64; 4], [f64; 3], [f64; 3])> {
+        let c = self.lock()?;
+        let d = &c.design;
+        Ok((d.f_bar, d.omega_bar, d.n_bar))
     }
 
     /// Whether each env is still in the spin-up phase.
-    fn spinning_up(&self) -> Vec<bool> {
-        self.inner.states().iter().map(|s| s.spin_up).collect()
+    fn spinning_up(&self) -> PyResult<Vec<bool>> {
+        Ok(self.lock()?.states().iter().map(|s| s.spin_up).collect())
     }
 
     /// Clears the memory of the envs in `mask` (all when None).
     #[pyo3(signature = (mask=None))]
-    fn reset(&mut self, mask: Option<PyReadonlyArray1<'_, bool>>) -> PyResult<()> {
-        let n = self.inner.num_envs();
+    fn reset(&self, mask: Option<PyReadonlyArray1<'_, bool>>) -> PyResult<()> {
+        let n = self.lock()?.num_envs();
         let m: Vec<bool> = match mask {
             None => vec![true; n],
             Some(m) => {
@@ -187,13 +207,13 @@ impl PyLqrController {
                 v
             }
         };
-        self.inner.reset(&m);
+        self.lock()?.reset(&m);
         Ok(())
     }
 
     /// Normalised actions (num_envs, 4) float32 for observations (num_envs, 26) float32.
-    fn act<'py>(&mut self, py: Python<'py>, obs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let n = self.inner.num_envs();
+    fn act<'py>(&self, py: Python<'py>, obs: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let n = self.lock()?.num_envs();
         let arr = obs
             .cast::<numpy::PyArray2<f32>>()
             .map_err(|_| PyValueError::new_err(format!("obs: expected a float32 array of shape ({n}, {OBS_DIM})")))?;
@@ -224,7 +244,8 @@ impl PyLqrController {
             }
         }
         let mut a = vec![0.0f64; n * 4];
-        let inner = &mut self.inner;
+        let mut guard = self.lock()?;
+        let inner = &mut *guard;
         py.detach(|| inner.act(&o, &mut a));
         let a32: Vec<f32> = a.iter().map(|&v| v as f32).collect();
         Ok(Array2::from_shape_vec((n, 4), a32).expect("n * 4").into_pyarray(py))
