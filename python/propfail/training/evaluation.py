@@ -195,11 +195,12 @@ def true_obs(states: np.ndarray, setpoint: np.ndarray, kappa_f: float, effective
 
 
 def in_flight_metrics(sc: Scenario, log: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """`episode_metrics` of an in-flight log, the time to recover after the first failure (s),
+    """`episode_metrics` of an in-flight log, the time to recover after the first failure (s;
+    0 where the vehicle never left the hold through it; NaN without a failure or a success),
     and, where the policy reported detections, `detection_metrics`."""
     m = episode_metrics(sc.rule, log)
     first = log["failure_time"].min(axis=1)
-    m["recover_after_failure"] = np.where(np.isfinite(first), m["time_to_recover"] - first, np.nan)
+    m["recover_after_failure"] = np.where(np.isfinite(first), np.maximum(m["time_to_recover"] - first, 0.0), np.nan)
     if "detections" in log:
         m.update(detection_metrics(log["detections"], log["failure_time"], float(log["dt"]), log["end_step"]))
     return m
