@@ -166,6 +166,6 @@ def check(case: dict[str, Any], other: Worker | None = None) -> None:
     survey = os.environ.get("PROPFAIL_FUZZ_SURVEY")
     if survey:
         with open(survey, "a") as f:
-            f.write(repr((msg, case)) + "\n")
+            f.write(repr((msg, case)).replace("\n", " ") + "\n")  # one line per failing case
         return
     raise CaseFailure(msg + f"\ncase {case!r}")

@@ -666,6 +666,70 @@ def vehicle_arg(draw, f_max=None):
 
 
 @st.composite
+def state17(draw):
+    """A 17-state (position, velocity, unit quaternion, body rates, motor speeds), at some scale,
+    or a corrupted one."""
+    rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
+    x = np.zeros(17)
+    x[0:3] = rng.standard_normal(3) * 10.0 ** draw(st.sampled_from([0, 2, 6, 12, 300]))
+    x[3:6] = rng.standard_normal(3) * 10.0 ** draw(st.sampled_from([0, 1, 3, 8]))
+    q = rng.standard_normal(4)
+    x[6:10] = q / np.linalg.norm(q)
+    x[10:13] = rng.standard_normal(3) * 10.0 ** draw(st.sampled_from([0, 1, 2, 3, 5]))
+    x[13:17] = np.array([-1, 1, -1, 1]) * rng.uniform(0, 1000, 4) * draw(st.sampled_from([1.0, 1.0, 10.0, 1e6]))
+    kind = draw(st.sampled_from(["ok"] * 5 + ["nonfinite", "length", "wrongtype", "quat"]))
+    if kind == "nonfinite":
+        x[draw(st.integers(0, 16))] = draw(st.sampled_from(NONFINITE))
+        return x, VALUE
+    if kind == "length":
+        return x[: draw(st.sampled_from([0, 13, 16]))], VALUE
+    if kind == "wrongtype":
+        return draw(st.sampled_from(["abc", None, [[0.0] * 17]])), ERROR
+    if kind == "quat":
+        x[6:10] = draw(st.sampled_from([[0.0, 0.0, 0.0, 0.0], [2.0, 0.0, 0.0, 0.0]]))
+        return x, MAYBE
+    return (x.tolist() if draw(st.booleans()) else x), VALID
+
+
+@st.composite
+def core_case(draw):
+    """The core's own dynamics functions (`propfail._core.derivative` / `rk4`)."""
+    fn = draw(st.sampled_from(["derivative", "rk4"]))
+    args, tags, names = [], [], []
+
+    def add(value_tag, name):
+        v, t = value_tag
+        args.append(v)
+        tags.append(t)
+        if t in (TYPE, VALUE, ERROR):
+            names.append(name)
+
+    add(draw(vehicle_arg()), "vehicle")
+    add(draw(state17()), "state")
+    cmd = draw(st.one_of(st.lists(st.floats(-2000, 2000), min_size=4, max_size=4).map(lambda x: (x, VALID)),
+                         st.sampled_from([([NAN, 0.0, 0.0, 0.0], VALUE), ([1.0, 2.0], VALUE), ("abcd", ERROR),
+                                          ([1e300, 0.0, 0.0, 0.0], MAYBE)])))
+    add(cmd, "speed_cmd")
+    if fn == "rk4":
+        add(draw(number("pos")), "dt")
+    kwargs = {}
+    if draw(st.booleans()):
+        v, t = draw(enum_kw(["paper", "exact"]))
+        kwargs["rigid_body"] = v
+        tags.append(t)
+        if t in (TYPE, VALUE, ERROR):
+            names.append("rigid_body")
+    if draw(st.booleans()):
+        v, t = draw(number("pos"))
+        kwargs[draw(st.sampled_from(["linear_drag", "rotational_damping"]))] = v
+        tags.append(t)
+        names.extend(["linear_drag", "rotational_damping"] if t in (TYPE, VALUE, ERROR) else [])
+    others = ("vehicle", "state", "speed_cmd", "dt", "rigid_body", "linear_drag", "rotational_damping", "state17") + SUBNAMES["vehicle"]
+    return {"kind": "analysis", "fn": "core." + fn, "args": args, "kwargs": kwargs, "tag": combine(tags, strict=True),
+            "names": tuple(names), "others": others}
+
+
+@st.composite
 def analysis_case(draw):
     fn = draw(st.sampled_from([
         "periodic_solution", "rho_sweep", "input_map", "paper_costs", "reduced_attitude_model", "model_difference",

@@ -561,8 +561,9 @@ def _finite_result(x: Any, depth: int = 0) -> str | None:
 
 def run_analysis(case: Case, c: dict[str, Any]) -> None:
     from propfail import analysis as an
+    import propfail._core as core
 
-    fn = getattr(an, c["fn"])
+    fn = getattr(core, c["fn"][5:]) if c["fn"].startswith("core.") else getattr(an, c["fn"])
     tag = c.get("tag", VALID)
     names = tuple(c.get("names", ()))
     what = f"analysis.{c['fn']}"

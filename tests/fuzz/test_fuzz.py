@@ -150,6 +150,15 @@ def test_analysis_functions(case):
     check(case)
 
 
+@settings(BASE, max_examples=n(600))
+@given(S.core_case())
+def test_core_dynamics_functions(case):
+    """propfail._core.derivative / rk4 (the bindings' own entry points) on states at extreme
+    scales, non-unit quaternions, NaN, wrong lengths and types, extreme dt: finite results or
+    TypeError / ValueError."""
+    check(case)
+
+
 @settings(BASE, max_examples=n(1500))
 @given(policy_case())
 def test_policies(case):
