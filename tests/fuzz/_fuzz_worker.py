@@ -941,6 +941,42 @@ def run_sb3(case: Case, c: dict[str, Any]) -> None:
             return
 
 
+def run_vehicle(case: Case, c: dict[str, Any]) -> None:
+    """propfail.Vehicle(**d), Vehicle.paper(**d), Vehicle.paper().replace(**d), Vehicle.preset(name):
+    a vehicle with finite parameters that round-trips through to_dict and pickle, or
+    TypeError / ValueError naming the field."""
+    import propfail
+
+    d = build_value(c["fields"])
+    how = c["how"]
+    case.calls += 1
+    try:
+        if how == "new":
+            v = propfail.Vehicle(**d)
+        elif how == "paper":
+            v = propfail.Vehicle.paper(**d)
+        elif how == "replace":
+            v = propfail.Vehicle.paper().replace(**d)
+        else:
+            v = propfail.Vehicle.preset(c["name"])
+    except BaseException as e:  # noqa: BLE001
+        check_error(case, f"Vehicle {how}", e, c["tag"], tuple(c["names"]), others=tuple(c["names"]) + tuple(d))
+        return
+    if c["tag"] in (TYPE, VALUE, ERROR):
+        expect_raised(case, f"Vehicle {how}", c["tag"])
+    r = _finite_result(v)
+    if r:
+        case.fail(f"Vehicle {how}: {r}")
+    try:
+        w = propfail.Vehicle(**v.to_dict())
+        u = pickle.loads(pickle.dumps(v))
+    except BaseException as e:  # noqa: BLE001
+        case.fail(f"Vehicle {how}: to_dict / pickle round trip raised {_exc(e)}")
+        return
+    if w.to_dict() != v.to_dict() or u.to_dict() != v.to_dict():
+        case.fail(f"Vehicle {how}: to_dict / pickle round trip changed the parameters")
+
+
 def run_selftest(case: Case, c: dict[str, Any]) -> None:
     """The harness's own check: a hang (a loop that never yields) or an abort of the worker."""
     if c["what"] == "hang":
@@ -950,7 +986,7 @@ def run_selftest(case: Case, c: dict[str, Any]) -> None:
         os.abort()
 
 
-RUNNERS = {"selftest": run_selftest, "long": run_long, "sb3": run_sb3, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
+RUNNERS = {"selftest": run_selftest, "long": run_long, "sb3": run_sb3, "vehicle": run_vehicle, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
            "policy": run_policy}
 
 

@@ -239,6 +239,24 @@ def test_sb3_adapter(case):
     check(case)
 
 
+@st.composite
+def vehicle_case(draw):
+    how = draw(st.sampled_from(["new", "paper", "replace", "preset"]))
+    if how == "preset":
+        name, tag = draw(st.sampled_from([("paper", "valid"), ("Paper", VALUE), ("", VALUE), ("hummingbird", VALUE)]))
+        return {"kind": "vehicle", "how": how, "name": name, "fields": {}, "tag": tag, "names": ("preset", "name")}
+    d, tag = draw(S.vehicle_dict())
+    return {"kind": "vehicle", "how": how, "fields": d, "tag": tag, "names": tuple(k for k in d) + ("vehicle",)}
+
+
+@settings(BASE, max_examples=n(600))
+@given(vehicle_case())
+def test_vehicle_parameters(case):
+    """propfail.Vehicle with extreme / wrong parameters: finite, round-tripping vehicles or
+    TypeError / ValueError naming the field."""
+    check(case)
+
+
 def test_every_readme_keyword_is_fuzzed():
     import propfail
 
