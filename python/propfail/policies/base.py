@@ -142,11 +142,11 @@ class Policy(EnvMemory):
 
     def _predict(self, observation: Any, state: Any, episode_start: Any, deterministic: Any):
         obs, single = as_obs_batch(observation)
-        episode_mask(episode_start, len(obs))
+        mask = episode_mask(episode_start, len(obs))
         if not isinstance(deterministic, (bool, np.bool_)):
             raise TypeError(f"deterministic: expected a bool, got {type(deterministic).__name__} {deterministic!r}")
         self._check_obs(obs)
-        starts = self.begin(len(obs), episode_start)
+        starts = self.begin(len(obs), mask)
         actions, state = self._act(obs, state, starts, deterministic)
         return (actions[0] if single else actions), state
 

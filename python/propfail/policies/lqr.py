@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .. import OBS
-from .._core import LqrController
+from .._core import OBS_DIM, LqrController
 from . import arguments
 from .base import Policy
 from .observation import env_config
@@ -23,6 +23,18 @@ from .observation import env_config
 # on its own (`LqrController.check_obs`, used when present).
 _OBS_LIMITS = {"rot": 1.0 + 1e-6, "lost": 1.0 + 1e-6, "thrust": 1e7}
 _OBS_LIMIT_OTHER = 1e9
+_LIMITS: np.ndarray | None = None
+
+
+def _limits() -> np.ndarray:
+    """The limits above per observation entry, (26,) float64."""
+    global _LIMITS
+    if _LIMITS is None:
+        lim = np.full(OBS_DIM, _OBS_LIMIT_OTHER)
+        for name, sl in OBS.items():
+            lim[sl] = _OBS_LIMITS.get(name, _OBS_LIMIT_OTHER)
+        _LIMITS = lim
+    return _LIMITS
 
 __all__ = ["LqrPolicy"]
 
@@ -90,12 +102,12 @@ class LqrPolicy(Policy):
         if check is not None:
             check(np.ascontiguousarray(obs))
             return
-        for name, sl in OBS.items():
-            lim = _OBS_LIMITS.get(name, _OBS_LIMIT_OTHER)
-            part = np.abs(obs[:, sl].astype(np.float64))
-            if (part > lim).any():
-                k, j = np.argwhere(part > lim)[0]
-                raise ValueError(f"observation: '{name}' of env {k} is {obs[k, sl][j]}, outside the controller's range |x| <= {lim:e}")
+        bad = np.abs(obs) > _limits()  # float32 against float64: compared in float64, as the core does
+        if bad.any():
+            k, j = np.argwhere(bad)[0]
+            name = next(nm for nm, sl in OBS.items() if sl.start <= j < sl.stop)
+            raise ValueError(f"observation: '{name}' of env {k} is {obs[k, j]}, outside the controller's range "
+                             f"|x| <= {_limits()[j]:e}")
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
         return self._controller.act(np.ascontiguousarray(obs)), state

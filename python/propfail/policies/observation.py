@@ -16,6 +16,8 @@ __all__ = ["OBS", "as_obs_batch", "episode_mask", "env_config", "up_in_body"]
 def _numbers(name: str, x: Any) -> np.ndarray:
     """`x` as a numeric array (bool, int, float dtypes kept); TypeError for anything that is not
     an array of real numbers (strings, None, dicts, complex), ValueError for a ragged one."""
+    if type(x) is np.ndarray and x.dtype.kind in "biuf":  # the common case, fast
+        return x
     if x is None or isinstance(x, (str, bytes, dict)):
         raise TypeError(f"{name}: expected an array of numbers, got {type(x).__name__}")
     try:
@@ -42,8 +44,11 @@ def as_obs_batch(observation: Any) -> tuple[np.ndarray, bool]:
     single = arr.ndim == 1
     if arr.ndim not in (1, 2) or arr.shape[-1] != OBS_DIM or (arr.ndim == 2 and arr.shape[0] == 0):
         raise ValueError(f"observation: expected shape ({OBS_DIM},) or (N, {OBS_DIM}) with N >= 1, got {arr.shape}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        obs = arr.astype(np.float32)
+    if arr.dtype == np.float32:
+        obs = arr  # no copy: nothing here writes into it
+    else:
+        with np.errstate(over="ignore", invalid="ignore"):
+            obs = arr.astype(np.float32)
     if single:
         obs = obs[None, :]
     if not np.isfinite(obs).all():
