@@ -230,9 +230,11 @@ def model_difference(vehicle: Vehicle, solution: PeriodicSolution) -> ModelDiffe
 def coupling_constant(vehicle: Vehicle, r_bar: float, omega_sum: float, as_printed: bool = False) -> float:
     """a-bar of (28) (rad/s): ((I_xx^T - I_zz^T) r - I_zz^P omega_sum) / I_xx^B (corrected,
     erratum 3); ``as_printed=True`` divides by I_zz^B as (28) prints."""
-    return float(_core.analysis_coupling_constant(
-        _vehicle(vehicle), _real("r_bar", r_bar), _real("omega_sum", omega_sum), _flag("as_printed", as_printed)
-    ))
+    r, w = _real("r_bar", r_bar), _real("omega_sum", omega_sum)
+    for name, v in (("r_bar", r), ("omega_sum", w)):
+        if not np.isfinite(v):
+            raise ValueError(f"{name}: must be finite, got {v}")
+    return float(_core.analysis_coupling_constant(_vehicle(vehicle), r, w, _flag("as_printed", as_printed)))
 
 
 def controllability_matrix(A: Any, B: Any) -> np.ndarray:

@@ -71,6 +71,16 @@ def as_action(action: Any, name: str = "action") -> np.ndarray:
         raise TypeError(f"{name}: expected an array of numbers, got {type(action).__name__}") from None
 
 
+def check_render_mode(render_mode: Any, allowed: list[str]) -> None:
+    """`render_mode`: None or one of `allowed` (a str: anything else is a TypeError)."""
+    if render_mode is None:
+        return
+    if not isinstance(render_mode, str):
+        raise TypeError(f"render_mode: expected None or a str in {allowed}, got {type(render_mode).__name__}")
+    if render_mode not in allowed:
+        raise ValueError(f"render_mode: expected None or one of {allowed}, got {render_mode!r}")
+
+
 def reset_options(options: Any, known: tuple[str, ...]) -> dict[str, Any]:
     """`options` as a dict with only the keys this env understands."""
     if options is None:

@@ -10,7 +10,7 @@ import numpy as np
 
 from .._core import REASONS, BatchEnv
 from ._config import action_space, build_config, observation_space
-from ._lifecycle import CoreEnvLifecycle, as_action, core_seed, make_time_limit, reset_options, seed_value
+from ._lifecycle import CoreEnvLifecycle, as_action, check_render_mode, core_seed, make_time_limit, reset_options, seed_value
 
 
 class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
@@ -95,8 +95,7 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
     metadata = {"render_modes": ["rgb_array", "human"]}
 
     def __init__(self, render_mode: str | None = None, render_size: Any = 480, **kwargs: Any):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        check_render_mode(render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
         self._render_size = render_size
         steps = make_time_limit()

@@ -10,7 +10,7 @@ from gymnasium.vector.utils import batch_space
 
 from .._core import BatchEnv
 from ._config import action_space, build_config, observation_space
-from ._lifecycle import CoreEnvLifecycle, as_action, core_seed, reset_options, seed_value
+from ._lifecycle import CoreEnvLifecycle, as_action, check_render_mode, core_seed, reset_options, seed_value
 
 _MODES = {
     AutoresetMode.NEXT_STEP: "next_step",
@@ -59,8 +59,7 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
         render_size: Any = 480,
         **kwargs: Any,
     ):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        check_render_mode(render_mode, self.metadata["render_modes"])
         if not isinstance(render_envs, (int, np.integer)) or render_envs < 1:
             raise ValueError(f"render_envs: must be an integer >= 1, got {render_envs!r}")
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
