@@ -782,6 +782,15 @@ def run_policy(case: Case, c: dict[str, Any]) -> None:
         except BaseException as e:  # noqa: BLE001
             names = ("observation", "episode_start", "deterministic") if body[0] == "predict" else ("mask",)
             check_error(case, what, e, optag, names)
+            # twin oracle on the memory itself: the rejected call must leave the pickled state equal
+            # to the untouched twin's (skipped where a policy does not pickle; that is its own finding)
+            try:
+                sa, sb = pickle.dumps(a), pickle.dumps(b)
+            except BaseException:  # noqa: BLE001
+                sa = sb = None
+            if sa != sb:
+                case.fail(f"{what}: rejected ({type(e).__name__}) but the policy's memory now differs from its twin's")
+                return
             continue
         if optag in (TYPE, VALUE, ERROR):
             expect_raised(case, what, optag)
