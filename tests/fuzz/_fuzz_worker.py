@@ -178,6 +178,13 @@ def raw(env):
     return getattr(env, "unwrapped", env)
 
 
+def env_state_bytes(env) -> bytes:
+    """The env's pickled state without its spaces (each gymnasium space seeds its own sampling
+    RNG from the OS when first used; that is not the simulation's state)."""
+    state = raw(env).__getstate__()
+    return pickle.dumps({k: v for k, v in state.items() if not k.endswith("_space")})
+
+
 def snapshot(env) -> tuple[bytes, bytes]:
     b = raw(env).batch
     return np.asarray(b.states()).tobytes(), np.asarray(b.time()).tobytes()
@@ -354,6 +361,15 @@ def run_env(case: Case, c: dict[str, Any]) -> None:
                 case.fail(f"{what}: rejected ({type(e).__name__}: {_short(str(e), 150)}) but changed the state (twin oracle)")
             if after != snapshot(b):
                 case.fail(f"{what}: after the rejected call the env differs from its twin")
+            else:
+                # the whole env (RNG streams, episode counters, seeding flags) via its pickle
+                try:
+                    pa, pb = env_state_bytes(a), env_state_bytes(b)
+                except BaseException:  # noqa: BLE001  (not picklable: its own finding)
+                    pa = pb = None
+                if pa != pb:
+                    case.fail(f"{what}: rejected ({type(e).__name__}) but the env's pickled state (RNG, counters) "
+                              "now differs from its twin's")
             continue
         if optag in (TYPE, VALUE, ERROR):
             expect_raised(case, what, optag)
