@@ -1,5 +1,6 @@
 //! Direct access to the right-hand side and the RK4 step, for tests and reference checks.
 
+use crate::convert;
 use crate::vehicle::PyVehicle;
 use numpy::{IntoPyArray, PyArray1};
 use propfail_core::dynamics::{Aero, Model, RigidBody, State};
@@ -13,51 +14,87 @@ pub fn parse_rigid_body(name: &str) -> PyResult<RigidBody> {
     RigidBody::from_name(name).map_err(crate::errors::param)
 }
 
-fn model(vehicle: &PyVehicle, rigid_body: &str, linear_drag: f64, rotational_damping: f64) -> PyResult<Model> {
-    let rb = parse_rigid_body(rigid_body)?;
-    Ok(Model::new(vehicle.inner.clone(), Aero { linear_drag, rotational_damping }, rb))
+/// The model of the keyword arguments, converted strictly (the error names the argument).
+fn model(
+    vehicle: &PyVehicle,
+    rigid_body: &Bound<'_, PyAny>,
+    linear_drag: &Bound<'_, PyAny>,
+    rotational_damping: &Bound<'_, PyAny>,
+) -> PyResult<Model> {
+    let rb = convert::named::<RigidBody>(rigid_body)?;
+    let aero = Aero {
+        linear_drag: convert::number("linear_drag", linear_drag)?,
+        rotational_damping: convert::number("rotational_damping", rotational_damping)?,
+    };
+    if !(aero.linear_drag.is_finite()
+        && aero.linear_drag >= 0.0
+        && aero.rotational_damping.is_finite()
+        && aero.rotational_damping >= 0.0)
+    {
+        return Err(PyValueError::new_err("linear_drag, rotational_damping: must be finite and >= 0"));
+    }
+    Ok(Model::new(vehicle.inner.clone(), aero, rb))
 }
 
-fn state(x: Vec<f64>) -> PyResult<State> {
-    if x.len() != 17 {
-        return Err(PyValueError::new_err(format!("state: expected 17 values, got {}", x.len())));
-    }
+fn state(x: &Bound<'_, PyAny>) -> PyResult<State> {
+    let x: [f64; 17] = convert::array("state17", x)?;
     Ok(State::from_column_slice(&x))
 }
 
 /// d(state)/dt for signed speed commands `speed_cmd` (rad/s). State layout as `BatchEnv.states`.
 #[pyfunction]
-#[pyo3(signature = (vehicle, state17, speed_cmd, rigid_body="paper", linear_drag=0.0, rotational_damping=0.0))]
+#[pyo3(signature = (vehicle, state17, speed_cmd, rigid_body=None, linear_drag=None, rotational_damping=None))]
 pub fn derivative<'py>(
     py: Python<'py>,
     vehicle: PyVehicle,
-    state17: Vec<f64>,
-    speed_cmd: [f64; 4],
-    rigid_body: &str,
-    linear_drag: f64,
-    rotational_damping: f64,
+    state17: &Bound<'py, PyAny>,
+    speed_cmd: &Bound<'py, PyAny>,
+    rigid_body: Option<&Bound<'py, PyAny>>,
+    linear_drag: Option<&Bound<'py, PyAny>>,
+    rotational_damping: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let m = model(&vehicle, rigid_body, linear_drag, rotational_damping)?;
-    Ok(m.derivative(&state(state17)?, &speed_cmd).as_slice().to_vec().into_pyarray(py))
+    let (rb, ld, rd) = defaults(py, rigid_body, linear_drag, rotational_damping);
+    let m = model(&vehicle, &rb, &ld, &rd)?;
+    let cmd: [f64; 4] = convert::array("speed_cmd", speed_cmd)?;
+    crate::errors::guard(|| Ok(m.derivative(&state(state17)?, &cmd).as_slice().to_vec().into_pyarray(py)))
 }
 
 /// One RK4 step of `dt` seconds (quaternion renormalised).
 #[pyfunction]
-#[pyo3(signature = (vehicle, state17, speed_cmd, dt, rigid_body="paper", linear_drag=0.0, rotational_damping=0.0))]
+#[pyo3(signature = (vehicle, state17, speed_cmd, dt, rigid_body=None, linear_drag=None, rotational_damping=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn rk4<'py>(
     py: Python<'py>,
     vehicle: PyVehicle,
-    state17: Vec<f64>,
-    speed_cmd: [f64; 4],
-    dt: f64,
-    rigid_body: &str,
-    linear_drag: f64,
-    rotational_damping: f64,
+    state17: &Bound<'py, PyAny>,
+    speed_cmd: &Bound<'py, PyAny>,
+    dt: &Bound<'py, PyAny>,
+    rigid_body: Option<&Bound<'py, PyAny>>,
+    linear_drag: Option<&Bound<'py, PyAny>>,
+    rotational_damping: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let dt = convert::number("dt", dt)?;
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(PyValueError::new_err(format!("dt: must be finite and > 0 s, got {dt}")));
     }
-    let m = model(&vehicle, rigid_body, linear_drag, rotational_damping)?;
-    Ok(rk4_step(&m, &state(state17)?, &speed_cmd, dt).as_slice().to_vec().into_pyarray(py))
+    let (rb, ld, rd) = defaults(py, rigid_body, linear_drag, rotational_damping);
+    let m = model(&vehicle, &rb, &ld, &rd)?;
+    let cmd: [f64; 4] = convert::array("speed_cmd", speed_cmd)?;
+    crate::errors::guard(|| Ok(rk4_step(&m, &state(state17)?, &cmd, dt).as_slice().to_vec().into_pyarray(py)))
+}
+
+/// The keyword defaults: the paper's rigid body, no drag.
+fn defaults<'py>(
+    py: Python<'py>,
+    rigid_body: Option<&Bound<'py, PyAny>>,
+    linear_drag: Option<&Bound<'py, PyAny>>,
+    rotational_damping: Option<&Bound<'py, PyAny>>,
+) -> (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>) {
+    let or = |v: Option<&Bound<'py, PyAny>>, d: Bound<'py, PyAny>| v.filter(|x| !x.is_none()).cloned().unwrap_or(d);
+    let zero = || 0.0f64.into_pyobject(py).expect("a float").into_any();
+    (
+        or(rigid_body, pyo3::types::PyString::new(py, "paper").into_any()),
+        or(linear_drag, zero()),
+        or(rotational_damping, zero()),
+    )
 }
