@@ -6,7 +6,11 @@ Measures, in one run:
   actions, at each N of ``--sizes``, and the physics substeps/s this implies (steps x substeps);
 - the numpy reference (`propfail.reference`, physics only: no observation, reward or
   termination) stepping N states with the same control period and physics step, same N;
-- the single env through ``gymnasium.make`` (with its default wrappers) steps/s.
+- a plain numba RK4 of the same 17-value state (f64, ``parallel=True``, no fastmath, physics
+  only), same N, if numba is installed (``pip install numba``; skipped otherwise);
+- the single env through ``gymnasium.make`` (with its default wrappers) steps/s, and an empty
+  env with the same spaces and the same wrappers (its step returns a constant observation), so
+  the ratio shows the per-step overhead of the env itself.
 
 Actions are pre-generated (not timed). Each measurement is repeated ``--repeats`` times, each
 repeat lasting at least ``--min-time`` seconds (whole calls); the table shows medians and the
@@ -42,7 +46,8 @@ from propfail.reference import Reference
 
 from ._progress import progress_bar
 
-__all__ = ["TARGETS", "machine_info", "timed", "bench_vector", "bench_numpy", "bench_single", "build_parser", "main"]
+__all__ = ["TARGETS", "machine_info", "timed", "bench_vector", "bench_numpy", "bench_numba", "bench_single", "bench_empty",
+           "build_parser", "main"]
 
 # Targets of issue 2 (this project's 2-core reference machine); printed for comparison only.
 TARGETS = {"steps_4096": 1_000_000, "ratio_4096": 5.0, "ratio_1": 100.0, "single": 300_000}
@@ -136,6 +141,163 @@ def bench_numpy(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, 
     return [r * n for r in timed(run, min_time, repeats)]
 
 
+_NUMBA_KERNEL: Any = None
+
+
+def _numba_kernel() -> Any:
+    """The numba RK4 (compiled once per process), or None without numba."""
+    global _NUMBA_KERNEL
+    if _NUMBA_KERNEL is not None:
+        return _NUMBA_KERNEL
+    try:
+        import numba
+    except ImportError:
+        return None
+
+    njit = numba.njit(cache=False, fastmath=False)
+
+    @njit
+    def deriv(x, cmd, c, d):  # pragma: no cover - compiled
+        # c: mass, arm, kappa_f, kappa_tau, gamma, gravity, ixx_t, iyy_t, izz_t, izz_p,
+        #    ixx_b, iyy_b, izz_b, inv_sigma
+        qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+        wp, wq, wr = x[10], x[11], x[12]
+        f1 = c[2] * x[13] * x[13]
+        f2 = c[2] * x[14] * x[14]
+        f3 = c[2] * x[15] * x[15]
+        f4 = c[2] * x[16] * x[16]
+        a = (f1 + f2 + f3 + f4) / c[0]
+        d[0] = x[3]
+        d[1] = x[4]
+        d[2] = x[5]
+        d[3] = 2.0 * (qx * qz + qw * qy) * a
+        d[4] = 2.0 * (qy * qz - qw * qx) * a
+        d[5] = (1.0 - 2.0 * (qx * qx + qy * qy)) * a - c[5]
+        d[6] = 0.5 * (-qx * wp - qy * wq - qz * wr)
+        d[7] = 0.5 * (qw * wp + qy * wr - qz * wq)
+        d[8] = 0.5 * (qw * wq + qz * wp - qx * wr)
+        d[9] = 0.5 * (qw * wr + qx * wq - qy * wp)
+        hx = c[6] * wp
+        hy = c[7] * wq
+        hz = c[8] * wr + c[9] * (x[13] + x[14] + x[15] + x[16])
+        d[10] = ((f2 - f4) * c[1] - (wq * hz - wr * hy)) / c[10]
+        d[11] = ((f3 - f1) * c[1] - (wr * hx - wp * hz)) / c[11]
+        d[12] = (c[3] * (f1 - f2 + f3 - f4) - c[4] * wr - (wp * hy - wq * hx)) / c[12]
+        for i in range(4):
+            d[13 + i] = (cmd[i] - x[13 + i]) * c[13]
+
+    @numba.njit(parallel=True, fastmath=False)
+    def step(X, cmd, c, dt, substeps):  # pragma: no cover - compiled
+        n = X.shape[0]
+        for j in numba.prange(n):
+            x = X[j].copy()
+            k1 = np.empty(17)
+            k2 = np.empty(17)
+            k3 = np.empty(17)
+            k4 = np.empty(17)
+            y = np.empty(17)
+            for _ in range(substeps):
+                deriv(x, cmd[j], c, k1)
+                for i in range(17):
+                    y[i] = x[i] + 0.5 * dt * k1[i]
+                deriv(y, cmd[j], c, k2)
+                for i in range(17):
+                    y[i] = x[i] + 0.5 * dt * k2[i]
+                deriv(y, cmd[j], c, k3)
+                for i in range(17):
+                    y[i] = x[i] + dt * k3[i]
+                deriv(y, cmd[j], c, k4)
+                for i in range(17):
+                    x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+                nq = np.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
+                if nq > 0.0 and np.isfinite(nq):
+                    for i in range(6, 10):
+                        x[i] /= nq
+            X[j] = x
+
+    _NUMBA_KERNEL = step
+    return step
+
+
+def bench_numba(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, substeps: int, min_time: float, repeats: int, pool: int, seed: int) -> list[float] | None:
+    """A plain numba RK4 of the same model and 17-value state (f64, ``parallel=True`` over the
+    N vehicles, no fastmath, physics only: no observation, reward or termination; speed
+    commands are computed before timing). None when numba is not installed."""
+    step = _numba_kernel()
+    if step is None:
+        return None
+    ref = Reference(vehicle, lost=lost, physics_dt=physics_dt)
+    p = ref.params
+    inv_sigma = 1.0 / p.sigma_mot if p.sigma_mot > 0 else 0.0
+    c = np.array([p.mass, p.arm_length, p.kappa_f, p.kappa_tau, p.gamma, p.gravity, p.ixx_t, p.iyy_t, p.izz_t,
+                  p.izz_p, p.ixx_b, p.iyy_b, p.izz_b, inv_sigma], dtype=np.float64)
+    x0 = ref.hover_state(n, height=10.0)
+    rng = np.random.default_rng(seed)
+    cmds = [np.ascontiguousarray(ref.speed_commands(rng.uniform(-1, 1, (n, 4)))) for _ in range(pool)]
+    state = {"x": x0.copy(), "i": 0}
+    step(state["x"], cmds[0], c, physics_dt, 1)  # compile outside the timing
+
+    def run(k: int) -> None:
+        x, i = state["x"], state["i"]
+        for _ in range(k):
+            step(x, cmds[i], c, physics_dt, substeps)
+            i += 1
+            if i == pool:
+                i = 0
+                x[:] = x0
+        state["i"] = i
+
+    return [r * n for r in timed(run, min_time, repeats)]
+
+
+class _EmptyEnv(gym.Env):
+    """The spaces of a propfail env and nothing else: step returns a constant observation."""
+
+    def __init__(self, observation_space: Any = None, action_space: Any = None):
+        self.observation_space = observation_space
+        self.action_space = action_space
+        self._obs = np.zeros(observation_space.shape, dtype=observation_space.dtype)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        return self._obs, {}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        return self._obs, 0.0, False, False, {}
+
+
+def bench_empty(env_id: str, kwargs: dict[str, Any], min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
+    """Steps/s of an empty env with `env_id`'s spaces through ``gymnasium.make`` (the same
+    default wrappers: PassiveEnvChecker, OrderEnforcing), stepped as `bench_single` does."""
+    probe = gym.make(env_id, **kwargs)
+    spaces = {"observation_space": probe.observation_space, "action_space": probe.action_space}
+    probe.close()
+    name = "propfail-bench/Empty-v0"
+    if name not in gym.registry:
+        gym.register(name, entry_point=_EmptyEnv)
+    env = gym.make(name, **spaces)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-1, 1, (pool, 4)).astype(np.float32)
+    state = {"i": 0}
+
+    def run(k: int) -> None:
+        i = state["i"]
+        step, reset = env.step, env.reset
+        for _ in range(k):
+            _, _, term, trunc, _ = step(actions[i])
+            if term or trunc:
+                reset()
+            i += 1
+            if i == pool:
+                i = 0
+        state["i"] = i
+
+    rates = timed(run, min_time, repeats)
+    env.close()
+    return rates
+
+
 def bench_single(env_id: str, kwargs: dict[str, Any], min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
     env = gym.make(env_id, **kwargs)
     env.reset(seed=seed)
@@ -174,7 +336,8 @@ def build_parser(prog: str | None = None, default_out: str | None = None) -> arg
     ap.add_argument("--physics-dt", type=float, default=0.001, help="RK4 step (s)")
     ap.add_argument("--pool", type=int, default=64, help="distinct pre-generated action batches, cycled")
     ap.add_argument("--no-numpy", action="store_true", help="skip the numpy reference")
-    ap.add_argument("--no-single", action="store_true", help="skip the single env")
+    ap.add_argument("--no-numba", action="store_true", help="skip the numba RK4 (skipped anyway without numba)")
+    ap.add_argument("--no-single", action="store_true", help="skip the single env (and the empty env)")
     ap.add_argument("--seed", type=int, default=0)
     where = f"default: {default_out}, relative to the current folder" if default_out else "default: none written"
     ap.add_argument("--out", "--json", dest="json", metavar="PATH", default=default_out,
@@ -199,7 +362,7 @@ def main(argv: list[str] | None = None, prog: str | None = None, default_out: st
 
     rows = []
     bar = progress_bar("bench", False if args.quiet else None, unit="measurement",
-                       total=len(args.sizes) * (1 + (not args.no_numpy)) + (not args.no_single))
+                       total=len(args.sizes) * (1 + (not args.no_numpy) + (not args.no_numba)) + 2 * (not args.no_single))
     for n in args.sizes:
         bar.set_description(f"N={n} rust")
         vec = bench_vector(args.env_id, n, kwargs, args.min_time, args.repeats, args.pool, args.seed)
@@ -217,10 +380,21 @@ def main(argv: list[str] | None = None, prog: str | None = None, default_out: st
             row["numpy_substeps_per_s"] = row["numpy_median"] * sub
             row["ratio"] = rust / row["numpy_median"]
             bar.update(1)
+        if not args.no_numba:
+            bar.set_description(f"N={n} numba")
+            nb = bench_numba(n, vec["vehicle"], vec["lost"], vec["physics_dt"], sub, args.min_time, args.repeats, args.pool, args.seed)
+            if nb is not None:
+                row["numba_steps_per_s"] = nb
+                row["numba_median"] = statistics.median(nb)
+                row["numba_substeps_per_s"] = row["numba_median"] * sub
+                row["ratio_numba"] = rust / row["numba_median"]
+            bar.update(1)
         rows.append(row)
         line = f"  N={n:<5d} rust {fmt(rust)} steps/s ({fmt(rust * sub)} substeps/s)"
         if "ratio" in row:
             line += f", numpy {fmt(row['numpy_median'])} steps/s, ratio {row['ratio']:.1f}x"
+        if "ratio_numba" in row:
+            line += f", numba {fmt(row['numba_median'])} steps/s, ratio {row['ratio_numba']:.2f}x"
         bar.write(line)
 
     single = None
@@ -229,18 +403,28 @@ def main(argv: list[str] | None = None, prog: str | None = None, default_out: st
         rates = bench_single(args.env_id, kwargs, args.min_time, args.repeats, args.pool, args.seed)
         single = {"steps_per_s": rates, "median": statistics.median(rates)}
         bar.update(1)
+        bar.set_description("empty env")
+        empty = bench_empty(args.env_id, kwargs, args.min_time, args.repeats, args.pool, args.seed)
+        single["empty_steps_per_s"] = empty
+        single["empty_median"] = statistics.median(empty)
+        single["ratio_empty"] = single["median"] / single["empty_median"]
+        bar.update(1)
     bar.close()
 
-    head = f"| {'N':>5} | {'rust env steps/s':>17} | {'rust substeps/s':>16} | {'numpy steps/s':>14} | {'numpy substeps/s':>16} | {'rust/numpy':>10} |"
+    head = (f"| {'N':>5} | {'rust env steps/s':>17} | {'rust substeps/s':>16} | {'numpy steps/s':>14} | {'numpy substeps/s':>16} "
+            f"| {'rust/numpy':>10} | {'numba substeps/s':>16} | {'rust/numba':>10} |")
     print("\n" + head)
     print("|" + "|".join("-" * len(c) for c in head.split("|")[1:-1]) + "|")
     for r in rows:
         nm = fmt(r["numpy_median"]) if "numpy_median" in r else "-"
         ns = fmt(r["numpy_substeps_per_s"]) if "numpy_substeps_per_s" in r else "-"
         ra = f"{r['ratio']:.1f}x" if "ratio" in r else "-"
-        print(f"| {r['N']:>5} | {fmt(r['rust_median']):>17} | {fmt(r['rust_substeps_per_s']):>16} | {nm:>14} | {ns:>16} | {ra:>10} |")
+        bs = fmt(r["numba_substeps_per_s"]) if "numba_substeps_per_s" in r else "-"
+        rb = f"{r['ratio_numba']:.2f}x" if "ratio_numba" in r else "-"
+        print(f"| {r['N']:>5} | {fmt(r['rust_median']):>17} | {fmt(r['rust_substeps_per_s']):>16} | {nm:>14} | {ns:>16} | {ra:>10} | {bs:>16} | {rb:>10} |")
     if single is not None:
-        print(f"\nsingle env (gymnasium.make, default wrappers): {fmt(single['median'])} steps/s")
+        print(f"\nsingle env (gymnasium.make, default wrappers): {fmt(single['median'])} steps/s; "
+              f"empty env, same wrappers: {fmt(single['empty_median'])} steps/s; ratio {100 * single['ratio_empty']:.0f} %")
 
     by_n = {r["N"]: r for r in rows}
     print("\nissue 2 targets (2-core reference machine; informational):")

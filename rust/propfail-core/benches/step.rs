@@ -1,5 +1,7 @@
 //! Criterion benchmarks of the core: `BatchEnv::step` (one control period = 10 RK4 substeps at
-//! the defaults, 100 Hz / 1 ms) at N = 1, 64, 1024, 4096, and a single `integrator::rk4_step`.
+//! the defaults, 100 Hz / 1 ms) at N = 1 .. 65536 on the global pool, the same on one thread with
+//! the 4-lane kernel and with the scalar kernel only (per-vehicle substep cost), a single
+//! `integrator::rk4_step`, and the 4-lane kernel alone (`kernel::advance_x4`).
 //!
 //! Run: `cargo bench -p propfail-core --bench step` (a few minutes). Throughput is reported in
 //! env steps (elements) per second. Compare with `benchmarks/throughput.py`, which measures the
@@ -9,11 +11,12 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use propfail_core::dynamics::{speed_commands, Model, State, PROP, QUAT, VEL};
 use propfail_core::env::{Autoreset, BatchEnv, TaskConfig};
 use propfail_core::integrator::rk4_step;
+use propfail_core::kernel::{self, best_isa, Consts, Isa, LaneRun, Lanes};
 use propfail_core::{LostSet, Vehicle};
 use std::hint::black_box;
 use std::time::Duration;
 
-const SIZES: [usize; 4] = [1, 64, 1024, 4096];
+const SIZES: [usize; 6] = [1, 64, 256, 1024, 4096, 65536];
 /// Distinct pre-generated action batches, cycled.
 const POOL: usize = 16;
 
@@ -57,6 +60,28 @@ fn bench_batch_step(c: &mut Criterion) {
         });
     }
     group.finish();
+
+    // One core: env steps of a 4096 batch on a private 1-thread pool, lanes vs scalar only.
+    let mut group = c.benchmark_group("BatchEnv::step_1thread");
+    group.measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_secs(1)).sample_size(20);
+    let n = 4096;
+    for (name, isa) in
+        [("best", Some(best_isa())), ("avx2", Some(Isa::Avx2)), ("portable", Some(Isa::Portable)), ("scalar", None)]
+    {
+        let mut env = BatchEnv::new(config(), n, 0, Some(1)).expect("valid config");
+        env.set_isa(isa);
+        let pool: Vec<Vec<f64>> = (0..POOL).map(|k| actions(n, k as u64 + 1)).collect();
+        let mut k = 0usize;
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_function(BenchmarkId::new(name, n), |b| {
+            b.iter(|| {
+                let out = env.step(black_box(&pool[k % POOL]), Autoreset::NextStep).expect("finite actions");
+                black_box(out[0].result.reward);
+                k += 1;
+            })
+        });
+    }
+    group.finish();
 }
 
 fn bench_rk4(c: &mut Criterion) {
@@ -81,6 +106,34 @@ fn bench_rk4(c: &mut Criterion) {
     group.bench_function("rk4_step", |b| {
         b.iter(|| black_box(rk4_step(black_box(&model), black_box(&x), black_box(&cmd), black_box(1e-3))))
     });
+    // One lane group (4 or 8 vehicles), ten substeps per call (one control step).
+    let c1 = model.kernel_consts();
+    let c4 = Consts::gather([&c1; 4]);
+    let c8 = Consts::gather([&c1; 8]);
+    let x4: [Lanes<4>; 17] = std::array::from_fn(|i| Lanes([x[i]; 4]));
+    let x8: [Lanes<8>; 17] = std::array::from_fn(|i| Lanes([x[i]; 8]));
+    let cmd4: [Lanes<4>; 4] = std::array::from_fn(|i| Lanes([cmd[i]; 4]));
+    let cmd8: [Lanes<8>; 4] = std::array::from_fn(|i| Lanes([cmd[i]; 8]));
+    let run4 = LaneRun { consts: &c4, variant: model.variant(), cmd: &cmd4, dt: 1e-3, substeps: 10, max_rate: 1e4 };
+    let run8 = LaneRun { consts: &c8, variant: model.variant(), cmd: &cmd8, dt: 1e-3, substeps: 10, max_rate: 1e4 };
+    for isa in [Isa::Avx512, Isa::Avx2, Isa::Portable] {
+        if !isa.available() {
+            continue;
+        }
+        let n = isa.lanes();
+        group.throughput(Throughput::Elements(10 * n as u64));
+        group.bench_function(format!("lanes_10_substeps/{isa:?}"), |b| {
+            b.iter(|| {
+                if n == 8 {
+                    let mut y = black_box(x8);
+                    black_box((kernel::advance(isa, black_box(&run8), &mut y), y));
+                } else {
+                    let mut y = black_box(x4);
+                    black_box((kernel::advance(isa, black_box(&run4), &mut y), y));
+                }
+            })
+        });
+    }
     group.finish();
 }
 

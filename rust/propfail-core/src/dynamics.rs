@@ -2,6 +2,7 @@
 //! momentum (4)-(8), yaw drag (11), thrust and reaction torque (9)-(10), first-order motors.
 
 use crate::failure::LostSet;
+use crate::kernel;
 use crate::vehicle::Vehicle;
 use nalgebra::{SVector, Vector3};
 
@@ -189,54 +190,59 @@ impl Model {
         rhs.component_mul(&self.inv_inertia_lhs)
     }
 
-    /// The full right-hand side. `speed_cmd` are the signed commanded propeller speeds
-    /// (0 for lost propellers, whose speed stays 0).
-    #[inline(always)]
-    pub fn derivative(&self, x: &State, speed_cmd: &[f64; 4]) -> State {
-        let v = Vector3::new(x[VEL], x[VEL + 1], x[VEL + 2]);
-        let (qw, qx, qy, qz) = (x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]);
-        let omega = Vector3::new(x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]);
-        let w: [f64; 4] = std::array::from_fn(|i| x[PROP + i]);
-        let w_dot: [f64; 4] = std::array::from_fn(|i| (speed_cmd[i] - w[i]) * self.inv_sigma);
-
-        // (1): m d'' = R z f_sum + m g (+ optional drag). Only R's third column is needed.
-        let f = self.forces(&w);
-        let eta = self.thrust_factor(&omega);
-        let f_sum: f64 = f.iter().sum();
-        let bz = Vector3::new(2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy));
-        let acc = if self.perturbed {
-            let air = Vector3::from(self.perturbation.wind) - v;
-            bz * (f_sum * eta * self.inv_mass)
-                + air * (self.aero.linear_drag * self.inv_mass)
-                + Vector3::new(0.0, 0.0, -self.vehicle.gravity)
-        } else {
-            bz * (f_sum * self.inv_mass) - v * (self.aero.linear_drag * self.inv_mass)
-                + Vector3::new(0.0, 0.0, -self.vehicle.gravity)
-        };
-
-        let om_dot = self.omega_dot_with(&omega, &w, &w_dot, &f, eta);
-
-        // q' = 1/2 q (x) (0, omega)
-        let (p, q, r) = (omega.x, omega.y, omega.z);
-        let mut dx = State::zeros();
-        dx[POS] = v.x;
-        dx[POS + 1] = v.y;
-        dx[POS + 2] = v.z;
-        dx[VEL] = acc.x;
-        dx[VEL + 1] = acc.y;
-        dx[VEL + 2] = acc.z;
-        dx[QUAT] = 0.5 * (-qx * p - qy * q - qz * r);
-        dx[QUAT + 1] = 0.5 * (qw * p + qy * r - qz * q);
-        dx[QUAT + 2] = 0.5 * (qw * q + qz * p - qx * r);
-        dx[QUAT + 3] = 0.5 * (qw * r + qx * q - qy * p);
-        dx[OMEGA] = om_dot.x;
-        dx[OMEGA + 1] = om_dot.y;
-        dx[OMEGA + 2] = om_dot.z;
-        for i in 0..4 {
-            dx[PROP + i] = w_dot[i];
+    /// Which terms of the right-hand side this model has ([`kernel::Variant`]).
+    #[inline]
+    pub fn variant(&self) -> kernel::Variant {
+        kernel::Variant {
+            perturbed: self.perturbed,
+            thrust_loss: self.perturbed && self.perturbation.thrust_loss > 0.0,
+            exact: self.rigid_body == RigidBody::Exact,
+            ideal: self.ideal_motors(),
         }
-        dx
     }
+
+    /// The constants of the right-hand side, as the kernel reads them (read afresh from the
+    /// public fields, so a changed `vehicle` or `aero` takes effect).
+    #[inline]
+    pub fn kernel_consts(&self) -> kernel::Consts<f64> {
+        let v = &self.vehicle;
+        let p = &self.perturbation;
+        kernel::Consts {
+            kappa_f: v.kappa_f,
+            kappa_tau: v.kappa_tau,
+            arm_length: v.arm_length,
+            gamma: v.gamma,
+            gravity: v.gravity,
+            inv_mass: self.inv_mass,
+            inv_sigma: self.inv_sigma,
+            izz_p: self.izz_p,
+            inertia_total: [self.inertia_total.x, self.inertia_total.y, self.inertia_total.z],
+            inv_inertia_lhs: [self.inv_inertia_lhs.x, self.inv_inertia_lhs.y, self.inv_inertia_lhs.z],
+            linear_drag: self.aero.linear_drag,
+            rotational_damping: self.aero.rotational_damping,
+            gain: p.gain,
+            com_offset: p.com_offset,
+            thrust_loss: p.thrust_loss,
+            wind: p.wind,
+        }
+    }
+
+    /// The full right-hand side. `speed_cmd` are the signed commanded propeller speeds
+    /// (0 for lost propellers, whose speed stays 0). The arithmetic is [`kernel::derivative`],
+    /// the one kernel that single envs and batches share.
+    #[inline]
+    pub fn derivative(&self, x: &State, speed_cmd: &[f64; 4]) -> State {
+        let d = kernel::derivative(&self.kernel_consts(), self.variant(), &to_array(x), speed_cmd);
+        State::from(d)
+    }
+}
+
+/// The 17 values of a state as an array.
+#[inline(always)]
+pub fn to_array(x: &State) -> [f64; 17] {
+    let mut a = [0.0; 17];
+    a.copy_from_slice(x.as_slice());
+    a
 }
 
 /// Signed speed commands for thrust commands `f_cmd` (N), saturated to [f_min, f_max]; lost

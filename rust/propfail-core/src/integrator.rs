@@ -1,25 +1,14 @@
 //! Fixed-step classical RK4 with the motor command held over the step (zero-order hold).
 
-use crate::dynamics::{Model, State, PROP, QUAT};
+use crate::dynamics::{to_array, Model, State, QUAT};
+use crate::kernel;
 
 /// One RK4 step of length `dt` (s). The quaternion is renormalised afterwards: RK4 does not
 /// preserve the unit norm, and the drift would otherwise scale thrust direction and rates.
+/// The arithmetic is [`kernel::rk4`] on one lane.
 #[inline]
 pub fn rk4_step(model: &Model, x: &State, speed_cmd: &[f64; 4], dt: f64) -> State {
-    let mut x0 = *x;
-    if model.ideal_motors() {
-        // sigma_mot = 0: speeds follow the command instantly.
-        for i in 0..4 {
-            x0[PROP + i] = speed_cmd[i];
-        }
-    }
-    let k1 = model.derivative(&x0, speed_cmd);
-    let k2 = model.derivative(&(x0 + k1 * (0.5 * dt)), speed_cmd);
-    let k3 = model.derivative(&(x0 + k2 * (0.5 * dt)), speed_cmd);
-    let k4 = model.derivative(&(x0 + k3 * dt), speed_cmd);
-    let mut out = x0 + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
-    normalize_quaternion(&mut out);
-    out
+    State::from(kernel::rk4(&model.kernel_consts(), model.variant(), &to_array(x), speed_cmd, dt))
 }
 
 #[inline(always)]

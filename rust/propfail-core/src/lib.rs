@@ -5,6 +5,7 @@
 //! - [`vehicle`]: parameters (Section V-A) and geometry.
 //! - [`failure`]: which propellers are lost.
 //! - [`dynamics`], [`integrator`]: Section II's equations of motion and RK4.
+//! - [`kernel`]: the right-hand side and RK4 step generic over a lane type (1 or 4 vehicles).
 //! - [`env`]: the batched simulator with start distribution, reward and termination.
 
 pub mod analysis;
@@ -14,6 +15,7 @@ pub mod env;
 pub mod error;
 pub mod failure;
 pub mod integrator;
+pub mod kernel;
 pub mod vehicle;
 
 pub use error::{AnalysisError, ParamError};

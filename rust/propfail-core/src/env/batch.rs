@@ -1,11 +1,18 @@
 //! N environments in one contiguous vector, stepped in parallel with rayon.
 //!
-//! Every env owns its state and random stream and is stepped by the same [`Slot::step`], so the
-//! results do not depend on the thread count, the batch size or the env's neighbours.
+//! Every env owns its state and random stream, so the results do not depend on the thread
+//! count, the batch size or the env's neighbours. Within a rayon task, envs on the paper's loop
+//! (no per-substep realism work) whose control step has no failure event and whose models have
+//! the same [`Variant`] are stepped four or eight at a time by the lane kernel ([`kernel::advance`]);
+//! the rest, and any group in which a vehicle reaches the ground or diverges, by the scalar one.
+//! Both are the same arithmetic ([`crate::kernel`]), so env i of a batch gives exactly the bits
+//! of a single env with the same seed, on every path.
 
 use super::config::TaskConfig;
-use super::slot::{Obs, Slot, SlotState, StepResult, OBS_DIM};
+use super::slot::{Obs, Reason, Slot, SlotState, StepResult, OBS_DIM};
+use crate::dynamics::{speed_commands, State};
 use crate::error::ParamError;
+use crate::kernel::{self, Consts, Isa, LaneRun, Lanes, Variant};
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -35,14 +42,16 @@ pub struct EnvOutput {
 /// Batches smaller than this are stepped on the calling thread: rayon's fork-join costs more
 /// than a few envs' worth of physics.
 const PARALLEL_MIN: usize = 64;
-/// Envs per rayon task.
-const CHUNK: usize = 32;
+/// Envs per rayon task (and per lane grouping).
+const CHUNK: usize = 64;
 
 pub struct BatchEnv {
     cfg: TaskConfig,
     slots: Vec<Slot>,
     out: Vec<EnvOutput>,
     pool: Option<Arc<rayon::ThreadPool>>,
+    /// Instruction set of the 4-lane kernel; `None` steps every env with the scalar kernel.
+    isa: Option<Isa>,
 }
 
 impl BatchEnv {
@@ -68,7 +77,18 @@ impl BatchEnv {
             )),
         };
         let slots = (0..num_envs).map(|i| Slot::new(&cfg, seed.wrapping_add(i as u64))).collect();
-        Ok(BatchEnv { cfg, slots, out: vec![EnvOutput::default(); num_envs], pool })
+        Ok(BatchEnv { cfg, slots, out: vec![EnvOutput::default(); num_envs], pool, isa: Some(kernel::best_isa()) })
+    }
+
+    /// The kernel used for groups of four envs: `Some(isa)` (the default is the best this CPU
+    /// has), or `None` for the scalar kernel only. The results are the same bits either way;
+    /// this exists for tests and benchmarks.
+    pub fn set_isa(&mut self, isa: Option<Isa>) {
+        self.isa = isa;
+    }
+
+    pub fn isa(&self) -> Option<Isa> {
+        self.isa
     }
 
     pub fn config(&self) -> &TaskConfig {
@@ -164,9 +184,10 @@ impl BatchEnv {
     pub fn step(&mut self, actions: &[f64], mode: Autoreset) -> Result<&[EnvOutput], ParamError> {
         self.check_actions(actions)?;
         let cfg = &self.cfg;
+        let isa = if Slot::plain(cfg) { self.isa } else { None };
         let work = |slots: &mut [Slot], acts: &[f64], outs: &mut [EnvOutput]| {
-            for ((slot, a), out) in slots.iter_mut().zip(acts.chunks_exact(4)).zip(outs.iter_mut()) {
-                *out = step_one(cfg, slot, [a[0], a[1], a[2], a[3]], mode);
+            for ((s, a), o) in slots.chunks_mut(CHUNK).zip(acts.chunks(CHUNK * 4)).zip(outs.chunks_mut(CHUNK)) {
+                step_chunk(cfg, isa, s, a, o, mode);
             }
         };
         if self.slots.len() < PARALLEL_MIN {
@@ -192,15 +213,118 @@ impl BatchEnv {
     }
 }
 
+/// Steps up to [`CHUNK`] envs: groups of four in lanes where possible, the rest one by one.
+fn step_chunk(
+    cfg: &TaskConfig,
+    isa: Option<Isa>,
+    slots: &mut [Slot],
+    acts: &[f64],
+    outs: &mut [EnvOutput],
+    mode: Autoreset,
+) {
+    let action = |i: usize| -> [f64; 4] { [acts[4 * i], acts[4 * i + 1], acts[4 * i + 2], acts[4 * i + 3]] };
+    let Some(isa) = isa.filter(|i| slots.len() >= i.lanes()) else {
+        for (i, (slot, out)) in slots.iter_mut().zip(outs.iter_mut()).enumerate() {
+            *out = step_one(cfg, slot, action(i), mode);
+        }
+        return;
+    };
+    // Envs that may go in lanes, by model variant (16 kinds; one or two in practice).
+    let mut buckets = [[0u8; CHUNK]; 16];
+    let mut counts = [0usize; 16];
+    for (i, (slot, out)) in slots.iter_mut().zip(outs.iter_mut()).enumerate() {
+        if !(mode == Autoreset::NextStep && slot.done) && slot.quiet_step(cfg) {
+            let b = slot.model.variant().index();
+            buckets[b][counts[b]] = i as u8;
+            counts[b] += 1;
+        } else {
+            *out = step_one(cfg, slot, action(i), mode);
+        }
+    }
+    for (bucket, &count) in buckets.iter().zip(counts.iter()) {
+        let idx = &bucket[..count];
+        let rest = match isa.lanes() {
+            8 => step_groups::<8>(cfg, isa, slots, &action, outs, mode, idx),
+            _ => step_groups::<4>(cfg, isa, slots, &action, outs, mode, idx),
+        };
+        for &i in rest {
+            let i = i as usize;
+            outs[i] = step_one(cfg, &mut slots[i], action(i), mode);
+        }
+    }
+}
+
+/// Steps the envs `idx` of `slots` in groups of `N`; returns the remainder (fewer than `N`).
+fn step_groups<'i, const N: usize>(
+    cfg: &TaskConfig,
+    isa: Isa,
+    slots: &mut [Slot],
+    action: &impl Fn(usize) -> [f64; 4],
+    outs: &mut [EnvOutput],
+    mode: Autoreset,
+    idx: &'i [u8],
+) -> &'i [u8] {
+    let mut groups = idx.chunks_exact(N);
+    for g in &mut groups {
+        let ids: [usize; N] = std::array::from_fn(|j| g[j] as usize);
+        let lanes = slots.get_disjoint_mut(ids).expect("distinct indices");
+        let results = step_lanes(cfg, isa, lanes, &ids.map(action));
+        for j in 0..N {
+            outs[ids[j]] = output(cfg, &mut slots[ids[j]], results[j], mode);
+        }
+    }
+    groups.remainder()
+}
+
+/// One control step of `N` envs whose models share a variant and see no failure event during
+/// the step: [`Slot::step`] with the substeps in lanes. If any lane leaves the clear case
+/// (ground, divergence), every lane finishes the step from that substep with the scalar kernel.
+fn step_lanes<const N: usize>(
+    cfg: &TaskConfig,
+    isa: Isa,
+    mut s: [&mut Slot; N],
+    acts: &[[f64; 4]; N],
+) -> [StepResult; N] {
+    let f_cmd: [[f64; 4]; N] = std::array::from_fn(|j| s[j].thrust_commands(&acts[j]));
+    let x_start: [State; N] = std::array::from_fn(|j| s[j].x);
+    let cmd: [[f64; 4]; N] = std::array::from_fn(|j| speed_commands(&s[j].model.vehicle, s[j].lost_now, &f_cmd[j]));
+    let c1: [Consts<f64>; N] = std::array::from_fn(|j| s[j].model.kernel_consts());
+    let consts = Consts::gather(std::array::from_fn(|j| &c1[j]));
+    let variant: Variant = s[0].model.variant();
+    let cmd_l: [Lanes<N>; 4] = std::array::from_fn(|i| Lanes(std::array::from_fn(|j| cmd[j][i])));
+    let mut x: [Lanes<N>; 17] = std::array::from_fn(|i| Lanes(std::array::from_fn(|j| s[j].x[i])));
+    let n = cfg.substeps();
+    let run =
+        LaneRun { consts: &consts, variant, cmd: &cmd_l, dt: cfg.physics_dt, substeps: n, max_rate: cfg.max_body_rate };
+    let k = kernel::advance(isa, &run, &mut x);
+    let mut results = [StepResult::default(); N];
+    for (j, slot) in s.iter_mut().enumerate() {
+        for (i, xi) in x.iter().enumerate() {
+            slot.x[i] = xi.0[j];
+        }
+        if k > 0 {
+            // As the scalar loop leaves them after substep k - 1 (clear: above the ground).
+            slot.t = slot.steps as f64 * cfg.control_dt + k as f64 * cfg.physics_dt;
+            slot.on_ground = false;
+        }
+        let reason = if k < n { slot.substeps_from(cfg, &f_cmd[j], k) } else { Reason::None };
+        results[j] = slot.finish_step(cfg, &acts[j], &x_start[j], reason);
+    }
+    results
+}
+
 fn step_one(cfg: &TaskConfig, slot: &mut Slot, action: [f64; 4], mode: Autoreset) -> EnvOutput {
-    let mut out = EnvOutput::default();
     if mode == Autoreset::NextStep && slot.done {
         slot.reset(cfg, None);
-        out.obs = slot.observe_with(cfg);
-        out.reset = true;
-        return out;
+        return EnvOutput { obs: slot.observe_with(cfg), reset: true, ..EnvOutput::default() };
     }
-    out.result = slot.step(cfg, &action);
+    let result = slot.step(cfg, &action);
+    output(cfg, slot, result, mode)
+}
+
+/// The output of a stepped env: its observation, and the SameStep reset.
+fn output(cfg: &TaskConfig, slot: &mut Slot, result: StepResult, mode: Autoreset) -> EnvOutput {
+    let mut out = EnvOutput { result, ..EnvOutput::default() };
     out.obs = slot.observe_with(cfg);
     if mode == Autoreset::SameStep && slot.done {
         out.final_obs = out.obs;

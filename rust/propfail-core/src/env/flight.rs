@@ -171,6 +171,12 @@ impl Flight {
         }
     }
 
+    /// Whether [`Self::apply_due`] at time `t` (or any earlier time) would change anything.
+    #[inline]
+    pub fn due_by(&self, t: f64) -> bool {
+        self.next_event < self.n_events && t + 1e-12 >= self.events[self.next_event].time
+    }
+
     /// Applies the failures due at time `t` (s): effectiveness, the lost set (e = 0 stops the
     /// propeller, as the paper's complete loss), and the model's thrust gains.
     pub fn apply_due(&mut self, t: f64, x: &mut State, lost: &mut LostSet, model: &mut Model) {

@@ -5,10 +5,10 @@ use super::config::{Ground, TaskConfig};
 use super::flight::Flight;
 use super::realism::ObserveFailure;
 use super::reset::sample_start;
-use crate::dynamics::{rotation_matrix, speed_commands, Model, State, OMEGA, POS, PROP, QUAT, VEL};
+use crate::dynamics::{rotation_matrix, speed_commands, to_array, Model, State, OMEGA, POS, PROP, QUAT, VEL};
 use crate::error::ParamError;
 use crate::failure::LostSet;
-use crate::integrator::rk4_step;
+use crate::kernel;
 use crate::vehicle::Vehicle;
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
@@ -182,31 +182,58 @@ impl Slot {
     pub fn step(&mut self, cfg: &TaskConfig, action: &[f64; 4]) -> StepResult {
         let f_cmd = self.thrust_commands(action);
         let x_start = self.x;
-        let n_sub = cfg.substeps();
-        let mut reason = Reason::None;
+        let reason = self.substeps_from(cfg, &f_cmd, 0);
+        self.finish_step(cfg, action, &x_start, reason)
+    }
+
+    /// The paper's loop, unless a delay line, gusts or hidden-failure telemetry need
+    /// per-substep work.
+    #[inline]
+    pub(crate) fn plain(cfg: &TaskConfig) -> bool {
         let re = &cfg.realism;
-        // The paper's loop, unless a delay line, gusts or hidden-failure telemetry need per-substep work.
-        let plain = re.action_delay == 0
-            && re.obs_delay == 0
-            && re.wind.is_none()
-            && re.observe_failure == ObserveFailure::Mask;
-        for k in 0..n_sub {
-            self.flight.apply_due(self.t, &mut self.x, &mut self.lost_now, &mut self.model);
-            let f_now = if plain {
-                f_cmd
-            } else {
-                self.flight.delayed_command(re.action_delay, f_cmd, &self.x, &self.model.vehicle)
-            };
-            let cmd = speed_commands(&self.model.vehicle, self.lost_now, &f_now);
-            if !plain {
-                self.flight.advance_wind(cfg, &mut self.model);
+        re.action_delay == 0 && re.obs_delay == 0 && re.wind.is_none() && re.observe_failure == ObserveFailure::Mask
+    }
+
+    /// Whether no failure event falls into the next control step, so that the model and the
+    /// speed commands stay fixed over its substeps (the batch may then run it in lanes).
+    #[inline]
+    pub(crate) fn quiet_step(&self, cfg: &TaskConfig) -> bool {
+        let n_sub = cfg.substeps();
+        let last = self.steps as f64 * cfg.control_dt + n_sub.saturating_sub(1) as f64 * cfg.physics_dt;
+        !self.flight.due_by(self.t.max(last))
+    }
+
+    /// Substeps `k0..` of the current control step with thrust commands `f_cmd` (N); `self.t`
+    /// and `self.on_ground` must be as the loop left them after substep `k0 - 1`.
+    pub(crate) fn substeps_from(&mut self, cfg: &TaskConfig, f_cmd: &[f64; 4], k0: u32) -> Reason {
+        let n_sub = cfg.substeps();
+        let re = &cfg.realism;
+        let plain = Self::plain(cfg);
+        let dt = cfg.physics_dt;
+        // The kernel's constants change only when a failure is applied or the wind moves.
+        let mut consts = self.model.kernel_consts();
+        let mut variant = self.model.variant();
+        let mut cmd = speed_commands(&self.model.vehicle, self.lost_now, f_cmd);
+        for k in k0..n_sub {
+            if self.flight.due_by(self.t) {
+                self.flight.apply_due(self.t, &mut self.x, &mut self.lost_now, &mut self.model);
+                (consts, variant) = (self.model.kernel_consts(), self.model.variant());
+                cmd = speed_commands(&self.model.vehicle, self.lost_now, f_cmd);
             }
-            let next = rk4_step(&self.model, &self.x, &cmd, cfg.physics_dt);
+            let f_now = if plain {
+                *f_cmd
+            } else {
+                let f = self.flight.delayed_command(re.action_delay, *f_cmd, &self.x, &self.model.vehicle);
+                cmd = speed_commands(&self.model.vehicle, self.lost_now, &f);
+                self.flight.advance_wind(cfg, &mut self.model);
+                (consts, variant) = (self.model.kernel_consts(), self.model.variant());
+                f
+            };
+            let next = State::from(kernel::rk4(&consts, variant, &to_array(&self.x), &cmd, dt));
             // Time from the step count, not accumulated, so it does not drift.
-            self.t = self.steps as f64 * cfg.control_dt + (k + 1) as f64 * cfg.physics_dt;
+            self.t = self.steps as f64 * cfg.control_dt + (k + 1) as f64 * dt;
             if !is_sane(&next, cfg.max_body_rate) {
-                reason = Reason::Diverged;
-                break;
+                return Reason::Diverged;
             }
             self.x = next;
             if !plain {
@@ -214,14 +241,10 @@ impl Slot {
             }
             if self.x[POS + 2] <= 0.0 {
                 match cfg.ground {
-                    Ground::Crash => {
-                        reason = Reason::Crash;
-                        break;
-                    }
+                    Ground::Crash => return Reason::Crash,
                     Ground::Contact { max_landing_speed } => {
                         if !self.on_ground && self.x[VEL + 2] < -max_landing_speed {
-                            reason = Reason::Crash;
-                            break;
+                            return Reason::Crash;
                         }
                         self.rest_on_ground();
                     }
@@ -230,6 +253,17 @@ impl Slot {
                 self.on_ground = false;
             }
         }
+        Reason::None
+    }
+
+    /// The end of a control step after its substeps: time, bounds, reward, truncation.
+    pub(crate) fn finish_step(
+        &mut self,
+        cfg: &TaskConfig,
+        action: &[f64; 4],
+        x_start: &State,
+        mut reason: Reason,
+    ) -> StepResult {
         self.steps += 1;
         self.t = self.steps as f64 * cfg.control_dt;
         if reason == Reason::None && self.out_of_bounds(cfg) {
@@ -242,7 +276,7 @@ impl Slot {
         // observation is; a non-finite reward ends the episode as diverged instead.
         debug_assert!(self.observe().iter().all(|v| v.is_finite()));
         if !reward.is_finite() {
-            self.x = x_start;
+            self.x = *x_start;
             reason = Reason::Diverged;
             terminated = true;
             reward = -cfg.reward.crash;

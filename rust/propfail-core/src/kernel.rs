@@ -1,0 +1,437 @@
+//! The right-hand side of Section II and the RK4 step, written once, generic over a lane type:
+//! `f64` (one vehicle: the single env, a remainder, the general path) and [`Lanes`] (four or
+//! eight vehicles of a batch side by side, structure of arrays).
+//!
+//! Both instantiations run the same IEEE operations in the same order: only correctly rounded
+//! add, sub, mul, div and sqrt, no fused multiply-add and no reassociation (Rust never contracts
+//! or reassociates float arithmetic on its own). Lane k of the 4-wide kernel is therefore bit for
+//! bit the scalar kernel on vehicle k, on every instruction set. [`Lanes`] is a plain array whose
+//! per-lane loops the compiler vectorises: SSE2 or NEON by default, AVX2 (4 lanes) or AVX-512
+//! (8 lanes) through [`advance`]'s run-time dispatch, so the build stays portable (any x86-64,
+//! aarch64) and no build for one machine is needed.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// What one lane needs of a number: IEEE arithmetic and a square root.
+pub trait Lane:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    fn splat(v: f64) -> Self;
+    fn sqrt(self) -> Self;
+    /// `self / n` where `n > 0` and finite, else `self` (per lane): the quaternion renormalisation.
+    fn div_if_norm(self, n: Self) -> Self;
+}
+
+impl Lane for f64 {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn div_if_norm(self, n: Self) -> Self {
+        if n > 0.0 && n.is_finite() {
+            self / n
+        } else {
+            self
+        }
+    }
+}
+
+/// `N` f64 lanes (one per vehicle), 64-byte aligned. Every operation is the scalar one per
+/// lane, in a loop the compiler vectorises.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct Lanes<const N: usize>(pub [f64; N]);
+
+/// Four lanes: AVX2 (or two SSE2 / NEON registers).
+pub type F64x4 = Lanes<4>;
+/// Eight lanes: AVX-512.
+pub type F64x8 = Lanes<8>;
+
+impl<const N: usize> Default for Lanes<N> {
+    fn default() -> Self {
+        Lanes([0.0; N])
+    }
+}
+
+macro_rules! lanewise {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const N: usize> $tr for Lanes<N> {
+            type Output = Lanes<N>;
+            #[inline(always)]
+            fn $f(mut self, o: Lanes<N>) -> Lanes<N> {
+                for i in 0..N {
+                    self.0[i] $op o.0[i];
+                }
+                self
+            }
+        }
+    };
+}
+lanewise!(Add, add, +=);
+lanewise!(Sub, sub, -=);
+lanewise!(Mul, mul, *=);
+lanewise!(Div, div, /=);
+
+impl<const N: usize> Neg for Lanes<N> {
+    type Output = Lanes<N>;
+    #[inline(always)]
+    fn neg(mut self) -> Lanes<N> {
+        for i in 0..N {
+            self.0[i] = -self.0[i];
+        }
+        self
+    }
+}
+
+impl<const N: usize> Lane for Lanes<N> {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Lanes([v; N])
+    }
+    #[inline(always)]
+    fn sqrt(mut self) -> Self {
+        for i in 0..N {
+            self.0[i] = self.0[i].sqrt();
+        }
+        self
+    }
+    #[inline(always)]
+    fn div_if_norm(mut self, n: Self) -> Self {
+        for i in 0..N {
+            self.0[i] = self.0[i].div_if_norm(n.0[i]);
+        }
+        self
+    }
+}
+
+/// Which terms of the right-hand side are present: the same for every lane of one call.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub struct Variant {
+    /// Thrust gains, centre-of-mass offset and wind ([`crate::dynamics::Perturbation`]).
+    pub perturbed: bool,
+    /// Thrust lost at high body rates (only with `perturbed`).
+    pub thrust_loss: bool,
+    /// [`crate::dynamics::RigidBody::Exact`]: the motors' accelerations react on the body.
+    pub exact: bool,
+    /// Ideal motors: the speeds are set to the command before each step.
+    pub ideal: bool,
+}
+
+impl Variant {
+    /// A small integer per variant (0..16), for grouping lanes.
+    pub fn index(self) -> usize {
+        self.perturbed as usize
+            | (self.thrust_loss as usize) << 1
+            | (self.exact as usize) << 2
+            | (self.ideal as usize) << 3
+    }
+}
+
+/// The constants of the right-hand side of one vehicle (or one per lane).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Consts<L> {
+    pub kappa_f: L,
+    pub kappa_tau: L,
+    pub arm_length: L,
+    pub gamma: L,
+    pub gravity: L,
+    pub inv_mass: L,
+    pub inv_sigma: L,
+    pub izz_p: L,
+    pub inertia_total: [L; 3],
+    pub inv_inertia_lhs: [L; 3],
+    pub linear_drag: L,
+    pub rotational_damping: L,
+    pub gain: [L; 4],
+    pub com_offset: [L; 2],
+    pub thrust_loss: L,
+    pub wind: [L; 3],
+}
+
+impl<const N: usize> Consts<Lanes<N>> {
+    /// `N` vehicles' constants side by side.
+    pub fn gather(c: [&Consts<f64>; N]) -> Self {
+        macro_rules! g {
+            ($($f:tt)+) => {
+                Lanes(std::array::from_fn(|j| c[j].$($f)+))
+            };
+        }
+        Consts {
+            kappa_f: g!(kappa_f),
+            kappa_tau: g!(kappa_tau),
+            arm_length: g!(arm_length),
+            gamma: g!(gamma),
+            gravity: g!(gravity),
+            inv_mass: g!(inv_mass),
+            inv_sigma: g!(inv_sigma),
+            izz_p: g!(izz_p),
+            inertia_total: [g!(inertia_total[0]), g!(inertia_total[1]), g!(inertia_total[2])],
+            inv_inertia_lhs: [g!(inv_inertia_lhs[0]), g!(inv_inertia_lhs[1]), g!(inv_inertia_lhs[2])],
+            linear_drag: g!(linear_drag),
+            rotational_damping: g!(rotational_damping),
+            gain: [g!(gain[0]), g!(gain[1]), g!(gain[2]), g!(gain[3])],
+            com_offset: [g!(com_offset[0]), g!(com_offset[1])],
+            thrust_loss: g!(thrust_loss),
+            wind: [g!(wind[0]), g!(wind[1]), g!(wind[2])],
+        }
+    }
+}
+
+// Array builders as plain loops: `std::array::from_fn` may stay an out-of-line call, which
+// would then run without the caller's instruction set (AVX2).
+#[inline(always)]
+fn map3<L: Lane>(f: impl Fn(usize) -> L) -> [L; 3] {
+    [f(0), f(1), f(2)]
+}
+
+#[inline(always)]
+fn map4<L: Lane>(f: impl Fn(usize) -> L) -> [L; 4] {
+    [f(0), f(1), f(2), f(3)]
+}
+
+#[inline(always)]
+fn map17<L: Lane>(f: impl Fn(usize) -> L) -> [L; 17] {
+    [f(0), f(1), f(2), f(3), f(4), f(5), f(6), f(7), f(8), f(9), f(10), f(11), f(12), f(13), f(14), f(15), f(16)]
+}
+
+/// Layout of the 17 state values (see [`crate::dynamics::State`]).
+const VEL: usize = 3;
+const QUAT: usize = 6;
+const OMEGA: usize = 10;
+const PROP: usize = 13;
+
+/// The full right-hand side: (1), (4)-(11) and the first-order motors. `cmd` are the signed
+/// commanded propeller speeds. Multiplications by exactly 1 and additions of exactly 0 of the
+/// nominal model are kept where the scalar code always had them, so the bits are unchanged.
+#[inline(always)]
+pub fn derivative<L: Lane>(c: &Consts<L>, v: Variant, x: &[L; 17], cmd: &[L; 4]) -> [L; 17] {
+    let (vx, vy, vz) = (x[VEL], x[VEL + 1], x[VEL + 2]);
+    let (qw, qx, qy, qz) = (x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]);
+    let (p, q, r) = (x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]);
+    let w = [x[PROP], x[PROP + 1], x[PROP + 2], x[PROP + 3]];
+    let w_dot = map4(|i| (cmd[i] - w[i]) * c.inv_sigma);
+
+    // (10): thrusts, times the gains when perturbed.
+    let f: [L; 4] =
+        if v.perturbed { map4(|i| c.kappa_f * c.gain[i] * w[i] * w[i]) } else { map4(|i| c.kappa_f * w[i] * w[i]) };
+    let one = L::splat(1.0);
+    let eta = if v.perturbed && v.thrust_loss { one / (one + c.thrust_loss * (p * p + q * q + r * r)) } else { one };
+    let f_sum = f[0] + f[1] + f[2] + f[3];
+
+    // (1): only R's third column is needed.
+    let two = L::splat(2.0);
+    let bz = [two * (qx * qz + qw * qy), two * (qy * qz - qw * qx), one - two * (qx * qx + qy * qy)];
+    let zero = L::splat(0.0);
+    let grav = [zero, zero, -c.gravity];
+    let acc: [L; 3] = if v.perturbed {
+        let vel = [vx, vy, vz];
+        let s = f_sum * eta * c.inv_mass;
+        let d = c.linear_drag * c.inv_mass;
+        map3(|i| bz[i] * s + (c.wind[i] - vel[i]) * d + grav[i])
+    } else {
+        let vel = [vx, vy, vz];
+        let s = f_sum * c.inv_mass;
+        let d = c.linear_drag * c.inv_mass;
+        map3(|i| bz[i] * s - vel[i] * d + grav[i])
+    };
+
+    // (8), (9), (11): body torque.
+    let l = c.arm_length;
+    let yaw = c.kappa_tau * (f[0] - f[1] + f[2] - f[3]);
+    let cd = c.rotational_damping;
+    let torque = if v.perturbed {
+        let [cx, cy] = c.com_offset;
+        let fs = (f[0] + f[1] + f[2] + f[3]) * eta;
+        [(f[1] - f[3]) * l * eta - cy * fs - cd * p, (f[2] - f[0]) * l * eta + cx * fs - cd * q, yaw - c.gamma * r]
+    } else {
+        [(f[1] - f[3]) * l - cd * p, (f[2] - f[0]) * l - cd * q, yaw - c.gamma * r]
+    };
+
+    // (4), (7): H = I^T omega + (0, 0, I_zz^P omega_sum); omega_dot = I_lhs^-1 (tau - omega x H).
+    let omega_sum = w[0] + w[1] + w[2] + w[3];
+    let it = c.inertia_total;
+    let h = [it[0] * p, it[1] * q, it[2] * r + c.izz_p * omega_sum];
+    let cross = [q * h[2] - r * h[1], r * h[0] - p * h[2], p * h[1] - q * h[0]];
+    let mut rhs = [torque[0] - cross[0], torque[1] - cross[1], torque[2] - cross[2]];
+    if v.exact {
+        rhs[2] = rhs[2] - c.izz_p * (w_dot[0] + w_dot[1] + w_dot[2] + w_dot[3]);
+    }
+    let inv = c.inv_inertia_lhs;
+
+    let half = L::splat(0.5);
+    [
+        vx,
+        vy,
+        vz,
+        acc[0],
+        acc[1],
+        acc[2],
+        // q' = 1/2 q (x) (0, omega)
+        half * (-qx * p - qy * q - qz * r),
+        half * (qw * p + qy * r - qz * q),
+        half * (qw * q + qz * p - qx * r),
+        half * (qw * r + qx * q - qy * p),
+        rhs[0] * inv[0],
+        rhs[1] * inv[1],
+        rhs[2] * inv[2],
+        w_dot[0],
+        w_dot[1],
+        w_dot[2],
+        w_dot[3],
+    ]
+}
+
+/// One classical RK4 step of length `dt` with the command held, then the quaternion
+/// renormalised (RK4 does not keep the unit norm).
+#[inline(always)]
+pub fn rk4<L: Lane>(c: &Consts<L>, v: Variant, x: &[L; 17], cmd: &[L; 4], dt: f64) -> [L; 17] {
+    let mut x0 = *x;
+    if v.ideal {
+        x0[PROP..PROP + 4].copy_from_slice(cmd);
+    }
+    let h = L::splat(0.5 * dt);
+    let full = L::splat(dt);
+    let k1 = derivative(c, v, &x0, cmd);
+    let k2 = derivative(c, v, &map17(|i| x0[i] + k1[i] * h), cmd);
+    let k3 = derivative(c, v, &map17(|i| x0[i] + k2[i] * h), cmd);
+    let k4 = derivative(c, v, &map17(|i| x0[i] + k3[i] * full), cmd);
+    let two = L::splat(2.0);
+    let sixth = L::splat(dt / 6.0);
+    let mut out = map17(|i| x0[i] + (k1[i] + (k2[i] + k3[i]) * two + k4[i]) * sixth);
+    normalize_quaternion(&mut out);
+    out
+}
+
+#[inline(always)]
+pub fn normalize_quaternion<L: Lane>(x: &mut [L; 17]) {
+    let q = [x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]];
+    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    for i in 0..4 {
+        x[QUAT + i] = q[i].div_if_norm(n);
+    }
+}
+
+/// Whether a state may be kept after a substep and the next one run without a per-vehicle
+/// decision: finite, body rate within `max_rate`, above the ground (z > 0). For every lane.
+#[inline(always)]
+fn clear<const N: usize>(x: &[Lanes<N>; 17], max_rate2: f64) -> bool {
+    let mut ok = true;
+    for j in 0..N {
+        let mut finite = true;
+        for v in x {
+            finite &= v.0[j].is_finite();
+        }
+        let (p, q, r) = (x[OMEGA].0[j], x[OMEGA + 1].0[j], x[OMEGA + 2].0[j]);
+        ok &= finite & (p * p + q * q + r * r <= max_rate2) & (x[2].0[j] > 0.0);
+    }
+    ok
+}
+
+/// The arguments of one lane run.
+pub struct LaneRun<'a, const N: usize> {
+    pub consts: &'a Consts<Lanes<N>>,
+    pub variant: Variant,
+    pub cmd: &'a [Lanes<N>; 4],
+    pub dt: f64,
+    pub substeps: u32,
+    pub max_rate: f64,
+}
+
+#[inline(always)]
+fn advance_body<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {
+    let max_rate2 = r.max_rate * r.max_rate;
+    for k in 0..r.substeps {
+        let next = rk4(r.consts, r.variant, x, r.cmd, r.dt);
+        if !clear(&next, max_rate2) {
+            return k;
+        }
+        *x = next;
+    }
+    r.substeps
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+fn advance_avx2<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {
+    advance_body(r, x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,avx512f,avx512dq")]
+fn advance_avx512<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {
+    advance_body(r, x)
+}
+
+fn advance_portable<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {
+    advance_body(r, x)
+}
+
+/// Instruction set of the lane kernel: chosen at run time, overridable for tests and benchmarks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// Whatever the build's baseline gives (SSE2 on x86-64, NEON on aarch64); 4 lanes.
+    Portable,
+    /// AVX2, 4 lanes (x86-64 with the feature, detected at run time).
+    Avx2,
+    /// AVX-512F, 8 lanes (x86-64 with the feature, detected at run time).
+    Avx512,
+}
+
+impl Isa {
+    /// Vehicles per lane group.
+    pub fn lanes(self) -> usize {
+        match self {
+            Isa::Avx512 => 8,
+            _ => 4,
+        }
+    }
+
+    /// Whether this CPU can run it.
+    pub fn available(self) -> bool {
+        match self {
+            Isa::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => {
+                std::is_x86_feature_detected!("avx2")
+                    && std::is_x86_feature_detected!("avx512f")
+                    && std::is_x86_feature_detected!("avx512dq")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+}
+
+/// The best instruction set this CPU has for the lane kernel.
+pub fn best_isa() -> Isa {
+    [Isa::Avx512, Isa::Avx2].into_iter().find(|i| i.available()).unwrap_or(Isa::Portable)
+}
+
+/// Up to `r.substeps` RK4 substeps of `N` vehicles side by side, stopping before the first
+/// substep after which any lane is not clear (non-finite, too fast a body rate, or at the
+/// ground): the caller then finishes those substeps per vehicle with the scalar kernel, which
+/// gives the same bits. Returns the number of substeps taken; `x` holds the state after them.
+/// An instruction set this CPU lacks runs the portable code (the same bits).
+#[inline]
+pub fn advance<const N: usize>(isa: Isa, r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 if Isa::Avx512.available() => {
+            // SAFETY: the CPU has these features (checked just above; std caches the detection).
+            unsafe { advance_avx512(r, x) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 if Isa::Avx2.available() => {
+            // SAFETY: as above.
+            unsafe { advance_avx2(r, x) }
+        }
+        _ => advance_portable(r, x),
+    }
+}

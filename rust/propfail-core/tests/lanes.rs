@@ -1,0 +1,227 @@
+//! Bit identity of the batched (lane) path: every slot of a batch, at any batch size and
+//! thread count, gives exactly the bits of a single env with the same seed, and the default
+//! path gives the bits recorded before the lane kernel existed (golden hashes below).
+
+use propfail_core::dynamics::RigidBody;
+use propfail_core::env::{Autoreset, BatchEnv, Ground, TaskConfig};
+use propfail_core::kernel::{best_isa, Isa};
+use propfail_core::LostSet;
+
+/// FNV-1a over 64-bit words.
+#[derive(Clone, Copy)]
+struct Fnv(u64);
+impl Fnv {
+    fn new() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+    fn add(&mut self, w: u64) {
+        for b in w.to_le_bytes() {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+}
+
+fn actions(n: usize, step: u64) -> Vec<f64> {
+    let mut s = (step + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    (0..n * 4)
+        .map(|_| {
+            s ^= s >> 12;
+            s ^= s << 25;
+            s ^= s >> 27;
+            let u = (s.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
+            // Near hover with some spread, so episodes last but also end now and then.
+            0.6 * (2.0 * u - 1.0) + 0.2
+        })
+        .collect()
+}
+
+fn configs() -> Vec<(&'static str, TaskConfig, Autoreset)> {
+    let mut out = Vec::new();
+    let base = TaskConfig { lost: LostSet::PAPER_ONE, ..TaskConfig::default() };
+    out.push(("lose_one", base.clone(), Autoreset::NextStep));
+    out.push(("intact", TaskConfig { lost: LostSet::NONE, ..TaskConfig::default() }, Autoreset::SameStep));
+    let mut c = base.clone();
+    c.failure_time = 0.37;
+    c.ground = Ground::Contact { max_landing_speed: 1.0 };
+    c.start.height = 0.3;
+    c.rigid_body = RigidBody::Exact;
+    c.aero.linear_drag = 0.05;
+    c.aero.rotational_damping = 1e-4;
+    out.push(("inflight_contact_exact", c, Autoreset::NextStep));
+    let mut c = base.clone();
+    c.realism.kappa_f_scale = [0.9, 1.1];
+    c.realism.com_offset_max = 0.01;
+    c.realism.thrust_loss = 1e-5;
+    c.realism.motor_time_scale = [0.8, 1.2];
+    out.push(("randomised", c, Autoreset::SameStep));
+    let mut c = base.clone();
+    c.vehicle.sigma_mot = 0.0;
+    out.push(("ideal_motors", c, Autoreset::Disabled));
+    let mut c = base;
+    c.realism.action_delay = 2;
+    out.push(("delayed", c, Autoreset::NextStep));
+    out
+}
+
+/// One hash per env over `steps` batched steps.
+fn run(cfg: &TaskConfig, mode: Autoreset, n: usize, seed: u64, threads: Option<usize>, steps: u64) -> Vec<u64> {
+    run_isa(cfg, mode, n, seed, threads, steps, Some(best_isa()))
+}
+
+fn run_isa(
+    cfg: &TaskConfig,
+    mode: Autoreset,
+    n: usize,
+    seed: u64,
+    threads: Option<usize>,
+    steps: u64,
+    isa: Option<Isa>,
+) -> Vec<u64> {
+    let mut env = BatchEnv::new(cfg.clone(), n, seed, threads).expect("valid");
+    env.set_isa(isa);
+    let mut h = vec![Fnv::new(); n];
+    for s in 0..steps {
+        // Every env i gets the actions of its seed, whatever the batch size.
+        let acts: Vec<f64> = (0..n).flat_map(|i| actions(1, s * 1_000_003 + seed + i as u64)).collect();
+        let out = env.step(&acts, mode).expect("finite");
+        for (i, o) in out.iter().enumerate() {
+            for v in o.obs.iter().chain(o.final_obs.iter()) {
+                h[i].add(v.to_bits() as u64);
+            }
+            h[i].add(o.result.reward.to_bits());
+            h[i].add(o.result.reason as u64 + 8 * o.reset as u64 + 16 * o.result.truncated as u64);
+        }
+    }
+    for (i, slot) in env.slots().iter().enumerate() {
+        for v in slot.x.iter() {
+            h[i].add(v.to_bits());
+        }
+        h[i].add(slot.t.to_bits());
+    }
+    h.iter().map(|f| f.0).collect()
+}
+
+fn combined(hs: &[u64]) -> u64 {
+    let mut f = Fnv::new();
+    for &h in hs {
+        f.add(h);
+    }
+    f.0
+}
+
+/// Hashes of 70 envs x 150 steps of each config before the lane kernel (commit 04374c2).
+const GOLDEN: [(&str, u64); 6] = [
+    ("lose_one", 0x5f6efbb94bd36691),
+    ("intact", 0x58262b181c0a099d),
+    ("inflight_contact_exact", 0x662b5fc2c85dd78e),
+    ("randomised", 0x377ac5ac926992f3),
+    ("ideal_motors", 0x4fe6c8ea97da1db9),
+    ("delayed", 0xccf54522ed9ed7fd),
+];
+
+#[test]
+fn batch_matches_golden_and_single_envs() {
+    let print = std::env::var("PROPFAIL_PRINT_GOLDEN").is_ok();
+    for (k, (name, cfg, mode)) in configs().into_iter().enumerate() {
+        let big = run(&cfg, mode, 70, 0, Some(2), 150);
+        if print {
+            println!("    (\"{name}\", {:#x}),", combined(&big));
+            continue;
+        }
+        assert_eq!(GOLDEN[k].0, name);
+        assert_eq!(combined(&big), GOLDEN[k].1, "{name}: batch of 70 differs from the recorded bits");
+        for isa in [None, Some(Isa::Portable), Some(Isa::Avx2), Some(Isa::Avx512)] {
+            let other = run_isa(&cfg, mode, 70, 0, Some(2), 150, isa);
+            assert_eq!(big, other, "{name}: kernel {isa:?} differs from {:?}", best_isa());
+        }
+        let one_thread = run(&cfg, mode, 70, 0, Some(1), 150);
+        assert_eq!(big, one_thread, "{name}: thread count changes results");
+        let odd = run(&cfg, mode, 9, 61, None, 150);
+        assert_eq!(&big[61..70], &odd[..], "{name}: batch size or offset changes results");
+        for i in [0usize, 5, 66] {
+            let single = run(&cfg, mode, 1, i as u64, None, 150);
+            assert_eq!(big[i], single[0], "{name}: env {i} of the batch differs from a single env");
+        }
+    }
+}
+
+/// Lane j of the 4- and 8-lane kernels is the scalar kernel on vehicle j, bit for bit, for every
+/// variant, instruction set and a spread of states (including non-unit quaternions).
+#[test]
+fn lanes_equal_scalar_kernel_bit_for_bit() {
+    use propfail_core::dynamics::{Aero, Model, Perturbation};
+    use propfail_core::kernel::{advance, rk4, Consts, LaneRun, Lanes};
+    use propfail_core::Vehicle;
+
+    fn check<const N: usize>(isa: Isa, models: &[Model; N], xs: &[[f64; 17]; N], cmds: &[[f64; 4]; N]) {
+        let variant = models[0].variant();
+        let c1: [Consts<f64>; N] = std::array::from_fn(|j| models[j].kernel_consts());
+        let c = Consts::gather(std::array::from_fn(|j| &c1[j]));
+        let cmd: [Lanes<N>; 4] = std::array::from_fn(|i| Lanes(std::array::from_fn(|j| cmds[j][i])));
+        let mut x: [Lanes<N>; 17] = std::array::from_fn(|i| Lanes(std::array::from_fn(|j| xs[j][i])));
+        let run = LaneRun { consts: &c, variant, cmd: &cmd, dt: 1e-3, substeps: 7, max_rate: 1e4 };
+        let k = advance(isa, &run, &mut x);
+        assert_eq!(k, 7, "every lane stays clear");
+        for j in 0..N {
+            let mut y = xs[j];
+            for _ in 0..k {
+                y = rk4(&c1[j], variant, &y, &cmds[j], 1e-3);
+            }
+            for i in 0..17 {
+                assert_eq!(x[i].0[j].to_bits(), y[i].to_bits(), "{isa:?} {variant:?} lane {j} value {i}");
+            }
+        }
+    }
+
+    let mut s = 0x1234_5678_9abc_def1u64;
+    let mut u = move || {
+        s ^= s >> 12;
+        s ^= s << 25;
+        s ^= s >> 27;
+        (s.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for variant_bits in 0..16u32 {
+        let models: [Model; 8] = std::array::from_fn(|_| {
+            let mut v = Vehicle::paper();
+            v.mass *= 1.0 + 0.1 * u();
+            v.arm_length *= 1.0 + 0.1 * u();
+            if variant_bits & 8 != 0 {
+                v.sigma_mot = 0.0;
+            }
+            let rb = if variant_bits & 4 != 0 { RigidBody::Exact } else { RigidBody::Paper };
+            let mut m = Model::new(v, Aero { linear_drag: 0.05 * (1.0 + u()), rotational_damping: 1e-4 }, rb);
+            if variant_bits & 1 != 0 {
+                m.set_perturbation(Perturbation {
+                    gain: [1.0, 0.5 + 0.5 * u().abs(), 1.0, 0.0],
+                    com_offset: [0.01 * u(), 0.01 * u()],
+                    thrust_loss: if variant_bits & 2 != 0 { 1e-5 } else { 0.0 },
+                    wind: [u(), u(), 0.0],
+                });
+            }
+            m
+        });
+        if models.iter().any(|m| m.variant() != models[0].variant()) {
+            continue;
+        }
+        let xs: [[f64; 17]; 8] = std::array::from_fn(|_| {
+            let mut x = [0.0; 17];
+            for (i, v) in x.iter_mut().enumerate() {
+                *v = match i {
+                    2 => 50.0 + u(),
+                    6..=9 => 0.5 + 0.3 * u(),
+                    10..=12 => 5.0 * u(),
+                    13..=16 => 500.0 * u(),
+                    _ => u(),
+                };
+            }
+            x
+        });
+        let cmds: [[f64; 4]; 8] = std::array::from_fn(|_| [-600.0 + 50.0 * u(), 600.0 + 50.0 * u(), -600.0, 0.0]);
+        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
+            let m4: [Model; 4] = std::array::from_fn(|j| models[j].clone());
+            check::<4>(isa, &m4, &std::array::from_fn(|j| xs[j]), &std::array::from_fn(|j| cmds[j]));
+            check::<8>(isa, &models, &xs, &cmds);
+        }
+    }
+}
