@@ -123,8 +123,8 @@ impl PyLqrController {
 
     /// Rebuilding for pickle and copy: the constructor's arguments ...
     fn __getnewargs_ex__<'py>(&self, py: Python<'py>) -> PyResult<(ControllerArgs, Bound<'py, PyDict>)> {
-        let args =
-            (self.vehicle.clone(), self.lost.clone(), self.lock()?.design.options.control_dt, self.lock()?.num_envs());
+        let c = self.lock()?;
+        let args = (self.vehicle.clone(), self.lost.clone(), c.design.options.control_dt, c.num_envs());
         Ok((args, self.options.bind(py).copy()?))
     }
 
