@@ -4,7 +4,9 @@
 //! Run: `cargo bench -p propfail-core --bench kernel_min` (about 20 s). Prints ns per vehicle
 //! substep for the scalar RK4 step, the 4-lane kernel (best instruction set and portable), and
 //! `BatchEnv::step` on one thread at N = 256 and 4096 (each lane instruction set, and scalar only).
-//! `KERNEL_MIN_PROFILE=1` runs only the AVX-512 batch at N = 4096 (for `perf record`).
+//! `KERNEL_MIN_PROFILE=1` runs only the AVX-512 batch at N = 4096 (for `perf record`),
+//! `KERNEL_MIN_TWO_THREADS=1` steps the batches on a 2-thread pool, `KERNEL_MIN_DEFAULT_TASK=1`
+//! uses the default task (crashes and resets included) instead of the high, wide-bounds one.
 
 use propfail_core::dynamics::{speed_commands, Model, State, PROP, QUAT, VEL};
 use propfail_core::env::{Autoreset, BatchEnv, TaskConfig};
@@ -58,7 +60,7 @@ fn main() {
 
     let c1 = model.kernel_consts();
     for isa in [Isa::Avx512, Isa::Avx2, Isa::Portable] {
-        if !isa.available() {
+        if !isa.available() || std::env::var("KERNEL_MIN_PROFILE").is_ok() {
             continue;
         }
         let (lo, med) = if isa.lanes() == 8 {
@@ -77,6 +79,10 @@ fn main() {
     let mut cfg = TaskConfig { lost: LostSet::PAPER_ONE, vehicle: Vehicle::paper(), ..TaskConfig::default() };
     cfg.start.height = 100.0;
     cfg.bounds = [1000.0, 1000.0, 1000.0];
+    if std::env::var("KERNEL_MIN_DEFAULT_TASK").is_ok() {
+        // The default task (propfail/Quadrocopter-v0's keywords): random actions crash now and then.
+        cfg = TaskConfig::default();
+    }
     println!("size_of::<Slot>() = {} bytes", std::mem::size_of::<propfail_core::env::Slot>());
     for n in [256usize, 4096] {
         let acts: Vec<f64> = (0..n * 4).map(|i| ((i * 7919) % 2001) as f64 / 1000.0 - 1.0).collect();
@@ -89,14 +95,16 @@ fn main() {
             if std::env::var("KERNEL_MIN_PROFILE").is_ok() && (name != "avx512" || n != 4096) {
                 continue;
             }
-            let mut env = BatchEnv::new(cfg.clone(), n, 0, Some(1)).expect("valid");
+            let threads = if std::env::var("KERNEL_MIN_TWO_THREADS").is_ok() { Some(2) } else { Some(1) };
+            let mut env = BatchEnv::new(cfg.clone(), n, 0, threads).expect("valid");
             env.set_isa(isa);
             let (lo, med) = min_median(if n > 1000 { 60 } else { 600 }, || {
                 black_box(env.step(black_box(&acts), Autoreset::NextStep).expect("finite")[0].result.reward);
             });
             let per = (n * cfg.substeps() as usize) as f64;
             println!(
-            "BatchEnv::step 1 thread N={n} {name:6}: min {:6.1} ns  median {:6.1} ns per vehicle substep (env step incl.)",
+            "BatchEnv::step {} thread(s) N={n} {name:6}: min {:6.1} ns  median {:6.1} ns per vehicle substep (env step incl.)",
+            threads.unwrap_or(1),
             lo / per * 1e9,
             med / per * 1e9
         );
