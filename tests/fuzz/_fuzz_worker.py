@@ -891,6 +891,43 @@ def run_long(case: Case, c: dict[str, Any]) -> None:
         case.fail(f"long run: twins differ after {c['steps']} steps (determinism)")
 
 
+def run_lanes(case: Case, c: dict[str, Any]) -> None:
+    """Env i of a vector env seeded s is the single env seeded s + i, bit for bit, whatever the
+    batch size (the core steps envs in SIMD lanes with a scalar fallback; README's promise)."""
+    from propfail.envs import QuadrocopterEnv, QuadrocopterVectorEnv
+
+    kw = build_value(c["kwargs"])
+    n = c["num_envs"]
+    try:
+        v = QuadrocopterVectorEnv(n, autoreset_mode="disabled", num_threads=c.get("num_threads"), **kw)
+    except BaseException as e:  # noqa: BLE001
+        case.calls += 1
+        check_error(case, "construct", e, VALID, others=tuple(c.get("others", ())))
+        return
+    singles = [QuadrocopterEnv(**kw) for _ in range(n)]
+    ov, _ = v.reset(seed=c["seed0"])
+    for i, e in enumerate(singles):
+        o, _ = e.reset(seed=c["seed0"] + i)
+        if not same_bytes(o, ov[i]):
+            case.fail(f"lanes: env {i} of the batch of {n} starts unlike the single env seeded seed + {i}")
+            return
+    rng = np.random.default_rng(c["seed0"])
+    alive = np.ones(n, dtype=bool)
+    for k in range(c["steps"]):
+        act = rng.uniform(-1.0, 1.0, (n, 4)).astype(np.float32)
+        if not alive.any():
+            return
+        ov, rv, tv, trv, _ = v.step(act)
+        case.calls += 1 + int(alive.sum())
+        for i in np.flatnonzero(alive):
+            o, r, t, tr, _ = singles[i].step(act[i])
+            if not (same_bytes(o, ov[i]) and np.float64(r).tobytes() == np.float64(rv[i]).tobytes() and t == tv[i] and tr == trv[i]):
+                case.fail(f"lanes: step {k}: env {i} of the batch of {n} differs from its single env (obs, reward or flags)")
+                return
+            if t or tr:
+                alive[i] = False
+
+
 def run_sb3(case: Case, c: dict[str, Any]) -> None:
     """The SB3 adapter (propfail.sb3.PropfailVecEnv): construction, step (step_async + step_wait),
     seed, reset, close, against a twin; needs stable-baselines3 (skipped without it)."""
@@ -1011,7 +1048,7 @@ def run_selftest(case: Case, c: dict[str, Any]) -> None:
         os.abort()
 
 
-RUNNERS = {"selftest": run_selftest, "long": run_long, "sb3": run_sb3, "vehicle": run_vehicle, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
+RUNNERS = {"selftest": run_selftest, "long": run_long, "sb3": run_sb3, "lanes": run_lanes, "vehicle": run_vehicle, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
            "policy": run_policy}
 
 

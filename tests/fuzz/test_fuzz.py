@@ -257,6 +257,25 @@ def test_vehicle_parameters(case):
     check(case)
 
 
+@st.composite
+def lanes_case(draw):
+    env_id = draw(st.sampled_from(TASKS))
+    from propfail.envs.tasks import TASKS as BASE
+
+    kw = draw(S.valid_mutations(2))
+    return {"kind": "lanes", "kwargs": {**BASE[env_id], **kw}, "num_envs": draw(st.sampled_from([2, 3, 4, 5, 8, 9, 16, 17])),
+            "num_threads": draw(st.sampled_from([None, 1, 2])), "steps": draw(st.sampled_from([20, 60])),
+            "seed0": draw(st.integers(0, 2 ** 32)), "others": tuple(kw) + ("physics_dt", "max_episode_steps", "bounds")}
+
+
+@settings(BASE, max_examples=n(800))
+@given(lanes_case())
+def test_vector_env_i_is_the_single_env_seeded_seed_plus_i(case):
+    """Bit-identity across batch sizes and thread counts: env i of a batch (stepped in SIMD
+    lanes or scalar) equals the single env seeded seed + i, step by step, until it ends."""
+    check(case)
+
+
 def test_every_readme_keyword_is_fuzzed():
     import propfail
 
