@@ -284,6 +284,8 @@ def extended_model(vehicle_or_sigma: Vehicle | float, A: Any, B: Any) -> tuple[n
     A_e = [[A, B], [0, -I/sigma_mot]], B_e = [0; I/sigma_mot]. The first argument is a Vehicle
     (its ``sigma_mot``, s) or sigma_mot itself (s, > 0)."""
     sigma = vehicle_or_sigma.sigma_mot if isinstance(vehicle_or_sigma, Vehicle) else _real("sigma_mot", vehicle_or_sigma)
+    if not (np.isfinite(sigma) and sigma > 0 and np.isfinite(1.0 / sigma)):
+        raise ValueError(f"sigma_mot: must be finite and > 0 s (with a finite 1 / sigma_mot), got {sigma}")
     A, B = _ab(A, B)
     return _core.analysis_extended_model(A, B, sigma)
 

@@ -96,6 +96,9 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
 
     def __init__(self, render_mode: str | None = None, render_size: Any = 480, **kwargs: Any):
         check_render_mode(render_mode, self.metadata["render_modes"])
+        from ..render.view import parse_size  # no pygame: a bad size fails even when not rendering
+
+        parse_size(render_size)
         self.render_mode = render_mode
         self._render_size = render_size
         steps = make_time_limit()

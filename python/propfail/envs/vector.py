@@ -60,6 +60,9 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
         **kwargs: Any,
     ):
         check_render_mode(render_mode, self.metadata["render_modes"])
+        from ..render.view import parse_size  # no pygame: a bad size fails even when not rendering
+
+        parse_size(render_size)
         if not isinstance(render_envs, (int, np.integer)) or render_envs < 1:
             raise ValueError(f"render_envs: must be an integer >= 1, got {render_envs!r}")
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
@@ -107,6 +110,8 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
         mask = None
         if "reset_mask" in opts:
             mask = np.asarray(opts["reset_mask"])
+            if mask.dtype != np.bool_ and mask.dtype.kind not in "biuf":
+                raise TypeError(f"options['reset_mask']: expected a bool array of shape ({self.num_envs},), got dtype {mask.dtype}")
             if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
                 raise ValueError(
                     f"options['reset_mask']: expected a bool array of shape ({self.num_envs},), got {mask.dtype} {mask.shape}"

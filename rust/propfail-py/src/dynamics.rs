@@ -38,7 +38,34 @@ fn model(
 
 fn state(x: &Bound<'_, PyAny>) -> PyResult<State> {
     let x: [f64; 17] = convert::array("state17", x)?;
+    if !x.iter().all(|v| v.is_finite()) {
+        return Err(PyValueError::new_err("state17: must be finite"));
+    }
     Ok(State::from_column_slice(&x))
+}
+
+fn speeds(cmd: &Bound<'_, PyAny>) -> PyResult<[f64; 4]> {
+    let c: [f64; 4] = convert::array("speed_cmd", cmd)?;
+    if !c.iter().all(|v| v.is_finite()) {
+        return Err(PyValueError::new_err("speed_cmd: must be finite"));
+    }
+    Ok(c)
+}
+
+fn vehicle_arg(v: &Bound<'_, PyAny>) -> PyResult<PyVehicle> {
+    v.extract::<PyVehicle>().map_err(|_| {
+        pyo3::exceptions::PyTypeError::new_err(format!("vehicle: expected a propfail.Vehicle, got {}", v.get_type()))
+    })
+}
+
+/// A result that overflowed (a huge dt or state) is an error, not silent infinities.
+fn finite_result<'py>(py: Python<'py>, what: &str, x: State) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    if !x.iter().all(|v| v.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "{what}: overflows for these inputs (reduce dt or the state's scale)"
+        )));
+    }
+    Ok(x.as_slice().to_vec().into_pyarray(py))
 }
 
 /// d(state)/dt for signed speed commands `speed_cmd` (rad/s). State layout as `BatchEnv.states`.
@@ -46,17 +73,18 @@ fn state(x: &Bound<'_, PyAny>) -> PyResult<State> {
 #[pyo3(signature = (vehicle, state17, speed_cmd, rigid_body=None, linear_drag=None, rotational_damping=None))]
 pub fn derivative<'py>(
     py: Python<'py>,
-    vehicle: PyVehicle,
+    vehicle: &Bound<'py, PyAny>,
     state17: &Bound<'py, PyAny>,
     speed_cmd: &Bound<'py, PyAny>,
     rigid_body: Option<&Bound<'py, PyAny>>,
     linear_drag: Option<&Bound<'py, PyAny>>,
     rotational_damping: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let vehicle = vehicle_arg(vehicle)?;
     let (rb, ld, rd) = defaults(py, rigid_body, linear_drag, rotational_damping);
     let m = model(&vehicle, &rb, &ld, &rd)?;
-    let cmd: [f64; 4] = convert::array("speed_cmd", speed_cmd)?;
-    crate::errors::guard(|| Ok(m.derivative(&state(state17)?, &cmd).as_slice().to_vec().into_pyarray(py)))
+    let (x, cmd) = (state(state17)?, speeds(speed_cmd)?);
+    crate::errors::guard(|| finite_result(py, "derivative", m.derivative(&x, &cmd)))
 }
 
 /// One RK4 step of `dt` seconds (quaternion renormalised).
@@ -65,7 +93,7 @@ pub fn derivative<'py>(
 #[allow(clippy::too_many_arguments)]
 pub fn rk4<'py>(
     py: Python<'py>,
-    vehicle: PyVehicle,
+    vehicle: &Bound<'py, PyAny>,
     state17: &Bound<'py, PyAny>,
     speed_cmd: &Bound<'py, PyAny>,
     dt: &Bound<'py, PyAny>,
@@ -77,10 +105,11 @@ pub fn rk4<'py>(
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(PyValueError::new_err(format!("dt: must be finite and > 0 s, got {dt}")));
     }
+    let vehicle = vehicle_arg(vehicle)?;
     let (rb, ld, rd) = defaults(py, rigid_body, linear_drag, rotational_damping);
     let m = model(&vehicle, &rb, &ld, &rd)?;
-    let cmd: [f64; 4] = convert::array("speed_cmd", speed_cmd)?;
-    crate::errors::guard(|| Ok(rk4_step(&m, &state(state17)?, &cmd, dt).as_slice().to_vec().into_pyarray(py)))
+    let (x, cmd) = (state(state17)?, speeds(speed_cmd)?);
+    crate::errors::guard(|| finite_result(py, "rk4", rk4_step(&m, &x, &cmd, dt)))
 }
 
 /// The keyword defaults: the paper's rigid body, no drag.
