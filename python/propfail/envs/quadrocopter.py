@@ -108,12 +108,6 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
         self._batch = BatchEnv(self.config, 1, 0)
         self._view: Any = self._make_view() if render_mode is not None else None
         self._seeded = False
-        # Nothing can fail: the all-intact truth is copied, not fetched from the core, per step.
-        self._intact: dict[str, Any] | None = None
-        if not self.config.can_fail:
-            eff, times = self._batch.truth()
-            eff[0].setflags(write=False), times[0].setflags(write=False)
-            self._intact = {"effectiveness": eff[0], "failure_time": times[0]}
         self.observation_space = observation_space(self.config)
         self.action_space = action_space()
         self.metadata = {**self.metadata, "render_fps": self.config.control_hz}
@@ -141,17 +135,16 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
 
     def _truth(self) -> dict[str, Any]:
         """What really failed, for metrics and tests (never part of the observation):
-        per-propeller effectiveness (1 = intact) and failure time (s; inf while intact)."""
-        if self._intact is not None:  # fresh arrays: callers keep what they are given
-            return {k: v.copy() for k, v in self._intact.items()}
+        per-propeller effectiveness (1 = intact) and failure time (s; inf while intact), as
+        tuples of 4 floats."""
         eff, times = self._batch.truth()
-        return {"effectiveness": eff[0], "failure_time": times[0]}
+        return {"effectiveness": tuple(eff[0].tolist()), "failure_time": tuple(times[0].tolist())}
 
     def step(self, action: Any):
         self._check_open()
         action = as_action(action, "action")
-        obs, reward, terminated, truncated, reason = self._batch.step_single(action)
-        info = self._truth()
+        obs, reward, terminated, truncated, reason, eff, times = self._batch.step_single(action)
+        info = {"effectiveness": eff, "failure_time": times}
         if terminated:
             info["termination"] = REASONS[reason]
         if self._view is not None:

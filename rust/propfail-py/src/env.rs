@@ -72,8 +72,9 @@ type StepArrays<'py> = (
 /// (effectiveness, failure_time), each (num_envs, 4).
 type Truth<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
-/// (obs, reward, terminated, truncated, reason code) of one env.
-type SingleStep<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, bool, u8);
+/// (obs, reward, terminated, truncated, reason code, effectiveness, failure times) of one env;
+/// the truth as tuples, immutable, so the env can hand them out without copies.
+type SingleStep<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, bool, u8, (f64, f64, f64, f64), (f64, f64, f64, f64));
 
 /// A single env's step keeps the GIL below this many substeps (the cheap, common path);
 /// longer steps release it.
@@ -234,8 +235,9 @@ impl PyBatchEnv {
     }
 
     /// Fast path of a single env (num_envs == 1, no autoreset): action (4,) ->
-    /// (obs (26,), reward, terminated, truncated, reason code). Releases the GIL when the step
-    /// is long (many substeps).
+    /// (obs (26,), reward, terminated, truncated, reason code, effectiveness (4 floats),
+    /// failure times (4 floats, s, inf while intact)). Releases the GIL when the step is long
+    /// (many substeps).
     fn step_single<'py>(&self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<SingleStep<'py>> {
         let mut guard = self.lock()?;
         if guard.num_envs() != 1 {
@@ -249,7 +251,9 @@ impl PyBatchEnv {
             if long { py.detach(run) } else { run() }.map_err(errors::param)
         })?;
         let r = out.result;
-        Ok((PyArray1::from_slice(py, &out.obs), r.reward, r.terminated, r.truncated, r.reason as u8))
+        let (e, t) = env.slots()[0].flight.truth();
+        let tup = |a: [f64; 4]| (a[0], a[1], a[2], a[3]);
+        Ok((PyArray1::from_slice(py, &out.obs), r.reward, r.terminated, r.truncated, r.reason as u8, tup(e), tup(t)))
     }
 
     /// Full states (num_envs, 17) float64: position, velocity, quaternion (w, x, y, z),
