@@ -213,7 +213,7 @@ impl BatchEnv {
     }
 }
 
-/// Steps up to [`CHUNK`] envs: groups of four in lanes where possible, the rest one by one.
+/// Steps up to [`CHUNK`] envs: groups of 4 or 8 in lanes where possible, the rest one by one.
 fn step_chunk(
     cfg: &TaskConfig,
     isa: Option<Isa>,
@@ -254,7 +254,8 @@ fn step_chunk(
     }
 }
 
-/// Steps the envs `idx` of `slots` in groups of `N`; returns the remainder (fewer than `N`).
+/// Steps the envs `idx` of `slots` in groups of `N` (a last group of at least `N / 2` with
+/// empty lanes); returns the envs left to the scalar loop.
 fn step_groups<'i, const N: usize>(
     cfg: &TaskConfig,
     isa: Isa,
@@ -268,47 +269,107 @@ fn step_groups<'i, const N: usize>(
     for g in &mut groups {
         let ids: [usize; N] = std::array::from_fn(|j| g[j] as usize);
         let lanes = slots.get_disjoint_mut(ids).expect("distinct indices");
-        let results = step_lanes(cfg, isa, lanes, &ids.map(action));
+        let results = step_lanes(cfg, isa, lanes.map(Some), &ids.map(action));
         for j in 0..N {
             outs[ids[j]] = output(cfg, &mut slots[ids[j]], results[j], mode);
         }
     }
-    groups.remainder()
+    let rest = groups.remainder();
+    // A remainder of at least half a group goes in lanes too, the empty lanes masked.
+    if rest.len() * 2 < N {
+        return rest;
+    }
+    let mut lanes: [Option<&mut Slot>; N] = std::array::from_fn(|_| None);
+    let mut m = 0;
+    for (i, slot) in slots.iter_mut().enumerate() {
+        // `rest` is in increasing order (buckets are filled in slot order).
+        if m < rest.len() && i == rest[m] as usize {
+            lanes[m] = Some(slot);
+            m += 1;
+        }
+    }
+    let acts: [[f64; 4]; N] = std::array::from_fn(|j| if j < rest.len() { action(rest[j] as usize) } else { [0.0; 4] });
+    let results = step_lanes(cfg, isa, lanes, &acts);
+    for (j, &i) in rest.iter().enumerate() {
+        outs[i as usize] = output(cfg, &mut slots[i as usize], results[j], mode);
+    }
+    &[]
 }
 
-/// One control step of `N` envs whose models share a variant and see no failure event during
-/// the step: [`Slot::step`] with the substeps in lanes. If any lane leaves the clear case
-/// (ground, divergence), every lane finishes the step from that substep with the scalar kernel.
+/// One control step of up to `N` envs (`None`: an empty lane) whose models share a variant
+/// and see no failure event during the step: [`Slot::step`] with the substeps in lanes. If any
+/// lane leaves the clear case (ground, divergence), every env runs that substep with the scalar
+/// loop (same bits, and the per-env ground and divergence rules); envs that go on re-enter the
+/// lanes (finished and empty lanes carry a copy of a live one), unless one rests on the ground.
 fn step_lanes<const N: usize>(
     cfg: &TaskConfig,
     isa: Isa,
-    mut s: [&mut Slot; N],
+    mut s: [Option<&mut Slot>; N],
     acts: &[[f64; 4]; N],
 ) -> [StepResult; N] {
-    let f_cmd: [[f64; 4]; N] = std::array::from_fn(|j| s[j].thrust_commands(&acts[j]));
-    let x_start: [State; N] = std::array::from_fn(|j| s[j].x);
-    let cmd: [[f64; 4]; N] = std::array::from_fn(|j| speed_commands(&s[j].model.vehicle, s[j].lost_now, &f_cmd[j]));
-    let c1: [Consts<f64>; N] = std::array::from_fn(|j| s[j].model.kernel_consts());
-    let consts = Consts::gather(std::array::from_fn(|j| &c1[j]));
-    let variant: Variant = s[0].model.variant();
-    let cmd_l: [Lanes<N>; 4] = std::array::from_fn(|i| Lanes(std::array::from_fn(|j| cmd[j][i])));
-    let mut x: [Lanes<N>; 17] = std::array::from_fn(|i| Lanes(std::array::from_fn(|j| s[j].x[i])));
+    let mut live: [bool; N] = std::array::from_fn(|j| s[j].is_some());
+    let first = live.iter().position(|&l| l).expect("at least one env");
+    let f_cmd: [[f64; 4]; N] =
+        std::array::from_fn(|j| s[j].as_ref().map_or([0.0; 4], |sl| sl.thrust_commands(&acts[j])));
+    let x_start: [State; N] = std::array::from_fn(|j| s[j].as_ref().map_or(State::zeros(), |sl| sl.x));
+    let cmd: [[f64; 4]; N] = std::array::from_fn(|j| {
+        s[j].as_ref().map_or([0.0; 4], |sl| speed_commands(&sl.model.vehicle, sl.lost_now, &f_cmd[j]))
+    });
+    let c1: [Consts<f64>; N] =
+        std::array::from_fn(|j| s[j].as_ref().map_or(Consts::default(), |sl| sl.model.kernel_consts()));
+    let variant: Variant = s[first].as_ref().expect("live").model.variant();
     let n = cfg.substeps();
-    let run =
-        LaneRun { consts: &consts, variant, cmd: &cmd_l, dt: cfg.physics_dt, substeps: n, max_rate: cfg.max_body_rate };
-    let k = kernel::advance(isa, &run, &mut x);
+    let dt = cfg.physics_dt;
+    let mut reasons = [Reason::None; N];
+    let mut k = 0u32;
+    while k < n {
+        // Substeps in lanes; a lane without a live env carries a copy of a live one.
+        let Some(first) = (0..N).find(|&j| live[j]) else { break };
+        let pick = |j: usize| if live[j] { j } else { first };
+        let consts = Consts::gather(std::array::from_fn(|j| &c1[pick(j)]));
+        let cmd_l: [Lanes<N>; 4] = std::array::from_fn(|i| Lanes(std::array::from_fn(|j| cmd[pick(j)][i])));
+        let mut x: [Lanes<N>; 17] =
+            std::array::from_fn(|i| Lanes(std::array::from_fn(|j| s[pick(j)].as_ref().expect("live").x[i])));
+        let run = LaneRun { consts: &consts, variant, cmd: &cmd_l, dt, substeps: n - k, max_rate: cfg.max_body_rate };
+        let done = kernel::advance(isa, &run, &mut x);
+        k += done;
+        for (j, slot) in s.iter_mut().enumerate() {
+            let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
+            for (i, xi) in x.iter().enumerate() {
+                slot.x[i] = xi.0[j];
+            }
+            if done > 0 {
+                // As the scalar loop leaves them after substep k - 1 (clear: above the ground).
+                slot.t = slot.steps as f64 * cfg.control_dt + k as f64 * dt;
+                slot.on_ground = false;
+            }
+        }
+        if k == n {
+            break;
+        }
+        // Substep k per env with the scalar loop: ground contact, divergence, crash.
+        let mut resting = false;
+        for (j, slot) in s.iter_mut().enumerate() {
+            let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
+            reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k, k + 1);
+            live[j] = reasons[j] == Reason::None;
+            resting |= live[j] && slot.on_ground;
+        }
+        k += 1;
+        // Back into lanes unless a live env rests on the ground (it would stop them at once).
+        if resting {
+            for (j, slot) in s.iter_mut().enumerate() {
+                let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
+                reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k, n);
+            }
+            break;
+        }
+    }
     let mut results = [StepResult::default(); N];
     for (j, slot) in s.iter_mut().enumerate() {
-        for (i, xi) in x.iter().enumerate() {
-            slot.x[i] = xi.0[j];
+        if let Some(slot) = slot {
+            results[j] = slot.finish_step(cfg, &acts[j], &x_start[j], reasons[j]);
         }
-        if k > 0 {
-            // As the scalar loop leaves them after substep k - 1 (clear: above the ground).
-            slot.t = slot.steps as f64 * cfg.control_dt + k as f64 * cfg.physics_dt;
-            slot.on_ground = false;
-        }
-        let reason = if k < n { slot.substeps_from(cfg, &f_cmd[j], k) } else { Reason::None };
-        results[j] = slot.finish_step(cfg, &acts[j], &x_start[j], reason);
     }
     results
 }

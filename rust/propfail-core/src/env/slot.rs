@@ -206,7 +206,11 @@ impl Slot {
     /// Substeps `k0..` of the current control step with thrust commands `f_cmd` (N); `self.t`
     /// and `self.on_ground` must be as the loop left them after substep `k0 - 1`.
     pub(crate) fn substeps_from(&mut self, cfg: &TaskConfig, f_cmd: &[f64; 4], k0: u32) -> Reason {
-        let n_sub = cfg.substeps();
+        self.substeps_range(cfg, f_cmd, k0, cfg.substeps())
+    }
+
+    /// Substeps `k0..k_end` (as [`Self::substeps_from`], stopping after substep `k_end - 1`).
+    pub(crate) fn substeps_range(&mut self, cfg: &TaskConfig, f_cmd: &[f64; 4], k0: u32, k_end: u32) -> Reason {
         let re = &cfg.realism;
         let plain = Self::plain(cfg);
         let dt = cfg.physics_dt;
@@ -214,7 +218,7 @@ impl Slot {
         let mut consts = self.model.kernel_consts();
         let mut variant = self.model.variant();
         let mut cmd = speed_commands(&self.model.vehicle, self.lost_now, f_cmd);
-        for k in k0..n_sub {
+        for k in k0..k_end {
             if self.flight.due_by(self.t) {
                 self.flight.apply_due(self.t, &mut self.x, &mut self.lost_now, &mut self.model);
                 (consts, variant) = (self.model.kernel_consts(), self.model.variant());
