@@ -2,7 +2,7 @@
 //! make a sample slower, so the minimum over many short samples is the undisturbed cost).
 //!
 //! Run: `cargo bench -p propfail-core --bench kernel_min` (about 20 s). Prints ns per vehicle
-//! substep for the scalar RK4 step, the 4-lane kernel (best instruction set and portable), and
+//! substep for the scalar RK4 step, the lane kernels (AVX-512 8 lanes, AVX2 and portable 4 lanes), and
 //! `BatchEnv::step` on one thread at N = 256 and 4096 (each lane instruction set, and scalar only).
 //! `KERNEL_MIN_PROFILE=1` runs only the AVX-512 batch at N = 4096 (for `perf record`),
 //! `KERNEL_MIN_TWO_THREADS=1` steps the batches on a 2-thread pool, `KERNEL_MIN_DEFAULT_TASK=1`

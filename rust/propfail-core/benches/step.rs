@@ -1,7 +1,7 @@
 //! Criterion benchmarks of the core: `BatchEnv::step` (one control period = 10 RK4 substeps at
 //! the defaults, 100 Hz / 1 ms) at N = 1 .. 65536 on the global pool, the same on one thread with
-//! the 4-lane kernel and with the scalar kernel only (per-vehicle substep cost), a single
-//! `integrator::rk4_step`, and the 4-lane kernel alone (`kernel::advance_x4`).
+//! the lane kernel (best, AVX2, portable) and with the scalar kernel only (per-vehicle substep cost), a single
+//! `integrator::rk4_step`, and one lane group alone (`kernel::advance`, 10 substeps).
 //!
 //! Run: `cargo bench -p propfail-core --bench step` (a few minutes). Throughput is reported in
 //! env steps (elements) per second. Compare with `benchmarks/throughput.py`, which measures the

@@ -50,7 +50,7 @@ pub struct BatchEnv {
     slots: Vec<Slot>,
     out: Vec<EnvOutput>,
     pool: Option<Arc<rayon::ThreadPool>>,
-    /// Instruction set of the 4-lane kernel; `None` steps every env with the scalar kernel.
+    /// Instruction set of the lane kernel (4 or 8 lanes); `None` steps every env with the scalar kernel.
     isa: Option<Isa>,
 }
 
