@@ -56,7 +56,9 @@ def _env_spec(draw, vector: bool, max_keys: int):
             "kwargs": kw if via_gym else {**BASE[env_id], **kw}, "tag": tag, "names": bad,
             "label": f"{env_id} {'vector' if vector else 'single'}{' via gymnasium' if via_gym else ''}",
             # combinations may be reported under the keyword they resolve into
-            "others": tuple(k2 for k in kw for k2 in (k,) + S.SUBNAMES.get(k, ())) + ("physics_dt", "max_episode_steps", "bounds")}
+            # a combination may be reported under any keyword it involves (also a task default's):
+            # the message must name some keyword, never nothing ("float() argument must be ...")
+            "others": tuple(k2 for k in kw for k2 in (k,) + S.SUBNAMES.get(k, ())) + tuple(S.KEYWORDS)}
     rextra, rtags, rnames = draw(S.render_extra(via_gym))
     if not vector:
         spec["render_kwargs"] = rextra
