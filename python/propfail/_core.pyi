@@ -219,14 +219,14 @@ class LqrController:
     def reset(self, mask: npt.NDArray[np.bool_] | None = None) -> None: ...
     def act(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]: ...
 
-# None for a keyword means its default: rigid_body "paper", no drag.
+# rigid_body defaults to "paper".
 def derivative(
-    vehicle: Vehicle, state17: Sequence[float], speed_cmd: Sequence[float], rigid_body: str | None = None,
-    linear_drag: float | None = None, rotational_damping: float | None = None,
+    vehicle: Vehicle, state17: Sequence[float], speed_cmd: Sequence[float], rigid_body: str = ...,
+    linear_drag: float = 0.0, rotational_damping: float = 0.0,
 ) -> npt.NDArray[np.float64]: ...
 def rk4(
-    vehicle: Vehicle, state17: Sequence[float], speed_cmd: Sequence[float], dt: float, rigid_body: str | None = None,
-    linear_drag: float | None = None, rotational_damping: float | None = None,
+    vehicle: Vehicle, state17: Sequence[float], speed_cmd: Sequence[float], dt: float, rigid_body: str = ...,
+    linear_drag: float = 0.0, rotational_damping: float = 0.0,
 ) -> npt.NDArray[np.float64]: ...
 
 # Analysis results: frozen, with getters; passed back into the analysis functions as they are.

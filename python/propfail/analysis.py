@@ -216,6 +216,8 @@ def reduced_attitude_model(vehicle: Vehicle, solution: PeriodicSolution, exact: 
     -omega x n) with n_z eliminated by |n| = 1 and r held at r-bar; the input changes the
     propeller speeds and hence the gyroscopic term. Units: A in 1/s, B in rad/(s^2 N) (rows 1-2).
     """
+    if not isinstance(rigid_body, str):
+        raise TypeError(f"rigid_body: expected 'paper' or 'exact', got {type(rigid_body).__name__}")
     return _core.analysis_reduced_attitude_model(_vehicle(vehicle), _solution(solution), _flag("exact", exact), rigid_body)
 
 

@@ -296,7 +296,11 @@ def _roundtrip(env, how: str):
     if how == "pickle":
         return pickle.loads(pickle.dumps(env))
     if how == "copy":
-        return copy.copy(env)
+        # copy.copy of gymnasium's wrapper stack is shallow by gymnasium's design (the copy's
+        # wrappers hold the same env); the env's own copy is a full one, and that is what counts.
+        import gymnasium
+
+        return copy.copy(env.unwrapped) if isinstance(env, gymnasium.Wrapper) else copy.copy(env)
     return copy.deepcopy(env)
 
 

@@ -53,7 +53,15 @@ def make_time_limit() -> int | None:
             steps = frame.f_locals.get("max_episode_steps")
             if steps is None:  # gym.make(spec): the spec's own limit
                 steps = getattr(frame.f_locals.get("env_spec"), "max_episode_steps", None)
-            return int(steps) if isinstance(steps, (int, np.integer)) and not isinstance(steps, bool) and steps > 0 else None
+            if steps is None:
+                return None
+            # gymnasium reads -1 as "no TimeLimit"; these envs always truncate themselves, so a
+            # limit they cannot honour is an error rather than silently ignored.
+            if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)):
+                raise TypeError(f"max_episode_steps: expected a positive int, got {type(steps).__name__}")
+            if steps < 1:
+                raise ValueError(f"max_episode_steps: must be a positive int (this env always truncates), got {steps}")
+            return int(steps)
         frame = frame.f_back
     return None
 

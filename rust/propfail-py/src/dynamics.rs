@@ -14,24 +14,27 @@ pub fn parse_rigid_body(name: &str) -> PyResult<RigidBody> {
     RigidBody::from_name(name).map_err(crate::errors::param)
 }
 
-/// The model of the keyword arguments, converted strictly (the error names the argument).
-fn model(
-    vehicle: &PyVehicle,
-    rigid_body: &Bound<'_, PyAny>,
-    linear_drag: &Bound<'_, PyAny>,
-    rotational_damping: &Bound<'_, PyAny>,
-) -> PyResult<Model> {
-    let rb = convert::named::<RigidBody>(rigid_body)?;
-    let aero = Aero {
-        linear_drag: convert::number("linear_drag", linear_drag)?,
-        rotational_damping: convert::number("rotational_damping", rotational_damping)?,
-    };
-    if !(aero.linear_drag.is_finite()
-        && aero.linear_drag >= 0.0
-        && aero.rotational_damping.is_finite()
-        && aero.rotational_damping >= 0.0)
-    {
-        return Err(PyValueError::new_err("linear_drag, rotational_damping: must be finite and >= 0"));
+/// Strict extractors of the keyword arguments, each naming its argument.
+fn rigid_body_arg(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    convert::text("rigid_body", obj)
+}
+
+fn linear_drag_arg(obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    convert::number("linear_drag", obj)
+}
+
+fn rotational_damping_arg(obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    convert::number("rotational_damping", obj)
+}
+
+/// The model of the arguments (the error names the argument).
+fn model(vehicle: &PyVehicle, rigid_body: &str, linear_drag: f64, rotational_damping: f64) -> PyResult<Model> {
+    let rb = RigidBody::from_name(rigid_body).map_err(crate::errors::param)?;
+    let aero = Aero { linear_drag, rotational_damping };
+    for (name, v) in [("linear_drag", linear_drag), ("rotational_damping", rotational_damping)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(PyValueError::new_err(format!("{name}: must be finite and >= 0, got {v}")));
+        }
     }
     Ok(Model::new(vehicle.inner.clone(), aero, rb))
 }
@@ -70,26 +73,25 @@ fn finite_result<'py>(py: Python<'py>, what: &str, x: State) -> PyResult<Bound<'
 
 /// d(state)/dt for signed speed commands `speed_cmd` (rad/s). State layout as `BatchEnv.states`.
 #[pyfunction]
-#[pyo3(signature = (vehicle, state17, speed_cmd, rigid_body=None, linear_drag=None, rotational_damping=None))]
+#[pyo3(signature = (vehicle, state17, speed_cmd, rigid_body=String::from("paper"), linear_drag=0.0, rotational_damping=0.0))]
 pub fn derivative<'py>(
     py: Python<'py>,
     vehicle: &Bound<'py, PyAny>,
     state17: &Bound<'py, PyAny>,
     speed_cmd: &Bound<'py, PyAny>,
-    rigid_body: Option<&Bound<'py, PyAny>>,
-    linear_drag: Option<&Bound<'py, PyAny>>,
-    rotational_damping: Option<&Bound<'py, PyAny>>,
+    #[pyo3(from_py_with = rigid_body_arg)] rigid_body: String,
+    #[pyo3(from_py_with = linear_drag_arg)] linear_drag: f64,
+    #[pyo3(from_py_with = rotational_damping_arg)] rotational_damping: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let vehicle = vehicle_arg(vehicle)?;
-    let (rb, ld, rd) = defaults(py, rigid_body, linear_drag, rotational_damping);
-    let m = model(&vehicle, &rb, &ld, &rd)?;
+    let m = model(&vehicle, &rigid_body, linear_drag, rotational_damping)?;
     let (x, cmd) = (state(state17)?, speeds(speed_cmd)?);
     crate::errors::guard(|| finite_result(py, "derivative", m.derivative(&x, &cmd)))
 }
 
 /// One RK4 step of `dt` seconds (quaternion renormalised).
 #[pyfunction]
-#[pyo3(signature = (vehicle, state17, speed_cmd, dt, rigid_body=None, linear_drag=None, rotational_damping=None))]
+#[pyo3(signature = (vehicle, state17, speed_cmd, dt, rigid_body=String::from("paper"), linear_drag=0.0, rotational_damping=0.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn rk4<'py>(
     py: Python<'py>,
@@ -97,33 +99,16 @@ pub fn rk4<'py>(
     state17: &Bound<'py, PyAny>,
     speed_cmd: &Bound<'py, PyAny>,
     dt: &Bound<'py, PyAny>,
-    rigid_body: Option<&Bound<'py, PyAny>>,
-    linear_drag: Option<&Bound<'py, PyAny>>,
-    rotational_damping: Option<&Bound<'py, PyAny>>,
+    #[pyo3(from_py_with = rigid_body_arg)] rigid_body: String,
+    #[pyo3(from_py_with = linear_drag_arg)] linear_drag: f64,
+    #[pyo3(from_py_with = rotational_damping_arg)] rotational_damping: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let dt = convert::number("dt", dt)?;
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(PyValueError::new_err(format!("dt: must be finite and > 0 s, got {dt}")));
     }
     let vehicle = vehicle_arg(vehicle)?;
-    let (rb, ld, rd) = defaults(py, rigid_body, linear_drag, rotational_damping);
-    let m = model(&vehicle, &rb, &ld, &rd)?;
+    let m = model(&vehicle, &rigid_body, linear_drag, rotational_damping)?;
     let (x, cmd) = (state(state17)?, speeds(speed_cmd)?);
     crate::errors::guard(|| finite_result(py, "rk4", rk4_step(&m, &x, &cmd, dt)))
-}
-
-/// The keyword defaults: the paper's rigid body, no drag.
-fn defaults<'py>(
-    py: Python<'py>,
-    rigid_body: Option<&Bound<'py, PyAny>>,
-    linear_drag: Option<&Bound<'py, PyAny>>,
-    rotational_damping: Option<&Bound<'py, PyAny>>,
-) -> (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>) {
-    let or = |v: Option<&Bound<'py, PyAny>>, d: Bound<'py, PyAny>| v.filter(|x| !x.is_none()).cloned().unwrap_or(d);
-    let zero = || 0.0f64.into_pyobject(py).expect("a float").into_any();
-    (
-        or(rigid_body, pyo3::types::PyString::new(py, "paper").into_any()),
-        or(linear_drag, zero()),
-        or(rotational_damping, zero()),
-    )
 }
