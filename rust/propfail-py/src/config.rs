@@ -183,7 +183,7 @@ fn set(s: &mut EnvSpec, name: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
         "arm_length_scale" => s.arm_length_scale = convert::range(name, v)?,
         "com_offset_max" => s.com_offset_max = convert::number(name, v)?,
         "wind" => s.wind = if none { None } else { Some(wind_arg(v)?) },
-        "thrust_loss" => s.thrust_loss = if none { 0.0 } else { thrust_loss_arg(v)? },
+        "thrust_loss" => s.thrust_loss = thrust_loss_arg(v)?,
         "control_hz" => s.control_hz = convert::number(name, v)?,
         "physics_dt" => s.physics_dt = convert::number(name, v)?,
         "start_height" => s.start_height = convert::number(name, v)?,

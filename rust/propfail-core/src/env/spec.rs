@@ -207,7 +207,7 @@ pub const PARAMETERS: &[ParamDoc] = &[
     doc(
         "thrust_loss",
         "s^2/rad^2",
-        "thrust times 1 / (1 + c omega^2), omega the body rate (rad/s); 'paper': the preset of the paper's 6.1 N hold; 0 or None: off",
+        "thrust times 1 / (1 + c omega^2), omega the body rate (rad/s); 'paper': the preset of the paper's 6.1 N hold; 0: off",
     ),
     doc("control_hz", "Hz", "control rate: one env step per period"),
     doc("physics_dt", "s", "RK4 step; must divide the control period"),
