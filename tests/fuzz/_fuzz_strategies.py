@@ -126,7 +126,9 @@ def range_kw(draw, domain: str = "pos"):
     """A value or a (lo, hi) pair."""
     kind = draw(st.sampled_from(["value", "value", "pair", "pair", "reversed", "length", "wrongelem"]))
     if kind == "value":
-        return draw(number(domain))
+        v, tag = draw(number(domain))
+        # A list among the wrong scalars is, for a range keyword, a pair of the wrong length.
+        return (v, VALUE) if isinstance(v, list) else (v, tag)
     if kind == "length":
         return tuple(1.0 for _ in range(draw(st.sampled_from([0, 1, 3])))), VALUE
     if kind == "wrongelem":
