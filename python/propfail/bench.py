@@ -275,31 +275,16 @@ def bench_empty(env_id: str, kwargs: dict[str, Any], min_time: float, repeats: i
     name = "propfail-bench/Empty-v0"
     if name not in gym.registry:
         gym.register(name, entry_point=_EmptyEnv)
-    env = gym.make(name, **spaces)
-    env.reset(seed=seed)
-    rng = np.random.default_rng(seed)
-    actions = rng.uniform(-1, 1, (pool, 4)).astype(np.float32)
-    state = {"i": 0}
-
-    def run(k: int) -> None:
-        i = state["i"]
-        step, reset = env.step, env.reset
-        for _ in range(k):
-            _, _, term, trunc, _ = step(actions[i])
-            if term or trunc:
-                reset()
-            i += 1
-            if i == pool:
-                i = 0
-        state["i"] = i
-
-    rates = timed(run, min_time, repeats)
-    env.close()
-    return rates
+    return _step_rates(gym.make(name, **spaces), min_time, repeats, pool, seed)
 
 
 def bench_single(env_id: str, kwargs: dict[str, Any], min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
-    env = gym.make(env_id, **kwargs)
+    return _step_rates(gym.make(env_id, **kwargs), min_time, repeats, pool, seed)
+
+
+def _step_rates(env: Any, min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
+    """Steps/s of `env` under a pool of seeded random actions (resetting as episodes end); the
+    one loop behind `bench_single` and `bench_empty`, so the two rates compare like for like."""
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-1, 1, (pool, 4)).astype(np.float32)
