@@ -389,12 +389,17 @@ KEYWORDS = sorted(KW)
 
 
 @st.composite
-def mutations(draw, max_keys: int = 3):
-    """Up to `max_keys` keywords with generated values; -> (kwargs, tag, names)."""
+def mutations(draw, max_keys: int = 3, gym_make: bool = False):
+    """Up to `max_keys` keywords with generated values; -> (kwargs, tag, names).
+
+    `gym_make`: the keywords go through `gymnasium.make`, whose own `TimeLimit` takes only a
+    Python int for `max_episode_steps` (a numpy integer is its TypeError, for every env)."""
     keys = draw(st.lists(st.sampled_from(KEYWORDS), max_size=max_keys, unique=True))
     kw, tags, bad = {}, [], []
     for k in keys:
         v, t = draw(KW[k])
+        if gym_make and k == "max_episode_steps" and isinstance(v, np.integer):
+            t = TYPE
         kw[k] = v
         tags.append(t)
         if t in (TYPE, VALUE, ERROR):

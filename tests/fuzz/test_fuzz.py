@@ -49,7 +49,7 @@ TASKS = S.task_ids()
 def _env_spec(draw, vector: bool, max_keys: int):
     env_id = draw(st.sampled_from(TASKS))
     via_gym = draw(st.integers(0, 4)) == 0
-    kw, tag, bad = draw(S.mutations(max_keys))
+    kw, tag, bad = draw(S.mutations(max_keys, gym_make=via_gym and not vector))
     from propfail.envs.tasks import TASKS as BASE
 
     spec = {"vector": vector, "env_id": env_id, "via_gym": via_gym,
