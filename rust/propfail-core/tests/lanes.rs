@@ -3,6 +3,7 @@
 //! path gives the bits recorded before the lane kernel existed (golden hashes below).
 
 use propfail_core::dynamics::RigidBody;
+use propfail_core::env::realism::{FailureCase, FailureSpec, ObserveFailure, SensorModel, WindModel};
 use propfail_core::env::{Autoreset, BatchEnv, Ground, TaskConfig};
 use propfail_core::kernel::{best_isa, Isa};
 use propfail_core::LostSet;
@@ -131,6 +132,80 @@ fn batch_matches_golden_and_single_envs() {
         }
         assert_eq!(GOLDEN[k].0, name);
         assert_eq!(combined(&big), GOLDEN[k].1, "{name}: batch of 70 differs from the recorded bits");
+        for isa in [None, Some(Isa::Portable), Some(Isa::Avx2), Some(Isa::Avx512)] {
+            let other = run_isa(&cfg, mode, 70, 0, Some(2), 150, isa);
+            assert_eq!(big, other, "{name}: kernel {isa:?} differs from {:?}", best_isa());
+        }
+        let one_thread = run(&cfg, mode, 70, 0, Some(1), 150);
+        assert_eq!(big, one_thread, "{name}: thread count changes results");
+        let odd = run(&cfg, mode, 9, 61, None, 150);
+        assert_eq!(&big[61..70], &odd[..], "{name}: batch size or offset changes results");
+        for i in [0usize, 5, 66] {
+            let single = run(&cfg, mode, 1, i as u64, None, 150);
+            assert_eq!(big[i], single[0], "{name}: env {i} of the batch differs from a single env");
+        }
+    }
+}
+
+/// The flight-as-it-happens options (issue 11) in lanes: successive hidden failures, sensors,
+/// delay lines shorter and longer than a control step, wind gusts, spreads, thrust loss, ground
+/// contact, and a control step of more substeps than one lane plan holds.
+fn realism_configs() -> Vec<(&'static str, TaskConfig, Autoreset)> {
+    let mut out = Vec::new();
+    let mut c = TaskConfig { lost: LostSet::NONE, ..TaskConfig::default() };
+    c.realism.failures = FailureSpec::Random { case: FailureCase::Successive, time: [0.2, 0.6], gap: [0.1, 0.3] };
+    c.realism.observe_failure = ObserveFailure::Hidden;
+    c.realism.sensors = SensorModel::ONBOARD;
+    c.realism.obs_delay = 5;
+    c.realism.action_delay = 3;
+    c.realism.motor_time_scale = [0.8, 1.2];
+    c.realism.kappa_f_scale = [0.95, 1.05];
+    c.realism.f_max = Some([7.0, 8.0]);
+    c.realism.arm_length_scale = [0.98, 1.02];
+    c.realism.com_offset_max = 0.005;
+    c.aero.linear_drag = 0.05;
+    c.realism.wind = Some(WindModel { mean: [1.0, 0.0, 0.0], gust_std: 0.5, gust_time: 1.0 });
+    c.realism.thrust_loss = 1.7e-4;
+    out.push(("all_on", c, Autoreset::NextStep));
+    let mut c = TaskConfig { lost: LostSet::PAPER_ONE, failure_time: 0.37, ..TaskConfig::default() };
+    c.realism.observe_failure = ObserveFailure::Hidden;
+    c.realism.sensors = SensorModel::MOCAP;
+    c.realism.obs_delay = 13;
+    c.realism.action_delay = 12;
+    c.aero.linear_drag = 0.05;
+    c.realism.wind = Some(WindModel { mean: [0.5, -0.3, 0.1], gust_std: 0.0, gust_time: 1.0 });
+    c.ground = Ground::Contact { max_landing_speed: 1.0 };
+    c.start.height = 0.3;
+    out.push(("long_delays_contact", c, Autoreset::SameStep));
+    let mut c = TaskConfig { lost: LostSet::NONE, ..TaskConfig::default() };
+    c.realism.failures = FailureSpec::Random { case: FailureCase::AnyOne, time: [0.3, 1.0], gap: [0.0, 0.0] };
+    c.realism.wind = Some(WindModel { mean: [0.0, 0.0, 0.0], gust_std: 2.0, gust_time: 0.5 });
+    c.aero.linear_drag = 0.1;
+    c.physics_dt = c.control_dt / 20.0;
+    c.start.height = 2.0;
+    out.push(("gusts_fine_substeps", c, Autoreset::SameStep));
+    out
+}
+
+/// Hashes of 70 envs x 150 steps of each realism config, recorded with the scalar path of
+/// commit 38cbc14 (before these options ran in lanes).
+const GOLDEN_REALISM: [(&str, u64); 3] = [
+    ("all_on", 0x7e40f1ae0e70e951),
+    ("long_delays_contact", 0xf5c041e7c5d5af8b),
+    ("gusts_fine_substeps", 0x3c59233f739e8002),
+];
+
+#[test]
+fn realism_in_lanes_matches_golden_and_single_envs() {
+    let print = std::env::var("PROPFAIL_PRINT_GOLDEN").is_ok();
+    for (k, (name, cfg, mode)) in realism_configs().into_iter().enumerate() {
+        let big = run(&cfg, mode, 70, 0, Some(2), 150);
+        if print {
+            println!("    (\"{name}\", {:#x}),", combined(&big));
+            continue;
+        }
+        assert_eq!(GOLDEN_REALISM[k].0, name);
+        assert_eq!(combined(&big), GOLDEN_REALISM[k].1, "{name}: batch of 70 differs from the recorded bits");
         for isa in [None, Some(Isa::Portable), Some(Isa::Avx2), Some(Isa::Avx512)] {
             let other = run_isa(&cfg, mode, 70, 0, Some(2), 150, isa);
             assert_eq!(big, other, "{name}: kernel {isa:?} differs from {:?}", best_isa());
