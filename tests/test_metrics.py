@@ -95,3 +95,33 @@ def test_metrics_need_no_torch():
 
     code = "import sys, propfail.training.metrics, propfail.training.evaluation, propfail.policies; print('torch' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"
+
+
+def test_response_delay_of_a_network():
+    """Issue 12's detection of a network: the first step at or after the failure whose action
+    differs by more than 0.2 from the unfailed flight's."""
+    from propfail.training.metrics import response_delay
+
+    dt = 0.01
+    a = np.zeros((100, 3, 4), np.float32)
+    b = np.zeros((100, 3, 4), np.float32)
+    a[:20, 0] = 0.5  # differs before the failure: not a response
+    a[33:, 0, 2] = 0.25  # env 0: failure at 0.315 s, first difference > 0.2 at step 33
+    a[40:, 1, 1] = 0.15  # env 1: never more than 0.2 apart
+    ft = np.array([[np.inf, np.inf, 0.315, np.inf], [0.2, np.inf, np.inf, np.inf], [np.inf] * 4])
+    d = response_delay(a, b, ft, dt, np.array([99, 99, 99]))
+    assert d[0] == pytest.approx(15.0)
+    assert np.isnan(d[1]) and np.isnan(d[2])
+    assert np.isnan(response_delay(a, b, ft, dt, np.array([30, 99, 99]))[0])  # the episode ended first
+
+
+def test_healthy_spin_up():
+    from propfail import OBS
+    from propfail.training.metrics import healthy_spin_up
+
+    obs = np.zeros((50, 3, 26), np.float32)
+    obs[10, 0, OBS["rates"].start + 2] = 6.0  # env 0 spins up while healthy
+    obs[30, 1, OBS["rates"].start + 2] = -8.0  # env 1 only after its failure at 0.2 s
+    alive = np.ones((50, 3), bool)
+    ft = np.array([[np.inf] * 4, [0.2, np.inf, np.inf, np.inf], [np.inf] * 4])
+    np.testing.assert_array_equal(healthy_spin_up(obs, alive, ft, 0.01), [True, False, False])

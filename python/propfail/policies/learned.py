@@ -21,6 +21,7 @@ import numpy as np
 from .. import OBS
 from . import arguments
 from .base import EnvMemory, Policy
+from .features import HistoryFeatures
 from .handover import LatchedHandover
 from .lqr import LqrPolicy
 from .observation import _numbers, as_obs_batch, episode_mask, up_in_body
@@ -180,6 +181,17 @@ class LearnedPolicy(Policy):
                 raise ValueError(f"config residual.base: only 'lqr' is known, got {res.get('base')!r}")
             self.residual = ResidualLqr(config["env_kwargs"], scale=res.get("scale", 2.0), handover=res.get("handover"),
                                         **(res.get("lqr_options") or {}))
+        #: The network's input map (`config["features"]`, e.g. `{"kind": "history", ...}`), or None:
+        #: the normalised observation itself.
+        self.features: HistoryFeatures | None = None
+        feats = config.get("features")
+        if feats:
+            feats = dict(feats)
+            if feats.pop("kind", "history") != "history":
+                raise ValueError(f"config features.kind: only 'history' is known, got {config['features'].get('kind')!r}")
+            from ..envs import build_config
+
+            self.features = HistoryFeatures(build_config(**config.get("env_kwargs", {})).control_hz, **feats)
 
     def with_handover(self, handover: dict[str, float] | None) -> "LearnedPolicy":
         """The same model and normalisation with another hand-over to the plain LQR (None: none);
@@ -192,17 +204,22 @@ class LearnedPolicy(Policy):
     def _allocate(self, n: int) -> None:
         if self.residual is not None:
             self.residual.start(n)
+        if self.features is not None:
+            self.features.start(n)
 
     def _restart(self, mask: np.ndarray) -> None:
         if self.residual is not None:
             self.residual.reset(mask)
+        if self.features is not None:
+            self.features.reset(mask)
 
     def _check_obs(self, obs: np.ndarray) -> None:
         if self.residual is not None:
             self.residual.lqr._check_obs(obs)
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
-        actions, state = self.model.predict(self.normalizer(obs), state=state, episode_start=starts, deterministic=deterministic)
+        x = obs if self.features is None else self.features(obs)
+        actions, state = self.model.predict(self.normalizer(x), state=state, episode_start=starts, deterministic=deterministic)
         actions = np.asarray(actions, dtype=np.float32)
         if actions.shape != (len(obs), 4) or not np.isfinite(actions).all():
             raise RuntimeError(f"model: {self.path} gave actions of shape {actions.shape} that are not all finite / (N, 4); "

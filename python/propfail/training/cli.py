@@ -38,7 +38,8 @@ class Args:
     env_id: str = "propfail/LoseThree-v0"
     """the id of the task (`propfail/LoseOne-v0`, `LoseTwo-v0`, `LoseThree-v0`, `Quadrocopter-v0`)"""
     algo: str = "ppo"
-    """the algorithm: `ppo`, `sac`, or `cmaes` (policy search over `propfail.spinup`'s law, three lost only)"""
+    """the algorithm: `ppo`, `sac`, `cmaes` (policy search over `propfail.spinup`'s law, three lost only), or
+    `dagger` (imitation of the `RecoveryController` by a network, `propfail.training.imitation`)"""
     total_steps: int | None = None
     """total env steps (all envs together); default the file's `n_timesteps`"""
     num_envs: int | None = None
@@ -89,8 +90,8 @@ def parse_args(argv: list[str] | None = None, prog: str | None = None) -> Args:
             parser.add_argument(flag, type=typ, default=default, help=help_)
     ns = parser.parse_args(argv)
     args = Args(**vars(ns))
-    if args.algo not in ("ppo", "sac", "cmaes"):  # (not `choices`: the dataclass default stays the source)
-        parser.error(f"--algo: expected ppo, sac or cmaes, got {args.algo!r}")
+    if args.algo not in ("ppo", "sac", "cmaes", "dagger"):  # (not `choices`: the dataclass default stays the source)
+        parser.error(f"--algo: expected ppo, sac, cmaes or dagger, got {args.algo!r}")
     for name in ("env_kwargs", "params"):
         try:
             value = json.loads(getattr(args, name))
@@ -145,6 +146,11 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> Path:
         run = start_run(args, argv)
         random.seed(args.seed)
         search.train(args, hp, run)
+    elif args.algo == "dagger":
+        from . import imitation
+
+        run = start_run(args, argv)
+        imitation.train(args, hp, run)
     else:
         from . import rl
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
@@ -34,7 +35,8 @@ import numpy as np
 from .. import OBS, OBS_DIM
 from .._progress import progress_bar
 from ..envs.tasks import RANDOM_HOVER
-from .metrics import ARREST, HOLD, SuccessRule, detection_metrics, episode_metrics, summarise, summarise_detections
+from .metrics import (ARREST, HOLD, SuccessRule, detection_metrics, episode_metrics, healthy_spin_up, response_delay, summarise,
+                      summarise_detections)
 
 __all__ = ["Scenario", "SCENARIOS", "scenario", "run_scenario", "evaluate_policy", "evaluate_handovers", "evaluate",
            "MissingPolicyError", "progress_bar", "write_results", "markdown_table", "in_flight_table", "TIMING_KEYS",
@@ -101,7 +103,8 @@ def scenario(name: str) -> Scenario:
     raise ValueError(f"scenario: unknown {name!r}; known: {[s.name for s in SCENARIOS]}")
 
 
-def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: int = 1, progress: Any = None) -> dict[str, np.ndarray]:
+def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: int = 1, progress: Any = None,
+                 log_actions: bool = False) -> dict[str, np.ndarray]:
     """Flies `episodes` episodes in one vector env; returns per-step logs (T, N, ...): `obs` after
     each step, heights `z` (m), `alive` before it; and per env `terminated`, `first_obs`,
     `start_z` (m), and the control period `dt` (s).
@@ -112,7 +115,7 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
     With `repeat` > 1 the batch holds `repeat` copies of the same episodes one after the other
     (env c * episodes + j is seeded seed + j: common random numbers for a policy search).
     `progress` (a `progress_bar`, optional) gets its `total` (control steps) and one `update`
-    per step; it changes nothing that is computed."""
+    per step; it changes nothing that is computed. `log_actions`: also `actions` (T, N, 4)."""
     import gymnasium as gym
 
     n_envs = episodes * repeat
@@ -133,6 +136,7 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
     log_obs = np.zeros((steps, n_envs, OBS_DIM), dtype=np.float32)
     log_z = np.zeros((steps, n_envs))
     log_alive = np.zeros((steps, n_envs), dtype=bool)
+    log_act = np.zeros((steps if log_actions else 0, n_envs, 4), dtype=np.float32)
     episode_start = np.ones(n_envs, dtype=bool)
     truth = sc.in_flight
     if truth:
@@ -145,6 +149,8 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
     for k in range(steps):
         action, _ = policy.predict(obs, episode_start=episode_start, deterministic=True)
         episode_start[:] = False
+        if log_actions:
+            log_act[k] = action
         obs, _, term, trunc, info = venv.step(np.asarray(action, dtype=np.float32))
         log_alive[k] = alive
         states = venv.batch.states()
@@ -163,6 +169,8 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
     venv.close()
     log = {"obs": log_obs[: k + 1], "z": log_z[: k + 1], "alive": log_alive[: k + 1], "terminated": terminated_any,
            "first_obs": first_obs, "start_z": start_z, "dt": np.array(cfg.control_dt)}
+    if log_actions:
+        log["actions"] = log_act[: k + 1]
     if truth:
         live = log["alive"]
         # control steps flown: the observation at step end_step (after the last one) is the episode's last
@@ -199,10 +207,15 @@ def in_flight_metrics(sc: Scenario, log: dict[str, np.ndarray]) -> dict[str, np.
     0 where the vehicle never left the hold through it; NaN without a failure or a success),
     and, where the policy reported detections, `detection_metrics`."""
     m = episode_metrics(sc.rule, log)
+    m["healthy_spin_up"] = healthy_spin_up(log["obs"], log["alive"], log["failure_time"], float(log["dt"]))
     first = log["failure_time"].min(axis=1)
     m["recover_after_failure"] = np.where(np.isfinite(first), np.maximum(m["time_to_recover"] - first, 0.0), np.nan)
     if "detections" in log:
         m.update(detection_metrics(log["detections"], log["failure_time"], float(log["dt"]), log["end_step"]))
+    elif "unfailed_actions" in log:
+        m["first_failure_s"] = first
+        m["detection_delay_ms"] = response_delay(log["actions"], log["unfailed_actions"], log["failure_time"], float(log["dt"]),
+                                                 log["end_step"])
     return m
 
 
@@ -212,9 +225,29 @@ def summarise_in_flight(m: dict[str, np.ndarray]) -> dict[str, Any]:
     s = summarise(m)
     v = m["recover_after_failure"][np.isfinite(m["recover_after_failure"])]
     s["recover_after_failure_median_s"] = float(np.median(v)) if v.size else None
+    s["healthy_spin_up_rate"] = float(np.mean(m["healthy_spin_up"]))
     if "false_alarm" in m:
         s.update(summarise_detections(m))
+    elif "detection_delay_ms" in m:  # a network's response (`response_delay`)
+        failed = np.isfinite(m["first_failure_s"])
+        d = m["detection_delay_ms"][np.isfinite(m["detection_delay_ms"])]
+        s["detection_delay_median_ms"] = float(np.percentile(d, 50)) if d.size else None
+        s["detection_delay_p90_ms"] = float(np.percentile(d, 90)) if d.size else None
+        s["missed_detection_rate"] = float(np.mean(~np.isfinite(m["detection_delay_ms"][failed]))) if failed.any() else None
     return s
+
+
+def with_failure_deferred(sc: Scenario, env: Any) -> Scenario:
+    """`sc` with its failures drawn as before but timed after the episode's end: the same
+    episodes (the draws of the failure stream are the same), flown with no failure."""
+    from ..policies import env_config
+
+    cfg = env_config(env)
+    failures = cfg.kwargs().get("failures")
+    if not isinstance(failures, dict):
+        raise ValueError(f"{sc.name}: no drawn failures to defer")
+    later = float(cfg.kwargs().get("episode_seconds", 0.0)) + 1000.0
+    return dataclasses.replace(sc, env_kwargs={**sc.env_kwargs, "failures": {**failures, "time": (later, later)}})
 
 
 def evaluate_policy(sc: Scenario, policy: Any, episodes: int, seed: int) -> dict[str, Any]:
@@ -279,7 +312,7 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
     `plot_dir` their bar chart is `in_flight.png`."""
     import gymnasium as gym
 
-    from ..policies import LqrPolicy
+    from ..policies import LqrPolicy, env_config
 
     # In-flight tasks have no shipped learned policy yet: only one asked for by path must load.
     checked = [sc.env_id for sc in scenarios if not sc.in_flight or (learned is not None and sc.env_id in learned)]
@@ -310,13 +343,17 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
                     policy = load_learned(sc.env_id, learned.get(sc.env_id), say)
                 if policy is not None:
                     policies["learned"] = policy
+        deferred = with_failure_deferred(sc, probe) if sc.in_flight and isinstance(env_config(probe).kwargs().get("failures"), dict) else None
         probe.close()
         logs = {}
         results[sc.name] = {}
         for name, pol in policies.items():
             t0 = time.perf_counter()
+            network = sc.in_flight and getattr(pol, "detections", None) is None and deferred is not None
             with progress_bar(f"{sc.name} / {name}", progress, unit="step") as bar:
-                log = run_scenario(sc, pol, episodes, seed, progress=bar)
+                log = run_scenario(sc, pol, episodes, seed, progress=bar, log_actions=network)
+            if network:  # its detection: where its actions part from those of the same flight unfailed
+                log["unfailed_actions"] = run_scenario(deferred, pol, episodes, seed, log_actions=True)["actions"]
             if sc.in_flight:
                 m = in_flight_metrics(sc, log)
                 s = summarise_in_flight(m)
@@ -421,18 +458,19 @@ def markdown_table(results: dict[str, dict[str, dict[str, Any]]]) -> str:
 def in_flight_table(results: dict[str, dict[str, dict[str, Any]]]) -> str:
     """The in-flight scenarios' table (truth-based figures; "-" where a figure does not apply,
     "n/a" for a policy that is not there). False alarms: episodes whose controller left its
-    healthy mode before the first failure (with no failure: at all)."""
+    healthy mode before the first failure (with no failure: at all). A network's detection is its
+    response (`metrics.response_delay`). Healthy spin-ups: |r| > 5 rad/s before the first failure."""
     fmt = lambda v, d=2: "-" if v is None else f"{v:.{d}f}"  # noqa: E731
     pct = lambda v: "-" if v is None else f"{v:.0%}"  # noqa: E731
     lines = ["| scenario | policy | success | terminated | alt. loss median / max (m) | RMS after (m) | recover after failure median (s) "
-             "| detection delay median / p90 (ms) | missed | identification errors | false alarms |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| detection delay median / p90 (ms) | missed | identification errors | false alarms | healthy spin-ups |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for sc_name, per in results.items():
         if not _is_in_flight(sc_name, per):
             continue
         for name, s in per.items():
             if s.get("available") is False:
-                lines.append(f"| {sc_name} | {name} | n/a | n/a | n/a | n/a | n/a | n/a | n/a | n/a | n/a |")
+                lines.append(f"| {sc_name} | {name} | n/a | n/a | n/a | n/a | n/a | n/a | n/a | n/a | n/a | n/a |")
                 continue
             delay = "-" if s.get("detection_delay_median_ms") is None else \
                 f"{s['detection_delay_median_ms']:.0f} / {s['detection_delay_p90_ms']:.0f}"
@@ -440,5 +478,6 @@ def in_flight_table(results: dict[str, dict[str, dict[str, Any]]]) -> str:
             lines.append(f"| {sc_name} | {name} | {s['success_rate']:.0%} | {s['terminated_rate']:.0%} | "
                          f"{fmt(s['altitude_loss_median_m'])} / {fmt(s['altitude_loss_max_m'])} | "
                          f"{fmt(s['rms_after_recovery_median_m'], 3)} | {fmt(s.get('recover_after_failure_median_s'))} | {delay} | "
-                         f"{pct(s.get('missed_detection_rate'))} | {pct(s.get('identification_error_rate'))} | {fa} |")
+                         f"{pct(s.get('missed_detection_rate'))} | {pct(s.get('identification_error_rate'))} | {fa} | "
+                         f"{pct(s.get('healthy_spin_up_rate'))} |")
     return "\n".join(lines)

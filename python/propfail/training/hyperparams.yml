@@ -134,3 +134,31 @@ propfail/LoseOne-v0:
 
 propfail/LoseTwo-v0:
   ppo: *hold_ppo
+
+# Issue 12: networks that fly the whole in-flight episode, by DAgger from the RecoveryController
+# (propfail/training/imitation.py; DaggerConfig's fields).
+propfail/MidFlightOne-v0:
+  dagger:
+    rounds: 20
+    num_envs: 128
+    beta: 0.5
+    net_arch: [256, 256]
+    epochs: 4
+    batch_size: 4096
+    learning_rate: 1.0e-3
+    failure_weight: 10.0
+    failure_window: 0.5
+    features: {history: 2, integral_band: 3.0, integral_limit: 3.0}
+
+propfail/MidFlightTwo-v0:
+  dagger:
+    rounds: 20
+    num_envs: 128
+    beta: 0.5
+    net_arch: [256, 256]
+    epochs: 4
+    batch_size: 4096
+    learning_rate: 1.0e-3
+    failure_weight: 10.0
+    failure_window: 0.5
+    features: {history: 2, integral_band: 3.0, integral_limit: 3.0}

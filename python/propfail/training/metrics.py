@@ -22,6 +22,11 @@ gives the detection delay (detection step times the control period minus the fai
 the last the identified set (an identification error where it is not the true set, or where
 nothing was detected). A detection before the episode's first failure is a false alarm: in a
 flight with no failure, any detection (the controller left its healthy mode).
+
+A network reports no detections; its detection (issue 12) is the first control step after the
+failure at which its action differs by more than 0.2 (any command, normalised) from its own action
+on the same episode with the failure moved past the episode's end (`response_delay`). A spin-up
+in healthy flight is |r| > 5 rad/s before the first failure (`healthy_spin_up`), for any policy.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ import numpy as np
 
 from .. import OBS
 
-__all__ = ["SuccessRule", "HOLD", "ARREST", "episode_metrics", "summarise", "EpisodeStats", "failure_events",
+__all__ = ["response_delay", "healthy_spin_up", "SuccessRule", "HOLD", "ARREST", "episode_metrics", "summarise", "EpisodeStats", "failure_events",
            "detection_metrics", "summarise_detections"]
 
 #: Three lost: the largest |v_z| (m/s) and |v_xy| (m/s) of an arrested descent.
@@ -259,3 +264,30 @@ class EpisodeStats:
         if dones.any():
             self.start(obs, np.asarray(dones, dtype=bool))
         return out
+
+
+def response_delay(actions: np.ndarray, unfailed: np.ndarray, failure_time: np.ndarray, dt: float,
+                   end_step: np.ndarray, threshold: float = 0.2) -> np.ndarray:
+    """Per episode (N,) the detection delay (ms) of a policy without detections: from the first
+    failure to the first control step k >= it (action k is taken on the k-th observation, at
+    k * dt s) with max |actions[k] - unfailed[k]| > `threshold`; `unfailed` (T, N, 4) are the
+    same policy's actions on the same episodes with no failure. NaN: no failure, or no such step
+    up to `end_step`."""
+    first = np.asarray(failure_time, dtype=np.float64).min(axis=1)
+    t_len = min(len(actions), len(unfailed))
+    differs = np.abs(np.asarray(actions[:t_len], np.float64) - np.asarray(unfailed[:t_len], np.float64)).max(axis=2) > threshold
+    k = np.arange(t_len)[:, None]
+    after = (k * dt >= first[None, :] - 1e-9) & (k <= np.asarray(end_step)[None, :]) & differs
+    out = np.full(len(first), np.nan)
+    hit = after.any(axis=0) & np.isfinite(first)
+    out[hit] = (np.argmax(after[:, hit], axis=0) * dt - first[hit]) * 1e3
+    return out
+
+
+def healthy_spin_up(obs: np.ndarray, alive: np.ndarray, failure_time: np.ndarray, dt: float, rate: float = 5.0) -> np.ndarray:
+    """Per episode (N,): the true yaw rate exceeded `rate` (rad/s) in healthy flight, before the
+    first failure (`obs` (T, N, 26) the true observation after each step, `alive` (T, N))."""
+    first = np.asarray(failure_time, dtype=np.float64).min(axis=1)
+    t = (np.arange(len(obs)) + 1)[:, None] * dt
+    healthy = alive & (t < first[None, :])
+    return (healthy & (np.abs(obs[..., OBS["rates"]][..., 2]) > rate)).any(axis=0)

@@ -88,7 +88,10 @@ def ship(run_dir: str | Path, dest: str | Path | None = None) -> Path:
         return out
     for name in SHIPPED_FILES:
         shutil.copy2(run / name, out / name)
-    write_train_log(run / "progress.csv", out / "train_log.csv")
+    if cfg.get("imitation"):  # DAgger writes its curve (one row per round) itself
+        shutil.copy2(run / "train_log.csv", out / "train_log.csv")
+    else:
+        write_train_log(run / "progress.csv", out / "train_log.csv")
     return out
 
 

@@ -1,0 +1,108 @@
+"""The memory a feed-forward network flies with on the in-flight tasks (issue 12): an estimator
+feature map from the raw observations of a batch of envs to the network's input.
+
+A failure on the `MidFlight*` ids shows only in how the vehicle moves: the reported thrusts are
+those of intact motors and no mask is set. The map therefore gives the network, besides the
+current observation,
+
+- the change of the body rates, the velocity and the reported thrusts over each of the last
+  `history` control steps, divided by the control period (rad/s^2, m/s^2, N/s): the angular
+  acceleration that a lost propeller leaves unexplained is there, one step after the loss;
+- (not its own previous action: with it, imitation learns to repeat the last action, the
+  "copycat" failure of behaviour cloning, and drifts off in healthy hover within a second; a
+  propeller it has switched off shows in the reported thrusts anyway, so the identified set is
+  remembered without a recurrent state);
+- the integral of the position error (m s; per axis only while |error| < `integral_band` m,
+  clamped to +-`integral_limit` m s): what a mass or thrust error leaves after the outer loop, as
+  the baselines' integral action.
+
+The same class serves training (`propfail.training.imitation`) and `LearnedPolicy`, so both
+compute exactly the same input. Memory per env restarts at `episode_start`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .. import OBS
+from . import arguments
+from .base import EnvMemory
+from .observation import as_obs_batch, episode_mask
+
+__all__ = ["HistoryFeatures", "FEATURE_DEFAULTS"]
+
+#: The feature map's settings and their defaults (steps, m, m s).
+FEATURE_DEFAULTS: dict[str, Any] = {"history": 2, "integral_band": 3.0, "integral_limit": 3.0}
+
+# What changes are differenced: rates (3), velocity (3), thrusts (4).
+_DIFF = np.r_[np.arange(OBS["rates"].start, OBS["rates"].stop), np.arange(OBS["vel"].start, OBS["vel"].stop),
+              np.arange(OBS["thrust"].start, OBS["thrust"].stop)]
+
+
+class HistoryFeatures(EnvMemory):
+    """obs (N, 26) -> features (N, `size`): [obs, the per-step changes of rates / velocity /
+    thrusts over the last `history` steps (each / dt), the position-error integral]."""
+
+    def __init__(self, control_hz: float, history: int = 2, integral_band: float = 3.0, integral_limit: float = 3.0):
+        super().__init__()
+        self.control_hz = arguments.rate_hz("control_hz", control_hz)
+        self.dt = 1.0 / self.control_hz
+        if isinstance(history, (bool, np.bool_)) or not isinstance(history, (int, np.integer)):
+            raise TypeError(f"history: expected an int in 1..16, got {type(history).__name__} {history!r}")
+        if not 1 <= history <= 16:
+            raise ValueError(f"history: expected an int in 1..16, got {history!r}")
+        self.history = int(history)
+        self.integral_band = arguments.real_number("integral_band", integral_band)
+        self.integral_limit = arguments.real_number("integral_limit", integral_limit)
+        for name, v in (("integral_band", self.integral_band), ("integral_limit", self.integral_limit)):
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name}: must be finite and > 0 (m, m s), got {v!r}")
+        self.size = 26 + self.history * len(_DIFF) + 3
+        self._past = np.zeros((0, self.history, len(_DIFF)))
+        self._integral = np.zeros((0, 3))
+        self._fresh = np.zeros(0, dtype=bool)
+
+    def typical_scale(self) -> np.ndarray:
+        """A physical scale per feature (m, m/s, -, rad/s, N; per second for the changes; m s):
+        the least spread a normalisation should assume, so that states a clumsy policy reaches,
+        beyond what an expert's data shows, are not clipped away."""
+        obs = np.ones(26)
+        obs[OBS["pos"]], obs[OBS["vel"]], obs[OBS["rot"]], obs[OBS["rates"]], obs[OBS["thrust"]] = 0.5, 0.5, 0.2, 1.0, 0.5
+        diff = np.r_[np.full(3, 20.0), np.full(3, 2.0), np.full(4, 20.0)]
+        return np.r_[obs, np.tile(diff, self.history), np.full(3, 0.2)]
+
+    def settings(self) -> dict[str, Any]:
+        """The constructor's settings (for a policy's `config.yml`)."""
+        return {"history": self.history, "integral_band": self.integral_band, "integral_limit": self.integral_limit}
+
+    def _allocate(self, n: int) -> None:
+        self._past = np.zeros((n, self.history, len(_DIFF)))
+        self._integral = np.zeros((n, 3))
+        self._fresh = np.ones(n, dtype=bool)
+
+    def _restart(self, mask: np.ndarray) -> None:
+        self._integral[mask] = 0.0
+        self._fresh[mask] = True  # the history fills with the episode's first observation
+
+    def __call__(self, obs: Any, episode_start: Any = None) -> np.ndarray:
+        """The features of `obs` (raw, (N, 26)) as float32 (N, size); advances the memory."""
+        with self._busy():
+            obs, _ = as_obs_batch(obs)
+            episode_mask(episode_start, len(obs))
+            self.begin(len(obs), episode_start)
+            now = obs[:, _DIFF].astype(np.float64)
+            if self._fresh.any():
+                self._past[self._fresh] = now[self._fresh, None, :]
+                self._fresh[:] = False
+            # oldest last: past[:, k] is the observation k + 1 steps ago
+            chain = np.concatenate([now[:, None, :], self._past], axis=1)
+            diffs = (chain[:, :-1] - chain[:, 1:]) / self.dt
+            self._past = chain[:, :-1].copy()
+            e = obs[:, OBS["pos"]].astype(np.float64)
+            inside = np.abs(e) < self.integral_band
+            self._integral = np.clip(self._integral + np.where(inside, e, 0.0) * self.dt, -self.integral_limit, self.integral_limit)
+            out = np.concatenate([obs, diffs.reshape(len(obs), -1), self._integral], axis=1)
+            return out.astype(np.float32)

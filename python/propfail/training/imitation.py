@@ -1,0 +1,273 @@
+"""Imitation of a full-flight expert by a feed-forward network (issue 12; imports SB3 and torch).
+
+DAgger (Ross et al. 2011): a privileged expert labels every observation of rollouts that the
+network itself increasingly flies. The expert is the `RecoveryController` (reading the thrusts
+from the observation, so that it can follow a flight it does not fly) with its detector switched
+off and the truth in its place: it switches to the recovery of the true lost set one control
+period after the loss (`label_delay`), when the loss shows in the network's features. Its own
+detector, fooled by a clumsy student's manoeuvres, would label healthy flight as recovery.
+The network learns the detection from the labels; the network (SB3's `ActorCriticPolicy`,
+on `HistoryFeatures` of the observation) is fitted to the aggregate of all labels by weighted
+least squares on its action mean. Round 0 is flown by the expert alone; in round k >= 1 a
+fraction `beta ** k` of the envs is flown by the expert, the rest by the network.
+
+The few steps right after a failure decide the recovery but are a sliver of a 15 s flight: they
+get `failure_weight` times the weight of the others (for `failure_window` s after the first
+failure, from `info["failure_time"]`).
+
+The result is an SB3 PPO model (`model.zip`, so RL fine-tuning and `load_policy` take it as it
+is), its fixed observation normalisation (`vecnormalize.pkl`, from round 0's features) and a
+`config.yml` whose `features` entry makes `LearnedPolicy` apply the same feature map.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import gymnasium as gym
+import numpy as np
+
+from ..policies import RecoveryController
+from ..policies.features import HistoryFeatures
+from ..policies.observation import env_config
+from .runs import write_json, write_yaml
+
+__all__ = ["DaggerConfig", "dagger", "train"]
+
+
+@dataclass
+class DaggerConfig:
+    """Everything a DAgger run depends on (written to the run's `config.yml`)."""
+
+    env_id: str
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    expert_options: dict[str, Any] = field(default_factory=dict)
+    features: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    rounds: int = 12
+    num_envs: int = 64
+    beta: float = 0.5
+    net_arch: list[int] = field(default_factory=lambda: [256, 256])
+    epochs: int = 4
+    batch_size: int = 4096
+    learning_rate: float = 1e-3
+    failure_weight: float = 10.0
+    failure_window: float = 0.5
+    label_delay: float = 0.01
+    action_noise: float = 0.1
+    torch_threads: int = 1
+    clip_obs: float = 10.0
+
+
+class PrivilegedRecovery(RecoveryController):
+    """`RecoveryController` told the truth: `switch_to(lost_bits)` before each `predict` switches
+    every env whose known lost set differs to the recovery of the true one; its own detector
+    never fires."""
+
+    def __init__(self, *args: Any, **kwargs: Any):
+        super().__init__(*args, **{**kwargs, "threshold": 1e6, "threshold_recovering": 1e6})
+
+    def switch_to(self, lost_bits: np.ndarray) -> None:
+        if self.num_envs is None or len(lost_bits) != self.num_envs:
+            return  # the first call (allocation) restarts every env anyway: healthy
+        for k in np.flatnonzero((lost_bits != self._lost) & (lost_bits != 0)):
+            self._switch(int(k), int(lost_bits[k]))
+
+
+def _lost_bits(failure_time: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Per env the bits (propeller i: bit i - 1) of the propellers lost by episode time t."""
+    lost = failure_time <= t[:, None]
+    return (lost * (1 << np.arange(4))).sum(axis=1)
+
+
+def _spaces_env(size: int) -> gym.Env:
+    """A stand-in env with the network's spaces (SB3 builds a model from spaces only)."""
+
+    class Spaces(gym.Env):
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
+        action_space = gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            return np.zeros(size, np.float32), {}
+
+        def step(self, action):
+            return np.zeros(size, np.float32), 0.0, False, True, {}
+
+    return Spaces()
+
+
+class _Normalizer:
+    """Fixed observation statistics, saved as a `VecNormalize` (what `LearnedPolicy` reads): the
+    data's mean and variance, the variance at least `floor`**2 per feature (the expert's hover
+    spreads some features over millimetres: the student's first drift would clip there)."""
+
+    def __init__(self, x: np.ndarray, clip: float, floor: np.ndarray):
+        self.mean = x.mean(axis=0).astype(np.float64)
+        self.var = np.maximum(x.var(axis=0).astype(np.float64), np.square(floor))
+        self.clip = clip
+        self.eps = 1e-8
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.clip((x - self.mean) / np.sqrt(self.var + self.eps), -self.clip, self.clip).astype(np.float32)
+
+    def save(self, path: Path, size: int) -> None:
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        vn = VecNormalize(DummyVecEnv([lambda: _spaces_env(size)]), norm_obs=True, norm_reward=False,
+                          clip_obs=self.clip, epsilon=self.eps)
+        vn.obs_rms.mean = self.mean.copy()
+        vn.obs_rms.var = self.var.copy()
+        vn.save(str(path))
+
+
+def _rollout(venv, expert: PrivilegedRecovery, feats: HistoryFeatures, act: Callable[[np.ndarray], np.ndarray] | None,
+             expert_flies: np.ndarray, seed: int, cfg: DaggerConfig) -> dict[str, np.ndarray]:
+    """One episode of every env (reset together, same-step autoreset: an env that crashes starts
+    again and keeps flying until the first episode of the slowest ends). Returns the features,
+    the expert's labels, the sample weights and per env the final position error and whether
+    the first episode was cut by a crash."""
+    n = venv.num_envs
+    noise = np.random.default_rng(seed)
+    obs, info = venv.reset(seed=seed)
+    dt = env_config(venv).control_dt
+    steps = int(round(float(env_config(venv).kwargs().get("episode_seconds", 10.0)) / dt))
+    starts = np.ones(n, dtype=bool)
+    t = np.zeros(n)
+    first = np.ones(n, dtype=bool)  # still in the first episode
+    crashed = np.zeros(n, dtype=bool)
+    err = np.zeros((n, 2 * int(round(1.0 / dt))))  # |pos error| over the last 2 s of the first episode
+    xs, ys, ws = [], [], []
+    ft = np.asarray(info.get("failure_time", np.full((n, 4), np.inf)), dtype=np.float64)
+    for k in range(steps):
+        x = feats(obs, episode_start=starts)
+        if not starts.all():
+            expert.switch_to(np.where(starts, 0, _lost_bits(ft, t - cfg.label_delay)))
+        label, _ = expert.predict(obs, episode_start=starts)
+        a = label if act is None else np.where(expert_flies[:, None], label, act(x))
+        # DART (Laskey et al. 2017): noise on what is flown, not on the labels, widens the states
+        # the expert is asked about to those near its path that a student's errors lead to.
+        a = np.clip(a + cfg.action_noise * noise.standard_normal(a.shape), -1.0, 1.0)
+        t_fail = np.min(ft, axis=1)
+        w = np.where((t >= t_fail) & (t < t_fail + cfg.failure_window), cfg.failure_weight, 1.0)
+        xs.append(x)
+        ys.append(label)
+        ws.append(w)
+        obs, _, term, trunc, info = venv.step(a.astype(np.float32))
+        if "failure_time" in info:
+            ft = np.asarray(info["failure_time"], dtype=np.float64)
+        t += dt
+        j = k - (steps - err.shape[1])
+        if j >= 0:
+            err[:, j] = np.where(first, np.linalg.norm(obs[:, 0:3], axis=1), 0.0)  # a crashed env fails anyway
+        done = term | trunc
+        crashed |= first & term
+        first &= ~done
+        t[done] = 0.0
+        starts = done
+    return {"x": np.concatenate(xs), "y": np.concatenate(ys).astype(np.float32), "w": np.concatenate(ws).astype(np.float32),
+            "final_err": err, "crashed": crashed}
+
+
+def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = print) -> Path:
+    """Runs DAgger per `cfg`; writes the policy folder `out` (model.zip, vecnormalize.pkl,
+    config.yml, train_log.csv, summary.json) and returns it."""
+    import torch
+    from stable_baselines3 import PPO
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.torch_threads)
+    venv = gym.make_vec(cfg.env_id, num_envs=cfg.num_envs, vectorization_mode="vector_entry_point",
+                        autoreset_mode="same_step", **cfg.env_kwargs)
+    expert = PrivilegedRecovery.for_env(venv, **{"thrust_model": "obs", **cfg.expert_options})
+    feats = HistoryFeatures(env_config(venv).control_hz, **cfg.features)
+    model = PPO("MlpPolicy", _spaces_env(feats.size), seed=cfg.seed, device="cpu",
+                policy_kwargs={"net_arch": {"pi": list(cfg.net_arch), "vf": list(cfg.net_arch)},
+                               "activation_fn": torch.nn.Tanh, "log_std_init": -2.0})
+    policy = model.policy
+    optim = torch.optim.Adam(policy.parameters(), lr=cfg.learning_rate)
+
+    def mean_action(x: torch.Tensor) -> torch.Tensor:
+        latent = policy.mlp_extractor.forward_actor(policy.extract_features(x))
+        return policy.action_net(latent)
+
+    norm: _Normalizer | None = None
+
+    def act(x: np.ndarray) -> np.ndarray:
+        assert norm is not None
+        with torch.no_grad():
+            return np.clip(mean_action(torch.as_tensor(norm(x))).numpy(), -1.0, 1.0)
+
+    data_x, data_y, data_w = [], [], []
+    log = []
+    t0 = time.perf_counter()
+    for r in range(cfg.rounds):
+        flies = np.zeros(cfg.num_envs, dtype=bool)
+        flies[: int(round(cfg.beta ** r * cfg.num_envs))] = True
+        roll = _rollout(venv, expert, feats, None if r == 0 else act, flies, cfg.seed * 1000 + r, cfg)
+        if norm is None:
+            norm = _Normalizer(roll["x"], cfg.clip_obs, feats.typical_scale())
+        student = ~flies
+        ok = (roll["final_err"].max(axis=1) < 0.5) & ~roll["crashed"]
+        data_x.append(norm(roll["x"]))
+        data_y.append(roll["y"])
+        data_w.append(roll["w"])
+        x = torch.as_tensor(np.concatenate(data_x))
+        y = torch.as_tensor(np.concatenate(data_y))
+        w = torch.as_tensor(np.concatenate(data_w))
+        gen = torch.Generator().manual_seed(cfg.seed * 1000 + r)
+        losses = []
+        for _ in range(cfg.epochs):
+            perm = torch.randperm(len(x), generator=gen)
+            for i in range(0, len(x), cfg.batch_size):
+                idx = perm[i:i + cfg.batch_size]
+                loss = (w[idx, None] * (mean_action(x[idx]) - y[idx]) ** 2).sum() / (4.0 * w[idx].sum())
+                optim.zero_grad()
+                loss.backward()
+                optim.step()
+                losses.append(float(loss.detach()))
+        row = {"round": r, "samples": int(len(x)), "expert_envs": int(flies.sum()),
+               "student_success": float(ok[student].mean()) if student.any() else float("nan"),
+               "student_crashes": float(roll["crashed"][student].mean()) if student.any() else float("nan"),
+               "expert_success": float(ok[flies].mean()) if flies.any() else float("nan"),
+               "loss": float(np.mean(losses[-max(1, len(losses) // cfg.epochs):])), "wall_s": round(time.perf_counter() - t0, 1)}
+        log.append(row)
+        say(json.dumps(row))
+    assert norm is not None
+    model.save(str(out / "model.zip"))
+    norm.save(out / "vecnormalize.pkl", feats.size)
+    with open(out / "train_log.csv", "w", newline="") as f:
+        wr = csv.DictWriter(f, fieldnames=list(log[0]))
+        wr.writeheader()
+        wr.writerows(log)
+    write_yaml(out / "config.yml", {
+        "env_id": cfg.env_id, "algo": "ppo", "seed": cfg.seed, "imitation": "dagger",
+        "env_kwargs": dict(cfg.env_kwargs), "features": {"kind": "history", **feats.settings()},
+        "dagger": asdict(cfg), "expert": {"name": "RecoveryController told the truth (PrivilegedRecovery)", "options": {"thrust_model": "obs", **cfg.expert_options}},
+    })
+    write_json(out / "summary.json", {"rounds": log, "wall_s": round(time.perf_counter() - t0, 1)})
+    venv.close()
+    return out
+
+
+def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
+    """`training/train.py --algo dagger`: the file's `dagger` entry (DaggerConfig's fields, plus
+    `env_kwargs`), with `--num-envs`, `--seed`, `--env-kwargs` and `--torch-threads` on top."""
+    hp = dict(hp)
+    known = {f for f in DaggerConfig.__dataclass_fields__} - {"env_id", "seed"}
+    unknown = sorted(set(hp) - known)
+    if unknown:
+        raise ValueError(f"dagger hyperparameters: unknown {unknown}; known: {sorted(known)}")
+    env_kwargs = {**(hp.pop("env_kwargs", None) or {}), **json.loads(args.env_kwargs)}
+    cfg = DaggerConfig(args.env_id, env_kwargs=env_kwargs, seed=args.seed, **hp)
+    if args.num_envs is not None:
+        cfg.num_envs = args.num_envs
+    cfg.torch_threads = args.torch_threads
+    return dagger(cfg, run)

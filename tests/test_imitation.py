@@ -1,0 +1,96 @@
+"""Issue 12's feature map (`HistoryFeatures`) and DAgger imitation (`propfail.training.imitation`)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from propfail import OBS
+from propfail.policies.features import HistoryFeatures
+
+DT = 0.01
+
+
+def _obs(n: int, rng: np.random.Generator) -> np.ndarray:
+    obs = rng.normal(size=(n, 26)).astype(np.float32)
+    obs[:, OBS["lost"]] = 0.0
+    return obs
+
+
+def test_features_layout_and_differences():
+    rng = np.random.default_rng(0)
+    f = HistoryFeatures(100.0, history=2)
+    assert f.size == 26 + 2 * 10 + 3
+    o0 = _obs(3, rng)
+    x0 = f(o0, episode_start=np.ones(3, bool))
+    assert x0.shape == (3, f.size) and x0.dtype == np.float32
+    np.testing.assert_array_equal(x0[:, :26], o0)
+    np.testing.assert_array_equal(x0[:, 26:46], 0.0)  # the history starts filled with the first obs
+    o1 = _obs(3, rng)
+    x1 = f(o1)
+    d_rates = (o1[:, OBS["rates"]].astype(np.float64) - o0[:, OBS["rates"]]) / DT
+    np.testing.assert_allclose(x1[:, 26:29], d_rates, rtol=1e-5)  # newest change first
+    np.testing.assert_allclose(x1[:, 36:46], 0.0, atol=0)  # one step back: first obs minus itself
+    o2 = _obs(3, rng)
+    x2 = f(o2)
+    thrust = OBS["thrust"]
+    older = (o1[:, thrust].astype(np.float64) - o0[:, thrust]) / DT
+    np.testing.assert_allclose(x2[:, 42:46], older, rtol=1e-5)  # the change one step earlier
+
+
+def test_features_integral_band_clamp_and_restart():
+    f = HistoryFeatures(100.0, integral_band=1.0, integral_limit=0.05)
+    obs = np.zeros((2, 26), np.float32)
+    obs[0, OBS["pos"]] = [0.5, 2.0, -0.5]  # y outside the band: not integrated
+    obs[1, OBS["pos"]] = [0.1, 0.0, 0.0]
+    x = f(obs, episode_start=[True, True])
+    np.testing.assert_allclose(x[:, -3:], [[0.005, 0.0, -0.005], [0.001, 0.0, 0.0]], rtol=1e-6)
+    for _ in range(20):
+        x = f(obs)
+    np.testing.assert_allclose(x[0, -3:], [0.05, 0.0, -0.05], rtol=1e-6)  # clamped
+    x = f(obs, episode_start=[True, False])
+    np.testing.assert_allclose(x[0, -3:], [0.005, 0.0, -0.005], rtol=1e-6)  # env 0 restarted
+    np.testing.assert_allclose(x[1, -3:], [0.022, 0.0, 0.0], rtol=1e-5)  # env 1 went on (22 steps)
+
+
+@pytest.mark.parametrize("kw, err", [({"history": 0}, ValueError), ({"history": True}, TypeError), ({"history": 2.0}, TypeError),
+                                     ({"integral_band": float("nan")}, ValueError), ({"integral_limit": 0.0}, ValueError),
+                                     ({"integral_band": "1"}, TypeError)])
+def test_features_bad_settings(kw, err):
+    with pytest.raises(err, match=next(iter(kw))):
+        HistoryFeatures(100.0, **kw)
+
+
+def test_features_typical_scale_layout():
+    f = HistoryFeatures(100.0, history=3)
+    scale = f.typical_scale()
+    assert scale.shape == (f.size,) and (scale > 0).all()
+
+
+def test_dagger_run_loads_and_replays(tmp_path):
+    """A tiny DAgger run writes a policy folder that `load_policy` flies, with the same features
+    as in training, deterministically; the same seed gives the same network."""
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+
+    import propfail
+    from propfail.training.imitation import DaggerConfig, dagger
+
+    cfg = DaggerConfig("propfail/MidFlightOne-v0", env_kwargs={"episode_seconds": 1.0}, rounds=2, num_envs=4, epochs=1,
+                       batch_size=256, net_arch=[16])
+    a = dagger(cfg, tmp_path / "a", say=lambda s: None)
+    b = dagger(cfg, tmp_path / "b", say=lambda s: None)
+    assert (a / "train_log.csv").read_text().splitlines()[0].startswith("round,samples")
+    pa = propfail.load_policy("propfail/MidFlightOne-v0", a)
+    pb = propfail.load_policy("propfail/MidFlightOne-v0", b)
+    assert pa.features is not None and pa.features.size == 49
+    env = gym.make_vec("propfail/MidFlightOne-v0", num_envs=2, vectorization_mode="vector_entry_point", episode_seconds=1.0)
+    obs, _ = env.reset(seed=3)
+    starts = np.ones(2, bool)
+    for _ in range(20):
+        act_a, _ = pa.predict(obs, episode_start=starts)
+        act_b, _ = pb.predict(obs, episode_start=starts)
+        np.testing.assert_array_equal(act_a, act_b)
+        obs, _, term, trunc, _ = env.step(act_a)
+        starts = term | trunc
+    env.close()
