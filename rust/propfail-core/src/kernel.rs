@@ -355,6 +355,96 @@ fn advance_body<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u
     r.substeps
 }
 
+/// The arguments of a lane run whose command and wind change from substep to substep (the
+/// flight-as-it-happens options: action delay, gusts); `cmd.len()` substeps at most.
+pub struct PlanRun<'a, const N: usize> {
+    pub consts: &'a Consts<Lanes<N>>,
+    pub variant: Variant,
+    /// Speed commands of each substep.
+    pub cmd: &'a [[Lanes<N>; 4]],
+    /// Wind of each substep (replacing `consts.wind`), or `None` to keep `consts.wind`.
+    pub wind: Option<&'a [[Lanes<N>; 3]]>,
+    pub dt: f64,
+    pub max_rate: f64,
+}
+
+#[inline(always)]
+fn advance_planned_body<const N: usize>(
+    r: &PlanRun<'_, N>,
+    x: &mut [Lanes<N>; 17],
+    mut hist: Option<&mut [[Lanes<N>; 17]]>,
+) -> u32 {
+    let max_rate2 = r.max_rate * r.max_rate;
+    let mut c = *r.consts;
+    for (k, cmd) in r.cmd.iter().enumerate() {
+        if let Some(w) = r.wind {
+            c.wind = w[k];
+        }
+        let next = rk4(&c, r.variant, x, cmd, r.dt);
+        if !clear(&next, max_rate2) {
+            return k as u32;
+        }
+        *x = next;
+        if let Some(h) = hist.as_deref_mut() {
+            h[k] = next;
+        }
+    }
+    r.cmd.len() as u32
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+fn advance_planned_avx2<const N: usize>(
+    r: &PlanRun<'_, N>,
+    x: &mut [Lanes<N>; 17],
+    hist: Option<&mut [[Lanes<N>; 17]]>,
+) -> u32 {
+    advance_planned_body(r, x, hist)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,avx512f,avx512dq")]
+fn advance_planned_avx512<const N: usize>(
+    r: &PlanRun<'_, N>,
+    x: &mut [Lanes<N>; 17],
+    hist: Option<&mut [[Lanes<N>; 17]]>,
+) -> u32 {
+    advance_planned_body(r, x, hist)
+}
+
+fn advance_planned_portable<const N: usize>(
+    r: &PlanRun<'_, N>,
+    x: &mut [Lanes<N>; 17],
+    hist: Option<&mut [[Lanes<N>; 17]]>,
+) -> u32 {
+    advance_planned_body(r, x, hist)
+}
+
+/// [`advance`] with a command and wind per substep ([`PlanRun`]); the state after each
+/// substep taken goes to `hist[k]` when given (the observation delay line). Same bits as the
+/// scalar kernel per lane, on every instruction set.
+#[inline]
+pub fn advance_planned<const N: usize>(
+    isa: Isa,
+    r: &PlanRun<'_, N>,
+    x: &mut [Lanes<N>; 17],
+    hist: Option<&mut [[Lanes<N>; 17]]>,
+) -> u32 {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 if Isa::Avx512.available() => {
+            // SAFETY: the CPU has these features (checked just above).
+            unsafe { advance_planned_avx512(r, x, hist) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 if Isa::Avx2.available() => {
+            // SAFETY: as above.
+            unsafe { advance_planned_avx2(r, x, hist) }
+        }
+        _ => advance_planned_portable(r, x, hist),
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2")]
 fn advance_avx2<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {

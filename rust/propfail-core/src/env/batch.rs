@@ -9,10 +9,11 @@
 //! of a single env with the same seed, on every path.
 
 use super::config::TaskConfig;
+use super::flight::{SubstepPlan, PLAN};
 use super::slot::{Obs, Reason, Slot, SlotState, StepResult, OBS_DIM};
 use crate::dynamics::{speed_commands, State};
 use crate::error::ParamError;
-use crate::kernel::{self, Consts, Isa, LaneRun, Lanes, Variant};
+use crate::kernel::{self, Consts, Isa, LaneRun, Lanes, PlanRun, Variant};
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -184,7 +185,7 @@ impl BatchEnv {
     pub fn step(&mut self, actions: &[f64], mode: Autoreset) -> Result<&[EnvOutput], ParamError> {
         self.check_actions(actions)?;
         let cfg = &self.cfg;
-        let isa = if Slot::plain(cfg) { self.isa } else { None };
+        let isa = self.isa;
         let work = |slots: &mut [Slot], acts: &[f64], outs: &mut [EnvOutput]| {
             for ((s, a), o) in slots.chunks_mut(CHUNK).zip(acts.chunks(CHUNK * 4)).zip(outs.chunks_mut(CHUNK)) {
                 step_chunk(cfg, isa, s, a, o, mode);
@@ -242,6 +243,9 @@ fn step_chunk(
         }
     }
     for (bucket, &count) in buckets.iter().zip(counts.iter()) {
+        if count == 0 {
+            continue;
+        }
         let idx = &bucket[..count];
         let rest = match isa.lanes() {
             8 => step_groups::<8>(cfg, isa, slots, &action, outs, mode, idx),
@@ -265,11 +269,15 @@ fn step_groups<'i, const N: usize>(
     mode: Autoreset,
     idx: &'i [u8],
 ) -> &'i [u8] {
+    if idx.len() * 2 < N {
+        return idx;
+    }
+    let mut scratch = (!Slot::plain(cfg)).then(Scratch::<N>::default);
     let mut groups = idx.chunks_exact(N);
     for g in &mut groups {
         let ids: [usize; N] = std::array::from_fn(|j| g[j] as usize);
         let lanes = slots.get_disjoint_mut(ids).expect("distinct indices");
-        let results = step_lanes(cfg, isa, lanes.map(Some), &ids.map(action));
+        let results = step_lanes_any(cfg, isa, lanes.map(Some), &ids.map(action), scratch.as_mut());
         for j in 0..N {
             outs[ids[j]] = output(cfg, &mut slots[ids[j]], results[j], mode);
         }
@@ -289,11 +297,46 @@ fn step_groups<'i, const N: usize>(
         }
     }
     let acts: [[f64; 4]; N] = std::array::from_fn(|j| if j < rest.len() { action(rest[j] as usize) } else { [0.0; 4] });
-    let results = step_lanes(cfg, isa, lanes, &acts);
+    let results = step_lanes_any(cfg, isa, lanes, &acts, scratch.as_mut());
     for (j, &i) in rest.iter().enumerate() {
         outs[i as usize] = output(cfg, &mut slots[i as usize], results[j], mode);
     }
     &[]
+}
+
+/// [`step_lanes`] on the paper's loop, [`step_lanes_planned`] (with `scratch`) with
+/// per-substep realism work.
+fn step_lanes_any<const N: usize>(
+    cfg: &TaskConfig,
+    isa: Isa,
+    s: [Option<&mut Slot>; N],
+    acts: &[[f64; 4]; N],
+    scratch: Option<&mut Scratch<N>>,
+) -> [StepResult; N] {
+    match scratch {
+        Some(scratch) => step_lanes_planned(cfg, isa, s, acts, scratch),
+        None => step_lanes(cfg, isa, s, acts),
+    }
+}
+
+/// The planned lane path's buffers (about 30 kB at 8 lanes), made once per bucket of a chunk
+/// rather than once per group.
+struct Scratch<const N: usize> {
+    plans: [SubstepPlan; N],
+    cmd: [[Lanes<N>; 4]; PLAN],
+    wind: [[Lanes<N>; 3]; PLAN],
+    hist: [[Lanes<N>; 17]; PLAN],
+}
+
+impl<const N: usize> Default for Scratch<N> {
+    fn default() -> Self {
+        Scratch {
+            plans: std::array::from_fn(|_| SubstepPlan::default()),
+            cmd: [[Lanes::default(); 4]; PLAN],
+            wind: [[Lanes::default(); 3]; PLAN],
+            hist: [[Lanes::default(); 17]; PLAN],
+        }
+    }
 }
 
 /// One control step of up to `N` envs (`None`: an empty lane) whose models share a variant
@@ -363,6 +406,129 @@ fn step_lanes<const N: usize>(
                 reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k, n);
             }
             break;
+        }
+    }
+    let mut results = [StepResult::default(); N];
+    for (j, slot) in s.iter_mut().enumerate() {
+        if let Some(slot) = slot {
+            results[j] = slot.finish_step(cfg, &acts[j], &x_start[j], reasons[j]);
+        }
+    }
+    results
+}
+
+/// [`step_lanes`] for a task with per-substep realism work (action delay, gusts, hidden-failure
+/// telemetry, observation delay): the step is planned [`PLAN`] substeps at a time
+/// ([`Flight::plan`](super::flight::Flight::plan): each substep's delayed command and wind, drawn
+/// from a copy of the env's stream), the planned substeps run in lanes with a command and wind
+/// per substep, and [`Flight::commit`](super::flight::Flight::commit) leaves each env's flight
+/// state (delay lines, gust stream, telemetry) exactly as the scalar loop would after the
+/// substeps taken. A lane leaving the clear case stops the group before that substep, which
+/// every env then runs with the scalar loop (drawing from the committed stream), as in
+/// [`step_lanes`].
+fn step_lanes_planned<const N: usize>(
+    cfg: &TaskConfig,
+    isa: Isa,
+    mut s: [Option<&mut Slot>; N],
+    acts: &[[f64; 4]; N],
+    scratch: &mut Scratch<N>,
+) -> [StepResult; N] {
+    let mut live: [bool; N] = std::array::from_fn(|j| s[j].is_some());
+    let first = live.iter().position(|&l| l).expect("at least one env");
+    let f_cmd: [[f64; 4]; N] =
+        std::array::from_fn(|j| s[j].as_ref().map_or([0.0; 4], |sl| sl.thrust_commands(&acts[j])));
+    let x_start: [State; N] = std::array::from_fn(|j| s[j].as_ref().map_or(State::zeros(), |sl| sl.x));
+    let c1: [Consts<f64>; N] =
+        std::array::from_fn(|j| s[j].as_ref().map_or(Consts::default(), |sl| sl.model.kernel_consts()));
+    let variant: Variant = s[first].as_ref().expect("live").model.variant();
+    let n = cfg.substeps();
+    let dt = cfg.physics_dt;
+    let Scratch { plans, cmd: cmd_l, wind: wind_l, hist } = scratch;
+    let has_wind = cfg.realism.wind.is_some();
+    let keep_hist = cfg.realism.obs_delay > 0;
+    let mut reasons = [Reason::None; N];
+    let mut k = 0u32;
+    while k < n {
+        let m = PLAN.min((n - k) as usize);
+        for (j, slot) in s.iter_mut().enumerate() {
+            let Some(sl) = slot.as_mut().filter(|_| live[j]) else { continue };
+            if !sl.flight.plan(cfg, &f_cmd[j], m, &sl.x, &sl.model, &mut plans[j]) {
+                // The wind would change the model's variant: this env finishes the step alone.
+                reasons[j] = sl.substeps_range(cfg, &f_cmd[j], k, n);
+                live[j] = false;
+            }
+        }
+        let Some(first) = (0..N).find(|&j| live[j]) else { break };
+        let pick = |j: usize| if live[j] { j } else { first };
+        let consts = Consts::gather(std::array::from_fn(|j| &c1[pick(j)]));
+        for j in 0..N {
+            let p = pick(j);
+            let sl = s[p].as_ref().expect("live");
+            // The delayed command changes at most a few times per step: convert it when it does.
+            let mut last: Option<([f64; 4], [f64; 4])> = None;
+            for i in 0..m {
+                let f = plans[p].f_now[i];
+                let c = match last {
+                    Some((lf, lc)) if lf.map(f64::to_bits) == f.map(f64::to_bits) => lc,
+                    _ => speed_commands(&sl.model.vehicle, sl.lost_now, &f),
+                };
+                last = Some((f, c));
+                for (l, v) in cmd_l[i].iter_mut().zip(c) {
+                    l.0[j] = v;
+                }
+                if has_wind {
+                    for (l, v) in wind_l[i].iter_mut().zip(plans[p].wind[i]) {
+                        l.0[j] = v;
+                    }
+                }
+            }
+        }
+        let mut x: [Lanes<N>; 17] =
+            std::array::from_fn(|i| Lanes(std::array::from_fn(|j| s[pick(j)].as_ref().expect("live").x[i])));
+        let run = PlanRun {
+            consts: &consts,
+            variant,
+            cmd: &cmd_l[..m],
+            wind: has_wind.then_some(&wind_l[..m]),
+            dt,
+            max_rate: cfg.max_body_rate,
+        };
+        let done = kernel::advance_planned(isa, &run, &mut x, keep_hist.then_some(&mut hist[..m]));
+        k += done;
+        for (j, slot) in s.iter_mut().enumerate() {
+            let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
+            if done == 0 {
+                continue;
+            }
+            for (i, xi) in x.iter().enumerate() {
+                slot.x[i] = xi.0[j];
+            }
+            slot.t = slot.steps as f64 * cfg.control_dt + k as f64 * dt;
+            slot.on_ground = false;
+            let lost = slot.lost_now;
+            let state = |i: usize| -> [f64; 17] { std::array::from_fn(|v| hist[i][v].0[j]) };
+            slot.flight.commit(cfg, &plans[j], done as usize, lost, &mut slot.model, state);
+        }
+        if k == n {
+            break;
+        }
+        if (done as usize) < m {
+            // Substep k per env with the scalar loop: ground contact, divergence, crash.
+            let mut resting = false;
+            for (j, slot) in s.iter_mut().enumerate() {
+                let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
+                reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k, k + 1);
+                live[j] = reasons[j] == Reason::None;
+                resting |= live[j] && slot.on_ground;
+            }
+            k += 1;
+            if resting {
+                for (j, slot) in s.iter_mut().enumerate() {
+                    let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
+                    reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k, n);
+                }
+                break;
+            }
         }
     }
     let mut results = [StepResult::default(); N];

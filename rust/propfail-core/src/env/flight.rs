@@ -15,6 +15,51 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
+/// Most substeps one lane plan covers (a longer control step is planned in pieces).
+pub(crate) const PLAN: usize = 16;
+
+/// Substeps of a control step as planned by [`Flight::plan`].
+#[derive(Clone)]
+pub(crate) struct SubstepPlan {
+    /// Substeps planned.
+    pub m: usize,
+    /// Thrust command (N) after the action delay, per substep.
+    pub f_now: [[f64; 4]; PLAN],
+    /// Wind (m/s) per substep (with `wind` only).
+    pub wind: [[f64; 3]; PLAN],
+    /// The thrust command (N) of this control step.
+    f_cmd: [f64; 4],
+    /// The gust stream after all `m` substeps.
+    end: Option<(Pcg64Mcg, Option<f64>, [f64; 3])>,
+}
+
+impl Default for SubstepPlan {
+    fn default() -> Self {
+        SubstepPlan { m: 0, f_now: [[0.0; 4]; PLAN], wind: [[0.0; 3]; PLAN], f_cmd: [0.0; 4], end: None }
+    }
+}
+
+/// A standard normal draw (Box-Muller: a pair of uniforms gives two normals).
+fn normal(aux: &mut Pcg64Mcg, spare: &mut Option<f64>) -> f64 {
+    if let Some(n) = spare.take() {
+        return n;
+    }
+    let u1: f64 = 1.0 - aux.random::<f64>(); // (0, 1]
+    let u2: f64 = aux.random();
+    let r = (-2.0 * u1.ln()).sqrt();
+    let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+    *spare = Some(r * s);
+    r * c
+}
+
+/// One exact Ornstein-Uhlenbeck step of the three gust components.
+fn gust_step(aux: &mut Pcg64Mcg, spare: &mut Option<f64>, gust: &mut [f64; 3], decay: f64, scale: f64) {
+    for g in gust.iter_mut() {
+        let n = normal(aux, spare);
+        *g = decay * *g + scale * n;
+    }
+}
+
 /// The second stream's seed from the slot's seed (any fixed bijection keeps streams apart).
 fn aux_seed(seed: u64) -> u64 {
     seed ^ 0x9E37_79B9_7F4A_7C15
@@ -81,15 +126,7 @@ impl Flight {
 
     /// A standard normal draw (Box-Muller: a pair of uniforms gives two normals).
     fn normal(&mut self) -> f64 {
-        if let Some(n) = self.spare_normal.take() {
-            return n;
-        }
-        let u1: f64 = 1.0 - self.aux.random::<f64>(); // (0, 1]
-        let u2: f64 = self.aux.random();
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-        self.spare_normal = Some(r * s);
-        r * c
+        normal(&mut self.aux, &mut self.spare_normal)
     }
 
     fn uniform(&mut self, r: [f64; 2]) -> f64 {
@@ -221,14 +258,126 @@ impl Flight {
     pub fn advance_wind(&mut self, cfg: &TaskConfig, model: &mut Model) {
         let Some(w) = cfg.realism.wind else { return };
         if w.gust_std > 0.0 {
-            for i in 0..3 {
-                let n = self.normal();
-                self.gust[i] = self.gust_decay * self.gust[i] + self.gust_scale * n;
-            }
+            gust_step(&mut self.aux, &mut self.spare_normal, &mut self.gust, self.gust_decay, self.gust_scale);
         }
         let mut p = *model.perturbation();
         p.wind = std::array::from_fn(|i| w.mean[i] + self.gust[i]);
         model.set_perturbation(p);
+    }
+
+    /// What substeps `k0..k0 + m` (m <= [`PLAN`]) of a control step with thrust commands `f_cmd`
+    /// will see, into `plan`: the command after the action delay and the wind, drawn from a copy
+    /// of the stream, so that the flight state is unchanged (but for the delay line's first
+    /// fill, which the scalar loop makes the same way). `x` is the state before substep k0.
+    /// Returns false if the wind would change the model's [`crate::kernel::Variant`] during them
+    /// (it never does while a gain, the CoM offset or thrust loss perturbs the model).
+    pub(crate) fn plan(
+        &mut self,
+        cfg: &TaskConfig,
+        f_cmd: &[f64; 4],
+        m: usize,
+        x: &State,
+        model: &Model,
+        plan: &mut SubstepPlan,
+    ) -> bool {
+        let re = &cfg.realism;
+        let d = re.action_delay as usize;
+        if d > 0 && self.cmd_line.is_empty() {
+            let v = &model.vehicle;
+            let held: [f64; 4] = std::array::from_fn(|i| v.kappa_f * x[PROP + i] * x[PROP + i]);
+            self.cmd_line.extend(std::iter::repeat_n(held, d));
+        }
+        // The line holds `d` commands, oldest first: substep i takes line[i], then `f_cmd`.
+        for i in 0..m {
+            plan.f_now[i] = if i < d { self.cmd_line[i] } else { *f_cmd };
+        }
+        plan.m = m;
+        plan.f_cmd = *f_cmd;
+        let Some(w) = re.wind else { return true };
+        let (mut aux, mut spare, mut gust) = (self.aux.clone(), self.spare_normal, self.gust);
+        let mut p = *model.perturbation();
+        let perturbed = model.variant().perturbed;
+        for i in 0..m {
+            if w.gust_std > 0.0 {
+                gust_step(&mut aux, &mut spare, &mut gust, self.gust_decay, self.gust_scale);
+            }
+            plan.wind[i] = std::array::from_fn(|a| w.mean[a] + gust[a]);
+            p.wind = plan.wind[i];
+            if (p != Perturbation::default()) != perturbed {
+                return false;
+            }
+        }
+        plan.end = Some((aux, spare, gust));
+        true
+    }
+
+    /// After the first `done` substeps of `plan` ran (in lanes): the flight state as the scalar
+    /// loop leaves it after them. `states[i]` is the state after substep i of the plan.
+    pub(crate) fn commit(
+        &mut self,
+        cfg: &TaskConfig,
+        plan: &SubstepPlan,
+        done: usize,
+        lost: LostSet,
+        model: &mut Model,
+        states: impl Fn(usize) -> [f64; 17],
+    ) {
+        if done == 0 {
+            return;
+        }
+        let re = &cfg.realism;
+        // Each substep pushed `f_cmd` and took the oldest of the `action_delay` commands.
+        let d = re.action_delay as usize;
+        if d > 0 {
+            let k = done.min(d);
+            self.cmd_line.drain(..k);
+            self.cmd_line.extend(std::iter::repeat_n(plan.f_cmd, k));
+        }
+        if let Some(w) = re.wind {
+            match plan.end.as_ref().filter(|_| done == plan.m) {
+                Some((aux, spare, gust)) => {
+                    (self.aux, self.spare_normal, self.gust) = (aux.clone(), *spare, *gust);
+                }
+                // Stopped early (a lane left the clear case): the draws of `done` substeps only.
+                None if w.gust_std > 0.0 => {
+                    for _ in 0..done {
+                        gust_step(
+                            &mut self.aux,
+                            &mut self.spare_normal,
+                            &mut self.gust,
+                            self.gust_decay,
+                            self.gust_scale,
+                        );
+                    }
+                }
+                None => {}
+            }
+            let mut p = *model.perturbation();
+            p.wind = plan.wind[done - 1];
+            model.set_perturbation(p);
+        }
+        if re.observe_failure == ObserveFailure::Hidden && lost != LostSet::NONE {
+            let a = self.telemetry_gain;
+            let v = &model.vehicle;
+            for f_now in &plan.f_now[..done] {
+                for (i, w) in self.telemetry.iter_mut().enumerate() {
+                    if lost.is_lost(i) {
+                        let cmd = v.speed_for_force(i, f_now[i].clamp(v.f_min, v.f_max));
+                        *w += (cmd - *w) * a;
+                    }
+                }
+            }
+        }
+        // Only the last `obs_delay + 1` states stay in the line.
+        let d = re.obs_delay as usize;
+        if d > 0 {
+            for i in done.saturating_sub(d + 1)..done {
+                if self.state_line.len() > d {
+                    self.state_line.pop_front();
+                }
+                self.state_line.push_back(states(i));
+            }
+        }
     }
 
     /// After a substep: the motor telemetry of lost propellers (their commanded speed, through
