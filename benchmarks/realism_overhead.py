@@ -3,6 +3,11 @@ off and with all of them on, in the same build and run, as physics substeps per 
 
     python benchmarks/realism_overhead.py [--envs 4096] [--steps 200] [--repeats 5] [--out FILE]
     python benchmarks/realism_overhead.py --off-only   # also runs on a build without the options
+    python benchmarks/realism_overhead.py --breakdown  # also all on but the Gaussian draws
+
+`--breakdown` adds the all-on case with ideal sensors and a steady wind (no gusts): every option
+but the 48 Gaussian draws per env step (30 for the gusts' per-substep OU step, 18 for the sensor
+noise, bias and drift), so the difference is what those draws cost.
 
 Run it with nothing else busy on the machine; BENCHMARKS.md quotes the medians."""
 
@@ -37,6 +42,8 @@ ALL_ON = {
     "wind": {"mean": (1.0, 0.0, 0.0), "gust_std": 0.5, "gust_time": 1.0},
     "thrust_loss": "paper",
 }
+#: All on but what draws Gaussian numbers each step (sensor noise, gusts).
+NO_DRAWS = {**ALL_ON, "sensors": "ideal", "wind": {"mean": (1.0, 0.0, 0.0), "gust_std": 0.0, "gust_time": 1.0}}
 BASE = {"f_max": 7.6, "start_height": 250.0, "bounds": (100.0, 100.0, 300.0), "episode_seconds": 25.0}
 
 
@@ -61,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--off-only", action="store_true", help="only the options-off case (for an older build)")
+    ap.add_argument("--breakdown", action="store_true", help="also all on without the Gaussian draws")
     ap.add_argument("--out", default=None, help="JSON output file (default: print only)")
     a = ap.parse_args(argv)
     off = substeps_per_s({}, a.envs, a.steps, a.repeats)
@@ -72,6 +80,10 @@ def main(argv: list[str] | None = None) -> int:
         on = substeps_per_s(ALL_ON, a.envs, a.steps, a.repeats)
         out.update({"all_on_substeps_per_s": on, "all_on_over_off": on / off})
         print(f"all options on: {on / 1e6:.2f} M substeps/s ({on / off:.1%} of off)")
+    if a.breakdown and not a.off_only:
+        nd = substeps_per_s(NO_DRAWS, a.envs, a.steps, a.repeats)
+        out.update({"no_draws_substeps_per_s": nd, "no_draws_over_off": nd / off})
+        print(f"all on but sensor noise and gusts: {nd / 1e6:.2f} M substeps/s ({nd / off:.1%} of off)")
     if a.out:
         with open(a.out, "w") as f:
             json.dump(out, f, indent=1)

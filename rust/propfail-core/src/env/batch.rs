@@ -272,12 +272,19 @@ fn step_groups<'i, const N: usize>(
     if idx.len() * 2 < N {
         return idx;
     }
-    let mut scratch = (!Slot::plain(cfg)).then(Scratch::<N>::default);
+    // Built in place (not moved into an Option: it is ~30 kB).
+    let mut storage;
+    let mut scratch = if Slot::plain(cfg) {
+        None
+    } else {
+        storage = Scratch::<N>::default();
+        Some(&mut storage)
+    };
     let mut groups = idx.chunks_exact(N);
     for g in &mut groups {
         let ids: [usize; N] = std::array::from_fn(|j| g[j] as usize);
         let lanes = slots.get_disjoint_mut(ids).expect("distinct indices");
-        let results = step_lanes_any(cfg, isa, lanes.map(Some), &ids.map(action), scratch.as_mut());
+        let results = step_lanes_any(cfg, isa, lanes.map(Some), &ids.map(action), scratch.as_deref_mut());
         for j in 0..N {
             outs[ids[j]] = output(cfg, &mut slots[ids[j]], results[j], mode);
         }
@@ -297,7 +304,7 @@ fn step_groups<'i, const N: usize>(
         }
     }
     let acts: [[f64; 4]; N] = std::array::from_fn(|j| if j < rest.len() { action(rest[j] as usize) } else { [0.0; 4] });
-    let results = step_lanes_any(cfg, isa, lanes, &acts, scratch.as_mut());
+    let results = step_lanes_any(cfg, isa, lanes, &acts, scratch);
     for (j, &i) in rest.iter().enumerate() {
         outs[i as usize] = output(cfg, &mut slots[i as usize], results[j], mode);
     }
