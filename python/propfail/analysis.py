@@ -29,6 +29,8 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from . import _core
+from ._arguments import flag as _flag
+from ._arguments import real_number as _real
 from ._core import ControllabilityConditions, LqrDesign, ModelDifference, PaperDesign, PeriodicSolution, Vehicle
 
 __all__ = [
@@ -127,24 +129,8 @@ def _abqr(A: Any, B: Any, Q: Any, R: Any) -> tuple[np.ndarray, ...]:
     return A, B, Q, R
 
 
-def _real(name: str, x: Any) -> float:
-    """A real number (Python or numpy; not a bool, str or complex), as float."""
-    if isinstance(x, (bool, np.bool_, str, bytes, complex, np.complexfloating)) or not isinstance(
-        x, (int, float, np.integer, np.floating)
-    ):
-        raise TypeError(f"{name}: expected a real number, got {type(x).__name__}")
-    return float(x)
-
-
 def _opt_real(name: str, x: Any) -> float | None:
     return None if x is None else _real(name, x)
-
-
-def _flag(name: str, x: Any) -> bool:
-    """A bool (Python or numpy); numbers and strings are not taken for truth values."""
-    if not isinstance(x, (bool, np.bool_)):
-        raise TypeError(f"{name}: expected a bool, got {type(x).__name__}")
-    return bool(x)
 
 
 def _positive_dt(dt: Any) -> float:

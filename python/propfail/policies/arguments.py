@@ -6,24 +6,14 @@ sets the LQR supports) stay there: these checks only make sure its errors are th
 from __future__ import annotations
 
 import math
-import numbers
 from typing import Any
 
 import numpy as np
 
+from .._arguments import real_number
 from .._core import Vehicle
 
 __all__ = ["real_number", "rate_hz", "vehicle", "lost_set"]
-
-
-def real_number(name: str, x: Any) -> float:
-    """A real number (int, float or numpy scalar; not bool, str, complex, None) as float."""
-    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (numbers.Real, np.integer, np.floating)):
-        raise TypeError(f"{name}: expected a real number, got {type(x).__name__} {x!r}")
-    try:
-        return float(x)
-    except OverflowError:  # an int beyond float range
-        raise ValueError(f"{name}: must be finite, got an int of {int(x).bit_length()} bits") from None
 
 
 def rate_hz(name: str, x: Any) -> float:
