@@ -16,25 +16,41 @@ use std::sync::{Mutex, MutexGuard, TryLockError};
 
 /// Actions as f64, shape checked: accepts float32 or float64 arrays.
 fn actions_f64(a: &Bound<'_, PyAny>, n: usize, single: bool) -> PyResult<Vec<f64>> {
-    let expected = if single { "(4,)".to_string() } else { format!("({n}, 4)") };
+    let mut out = vec![0.0; 4 * n];
+    actions_into(a, n, single, &mut out)?;
+    Ok(out)
+}
+
+/// The actions `a` (shape (4,) when `single`, else (n, 4); float32 or float64) into `out`
+/// (4 n values), checked for shape and dtype (finiteness is the core's check). The single env
+/// passes a stack array: no allocation per step.
+fn actions_into(a: &Bound<'_, PyAny>, n: usize, single: bool, out: &mut [f64]) -> PyResult<()> {
+    let expected = || if single { "(4,)".to_string() } else { format!("({n}, 4)") };
     let arr = a.cast::<numpy::PyUntypedArray>().map_err(|_| {
-        PyTypeError::new_err(format!("action: expected a numpy array of shape {expected}, got {}", a.get_type()))
+        PyTypeError::new_err(format!("action: expected a numpy array of shape {}, got {}", expected(), a.get_type()))
     })?;
-    let shape = arr.shape().to_vec();
+    let shape = arr.shape();
     let ok = if single { shape == [4] } else { shape == [n, 4] };
     if !ok {
-        return Err(PyValueError::new_err(format!("action: expected shape {expected}, got {shape:?}")));
+        return Err(PyValueError::new_err(format!("action: expected shape {}, got {shape:?}", expected())));
     }
     if let Ok(x) = a.cast::<numpy::PyArrayDyn<f32>>() {
         let ro = x.readonly();
-        return Ok(ro.as_array().iter().map(|&v| v as f64).collect());
+        for (o, &v) in out.iter_mut().zip(ro.as_array().iter()) {
+            *o = v as f64;
+        }
+        return Ok(());
     }
     if let Ok(x) = a.cast::<numpy::PyArrayDyn<f64>>() {
         let ro = x.readonly();
-        return Ok(ro.as_array().iter().copied().collect());
+        for (o, &v) in out.iter_mut().zip(ro.as_array().iter()) {
+            *o = v;
+        }
+        return Ok(());
     }
     Err(PyTypeError::new_err(format!(
-        "action: expected dtype float32 or float64 with shape {expected}, got dtype {}",
+        "action: expected dtype float32 or float64 with shape {}, got dtype {}",
+        expected(),
         arr.dtype()
     )))
 }
@@ -243,7 +259,8 @@ impl PyBatchEnv {
         if guard.num_envs() != 1 {
             return Err(PyValueError::new_err("step_single needs num_envs == 1"));
         }
-        let acts = actions_f64(action, 1, true)?;
+        let mut acts = [0.0; 4];
+        actions_into(action, 1, true, &mut acts)?;
         let env = &mut *guard;
         let long = env.config().substeps() >= SINGLE_STEP_GIL_SUBSTEPS;
         let out = errors::guard(|| {
