@@ -240,7 +240,15 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
                "loss": float(np.mean(losses[-max(1, len(losses) // cfg.epochs):])), "wall_s": round(time.perf_counter() - t0, 1)}
         log.append(row)
         say(json.dumps(row))
-    assert norm is not None
+        # the folder holds a usable policy after every round: a run stopped early keeps its last
+        _write(out, model, norm, feats, cfg, log, time.perf_counter() - t0)
+    venv.close()
+    return out
+
+
+def _write(out: Path, model: Any, norm: _Normalizer, feats: HistoryFeatures, cfg: DaggerConfig, log: list[dict[str, Any]],
+           wall_s: float) -> None:
+    """The policy folder as of the latest round."""
     model.save(str(out / "model.zip"))
     norm.save(out / "vecnormalize.pkl", feats.size)
     with open(out / "train_log.csv", "w", newline="") as f:
@@ -250,11 +258,10 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
     write_yaml(out / "config.yml", {
         "env_id": cfg.env_id, "algo": "ppo", "seed": cfg.seed, "imitation": "dagger",
         "env_kwargs": dict(cfg.env_kwargs), "features": {"kind": "history", **feats.settings()},
-        "dagger": asdict(cfg), "expert": {"name": "RecoveryController told the truth (PrivilegedRecovery)", "options": {"thrust_model": "obs", **cfg.expert_options}},
+        "dagger": asdict(cfg), "expert": {"name": "RecoveryController told the truth (PrivilegedRecovery)",
+                                          "options": {"thrust_model": "obs", **cfg.expert_options}},
     })
-    write_json(out / "summary.json", {"rounds": log, "wall_s": round(time.perf_counter() - t0, 1)})
-    venv.close()
-    return out
+    write_json(out / "summary.json", {"rounds": log, "wall_s": round(wall_s, 1)})
 
 
 def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
