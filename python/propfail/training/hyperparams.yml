@@ -162,3 +162,32 @@ propfail/MidFlightTwo-v0:
     failure_weight: 10.0
     failure_window: 0.5
     features: {history: 2, integral_band: 3.0, integral_limit: 3.0}
+
+propfail/Successive-v0:
+  dagger:
+    success: arrest
+    rounds: 12
+    num_envs: 96
+    beta: 0.5
+    net_arch: [256, 256]
+    epochs: 4
+    batch_size: 4096
+    learning_rate: 1.0e-3
+    failure_weight: 10.0
+    failure_window: 0.5
+    features: {history: 2, integral_band: 3.0, integral_limit: 3.0}
+
+propfail/MidFlightThree-v0:
+  dagger:
+    expert: spin-up
+    success: arrest
+    rounds: 12
+    num_envs: 96
+    beta: 0.5
+    net_arch: [256, 256]
+    epochs: 4
+    batch_size: 4096
+    learning_rate: 1.0e-3
+    failure_weight: 10.0
+    failure_window: 0.5
+    features: {history: 2, integral_band: 3.0, integral_limit: 3.0}

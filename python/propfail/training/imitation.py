@@ -59,6 +59,12 @@ class DaggerConfig:
     failure_weight: float = 10.0
     failure_window: float = 0.5
     label_delay: float = 0.01
+    #: "recovery": the RecoveryController told the truth; "spin-up": the same until three are down,
+    #: then the shipped searched spin-up schedule (`DetectedSpinUp`), for MidFlightThree-v0.
+    expert: str = "recovery"
+    #: The rule of the logged success rate: "hold" (within 0.5 m over the last 2 s) or "arrest"
+    #: (descent arrested over the last 2 s; three lost), as the evaluation's (observed state).
+    success: str = "hold"
     action_noise: float = 0.1
     torch_threads: int = 1
     clip_obs: float = 10.0
@@ -77,6 +83,19 @@ class PrivilegedRecovery(RecoveryController):
             return  # the first call (allocation) restarts every env anyway: healthy
         for k in np.flatnonzero((lost_bits != self._lost) & (lost_bits != 0)):
             self._switch(int(k), int(lost_bits[k]))
+
+
+def _expert(cfg: "DaggerConfig", venv: Any) -> Any:
+    """The labelling expert of `cfg.expert` for `venv`."""
+    recovery = PrivilegedRecovery.for_env(venv, **{"thrust_model": "obs", **cfg.expert_options})
+    if cfg.expert == "recovery":
+        return recovery
+    if cfg.expert == "spin-up":
+        from ..policies.loading import POLICY_ROOT, load_policy
+        from ..policies.spinup_handover import DetectedSpinUp
+
+        return DetectedSpinUp(recovery, load_policy("propfail/LoseThree-v0", POLICY_ROOT / "LoseThree-v0"))
+    raise ValueError(f"expert: expected 'recovery' or 'spin-up', got {cfg.expert!r}")
 
 
 def _lost_bits(failure_time: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -126,7 +145,7 @@ class _Normalizer:
         vn.save(str(path))
 
 
-def _rollout(venv, expert: PrivilegedRecovery, feats: HistoryFeatures, act: Callable[[np.ndarray], np.ndarray] | None,
+def _rollout(venv, expert: Any, feats: HistoryFeatures, act: Callable[[np.ndarray], np.ndarray] | None,
              expert_flies: np.ndarray, seed: int, cfg: DaggerConfig) -> dict[str, np.ndarray]:
     """One episode of every env (reset together, same-step autoreset: an env that crashes starts
     again and keeps flying until the first episode of the slowest ends). Returns the features,
@@ -141,13 +160,15 @@ def _rollout(venv, expert: PrivilegedRecovery, feats: HistoryFeatures, act: Call
     t = np.zeros(n)
     first = np.ones(n, dtype=bool)  # still in the first episode
     crashed = np.zeros(n, dtype=bool)
-    err = np.zeros((n, 2 * int(round(1.0 / dt))))  # |pos error| over the last 2 s of the first episode
+    # over the last 2 s of the first episode: the hold rule's |pos error| or the arrest rule's
+    # max(|v_z| / 0.5, |v_xy| / 1) (m/s), both "settled" below 0.5 (evaluation's rules)
+    err = np.zeros((n, 2 * int(round(1.0 / dt))))
     xs, ys, ws = [], [], []
     ft = np.asarray(info.get("failure_time", np.full((n, 4), np.inf)), dtype=np.float64)
     for k in range(steps):
         x = feats(obs, episode_start=starts)
         if not starts.all():
-            expert.switch_to(np.where(starts, 0, _lost_bits(ft, t - cfg.label_delay)))
+            getattr(expert, "recovery", expert).switch_to(np.where(starts, 0, _lost_bits(ft, t - cfg.label_delay)))
         label, _ = expert.predict(obs, episode_start=starts)
         a = label if act is None else np.where(expert_flies[:, None], label, act(x))
         # DART (Laskey et al. 2017): noise on what is flown, not on the labels, widens the states
@@ -164,7 +185,11 @@ def _rollout(venv, expert: PrivilegedRecovery, feats: HistoryFeatures, act: Call
         t += dt
         j = k - (steps - err.shape[1])
         if j >= 0:
-            err[:, j] = np.where(first, np.linalg.norm(obs[:, 0:3], axis=1), 0.0)  # a crashed env fails anyway
+            if cfg.success == "arrest":
+                e = 0.5 * np.maximum(np.abs(obs[:, 5]) / 0.5, np.linalg.norm(obs[:, 3:5], axis=1) / 1.0)
+            else:
+                e = np.linalg.norm(obs[:, 0:3], axis=1)
+            err[:, j] = np.where(first, e, 0.0)  # a crashed env fails anyway
         done = term | trunc
         crashed |= first & term
         first &= ~done
@@ -186,7 +211,7 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
     torch.set_num_threads(cfg.torch_threads)
     venv = gym.make_vec(cfg.env_id, num_envs=cfg.num_envs, vectorization_mode="vector_entry_point",
                         autoreset_mode="same_step", **cfg.env_kwargs)
-    expert = PrivilegedRecovery.for_env(venv, **{"thrust_model": "obs", **cfg.expert_options})
+    expert = _expert(cfg, venv)
     feats = HistoryFeatures(env_config(venv).control_hz, **cfg.features)
     model = PPO("MlpPolicy", _spaces_env(feats.size), seed=cfg.seed, device="cpu",
                 policy_kwargs={"net_arch": {"pi": list(cfg.net_arch), "vf": list(cfg.net_arch)},
@@ -258,7 +283,8 @@ def _write(out: Path, model: Any, norm: _Normalizer, feats: HistoryFeatures, cfg
     write_yaml(out / "config.yml", {
         "env_id": cfg.env_id, "algo": "ppo", "seed": cfg.seed, "imitation": "dagger",
         "env_kwargs": dict(cfg.env_kwargs), "features": {"kind": "history", **feats.settings()},
-        "dagger": asdict(cfg), "expert": {"name": "RecoveryController told the truth (PrivilegedRecovery)",
+        "dagger": asdict(cfg), "expert": {"name": {"recovery": "RecoveryController told the truth (PrivilegedRecovery)",
+                                                   "spin-up": "DetectedSpinUp over PrivilegedRecovery"}.get(cfg.expert, cfg.expert),
                                           "options": {"thrust_model": "obs", **cfg.expert_options}},
     })
     write_json(out / "summary.json", {"rounds": log, "wall_s": round(wall_s, 1)})
