@@ -6,7 +6,7 @@ off and with all of them on, in the same build and run, as physics substeps per 
     python benchmarks/realism_overhead.py --breakdown  # also all on but the Gaussian draws
 
 `--breakdown` adds the all-on case with ideal sensors and a steady wind (no gusts): every option
-but the 48 Gaussian draws per env step (30 for the gusts' per-substep OU step, 18 for the sensor
+but the 21 Gaussian draws per env step (3 for the gusts' control-rate OU step, 18 for the sensor
 noise, bias and drift), so the difference is what those draws cost.
 
 Run it with nothing else busy on the machine; BENCHMARKS.md quotes the medians."""

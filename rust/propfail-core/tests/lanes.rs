@@ -187,12 +187,14 @@ fn realism_configs() -> Vec<(&'static str, TaskConfig, Autoreset)> {
     out
 }
 
-/// Hashes of 70 envs x 150 steps of each realism config, recorded with the scalar path of
-/// commit 38cbc14 (before these options ran in lanes).
+/// Hashes of 70 envs x 150 steps of each realism config. First recorded with the scalar path of
+/// commit 38cbc14 (before these options ran in lanes); re-recorded when the realism stream's
+/// normals became Ziggurat draws and the gusts a control-rate OU step (every path, ISA, thread
+/// count, batch size and single env agreeing, as checked below).
 const GOLDEN_REALISM: [(&str, u64); 3] = [
-    ("all_on", 0x7e40f1ae0e70e951),
-    ("long_delays_contact", 0xf5c041e7c5d5af8b),
-    ("gusts_fine_substeps", 0x3c59233f739e8002),
+    ("all_on", 0x5b554f21f5225f02),
+    ("long_delays_contact", 0xb7e63ad61cc22f39),
+    ("gusts_fine_substeps", 0x7403f318f9882d9b),
 ];
 
 #[test]

@@ -424,15 +424,14 @@ fn step_lanes<const N: usize>(
     results
 }
 
-/// [`step_lanes`] for a task with per-substep realism work (action delay, gusts, hidden-failure
+/// [`step_lanes`] for a task with per-substep realism work (action delay, wind, hidden-failure
 /// telemetry, observation delay): the step is planned [`PLAN`] substeps at a time
-/// ([`Flight::plan`](super::flight::Flight::plan): each substep's delayed command and wind, drawn
-/// from a copy of the env's stream), the planned substeps run in lanes with a command and wind
+/// ([`Flight::plan`](super::flight::Flight::plan): each substep's delayed command and wind; the
+/// gusts are held over a control step), the planned substeps run in lanes with a command and wind
 /// per substep, and [`Flight::commit`](super::flight::Flight::commit) leaves each env's flight
-/// state (delay lines, gust stream, telemetry) exactly as the scalar loop would after the
-/// substeps taken. A lane leaving the clear case stops the group before that substep, which
-/// every env then runs with the scalar loop (drawing from the committed stream), as in
-/// [`step_lanes`].
+/// state (delay lines, telemetry) exactly as the scalar loop would after the substeps taken. A
+/// lane leaving the clear case stops the group before that substep, which every env then runs
+/// with the scalar loop, as in [`step_lanes`].
 fn step_lanes_planned<const N: usize>(
     cfg: &TaskConfig,
     isa: Isa,
@@ -514,7 +513,7 @@ fn step_lanes_planned<const N: usize>(
             slot.on_ground = false;
             let lost = slot.lost_now;
             let state = |i: usize| -> [f64; 17] { std::array::from_fn(|v| hist[i][v].0[j]) };
-            slot.flight.commit(cfg, &plans[j], done as usize, lost, &mut slot.model, state);
+            slot.flight.commit(cfg, &plans[j], done as usize, lost, &slot.model, state);
         }
         if k == n {
             break;

@@ -11,6 +11,7 @@ use crate::failure::LostSet;
 use crate::vehicle::Vehicle;
 use nalgebra::{Rotation3, Vector3};
 use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -29,33 +30,24 @@ pub(crate) struct SubstepPlan {
     pub wind: [[f64; 3]; PLAN],
     /// The thrust command (N) of this control step.
     f_cmd: [f64; 4],
-    /// The gust stream after all `m` substeps.
-    end: Option<(Pcg64Mcg, Option<f64>, [f64; 3])>,
 }
 
 impl Default for SubstepPlan {
     fn default() -> Self {
-        SubstepPlan { m: 0, f_now: [[0.0; 4]; PLAN], wind: [[0.0; 3]; PLAN], f_cmd: [0.0; 4], end: None }
+        SubstepPlan { m: 0, f_now: [[0.0; 4]; PLAN], wind: [[0.0; 3]; PLAN], f_cmd: [0.0; 4] }
     }
 }
 
-/// A standard normal draw (Box-Muller: a pair of uniforms gives two normals).
-fn normal(aux: &mut Pcg64Mcg, spare: &mut Option<f64>) -> f64 {
-    if let Some(n) = spare.take() {
-        return n;
-    }
-    let u1: f64 = 1.0 - aux.random::<f64>(); // (0, 1]
-    let u2: f64 = aux.random();
-    let r = (-2.0 * u1.ln()).sqrt();
-    let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-    *spare = Some(r * s);
-    r * c
+/// A standard normal draw (Ziggurat, exact: [`rand_distr::StandardNormal`]).
+#[inline]
+fn normal(aux: &mut Pcg64Mcg) -> f64 {
+    aux.sample(StandardNormal)
 }
 
 /// One exact Ornstein-Uhlenbeck step of the three gust components.
-fn gust_step(aux: &mut Pcg64Mcg, spare: &mut Option<f64>, gust: &mut [f64; 3], decay: f64, scale: f64) {
+fn gust_step(aux: &mut Pcg64Mcg, gust: &mut [f64; 3], decay: f64, scale: f64) {
     for g in gust.iter_mut() {
-        let n = normal(aux, spare);
+        let n = normal(aux);
         *g = decay * *g + scale * n;
     }
 }
@@ -89,13 +81,11 @@ pub struct Flight {
     /// States of the last `obs_delay + 1` substeps, oldest first (the observation is made from
     /// the oldest only when it is read).
     state_line: VecDeque<[f64; 17]>,
-    /// Per-episode constants of the per-substep updates: gust decay and noise scale, and the
-    /// motor-lag gain of the telemetry model.
+    /// Per-episode constants: gust decay and noise scale (per control step), and the
+    /// motor-lag gain of the telemetry model (per substep).
     gust_decay: f64,
     gust_scale: f64,
     telemetry_gain: f64,
-    /// The second normal of the last Box-Muller pair.
-    spare_normal: Option<f64>,
 }
 
 impl Flight {
@@ -120,13 +110,12 @@ impl Flight {
             gust_decay: 1.0,
             gust_scale: 0.0,
             telemetry_gain: 1.0,
-            spare_normal: None,
         }
     }
 
-    /// A standard normal draw (Box-Muller: a pair of uniforms gives two normals).
+    /// A standard normal draw.
     fn normal(&mut self) -> f64 {
-        normal(&mut self.aux, &mut self.spare_normal)
+        normal(&mut self.aux)
     }
 
     fn uniform(&mut self, r: [f64; 2]) -> f64 {
@@ -181,11 +170,10 @@ impl Flight {
         self.telemetry = std::array::from_fn(|i| x[PROP + i]);
         self.cmd_line.clear();
         self.state_line.clear();
-        self.spare_normal = None;
         let dt = cfg.physics_dt;
         (self.gust_decay, self.gust_scale) = match re.wind {
             Some(w) => {
-                let a = (-dt / w.gust_time).exp();
+                let a = (-cfg.control_dt / w.gust_time).exp();
                 (a, w.gust_std * (1.0 - a * a).sqrt())
             }
             None => (1.0, 0.0),
@@ -254,23 +242,25 @@ impl Flight {
         self.cmd_line.pop_front().expect("delay line holds delay + 1 commands")
     }
 
-    /// Advances the gusts by `dt` (exact OU step) and hands the wind to the model.
-    pub fn advance_wind(&mut self, cfg: &TaskConfig, model: &mut Model) {
+    /// At the end of a control step: the gusts of the next one (an exact OU step over
+    /// `control_dt`, held over its substeps), handed to the model.
+    pub fn advance_gusts(&mut self, cfg: &TaskConfig, model: &mut Model) {
         let Some(w) = cfg.realism.wind else { return };
-        if w.gust_std > 0.0 {
-            gust_step(&mut self.aux, &mut self.spare_normal, &mut self.gust, self.gust_decay, self.gust_scale);
+        if !(w.gust_std > 0.0) {
+            return;
         }
+        gust_step(&mut self.aux, &mut self.gust, self.gust_decay, self.gust_scale);
         let mut p = *model.perturbation();
         p.wind = std::array::from_fn(|i| w.mean[i] + self.gust[i]);
         model.set_perturbation(p);
     }
 
     /// What substeps `k0..k0 + m` (m <= [`PLAN`]) of a control step with thrust commands `f_cmd`
-    /// will see, into `plan`: the command after the action delay and the wind, drawn from a copy
-    /// of the stream, so that the flight state is unchanged (but for the delay line's first
+    /// will see, into `plan`: the command after the action delay and the wind (held over the
+    /// control step), so that the flight state is unchanged (but for the delay line's first
     /// fill, which the scalar loop makes the same way). `x` is the state before substep k0.
-    /// Returns false if the wind would change the model's [`crate::kernel::Variant`] during them
-    /// (it never does while a gain, the CoM offset or thrust loss perturbs the model).
+    /// Returns false if the wind would give another [`crate::kernel::Variant`] than the model's
+    /// (it never does: the model already flies this wind).
     pub(crate) fn plan(
         &mut self,
         cfg: &TaskConfig,
@@ -294,21 +284,12 @@ impl Flight {
         plan.m = m;
         plan.f_cmd = *f_cmd;
         let Some(w) = re.wind else { return true };
-        let (mut aux, mut spare, mut gust) = (self.aux.clone(), self.spare_normal, self.gust);
+        // The gusts change only between control steps (held over the substeps).
+        let wind: [f64; 3] = std::array::from_fn(|a| w.mean[a] + self.gust[a]);
+        plan.wind[..m].fill(wind);
         let mut p = *model.perturbation();
-        let perturbed = model.variant().perturbed;
-        for i in 0..m {
-            if w.gust_std > 0.0 {
-                gust_step(&mut aux, &mut spare, &mut gust, self.gust_decay, self.gust_scale);
-            }
-            plan.wind[i] = std::array::from_fn(|a| w.mean[a] + gust[a]);
-            p.wind = plan.wind[i];
-            if (p != Perturbation::default()) != perturbed {
-                return false;
-            }
-        }
-        plan.end = Some((aux, spare, gust));
-        true
+        p.wind = wind;
+        (p != Perturbation::default()) == model.variant().perturbed
     }
 
     /// After the first `done` substeps of `plan` ran (in lanes): the flight state as the scalar
@@ -319,7 +300,7 @@ impl Flight {
         plan: &SubstepPlan,
         done: usize,
         lost: LostSet,
-        model: &mut Model,
+        model: &Model,
         states: impl Fn(usize) -> [f64; 17],
     ) {
         if done == 0 {
@@ -332,29 +313,6 @@ impl Flight {
             let k = done.min(d);
             self.cmd_line.drain(..k);
             self.cmd_line.extend(std::iter::repeat_n(plan.f_cmd, k));
-        }
-        if let Some(w) = re.wind {
-            match plan.end.as_ref().filter(|_| done == plan.m) {
-                Some((aux, spare, gust)) => {
-                    (self.aux, self.spare_normal, self.gust) = (aux.clone(), *spare, *gust);
-                }
-                // Stopped early (a lane left the clear case): the draws of `done` substeps only.
-                None if w.gust_std > 0.0 => {
-                    for _ in 0..done {
-                        gust_step(
-                            &mut self.aux,
-                            &mut self.spare_normal,
-                            &mut self.gust,
-                            self.gust_decay,
-                            self.gust_scale,
-                        );
-                    }
-                }
-                None => {}
-            }
-            let mut p = *model.perturbation();
-            p.wind = plan.wind[done - 1];
-            model.set_perturbation(p);
         }
         if re.observe_failure == ObserveFailure::Hidden && lost != LostSet::NONE {
             let a = self.telemetry_gain;

@@ -293,7 +293,8 @@ impl SensorModel {
 }
 
 /// Wind: a mean plus gusts, each axis an Ornstein-Uhlenbeck process (the Dryden longitudinal
-/// filter at a fixed airspeed: correlation time `gust_time`, stationary std `gust_std`); it
+/// filter at a fixed airspeed: correlation time `gust_time`, stationary std `gust_std`; sampled
+/// exactly at the control rate and held over the substeps); it
 /// acts through `linear_drag` on the air-relative velocity.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WindModel {

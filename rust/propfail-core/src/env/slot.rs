@@ -186,8 +186,8 @@ impl Slot {
         self.finish_step(cfg, action, &x_start, reason)
     }
 
-    /// The paper's loop, unless a delay line, gusts or hidden-failure telemetry need
-    /// per-substep work.
+    /// The paper's loop, unless a delay line, wind (an input of each substep; the gusts move
+    /// between control steps) or hidden-failure telemetry need per-substep work.
     #[inline]
     pub(crate) fn plain(cfg: &TaskConfig) -> bool {
         let re = &cfg.realism;
@@ -229,8 +229,6 @@ impl Slot {
             } else {
                 let f = self.flight.delayed_command(re.action_delay, *f_cmd, &self.x, &self.model.vehicle);
                 cmd = speed_commands(&self.model.vehicle, self.lost_now, &f);
-                self.flight.advance_wind(cfg, &mut self.model);
-                (consts, variant) = (self.model.kernel_consts(), self.model.variant());
                 f
             };
             let next = State::from(kernel::rk4(&consts, variant, &to_array(&self.x), &cmd, dt));
@@ -288,6 +286,7 @@ impl Slot {
         let truncated = !terminated && self.steps >= cfg.max_episode_steps;
         self.done = terminated || truncated;
         self.flight.draw_noise(cfg, cfg.control_dt);
+        self.flight.advance_gusts(cfg, &mut self.model);
         StepResult { reward, terminated, truncated, reason }
     }
 
