@@ -139,26 +139,34 @@ def test_in_flight_logs_come_from_the_truth_not_the_observation():
 
 
 def test_cli_end_to_end_on_an_in_flight_scenario(tmp_path):
+    """The shipped MidFlightOne-v0 network (issue 12) is evaluated beside the baseline, its
+    detection as its response; a task without a learned policy gets "n/a"."""
+    pytest.importorskip("stable_baselines3")
     out_dir = tmp_path / "eval"
     repo = Path(__file__).resolve().parents[1]
     out = subprocess.run([sys.executable, str(repo / "training" / "evaluate.py"), "--episodes", "2", "--tasks", "MidFlightOne-v0",
-                          "--no-plots", "--quiet", "--out", str(out_dir)], capture_output=True, text=True, timeout=600)
+                          "Successive-v0", "--no-plots", "--quiet", "--out", str(out_dir)], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
-    metrics = json.loads((out_dir / "metrics.json").read_text())["results"]["MidFlightOne-v0"]
+    results = json.loads((out_dir / "metrics.json").read_text())["results"]
+    metrics = results["MidFlightOne-v0"]
     assert list(metrics) == ["RecoveryController", "learned"]
-    assert metrics["learned"]["available"] is False
     base = metrics["RecoveryController"]
     assert base["episodes"] == 2 and base["failure_events"] == 2
     for key in ("detection_delay_median_ms", "detection_delay_p90_ms", "identification_error_rate", "false_alarm_rate",
-                "altitude_loss_median_m", "rms_after_recovery_median_m", "success_rate"):
+                "altitude_loss_median_m", "rms_after_recovery_median_m", "success_rate", "healthy_spin_up_rate"):
         assert key in base, key
     assert 0 < base["detection_delay_median_ms"] < 100
+    net = metrics["learned"]
+    assert net["episodes"] == 2 and net["healthy_spin_up_rate"] == 0.0
+    assert net["missed_detection_rate"] is not None and "false_alarm_rate" not in net
+    assert results["Successive-v0"]["learned"]["available"] is False
     with open(out_dir / "episodes.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert [r["policy"] for r in rows] == ["RecoveryController"] * 2
-    assert all(r["failure_events"] == "1" and r["detection_delay_ms"] for r in rows)
-    # the in-flight table, with the learned column n/a
-    assert "| MidFlightOne-v0 | learned | n/a |" in out.stdout
+        rows = [r for r in csv.DictReader(f) if r["scenario"] == "MidFlightOne-v0"]
+    assert [r["policy"] for r in rows] == ["RecoveryController"] * 2 + ["learned"] * 2
+    assert all(r["failure_events"] == "1" and r["detection_delay_ms"] for r in rows[:2])
+    # the in-flight table, with the learned column n/a where none ships
+    assert "| Successive-v0 | learned | n/a |" in out.stdout
+    assert "| MidFlightOne-v0 | learned | " in out.stdout
     assert "detection delay median / p90 (ms)" in out.stdout
 
 

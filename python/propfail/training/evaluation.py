@@ -65,6 +65,13 @@ class Scenario:
     in_flight: bool = False
     #: In flight with three lost: also the spin-up schedule started at the detection.
     spin_up: bool = False
+    #: The task whose learned policy flies the scenario (None: `env_id`'s); e.g. the in-flight
+    #: network of MidFlightOne-v0 in healthy hovers, where it must not recover from anything.
+    learned_env: str | None = None
+
+    @property
+    def learned_id(self) -> str:
+        return self.learned_env or self.env_id
 
 
 #: The in-flight baseline's name in the results.
@@ -72,7 +79,7 @@ BASELINE = "RecoveryController"
 #: The spin-up schedule started at the RecoveryController's three-lost detection.
 SPIN_UP_AFTER_DETECTION = "spin-up after detection"
 #: The "learned" entry of an in-flight scenario without a shipped policy.
-NO_LEARNED_IN_FLIGHT = "no in-flight learned policy ships yet (issue 12)"
+NO_LEARNED_IN_FLIGHT = "no learned policy ships for this in-flight task (issue 12)"
 
 #: Healthy 15 s hovers at 10 m with issue 5's start spread (Quadrocopter-v0, no failure).
 HEALTHY_HOVER: dict[str, Any] = {"start_height": 10.0, "episode_seconds": 15.0, **RANDOM_HOVER}
@@ -89,9 +96,12 @@ SCENARIOS = (
     Scenario("MidFlightThree-v0", "propfail/MidFlightThree-v0", rule=ARREST, in_flight=True, spin_up=True),
     Scenario("Successive-v0", "propfail/Successive-v0", rule=ARREST, in_flight=True),
     Scenario("LoseOne-v0 mass 1.1", "propfail/LoseOne-v0", {"mass_scale": 1.1}, in_flight=True),
-    Scenario("healthy hover ideal", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "ideal"}, in_flight=True),
-    Scenario("healthy hover mocap", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "mocap"}, in_flight=True),
-    Scenario("healthy hover onboard", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "onboard"}, in_flight=True),
+    Scenario("healthy hover ideal", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "ideal"}, in_flight=True,
+             learned_env="propfail/MidFlightOne-v0"),
+    Scenario("healthy hover mocap", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "mocap"}, in_flight=True,
+             learned_env="propfail/MidFlightOne-v0"),
+    Scenario("healthy hover onboard", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "onboard"}, in_flight=True,
+             learned_env="propfail/MidFlightOne-v0"),
 )
 
 
@@ -314,8 +324,8 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
 
     from ..policies import LqrPolicy, env_config
 
-    # In-flight tasks have no shipped learned policy yet: only one asked for by path must load.
-    checked = [sc.env_id for sc in scenarios if not sc.in_flight or (learned is not None and sc.env_id in learned)]
+    # Not every in-flight task ships a learned policy: only one asked for by path must load.
+    checked = [sc.learned_id for sc in scenarios if not sc.in_flight or (learned is not None and sc.learned_id in learned)]
     preloaded = {} if learned is None else _load_all_learned(checked, learned, allow_missing, say)
     available = set(preloaded)
     results: dict[str, dict[str, dict[str, Any]]] = {}
@@ -327,9 +337,9 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
         if sc.in_flight:
             policies = _in_flight_policies(sc, probe)
             if learned is not None:
-                policy = preloaded.pop(sc.env_id, None) if sc.env_id in learned else None
+                policy = preloaded.pop(sc.learned_id, None) if sc.learned_id in learned else None
                 if policy is None:
-                    policy = load_learned(sc.env_id, learned.get(sc.env_id), say)
+                    policy = load_learned(sc.learned_id, learned.get(sc.learned_id), say)
                 if policy is not None:
                     policies["learned"] = policy
                 else:
