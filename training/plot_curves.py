@@ -7,6 +7,9 @@ the compact records kept in `results/runs/<run>/` hold its learning-curve column
     python training/plot_curves.py results/runs/LoseOne-v0__ppo__0__residual results/runs/LoseTwo-v0__ppo__0__residual results/runs/LoseOne-v0__ppo__0__plain --out figures/curves_LoseOne_LoseTwo.png
     python training/plot_curves.py results/runs/LoseThree-v0__ppo__0__main --out figures/curves_LoseThree-v0.png
     python training/plot_curves.py results/runs/LoseThree-v0__cmaes__0 --out figures/search_LoseThree-v0.png
+    python training/plot_curves.py results/runs/MidFlightOne-v0__dagger__0 results/runs/MidFlightTwo-v0__dagger__0 --out figures/curves_dagger.png
+
+A DAgger run (`--algo dagger`, one row per round) gets its own panels against the round.
 """
 
 from __future__ import annotations
@@ -40,6 +43,37 @@ def read(run: Path) -> dict[str, list[float]]:
         for k, v in r.items():
             cols.setdefault(k, []).append(float(v) if v not in ("", None) else float("nan"))
     return cols
+
+
+def is_dagger(run: Path) -> bool:
+    """Whether the run is a DAgger run (its log has one row per round)."""
+    with open(log_file(run), newline="") as f:
+        return "round" in next(csv.reader(f), [])
+
+
+def plot_dagger(runs: list[Path], out: str) -> None:
+    """Per round: the student's success and crash rates in its own (noisy) rollouts, and the
+    imitation loss on the aggregate, with the run's wall time in the legend."""
+    import matplotlib.pyplot as plt
+
+    panels = [("student_success", "student success (own rollouts)"), ("student_crashes", "student crashes"),
+              ("loss", "imitation loss (weighted MSE)")]
+    fig, ax = plt.subplots(len(panels), 1, figsize=(7, 2.2 * len(panels)), sharex=True)
+    for run in runs:
+        with open(log_file(run)) as f:
+            rows = list(csv.DictReader(f))
+        r = [int(x["round"]) for x in rows]
+        minutes = float(rows[-1]["wall_s"]) / 60.0
+        for a, (key, label) in zip(ax, panels):
+            a.plot(r, [float(x[key]) for x in rows], marker=".", lw=1, label=f"{run.name} ({minutes:.0f} min)")
+            a.set_ylabel(label, fontsize=8)
+    ax[2].set_yscale("log")
+    ax[0].legend(fontsize=7)
+    ax[-1].set_xlabel("DAgger round")
+    fig.tight_layout()
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    print(f"wrote {out}")
 
 
 def plot_search(run: Path, out: str) -> None:
@@ -82,6 +116,9 @@ def main() -> None:
 
     if len(args.runs) == 1 and is_search(args.runs[0]):
         plot_search(args.runs[0], args.out)
+        return
+    if all(is_dagger(r) for r in args.runs):
+        plot_dagger(args.runs, args.out)
         return
 
     panels = [
