@@ -94,3 +94,23 @@ def test_dagger_run_loads_and_replays(tmp_path):
         obs, _, term, trunc, _ = env.step(act_a)
         starts = term | trunc
     env.close()
+
+
+def test_dagger_continues_from_a_policy_folder(tmp_path):
+    """`init_from` starts from a run's network and normalisation; every round is the network's."""
+    pytest.importorskip("stable_baselines3")
+    import torch
+    from stable_baselines3 import PPO
+
+    from propfail.training.imitation import DaggerConfig, dagger
+
+    base = dict(env_kwargs={"episode_seconds": 0.5}, num_envs=4, epochs=1, batch_size=256, net_arch=[16])
+    a = dagger(DaggerConfig("propfail/MidFlightOne-v0", rounds=1, **base), tmp_path / "a", say=lambda s: None)
+    b = dagger(DaggerConfig("propfail/MidFlightOne-v0", rounds=1, init_from=str(a), first_round=1, learning_rate=0.0, **base),
+               tmp_path / "b", say=lambda s: None)
+    rows = (b / "train_log.csv").read_text().splitlines()
+    assert rows[1].split(",")[:3] == ["1", "200", "0"]  # round 1, the network flew every env
+    pa = PPO.load(str(a / "model.zip"), device="cpu").policy.state_dict()
+    pb = PPO.load(str(b / "model.zip"), device="cpu").policy.state_dict()
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)  # learning rate 0: the same network
+    assert (a / "vecnormalize.pkl").read_bytes() != b""

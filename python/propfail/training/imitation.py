@@ -65,6 +65,10 @@ class DaggerConfig:
     #: The rule of the logged success rate: "hold" (within 0.5 m over the last 2 s) or "arrest"
     #: (descent arrested over the last 2 s; three lost), as the evaluation's (observed state).
     success: str = "hold"
+    #: A DAgger policy folder to continue from (its network and normalisation; every round is
+    #: then flown by the network, rounds numbered on from `first_round`), or None.
+    init_from: str | None = None
+    first_round: int = 0
     action_noise: float = 0.1
     torch_threads: int = 1
     clip_obs: float = 10.0
@@ -134,6 +138,16 @@ class _Normalizer:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         return np.clip((x - self.mean) / np.sqrt(self.var + self.eps), -self.clip, self.clip).astype(np.float32)
+
+    @classmethod
+    def load(cls, path: Path) -> "_Normalizer":
+        """The statistics a `save` wrote."""
+        from ..policies.learned import ObsNormalizer
+
+        saved = ObsNormalizer.from_pickle(path)
+        norm = cls.__new__(cls)
+        norm.mean, norm.var, norm.clip, norm.eps = saved.mean, saved.var, saved.clip_obs, saved.epsilon
+        return norm
 
     def save(self, path: Path, size: int) -> None:
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -216,14 +230,16 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
     model = PPO("MlpPolicy", _spaces_env(feats.size), seed=cfg.seed, device="cpu",
                 policy_kwargs={"net_arch": {"pi": list(cfg.net_arch), "vf": list(cfg.net_arch)},
                                "activation_fn": torch.nn.Tanh, "log_std_init": -2.0})
+    norm: _Normalizer | None = None
+    if cfg.init_from is not None:
+        model.policy.load_state_dict(PPO.load(str(Path(cfg.init_from) / "model.zip"), device="cpu").policy.state_dict())
+        norm = _Normalizer.load(Path(cfg.init_from) / "vecnormalize.pkl")
     policy = model.policy
     optim = torch.optim.Adam(policy.parameters(), lr=cfg.learning_rate)
 
     def mean_action(x: torch.Tensor) -> torch.Tensor:
         latent = policy.mlp_extractor.forward_actor(policy.extract_features(x))
         return policy.action_net(latent)
-
-    norm: _Normalizer | None = None
 
     def act(x: np.ndarray) -> np.ndarray:
         assert norm is not None
@@ -233,10 +249,11 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
     data_x, data_y, data_w = [], [], []
     log = []
     t0 = time.perf_counter()
-    for r in range(cfg.rounds):
+    for r in range(cfg.first_round, cfg.first_round + cfg.rounds):
         flies = np.zeros(cfg.num_envs, dtype=bool)
-        flies[: int(round(cfg.beta ** r * cfg.num_envs))] = True
-        roll = _rollout(venv, expert, feats, None if r == 0 else act, flies, cfg.seed * 1000 + r, cfg)
+        if cfg.init_from is None:
+            flies[: int(round(cfg.beta ** r * cfg.num_envs))] = True
+        roll = _rollout(venv, expert, feats, None if not (~flies).any() else act, flies, cfg.seed * 1000 + r, cfg)
         if norm is None:
             norm = _Normalizer(roll["x"], cfg.clip_obs, feats.typical_scale())
         student = ~flies
@@ -302,5 +319,7 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
     cfg = DaggerConfig(args.env_id, env_kwargs=env_kwargs, seed=args.seed, **hp)
     if args.num_envs is not None:
         cfg.num_envs = args.num_envs
+    if args.trained_agent is not None:
+        cfg.init_from = args.trained_agent
     cfg.torch_threads = args.torch_threads
     return dagger(cfg, run)
