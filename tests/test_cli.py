@@ -206,3 +206,18 @@ def test_shipped_files_are_not_git_ignored():
     assert any(f.endswith("model.zip") for f in files) and any(f.endswith("vecnormalize.pkl") for f in files)
     out = subprocess.run(["git", "check-ignore", "--no-index", *files], cwd=REPO, capture_output=True, text=True)
     assert out.stdout.strip() == "", f"ignored, so left out of the wheel:\n{out.stdout}"
+
+
+def test_load_policy_kind_searched():
+    """`kind="searched"` gives the CMA-ES spin-up law (issue 12: it stays loadable beside a network)."""
+    from propfail.spinup import SpinUpPolicy
+
+    assert isinstance(propfail.load_policy("propfail/LoseThree-v0", kind="searched"), SpinUpPolicy)
+    with pytest.raises(FileNotFoundError, match="searched"):
+        propfail.load_policy("propfail/LoseOne-v0", kind="searched")
+    with pytest.raises(ValueError, match="kind"):
+        propfail.load_policy("propfail/LoseThree-v0", kind="network")
+    with pytest.raises(TypeError, match="kind"):
+        propfail.load_policy("propfail/LoseThree-v0", kind=1)
+    with pytest.raises(ValueError, match="not both"):
+        propfail.load_policy("propfail/LoseThree-v0", path=".", kind="searched")

@@ -26,9 +26,10 @@ __version__ = "0.1.0"
 register_envs()
 
 
-def load_policy(env_id: str, path: str | None = None):
-    """The shipped learned policy for `env_id`, with the same `predict` call shape as
-    `propfail.baselines.LqrPolicy` (needs the `train` extra)."""
+def load_policy(env_id: str, path: str | None = None, kind: str | None = None):
+    """The shipped learned policy for `env_id` (or the one in folder `path`; `kind="searched"`:
+    the shipped searched spin-up law), with the same `predict` call shape as
+    `propfail.baselines.LqrPolicy` (networks need the `train` extra)."""
     from .policies import load_policy as _load
 
-    return _load(env_id, path)
+    return _load(env_id, path, kind)

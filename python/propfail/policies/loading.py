@@ -10,7 +10,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-__all__ = ["POLICY_ROOT", "POLICY_ENV_VAR", "policy_root", "policy_dir", "load_policy"]
+__all__ = ["POLICY_ROOT", "POLICY_ENV_VAR", "KINDS", "policy_root", "policy_dir", "load_policy"]
 
 #: Where shipped policies live: package data, `propfail/policies/shipped/<EnvName>/` (in the
 #: source tree `python/propfail/policies/shipped/`), so every install (wheel, sdist, editable)
@@ -34,16 +34,35 @@ def policy_dir(env_id: str) -> Path:
     return policy_root() / env_id.split("/")[-1]
 
 
-def load_policy(env_id: str, path: str | Path | None = None):
+#: The kinds of shipped policy `load_policy` can be asked for besides the default.
+KINDS = ("searched",)
+
+
+def _kind_dir(env_id: str, kind: Any) -> Path:
+    """The shipped folder of `kind`: "searched" is the CMA-ES spin-up law (`<EnvName>-searched/`
+    where a network ships as the default, else the default folder if it holds the law)."""
+    if not isinstance(kind, str):
+        raise TypeError(f"kind: expected None or one of {list(KINDS)}, got {type(kind).__name__}")
+    if kind not in KINDS:
+        raise ValueError(f"kind: expected None or one of {list(KINDS)}, got {kind!r}")
+    for folder in (policy_root() / (env_id.split("/")[-1] + "-searched"), policy_dir(env_id)):
+        if (folder / "policy.json").is_file():
+            return folder
+    raise FileNotFoundError(f"no shipped policy of kind {kind!r} for {env_id!r} in {policy_root()}")
+
+
+def load_policy(env_id: str, path: str | Path | None = None, kind: str | None = None):
     """The learned policy for `env_id`: the shipped one in `policy_dir(env_id)` (the package's
     `policies/shipped/<EnvName>/`, or `$PROPFAIL_POLICIES/<EnvName>/`), or the run or
-    policy folder `path`. An SB3 folder (`model.zip`, `vecnormalize.pkl`, `config.yml`) gives a
+    policy folder `path`, or (`kind="searched"`) the shipped searched spin-up law for the id. An SB3 folder (`model.zip`, `vecnormalize.pkl`, `config.yml`) gives a
     `LearnedPolicy` (loaded on CPU; PPO or SAC from `config.yml`); a policy-search folder
     (`policy.json`, `config.yml` with algo `cmaes`) gives a `propfail.spinup.SpinUpPolicy`.
 
     Raises `FileNotFoundError` naming `env_id` when no policy is shipped for it.
     """
-    folder = Path(path) if path is not None else policy_dir(env_id)
+    if kind is not None and path is not None:
+        raise ValueError("load_policy: give a path or a kind, not both")
+    folder = Path(path) if path is not None else policy_dir(env_id) if kind is None else _kind_dir(env_id, kind)
     where = "no shipped policy" if path is None else "no policy"
     if not (folder / "config.yml").is_file():
         raise FileNotFoundError(f"{where} for {env_id!r} in {folder} (missing config.yml)")
