@@ -355,15 +355,13 @@ fn advance_body<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u
     r.substeps
 }
 
-/// The arguments of a lane run whose command and wind change from substep to substep (the
-/// flight-as-it-happens options: action delay, gusts); `cmd.len()` substeps at most.
+/// The arguments of a lane run whose command changes from substep to substep (the action
+/// delay); `cmd.len()` substeps at most.
 pub struct PlanRun<'a, const N: usize> {
     pub consts: &'a Consts<Lanes<N>>,
     pub variant: Variant,
     /// Speed commands of each substep.
     pub cmd: &'a [[Lanes<N>; 4]],
-    /// Wind of each substep (replacing `consts.wind`), or `None` to keep `consts.wind`.
-    pub wind: Option<&'a [[Lanes<N>; 3]]>,
     pub dt: f64,
     pub max_rate: f64,
 }
@@ -375,12 +373,8 @@ fn advance_planned_body<const N: usize>(
     mut hist: Option<&mut [[Lanes<N>; 17]]>,
 ) -> u32 {
     let max_rate2 = r.max_rate * r.max_rate;
-    let mut c = *r.consts;
     for (k, cmd) in r.cmd.iter().enumerate() {
-        if let Some(w) = r.wind {
-            c.wind = w[k];
-        }
-        let next = rk4(&c, r.variant, x, cmd, r.dt);
+        let next = rk4(r.consts, r.variant, x, cmd, r.dt);
         if !clear(&next, max_rate2) {
             return k as u32;
         }
@@ -420,7 +414,7 @@ fn advance_planned_portable<const N: usize>(
     advance_planned_body(r, x, hist)
 }
 
-/// [`advance`] with a command and wind per substep ([`PlanRun`]); the state after each
+/// [`advance`] with a command per substep ([`PlanRun`]); the state after each
 /// substep taken goes to `hist[k]` when given (the observation delay line). Same bits as the
 /// scalar kernel per lane, on every instruction set.
 #[inline]

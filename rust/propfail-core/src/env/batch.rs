@@ -1,18 +1,19 @@
 //! N environments in one contiguous vector, stepped in parallel with rayon.
 //!
 //! Every env owns its state and random stream, so the results do not depend on the thread
-//! count, the batch size or the env's neighbours. Within a rayon task, envs on the paper's loop
-//! (no per-substep realism work) whose control step has no failure event and whose models have
-//! the same [`Variant`] are stepped four or eight at a time by the lane kernel ([`kernel::advance`]);
+//! count, the batch size or the env's neighbours. Within a rayon task, envs whose control step
+//! has no failure event and whose models have the same [`Variant`] are stepped four or eight at
+//! a time by the lane kernel ([`kernel::advance`]; with a delay line [`kernel::advance_planned`]);
 //! the rest, and any group in which a vehicle reaches the ground or diverges, by the scalar one.
 //! Both are the same arithmetic ([`crate::kernel`]), so env i of a batch gives exactly the bits
 //! of a single env with the same seed, on every path.
 
 use super::config::TaskConfig;
-use super::flight::{SubstepPlan, PLAN};
+use super::flight::{Flight, SubstepPlan, PLAN};
 use super::slot::{Obs, Reason, Slot, SlotState, StepResult, OBS_DIM};
 use crate::dynamics::{speed_commands, State};
 use crate::error::ParamError;
+use crate::failure::LostSet;
 use crate::kernel::{self, Consts, Isa, LaneRun, Lanes, PlanRun, Variant};
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -268,18 +269,35 @@ fn step_groups<'i, const N: usize>(
     outs: &mut [EnvOutput],
     mode: Autoreset,
     idx: &'i [u8],
-) -> &'i [u8] {
+) -> &'i [u8]
+where
+    Scratch<N>: PerThread,
+{
     if idx.len() * 2 < N {
         return idx;
     }
-    // Built in place (not moved into an Option: it is ~30 kB).
-    let mut storage;
-    let mut scratch = if Slot::plain(cfg) {
-        None
+    if Slot::no_delays(cfg) {
+        step_groups_with::<N>(cfg, isa, slots, action, outs, mode, idx, None)
     } else {
-        storage = Scratch::<N>::default();
-        Some(&mut storage)
-    };
+        // This thread's buffers, made once (not ~25 kB built and copied per bucket and step).
+        Scratch::<N>::with(|scratch| step_groups_with::<N>(cfg, isa, slots, action, outs, mode, idx, Some(scratch)))
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn step_groups_with<'i, const N: usize>(
+    cfg: &TaskConfig,
+    isa: Isa,
+    slots: &mut [Slot],
+    action: &impl Fn(usize) -> [f64; 4],
+    outs: &mut [EnvOutput],
+    mode: Autoreset,
+    idx: &'i [u8],
+    mut scratch: Option<&mut Scratch<N>>,
+) -> &'i [u8]
+where
+    Scratch<N>: PerThread,
+{
     let mut groups = idx.chunks_exact(N);
     for g in &mut groups {
         let ids: [usize; N] = std::array::from_fn(|j| g[j] as usize);
@@ -331,16 +349,37 @@ fn step_lanes_any<const N: usize>(
 struct Scratch<const N: usize> {
     plans: [SubstepPlan; N],
     cmd: [[Lanes<N>; 4]; PLAN],
-    wind: [[Lanes<N>; 3]; PLAN],
+    /// Telemetry commands (the speeds as if intact) per substep.
+    tcmd: [[Lanes<N>; 4]; PLAN],
     hist: [[Lanes<N>; 17]; PLAN],
 }
+
+/// A [`Scratch`] per thread and lane width.
+trait PerThread: Sized {
+    fn with<R>(f: impl FnOnce(&mut Self) -> R) -> R;
+}
+
+macro_rules! per_thread {
+    ($n:literal, $name:ident) => {
+        thread_local! {
+            static $name: std::cell::RefCell<Box<Scratch<$n>>> = std::cell::RefCell::new(Box::default());
+        }
+        impl PerThread for Scratch<$n> {
+            fn with<R>(f: impl FnOnce(&mut Self) -> R) -> R {
+                $name.with(|s| f(&mut s.borrow_mut()))
+            }
+        }
+    };
+}
+per_thread!(4, SCRATCH4);
+per_thread!(8, SCRATCH8);
 
 impl<const N: usize> Default for Scratch<N> {
     fn default() -> Self {
         Scratch {
             plans: std::array::from_fn(|_| SubstepPlan::default()),
             cmd: [[Lanes::default(); 4]; PLAN],
-            wind: [[Lanes::default(); 3]; PLAN],
+            tcmd: [[Lanes::default(); 4]; PLAN],
             hist: [[Lanes::default(); 17]; PLAN],
         }
     }
@@ -365,6 +404,19 @@ fn step_lanes<const N: usize>(
     let cmd: [[f64; 4]; N] = std::array::from_fn(|j| {
         s[j].as_ref().map_or([0.0; 4], |sl| speed_commands(&sl.model.vehicle, sl.lost_now, &f_cmd[j]))
     });
+    // Hidden-failure telemetry: the commanded speeds as if intact, in lanes.
+    let hidden = s.iter().flatten().any(|sl| Flight::telemetry_moves(cfg, sl.lost_now));
+    let mut tcmd = [[Lanes::<N>::default(); 4]; 1];
+    if hidden {
+        for (j, sl) in s.iter().enumerate() {
+            if let Some(sl) = sl {
+                let t = speed_commands(&sl.model.vehicle, LostSet::NONE, &f_cmd[j]);
+                for (l, v) in tcmd[0].iter_mut().zip(t) {
+                    l.0[j] = v;
+                }
+            }
+        }
+    }
     let c1: [Consts<f64>; N] =
         std::array::from_fn(|j| s[j].as_ref().map_or(Consts::default(), |sl| sl.model.kernel_consts()));
     let variant: Variant = s[first].as_ref().expect("live").model.variant();
@@ -393,6 +445,9 @@ fn step_lanes<const N: usize>(
                 slot.t = slot.steps as f64 * cfg.control_dt + k as f64 * dt;
                 slot.on_ground = false;
             }
+        }
+        if hidden && done > 0 {
+            telemetry_lanes(&mut s, &live, &tcmd[..1], done as usize);
         }
         if k == n {
             break;
@@ -424,14 +479,16 @@ fn step_lanes<const N: usize>(
     results
 }
 
-/// [`step_lanes`] for a task with per-substep realism work (action delay, wind, hidden-failure
-/// telemetry, observation delay): the step is planned [`PLAN`] substeps at a time
-/// ([`Flight::plan`](super::flight::Flight::plan): each substep's delayed command and wind; the
-/// gusts are held over a control step), the planned substeps run in lanes with a command and wind
-/// per substep, and [`Flight::commit`](super::flight::Flight::commit) leaves each env's flight
-/// state (delay lines, telemetry) exactly as the scalar loop would after the substeps taken. A
-/// lane leaving the clear case stops the group before that substep, which every env then runs
-/// with the scalar loop, as in [`step_lanes`].
+/// [`step_lanes`] for a task with a delay line (action or observation delay): the step is
+/// planned [`PLAN`] substeps at a time ([`Flight::plan`](super::flight::Flight::plan): each
+/// substep's delayed command; the wind is held over a control step and is in the model), the
+/// planned substeps run in lanes with a command per substep (converted only where a lane's
+/// delayed command changes: once per step for a delay shorter than the step), the
+/// hidden-failure telemetry follows in lanes ([`telemetry_lanes`]), and
+/// [`Flight::commit`](super::flight::Flight::commit) leaves each env's delay lines exactly as
+/// the scalar loop would after the substeps taken. A lane leaving the clear case stops the
+/// group before that substep, which every env then runs with the scalar loop, as in
+/// [`step_lanes`].
 fn step_lanes_planned<const N: usize>(
     cfg: &TaskConfig,
     isa: Isa,
@@ -449,8 +506,8 @@ fn step_lanes_planned<const N: usize>(
     let variant: Variant = s[first].as_ref().expect("live").model.variant();
     let n = cfg.substeps();
     let dt = cfg.physics_dt;
-    let Scratch { plans, cmd: cmd_l, wind: wind_l, hist } = scratch;
-    let has_wind = cfg.realism.wind.is_some();
+    let Scratch { plans, cmd: cmd_l, tcmd: tcmd_l, hist } = scratch;
+    let hidden = s.iter().flatten().any(|sl| Flight::telemetry_moves(cfg, sl.lost_now));
     let keep_hist = cfg.realism.obs_delay > 0;
     let mut reasons = [Reason::None; N];
     let mut k = 0u32;
@@ -458,47 +515,43 @@ fn step_lanes_planned<const N: usize>(
         let m = PLAN.min((n - k) as usize);
         for (j, slot) in s.iter_mut().enumerate() {
             let Some(sl) = slot.as_mut().filter(|_| live[j]) else { continue };
-            if !sl.flight.plan(cfg, &f_cmd[j], m, &sl.x, &sl.model, &mut plans[j]) {
-                // The wind would change the model's variant: this env finishes the step alone.
-                reasons[j] = sl.substeps_range(cfg, &f_cmd[j], k, n);
-                live[j] = false;
-            }
+            sl.flight.plan(cfg, &f_cmd[j], m, &sl.x, &sl.model, &mut plans[j]);
         }
         let Some(first) = (0..N).find(|&j| live[j]) else { break };
         let pick = |j: usize| if live[j] { j } else { first };
         let consts = Consts::gather(std::array::from_fn(|j| &c1[pick(j)]));
-        for j in 0..N {
-            let p = pick(j);
-            let sl = s[p].as_ref().expect("live");
-            // The delayed command changes at most a few times per step: convert it when it does.
-            let mut last: Option<([f64; 4], [f64; 4])> = None;
-            for i in 0..m {
-                let f = plans[p].f_now[i];
-                let c = match last {
-                    Some((lf, lc)) if lf.map(f64::to_bits) == f.map(f64::to_bits) => lc,
-                    _ => speed_commands(&sl.model.vehicle, sl.lost_now, &f),
+        // The delayed command changes at most a few times per step (with a delay shorter than
+        // the step: once, at the delay): a substep where no lane's command changes copies the
+        // previous substep's lanes; the others convert the changed commands.
+        for i in 0..m {
+            let changed = |j: usize| {
+                let p = pick(j);
+                i == 0 || plans[p].f_now[i].map(f64::to_bits) != plans[p].f_now[i - 1].map(f64::to_bits)
+            };
+            if i > 0 && !(0..N).any(changed) {
+                cmd_l[i] = cmd_l[i - 1];
+                tcmd_l[i] = tcmd_l[i - 1];
+                continue;
+            }
+            for j in 0..N {
+                let p = pick(j);
+                // The speeds as if intact (the telemetry's), then the lost ones stopped.
+                let (c, t): ([f64; 4], [f64; 4]) = if changed(j) {
+                    let sl = s[p].as_ref().expect("live");
+                    let t = speed_commands(&sl.model.vehicle, LostSet::NONE, &plans[p].f_now[i]);
+                    (std::array::from_fn(|a| if sl.lost_now.is_lost(a) { 0.0 } else { t[a] }), t)
+                } else {
+                    (std::array::from_fn(|a| cmd_l[i - 1][a].0[j]), std::array::from_fn(|a| tcmd_l[i - 1][a].0[j]))
                 };
-                last = Some((f, c));
-                for (l, v) in cmd_l[i].iter_mut().zip(c) {
+                for ((l, tl), (v, tv)) in cmd_l[i].iter_mut().zip(tcmd_l[i].iter_mut()).zip(c.into_iter().zip(t)) {
                     l.0[j] = v;
-                }
-                if has_wind {
-                    for (l, v) in wind_l[i].iter_mut().zip(plans[p].wind[i]) {
-                        l.0[j] = v;
-                    }
+                    tl.0[j] = tv;
                 }
             }
         }
         let mut x: [Lanes<N>; 17] =
             std::array::from_fn(|i| Lanes(std::array::from_fn(|j| s[pick(j)].as_ref().expect("live").x[i])));
-        let run = PlanRun {
-            consts: &consts,
-            variant,
-            cmd: &cmd_l[..m],
-            wind: has_wind.then_some(&wind_l[..m]),
-            dt,
-            max_rate: cfg.max_body_rate,
-        };
+        let run = PlanRun { consts: &consts, variant, cmd: &cmd_l[..m], dt, max_rate: cfg.max_body_rate };
         let done = kernel::advance_planned(isa, &run, &mut x, keep_hist.then_some(&mut hist[..m]));
         k += done;
         for (j, slot) in s.iter_mut().enumerate() {
@@ -511,9 +564,15 @@ fn step_lanes_planned<const N: usize>(
             }
             slot.t = slot.steps as f64 * cfg.control_dt + k as f64 * dt;
             slot.on_ground = false;
-            let lost = slot.lost_now;
-            let state = |i: usize| -> [f64; 17] { std::array::from_fn(|v| hist[i][v].0[j]) };
-            slot.flight.commit(cfg, &plans[j], done as usize, lost, &slot.model, state);
+            let state = |i: usize, out: &mut [f64; 17]| {
+                for (o, h) in out.iter_mut().zip(&hist[i]) {
+                    *o = h.0[j];
+                }
+            };
+            slot.flight.commit(cfg, &plans[j], done as usize, state);
+        }
+        if hidden && done > 0 {
+            telemetry_lanes(&mut s, &live, &tcmd_l[..done as usize], done as usize);
         }
         if k == n {
             break;
@@ -544,6 +603,40 @@ fn step_lanes_planned<const N: usize>(
         }
     }
     results
+}
+
+/// The hidden-failure telemetry of the live lanes whose propellers are lost over `done`
+/// substeps, `tcmd[i]` (or `tcmd[0]` if it holds one entry) the telemetry commands of substep
+/// i: [`Flight::after_substep`]'s operations, all lanes and propellers side by side.
+fn telemetry_lanes<const N: usize>(
+    s: &mut [Option<&mut Slot>; N],
+    live: &[bool; N],
+    tcmd: &[[Lanes<N>; 4]],
+    done: usize,
+) {
+    let mut w = [Lanes::<N>::default(); 4];
+    let mut gain = Lanes::<N>::default();
+    for (j, sl) in s.iter().enumerate() {
+        if let Some(sl) = sl.as_ref().filter(|_| live[j]) {
+            let (t, a) = sl.flight.telemetry_lane();
+            for (l, v) in w.iter_mut().zip(t) {
+                l.0[j] = v;
+            }
+            gain.0[j] = a;
+        }
+    }
+    for i in 0..done {
+        let c = &tcmd[i.min(tcmd.len() - 1)];
+        for p in 0..4 {
+            w[p] = w[p] + (c[p] - w[p]) * gain;
+        }
+    }
+    for (j, sl) in s.iter_mut().enumerate() {
+        if let Some(sl) = sl.as_mut().filter(|_| live[j]) {
+            let lost = sl.lost_now;
+            sl.flight.set_telemetry(lost, std::array::from_fn(|p| w[p].0[j]));
+        }
+    }
 }
 
 fn step_one(cfg: &TaskConfig, slot: &mut Slot, action: [f64; 4], mode: Autoreset) -> EnvOutput {

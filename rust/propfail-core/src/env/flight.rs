@@ -26,15 +26,13 @@ pub(crate) struct SubstepPlan {
     pub m: usize,
     /// Thrust command (N) after the action delay, per substep.
     pub f_now: [[f64; 4]; PLAN],
-    /// Wind (m/s) per substep (with `wind` only).
-    pub wind: [[f64; 3]; PLAN],
     /// The thrust command (N) of this control step.
     f_cmd: [f64; 4],
 }
 
 impl Default for SubstepPlan {
     fn default() -> Self {
-        SubstepPlan { m: 0, f_now: [[0.0; 4]; PLAN], wind: [[0.0; 3]; PLAN], f_cmd: [0.0; 4] }
+        SubstepPlan { m: 0, f_now: [[0.0; 4]; PLAN], f_cmd: [0.0; 4] }
     }
 }
 
@@ -256,11 +254,10 @@ impl Flight {
     }
 
     /// What substeps `k0..k0 + m` (m <= [`PLAN`]) of a control step with thrust commands `f_cmd`
-    /// will see, into `plan`: the command after the action delay and the wind (held over the
-    /// control step), so that the flight state is unchanged (but for the delay line's first
-    /// fill, which the scalar loop makes the same way). `x` is the state before substep k0.
-    /// Returns false if the wind would give another [`crate::kernel::Variant`] than the model's
-    /// (it never does: the model already flies this wind).
+    /// will see, into `plan`: the command after the action delay, so that the flight state is
+    /// unchanged (but for the delay line's first fill, which the scalar loop makes the same
+    /// way). `x` is the state before substep k0. The wind is held over the control step: the
+    /// model (and so the kernel's constants) already has it.
     pub(crate) fn plan(
         &mut self,
         cfg: &TaskConfig,
@@ -269,39 +266,34 @@ impl Flight {
         x: &State,
         model: &Model,
         plan: &mut SubstepPlan,
-    ) -> bool {
-        let re = &cfg.realism;
-        let d = re.action_delay as usize;
+    ) {
+        let d = cfg.realism.action_delay as usize;
         if d > 0 && self.cmd_line.is_empty() {
             let v = &model.vehicle;
             let held: [f64; 4] = std::array::from_fn(|i| v.kappa_f * x[PROP + i] * x[PROP + i]);
             self.cmd_line.extend(std::iter::repeat_n(held, d));
         }
         // The line holds `d` commands, oldest first: substep i takes line[i], then `f_cmd`.
-        for i in 0..m {
-            plan.f_now[i] = if i < d { self.cmd_line[i] } else { *f_cmd };
+        let (line_a, line_b) = self.cmd_line.as_slices();
+        for i in 0..m.min(d) {
+            plan.f_now[i] = if i < line_a.len() { line_a[i] } else { line_b[i - line_a.len()] };
+        }
+        for f in plan.f_now[m.min(d)..m].iter_mut() {
+            *f = *f_cmd;
         }
         plan.m = m;
         plan.f_cmd = *f_cmd;
-        let Some(w) = re.wind else { return true };
-        // The gusts change only between control steps (held over the substeps).
-        let wind: [f64; 3] = std::array::from_fn(|a| w.mean[a] + self.gust[a]);
-        plan.wind[..m].fill(wind);
-        let mut p = *model.perturbation();
-        p.wind = wind;
-        (p != Perturbation::default()) == model.variant().perturbed
     }
 
     /// After the first `done` substeps of `plan` ran (in lanes): the flight state as the scalar
-    /// loop leaves it after them. `states[i]` is the state after substep i of the plan.
+    /// loop leaves it after them (but for the motor telemetry, which the batch runs in lanes).
+    /// `states(i, out)` writes the state after substep i of the plan.
     pub(crate) fn commit(
         &mut self,
         cfg: &TaskConfig,
         plan: &SubstepPlan,
         done: usize,
-        lost: LostSet,
-        model: &Model,
-        states: impl Fn(usize) -> [f64; 17],
+        states: impl Fn(usize, &mut [f64; 17]),
     ) {
         if done == 0 {
             return;
@@ -314,26 +306,44 @@ impl Flight {
             self.cmd_line.drain(..k);
             self.cmd_line.extend(std::iter::repeat_n(plan.f_cmd, k));
         }
-        if re.observe_failure == ObserveFailure::Hidden && lost != LostSet::NONE {
-            let a = self.telemetry_gain;
-            let v = &model.vehicle;
-            for f_now in &plan.f_now[..done] {
-                for (i, w) in self.telemetry.iter_mut().enumerate() {
-                    if lost.is_lost(i) {
-                        let cmd = v.speed_for_force(i, f_now[i].clamp(v.f_min, v.f_max));
-                        *w += (cmd - *w) * a;
-                    }
-                }
-            }
-        }
         // Only the last `obs_delay + 1` states stay in the line.
         let d = re.obs_delay as usize;
         if d > 0 {
+            if done > d {
+                // Every state the line held is pushed out: the last d + 1 replace it.
+                self.state_line.clear();
+            }
             for i in done.saturating_sub(d + 1)..done {
                 if self.state_line.len() > d {
                     self.state_line.pop_front();
                 }
-                self.state_line.push_back(states(i));
+                // Written in place (no 136-byte temporary copied in).
+                self.state_line.push_back([0.0; 17]);
+                states(i, self.state_line.back_mut().expect("just pushed"));
+            }
+        }
+    }
+
+    /// Whether the motor telemetry moves (hidden failures, a propeller lost): then the lanes
+    /// run it ([`Self::telemetry_lane`], [`Self::set_telemetry`]) with the operations of
+    /// [`Self::after_substep`] (it depends on the commands only, not on the state).
+    #[inline]
+    pub(crate) fn telemetry_moves(cfg: &TaskConfig, lost: LostSet) -> bool {
+        cfg.realism.observe_failure == ObserveFailure::Hidden && lost != LostSet::NONE
+    }
+
+    /// The telemetry (rad/s) and its motor-lag gain per substep.
+    #[inline]
+    pub(crate) fn telemetry_lane(&self) -> ([f64; 4], f64) {
+        (self.telemetry, self.telemetry_gain)
+    }
+
+    /// Sets the telemetry of the lost propellers (the others stay as they are).
+    #[inline]
+    pub(crate) fn set_telemetry(&mut self, lost: LostSet, w: [f64; 4]) {
+        for (i, t) in self.telemetry.iter_mut().enumerate() {
+            if lost.is_lost(i) {
+                *t = w[i];
             }
         }
     }

@@ -186,12 +186,20 @@ impl Slot {
         self.finish_step(cfg, action, &x_start, reason)
     }
 
-    /// The paper's loop, unless a delay line, wind (an input of each substep; the gusts move
-    /// between control steps) or hidden-failure telemetry need per-substep work.
+    /// The paper's loop, unless a delay line or hidden-failure telemetry need per-substep work
+    /// (the wind is held over a control step: the gusts move between steps).
     #[inline]
     pub(crate) fn plain(cfg: &TaskConfig) -> bool {
-        let re = &cfg.realism;
-        re.action_delay == 0 && re.obs_delay == 0 && re.wind.is_none() && re.observe_failure == ObserveFailure::Mask
+        Self::no_delays(cfg) && cfg.realism.observe_failure == ObserveFailure::Mask
+    }
+
+    /// No delay line: the command is the control step's over all of its substeps and no
+    /// substep's state is kept, so the substeps can run in lanes with one command (the
+    /// hidden-failure telemetry, which depends on the command only, follows them per env:
+    /// the batch's `telemetry_lanes`).
+    #[inline]
+    pub(crate) fn no_delays(cfg: &TaskConfig) -> bool {
+        cfg.realism.action_delay == 0 && cfg.realism.obs_delay == 0
     }
 
     /// Whether no failure event falls into the next control step, so that the model and the
