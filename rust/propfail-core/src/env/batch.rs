@@ -400,7 +400,13 @@ fn step_lanes<const N: usize>(
     let first = live.iter().position(|&l| l).expect("at least one env");
     let f_cmd: [[f64; 4]; N] =
         std::array::from_fn(|j| s[j].as_ref().map_or([0.0; 4], |sl| sl.thrust_commands(&acts[j])));
-    let x_start: [State; N] = std::array::from_fn(|j| s[j].as_ref().map_or(State::zeros(), |sl| sl.x));
+    // Filled in place (plain loops: `array::from_fn` moved each ~250-byte element with memcpy).
+    let mut x_start = [State::zeros(); N];
+    for (x, sl) in x_start.iter_mut().zip(s.iter()) {
+        if let Some(sl) = sl {
+            *x = sl.x;
+        }
+    }
     let cmd: [[f64; 4]; N] = std::array::from_fn(|j| {
         s[j].as_ref().map_or([0.0; 4], |sl| speed_commands(&sl.model.vehicle, sl.lost_now, &f_cmd[j]))
     });
@@ -417,8 +423,12 @@ fn step_lanes<const N: usize>(
             }
         }
     }
-    let c1: [Consts<f64>; N] =
-        std::array::from_fn(|j| s[j].as_ref().map_or(Consts::default(), |sl| sl.model.kernel_consts()));
+    let mut c1 = [Consts::<f64>::default(); N];
+    for (c, sl) in c1.iter_mut().zip(s.iter()) {
+        if let Some(sl) = sl {
+            *c = sl.model.kernel_consts();
+        }
+    }
     let variant: Variant = s[first].as_ref().expect("live").model.variant();
     let n = cfg.substeps();
     let dt = cfg.physics_dt;
@@ -500,9 +510,19 @@ fn step_lanes_planned<const N: usize>(
     let first = live.iter().position(|&l| l).expect("at least one env");
     let f_cmd: [[f64; 4]; N] =
         std::array::from_fn(|j| s[j].as_ref().map_or([0.0; 4], |sl| sl.thrust_commands(&acts[j])));
-    let x_start: [State; N] = std::array::from_fn(|j| s[j].as_ref().map_or(State::zeros(), |sl| sl.x));
-    let c1: [Consts<f64>; N] =
-        std::array::from_fn(|j| s[j].as_ref().map_or(Consts::default(), |sl| sl.model.kernel_consts()));
+    // Filled in place (plain loops: `array::from_fn` moved each ~250-byte element with memcpy).
+    let mut x_start = [State::zeros(); N];
+    for (x, sl) in x_start.iter_mut().zip(s.iter()) {
+        if let Some(sl) = sl {
+            *x = sl.x;
+        }
+    }
+    let mut c1 = [Consts::<f64>::default(); N];
+    for (c, sl) in c1.iter_mut().zip(s.iter()) {
+        if let Some(sl) = sl {
+            *c = sl.model.kernel_consts();
+        }
+    }
     let variant: Variant = s[first].as_ref().expect("live").model.variant();
     let n = cfg.substeps();
     let dt = cfg.physics_dt;
