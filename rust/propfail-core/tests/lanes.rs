@@ -223,6 +223,30 @@ fn realism_in_lanes_matches_golden_and_single_envs() {
     }
 }
 
+/// Hidden failures without a delay line run the plain lane path with the motor telemetry in
+/// lanes after the substeps: the same bits as the scalar loop (which updates it per substep), on
+/// every instruction set, thread count, batch size and as single envs.
+#[test]
+fn hidden_telemetry_in_plain_lanes_matches_scalar() {
+    let mut c = TaskConfig { lost: LostSet::NONE, ..TaskConfig::default() };
+    c.realism.failures = FailureSpec::Random { case: FailureCase::Successive, time: [0.1, 0.4], gap: [0.1, 0.2] };
+    c.realism.observe_failure = ObserveFailure::Hidden;
+    c.realism.motor_time_scale = [0.8, 1.2];
+    c.aero.linear_drag = 0.05;
+    c.realism.wind = Some(WindModel { mean: [1.0, 0.0, 0.0], gust_std: 0.5, gust_time: 1.0 });
+    c.start.height = 5.0;
+    for mode in [Autoreset::NextStep, Autoreset::SameStep] {
+        let scalar = run_isa(&c, mode, 70, 0, Some(2), 120, None);
+        for isa in [Some(Isa::Portable), Some(Isa::Avx2), Some(Isa::Avx512)] {
+            assert_eq!(scalar, run_isa(&c, mode, 70, 0, Some(2), 120, isa), "kernel {isa:?} differs from scalar");
+        }
+        assert_eq!(scalar, run(&c, mode, 70, 0, Some(1), 120), "thread count changes results");
+        for i in [0usize, 7, 69] {
+            assert_eq!(scalar[i], run(&c, mode, 1, i as u64, None, 120)[0], "env {i} differs from a single env");
+        }
+    }
+}
+
 /// Lane j of the 4- and 8-lane kernels is the scalar kernel on vehicle j, bit for bit, for every
 /// variant, instruction set and a spread of states (including non-unit quaternions).
 #[test]
