@@ -1,0 +1,90 @@
+"""Issue 12's three-lost robustness rows for a spin-up schedule (a run or policy folder, or a
+saved law/schedule json): the level hover (`LoseThree-v0`, <= 100 m), the randomised vehicle
+(mass and inertia x 0.9-1.1, f_max 7.0-8.0 N; its own bound, <= 120 m), the yawing start r0 20-35
+(within 3 m), and with --corners the single-factor rows of issue 12's table. Evaluation seeds
+2026 + i, as `training/evaluate.py`; the policy flies on the nominal vehicle as `load_policy` builds it.
+
+    python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 [--corners]
+    python training/experiments/spinup_robust_eval.py RUN --hover-law checkpoints/hover_gen0100.json  (with RUN's yawing laws)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import propfail  # noqa: F401
+from propfail.spinup import SpinUpLaw, SpinUpPolicy, SpinUpSchedule
+from propfail.training.evaluation import Scenario, run_scenario
+from propfail.training.metrics import SuccessRule, episode_metrics
+
+ENV = "propfail/LoseThree-v0"
+ROBUST = {"mass_scale": (0.9, 1.1), "inertia_scale": (0.9, 1.1), "f_max": (7.0, 8.0)}
+ROWS = [
+    ("hover", {}, 100.0),
+    ("vehicle 0.9-1.1, f_max 7-8", ROBUST, 120.0),
+    ("r0 20-35", {"start_yaw_rate": (20.0, 35.0)}, 100.0),
+]
+CORNERS = [
+    ("mass x1.10", {"mass_scale": 1.1}, 100.0),
+    ("mass x0.90", {"mass_scale": 0.9}, 100.0),
+    ("mass, inertia x1.10", {"mass_scale": 1.1, "inertia_scale": 1.1}, 100.0),
+    ("f_max 7.0", {"f_max": 7.0}, 100.0),
+    ("f_max 8.0", {"f_max": 8.0}, 100.0),
+    ("mass x1.1, f_max 7.0", {"mass_scale": 1.1, "f_max": 7.0}, 120.0),
+]
+
+
+def load_schedule(path: str, hover_law: str | None) -> SpinUpSchedule:
+    p = Path(path)
+    sched = SpinUpSchedule.load(p / "policy.json" if p.is_dir() else p)
+    if hover_law:
+        law = SpinUpLaw.load(hover_law)
+        sched = SpinUpSchedule(((sched.regimes[0][0], law), *sched.regimes[1:]))
+    return sched
+
+
+def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int) -> dict:
+    probe = gym.make(ENV)  # the nominal vehicle, as load_policy builds it (the run's env kwargs: the task's)
+    out = {}
+    for name, kw, bound in rows:
+        sc = Scenario(name, ENV, kw, rule=SuccessRule(arrest=True, max_altitude_loss=bound))
+        log = run_scenario(sc, SpinUpPolicy.for_env(sched, probe), episodes, seed)
+        m = episode_metrics(sc.rule, log)
+        a = m["altitude_loss"]
+        out[name] = {"episodes": episodes, "bound_m": bound, "success": float(m["success"].mean()),
+                     "success_100m": float((m["success"] & (a <= 100.0)).mean()),
+                     "terminated": float(m["terminated"].mean()), "alt_median_m": float(np.median(a)),
+                     "alt_p90_m": float(np.percentile(a, 90)), "alt_min_m": float(a.min()),
+                     "within_3m": float((m["success"] & (a <= 3.0)).mean())}
+        r = out[name]
+        print(f"{name:28s} success {100 * r['success']:5.1f} % (<= {bound:.0f} m; <= 100 m: {100 * r['success_100m']:5.1f} %)  "
+              f"term {100 * r['terminated']:4.1f} %  alt median {r['alt_median_m']:6.2f}  p90 {r['alt_p90_m']:6.2f}  "
+              f"min {r['alt_min_m']:6.2f}  within 3 m {100 * r['within_3m']:5.1f} %", flush=True)
+    probe.close()
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("policy", help="run/policy folder or schedule/law json")
+    ap.add_argument("--hover-law", default=None, help="a law json replacing the schedule's first (hover) regime")
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--corners", action="store_true", help="also issue 12's single-factor rows")
+    ap.add_argument("--only-robust", action="store_true", help="hover and robust rows only")
+    ap.add_argument("--json", default=None, help="write the figures here")
+    a = ap.parse_args()
+    rows = ROWS[:2] if a.only_robust else ROWS
+    out = evaluate(load_schedule(a.policy, a.hover_law), rows + (CORNERS if a.corners else []), a.episodes, a.seed)
+    if a.json:
+        Path(a.json).write_text(json.dumps(out, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
