@@ -90,7 +90,9 @@ def test_identification_errors_per_failure_event():
 def test_in_flight_scenarios_are_appended_after_the_original_five():
     names = [s.name for s in SCENARIOS]
     assert names[:5] == ["LoseOne-v0", "LoseTwo-v0", "LoseThree-v0", "LoseThree-v0 r0 10-20", "LoseThree-v0 r0 20-35"]
-    assert not any(s.in_flight for s in SCENARIOS[:5]) and all(s.in_flight for s in SCENARIOS[5:])
+    assert names[5] == "LoseThree-v0 vehicle spread"  # issue 12's robustness row, judged at 120 m
+    assert scenario(names[5]).rule.max_altitude_loss == 120.0 and not scenario(names[5]).in_flight
+    assert not any(s.in_flight for s in SCENARIOS[:6]) and all(s.in_flight for s in SCENARIOS[6:])
     assert {scenario(f"healthy hover {p}").env_kwargs["sensors"] for p in ("ideal", "mocap", "onboard")} == {"ideal", "mocap", "onboard"}
     assert scenario("MidFlightThree-v0").rule.arrest and scenario("Successive-v0").rule.arrest
     assert scenario("MidFlightThree-v0").spin_up
@@ -145,7 +147,7 @@ def test_cli_end_to_end_on_an_in_flight_scenario(tmp_path):
     out_dir = tmp_path / "eval"
     repo = Path(__file__).resolve().parents[1]
     out = subprocess.run([sys.executable, str(repo / "training" / "evaluate.py"), "--episodes", "2", "--tasks", "MidFlightOne-v0",
-                          "Successive-v0", "--no-plots", "--quiet", "--out", str(out_dir)], capture_output=True, text=True, timeout=600)
+                          "MidFlightThree-v0", "--no-plots", "--quiet", "--out", str(out_dir)], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     results = json.loads((out_dir / "metrics.json").read_text())["results"]
     metrics = results["MidFlightOne-v0"]
@@ -159,13 +161,13 @@ def test_cli_end_to_end_on_an_in_flight_scenario(tmp_path):
     net = metrics["learned"]
     assert net["episodes"] == 2 and net["healthy_spin_up_rate"] == 0.0
     assert net["missed_detection_rate"] is not None and "false_alarm_rate" not in net
-    assert results["Successive-v0"]["learned"]["available"] is False
+    assert results["MidFlightThree-v0"]["learned"]["available"] is False
     with open(out_dir / "episodes.csv") as f:
         rows = [r for r in csv.DictReader(f) if r["scenario"] == "MidFlightOne-v0"]
     assert [r["policy"] for r in rows] == ["RecoveryController"] * 2 + ["learned"] * 2
     assert all(r["failure_events"] == "1" and r["detection_delay_ms"] for r in rows[:2])
     # the in-flight table, with the learned column n/a where none ships
-    assert "| Successive-v0 | learned | n/a |" in out.stdout
+    assert "| MidFlightThree-v0 | learned | n/a |" in out.stdout
     assert "| MidFlightOne-v0 | learned | " in out.stdout
     assert "detection delay median / p90 (ms)" in out.stdout
 

@@ -84,13 +84,18 @@ NO_LEARNED_IN_FLIGHT = "no learned policy ships for this in-flight task (issue 1
 #: Healthy 15 s hovers at 10 m with issue 5's start spread (Quadrocopter-v0, no failure).
 HEALTHY_HOVER: dict[str, Any] = {"start_height": 10.0, "episode_seconds": 15.0, **RANDOM_HOVER}
 
-#: The evaluation set (RESULTS.md): the original five, then issue 11's in-flight scenarios.
+#: The evaluation set (RESULTS.md): the original five, issue 12's robustness row, then issue 11's in-flight
+#: scenarios.
 SCENARIOS = (
     Scenario("LoseOne-v0", "propfail/LoseOne-v0"),
     Scenario("LoseTwo-v0", "propfail/LoseTwo-v0"),
     Scenario("LoseThree-v0", "propfail/LoseThree-v0", rule=ARREST),
     Scenario("LoseThree-v0 r0 10-20", "propfail/LoseThree-v0", {"start_yaw_rate": (10.0, 20.0)}, rule=ARREST),
     Scenario("LoseThree-v0 r0 20-35", "propfail/LoseThree-v0", {"start_yaw_rate": (20.0, 35.0)}, rule=ARREST),
+    # Issue 12's robustness row: mass and inertia x 0.9-1.1, f_max 7-8 N, judged at its own 120 m.
+    Scenario("LoseThree-v0 vehicle spread", "propfail/LoseThree-v0",
+             {"mass_scale": (0.9, 1.1), "inertia_scale": (0.9, 1.1), "f_max": (7.0, 8.0)},
+             rule=SuccessRule(arrest=True, max_altitude_loss=120.0)),
     Scenario("MidFlightOne-v0", "propfail/MidFlightOne-v0", in_flight=True),
     Scenario("MidFlightTwo-v0", "propfail/MidFlightTwo-v0", in_flight=True),
     Scenario("MidFlightThree-v0", "propfail/MidFlightThree-v0", rule=ARREST, in_flight=True, spin_up=True),

@@ -462,24 +462,50 @@ fn step_lanes<const N: usize>(
         if k == n {
             break;
         }
-        // Substep k per env with the scalar loop: ground contact, divergence, crash.
-        let mut resting = false;
-        for (j, slot) in s.iter_mut().enumerate() {
-            let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
-            reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k, k + 1);
-            live[j] = reasons[j] == Reason::None;
-            resting |= live[j] && slot.on_ground;
-        }
         k += 1;
-        // Back into lanes unless a live env rests on the ground (it would stop them at once).
-        if resting {
-            for (j, slot) in s.iter_mut().enumerate() {
-                let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
-                reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k, n);
-            }
+        if scalar_substep(cfg, &mut s, &mut live, &mut reasons, &f_cmd, k - 1, n) {
             break;
         }
     }
+    finish_lanes(cfg, s, acts, &x_start, &reasons)
+}
+
+/// Substep `k` of every live env with the scalar loop (ground contact, divergence, crash), then,
+/// if a live env rests on the ground (it would stop the lanes at once), the rest of the step up
+/// to `n` too: returns whether the step is finished that way.
+fn scalar_substep<const N: usize>(
+    cfg: &TaskConfig,
+    s: &mut [Option<&mut Slot>; N],
+    live: &mut [bool; N],
+    reasons: &mut [Reason; N],
+    f_cmd: &[[f64; 4]; N],
+    k: u32,
+    n: u32,
+) -> bool {
+    let mut resting = false;
+    for (j, slot) in s.iter_mut().enumerate() {
+        let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
+        reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k, k + 1);
+        live[j] = reasons[j] == Reason::None;
+        resting |= live[j] && slot.on_ground;
+    }
+    if resting {
+        for (j, slot) in s.iter_mut().enumerate() {
+            let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
+            reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k + 1, n);
+        }
+    }
+    resting
+}
+
+/// Every env of a lane group finishes its control step (observation, reward, termination).
+fn finish_lanes<const N: usize>(
+    cfg: &TaskConfig,
+    mut s: [Option<&mut Slot>; N],
+    acts: &[[f64; 4]; N],
+    x_start: &[State; N],
+    reasons: &[Reason; N],
+) -> [StepResult; N] {
     let mut results = [StepResult::default(); N];
     for (j, slot) in s.iter_mut().enumerate() {
         if let Some(slot) = slot {
@@ -598,31 +624,13 @@ fn step_lanes_planned<const N: usize>(
             break;
         }
         if (done as usize) < m {
-            // Substep k per env with the scalar loop: ground contact, divergence, crash.
-            let mut resting = false;
-            for (j, slot) in s.iter_mut().enumerate() {
-                let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
-                reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k, k + 1);
-                live[j] = reasons[j] == Reason::None;
-                resting |= live[j] && slot.on_ground;
-            }
             k += 1;
-            if resting {
-                for (j, slot) in s.iter_mut().enumerate() {
-                    let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
-                    reasons[j] = slot.substeps_range(cfg, &f_cmd[j], k, n);
-                }
+            if scalar_substep(cfg, &mut s, &mut live, &mut reasons, &f_cmd, k - 1, n) {
                 break;
             }
         }
     }
-    let mut results = [StepResult::default(); N];
-    for (j, slot) in s.iter_mut().enumerate() {
-        if let Some(slot) = slot {
-            results[j] = slot.finish_step(cfg, &acts[j], &x_start[j], reasons[j]);
-        }
-    }
-    results
+    finish_lanes(cfg, s, acts, &x_start, &reasons)
 }
 
 /// The hidden-failure telemetry of the live lanes whose propellers are lost over `done`
