@@ -122,11 +122,11 @@ def vec3(draw, domain: str = "any", optional: bool = False):
 
 
 @st.composite
-def range_kw(draw, domain: str = "pos"):
-    """A value or a (lo, hi) pair."""
+def range_kw(draw, domain: str = "pos", optional: bool = False):
+    """A value or a (lo, hi) pair (`optional`: or None, the keyword's default)."""
     kind = draw(st.sampled_from(["value", "value", "pair", "pair", "reversed", "length", "wrongelem"]))
     if kind == "value":
-        v, tag = draw(number(domain))
+        v, tag = draw(number(domain, optional=optional))
         # A list among the wrong scalars is, for a range keyword, a pair of the wrong length.
         return (v, VALUE) if isinstance(v, list) else (v, tag)
     if kind == "length":
@@ -264,6 +264,8 @@ def failures_kw(draw):
         events, tags = [], []
         for _ in range(draw(st.integers(1, 3))):
             (t, tt) = draw(number("pos"))
+            if t is None:  # None is an absent key there: the event "needs a 'time'", a ValueError
+                tt = VALUE
             e = {"time": t, "propeller": draw(st.integers(1, 4)), "effectiveness": draw(st.floats(0.0, 1.0))}
             events.append(e)
             tags.append(tt)
@@ -341,7 +343,7 @@ def kw_strategies():
         "lost": lost_kw(),
         "failure_time": pos(),
         "vehicle": vehicle_kw(),
-        "f_max": number("pos", optional=True),
+        "f_max": range_kw("pos", optional=True),  # a value or a per-episode range (issue 11)
         "control_hz": pos(),
         "physics_dt": pos(),
         "start_height": pos(),

@@ -900,9 +900,9 @@ def run_lanes(case: Case, c: dict[str, Any]) -> None:
     batch size (the core steps envs in SIMD lanes with a scalar fallback; README's promise)."""
     from propfail.envs import QuadrocopterEnv, QuadrocopterVectorEnv
 
-    kw = build_value(c["kwargs"])
     n = c["num_envs"]
-    try:
+    try:  # a vehicle object in the kwargs is built here, and may be rejected: a construction error
+        kw = build_value(c["kwargs"])
         v = QuadrocopterVectorEnv(n, autoreset_mode="disabled", num_threads=c.get("num_threads"), **kw)
     except BaseException as e:  # noqa: BLE001
         case.calls += 1
@@ -939,10 +939,8 @@ def run_sb3(case: Case, c: dict[str, Any]) -> None:
         from propfail.sb3 import PropfailVecEnv
     except ImportError:
         return
-    kw = build_value(c["kwargs"])
-
-    def make():
-        return PropfailVecEnv(c["env_id"], build_value(c["num_envs"]), seed=build_value(c["seed"]), **kw)
+    def make():  # the kwargs are built here: a vehicle object among them may be rejected
+        return PropfailVecEnv(c["env_id"], build_value(c["num_envs"]), seed=build_value(c["seed"]), **build_value(c["kwargs"]))
 
     try:
         a = make()

@@ -261,7 +261,7 @@ class RecoveryController(Policy):
         self.relative_threshold = vals["relative_threshold"]
         self.bias_time = vals["bias_time"]
         self.persist = int(persist)
-        self.holdoff_steps = int(min(round(vals["holdoff"] / self.dt), 2**53))
+        self.holdoff_steps = int(round(min(vals["holdoff"] / self.dt, 2.0**53)))  # min first: a huge rate makes it inf
         self.max_misfit = vals["max_misfit"]
         self.thrust_model = thrust_model
         self.integral_gain = vals["integral_gain"]
