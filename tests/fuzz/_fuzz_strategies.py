@@ -794,7 +794,9 @@ def analysis_case(draw):
         if draw(st.integers(0, 15)) == 0:  # now and then a large system (iteration caps, cost)
             n, m = draw(st.sampled_from([(20, 2), (40, 4), (64, 8)]))
         if fn == "extended_model":
-            add(draw(st.one_of(number("pos"), vehicle_arg())), "sigma_mot")
+            # a Vehicle or sigma_mot itself: vehicle_arg's "wrong" 1.0 is a valid sigma_mot here
+            v, t = draw(st.one_of(number("pos"), vehicle_arg()))
+            add((v, VALID) if type(v) is float and t == TYPE else (v, t), "sigma_mot")
         add(draw(matrix(n, n, "A")), "A")
         add(draw(matrix(n, m, "B")), "B")
         if fn in ("solve_care", "solve_dare", "riccati_residual", "lqr", "lqr_gain"):
