@@ -299,13 +299,16 @@ class RecoveryController(Policy):
         self._it = np.array(v.inertia_total)
         self._ipz = v.prop_inertia[1]
         self._fmin, self._fmax = v.f_min, v.f_max
-        self.healthy_gain = self._design_healthy(q_rates, q_yaw_rate, q_axis, r_input)
         # One core controller design per flown lost set, made on first use (checks the options).
         self._designs: dict[int, LqrController] = {}
         self._controllers: dict[int, LqrController] = {}
         self._wn: dict[int, float] = {}
-        for bits in (0b1000, 0b1010, 0b1110):  # one design per case now: bad options fail here
+        for bits in (0b1000, 0b1010, 0b1110):  # one design per case now: bad options fail here, first
             self._design(bits)
+        try:
+            self.healthy_gain = self._design_healthy(q_rates, q_yaw_rate, q_axis, r_input)
+        except ValueError as e:  # the discretisation at this control rate: say which argument
+            raise ValueError(f"control_hz: the healthy hover LQR cannot be designed at {self.control_hz:g} Hz ({e})") from None
         # omega_n of the outer loop flown for each lost set 0..15 (the same for every set of a
         # case, whose options are per number lost; 1 for the healthy entry, never used)
         case_bits = {1: 0b1000, 2: 0b1010, 3: 0b1110}
