@@ -354,18 +354,18 @@ impl EnvSpec {
 
     /// Env steps before truncation: `max_episode_steps`, else `episode_seconds * control_hz`
     /// rounded half to even.
+    /// `episode_seconds` is checked even where `max_episode_steps` wins: a bad value is an error,
+    /// never silently unused.
     fn episode_steps(&self) -> Result<u32, ParamError> {
+        if !(self.episode_seconds.is_finite() && self.episode_seconds > 0.0) {
+            return Err(ParamError::new(
+                "episode_seconds",
+                format!("must be finite and > 0 s, got {}", self.episode_seconds),
+            ));
+        }
         let steps = match self.max_episode_steps {
             Some(n) => n as f64,
-            None => {
-                if !(self.episode_seconds.is_finite() && self.episode_seconds > 0.0) {
-                    return Err(ParamError::new(
-                        "episode_seconds",
-                        format!("must be finite and > 0 s, got {}", self.episode_seconds),
-                    ));
-                }
-                (self.episode_seconds * self.control_hz).round_ties_even()
-            }
+            None => (self.episode_seconds * self.control_hz).round_ties_even(),
         };
         if !(steps >= 1.0 && steps <= u32::MAX as f64) {
             return Err(ParamError::new("max_episode_steps", format!("must be in 1..={}, got {steps}", u32::MAX)));
