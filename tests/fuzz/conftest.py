@@ -1,6 +1,6 @@
 """Fuzz suite settings: hypothesis profiles and the session's case counts.
 
-`CI=true` selects the derandomized profile (fixed seed, the same cases every run); otherwise
+`CI=true` selects the fixed-seed profile (the same cases every run, at any checkout path); otherwise
 the examples are random. `PROPFAIL_FUZZ_TIMEOUT` sets the watchdog (s per case, default 10). `PROPFAIL_FUZZ_SCALE` multiplies every test's example count."""
 
 from __future__ import annotations
@@ -18,7 +18,9 @@ import _fuzz_harness  # noqa: E402
 # Registered, not loaded: test_fuzz.py applies the profile to its own tests only, so other
 # hypothesis tests of the session keep their settings.
 _COMMON = dict(deadline=None, suppress_health_check=list(HealthCheck), print_blob=True, database=None)
-settings.register_profile("propfail-fuzz-ci", derandomize=True, **_COMMON)
+# CI: a fixed seed (test_fuzz.py applies hypothesis.seed), not derandomize, whose cases depend on
+# where the checkout is: the cases a local `CI=true` run passes are the ones CI runs.
+settings.register_profile("propfail-fuzz-ci", **_COMMON)
 settings.register_profile("propfail-fuzz-dev", **_COMMON)
 PROFILE = "propfail-fuzz-ci" if os.environ.get("CI", "").lower() in ("1", "true", "yes") else "propfail-fuzz-dev"
 

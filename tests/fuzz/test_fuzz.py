@@ -319,3 +319,11 @@ def test_watchdog_catches_a_hang_and_a_crash():
         assert res["violations"] == [] and res["calls"] == 3
     finally:
         w.close()
+
+
+if _CI:  # the same cases on every machine and at every checkout path (conftest.py)
+    from hypothesis import seed as _seed
+
+    for _name, _fn in list(globals().items()):
+        if _name.startswith("test_") and hasattr(_fn, "hypothesis"):
+            globals()[_name] = _seed(20261215)(_fn)
