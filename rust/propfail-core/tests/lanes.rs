@@ -123,15 +123,21 @@ const GOLDEN: [(&str, u64); 6] = [
 
 #[test]
 fn batch_matches_golden_and_single_envs() {
+    check_golden(configs(), &GOLDEN);
+}
+
+/// Each config's batch of 70 against its recorded hash, then every ISA, thread count, batch size
+/// or offset and single env against that batch (`PROPFAIL_PRINT_GOLDEN`: print the hashes instead).
+fn check_golden(configs: Vec<(&str, TaskConfig, Autoreset)>, golden: &[(&str, u64)]) {
     let print = std::env::var("PROPFAIL_PRINT_GOLDEN").is_ok();
-    for (k, (name, cfg, mode)) in configs().into_iter().enumerate() {
+    for (k, (name, cfg, mode)) in configs.into_iter().enumerate() {
         let big = run(&cfg, mode, 70, 0, Some(2), 150);
         if print {
             println!("    (\"{name}\", {:#x}),", combined(&big));
             continue;
         }
-        assert_eq!(GOLDEN[k].0, name);
-        assert_eq!(combined(&big), GOLDEN[k].1, "{name}: batch of 70 differs from the recorded bits");
+        assert_eq!(golden[k].0, name);
+        assert_eq!(combined(&big), golden[k].1, "{name}: batch of 70 differs from the recorded bits");
         for isa in [None, Some(Isa::Portable), Some(Isa::Avx2), Some(Isa::Avx512)] {
             let other = run_isa(&cfg, mode, 70, 0, Some(2), 150, isa);
             assert_eq!(big, other, "{name}: kernel {isa:?} differs from {:?}", best_isa());
@@ -199,28 +205,7 @@ const GOLDEN_REALISM: [(&str, u64); 3] = [
 
 #[test]
 fn realism_in_lanes_matches_golden_and_single_envs() {
-    let print = std::env::var("PROPFAIL_PRINT_GOLDEN").is_ok();
-    for (k, (name, cfg, mode)) in realism_configs().into_iter().enumerate() {
-        let big = run(&cfg, mode, 70, 0, Some(2), 150);
-        if print {
-            println!("    (\"{name}\", {:#x}),", combined(&big));
-            continue;
-        }
-        assert_eq!(GOLDEN_REALISM[k].0, name);
-        assert_eq!(combined(&big), GOLDEN_REALISM[k].1, "{name}: batch of 70 differs from the recorded bits");
-        for isa in [None, Some(Isa::Portable), Some(Isa::Avx2), Some(Isa::Avx512)] {
-            let other = run_isa(&cfg, mode, 70, 0, Some(2), 150, isa);
-            assert_eq!(big, other, "{name}: kernel {isa:?} differs from {:?}", best_isa());
-        }
-        let one_thread = run(&cfg, mode, 70, 0, Some(1), 150);
-        assert_eq!(big, one_thread, "{name}: thread count changes results");
-        let odd = run(&cfg, mode, 9, 61, None, 150);
-        assert_eq!(&big[61..70], &odd[..], "{name}: batch size or offset changes results");
-        for i in [0usize, 5, 66] {
-            let single = run(&cfg, mode, 1, i as u64, None, 150);
-            assert_eq!(big[i], single[0], "{name}: env {i} of the batch differs from a single env");
-        }
-    }
+    check_golden(realism_configs(), &GOLDEN_REALISM);
 }
 
 /// Hidden failures without a delay line run the plain lane path with the motor telemetry in
