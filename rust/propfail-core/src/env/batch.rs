@@ -396,17 +396,8 @@ fn step_lanes<const N: usize>(
     mut s: [Option<&mut Slot>; N],
     acts: &[[f64; 4]; N],
 ) -> [StepResult; N] {
-    let mut live: [bool; N] = std::array::from_fn(|j| s[j].is_some());
-    let first = live.iter().position(|&l| l).expect("at least one env");
-    let f_cmd: [[f64; 4]; N] =
-        std::array::from_fn(|j| s[j].as_ref().map_or([0.0; 4], |sl| sl.thrust_commands(&acts[j])));
-    // Filled in place (plain loops: `array::from_fn` moved each ~250-byte element with memcpy).
     let mut x_start = [State::zeros(); N];
-    for (x, sl) in x_start.iter_mut().zip(s.iter()) {
-        if let Some(sl) = sl {
-            *x = sl.x;
-        }
-    }
+    let (mut live, first, f_cmd) = lane_start(&s, acts, &mut x_start);
     let cmd: [[f64; 4]; N] = std::array::from_fn(|j| {
         s[j].as_ref().map_or([0.0; 4], |sl| speed_commands(&sl.model.vehicle, sl.lost_now, &f_cmd[j]))
     });
@@ -468,6 +459,26 @@ fn step_lanes<const N: usize>(
         }
     }
     finish_lanes(cfg, s, acts, &x_start, &reasons)
+}
+
+/// What both lane paths start a control step from: which lanes hold an env, the first that does,
+/// each env's thrust commands (N); and each env's state at the step's start into `x_start`.
+fn lane_start<const N: usize>(
+    s: &[Option<&mut Slot>; N],
+    acts: &[[f64; 4]; N],
+    x_start: &mut [State; N],
+) -> ([bool; N], usize, [[f64; 4]; N]) {
+    let live: [bool; N] = std::array::from_fn(|j| s[j].is_some());
+    let first = live.iter().position(|&l| l).expect("at least one env");
+    let f_cmd: [[f64; 4]; N] =
+        std::array::from_fn(|j| s[j].as_ref().map_or([0.0; 4], |sl| sl.thrust_commands(&acts[j])));
+    // Filled in place (plain loops: `array::from_fn` moved each ~250-byte element with memcpy).
+    for (x, sl) in x_start.iter_mut().zip(s.iter()) {
+        if let Some(sl) = sl {
+            *x = sl.x;
+        }
+    }
+    (live, first, f_cmd)
 }
 
 /// Substep `k` of every live env with the scalar loop (ground contact, divergence, crash), then,
@@ -532,17 +543,8 @@ fn step_lanes_planned<const N: usize>(
     acts: &[[f64; 4]; N],
     scratch: &mut Scratch<N>,
 ) -> [StepResult; N] {
-    let mut live: [bool; N] = std::array::from_fn(|j| s[j].is_some());
-    let first = live.iter().position(|&l| l).expect("at least one env");
-    let f_cmd: [[f64; 4]; N] =
-        std::array::from_fn(|j| s[j].as_ref().map_or([0.0; 4], |sl| sl.thrust_commands(&acts[j])));
-    // Filled in place (plain loops: `array::from_fn` moved each ~250-byte element with memcpy).
     let mut x_start = [State::zeros(); N];
-    for (x, sl) in x_start.iter_mut().zip(s.iter()) {
-        if let Some(sl) = sl {
-            *x = sl.x;
-        }
-    }
+    let (mut live, first, f_cmd) = lane_start(&s, acts, &mut x_start);
     let mut c1 = [Consts::<f64>::default(); N];
     for (c, sl) in c1.iter_mut().zip(s.iter()) {
         if let Some(sl) = sl {
