@@ -2,8 +2,9 @@
 //! make a sample slower, so the minimum over many short samples is the undisturbed cost).
 //!
 //! Run: `cargo bench -p propfail-core --bench kernel_min` (about 20 s). Prints ns per vehicle
-//! substep for the scalar RK4 step, the lane kernels (AVX-512 8 lanes, AVX2 and portable 4 lanes), and
-//! `BatchEnv::step` on one thread at N = 256 and 4096 (each lane instruction set, and scalar only).
+//! substep for the scalar RK4 step, the lane kernels of each instruction set this CPU has at 2, 4, 8
+//! and 16 lanes (the batch uses 8 for AVX-512, 4 for AVX2, 2 for the portable build), and
+//! `BatchEnv::step` on one thread at N = 256 and 4096 (each available instruction set, and scalar only).
 //! `KERNEL_MIN_PROFILE=1` runs only the AVX-512 batch at N = 4096 (for `perf record`),
 //! `KERNEL_MIN_TWO_THREADS=1` steps the batches on a 2-thread pool, `KERNEL_MIN_DEFAULT_TASK=1`
 //! uses the default task (crashes and resets included) instead of the high, wide-bounds one.
@@ -59,21 +60,25 @@ fn main() {
     );
 
     let c1 = model.kernel_consts();
+    // Each instruction set at its default width and at the other widths the batch could use
+    // (two or four vectors side by side hide the latency of the division and square-root chains).
     for isa in [Isa::Avx512, Isa::Avx2, Isa::Portable] {
         if !isa.available() || std::env::var("KERNEL_MIN_PROFILE").is_ok() {
             continue;
         }
-        let (lo, med) = if isa.lanes() == 8 {
-            lanes::<8>(isa, &model, &c1, &x, &cmd)
-        } else {
-            lanes::<4>(isa, &model, &c1, &x, &cmd)
-        };
-        println!(
-            "{}-lane kernel ({isa:?}): min {:6.1} ns  median {:6.1} ns per vehicle substep",
-            isa.lanes(),
-            lo * 1e9,
-            med * 1e9
-        );
+        for width in [2usize, 4, 8, 16] {
+            let (lo, med) = match width {
+                2 => lanes::<2>(isa, &model, &c1, &x, &cmd),
+                4 => lanes::<4>(isa, &model, &c1, &x, &cmd),
+                8 => lanes::<8>(isa, &model, &c1, &x, &cmd),
+                _ => lanes::<16>(isa, &model, &c1, &x, &cmd),
+            };
+            println!(
+                "{width}-lane kernel ({isa:?}): min {:6.1} ns  median {:6.1} ns per vehicle substep",
+                lo * 1e9,
+                med * 1e9
+            );
+        }
     }
 
     let mut cfg = TaskConfig { lost: LostSet::PAPER_ONE, vehicle: Vehicle::paper(), ..TaskConfig::default() };
@@ -94,6 +99,9 @@ fn main() {
         ] {
             if std::env::var("KERNEL_MIN_PROFILE").is_ok() && (name != "avx512" || n != 4096) {
                 continue;
+            }
+            if isa.is_some_and(|i| !i.available()) {
+                continue; // (it would run the portable code at that instruction set's width)
             }
             let threads = if std::env::var("KERNEL_MIN_TWO_THREADS").is_ok() { Some(2) } else { Some(1) };
             let mut env = BatchEnv::new(cfg.clone(), n, 0, threads).expect("valid");

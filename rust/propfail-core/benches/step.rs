@@ -106,35 +106,30 @@ fn bench_rk4(c: &mut Criterion) {
     group.bench_function("rk4_step", |b| {
         b.iter(|| black_box(rk4_step(black_box(&model), black_box(&x), black_box(&cmd), black_box(1e-3))))
     });
-    // One lane group (4 or 8 vehicles), ten substeps per call (one control step).
+    // One lane group (2, 4 or 8 vehicles), ten substeps per call (one control step).
     let c1 = model.kernel_consts();
-    let c4 = Consts::gather([&c1; 4]);
-    let c8 = Consts::gather([&c1; 8]);
-    let x4: [Lanes<4>; 17] = std::array::from_fn(|i| Lanes([x[i]; 4]));
-    let x8: [Lanes<8>; 17] = std::array::from_fn(|i| Lanes([x[i]; 8]));
-    let cmd4: [Lanes<4>; 4] = std::array::from_fn(|i| Lanes([cmd[i]; 4]));
-    let cmd8: [Lanes<8>; 4] = std::array::from_fn(|i| Lanes([cmd[i]; 8]));
-    let run4 = LaneRun { consts: &c4, variant: model.variant(), cmd: &cmd4, dt: 1e-3, substeps: 10, max_rate: 1e4 };
-    let run8 = LaneRun { consts: &c8, variant: model.variant(), cmd: &cmd8, dt: 1e-3, substeps: 10, max_rate: 1e4 };
     for isa in [Isa::Avx512, Isa::Avx2, Isa::Portable] {
         if !isa.available() {
             continue;
         }
         let n = isa.lanes();
         group.throughput(Throughput::Elements(10 * n as u64));
-        group.bench_function(format!("lanes_10_substeps/{isa:?}"), |b| {
-            b.iter(|| {
-                if n == 8 {
-                    let mut y = black_box(x8);
-                    black_box((kernel::advance(isa, black_box(&run8), &mut y), y));
-                } else {
-                    let mut y = black_box(x4);
-                    black_box((kernel::advance(isa, black_box(&run4), &mut y), y));
-                }
-            })
+        group.bench_function(format!("lanes_10_substeps/{isa:?}"), |b| match n {
+            8 => b.iter(|| lane_group::<8>(isa, &model, &c1, &x, &cmd)),
+            4 => b.iter(|| lane_group::<4>(isa, &model, &c1, &x, &cmd)),
+            _ => b.iter(|| lane_group::<2>(isa, &model, &c1, &x, &cmd)),
         });
     }
     group.finish();
+}
+
+/// Ten substeps of one group of `N` copies of `x`.
+fn lane_group<const N: usize>(isa: Isa, model: &Model, c1: &Consts<f64>, x: &State, cmd: &[f64; 4]) {
+    let c = Consts::gather([c1; N]);
+    let mut y: [Lanes<N>; 17] = black_box(std::array::from_fn(|i| Lanes([x[i]; N])));
+    let cmd_l: [Lanes<N>; 4] = std::array::from_fn(|i| Lanes([cmd[i]; N]));
+    let run = LaneRun { consts: &c, variant: model.variant(), cmd: &cmd_l, dt: 1e-3, substeps: 10, max_rate: 1e4 };
+    black_box((kernel::advance(isa, black_box(&run), &mut y), y));
 }
 
 criterion_group!(benches, bench_batch_step, bench_rk4);

@@ -1,7 +1,9 @@
 //! What each flight-as-it-happens option costs in the core alone (issue 11): `BatchEnv::step`
 //! on one thread, 1024 envs, the best instruction set, with every option off, all on, all on but
-//! one, and each one alone; best of many short samples (the least disturbed figure on a shared
-//! machine), so compare rows of the same run only.
+//! one, and each one alone; the sustained rate over ROUNDS blocks of 10 steps, options off
+//! measured again beside every row, so compare rows of the same run only. (It was the best of
+//! many 2-step samples: on a KVM guest of the AMD EPYC machine those ran up to 35 % faster than any
+//! sustained run, the off rate more than the on rate.)
 //!
 //! Run: `cargo run --release -p propfail-core --example realism_cost [-- ROUNDS]`
 
@@ -12,7 +14,7 @@ use propfail_core::env::{Autoreset, BatchEnv, TaskConfig};
 use std::time::Instant;
 
 const ENVS: usize = 1024;
-const STEPS: usize = 2;
+const STEPS: usize = 10;
 
 fn base() -> TaskConfig {
     let mut c = TaskConfig::default();
@@ -51,19 +53,15 @@ fn rate(cfg: &TaskConfig, rounds: usize) -> f64 {
     let mut env = BatchEnv::new(cfg.clone(), ENVS, 0, Some(1)).expect("valid config");
     let act = vec![0.0; ENVS * 4];
     env.step(&act, Autoreset::NextStep).expect("finite");
-    let mut best = f64::INFINITY;
-    for _ in 0..rounds {
-        let t = Instant::now();
-        for _ in 0..STEPS {
-            env.step(&act, Autoreset::NextStep).expect("finite");
-        }
-        best = best.min(t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    for _ in 0..rounds * STEPS {
+        env.step(&act, Autoreset::NextStep).expect("finite");
     }
-    (ENVS * STEPS) as f64 * cfg.substeps() as f64 / best
+    (rounds * ENVS * STEPS) as f64 * cfg.substeps() as f64 / t.elapsed().as_secs_f64()
 }
 
 fn main() {
-    let rounds: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(200);
+    let rounds: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(30);
     // `-- ROUNDS NAME`: only that option alone ("all": all on, "off"), for a profiler.
     if let Some(name) = std::env::args().nth(2) {
         if name == "kernel" {
@@ -110,7 +108,7 @@ fn main() {
         rows.push((name, alone, without));
     }
     let on = on.max(row(&all, &mut off));
-    println!("options off      {:6.2} M substeps/s (best of its runs)", off / 1e6);
+    println!("options off      {:6.2} M substeps/s (the best of its runs)", off / 1e6);
     println!("all on           {:6.2} M  {:5.1} %", on / 1e6, 100.0 * on / off);
     for (name, alone, without) in rows {
         println!("{name:<16} alone {:5.1} %   all but it {:5.1} %", 100.0 * alone / off, 100.0 * without / off);
@@ -120,6 +118,14 @@ fn main() {
 /// `-- 0 kernel`: the lane kernels alone, plain against planned (min of many samples).
 #[allow(dead_code)]
 pub fn kernel_only() {
+    // At the width the batch uses with this CPU's instruction set.
+    match propfail_core::kernel::best_isa().lanes() {
+        8 => kernel_only_n::<8>(),
+        _ => kernel_only_n::<4>(),
+    }
+}
+
+fn kernel_only_n<const N: usize>() {
     use propfail_core::dynamics::{speed_commands, Model, Perturbation, State, PROP, QUAT};
     use propfail_core::kernel::{best_isa, Consts, LaneRun, Lanes, PlanRun};
     use propfail_core::LostSet;
@@ -136,11 +142,11 @@ pub fn kernel_only() {
         x[PROP + i] = cmd[i];
     }
     let c1 = model.kernel_consts();
-    let consts = Consts::<Lanes<8>>::gather([&c1; 8]);
-    let xl: [Lanes<8>; 17] = std::array::from_fn(|i| Lanes([x[i]; 8]));
-    let cl: [Lanes<8>; 4] = std::array::from_fn(|i| Lanes([cmd[i]; 8]));
+    let consts = Consts::<Lanes<N>>::gather([&c1; N]);
+    let xl: [Lanes<N>; 17] = std::array::from_fn(|i| Lanes([x[i]; N]));
+    let cl: [Lanes<N>; 4] = std::array::from_fn(|i| Lanes([cmd[i]; N]));
     let cmds = [cl; 10];
-    let mut hist = [[Lanes::<8>::default(); 17]; 10];
+    let mut hist = [[Lanes::<N>::default(); 17]; 10];
     let isa = best_isa();
     let variant = model.variant();
     let time = |f: &mut dyn FnMut()| {
@@ -173,7 +179,7 @@ pub fn kernel_only() {
         black_box(y);
     });
     let nominal = Model::paper();
-    let c0 = Consts::<Lanes<8>>::gather([&nominal.kernel_consts(); 8]);
+    let c0 = Consts::<Lanes<N>>::gather([&nominal.kernel_consts(); N]);
     let v0 = nominal.variant();
     let unperturbed = time(&mut || {
         let mut y = xl;
@@ -183,7 +189,7 @@ pub fn kernel_only() {
     });
     let mut tl = model.clone();
     tl.set_perturbation(Perturbation { wind: [1.0, 0.0, 0.0], thrust_loss: 1.7e-4, ..Perturbation::default() });
-    let ct = Consts::<Lanes<8>>::gather([&tl.kernel_consts(); 8]);
+    let ct = Consts::<Lanes<N>>::gather([&tl.kernel_consts(); N]);
     let vt = tl.variant();
     let loss = time(&mut || {
         let mut y = xl;
@@ -192,7 +198,7 @@ pub fn kernel_only() {
         black_box(y);
     });
     println!(
-        "ns per vehicle substep: nominal {unperturbed:.1}, perturbed {plain:.1}, + thrust loss {loss:.1}, \
+        "{N} lanes, ns per vehicle substep: nominal {unperturbed:.1}, perturbed {plain:.1}, + thrust loss {loss:.1}, \
          planned (perturbed) {planned:.1}, + hist {hist_t:.1}"
     );
 }

@@ -458,7 +458,8 @@ fn advance_portable<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) 
 /// Instruction set of the lane kernel: chosen at run time, overridable for tests and benchmarks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
-    /// Whatever the build's baseline gives (SSE2 on x86-64, NEON on aarch64); 4 lanes.
+    /// Whatever the build's baseline gives (SSE2 on x86-64, NEON on aarch64); 2 lanes, the
+    /// width of those 128-bit vectors (4 lanes of them ran slower than the scalar kernel).
     Portable,
     /// AVX2, 4 lanes (x86-64 with the feature, detected at run time).
     Avx2,
@@ -471,7 +472,8 @@ impl Isa {
     pub fn lanes(self) -> usize {
         match self {
             Isa::Avx512 => 8,
-            _ => 4,
+            Isa::Avx2 => 4,
+            Isa::Portable => 2,
         }
     }
 

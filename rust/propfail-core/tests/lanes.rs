@@ -305,6 +305,8 @@ fn lanes_equal_scalar_kernel_bit_for_bit() {
         });
         let cmds: [[f64; 4]; 8] = std::array::from_fn(|_| [-600.0 + 50.0 * u(), 600.0 + 50.0 * u(), -600.0, 0.0]);
         for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
+            let m2: [Model; 2] = std::array::from_fn(|j| models[j].clone());
+            check::<2>(isa, &m2, &std::array::from_fn(|j| xs[j]), &std::array::from_fn(|j| cmds[j]));
             let m4: [Model; 4] = std::array::from_fn(|j| models[j].clone());
             check::<4>(isa, &m4, &std::array::from_fn(|j| xs[j]), &std::array::from_fn(|j| cmds[j]));
             check::<8>(isa, &models, &xs, &cmds);

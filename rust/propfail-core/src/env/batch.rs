@@ -52,7 +52,7 @@ pub struct BatchEnv {
     slots: Vec<Slot>,
     out: Vec<EnvOutput>,
     pool: Option<Arc<rayon::ThreadPool>>,
-    /// Instruction set of the lane kernel (4 or 8 lanes); `None` steps every env with the scalar kernel.
+    /// Instruction set of the lane kernel (2, 4 or 8 lanes); `None` steps every env with the scalar kernel.
     isa: Option<Isa>,
 }
 
@@ -215,7 +215,7 @@ impl BatchEnv {
     }
 }
 
-/// Steps up to [`CHUNK`] envs: groups of 4 or 8 in lanes where possible, the rest one by one.
+/// Steps up to [`CHUNK`] envs: groups of 2, 4 or 8 in lanes where possible, the rest one by one.
 fn step_chunk(
     cfg: &TaskConfig,
     isa: Option<Isa>,
@@ -250,7 +250,8 @@ fn step_chunk(
         let idx = &bucket[..count];
         let rest = match isa.lanes() {
             8 => step_groups::<8>(cfg, isa, slots, &action, outs, mode, idx),
-            _ => step_groups::<4>(cfg, isa, slots, &action, outs, mode, idx),
+            4 => step_groups::<4>(cfg, isa, slots, &action, outs, mode, idx),
+            _ => step_groups::<2>(cfg, isa, slots, &action, outs, mode, idx),
         };
         for &i in rest {
             let i = i as usize;
@@ -371,6 +372,7 @@ macro_rules! per_thread {
         }
     };
 }
+per_thread!(2, SCRATCH2);
 per_thread!(4, SCRATCH4);
 per_thread!(8, SCRATCH8);
 
