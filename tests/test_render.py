@@ -237,6 +237,9 @@ def test_vector_render_is_a_tuple_of_the_first_envs():
     assert len(env.render()) == 2
     with pytest.raises(ValueError, match="render_envs"):
         QuadrocopterVectorEnv(2, render_mode="rgb_array", render_envs=0)
+    for wrong in ("2", 2.0, True):  # a wrong type is a TypeError, whatever else is wrong
+        with pytest.raises(TypeError, match="render_envs"):
+            QuadrocopterVectorEnv(2, render_mode="rgb_array", render_envs=wrong, wind={"mean": [1, 0, 0]})
     assert QuadrocopterVectorEnv(2).render() is None
 
 

@@ -165,3 +165,110 @@ def test_for_env_checks_lost_set_and_predict_checks_shapes():
     assert a.shape == (4,) and a.dtype == np.float32 and state is None
     with pytest.raises(ValueError, match="episode_start"):
         policy.predict(obs, episode_start=np.ones(3, dtype=bool))
+
+
+# ---- vehicle-adaptive laws (issue 12: the vehicle-spread row) ---------------------------------
+
+def _adaptive(**kw) -> SpinUpLaw:
+    from propfail.spinup import N_ADAPT
+
+    adapt = kw.pop("adapt", (0.0,) * N_ADAPT)
+    return _law(**{"full_thrust_s": 0.3, "coast_s": 0.2, **kw}, adapt=tuple(adapt))
+
+
+def test_adaptive_law_validates_and_round_trips(tmp_path):
+    from propfail.spinup import N_ADAPT
+
+    with pytest.raises(ValueError, match="adapt: expected"):
+        _law(adapt=(0.0,) * 3)
+    with pytest.raises(ValueError, match="adapt: must all be finite"):
+        _law(adapt=(math.nan,) * N_ADAPT)
+    with pytest.raises(ValueError, match="full_thrust_s must be >= 0.1"):
+        _law(full_thrust_s=0.05, adapt=(0.0,) * N_ADAPT)
+    with pytest.raises(ValueError, match="adapt: expected"):
+        _law(hidden=2, weights=(0.0,) * n_weights(2), adapt=(0.0,) * N_ADAPT)
+    a = _adaptive(adapt=np.linspace(-1, 1, N_ADAPT))
+    a.save(tmp_path / "a.json")
+    assert SpinUpLaw.load(tmp_path / "a.json") == a
+    assert "adapt" not in _law().to_dict()  # a fixed law's file is unchanged
+
+
+def test_vehicle_delta_reads_thrust_to_weight():
+    from propfail.spinup import vehicle_delta
+
+    v = propfail.Vehicle.paper(f_max=7.6)
+    hover = v.weight / 4.0
+    # ideal motors: the burst reads f_max itself
+    ideal = propfail.Vehicle.paper(f_max=7.6, sigma_mot=0.0)
+    d = vehicle_delta(np.array([hover, 1.1 * hover, hover, 0.0]), np.array([7.6, 7.6, 7.0, 7.6]), ideal)
+    np.testing.assert_allclose(d[:3], [0.0, (1 / 1.1 - 1) / 0.1, (7.0 / 7.6 - 1) / 0.1], rtol=1e-12, atol=1e-12)
+    assert d[3] == 0.0  # unreadable (no hover thrust): no shift, not inf
+    # the nominal vehicle's own reading ADAPT_S into the burst, in the env: delta ~ 0
+    env, obs = _batch(1, 4, mass_scale=(1.0, 1.0), inertia_scale=(1.0, 1.0))
+    f0 = obs[0, propfail.OBS["thrust"]][0]
+    for _ in range(10):
+        obs = env.step(np.array([[1.0, -1, -1, -1]], dtype=np.float32))[0]
+    assert abs(vehicle_delta(np.array([f0]), np.array([obs[0, propfail.OBS["thrust"]][0]]), v)[0]) < 1e-3
+
+
+def test_adaptive_law_without_shift_flies_as_the_fixed_law():
+    """adapt all zero: the same actions, bit for bit, as the law without adapt."""
+    fixed, adaptive = _law(full_thrust_s=0.3, coast_s=0.2), _adaptive()
+    v = propfail.Vehicle.paper(f_max=7.6)
+    env_a, obs_a = _batch(4, 3, mass_scale=(0.9, 1.1), f_max=(7.0, 8.0))
+    env_b, obs_b = _batch(4, 3, mass_scale=(0.9, 1.1), f_max=(7.0, 8.0))
+    pa, pb = SpinUpPolicy(fixed, v, 100.0), SpinUpPolicy(adaptive, v, 100.0)
+    for _ in range(80):
+        a, _ = pa.predict(obs_a)
+        b, _ = pb.predict(obs_b)
+        np.testing.assert_array_equal(a, b)
+        obs_a, obs_b = env_a.step(a)[0], env_b.step(b)[0]
+
+
+def test_adaptive_law_lengthens_the_burst_of_a_heavier_vehicle():
+    """d(full_thrust_s)/d(delta) = -0.1 s: a vehicle with 10 % less thrust-to-weight (delta ~ -0.9)
+    keeps full thrust ~0.09 s longer; the nominal one as the law says; and a population of it
+    flies each env as the law alone (restarted episodes get the unshifted law back)."""
+    from propfail.spinup import N_ADAPT
+
+    shift = np.zeros(N_ADAPT)
+    shift[0] = -0.1
+    law = _adaptive(adapt=shift, full_thrust_s=0.305)
+    v = propfail.Vehicle.paper(f_max=7.6)
+
+    def burst_steps(mass_scale, policy, episodes=1):
+        out = []
+        for ep in range(episodes):
+            env, obs = _batch(1, 4, mass_scale=(mass_scale, mass_scale), inertia_scale=(1.0, 1.0), init_pos_max=0.0,
+                              init_vel_max=0.0, init_tilt_max=0.0, init_rate_max=0.0)
+            full = 0
+            for k in range(60):
+                act, _ = policy.predict(obs, episode_start=np.array([k == 0]))
+                full += int(act[0, 0] == 1.0 and full == k)
+                obs = env.step(act)[0]
+            out.append(full)
+        return out
+
+    policy = SpinUpPolicy(law, v, 100.0)
+    assert burst_steps(1.0, policy) == [31]
+    heavy = burst_steps(1.1, policy, episodes=2)
+    assert heavy == [40, 40], heavy  # 0.305 s + 0.1 s * 0.909, and again after a restart
+    pop = SpinUpPolicy.population([law], 1, v, 100.0)
+    assert burst_steps(1.1, pop, episodes=2) == [40, 40]
+
+
+def test_search_space_adaptive_inverse():
+    from propfail.spinup import N_ADAPT
+    from propfail.training.search import SearchSpace
+
+    space = SearchSpace(adaptive=True)
+    assert space.dim == 4 + N_FEATURES + N_ADAPT
+    law = _adaptive(adapt=np.linspace(-0.5, 0.5, N_ADAPT))
+    back = space.law(space.theta(law))
+    np.testing.assert_allclose(back.adapt, law.adapt, atol=1e-12)
+    np.testing.assert_allclose(back.weights, law.weights, atol=1e-12)
+    assert abs(back.full_thrust_s - law.full_thrust_s) < 1e-12
+    # a fixed law starts an adaptive search unshifted
+    assert space.law(space.theta(_law(full_thrust_s=0.3))).adapt == (0.0,) * N_ADAPT
+    with pytest.raises(ValueError, match="adaptive"):
+        SearchSpace(adaptive=True, open_loop=False)

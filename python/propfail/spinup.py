@@ -13,6 +13,13 @@ three phases per episode:
    then the LQR, holding the position where the hand-over happened (the altitude lost in the
    fall is not climbed back: the task is to stop the descent and hover).
 
+A law may adapt to the vehicle it flies (`SpinUpLaw.adapt`): at `ADAPT_S` into the full-thrust
+burst the remaining propeller's thrust reads the vehicle's thrust limit, and at the first step (a
+hover) its hover thrust reads the weight; their ratio against the nominal vehicle's, `delta`
+(`vehicle_delta`: 0 nominal, +-1 for +-10 % thrust-to-weight), shifts the phase lengths and the
+law's weights linearly from then on. The altitude a spin-up loses is set by that ratio (RESULTS.md
+section 6), which a fixed law cannot see.
+
 A `SpinUpSchedule` holds one law per start regime and picks it by the yaw rate at the episode's
 first step (the shipped policy: level hover, 8-20 rad/s, >= 20 rad/s). The laws' numbers are
 found by policy search (`training/train.py --algo cmaes`), not designed; this module only flies
@@ -43,6 +50,11 @@ N_FEATURES = 13
 L_UP = 10
 #: The one lost set the law is defined for (propeller 1 at +x remains).
 LOST = (2, 3, 4)
+#: Length of `SpinUpLaw.adapt` when set: the shifts of full_thrust_s and coast_s (s) and of the
+#: 13 weights, per unit of `vehicle_delta`.
+N_ADAPT = 2 + N_FEATURES
+#: When an adaptive law reads the thrust limit (s into the burst: the motor is at f_max by then).
+ADAPT_S = 0.1
 
 
 def spin_up_features(obs: np.ndarray, vehicle: Any) -> np.ndarray:
@@ -65,6 +77,21 @@ def spin_up_features(obs: np.ndarray, vehicle: Any) -> np.ndarray:
                             np.ones_like(p)])
 
 
+def vehicle_delta(hover_thrust: np.ndarray, burst_thrust: np.ndarray, vehicle: Any) -> np.ndarray:
+    """The thrust-to-weight ratio of the flown vehicle against the nominal `vehicle`'s, as
+    (ratio - 1) / 0.1, clipped to [-3, 3] (0 where unreadable), from propeller 1's thrust (N) at
+    the first step, a hover (a quarter of the weight), and `ADAPT_S` into the full-thrust burst
+    (its thrust limit, less what the first-order motor has not caught up: the nominal reading
+    is taken through the nominal motor, so the nominal vehicle reads 0)."""
+    kf, sigma = vehicle.kappa_f, vehicle.sigma_mot
+    w_hover, w_max = math.sqrt(vehicle.weight / 4.0 / kf), math.sqrt(vehicle.f_max / kf)
+    lag = math.exp(-ADAPT_S / sigma) if sigma > 0 else 0.0
+    nominal = kf * (w_max + (w_hover - w_max) * lag) ** 2 / (vehicle.weight / 4.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.asarray(burst_thrust, dtype=np.float64) / np.asarray(hover_thrust, dtype=np.float64) / nominal
+    return np.clip(np.nan_to_num((ratio - 1.0) / 0.1, nan=0.0, posinf=0.0, neginf=0.0), -3.0, 3.0)
+
+
 def n_weights(hidden: int) -> int:
     """Length of `SpinUpLaw.weights`: 13 (linear), else W1 (13 x H), b1 (H), w2 (H), b2, skip (13)."""
     return N_FEATURES if hidden == 0 else N_FEATURES * hidden + 2 * hidden + 1 + N_FEATURES
@@ -81,6 +108,8 @@ class SpinUpLaw:
     handover_rate_error: float = 6.0
     handover_up: float = 0.97
     handover_hold_s: float = 0.3
+    #: () a fixed law; else `N_ADAPT` shifts per unit of `vehicle_delta` (linear laws only)
+    adapt: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if not (isinstance(self.hidden, int) and self.hidden >= 0):
@@ -95,16 +124,30 @@ class SpinUpLaw:
             raise ValueError(f"handover_up: must be in [-1, 1], got {self.handover_up!r}")
         if not all(math.isfinite(w) for w in self.weights):
             raise ValueError("weights: must all be finite")
+        if self.adapt:
+            if self.hidden != 0 or len(self.adapt) != N_ADAPT:
+                raise ValueError(f"adapt: expected () or {N_ADAPT} numbers for a linear law (hidden=0), got {len(self.adapt)} "
+                                 f"with hidden={self.hidden}")
+            if not all(math.isfinite(a) for a in self.adapt):
+                raise ValueError("adapt: must all be finite")
+            if self.full_thrust_s < ADAPT_S:
+                raise ValueError(f"adapt: an adaptive law reads the thrust limit in its burst: full_thrust_s must be >= "
+                                 f"{ADAPT_S} s, got {self.full_thrust_s!r}")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["weights"] = [float(w) for w in self.weights]
+        if self.adapt:
+            d["adapt"] = [float(a) for a in self.adapt]
+        else:
+            del d["adapt"]  # a fixed law's file is as before
         return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "SpinUpLaw":
         known = {k: d[k] for k in ("full_thrust_s", "coast_s", "hidden", "handover_rate_error", "handover_up", "handover_hold_s") if k in d}
-        return cls(weights=tuple(float(w) for w in d["weights"]), **known)
+        adapt = tuple(float(a) for a in d.get("adapt") or ())
+        return cls(weights=tuple(float(w) for w in d["weights"]), adapt=adapt, **known)
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps({"kind": "spin_up_law", **self.to_dict()}, indent=1) + "\n")
@@ -170,6 +213,8 @@ def _stack(laws: Sequence[SpinUpLaw], each: int) -> dict[str, np.ndarray]:
         "up": rep([l.handover_up for l in laws]),
         "hold_s": rep([l.handover_hold_s for l in laws]),
         "w": rep([l.weights for l in laws]),
+        "adapt": rep([l.adapt or (0.0,) * N_ADAPT for l in laws]),
+        "adaptive": rep([bool(l.adapt) for l in laws]).astype(bool),
     }
 
 
@@ -197,7 +242,7 @@ class SpinUpPolicy(Policy):
     and thrust limit).
     """
 
-    _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w")
+    _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w", "adapt", "adaptive")
 
     def __init__(self, law: SpinUpLaw | SpinUpSchedule, vehicle: Any, control_hz: float, **lqr_options: Any):
         if not isinstance(law, (SpinUpLaw, SpinUpSchedule)):
@@ -253,16 +298,20 @@ class SpinUpPolicy(Policy):
     # position the LQR holds, and (a schedule) which regime's law it flies
     def _allocate(self, n: int) -> None:
         if self.schedule is None:
-            self._p = {k: self._fixed[k] for k in self._KEYS}
+            self._p = {k: self._fixed[k].copy() for k in self._KEYS}  # (adaptive laws change their rows)
         else:
             self._p = {k: np.repeat(self._tables[k][:1], n, axis=0) for k in self._KEYS}
         self._step = np.zeros(n, dtype=np.int64)
+        self._hover_thrust = np.zeros(n)
         self._hold = np.zeros((n, 3))
         self.regime = np.zeros(n, dtype=np.int64)
         self._latch.start(n)
         self.lqr.start(n)
 
     def _restart(self, mask: np.ndarray) -> None:
+        if self.schedule is None:  # a schedule's rows are set again at the first step (`_assign`)
+            for k in self._KEYS:
+                self._p[k][mask] = self._fixed[k][mask]
         self.lqr.reset(mask)
         self._step[mask] = 0
         self._latch.reset(mask)
@@ -275,6 +324,21 @@ class SpinUpPolicy(Policy):
         self.regime[envs] = idx
         for k in self._KEYS:
             self._p[k][envs] = self._tables[k][idx]
+
+    def _adapt(self, f1: np.ndarray) -> None:
+        """Adaptive laws, at ADAPT_S into the episode: phase lengths and weights for this
+        vehicle's `vehicle_delta` (fixed laws' parameters are left untouched, bit for bit)."""
+        p = self._p
+        now = p["adaptive"] & (self._step == int(round(ADAPT_S / self.dt)))
+        if not now.any():
+            return
+        d = vehicle_delta(self._hover_thrust[now], f1[now], self.vehicle)
+        a = p["adapt"][now]
+        # the burst lasts at least until the limit is read; the coast keeps a length >= 0
+        coast = np.maximum(p["t_coast"][now] - p["t_full"][now] + a[:, 1] * d, 0.0)
+        p["t_full"][now] = np.maximum(p["t_full"][now] + a[:, 0] * d, ADAPT_S)
+        p["t_coast"][now] = p["t_full"][now] + coast
+        p["w"][now] = p["w"][now] + a[:, 2:] * d[:, None]
 
     @property
     def handed_over(self) -> np.ndarray:
@@ -292,19 +356,24 @@ class SpinUpPolicy(Policy):
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
         # the memory this step changes, restored if the LQR below rejects what it is given
         saved = ({k: v.copy() for k, v in self._p.items()}, self._step.copy(), self._hold.copy(), self.regime.copy(),
-                 self._latch._count.copy(), self._latch._latched.copy())
+                 self._latch._count.copy(), self._latch._latched.copy(), self._hover_thrust.copy())
         try:
             return self._act_step(obs, state)
         except BaseException:
-            self._p, self._step, self._hold, self.regime, self._latch._count, self._latch._latched = saved
+            (self._p, self._step, self._hold, self.regime, self._latch._count, self._latch._latched,
+             self._hover_thrust) = saved
             raise
 
     def _act_step(self, obs: np.ndarray, state: Any):
         x = obs.astype(np.float64)
         rates = x[:, OBS["rates"]]
         pos = x[:, OBS["pos"]]
-        self._assign(self._step == 0, rates[:, 2])
+        first = self._step == 0
+        self._assign(first, rates[:, 2])
         p = self._p
+        f1 = x[:, OBS["thrust"]][:, 0]
+        self._hover_thrust = np.where(first, f1, self._hover_thrust)
+        self._adapt(f1)
         phi = spin_up_features(x, self.vehicle)
         t = self._step * self.dt
         a_law = np.tanh(0.5 * np.clip(_law_output(self._hidden, p["w"], phi), -60.0, 60.0))

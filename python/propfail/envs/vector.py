@@ -63,7 +63,9 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
         from ..render.view import parse_size  # no pygame: a bad size fails even when not rendering
 
         parse_size(render_size)
-        if not isinstance(render_envs, (int, np.integer)) or render_envs < 1:
+        if isinstance(render_envs, bool) or not isinstance(render_envs, (int, np.integer)):
+            raise TypeError(f"render_envs: expected an integer >= 1, got {type(render_envs).__name__}")
+        if render_envs < 1:
             raise ValueError(f"render_envs: must be an integer >= 1, got {render_envs!r}")
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.config = build_config(**kwargs)

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from .. import OBS
-from ..spinup import N_FEATURES, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
+from ..spinup import N_ADAPT, N_FEATURES, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
 from .evaluation import Scenario, run_scenario
 from .hyperparams import merge_env_kwargs, resolved_env_kwargs
 from .metrics import SuccessRule, episode_metrics
@@ -45,10 +45,17 @@ class SearchSpace:
     hidden: int = 0
     #: Search the open-loop phases (full thrust, coast); without, both are 0 s (yawing starts).
     open_loop: bool = True
+    #: Search `SpinUpLaw.adapt` too (the shifts per unit of `vehicle_delta`; linear open-loop
+    #: laws): theta's last N_ADAPT entries, 0.1 s per unit for the phases, 1 for the weights.
+    adaptive: bool = False
+
+    def __post_init__(self) -> None:
+        if self.adaptive and (self.hidden != 0 or not self.open_loop):
+            raise ValueError("adaptive: needs a linear law (hidden 0) with its open-loop phases (open_loop)")
 
     @property
     def dim(self) -> int:
-        return (4 if self.open_loop else 2) + n_weights(self.hidden)
+        return (4 if self.open_loop else 2) + n_weights(self.hidden) + (N_ADAPT if self.adaptive else 0)
 
     def x0(self, **law_fields: float) -> np.ndarray:
         """The 0.3 s / 0.3 s open-loop start of the issue's study and the tumble-damping law
@@ -64,13 +71,20 @@ class SearchSpace:
         th = np.asarray(theta, dtype=np.float64)
         if not self.open_loop:
             th = np.concatenate([[-3.0, -3.0], th])  # 0 s each
+        adapt: tuple[float, ...] = ()
+        if self.adaptive:
+            th, a = th[:-N_ADAPT], th[-N_ADAPT:]
+            adapt = (0.1 * float(a[0]), 0.1 * float(a[1]), *(float(v) for v in a[2:]))
+        # an adaptive law's burst lasts until it has read the thrust limit (ADAPT_S)
+        full = max(0.1 if self.adaptive else 0.0, 0.3 + 0.1 * th[0])
         return SpinUpLaw(
-            full_thrust_s=max(0.0, 0.3 + 0.1 * th[0]),
+            full_thrust_s=full,
             coast_s=max(0.0, 0.3 + 0.1 * th[1]),
             handover_rate_error=max(0.5, 6.0 + 2.0 * th[2]),
             handover_up=float(np.clip(0.97 + 0.02 * th[3], -1.0, 0.999)),
             hidden=self.hidden,
             weights=tuple(float(w) for w in th[4:]),
+            adapt=adapt,
         )
 
     def theta(self, law: SpinUpLaw) -> np.ndarray:
@@ -80,7 +94,10 @@ class SearchSpace:
         head = [(law.handover_rate_error - 6.0) / 2.0, (law.handover_up - 0.97) / 0.02]
         if self.open_loop:
             head = [(law.full_thrust_s - 0.3) / 0.1, (law.coast_s - 0.3) / 0.1, *head]
-        return np.array([*head, *law.weights])
+        if not self.adaptive:
+            return np.array([*head, *law.weights])
+        a = law.adapt or (0.0,) * N_ADAPT  # a fixed law starts an adaptive search with no shift
+        return np.array([*head, *law.weights, a[0] / 0.1, a[1] / 0.1, *a[2:]])
 
 
 def episode_costs(sc: Scenario, log: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -108,7 +125,7 @@ def fly(space: SearchSpace, thetas: list[np.ndarray], sc: Scenario, episodes: in
 
 def _regimes(hp: dict[str, Any]) -> list[dict[str, Any]]:
     """The file's `regimes` (one search each, in order), or one regime from the top-level keys."""
-    top = {k: hp[k] for k in ("generations", "open_loop", "init", "env_kwargs") if k in hp}
+    top = {k: hp[k] for k in ("generations", "open_loop", "adaptive", "init", "env_kwargs") if k in hp}
     regimes = hp.get("regimes") or [{"name": "all", **top}]
     out = []
     for i, r in enumerate(regimes):
@@ -117,6 +134,7 @@ def _regimes(hp: dict[str, Any]) -> list[dict[str, Any]]:
             raise ValueError(f"regimes[{i}].below_yaw_rate: every regime but the last needs a bound (rad/s), the last none")
         out.append({"name": r.get("name", f"regime{i}"), "below_yaw_rate": math.inf if bound is None else float(bound),
                     "generations": int(r.get("generations", hp.get("generations", 300))), "open_loop": bool(r.get("open_loop", True)),
+                    "adaptive": bool(r.get("adaptive", False)),
                     "init": dict(r.get("init") or {}), "env_kwargs": dict(r.get("env_kwargs") or {})})
     return out
 
@@ -154,7 +172,7 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
     laws: list[tuple[float, SpinUpLaw]] = []
     validation: dict[str, Any] = {}
     for ri, reg in enumerate(regimes):
-        space = SearchSpace(hidden=hidden, open_loop=reg["open_loop"])
+        space = SearchSpace(hidden=hidden, open_loop=reg["open_loop"], adaptive=reg["adaptive"])
         env_kwargs = merge_env_kwargs(base_kwargs, reg["env_kwargs"])
         sc = Scenario(reg["name"], args.env_id, env_kwargs,
                       SuccessRule(arrest=True, max_altitude_loss=float(hp.get("max_altitude_loss", 100.0))))

@@ -3,10 +3,10 @@ algo: dagger
 total_steps: null
 num_envs: null
 seed: 0
-out: runs/MidFlightTwo-v0__dagger__0
+out: runs/MidFlightTwo-v0__dagger__0__wn2
 hyperparams: null
 env_kwargs: '{}'
-params: '{"rounds": 12}'
+params: '{"rounds": 12, "expert_options": {"omega_n": 2.0, "integral_gain": 0.5}}'
 trained_agent: null
 device: cpu
 torch_threads: 1

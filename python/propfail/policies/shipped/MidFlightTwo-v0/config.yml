@@ -11,7 +11,9 @@ features:
 dagger:
   env_id: propfail/MidFlightTwo-v0
   env_kwargs: {}
-  expert_options: {}
+  expert_options:
+    omega_n: 2.0
+    integral_gain: 0.5
   features:
     history: 2
     integral_band: 3.0
@@ -29,6 +31,10 @@ dagger:
   failure_weight: 10.0
   failure_window: 0.5
   label_delay: 0.01
+  expert: recovery
+  success: hold
+  init_from: null
+  first_round: 0
   action_noise: 0.1
   torch_threads: 1
   clip_obs: 10.0
@@ -36,3 +42,5 @@ expert:
   name: RecoveryController told the truth (PrivilegedRecovery)
   options:
     thrust_model: obs
+    omega_n: 2.0
+    integral_gain: 0.5
