@@ -30,7 +30,9 @@ test-python:
 	$(PYTHON) -m mypy.stubtest propfail._core
 	$(PYTHON) -m pytest -q
 
+# The numba baseline of issue 14's comparison comes with the bench extra.
 bench: setup
+	$(PYTHON) -m pip install -e ".[train,test,bench]"
 	cargo bench -p propfail-core --bench step
 	$(PYTHON) -m propfail bench --out target/bench/throughput.json
 

@@ -272,3 +272,21 @@ def test_search_space_adaptive_inverse():
     assert space.law(space.theta(_law(full_thrust_s=0.3))).adapt == (0.0,) * N_ADAPT
     with pytest.raises(ValueError, match="adaptive"):
         SearchSpace(adaptive=True, open_loop=False)
+
+
+def test_search_space_adapt_only_keeps_the_base_law():
+    from propfail.spinup import N_ADAPT
+    from propfail.training.search import SearchSpace
+
+    base = _law(full_thrust_s=0.4, coast_s=0.0)
+    space = SearchSpace(adaptive=True, base=base)
+    assert space.dim == N_ADAPT
+    np.testing.assert_array_equal(space.theta(base), np.zeros(N_ADAPT))
+    law = space.law(np.arange(N_ADAPT, dtype=float))
+    assert law.weights == base.weights and law.full_thrust_s == base.full_thrust_s
+    assert law.adapt[:3] == (0.0, 0.1, 2.0)
+    np.testing.assert_allclose(space.theta(law), np.arange(N_ADAPT), atol=1e-12)
+    with pytest.raises(ValueError, match="base"):
+        SearchSpace(base=base)
+    with pytest.raises(ValueError, match="theta"):
+        space.law(np.zeros(4))

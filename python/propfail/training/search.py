@@ -16,6 +16,7 @@ with success the evaluation's (`propfail.training.metrics`: descent arrested and
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -48,13 +49,20 @@ class SearchSpace:
     #: Search `SpinUpLaw.adapt` too (the shifts per unit of `vehicle_delta`; linear open-loop
     #: laws): theta's last N_ADAPT entries, 0.1 s per unit for the phases, 1 for the weights.
     adaptive: bool = False
+    #: With `adaptive`: search only the shifts, around this law (which flies unchanged on the
+    #: nominal vehicle); theta is then the N_ADAPT entries alone.
+    base: SpinUpLaw | None = None
 
     def __post_init__(self) -> None:
         if self.adaptive and (self.hidden != 0 or not self.open_loop):
             raise ValueError("adaptive: needs a linear law (hidden 0) with its open-loop phases (open_loop)")
+        if self.base is not None and not (self.adaptive and self.base.hidden == self.hidden):
+            raise ValueError("base: only for an adaptive search, with a law of the same hidden size")
 
     @property
     def dim(self) -> int:
+        if self.base is not None:
+            return N_ADAPT
         return (4 if self.open_loop else 2) + n_weights(self.hidden) + (N_ADAPT if self.adaptive else 0)
 
     def x0(self, **law_fields: float) -> np.ndarray:
@@ -69,6 +77,11 @@ class SearchSpace:
 
     def law(self, theta: np.ndarray) -> SpinUpLaw:
         th = np.asarray(theta, dtype=np.float64)
+        if self.base is not None:
+            if th.shape != (N_ADAPT,):
+                raise ValueError(f"theta: expected {N_ADAPT} shifts around the base law, got shape {th.shape}")
+            adapt = (0.1 * float(th[0]), 0.1 * float(th[1]), *(float(v) for v in th[2:]))
+            return dataclasses.replace(self.base, adapt=adapt)
         if not self.open_loop:
             th = np.concatenate([[-3.0, -3.0], th])  # 0 s each
         adapt: tuple[float, ...] = ()
@@ -97,7 +110,8 @@ class SearchSpace:
         if not self.adaptive:
             return np.array([*head, *law.weights])
         a = law.adapt or (0.0,) * N_ADAPT  # a fixed law starts an adaptive search with no shift
-        return np.array([*head, *law.weights, a[0] / 0.1, a[1] / 0.1, *a[2:]])
+        shifts = [a[0] / 0.1, a[1] / 0.1, *a[2:]]
+        return np.array(shifts if self.base is not None else [*head, *law.weights, *shifts])
 
 
 def episode_costs(sc: Scenario, log: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -125,7 +139,7 @@ def fly(space: SearchSpace, thetas: list[np.ndarray], sc: Scenario, episodes: in
 
 def _regimes(hp: dict[str, Any]) -> list[dict[str, Any]]:
     """The file's `regimes` (one search each, in order), or one regime from the top-level keys."""
-    top = {k: hp[k] for k in ("generations", "open_loop", "adaptive", "init", "env_kwargs") if k in hp}
+    top = {k: hp[k] for k in ("generations", "open_loop", "adaptive", "adapt_only", "init", "env_kwargs") if k in hp}
     regimes = hp.get("regimes") or [{"name": "all", **top}]
     out = []
     for i, r in enumerate(regimes):
@@ -134,7 +148,8 @@ def _regimes(hp: dict[str, Any]) -> list[dict[str, Any]]:
             raise ValueError(f"regimes[{i}].below_yaw_rate: every regime but the last needs a bound (rad/s), the last none")
         out.append({"name": r.get("name", f"regime{i}"), "below_yaw_rate": math.inf if bound is None else float(bound),
                     "generations": int(r.get("generations", hp.get("generations", 300))), "open_loop": bool(r.get("open_loop", True)),
-                    "adaptive": bool(r.get("adaptive", False)),
+                    "adaptive": bool(r.get("adaptive", False)) or bool(r.get("adapt_only", False)),
+                    "adapt_only": bool(r.get("adapt_only", False)),
                     "init": dict(r.get("init") or {}), "env_kwargs": dict(r.get("env_kwargs") or {})})
     return out
 
@@ -172,7 +187,11 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
     laws: list[tuple[float, SpinUpLaw]] = []
     validation: dict[str, Any] = {}
     for ri, reg in enumerate(regimes):
-        space = SearchSpace(hidden=hidden, open_loop=reg["open_loop"], adaptive=reg["adaptive"])
+        start_law = start.regimes[min(ri, len(start.regimes) - 1)][1] if start is not None else None
+        if reg["adapt_only"] and start_law is None:
+            raise ValueError(f"regimes[{ri}].adapt_only: needs the law to adapt (--trained-agent)")
+        space = SearchSpace(hidden=hidden, open_loop=reg["open_loop"], adaptive=reg["adaptive"],
+                            base=start_law if reg["adapt_only"] else None)
         env_kwargs = merge_env_kwargs(base_kwargs, reg["env_kwargs"])
         sc = Scenario(reg["name"], args.env_id, env_kwargs,
                       SuccessRule(arrest=True, max_altitude_loss=float(hp.get("max_altitude_loss", 100.0))))
@@ -183,7 +202,7 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
         generations = reg["generations"]
         if args.total_steps:  # env steps -> generations
             generations = max(1, math.ceil(int(float(args.total_steps)) / (popsize * episodes * steps_per_episode)))
-        x0 = space.theta(start.regimes[min(ri, len(start.regimes) - 1)][1]) if start is not None else space.x0(**reg["init"])
+        x0 = space.theta(start_law) if start_law is not None else space.x0(**reg["init"])
         theta, steps = _search(args, space, sc, cfg, x0, sigma0, popsize, episodes, generations, ri, reg["name"], log_f, writer, run, env_steps, t0,
                                 int(hp.get("checkpoint_every", 25)))
         env_steps = steps

@@ -158,7 +158,7 @@ fn kernel_only_n<const N: usize>() {
             }
             best = best.min(t.elapsed().as_secs_f64());
         }
-        best / 20.0 / 80.0 * 1e9
+        best / 20.0 / (10 * N) as f64 * 1e9
     };
     let plain = time(&mut || {
         let mut y = xl;
