@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -290,3 +291,20 @@ def test_search_space_adapt_only_keeps_the_base_law():
         SearchSpace(base=base)
     with pytest.raises(ValueError, match="theta"):
         space.law(np.zeros(4))
+
+
+def test_without_adaptation_drops_the_shifts_only():
+    """The in-flight hand-over (DetectedSpinUp) flies an adaptive schedule's fixed part."""
+    from propfail.policies.spinup_handover import DetectedSpinUp
+    from propfail.spinup import N_ADAPT
+
+    shift = np.zeros(N_ADAPT)
+    shift[0] = -0.1
+    v = propfail.Vehicle.paper(f_max=7.6)
+    adaptive = SpinUpPolicy(SpinUpSchedule(((8.0, _adaptive(adapt=shift)), (math.inf, _law(full_thrust_s=0.0, coast_s=0.0)))), v, 100.0)
+    fixed = adaptive.without_adaptation()
+    assert [law.adapt for law in fixed.laws] == [(), ()]
+    assert [dataclasses.replace(law, adapt=()) for law in adaptive.laws] == fixed.laws
+    assert fixed.without_adaptation() is fixed
+    env = gym.make("propfail/MidFlightThree-v0")
+    assert all(not law.adapt for law in DetectedSpinUp.for_env(env, spin_up=adaptive).spin_up.laws)

@@ -29,6 +29,7 @@ them. `predict` has `LqrPolicy`'s call shape and keeps memory per env
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import asdict, dataclass
@@ -289,6 +290,7 @@ class SpinUpPolicy(Policy):
             self.fixed_num_envs = len(self.laws) * each
         self.vehicle = vehicle
         self.dt = 1.0 / float(control_hz)
+        self._lqr_options = dict(lqr_options)
         self.lqr = LqrPolicy(vehicle, LOST, control_hz, **lqr_options)
         self.omega_star = np.asarray(self.lqr.equilibrium[1], dtype=np.float64)
         self._hidden = self.laws[0].hidden
@@ -339,6 +341,18 @@ class SpinUpPolicy(Policy):
         p["t_full"][now] = np.maximum(p["t_full"][now] + a[:, 0] * d, ADAPT_S)
         p["t_coast"][now] = p["t_full"][now] + coast
         p["w"][now] = p["w"][now] + a[:, 2:] * d[:, None]
+
+    def without_adaptation(self) -> "SpinUpPolicy":
+        """This policy with every law's `adapt` dropped (itself if none adapts); fresh memory."""
+        if not any(law.adapt for law in self.laws):
+            return self
+        fixed = [dataclasses.replace(law, adapt=()) for law in self.laws]
+        control_hz = 1.0 / self.dt
+        if self.schedule is None:
+            return SpinUpPolicy.population(fixed, len(self._fixed["w"]) // len(fixed), self.vehicle, control_hz,
+                                           **self._lqr_options)
+        regimes = tuple((b, law) for (b, _), law in zip(self.schedule.regimes, fixed))
+        return SpinUpPolicy(SpinUpSchedule(regimes), self.vehicle, control_hz, **self._lqr_options)
 
     @property
     def handed_over(self) -> np.ndarray:

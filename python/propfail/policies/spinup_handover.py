@@ -100,7 +100,10 @@ class DetectedSpinUp(Policy):
     LoseThree-v0 schedule, which needs the env's vehicle to be the 7.6 N one it was searched on).
     Per env: `handed_over` (bool), `handover_step` (control step, -1 if none), `remaining`
     (the propeller the spin-up flies, 0 if none); `detections`, `detected_at`, `identified`,
-    `mode` are the recovery controller's (the detections are its alone)."""
+    `mode` are the recovery controller's (the detections are its alone).
+
+    A vehicle-adaptive schedule (`SpinUpLaw.adapt`) flies its fixed part here: its shift reads the
+    hover thrust at the schedule's first step, which at a detection in flight is not a hover."""
 
     def __init__(self, recovery: RecoveryController, spin_up: Any):
         super().__init__()
@@ -108,6 +111,10 @@ class DetectedSpinUp(Policy):
             raise TypeError(f"recovery: expected a RecoveryController, got {type(recovery).__name__}")
         if not hasattr(spin_up, "predict"):
             raise TypeError(f"spin_up: expected a policy with predict, got {type(spin_up).__name__}")
+        from ..spinup import SpinUpPolicy
+
+        if isinstance(spin_up, SpinUpPolicy):
+            spin_up = spin_up.without_adaptation()
         self.recovery = recovery
         self.spin_up = spin_up
 

@@ -6,30 +6,43 @@ hyperparams:
   hidden: 0
   popsize: 24
   episodes: 32
-  sigma0: 0.5
+  sigma0: 1.0
   regimes:
   - name: hover
     below_yaw_rate: 8.0
-    generations: 400
+    generations: 150
     open_loop: true
+    adaptive: true
+    adapt_only: true
     init: {}
-    env_kwargs: {}
+    env_kwargs:
+      mass_scale:
+      - 0.9
+      - 1.1
+      inertia_scale:
+      - 0.9
+      - 1.1
+      f_max:
+      - 7.0
+      - 8.0
   - name: yawing_slow
     below_yaw_rate: 20.0
-    generations: 200
+    generations: 0
     open_loop: false
-    init:
-      handover_rate_error: 16.0
+    adaptive: false
+    adapt_only: false
+    init: {}
     env_kwargs:
       start_yaw_rate:
       - 8.0
       - 20.0
   - name: yawing_fast
     below_yaw_rate: .inf
-    generations: 200
+    generations: 0
     open_loop: false
-    init:
-      handover_rate_error: 16.0
+    adaptive: false
+    adapt_only: false
+    init: {}
     env_kwargs:
       start_yaw_rate:
       - 20.0
@@ -59,4 +72,4 @@ env_kwargs:
   inertia_scale:
   - 0.95
   - 1.05
-trained_agent: null
+trained_agent: python/propfail/policies/shipped/LoseThree-v0
