@@ -324,7 +324,8 @@ def wind_kw(draw):
         return draw(st.sampled_from([1.0, "gusty", [1.0, 0.0, 0.0], True])), TYPE
     d, tags = {}, []
     for k in draw(st.lists(st.sampled_from(["mean", "gust_std", "gust_time"]), max_size=3, unique=True)):
-        v, t = draw(vec3("any")) if k == "mean" else draw(number("pos"))
+        # None reads as absent (the field's default), as every optional key of a dict keyword
+        v, t = draw(vec3("any", optional=True)) if k == "mean" else draw(number("pos", optional=True))
         d[k] = v
         tags.append(t)
     if kind == "unknown":
@@ -334,7 +335,9 @@ def wind_kw(draw):
 
 
 def thrust_loss_kw():
-    return st.one_of(number("pos"), st.just(("paper", VALID)), st.sampled_from(["Paper", "none"]).map(lambda s: (s, VALUE)))
+    # a string is a preset name: an unknown one (also "1.0" among the wrong types) is a ValueError
+    coefficient = number("pos").map(lambda vt: (vt[0], VALUE) if isinstance(vt[0], str) else vt)
+    return st.one_of(coefficient, st.just(("paper", VALID)), st.sampled_from(["Paper", "none"]).map(lambda s: (s, VALUE)))
 
 
 def kw_strategies():
@@ -839,6 +842,8 @@ def lqr_options(draw):
             v, t = draw(bool_kw())
         else:
             v, t = draw(number("pos"))
+            if k == "spin_up_thrust_max" and t == VALUE and np.isposinf(v):
+                t = VALID  # +inf is the option's default: no cap on the spin-up thrust
         d[k] = v
         tags.append(t)
     if draw(st.integers(0, 20)) == 0:
