@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .. import OBS
-from ..spinup import N_ADAPT, N_FEATURES, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
+from ..spinup import ADAPT_S, N_ADAPT, N_FEATURES, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
 from .evaluation import Scenario, run_scenario
 from .hyperparams import merge_env_kwargs, resolved_env_kwargs
 from .metrics import SuccessRule, episode_metrics
@@ -80,16 +80,14 @@ class SearchSpace:
         if self.base is not None:
             if th.shape != (N_ADAPT,):
                 raise ValueError(f"theta: expected {N_ADAPT} shifts around the base law, got shape {th.shape}")
-            adapt = (0.1 * float(th[0]), 0.1 * float(th[1]), *(float(v) for v in th[2:]))
-            return dataclasses.replace(self.base, adapt=adapt)
+            return dataclasses.replace(self.base, adapt=_shifts(th))
         if not self.open_loop:
             th = np.concatenate([[-3.0, -3.0], th])  # 0 s each
         adapt: tuple[float, ...] = ()
         if self.adaptive:
-            th, a = th[:-N_ADAPT], th[-N_ADAPT:]
-            adapt = (0.1 * float(a[0]), 0.1 * float(a[1]), *(float(v) for v in a[2:]))
+            th, adapt = th[:-N_ADAPT], _shifts(th[-N_ADAPT:])
         # an adaptive law's burst lasts until it has read the thrust limit (ADAPT_S)
-        full = max(0.1 if self.adaptive else 0.0, 0.3 + 0.1 * th[0])
+        full = max(ADAPT_S if self.adaptive else 0.0, 0.3 + 0.1 * th[0])
         return SpinUpLaw(
             full_thrust_s=full,
             coast_s=max(0.0, 0.3 + 0.1 * th[1]),
@@ -109,9 +107,18 @@ class SearchSpace:
             head = [(law.full_thrust_s - 0.3) / 0.1, (law.coast_s - 0.3) / 0.1, *head]
         if not self.adaptive:
             return np.array([*head, *law.weights])
-        a = law.adapt or (0.0,) * N_ADAPT  # a fixed law starts an adaptive search with no shift
-        shifts = [a[0] / 0.1, a[1] / 0.1, *a[2:]]
-        return np.array(shifts if self.base is not None else [*head, *law.weights, *shifts])
+        a = np.array(law.adapt or (0.0,) * N_ADAPT)  # a fixed law starts an adaptive search with no shift
+        shifts = a / _SHIFT_SCALE
+        return shifts if self.base is not None else np.array([*head, *law.weights, *shifts])
+
+
+#: theta units of `SpinUpLaw.adapt`: 0.1 s per unit for the two phase shifts, 1 for the weights'.
+_SHIFT_SCALE = np.array([0.1, 0.1] + [1.0] * N_FEATURES)
+
+
+def _shifts(theta: np.ndarray) -> tuple[float, ...]:
+    """`SpinUpLaw.adapt` from its N_ADAPT theta entries."""
+    return tuple(float(v) for v in np.asarray(theta) * _SHIFT_SCALE)
 
 
 def episode_costs(sc: Scenario, log: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, np.ndarray]]:

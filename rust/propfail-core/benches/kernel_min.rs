@@ -60,8 +60,8 @@ fn main() {
     );
 
     let c1 = model.kernel_consts();
-    // Each instruction set at its default width and at the other widths the batch could use
-    // (two or four vectors side by side hide the latency of the division and square-root chains).
+    // Each instruction set at 2-16 lanes: which width suits it (`Isa::lanes`; wider than the
+    // vector registers, the state spills).
     for isa in [Isa::Avx512, Isa::Avx2, Isa::Portable] {
         if !isa.available() || std::env::var("KERNEL_MIN_PROFILE").is_ok() {
             continue;

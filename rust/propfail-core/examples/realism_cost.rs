@@ -121,7 +121,8 @@ pub fn kernel_only() {
     // At the width the batch uses with this CPU's instruction set.
     match propfail_core::kernel::best_isa().lanes() {
         8 => kernel_only_n::<8>(),
-        _ => kernel_only_n::<4>(),
+        4 => kernel_only_n::<4>(),
+        _ => kernel_only_n::<2>(),
     }
 }
 
