@@ -928,7 +928,9 @@ def nominal_policy_spec(draw):
     vd = {"f_max": 7.6} if three else {}
     handover = draw(st.one_of(st.none(), handover_kw().filter(lambda h: h[1] == VALID).map(lambda h: h[0]))) \
         if kind == "learned" else None
-    return {"kind": kind, "vehicle": vd if kind == "learned" else ("__vehicle__", vd), "lost": lost,
+    # a spin-up law that adapts to the vehicle reads it ADAPT_S in (5 predicts at 50 Hz)
+    adaptive = draw(st.booleans()) if kind == "spinup" else False
+    return {"kind": kind, "vehicle": vd if kind == "learned" else ("__vehicle__", vd), "lost": lost, "adaptive": adaptive,
             "control_hz": draw(st.sampled_from([50.0, 100.0, 200.0, 500.0, np.float32(100.0), 100])),
             "options": draw(st.sampled_from(SAFE_OPTIONS)) if kind != "recovery" else {}, "handover": handover, "others": (),
             "tag": VALID, "names": (),

@@ -676,9 +676,10 @@ def make_policy(p: dict[str, Any]):
         return LqrPolicy(build_value(p["vehicle"]), build_value(p["lost"]), build_value(p["control_hz"]),
                          **build_value(p["options"]))
     if kind == "spinup":
-        from propfail.spinup import SpinUpLaw, SpinUpPolicy, n_weights
+        from propfail.spinup import N_ADAPT, SpinUpLaw, SpinUpPolicy, n_weights
 
-        law = SpinUpLaw(full_thrust_s=0.3, coast_s=0.4, weights=tuple(np.linspace(-0.5, 0.5, n_weights(0))))
+        adapt = tuple(np.linspace(-0.2, 0.2, N_ADAPT)) if p.get("adaptive") else ()
+        law = SpinUpLaw(full_thrust_s=0.3, coast_s=0.4, weights=tuple(np.linspace(-0.5, 0.5, n_weights(0))), adapt=adapt)
         return SpinUpPolicy(law, build_value(p["vehicle"]), build_value(p["control_hz"]), **build_value(p["options"]))
     if kind == "recovery":
         from propfail.policies.recovery import RecoveryController
