@@ -5,7 +5,8 @@
 //! many 2-step samples: on a KVM guest of the AMD EPYC machine those ran up to 35 % faster than any
 //! sustained run, the off rate more than the on rate.)
 //!
-//! Run: `cargo run --release -p propfail-core --example realism_cost [-- ROUNDS]`
+//! Run: `cargo run --release -p propfail-core --example realism_cost [-- ROUNDS]`; `-- ROUNDS pair`
+//! only off against all on, alternately.
 
 use propfail_core::env::realism::{
     paper_thrust_loss, FailureCase, FailureSpec, ObserveFailure, SensorModel, WindModel,
@@ -66,6 +67,35 @@ fn main() {
     if let Some(name) = std::env::args().nth(2) {
         if name == "kernel" {
             kernel_only();
+            return;
+        }
+        if name == "margins" {
+            // Each option's share of the all-on time: all on against all on but it, alternately.
+            let mut all = base();
+            OPTIONS.iter().for_each(|(_, f)| f(&mut all));
+            for (opt, _) in OPTIONS {
+                let mut but = base();
+                OPTIONS.iter().filter(|(n, _)| *n != opt).for_each(|(_, g)| g(&mut but));
+                let (mut a, mut b) = (0.0f64, 0.0f64);
+                for _ in 0..6 {
+                    a = a.max(rate(&all, rounds));
+                    b = b.max(rate(&but, rounds));
+                }
+                let ns = |r: f64| 1e9 / r;
+                println!("{opt:<14} {:5.1} ns per substep of the all-on {:5.1}", ns(a) - ns(b), ns(a));
+            }
+            return;
+        }
+        if name == "pair" {
+            // Off and all on alternately, ten times each: the best of each (a quick ratio).
+            let mut all = base();
+            OPTIONS.iter().for_each(|(_, f)| f(&mut all));
+            let (mut off, mut on) = (0.0f64, 0.0f64);
+            for _ in 0..10 {
+                off = off.max(rate(&base(), rounds));
+                on = on.max(rate(&all, rounds));
+            }
+            println!("off {:6.2} M, all on {:6.2} M substeps/s: {:5.1} %", off / 1e6, on / 1e6, 100.0 * on / off);
             return;
         }
         let mut c = base();
@@ -147,7 +177,7 @@ fn kernel_only_n<const N: usize>() {
     let xl: [Lanes<N>; 17] = std::array::from_fn(|i| Lanes([x[i]; N]));
     let cl: [Lanes<N>; 4] = std::array::from_fn(|i| Lanes([cmd[i]; N]));
     let cmds = [cl; 10];
-    let mut hist = [[Lanes::<N>::default(); 17]; 10];
+    let mut kept = [Lanes::<N>::default(); 17];
     let isa = best_isa();
     let variant = model.variant();
     let time = |f: &mut dyn FnMut()| {
@@ -173,10 +203,10 @@ fn kernel_only_n<const N: usize>() {
         black_box(propfail_core::kernel::advance_planned(isa, black_box(&run), &mut y, None));
         black_box(y);
     });
-    let hist_t = time(&mut || {
+    let keep_t = time(&mut || {
         let mut y = xl;
         let run = PlanRun { consts: &consts, variant, cmd: &cmds, dt: 1e-3, max_rate: 1e3 };
-        black_box(propfail_core::kernel::advance_planned(isa, black_box(&run), &mut y, Some(&mut hist)));
+        black_box(propfail_core::kernel::advance_planned(isa, black_box(&run), &mut y, Some((4, &mut kept))));
         black_box(y);
     });
     let nominal = Model::paper();
@@ -200,6 +230,6 @@ fn kernel_only_n<const N: usize>() {
     });
     println!(
         "{N} lanes, ns per vehicle substep: nominal {unperturbed:.1}, perturbed {plain:.1}, + thrust loss {loss:.1}, \
-         planned (perturbed) {planned:.1}, + hist {hist_t:.1}"
+         planned (perturbed) {planned:.1}, + a kept state {keep_t:.1}"
     );
 }

@@ -370,7 +370,7 @@ pub struct PlanRun<'a, const N: usize> {
 fn advance_planned_body<const N: usize>(
     r: &PlanRun<'_, N>,
     x: &mut [Lanes<N>; 17],
-    mut hist: Option<&mut [[Lanes<N>; 17]]>,
+    mut keep: Option<(usize, &mut [Lanes<N>; 17])>,
 ) -> u32 {
     let max_rate2 = r.max_rate * r.max_rate;
     for (k, cmd) in r.cmd.iter().enumerate() {
@@ -379,8 +379,10 @@ fn advance_planned_body<const N: usize>(
             return k as u32;
         }
         *x = next;
-        if let Some(h) = hist.as_deref_mut() {
-            h[k] = next;
+        if let Some((at, out)) = keep.as_mut() {
+            if *at == k {
+                **out = next;
+            }
         }
     }
     r.cmd.len() as u32
@@ -391,9 +393,9 @@ fn advance_planned_body<const N: usize>(
 fn advance_planned_avx2<const N: usize>(
     r: &PlanRun<'_, N>,
     x: &mut [Lanes<N>; 17],
-    hist: Option<&mut [[Lanes<N>; 17]]>,
+    keep: Option<(usize, &mut [Lanes<N>; 17])>,
 ) -> u32 {
-    advance_planned_body(r, x, hist)
+    advance_planned_body(r, x, keep)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -401,41 +403,41 @@ fn advance_planned_avx2<const N: usize>(
 fn advance_planned_avx512<const N: usize>(
     r: &PlanRun<'_, N>,
     x: &mut [Lanes<N>; 17],
-    hist: Option<&mut [[Lanes<N>; 17]]>,
+    keep: Option<(usize, &mut [Lanes<N>; 17])>,
 ) -> u32 {
-    advance_planned_body(r, x, hist)
+    advance_planned_body(r, x, keep)
 }
 
 fn advance_planned_portable<const N: usize>(
     r: &PlanRun<'_, N>,
     x: &mut [Lanes<N>; 17],
-    hist: Option<&mut [[Lanes<N>; 17]]>,
+    keep: Option<(usize, &mut [Lanes<N>; 17])>,
 ) -> u32 {
-    advance_planned_body(r, x, hist)
+    advance_planned_body(r, x, keep)
 }
 
-/// [`advance`] with a command per substep ([`PlanRun`]); the state after each
-/// substep taken goes to `hist[k]` when given (the observation delay line). Same bits as the
+/// [`advance`] with a command per substep ([`PlanRun`]); `keep = Some((k, out))` copies the
+/// state after substep k, if taken, to `out` (for the observation delay line). Same bits as the
 /// scalar kernel per lane, on every instruction set.
 #[inline]
 pub fn advance_planned<const N: usize>(
     isa: Isa,
     r: &PlanRun<'_, N>,
     x: &mut [Lanes<N>; 17],
-    hist: Option<&mut [[Lanes<N>; 17]]>,
+    keep: Option<(usize, &mut [Lanes<N>; 17])>,
 ) -> u32 {
     match isa {
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 if Isa::Avx512.available() => {
             // SAFETY: the CPU has these features (checked just above).
-            unsafe { advance_planned_avx512(r, x, hist) }
+            unsafe { advance_planned_avx512(r, x, keep) }
         }
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 if Isa::Avx2.available() => {
             // SAFETY: as above.
-            unsafe { advance_planned_avx2(r, x, hist) }
+            unsafe { advance_planned_avx2(r, x, keep) }
         }
-        _ => advance_planned_portable(r, x, hist),
+        _ => advance_planned_portable(r, x, keep),
     }
 }
 

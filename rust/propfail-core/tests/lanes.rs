@@ -195,11 +195,14 @@ fn realism_configs() -> Vec<(&'static str, TaskConfig, Autoreset)> {
 
 /// Hashes of 70 envs x 150 steps of each realism config. First recorded with the scalar path of
 /// commit 38cbc14 (before these options ran in lanes); re-recorded when the realism stream's
-/// normals became Ziggurat draws and the gusts a control-rate OU step (every path, ISA, thread
-/// count, batch size and single env agreeing, as checked below).
+/// normals became Ziggurat draws and the gusts a control-rate OU step, and when a delayed
+/// observation at a crash inside a control step came to show the state `obs_delay` before the
+/// step's end (the crashed state if the crash came first; before, `obs_delay` before the
+/// crash): every other observation kept its bits (every path, ISA, thread count, batch size
+/// and single env agreeing, as checked below).
 const GOLDEN_REALISM: [(&str, u64); 3] = [
     ("all_on", 0x5b554f21f5225f02),
-    ("long_delays_contact", 0xb7e63ad61cc22f39),
+    ("long_delays_contact", 0x02bf098723200ced),
     ("gusts_fine_substeps", 0x7403f318f9882d9b),
 ];
 
@@ -310,6 +313,48 @@ fn lanes_equal_scalar_kernel_bit_for_bit() {
             let m4: [Model; 4] = std::array::from_fn(|j| models[j].clone());
             check::<4>(isa, &m4, &std::array::from_fn(|j| xs[j]), &std::array::from_fn(|j| cmds[j]));
             check::<8>(isa, &models, &xs, &cmds);
+        }
+    }
+}
+
+/// The delayed observation shows the state `obs_delay` substeps before the env's clock, also at
+/// a crash inside a control step (the clock runs to the step's end; the crashed state stays):
+/// with a delay of one and of two control steps, step k shows exactly what the undelayed env
+/// showed at step k - 1 or k - 2, the crash step included, in lanes and one env at a time.
+#[test]
+fn delayed_observation_at_a_crash_is_the_delayed_clock() {
+    let mut c = TaskConfig { lost: LostSet::NONE, ..TaskConfig::default() };
+    c.ground = Ground::Crash;
+    c.start.height = 1.3;
+    let n = c.substeps();
+    let fall = |cfg: &TaskConfig, envs: usize| -> Vec<Vec<Vec<f32>>> {
+        let mut env = BatchEnv::new(cfg.clone(), envs, 3, Some(1)).expect("valid");
+        let mut obs: Vec<Vec<Vec<f32>>> = (0..envs).map(|i| vec![env.slots()[i].observe_with(cfg).to_vec()]).collect();
+        let mut ended = vec![false; envs];
+        while !ended.iter().all(|&e| e) {
+            // Motors off: a free fall onto the ground, within about half a second.
+            let out = env.step(&vec![-1.0; envs * 4], Autoreset::Disabled).expect("finite");
+            for (i, o) in out.iter().enumerate() {
+                if !ended[i] {
+                    obs[i].push(o.obs.to_vec());
+                    ended[i] = o.result.terminated;
+                }
+            }
+        }
+        obs
+    };
+    for envs in [1, 8] {
+        let clean = fall(&c, envs);
+        for steps_late in [1usize, 2] {
+            let mut late = c.clone();
+            late.realism.obs_delay = steps_late as u32 * n;
+            let delayed = fall(&late, envs);
+            for (i, (d, k)) in delayed.iter().zip(&clean).enumerate() {
+                assert_eq!(d.len(), k.len(), "env {i}: the same episode");
+                for s in 0..d.len() {
+                    assert_eq!(d[s], k[s.saturating_sub(steps_late)], "env {i}, step {s}, {steps_late} steps late");
+                }
+            }
         }
     }
 }

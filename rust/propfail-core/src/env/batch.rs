@@ -345,14 +345,15 @@ fn step_lanes_any<const N: usize>(
     }
 }
 
-/// The planned lane path's buffers (about 30 kB at 8 lanes), made once per bucket of a chunk
-/// rather than once per group.
+/// The planned lane path's buffers (about 15 kB at 8 lanes), made once per thread rather than
+/// once per group.
 struct Scratch<const N: usize> {
     plans: [SubstepPlan; N],
     cmd: [[Lanes<N>; 4]; PLAN],
     /// Telemetry commands (the speeds as if intact) per substep.
     tcmd: [[Lanes<N>; 4]; PLAN],
-    hist: [[Lanes<N>; 17]; PLAN],
+    /// The state the observation delay line keeps from a plan.
+    kept: [Lanes<N>; 17],
 }
 
 /// A [`Scratch`] per thread and lane width.
@@ -382,7 +383,7 @@ impl<const N: usize> Default for Scratch<N> {
             plans: std::array::from_fn(|_| SubstepPlan::default()),
             cmd: [[Lanes::default(); 4]; PLAN],
             tcmd: [[Lanes::default(); 4]; PLAN],
-            hist: [[Lanes::default(); 17]; PLAN],
+            kept: [Lanes::default(); 17],
         }
     }
 }
@@ -556,9 +557,8 @@ fn step_lanes_planned<const N: usize>(
     let variant: Variant = s[first].as_ref().expect("live").model.variant();
     let n = cfg.substeps();
     let dt = cfg.physics_dt;
-    let Scratch { plans, cmd: cmd_l, tcmd: tcmd_l, hist } = scratch;
+    let Scratch { plans, cmd: cmd_l, tcmd: tcmd_l, kept } = scratch;
     let hidden = s.iter().flatten().any(|sl| Flight::telemetry_moves(cfg, sl.lost_now));
-    let keep_hist = cfg.realism.obs_delay > 0;
     let mut reasons = [Reason::None; N];
     let mut k = 0u32;
     while k < n {
@@ -602,7 +602,11 @@ fn step_lanes_planned<const N: usize>(
         let mut x: [Lanes<N>; 17] =
             std::array::from_fn(|i| Lanes(std::array::from_fn(|j| s[pick(j)].as_ref().expect("live").x[i])));
         let run = PlanRun { consts: &consts, variant, cmd: &cmd_l[..m], dt, max_rate: cfg.max_body_rate };
-        let done = kernel::advance_planned(isa, &run, &mut x, keep_hist.then_some(&mut hist[..m]));
+        // The one substep of the plan whose state the observation delay line keeps, if any
+        // (the same for every lane: it depends on the substep's place in the control step).
+        let keep_at = Flight::kept_substep(cfg, k, m);
+        let done = kernel::advance_planned(isa, &run, &mut x, keep_at.map(|at| (at, &mut *kept)));
+        let k0 = k;
         k += done;
         for (j, slot) in s.iter_mut().enumerate() {
             let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
@@ -614,12 +618,10 @@ fn step_lanes_planned<const N: usize>(
             }
             slot.t = slot.steps as f64 * cfg.control_dt + k as f64 * dt;
             slot.on_ground = false;
-            let state = |i: usize, out: &mut [f64; 17]| {
-                for (o, h) in out.iter_mut().zip(&hist[i]) {
-                    *o = h.0[j];
-                }
-            };
-            slot.flight.commit(cfg, &plans[j], done as usize, state);
+            let state: Option<(u64, [f64; 17])> = keep_at
+                .filter(|&at| at < done as usize)
+                .map(|at| (slot.substep_count(cfg, k0 + at as u32), std::array::from_fn(|i| kept[i].0[j])));
+            slot.flight.commit(cfg, &plans[j], done as usize, state.as_ref().map(|(c, x)| (*c, x)));
         }
         if hidden && done > 0 {
             telemetry_lanes(&mut s, &live, &tcmd_l[..done as usize], done as usize);

@@ -11,7 +11,6 @@ use crate::failure::LostSet;
 use crate::vehicle::Vehicle;
 use nalgebra::{Rotation3, Vector3};
 use rand::{RngExt, SeedableRng};
-use rand_distr::StandardNormal;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -36,10 +35,10 @@ impl Default for SubstepPlan {
     }
 }
 
-/// A standard normal draw (Ziggurat, exact: [`rand_distr::StandardNormal`]).
-#[inline]
+/// A standard normal draw (Ziggurat, exact: [`rand_distr::StandardNormal`]'s bits).
+#[inline(always)]
 fn normal(aux: &mut Pcg64Mcg) -> f64 {
-    aux.sample(StandardNormal)
+    super::normal::standard_normal(aux)
 }
 
 /// One exact Ornstein-Uhlenbeck step of the three gust components.
@@ -76,9 +75,10 @@ pub struct Flight {
     gust: [f64; 3],
     /// Thrust commands (N) waiting out the action delay, oldest first.
     cmd_line: VecDeque<[f64; 4]>,
-    /// States of the last `obs_delay + 1` substeps, oldest first (the observation is made from
-    /// the oldest only when it is read).
-    state_line: VecDeque<[f64; 17]>,
+    /// The states a delayed observation will show, oldest first, each with its substep count
+    /// since the reset: the start, and every state `obs_delay` substeps before the end of a
+    /// control step (the only ones ever observed; [`Self::record_state`]).
+    state_line: VecDeque<(u64, [f64; 17])>,
     /// Per-episode constants: gust decay and noise scale (per control step), and the
     /// motor-lag gain of the telemetry model (per substep).
     gust_decay: f64,
@@ -247,7 +247,9 @@ impl Flight {
         if !(w.gust_std > 0.0) {
             return;
         }
-        gust_step(&mut self.aux, &mut self.gust, self.gust_decay, self.gust_scale);
+        let mut aux = self.aux.clone();
+        gust_step(&mut aux, &mut self.gust, self.gust_decay, self.gust_scale);
+        self.aux = aux;
         let mut p = *model.perturbation();
         p.wind = std::array::from_fn(|i| w.mean[i] + self.gust[i]);
         model.set_perturbation(p);
@@ -287,13 +289,14 @@ impl Flight {
 
     /// After the first `done` substeps of `plan` ran (in lanes): the flight state as the scalar
     /// loop leaves it after them (but for the motor telemetry, which the batch runs in lanes).
-    /// `states(i, out)` writes the state after substep i of the plan.
+    /// `kept`: the state the kernel kept, with the substep count since the reset after which it
+    /// was (the plan's [`Self::kept_substep`]), if that substep was taken.
     pub(crate) fn commit(
         &mut self,
         cfg: &TaskConfig,
         plan: &SubstepPlan,
         done: usize,
-        states: impl Fn(usize, &mut [f64; 17]),
+        kept: Option<(u64, &[f64; 17])>,
     ) {
         if done == 0 {
             return;
@@ -301,27 +304,30 @@ impl Flight {
         let re = &cfg.realism;
         // Each substep pushed `f_cmd` and took the oldest of the `action_delay` commands.
         let d = re.action_delay as usize;
-        if d > 0 {
-            let k = done.min(d);
-            self.cmd_line.drain(..k);
-            self.cmd_line.extend(std::iter::repeat_n(plan.f_cmd, k));
+        if d > 0 && done >= d {
+            // The whole line was pushed out: it holds this step's command only.
+            self.cmd_line.iter_mut().for_each(|f| *f = plan.f_cmd);
+        } else if d > 0 {
+            self.cmd_line.drain(..done);
+            self.cmd_line.extend(std::iter::repeat_n(plan.f_cmd, done));
         }
-        // Only the last `obs_delay + 1` states stay in the line.
-        let d = re.obs_delay as usize;
-        if d > 0 {
-            if done > d {
-                // Every state the line held is pushed out: the last d + 1 replace it.
-                self.state_line.clear();
-            }
-            for i in done.saturating_sub(d + 1)..done {
-                if self.state_line.len() > d {
-                    self.state_line.pop_front();
-                }
-                // Written in place (no 136-byte temporary copied in).
-                self.state_line.push_back([0.0; 17]);
-                states(i, self.state_line.back_mut().expect("just pushed"));
-            }
+        if let Some((count, x)) = kept {
+            self.keep_state(cfg, count, x);
         }
+    }
+
+    /// Which of the substeps `k0..k0 + m` of a control step (0-based within the step) leaves a
+    /// state [`Self::record_state`] keeps: the same for every env of a task (`None`: none).
+    #[inline]
+    pub(crate) fn kept_substep(cfg: &TaskConfig, k0: u32, m: usize) -> Option<usize> {
+        let (d, n) = (cfg.realism.obs_delay as u64, cfg.substeps() as u64);
+        if d == 0 {
+            return None;
+        }
+        // Substep k0 + i ends with (k0 + i + 1) substeps of the step done; kept where
+        // that count plus the delay is a whole number of steps.
+        let i = (n - (k0 as u64 + 1 + d) % n) % n;
+        ((i as usize) < m).then_some(i as usize)
     }
 
     /// Whether the motor telemetry moves (hidden failures, a propeller lost): then the lanes
@@ -350,7 +356,16 @@ impl Flight {
 
     /// After a substep: the motor telemetry of lost propellers (their commanded speed, through
     /// the motor lag as if intact) and the observation delay line.
-    pub fn after_substep(&mut self, cfg: &TaskConfig, lost: LostSet, f_cmd: &[f64; 4], vehicle: &Vehicle, x: &State) {
+    /// `count`: substeps since the reset, this one included.
+    pub fn after_substep(
+        &mut self,
+        cfg: &TaskConfig,
+        lost: LostSet,
+        f_cmd: &[f64; 4],
+        vehicle: &Vehicle,
+        x: &State,
+        count: u64,
+    ) {
         if cfg.realism.observe_failure == ObserveFailure::Hidden && lost != LostSet::NONE {
             let a = self.telemetry_gain;
             for (i, w) in self.telemetry.iter_mut().enumerate() {
@@ -360,28 +375,46 @@ impl Flight {
                 }
             }
         }
-        self.record_state(cfg, x);
+        self.record_state(cfg, count, x);
     }
 
-    /// Keeps the last `obs_delay + 1` states for the delayed observation.
-    pub fn record_state(&mut self, cfg: &TaskConfig, x: &State) {
-        let d = cfg.realism.obs_delay as usize;
-        if d > 0 {
-            if self.state_line.len() > d {
-                self.state_line.pop_front();
-            }
+    /// For the delayed observation, after `count` substeps since the reset (0: the start): keeps
+    /// the states an observation will show. Observations are made at the ends of control steps
+    /// (counts that are multiples of n = `substeps`) and show the state `obs_delay` = d substeps
+    /// before (the start while there is none): the start, and every state whose count plus d is
+    /// a multiple of n. At most d / n + 2 of them can still be shown; older ones are dropped.
+    pub fn record_state(&mut self, cfg: &TaskConfig, count: u64, x: &State) {
+        let d = cfg.realism.obs_delay as u64;
+        if d > 0 && (count == 0 || (count + d).is_multiple_of(cfg.substeps() as u64)) {
             let mut a = [0.0; 17];
             a.copy_from_slice(x.as_slice());
-            self.state_line.push_back(a);
+            self.keep_state(cfg, count, &a);
         }
     }
 
-    /// The state the observation shows: `obs_delay` substeps old (the current one without delay).
-    pub fn observed_state(&self, cfg: &TaskConfig, current: &State) -> State {
-        match self.state_line.front() {
-            Some(old) if cfg.realism.obs_delay > 0 => State::from_column_slice(old),
-            _ => *current,
+    fn keep_state(&mut self, cfg: &TaskConfig, count: u64, x: &[f64; 17]) {
+        let cap = (cfg.realism.obs_delay / cfg.substeps()) as usize + 2;
+        if self.state_line.len() >= cap {
+            self.state_line.pop_front();
         }
+        self.state_line.push_back((count, *x));
+    }
+
+    /// The state the observation at `count` substeps since the reset (the env's clock: a whole
+    /// number of control steps) shows: the one `obs_delay` substeps earlier, the start while the
+    /// episode is younger. An episode that ended inside its last step (a crash, a divergence)
+    /// stays in its final state `current` for the rest of that step, so a delayed time it did
+    /// not reach shows that state.
+    pub fn observed_state(&self, cfg: &TaskConfig, count: u64, current: &State) -> State {
+        let d = cfg.realism.obs_delay as u64;
+        if d == 0 {
+            return *current;
+        }
+        let shown = match count.checked_sub(d) {
+            None => self.state_line.front(),
+            Some(at) => self.state_line.iter().rev().find(|(c, _)| *c == at),
+        };
+        shown.map_or(*current, |(_, x)| State::from_column_slice(x))
     }
 
     /// At the end of a control step (and at reset): this step's sensor noise, and the drift and
@@ -392,18 +425,21 @@ impl Flight {
             return;
         }
         let sq = dt.sqrt();
+        // A local copy of the stream, so that its state stays in registers over the 18 draws.
+        let mut aux = self.aux.clone();
         for i in 0..3 {
-            let n = self.normal();
+            let n = normal(&mut aux);
             self.pos_drift[i] += s.pos_drift * sq * n;
-            let n = self.normal();
+            let n = normal(&mut aux);
             self.gyro_bias[i] += s.gyro_bias_walk * sq * n;
         }
         let stds = [s.pos_std, s.vel_std, s.att_std, s.gyro_std];
         for (k, std) in stds.iter().enumerate() {
             for i in 0..3 {
-                self.noise[3 * k + i] = std * self.normal();
+                self.noise[3 * k + i] = std * normal(&mut aux);
             }
         }
+        self.aux = aux;
     }
 
     /// The observation as measured: the (possibly delayed) clean one, the failure display

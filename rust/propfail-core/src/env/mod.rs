@@ -4,6 +4,7 @@
 mod batch;
 mod config;
 mod flight;
+mod normal;
 pub mod obs;
 pub mod realism;
 mod reset;

@@ -169,7 +169,13 @@ impl Slot {
         self.done = false;
         self.flight.apply_due(self.t, &mut self.x, &mut self.lost_now, &mut self.model);
         self.flight.draw_noise(cfg, cfg.control_dt);
-        self.flight.record_state(cfg, &self.x);
+        self.flight.record_state(cfg, 0, &self.x);
+    }
+
+    /// Substeps since the reset after substep `k` (0-based) of the current control step.
+    #[inline]
+    pub(crate) fn substep_count(&self, cfg: &TaskConfig, k: u32) -> u64 {
+        self.steps as u64 * cfg.substeps() as u64 + k as u64 + 1
     }
 
     /// Thrust commands (N) from a normalised action in [-1, 1] (clipped), linear to [f_min, f_max].
@@ -247,7 +253,8 @@ impl Slot {
             }
             self.x = next;
             if !plain {
-                self.flight.after_substep(cfg, self.lost_now, &f_now, &self.model.vehicle, &self.x);
+                let count = self.substep_count(cfg, k);
+                self.flight.after_substep(cfg, self.lost_now, &f_now, &self.model.vehicle, &self.x, count);
             }
             if self.x[POS + 2] <= 0.0 {
                 match cfg.ground {
@@ -335,7 +342,8 @@ impl Slot {
     /// failure display, delay and sensor model of the task.
     pub fn observe_with(&self, cfg: &TaskConfig) -> Obs {
         let clean = if cfg.realism.obs_delay > 0 {
-            self.obs_of(&self.flight.observed_state(cfg, &self.x))
+            let count = self.steps as u64 * cfg.substeps() as u64;
+            self.obs_of(&self.flight.observed_state(cfg, count, &self.x))
         } else {
             self.obs_of(&self.x)
         };
