@@ -9,7 +9,9 @@ off and with all of them on, in the same build and run, as physics substeps per 
 but the 21 Gaussian draws per env step (3 for the gusts' control-rate OU step, 18 for the sensor
 noise, bias and drift), so the difference is what those draws cost.
 
-Run it with nothing else busy on the machine; BENCHMARKS.md quotes the medians."""
+The cases take turns, one block of `--steps` steps each, `--repeats` times; each is reported as
+its median, and beside it the median of its block-by-block ratios to options off. Run it with
+nothing else busy on the machine; BENCHMARKS.md quotes the medians."""
 
 from __future__ import annotations
 
@@ -47,19 +49,32 @@ NO_DRAWS = {**ALL_ON, "sensors": "ideal", "wind": {"mean": (1.0, 0.0, 0.0), "gus
 BASE = {"f_max": 7.6, "start_height": 250.0, "bounds": (100.0, 100.0, 300.0), "episode_seconds": 25.0}
 
 
-def substeps_per_s(kwargs: dict, envs: int, steps: int, repeats: int) -> float:
-    env = gym.make_vec("propfail/Quadrocopter-v0", num_envs=envs, **{**BASE, **kwargs})
-    env.reset(seed=0)
-    act = np.zeros((envs, 4), dtype=np.float32)
-    sub = env.unwrapped.config.substeps
-    env.step(act)
-    rates = []
-    for _ in range(repeats):
+class _Case:
+    """One configuration's vector env, stepped in timed blocks."""
+
+    def __init__(self, kwargs: dict, envs: int):
+        self.env = gym.make_vec("propfail/Quadrocopter-v0", num_envs=envs, **{**BASE, **kwargs})
+        self.env.reset(seed=0)
+        self.act = np.zeros((envs, 4), dtype=np.float32)
+        self.per_step = envs * self.env.unwrapped.config.substeps
+        self.env.step(self.act)
+        self.rates: list[float] = []
+
+    def block(self, steps: int) -> None:
         t = time.perf_counter()
         for _ in range(steps):
-            env.step(act)
-        rates.append(envs * steps * sub / (time.perf_counter() - t))
-    return statistics.median(rates)
+            self.env.step(self.act)
+        self.rates.append(self.per_step * steps / (time.perf_counter() - t))
+
+
+def measure(cases: dict[str, dict], envs: int, steps: int, repeats: int) -> dict[str, list[float]]:
+    """Substeps per second of each case, `repeats` blocks each, the cases taking turns block by
+    block (so that the machine's drift, large on a shared VM, falls on every case alike)."""
+    made = {name: _Case(kw, envs) for name, kw in cases.items()}
+    for _ in range(repeats):
+        for case in made.values():
+            case.block(steps)
+    return {name: case.rates for name, case in made.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,19 +86,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--breakdown", action="store_true", help="also all on without the Gaussian draws")
     ap.add_argument("--out", default=None, help="JSON output file (default: print only)")
     a = ap.parse_args(argv)
-    off = substeps_per_s({}, a.envs, a.steps, a.repeats)
+    cases = {"off": {}}
+    if not a.off_only:
+        cases["all_on"] = ALL_ON
+        if a.breakdown:
+            cases["no_draws"] = NO_DRAWS
+    rates = measure(cases, a.envs, a.steps, a.repeats)
+    med = {name: statistics.median(r) for name, r in rates.items()}
+    off = med["off"]
     out = {"envs": a.envs, "steps": a.steps, "repeats": a.repeats, "off_substeps_per_s": off,
            "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
            "command": " ".join(["python", os.path.relpath(sys.argv[0]), *sys.argv[1:]])}
-    print(f"options off: {off / 1e6:.2f} M substeps/s")
-    if not a.off_only:
-        on = substeps_per_s(ALL_ON, a.envs, a.steps, a.repeats)
-        out.update({"all_on_substeps_per_s": on, "all_on_over_off": on / off})
-        print(f"all options on: {on / 1e6:.2f} M substeps/s ({on / off:.1%} of off)")
-    if a.breakdown and not a.off_only:
-        nd = substeps_per_s(NO_DRAWS, a.envs, a.steps, a.repeats)
-        out.update({"no_draws_substeps_per_s": nd, "no_draws_over_off": nd / off})
-        print(f"all on but sensor noise and gusts: {nd / 1e6:.2f} M substeps/s ({nd / off:.1%} of off)")
+    print(f"options off: {off / 1e6:.2f} M substeps/s (median of {a.repeats} blocks of {a.steps} steps)")
+    for name, key, label in (("all_on", "all_on", "all options on"),
+                             ("no_draws", "no_draws", "all on but sensor noise and gusts")):
+        if name in med:
+            # Also the median of the block-by-block ratios (each against the off block before it).
+            paired = statistics.median(x / y for x, y in zip(rates[name], rates["off"]))
+            out.update({f"{key}_substeps_per_s": med[name], f"{key}_over_off": med[name] / off,
+                        f"{key}_over_off_paired": paired})
+            print(f"{label}: {med[name] / 1e6:.2f} M substeps/s ({med[name] / off:.1%} of off; "
+                  f"block by block {paired:.1%})")
     if a.out:
         with open(a.out, "w") as f:
             json.dump(out, f, indent=1)

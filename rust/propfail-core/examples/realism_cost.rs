@@ -86,6 +86,20 @@ fn main() {
             }
             return;
         }
+        if name == "nodelays" {
+            // All on against all on but the two delay lines (the plain lane path), alternately.
+            let mut all = base();
+            OPTIONS.iter().for_each(|(_, f)| f(&mut all));
+            let mut plain = all.clone();
+            (plain.realism.obs_delay, plain.realism.action_delay) = (0, 0);
+            let (mut a, mut b) = (0.0f64, 0.0f64);
+            for _ in 0..10 {
+                a = a.max(rate(&all, rounds));
+                b = b.max(rate(&plain, rounds));
+            }
+            println!("all on {:.1} ns per substep, without the delay lines {:.1}", 1e9 / a, 1e9 / b);
+            return;
+        }
         if name == "pair" {
             // Off and all on alternately, ten times each: the best of each (a quick ratio).
             let mut all = base();

@@ -342,8 +342,11 @@ pub struct LaneRun<'a, const N: usize> {
     pub max_rate: f64,
 }
 
+/// A lane state to copy out after one substep of a run: (substep, where to).
+pub type Keep<'a, const N: usize> = Option<(u32, &'a mut [Lanes<N>; 17])>;
+
 #[inline(always)]
-fn advance_body<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {
+fn advance_body<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17], mut keep: Keep<'_, N>) -> u32 {
     let max_rate2 = r.max_rate * r.max_rate;
     for k in 0..r.substeps {
         let next = rk4(r.consts, r.variant, x, r.cmd, r.dt);
@@ -351,6 +354,11 @@ fn advance_body<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u
             return k;
         }
         *x = next;
+        if let Some((at, out)) = keep.as_mut() {
+            if *at == k {
+                **out = next;
+            }
+        }
     }
     r.substeps
 }
@@ -443,18 +451,18 @@ pub fn advance_planned<const N: usize>(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2")]
-fn advance_avx2<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {
-    advance_body(r, x)
+fn advance_avx2<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17], keep: Keep<'_, N>) -> u32 {
+    advance_body(r, x, keep)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2,avx512f,avx512dq")]
-fn advance_avx512<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {
-    advance_body(r, x)
+fn advance_avx512<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17], keep: Keep<'_, N>) -> u32 {
+    advance_body(r, x, keep)
 }
 
-fn advance_portable<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {
-    advance_body(r, x)
+fn advance_portable<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17], keep: Keep<'_, N>) -> u32 {
+    advance_body(r, x, keep)
 }
 
 /// Instruction set of the lane kernel: chosen at run time, overridable for tests and benchmarks.
@@ -509,17 +517,24 @@ pub fn best_isa() -> Isa {
 /// An instruction set this CPU lacks runs the portable code (the same bits).
 #[inline]
 pub fn advance<const N: usize>(isa: Isa, r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17]) -> u32 {
+    advance_keeping(isa, r, x, None)
+}
+
+/// [`advance`], copying the state after substep k of the run to `out` if taken, with
+/// `keep = Some((k, out))` (for the observation delay line).
+#[inline]
+pub fn advance_keeping<const N: usize>(isa: Isa, r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17], keep: Keep<'_, N>) -> u32 {
     match isa {
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 if Isa::Avx512.available() => {
             // SAFETY: the CPU has these features (checked just above; std caches the detection).
-            unsafe { advance_avx512(r, x) }
+            unsafe { advance_avx512(r, x, keep) }
         }
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 if Isa::Avx2.available() => {
             // SAFETY: as above.
-            unsafe { advance_avx2(r, x) }
+            unsafe { advance_avx2(r, x, keep) }
         }
-        _ => advance_portable(r, x),
+        _ => advance_portable(r, x, keep),
     }
 }

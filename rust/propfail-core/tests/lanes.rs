@@ -358,3 +358,37 @@ fn delayed_observation_at_a_crash_is_the_delayed_clock() {
         }
     }
 }
+
+/// Each delay line alone, shorter and longer than a control step, with sensors and hidden
+/// failures (the lanes' steady-state runs, their planned loop, and the scalar loop): the same
+/// bits on every instruction set, thread count, batch size and as single envs.
+#[test]
+fn delay_lines_alone_in_lanes_match_scalar() {
+    for (obs_delay, action_delay) in [(5, 0), (0, 3), (9, 1), (0, 14), (23, 0)] {
+        let mut c = TaskConfig { lost: LostSet::NONE, ..TaskConfig::default() };
+        c.realism.failures = FailureSpec::Random { case: FailureCase::AnyOne, time: [0.1, 0.4], gap: [0.0, 0.0] };
+        c.realism.observe_failure = ObserveFailure::Hidden;
+        c.realism.sensors = SensorModel::MOCAP;
+        c.realism.obs_delay = obs_delay;
+        c.realism.action_delay = action_delay;
+        c.start.height = 3.0;
+        let mode = Autoreset::NextStep;
+        let what = format!("obs_delay {obs_delay}, action_delay {action_delay}");
+        let scalar = run_isa(&c, mode, 70, 0, Some(2), 120, None);
+        for isa in [Some(Isa::Portable), Some(Isa::Avx2), Some(Isa::Avx512)] {
+            assert_eq!(
+                scalar,
+                run_isa(&c, mode, 70, 0, Some(2), 120, isa),
+                "{what}: kernel {isa:?} differs from scalar"
+            );
+        }
+        assert_eq!(scalar, run(&c, mode, 70, 0, Some(1), 120), "{what}: thread count changes results");
+        for i in [0usize, 33] {
+            assert_eq!(
+                scalar[i],
+                run(&c, mode, 1, i as u64, None, 120)[0],
+                "{what}: env {i} differs from a single env"
+            );
+        }
+    }
+}

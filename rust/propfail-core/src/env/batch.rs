@@ -561,6 +561,19 @@ fn step_lanes_planned<const N: usize>(
     let hidden = s.iter().flatten().any(|sl| Flight::telemetry_moves(cfg, sl.lost_now));
     let mut reasons = [Reason::None; N];
     let mut k = 0u32;
+    // The delay lines' steady state first ([`step_lanes_in_runs`]); the planned loop otherwise,
+    // or from where a lane left the clear case.
+    let mut held = [None; N];
+    let steady = s.iter_mut().zip(held.iter_mut()).all(|(sl, h)| match sl {
+        None => true,
+        Some(sl) => sl.flight.steady_held(cfg, &sl.x, &sl.model).map(|line| *h = line).is_some(),
+    });
+    if steady {
+        let pick = |j: usize| if live[j] { j } else { first };
+        let consts = Consts::gather(std::array::from_fn(|j| &c1[pick(j)]));
+        let run = Runs { consts: &consts, variant, f_cmd: &f_cmd, held: &held, hidden };
+        k = step_lanes_in_runs(cfg, isa, &mut s, &live, &run, kept);
+    }
     while k < n {
         let m = PLAN.min((n - k) as usize);
         for (j, slot) in s.iter_mut().enumerate() {
@@ -621,7 +634,7 @@ fn step_lanes_planned<const N: usize>(
             let state: Option<(u64, [f64; 17])> = keep_at
                 .filter(|&at| at < done as usize)
                 .map(|at| (slot.substep_count(cfg, k0 + at as u32), std::array::from_fn(|i| kept[i].0[j])));
-            slot.flight.commit(cfg, &plans[j], done as usize, state.as_ref().map(|(c, x)| (*c, x)));
+            slot.flight.commit(cfg, &f_cmd[j], done as usize, state.as_ref().map(|(c, x)| (*c, x)));
         }
         if hidden && done > 0 {
             telemetry_lanes(&mut s, &live, &tcmd_l[..done as usize], done as usize);
@@ -637,6 +650,96 @@ fn step_lanes_planned<const N: usize>(
         }
     }
     finish_lanes(cfg, s, acts, &x_start, &reasons)
+}
+
+/// What [`step_lanes_in_runs`] runs with: the lanes' constants, each env's thrust command (N) and
+/// the command its action delay line holds (None without a delay), whether telemetry moves.
+struct Runs<'a, const N: usize> {
+    consts: &'a Consts<Lanes<N>>,
+    variant: Variant,
+    f_cmd: &'a [[f64; 4]; N],
+    held: &'a [Option<[f64; 4]>; N],
+    hidden: bool,
+}
+
+/// [`step_lanes_planned`] in the delay lines' steady state: the action delay line of every env
+/// holds one command ([`Flight::steady_held`]), or there is no action delay. The control step is
+/// then at most two runs of a constant command (the held one over the first `action_delay`
+/// substeps, then this step's), which the plain lane kernel runs with the command in registers
+/// (no plan per substep), copying out the state the observation delay line keeps. Returns the substeps taken, all unless a lane left the clear case (the planned loop
+/// goes on from there), with every env's state, clock, delay lines and telemetry as after them.
+fn step_lanes_in_runs<const N: usize>(
+    cfg: &TaskConfig,
+    isa: Isa,
+    s: &mut [Option<&mut Slot>; N],
+    live: &[bool; N],
+    r: &Runs<'_, N>,
+    kept: &mut [Lanes<N>; 17],
+) -> u32 {
+    let n = cfg.substeps();
+    let dt = cfg.physics_dt;
+    let d = cfg.realism.action_delay;
+    let first = live.iter().position(|&l| l).expect("a live lane");
+    let pick = |j: usize| if live[j] { j } else { first };
+    // The speed commands of a thrust command per env (the lost propellers stopped) and the
+    // telemetry's (as if intact), as the planned loop converts them.
+    let convert = |f: &dyn Fn(usize) -> [f64; 4]| {
+        let mut c = [Lanes::<N>::default(); 4];
+        let mut t = [Lanes::<N>::default(); 4];
+        for j in 0..N {
+            let sl = s[pick(j)].as_ref().expect("live");
+            let tv = speed_commands(&sl.model.vehicle, LostSet::NONE, &f(pick(j)));
+            for a in 0..4 {
+                t[a].0[j] = tv[a];
+                c[a].0[j] = if sl.lost_now.is_lost(a) { 0.0 } else { tv[a] };
+            }
+        }
+        (c, t)
+    };
+    let now = convert(&|j| r.f_cmd[j]);
+    let before = if d > 0 { convert(&|j| r.held[j].expect("a held command")) } else { now };
+    let keep_at = Flight::kept_substep(cfg, 0, n as usize).map(|at| at as u32);
+    let mut x: [Lanes<N>; 17] =
+        std::array::from_fn(|i| Lanes(std::array::from_fn(|j| s[pick(j)].as_ref().expect("live").x[i])));
+    let mut k = 0u32;
+    for (start, end) in [(0, d), (d, n)] {
+        if end <= start {
+            continue;
+        }
+        let (cmd, tcmd) = if start < d { &before } else { &now };
+        let run = LaneRun {
+            consts: r.consts,
+            variant: r.variant,
+            cmd,
+            dt,
+            substeps: end - start,
+            max_rate: cfg.max_body_rate,
+        };
+        let keep = keep_at.filter(|at| (start..end).contains(at)).map(|at| (at - start, &mut *kept));
+        let done = kernel::advance_keeping(isa, &run, &mut x, keep);
+        if r.hidden && done > 0 {
+            telemetry_lanes(s, live, std::slice::from_ref(tcmd), done as usize);
+        }
+        k += done;
+        if k < end {
+            break;
+        }
+    }
+    if k == 0 {
+        return 0;
+    }
+    for (j, slot) in s.iter_mut().enumerate() {
+        let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
+        for (i, xi) in x.iter().enumerate() {
+            slot.x[i] = xi.0[j];
+        }
+        slot.t = slot.steps as f64 * cfg.control_dt + k as f64 * dt;
+        slot.on_ground = false;
+        let state: Option<(u64, [f64; 17])> =
+            keep_at.filter(|&at| at < k).map(|at| (slot.substep_count(cfg, at), std::array::from_fn(|i| kept[i].0[j])));
+        slot.flight.commit(cfg, &r.f_cmd[j], k as usize, state.as_ref().map(|(c, x)| (*c, x)));
+    }
+    k
 }
 
 /// The hidden-failure telemetry of the live lanes whose propellers are lost over `done`

@@ -25,13 +25,11 @@ pub(crate) struct SubstepPlan {
     pub m: usize,
     /// Thrust command (N) after the action delay, per substep.
     pub f_now: [[f64; 4]; PLAN],
-    /// The thrust command (N) of this control step.
-    f_cmd: [f64; 4],
 }
 
 impl Default for SubstepPlan {
     fn default() -> Self {
-        SubstepPlan { m: 0, f_now: [[0.0; 4]; PLAN], f_cmd: [0.0; 4] }
+        SubstepPlan { m: 0, f_now: [[0.0; 4]; PLAN] }
     }
 }
 
@@ -75,6 +73,10 @@ pub struct Flight {
     gust: [f64; 3],
     /// Thrust commands (N) waiting out the action delay, oldest first.
     cmd_line: VecDeque<[f64; 4]>,
+    /// Some(f): the line holds `action_delay` copies of f, and `cmd_line` is stale (its steady
+    /// state after a full step, kept here in the slot: no access to the line's heap buffer, a
+    /// cache miss per env step). [`Self::cmd_line`] writes it out when the line is needed.
+    cmd_steady: Option<[f64; 4]>,
     /// The states a delayed observation will show, oldest first, each with its substep count
     /// since the reset: the start, and every state `obs_delay` substeps before the end of a
     /// control step (the only ones ever observed; [`Self::record_state`]).
@@ -104,6 +106,7 @@ impl Flight {
             noise: [0.0; 12],
             gust: [0.0; 3],
             cmd_line: VecDeque::new(),
+            cmd_steady: None,
             state_line: VecDeque::new(),
             gust_decay: 1.0,
             gust_scale: 0.0,
@@ -167,6 +170,7 @@ impl Flight {
         }
         self.telemetry = std::array::from_fn(|i| x[PROP + i]);
         self.cmd_line.clear();
+        self.cmd_steady = None;
         self.state_line.clear();
         let dt = cfg.physics_dt;
         (self.gust_decay, self.gust_scale) = match re.wind {
@@ -231,13 +235,23 @@ impl Flight {
         if delay == 0 {
             return f_cmd;
         }
-        if self.cmd_line.is_empty() {
+        let line = self.cmd_line(delay as usize);
+        if line.is_empty() {
             // Before the first delayed command arrives the motors hold the start's thrust.
             let held: [f64; 4] = std::array::from_fn(|i| vehicle.kappa_f * x[PROP + i] * x[PROP + i]);
-            self.cmd_line.extend(std::iter::repeat_n(held, delay as usize));
+            line.extend(std::iter::repeat_n(held, delay as usize));
         }
-        self.cmd_line.push_back(f_cmd);
-        self.cmd_line.pop_front().expect("delay line holds delay + 1 commands")
+        line.push_back(f_cmd);
+        line.pop_front().expect("delay line holds delay + 1 commands")
+    }
+
+    /// The action delay line of delay `d`, written out if it was held as its steady state.
+    fn cmd_line(&mut self, d: usize) -> &mut VecDeque<[f64; 4]> {
+        if let Some(f) = self.cmd_steady.take() {
+            self.cmd_line.clear();
+            self.cmd_line.extend(std::iter::repeat_n(f, d));
+        }
+        &mut self.cmd_line
     }
 
     /// At the end of a control step: the gusts of the next one (an exact OU step over
@@ -255,6 +269,32 @@ impl Flight {
         model.set_perturbation(p);
     }
 
+    /// The action delay line in its steady state: with a delay shorter than the control step,
+    /// a line holding one command only (a full step after a reset or a new command), which the
+    /// substeps before the delay take, then this step's. A new line is filled first, as
+    /// [`Self::plan`] does. `Some(None)` without an action delay; None when the line holds
+    /// several commands or the delay is a step or longer ([`Self::plan`] then).
+    pub(crate) fn steady_held(&mut self, cfg: &TaskConfig, x: &State, model: &Model) -> Option<Option<[f64; 4]>> {
+        let d = cfg.realism.action_delay as usize;
+        if d == 0 {
+            return Some(None);
+        }
+        if d >= cfg.substeps() as usize {
+            return None;
+        }
+        if let Some(f) = self.cmd_steady {
+            return Some(Some(f));
+        }
+        if self.cmd_line.is_empty() {
+            let v = &model.vehicle;
+            let held: [f64; 4] = std::array::from_fn(|i| v.kappa_f * x[PROP + i] * x[PROP + i]);
+            self.cmd_line.extend(std::iter::repeat_n(held, d));
+        }
+        let first = *self.cmd_line.front()?;
+        let bits = first.map(f64::to_bits);
+        self.cmd_line.iter().all(|f| f.map(f64::to_bits) == bits).then_some(Some(first))
+    }
+
     /// What substeps `k0..k0 + m` (m <= [`PLAN`]) of a control step with thrust commands `f_cmd`
     /// will see, into `plan`: the command after the action delay, so that the flight state is
     /// unchanged (but for the delay line's first fill, which the scalar loop makes the same
@@ -270,10 +310,11 @@ impl Flight {
         plan: &mut SubstepPlan,
     ) {
         let d = cfg.realism.action_delay as usize;
-        if d > 0 && self.cmd_line.is_empty() {
+        let line = self.cmd_line(d);
+        if d > 0 && line.is_empty() {
             let v = &model.vehicle;
             let held: [f64; 4] = std::array::from_fn(|i| v.kappa_f * x[PROP + i] * x[PROP + i]);
-            self.cmd_line.extend(std::iter::repeat_n(held, d));
+            line.extend(std::iter::repeat_n(held, d));
         }
         // The line holds `d` commands, oldest first: substep i takes line[i], then `f_cmd`.
         let (line_a, line_b) = self.cmd_line.as_slices();
@@ -284,20 +325,13 @@ impl Flight {
             *f = *f_cmd;
         }
         plan.m = m;
-        plan.f_cmd = *f_cmd;
     }
 
     /// After the first `done` substeps of `plan` ran (in lanes): the flight state as the scalar
     /// loop leaves it after them (but for the motor telemetry, which the batch runs in lanes).
     /// `kept`: the state the kernel kept, with the substep count since the reset after which it
     /// was (the plan's [`Self::kept_substep`]), if that substep was taken.
-    pub(crate) fn commit(
-        &mut self,
-        cfg: &TaskConfig,
-        plan: &SubstepPlan,
-        done: usize,
-        kept: Option<(u64, &[f64; 17])>,
-    ) {
+    pub(crate) fn commit(&mut self, cfg: &TaskConfig, f_cmd: &[f64; 4], done: usize, kept: Option<(u64, &[f64; 17])>) {
         if done == 0 {
             return;
         }
@@ -306,10 +340,11 @@ impl Flight {
         let d = re.action_delay as usize;
         if d > 0 && done >= d {
             // The whole line was pushed out: it holds this step's command only.
-            self.cmd_line.iter_mut().for_each(|f| *f = plan.f_cmd);
+            self.cmd_steady = Some(*f_cmd);
         } else if d > 0 {
-            self.cmd_line.drain(..done);
-            self.cmd_line.extend(std::iter::repeat_n(plan.f_cmd, done));
+            let line = self.cmd_line(d);
+            line.drain(..done);
+            line.extend(std::iter::repeat_n(*f_cmd, done));
         }
         if let Some((count, x)) = kept {
             self.keep_state(cfg, count, x);
