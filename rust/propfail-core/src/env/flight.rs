@@ -80,7 +80,10 @@ pub struct Flight {
     /// The states a delayed observation will show, oldest first, each with its substep count
     /// since the reset: the start, and every state `obs_delay` substeps before the end of a
     /// control step (the only ones ever observed; [`Self::record_state`]).
+    /// (With a delay shorter than a control step only the newest can still be shown: it is kept
+    /// in `state_newest` instead, in the slot, not in a heap buffer.)
     state_line: VecDeque<(u64, [f64; 17])>,
+    state_newest: Option<(u64, [f64; 17])>,
     /// Per-episode constants: gust decay and noise scale (per control step), and the
     /// motor-lag gain of the telemetry model (per substep).
     gust_decay: f64,
@@ -108,6 +111,7 @@ impl Flight {
             cmd_line: VecDeque::new(),
             cmd_steady: None,
             state_line: VecDeque::new(),
+            state_newest: None,
             gust_decay: 1.0,
             gust_scale: 0.0,
             telemetry_gain: 1.0,
@@ -172,6 +176,7 @@ impl Flight {
         self.cmd_line.clear();
         self.cmd_steady = None;
         self.state_line.clear();
+        self.state_newest = None;
         let dt = cfg.physics_dt;
         (self.gust_decay, self.gust_scale) = match re.wind {
             Some(w) => {
@@ -417,7 +422,8 @@ impl Flight {
     /// the states an observation will show. Observations are made at the ends of control steps
     /// (counts that are multiples of n = `substeps`) and show the state `obs_delay` = d substeps
     /// before (the start while there is none): the start, and every state whose count plus d is
-    /// a multiple of n. At most d / n + 2 of them can still be shown; older ones are dropped.
+    /// a multiple of n. At most d / n + 2 of them can still be shown (one if d < n); older ones
+    /// are dropped.
     pub fn record_state(&mut self, cfg: &TaskConfig, count: u64, x: &State) {
         let d = cfg.realism.obs_delay as u64;
         if d > 0 && (count == 0 || (count + d).is_multiple_of(cfg.substeps() as u64)) {
@@ -428,6 +434,10 @@ impl Flight {
     }
 
     fn keep_state(&mut self, cfg: &TaskConfig, count: u64, x: &[f64; 17]) {
+        if cfg.realism.obs_delay < cfg.substeps() {
+            self.state_newest = Some((count, *x));
+            return;
+        }
         let cap = (cfg.realism.obs_delay / cfg.substeps()) as usize + 2;
         if self.state_line.len() >= cap {
             self.state_line.pop_front();
@@ -445,9 +455,11 @@ impl Flight {
         if d == 0 {
             return *current;
         }
-        let shown = match count.checked_sub(d) {
-            None => self.state_line.front(),
-            Some(at) => self.state_line.iter().rev().find(|(c, _)| *c == at),
+        let shown = match (count.checked_sub(d), d < cfg.substeps() as u64) {
+            (None, true) => self.state_newest.as_ref(),
+            (None, false) => self.state_line.front(),
+            (Some(at), true) => self.state_newest.as_ref().filter(|(c, _)| *c == at),
+            (Some(at), false) => self.state_line.iter().rev().find(|(c, _)| *c == at),
         };
         shown.map_or(*current, |(_, x)| State::from_column_slice(x))
     }
