@@ -18,6 +18,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+
+# numpy's BLAS threads would spin beside rayon's on the same cores.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import platform
 import statistics
 import sys
