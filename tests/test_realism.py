@@ -208,3 +208,25 @@ def test_in_flight_tasks_and_their_determinism(env_id):
     vec = gym.make_vec(env_id, num_envs=8)
     ov, _ = vec.reset(seed=9)
     assert np.array_equal(o, ov[5])
+
+
+def test_pickled_env_continues_its_delay_lines_and_noise():
+    """A copy taken mid-flight (delay lines in their steady state, a failure pending, noise and
+    gusts drawn) steps on exactly as the original, in a vector env (lanes) and alone."""
+    import pickle
+
+    kwargs = dict(lost=(), failures={"case": "any-one", "time": (0.3, 0.6)}, observe_failure="none",
+                  sensors="onboard", obs_delay=0.005, action_delay=0.003, linear_drag=0.05,
+                  wind={"mean": (1.0, 0.0, 0.0), "gust_std": 0.5, "gust_time": 1.0})
+    rng = np.random.default_rng(4)
+    for env in (gym.make_vec("propfail/Quadrocopter-v0", num_envs=8, **kwargs), QuadrocopterEnv(**kwargs)):
+        shape = (8, 4) if hasattr(env, "num_envs") else (4,)
+        env.reset(seed=11)
+        acts = rng.uniform(-0.2, 0.6, (80, *shape)).astype(np.float32)
+        for a in acts[:25]:
+            env.step(a)
+        dup = pickle.loads(pickle.dumps(env))
+        for a in acts[25:]:
+            o1, r1, *_ = env.step(a)
+            o2, r2, *_ = dup.step(a)
+            assert np.array_equal(o1, o2) and np.array_equal(r1, r2)

@@ -392,3 +392,35 @@ fn delay_lines_alone_in_lanes_match_scalar() {
         }
     }
 }
+
+/// A batch restored from its envs' snapshots (pickle, copy) steps on with exactly the original's
+/// bits, every realism option on: the flight state's floats (gusts, their decay, telemetry, delay
+/// lines) survive the JSON round trip exactly.
+#[test]
+fn restored_snapshots_continue_bit_for_bit() {
+    for (name, cfg, mode) in realism_configs() {
+        for n in [1usize, 8] {
+            let mut a = BatchEnv::new(cfg.clone(), n, 11, Some(1)).expect("valid");
+            let step = |env: &mut BatchEnv, s: u64| -> Vec<u64> {
+                let acts: Vec<f64> = (0..n).flat_map(|i| actions(1, s * 1_000_003 + i as u64)).collect();
+                let mut bits: Vec<u64> = env
+                    .step(&acts, mode)
+                    .expect("finite")
+                    .iter()
+                    .flat_map(|o| o.obs.iter().map(|v| v.to_bits() as u64))
+                    .collect();
+                bits.extend(env.slots().iter().flat_map(|sl| sl.x.iter().map(|v| v.to_bits())));
+                bits
+            };
+            for s in 0..25 {
+                step(&mut a, s);
+            }
+            let snap: Vec<_> = a.slots().iter().map(|s| s.snapshot()).collect();
+            let mut b = BatchEnv::new(cfg.clone(), n, 0, Some(1)).expect("valid");
+            b.restore(&snap).expect("a valid snapshot");
+            for s in 25..100 {
+                assert_eq!(step(&mut a, s), step(&mut b, s), "{name}, {n} envs: the copy differs at step {s}");
+            }
+        }
+    }
+}
