@@ -345,6 +345,16 @@ pub struct LaneRun<'a, const N: usize> {
 /// A lane state to copy out after one substep of a run: (substep, where to).
 pub type Keep<'a, const N: usize> = Option<(u32, &'a mut [Lanes<N>; 17])>;
 
+/// Copies `next`, the state after substep `k`, out if `keep` asks for that substep.
+#[inline(always)]
+fn keep_if<const N: usize>(keep: &mut Keep<'_, N>, k: u32, next: &[Lanes<N>; 17]) {
+    if let Some((at, out)) = keep.as_mut() {
+        if *at == k {
+            **out = *next;
+        }
+    }
+}
+
 #[inline(always)]
 fn advance_body<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17], mut keep: Keep<'_, N>) -> u32 {
     let max_rate2 = r.max_rate * r.max_rate;
@@ -354,11 +364,7 @@ fn advance_body<const N: usize>(r: &LaneRun<'_, N>, x: &mut [Lanes<N>; 17], mut 
             return k;
         }
         *x = next;
-        if let Some((at, out)) = keep.as_mut() {
-            if *at == k {
-                **out = next;
-            }
-        }
+        keep_if(&mut keep, k, &next);
     }
     r.substeps
 }
@@ -375,11 +381,7 @@ pub struct PlanRun<'a, const N: usize> {
 }
 
 #[inline(always)]
-fn advance_planned_body<const N: usize>(
-    r: &PlanRun<'_, N>,
-    x: &mut [Lanes<N>; 17],
-    mut keep: Option<(usize, &mut [Lanes<N>; 17])>,
-) -> u32 {
+fn advance_planned_body<const N: usize>(r: &PlanRun<'_, N>, x: &mut [Lanes<N>; 17], mut keep: Keep<'_, N>) -> u32 {
     let max_rate2 = r.max_rate * r.max_rate;
     for (k, cmd) in r.cmd.iter().enumerate() {
         let next = rk4(r.consts, r.variant, x, cmd, r.dt);
@@ -387,40 +389,24 @@ fn advance_planned_body<const N: usize>(
             return k as u32;
         }
         *x = next;
-        if let Some((at, out)) = keep.as_mut() {
-            if *at == k {
-                **out = next;
-            }
-        }
+        keep_if(&mut keep, k as u32, &next);
     }
     r.cmd.len() as u32
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2")]
-fn advance_planned_avx2<const N: usize>(
-    r: &PlanRun<'_, N>,
-    x: &mut [Lanes<N>; 17],
-    keep: Option<(usize, &mut [Lanes<N>; 17])>,
-) -> u32 {
+fn advance_planned_avx2<const N: usize>(r: &PlanRun<'_, N>, x: &mut [Lanes<N>; 17], keep: Keep<'_, N>) -> u32 {
     advance_planned_body(r, x, keep)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2,avx512f,avx512dq")]
-fn advance_planned_avx512<const N: usize>(
-    r: &PlanRun<'_, N>,
-    x: &mut [Lanes<N>; 17],
-    keep: Option<(usize, &mut [Lanes<N>; 17])>,
-) -> u32 {
+fn advance_planned_avx512<const N: usize>(r: &PlanRun<'_, N>, x: &mut [Lanes<N>; 17], keep: Keep<'_, N>) -> u32 {
     advance_planned_body(r, x, keep)
 }
 
-fn advance_planned_portable<const N: usize>(
-    r: &PlanRun<'_, N>,
-    x: &mut [Lanes<N>; 17],
-    keep: Option<(usize, &mut [Lanes<N>; 17])>,
-) -> u32 {
+fn advance_planned_portable<const N: usize>(r: &PlanRun<'_, N>, x: &mut [Lanes<N>; 17], keep: Keep<'_, N>) -> u32 {
     advance_planned_body(r, x, keep)
 }
 
@@ -428,12 +414,7 @@ fn advance_planned_portable<const N: usize>(
 /// state after substep k, if taken, to `out` (for the observation delay line). Same bits as the
 /// scalar kernel per lane, on every instruction set.
 #[inline]
-pub fn advance_planned<const N: usize>(
-    isa: Isa,
-    r: &PlanRun<'_, N>,
-    x: &mut [Lanes<N>; 17],
-    keep: Option<(usize, &mut [Lanes<N>; 17])>,
-) -> u32 {
+pub fn advance_planned<const N: usize>(isa: Isa, r: &PlanRun<'_, N>, x: &mut [Lanes<N>; 17], keep: Keep<'_, N>) -> u32 {
     match isa {
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 if Isa::Avx512.available() => {

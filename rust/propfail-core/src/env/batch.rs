@@ -598,11 +598,8 @@ fn step_lanes_planned<const N: usize>(
             }
             for j in 0..N {
                 let p = pick(j);
-                // The speeds as if intact (the telemetry's), then the lost ones stopped.
                 let (c, t): ([f64; 4], [f64; 4]) = if changed(j) {
-                    let sl = s[p].as_ref().expect("live");
-                    let t = speed_commands(&sl.model.vehicle, LostSet::NONE, &plans[p].f_now[i]);
-                    (std::array::from_fn(|a| if sl.lost_now.is_lost(a) { 0.0 } else { t[a] }), t)
+                    lane_speeds(s[p].as_ref().expect("live"), &plans[p].f_now[i])
                 } else {
                     (std::array::from_fn(|a| cmd_l[i - 1][a].0[j]), std::array::from_fn(|a| tcmd_l[i - 1][a].0[j]))
                 };
@@ -619,23 +616,8 @@ fn step_lanes_planned<const N: usize>(
         // (the same for every lane: it depends on the substep's place in the control step).
         let keep_at = Flight::kept_substep(cfg, k, m);
         let done = kernel::advance_planned(isa, &run, &mut x, keep_at.map(|at| (at, &mut *kept)));
-        let k0 = k;
+        commit_lanes(cfg, &mut s, &live, &x, (k, k + done), keep_at.map(|at| k + at), kept, &f_cmd);
         k += done;
-        for (j, slot) in s.iter_mut().enumerate() {
-            let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
-            if done == 0 {
-                continue;
-            }
-            for (i, xi) in x.iter().enumerate() {
-                slot.x[i] = xi.0[j];
-            }
-            slot.t = slot.steps as f64 * cfg.control_dt + k as f64 * dt;
-            slot.on_ground = false;
-            let state: Option<(u64, [f64; 17])> = keep_at
-                .filter(|&at| at < done as usize)
-                .map(|at| (slot.substep_count(cfg, k0 + at as u32), std::array::from_fn(|i| kept[i].0[j])));
-            slot.flight.commit(cfg, &f_cmd[j], done as usize, state.as_ref().map(|(c, x)| (*c, x)));
-        }
         if hidden && done > 0 {
             telemetry_lanes(&mut s, &live, &tcmd_l[..done as usize], done as usize);
         }
@@ -666,8 +648,9 @@ struct Runs<'a, const N: usize> {
 /// holds one command ([`Flight::steady_held`]), or there is no action delay. The control step is
 /// then at most two runs of a constant command (the held one over the first `action_delay`
 /// substeps, then this step's), which the plain lane kernel runs with the command in registers
-/// (no plan per substep), copying out the state the observation delay line keeps. Returns the substeps taken, all unless a lane left the clear case (the planned loop
-/// goes on from there), with every env's state, clock, delay lines and telemetry as after them.
+/// (no plan per substep), copying out the state the observation delay line keeps. Returns the
+/// substeps taken, all unless a lane left the clear case (the planned loop goes on from there),
+/// with every env's state, clock, delay lines and telemetry as after them.
 fn step_lanes_in_runs<const N: usize>(
     cfg: &TaskConfig,
     isa: Isa,
@@ -681,24 +664,21 @@ fn step_lanes_in_runs<const N: usize>(
     let d = cfg.realism.action_delay;
     let first = live.iter().position(|&l| l).expect("a live lane");
     let pick = |j: usize| if live[j] { j } else { first };
-    // The speed commands of a thrust command per env (the lost propellers stopped) and the
-    // telemetry's (as if intact), as the planned loop converts them.
+    // Each env's speed commands and telemetry commands of a thrust command, in lanes.
     let convert = |f: &dyn Fn(usize) -> [f64; 4]| {
         let mut c = [Lanes::<N>::default(); 4];
         let mut t = [Lanes::<N>::default(); 4];
         for j in 0..N {
-            let sl = s[pick(j)].as_ref().expect("live");
-            let tv = speed_commands(&sl.model.vehicle, LostSet::NONE, &f(pick(j)));
+            let (cv, tv) = lane_speeds(s[pick(j)].as_ref().expect("live"), &f(pick(j)));
             for a in 0..4 {
-                t[a].0[j] = tv[a];
-                c[a].0[j] = if sl.lost_now.is_lost(a) { 0.0 } else { tv[a] };
+                (c[a].0[j], t[a].0[j]) = (cv[a], tv[a]);
             }
         }
         (c, t)
     };
     let now = convert(&|j| r.f_cmd[j]);
     let before = if d > 0 { convert(&|j| r.held[j].expect("a held command")) } else { now };
-    let keep_at = Flight::kept_substep(cfg, 0, n as usize).map(|at| at as u32);
+    let keep_at = Flight::kept_substep(cfg, 0, n as usize);
     let mut x: [Lanes<N>; 17] =
         std::array::from_fn(|i| Lanes(std::array::from_fn(|j| s[pick(j)].as_ref().expect("live").x[i])));
     let mut k = 0u32;
@@ -725,21 +705,48 @@ fn step_lanes_in_runs<const N: usize>(
             break;
         }
     }
-    if k == 0 {
-        return 0;
+    commit_lanes(cfg, s, live, &x, (0, k), keep_at, kept, r.f_cmd);
+    k
+}
+
+/// The speed commands of thrust command `f` (N) for env `sl`, the lost propellers stopped, and
+/// its telemetry's (the speeds as if intact).
+#[inline]
+fn lane_speeds(sl: &Slot, f: &[f64; 4]) -> ([f64; 4], [f64; 4]) {
+    let t = speed_commands(&sl.model.vehicle, LostSet::NONE, f);
+    (std::array::from_fn(|a| if sl.lost_now.is_lost(a) { 0.0 } else { t[a] }), t)
+}
+
+/// After the lanes took the substeps `from..to` of the control step (state `x`): each live env's
+/// state and clock as the scalar loop leaves them, and its delay lines ([`Flight::commit`]),
+/// with the state the kernel kept (`kept`, after substep `keep_at` of the step) if it was taken.
+#[allow(clippy::too_many_arguments)]
+fn commit_lanes<const N: usize>(
+    cfg: &TaskConfig,
+    s: &mut [Option<&mut Slot>; N],
+    live: &[bool; N],
+    x: &[Lanes<N>; 17],
+    (from, to): (u32, u32),
+    keep_at: Option<u32>,
+    kept: &[Lanes<N>; 17],
+    f_cmd: &[[f64; 4]; N],
+) {
+    if to == from {
+        return;
     }
     for (j, slot) in s.iter_mut().enumerate() {
         let Some(slot) = slot.as_mut().filter(|_| live[j]) else { continue };
         for (i, xi) in x.iter().enumerate() {
             slot.x[i] = xi.0[j];
         }
-        slot.t = slot.steps as f64 * cfg.control_dt + k as f64 * dt;
+        // As the scalar loop leaves them after substep to - 1 (clear: above the ground).
+        slot.t = slot.steps as f64 * cfg.control_dt + to as f64 * cfg.physics_dt;
         slot.on_ground = false;
-        let state: Option<(u64, [f64; 17])> =
-            keep_at.filter(|&at| at < k).map(|at| (slot.substep_count(cfg, at), std::array::from_fn(|i| kept[i].0[j])));
-        slot.flight.commit(cfg, &r.f_cmd[j], k as usize, state.as_ref().map(|(c, x)| (*c, x)));
+        let state: Option<(u64, [f64; 17])> = keep_at
+            .filter(|&at| at < to)
+            .map(|at| (slot.substep_count(cfg, at), std::array::from_fn(|i| kept[i].0[j])));
+        slot.flight.commit(cfg, &f_cmd[j], (to - from) as usize, state.as_ref().map(|(c, x)| (*c, x)));
     }
-    k
 }
 
 /// The hidden-failure telemetry of the live lanes whose propellers are lost over `done`

@@ -240,12 +240,7 @@ impl Flight {
         if delay == 0 {
             return f_cmd;
         }
-        let line = self.cmd_line(delay as usize);
-        if line.is_empty() {
-            // Before the first delayed command arrives the motors hold the start's thrust.
-            let held: [f64; 4] = std::array::from_fn(|i| vehicle.kappa_f * x[PROP + i] * x[PROP + i]);
-            line.extend(std::iter::repeat_n(held, delay as usize));
-        }
+        let line = self.filled_cmd_line(delay as usize, x, vehicle);
         line.push_back(f_cmd);
         line.pop_front().expect("delay line holds delay + 1 commands")
     }
@@ -257,6 +252,17 @@ impl Flight {
             self.cmd_line.extend(std::iter::repeat_n(f, d));
         }
         &mut self.cmd_line
+    }
+
+    /// [`Self::cmd_line`], a new line (`d` > 0) filled first: before the first delayed command
+    /// arrives the motors hold the start's thrust (from the speeds in `x`).
+    fn filled_cmd_line(&mut self, d: usize, x: &State, vehicle: &Vehicle) -> &mut VecDeque<[f64; 4]> {
+        let line = self.cmd_line(d);
+        if d > 0 && line.is_empty() {
+            let held: [f64; 4] = std::array::from_fn(|i| vehicle.kappa_f * x[PROP + i] * x[PROP + i]);
+            line.extend(std::iter::repeat_n(held, d));
+        }
+        line
     }
 
     /// At the end of a control step: the gusts of the next one (an exact OU step over
@@ -276,8 +282,8 @@ impl Flight {
 
     /// The action delay line in its steady state: with a delay shorter than the control step,
     /// a line holding one command only (a full step after a reset or a new command), which the
-    /// substeps before the delay take, then this step's. A new line is filled first, as
-    /// [`Self::plan`] does. `Some(None)` without an action delay; None when the line holds
+    /// substeps before the delay take, then this step's. A new line is filled first
+    /// ([`Self::filled_cmd_line`]). `Some(None)` without an action delay; None when the line holds
     /// several commands or the delay is a step or longer ([`Self::plan`] then).
     pub(crate) fn steady_held(&mut self, cfg: &TaskConfig, x: &State, model: &Model) -> Option<Option<[f64; 4]>> {
         let d = cfg.realism.action_delay as usize;
@@ -290,14 +296,10 @@ impl Flight {
         if let Some(f) = self.cmd_steady {
             return Some(Some(f));
         }
-        if self.cmd_line.is_empty() {
-            let v = &model.vehicle;
-            let held: [f64; 4] = std::array::from_fn(|i| v.kappa_f * x[PROP + i] * x[PROP + i]);
-            self.cmd_line.extend(std::iter::repeat_n(held, d));
-        }
-        let first = *self.cmd_line.front()?;
+        let line = self.filled_cmd_line(d, x, &model.vehicle);
+        let first = *line.front()?;
         let bits = first.map(f64::to_bits);
-        self.cmd_line.iter().all(|f| f.map(f64::to_bits) == bits).then_some(Some(first))
+        line.iter().all(|f| f.map(f64::to_bits) == bits).then_some(Some(first))
     }
 
     /// What substeps `k0..k0 + m` (m <= [`PLAN`]) of a control step with thrust commands `f_cmd`
@@ -315,14 +317,8 @@ impl Flight {
         plan: &mut SubstepPlan,
     ) {
         let d = cfg.realism.action_delay as usize;
-        let line = self.cmd_line(d);
-        if d > 0 && line.is_empty() {
-            let v = &model.vehicle;
-            let held: [f64; 4] = std::array::from_fn(|i| v.kappa_f * x[PROP + i] * x[PROP + i]);
-            line.extend(std::iter::repeat_n(held, d));
-        }
         // The line holds `d` commands, oldest first: substep i takes line[i], then `f_cmd`.
-        let (line_a, line_b) = self.cmd_line.as_slices();
+        let (line_a, line_b) = self.filled_cmd_line(d, x, &model.vehicle).as_slices();
         for i in 0..m.min(d) {
             plan.f_now[i] = if i < line_a.len() { line_a[i] } else { line_b[i - line_a.len()] };
         }
@@ -359,7 +355,7 @@ impl Flight {
     /// Which of the substeps `k0..k0 + m` of a control step (0-based within the step) leaves a
     /// state [`Self::record_state`] keeps: the same for every env of a task (`None`: none).
     #[inline]
-    pub(crate) fn kept_substep(cfg: &TaskConfig, k0: u32, m: usize) -> Option<usize> {
+    pub(crate) fn kept_substep(cfg: &TaskConfig, k0: u32, m: usize) -> Option<u32> {
         let (d, n) = (cfg.realism.obs_delay as u64, cfg.substeps() as u64);
         if d == 0 {
             return None;
@@ -367,7 +363,7 @@ impl Flight {
         // Substep k0 + i ends with (k0 + i + 1) substeps of the step done; kept where
         // that count plus the delay is a whole number of steps.
         let i = (n - (k0 as u64 + 1 + d) % n) % n;
-        ((i as usize) < m).then_some(i as usize)
+        ((i as usize) < m).then_some(i as u32)
     }
 
     /// Whether the motor telemetry moves (hidden failures, a propeller lost): then the lanes
@@ -455,11 +451,11 @@ impl Flight {
         if d == 0 {
             return *current;
         }
-        let shown = match (count.checked_sub(d), d < cfg.substeps() as u64) {
-            (None, true) => self.state_newest.as_ref(),
-            (None, false) => self.state_line.front(),
-            (Some(at), true) => self.state_newest.as_ref().filter(|(c, _)| *c == at),
-            (Some(at), false) => self.state_line.iter().rev().find(|(c, _)| *c == at),
+        // Newest first (one of the two holds them, as `keep_state` chose).
+        let mut kept = self.state_newest.iter().chain(self.state_line.iter().rev());
+        let shown = match count.checked_sub(d) {
+            None => kept.last(),
+            Some(at) => kept.find(|(c, _)| *c == at),
         };
         shown.map_or(*current, |(_, x)| State::from_column_slice(x))
     }

@@ -175,7 +175,13 @@ impl Slot {
     /// Substeps since the reset after substep `k` (0-based) of the current control step.
     #[inline]
     pub(crate) fn substep_count(&self, cfg: &TaskConfig, k: u32) -> u64 {
-        self.steps as u64 * cfg.substeps() as u64 + k as u64 + 1
+        self.clock_substeps(cfg) + k as u64 + 1
+    }
+
+    /// The env's clock in substeps since the reset (whole control steps).
+    #[inline]
+    fn clock_substeps(&self, cfg: &TaskConfig) -> u64 {
+        self.steps as u64 * cfg.substeps() as u64
     }
 
     /// Thrust commands (N) from a normalised action in [-1, 1] (clipped), linear to [f_min, f_max].
@@ -342,8 +348,7 @@ impl Slot {
     /// failure display, delay and sensor model of the task.
     pub fn observe_with(&self, cfg: &TaskConfig) -> Obs {
         let clean = if cfg.realism.obs_delay > 0 {
-            let count = self.steps as u64 * cfg.substeps() as u64;
-            self.obs_of(&self.flight.observed_state(cfg, count, &self.x))
+            self.obs_of(&self.flight.observed_state(cfg, self.clock_substeps(cfg), &self.x))
         } else {
             self.obs_of(&self.x)
         };
