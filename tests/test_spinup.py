@@ -308,3 +308,98 @@ def test_without_adaptation_drops_the_shifts_only():
     assert fixed.without_adaptation() is fixed
     env = gym.make("propfail/MidFlightThree-v0")
     assert all(not law.adapt for law in DetectedSpinUp.for_env(env, spin_up=adaptive).spin_up.laws)
+
+
+# ---------------------------------------------------------------------------------------------
+# weights varying with time (knots_s)
+
+
+def _knotted(knots=(0.0, 0.05), **kw) -> SpinUpLaw:
+    """A tumble-damping law at the first knot, all zeros (a = 0 exactly) at the others."""
+    rows = np.zeros((len(knots), n_weights(0)))
+    rows[0, 1] = 4.0
+    fields = {"full_thrust_s": 0.05, "coast_s": 0.03, "weights": tuple(rows.ravel()), "knots_s": tuple(knots), **kw}
+    return SpinUpLaw(**fields)
+
+
+def test_knots_validate_and_round_trip(tmp_path):
+    law = _knotted((0.0, 0.2, 0.5))
+    assert law.n_knots == 3 and law.weight_rows().shape == (3, n_weights(0))
+    law.save(tmp_path / "k.json")
+    assert SpinUpLaw.load(tmp_path / "k.json") == law
+    assert "knots_s" not in _law().to_dict()  # a law constant in time writes its file as before
+    for bad in ((0.2, 0.5), (0.0,), (0.0, 0.5, 0.5), (0.0, math.inf)):
+        with pytest.raises(ValueError, match="knots_s"):
+            SpinUpLaw(0.3, 0.3, (0.0,) * (len(bad) * n_weights(0)), knots_s=bad)
+    with pytest.raises(ValueError, match="weights: expected 26 numbers for hidden=0 and 2 knot"):
+        SpinUpLaw(0.3, 0.3, (0.0,) * 13, knots_s=(0.0, 1.0))
+
+
+def test_weights_between_knots_are_linear_and_constant_outside():
+    from propfail.spinup import _weights_at
+
+    rng = np.random.default_rng(3)
+    knots = np.array([[0.0, 0.4, 0.9, 1.6], [0.0, 0.1, 0.2, 0.3]])
+    rows = rng.normal(size=(2, 4, 5))
+    t = np.array([-0.2, 0.0, 0.25, 0.4, 0.77, 1.6, 3.0])
+    for ti in t:
+        got = _weights_at(np.full(2, ti), knots, rows)
+        want = [[np.interp(ti, knots[n], rows[n, :, i]) for i in range(5)] for n in range(2)]
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-14)
+    one = rows[:, :1]
+    np.testing.assert_array_equal(_weights_at(np.full(2, 0.5), knots[:, :1], one), one[:, 0])
+
+
+def test_knotted_law_flies_each_knots_weights():
+    """Damping weights at 0 s, zeros from 0.05 s on: the law's thrust is exactly 0 (a = tanh 0)
+    from 0.05 s after the open-loop phases until the hand-over, and not before."""
+    policy = SpinUpPolicy(_knotted(), propfail.Vehicle.paper(f_max=7.6), 100.0)
+    env, obs = _batch(2, 1)
+    a = []
+    for _ in range(30):
+        act, _ = policy.predict(obs)
+        a.append(act[:, 0])
+        obs = env.step(act)[0]
+    a = np.array(a)
+    assert np.all(a[:5] == 1.0) and np.all(a[5:8] == -1.0)
+    assert np.all(a[8:13] != 0.0)  # 0-0.04 s of the law: interpolating towards zero
+    assert np.all(a[13:] == 0.0)
+
+
+def test_schedule_mixes_a_knotted_law_with_fixed_ones():
+    """A population of a knotted hover law and a fixed law flies each env as the law alone."""
+    laws = [_knotted((0.0, 0.05, 0.1)), _law(full_thrust_s=0.2, coast_s=0.1)]
+    v = propfail.Vehicle.paper(f_max=7.6)
+    pop = SpinUpPolicy.population(laws, 2, v, 100.0)
+    alone = [SpinUpPolicy(law, v, 100.0) for law in laws]
+    env_p, _ = _batch(4, 5)
+    env_p.batch.reset(seed=3, mask=np.arange(4) >= 2)  # envs 2-3 seeded 5-6 like envs 0-1
+    obs_p = env_p.batch.observe()
+    envs = [_batch(2, 5) for _ in laws]
+    obs = [o for _, o in envs]
+    for k in range(60):
+        a_p, _ = pop.predict(obs_p, episode_start=np.full(4, k == 0))
+        for i, pol in enumerate(alone):
+            a_i, _ = pol.predict(obs[i], episode_start=np.full(2, k == 0))
+            np.testing.assert_array_equal(a_p[2 * i:2 * i + 2], a_i)
+            obs[i] = envs[i][0].step(a_i)[0]
+        obs_p = env_p.step(a_p)[0]
+
+
+def test_search_space_with_knots():
+    from propfail.training.search import SearchSpace
+
+    space = SearchSpace(knots_s=(0.0, 0.4, 0.9))
+    assert space.dim == 4 + 3 * n_weights(0)
+    fixed = _law(full_thrust_s=0.4)
+    tiled = space.law(space.theta(fixed))  # a law constant in time starts every knot's row alike
+    assert tiled.knots_s == (0.0, 0.4, 0.9)
+    np.testing.assert_allclose(tiled.weight_rows(), np.repeat(fixed.weight_rows(), 3, axis=0), atol=1e-12)
+    law = space.law(np.linspace(-1, 1, space.dim))
+    np.testing.assert_allclose(space.theta(law), np.linspace(-1, 1, space.dim), atol=1e-12)
+    with pytest.raises(ValueError, match="knots"):
+        space.theta(_knotted((0.0, 0.5)))
+    with pytest.raises(ValueError, match="theta"):
+        space.law(np.zeros(4 + n_weights(0)))
+    with pytest.raises(ValueError, match="knots_s"):
+        SearchSpace(adaptive=True, base=fixed, knots_s=(0.0, 1.0))

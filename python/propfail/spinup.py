@@ -8,7 +8,8 @@ three phases per episode:
 1. full thrust for `full_thrust_s` (builds yaw rate, accepting a pitch tumble);
 2. minimum thrust for `coast_s` (the gyroscopic coupling turns the tumble into roll);
 3. a thrust law a = tanh(u(phi) / 2) on body-frame features `phi` (`spin_up_features`), linear or
-   a small tanh MLP, until the body rates are within `handover_rate_error` of the periodic
+   a small tanh MLP, its weights fixed or varying with time (`knots_s`: piecewise linear between
+   knots counted from the law's start, constant before the first and after the last), until the body rates are within `handover_rate_error` of the periodic
    solution's and the angular momentum points up (`handover_up`) for `handover_hold_s`;
    then the LQR, holding the position where the hand-over happened (the altitude lost in the
    fall is not climbed back: the task is to stop the descent and hover).
@@ -109,14 +110,30 @@ class SpinUpLaw:
     handover_rate_error: float = 6.0
     handover_up: float = 0.97
     handover_hold_s: float = 0.3
-    #: () a fixed law; else `N_ADAPT` shifts per unit of `vehicle_delta` (linear laws only)
+    #: () a fixed law; else `N_ADAPT` shifts per unit of `vehicle_delta` (linear laws only; they
+    #: shift every knot's weights alike)
     adapt: tuple[float, ...] = ()
+    #: () weights constant in time; else K >= 2 increasing times (s after full_thrust_s + coast_s,
+    #: the first 0) and `weights` holds K rows of `n_weights(hidden)`, row after row
+    knots_s: tuple[float, ...] = ()
+
+    @property
+    def n_knots(self) -> int:
+        return max(1, len(self.knots_s))
+
+    def weight_rows(self) -> np.ndarray:
+        """(K, n_weights(hidden)): the weights at each knot (one row for a law constant in time)."""
+        return np.asarray(self.weights, dtype=np.float64).reshape(self.n_knots, n_weights(self.hidden))
 
     def __post_init__(self) -> None:
         if not (isinstance(self.hidden, int) and self.hidden >= 0):
             raise ValueError(f"hidden: must be an int >= 0, got {self.hidden!r}")
-        if len(self.weights) != n_weights(self.hidden):
-            raise ValueError(f"weights: expected {n_weights(self.hidden)} numbers for hidden={self.hidden}, got {len(self.weights)}")
+        k = self.knots_s
+        if k and (len(k) < 2 or k[0] != 0.0 or not all(math.isfinite(t) for t in k) or any(not a < b for a, b in zip(k, k[1:]))):
+            raise ValueError(f"knots_s: expected () or >= 2 finite, increasing times (s) starting at 0, got {list(k)}")
+        if len(self.weights) != self.n_knots * n_weights(self.hidden):
+            raise ValueError(f"weights: expected {self.n_knots * n_weights(self.hidden)} numbers for hidden={self.hidden} and "
+                             f"{self.n_knots} knot(s), got {len(self.weights)}")
         for name in ("full_thrust_s", "coast_s", "handover_rate_error", "handover_hold_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -142,13 +159,18 @@ class SpinUpLaw:
             d["adapt"] = [float(a) for a in self.adapt]
         else:
             del d["adapt"]  # a fixed law's file is as before
+        if self.knots_s:
+            d["knots_s"] = [float(t) for t in self.knots_s]
+        else:
+            del d["knots_s"]
         return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "SpinUpLaw":
         known = {k: d[k] for k in ("full_thrust_s", "coast_s", "hidden", "handover_rate_error", "handover_up", "handover_hold_s") if k in d}
         adapt = tuple(float(a) for a in d.get("adapt") or ())
-        return cls(weights=tuple(float(w) for w in d["weights"]), adapt=adapt, **known)
+        knots = tuple(float(t) for t in d.get("knots_s") or ())
+        return cls(weights=tuple(float(w) for w in d["weights"]), adapt=adapt, knots_s=knots, **known)
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps({"kind": "spin_up_law", **self.to_dict()}, indent=1) + "\n")
@@ -207,16 +229,35 @@ def _stack(laws: Sequence[SpinUpLaw], each: int) -> dict[str, np.ndarray]:
     if len({law.hidden for law in laws}) != 1:
         raise ValueError(f"laws: all must have the same hidden size, got {sorted({law.hidden for law in laws})}")
     rep = lambda xs: np.repeat(np.asarray(xs, dtype=np.float64), each, axis=0)  # noqa: E731
+    # knots padded to the most any law has: a law's last row and knot repeat (it is then constant)
+    K = max(law.n_knots for law in laws)
+    pad = lambda v, n: np.concatenate([v, np.repeat(v[-1:], n, axis=0)])  # noqa: E731
+    knots = [pad(np.asarray(law.knots_s or (0.0,)), K - law.n_knots) for law in laws]
+    rows = [pad(law.weight_rows(), K - law.n_knots) for law in laws]
     return {
         "t_full": rep([l.full_thrust_s for l in laws]),
         "t_coast": rep([l.full_thrust_s + l.coast_s for l in laws]),
         "rate_err": rep([l.handover_rate_error for l in laws]),
         "up": rep([l.handover_up for l in laws]),
         "hold_s": rep([l.handover_hold_s for l in laws]),
-        "w": rep([l.weights for l in laws]),
+        "w": rep(rows),
+        "knots": rep(knots),
         "adapt": rep([l.adapt or (0.0,) * N_ADAPT for l in laws]),
         "adaptive": rep([bool(l.adapt) for l in laws]).astype(bool),
     }
+
+
+def _weights_at(t: np.ndarray, knots: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Per env the weights at time t (s since the law's start): rows (N, K, W) at knots (N, K),
+    piecewise linear, constant outside; (N, W). One knot: the row itself, bit for bit."""
+    if rows.shape[1] == 1:
+        return rows[:, 0]
+    K, n = knots.shape[1], np.arange(len(t))
+    j = np.clip((t[:, None] >= knots).sum(axis=1) - 1, 0, K - 1)  # the last knot <= t
+    j1 = np.minimum(j + 1, K - 1)
+    k0, k1 = knots[n, j], knots[n, j1]
+    frac = np.where(k1 > k0, np.clip((t - k0) / np.where(k1 > k0, k1 - k0, 1.0), 0.0, 1.0), 0.0)
+    return rows[n, j] * (1.0 - frac)[:, None] + rows[n, j1] * frac[:, None]
 
 
 def _law_output(hidden: int, w: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -243,7 +284,7 @@ class SpinUpPolicy(Policy):
     and thrust limit).
     """
 
-    _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w", "adapt", "adaptive")
+    _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w", "knots", "adapt", "adaptive")
 
     def __init__(self, law: SpinUpLaw | SpinUpSchedule, vehicle: Any, control_hz: float, **lqr_options: Any):
         if not isinstance(law, (SpinUpLaw, SpinUpSchedule)):
@@ -340,7 +381,7 @@ class SpinUpPolicy(Policy):
         coast = np.maximum(p["t_coast"][now] - p["t_full"][now] + a[:, 1] * d, 0.0)
         p["t_full"][now] = np.maximum(p["t_full"][now] + a[:, 0] * d, ADAPT_S)
         p["t_coast"][now] = p["t_full"][now] + coast
-        p["w"][now] = p["w"][now] + a[:, 2:] * d[:, None]
+        p["w"][now] = p["w"][now] + (a[:, 2:] * d[:, None])[:, None, :]
 
     def without_adaptation(self) -> "SpinUpPolicy":
         """This policy with every law's `adapt` dropped (itself if none adapts); fresh memory."""
@@ -390,7 +431,8 @@ class SpinUpPolicy(Policy):
         self._adapt(f1)
         phi = spin_up_features(x, self.vehicle)
         t = self._step * self.dt
-        a_law = np.tanh(0.5 * np.clip(_law_output(self._hidden, p["w"], phi), -60.0, 60.0))
+        w = _weights_at(t - p["t_coast"], p["knots"], p["w"])
+        a_law = np.tanh(0.5 * np.clip(_law_output(self._hidden, w, phi), -60.0, 60.0))
         a_law = np.where(t < p["t_full"], 1.0, np.where(t < p["t_coast"], -1.0, a_law))
         # hand over near the periodic solution, with the angular momentum pointing up
         near = (np.linalg.norm(rates - self.omega_star, axis=1) < p["rate_err"]) & (phi[:, L_UP] > p["up"])

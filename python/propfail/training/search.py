@@ -52,8 +52,13 @@ class SearchSpace:
     #: With `adaptive`: search only the shifts, around this law (which flies unchanged on the
     #: nominal vehicle); theta is then the N_ADAPT entries alone.
     base: SpinUpLaw | None = None
+    #: () weights constant in time; else the law's `knots_s` (s after its open-loop phases), one
+    #: row of weights searched per knot (a law with fewer knots starts every row from its last)
+    knots_s: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
+        if self.knots_s and self.base is not None:
+            raise ValueError("knots_s: the base law of an adapt-only search brings its own knots")
         if self.adaptive and (self.hidden != 0 or not self.open_loop):
             raise ValueError("adaptive: needs a linear law (hidden 0) with its open-loop phases (open_loop)")
         if self.base is not None and not (self.adaptive and self.base.hidden == self.hidden):
@@ -63,7 +68,11 @@ class SearchSpace:
     def dim(self) -> int:
         if self.base is not None:
             return N_ADAPT
-        return (4 if self.open_loop else 2) + n_weights(self.hidden) + (N_ADAPT if self.adaptive else 0)
+        return (4 if self.open_loop else 2) + self.n_knots * n_weights(self.hidden) + (N_ADAPT if self.adaptive else 0)
+
+    @property
+    def n_knots(self) -> int:
+        return max(1, len(self.knots_s))
 
     def x0(self, **law_fields: float) -> np.ndarray:
         """The 0.3 s / 0.3 s open-loop start of the issue's study and the tumble-damping law
@@ -73,7 +82,7 @@ class SearchSpace:
         w = np.zeros(n_weights(self.hidden))
         w[skip + 1] = 4.0  # weight of q / 50
         fields = {"full_thrust_s": 0.3, "coast_s": 0.3, "handover_rate_error": 6.0, "handover_up": 0.97, **law_fields}
-        return self.theta(SpinUpLaw(weights=tuple(w), hidden=self.hidden, **fields))
+        return self.theta(SpinUpLaw(weights=tuple(w), hidden=self.hidden, **fields))  # (rows tiled over the knots)
 
     def law(self, theta: np.ndarray) -> SpinUpLaw:
         th = np.asarray(theta, dtype=np.float64)
@@ -81,6 +90,8 @@ class SearchSpace:
             if th.shape != (N_ADAPT,):
                 raise ValueError(f"theta: expected {N_ADAPT} shifts around the base law, got shape {th.shape}")
             return dataclasses.replace(self.base, adapt=_shifts(th))
+        if th.shape != (self.dim,):
+            raise ValueError(f"theta: expected {self.dim} numbers, got shape {th.shape}")
         if not self.open_loop:
             th = np.concatenate([[-3.0, -3.0], th])  # 0 s each
         adapt: tuple[float, ...] = ()
@@ -96,20 +107,27 @@ class SearchSpace:
             hidden=self.hidden,
             weights=tuple(float(w) for w in th[4:]),
             adapt=adapt,
+            knots_s=tuple(self.knots_s),
         )
 
     def theta(self, law: SpinUpLaw) -> np.ndarray:
         """The inverse of `law` (where not clipped), to start or continue a search from a law."""
         if law.hidden != self.hidden:
             raise ValueError(f"law: hidden {law.hidden} != search space hidden {self.hidden}")
+        rows = law.weight_rows()
+        if self.base is None and tuple(law.knots_s) != tuple(self.knots_s):
+            if law.n_knots != 1:
+                raise ValueError(f"law: its knots {list(law.knots_s)} are not the search space's {list(self.knots_s)}")
+            rows = np.repeat(rows, self.n_knots, axis=0)  # a law constant in time: the same row at every knot
         head = [(law.handover_rate_error - 6.0) / 2.0, (law.handover_up - 0.97) / 0.02]
         if self.open_loop:
             head = [(law.full_thrust_s - 0.3) / 0.1, (law.coast_s - 0.3) / 0.1, *head]
+        weights = rows.ravel()
         if not self.adaptive:
-            return np.array([*head, *law.weights])
+            return np.array([*head, *weights])
         a = np.array(law.adapt or (0.0,) * N_ADAPT)  # a fixed law starts an adaptive search with no shift
         shifts = a / _SHIFT_SCALE
-        return shifts if self.base is not None else np.array([*head, *law.weights, *shifts])
+        return shifts if self.base is not None else np.array([*head, *weights, *shifts])
 
 
 #: theta units of `SpinUpLaw.adapt`: 0.1 s per unit for the two phase shifts, 1 for the weights'.
@@ -146,7 +164,7 @@ def fly(space: SearchSpace, thetas: list[np.ndarray], sc: Scenario, episodes: in
 
 def _regimes(hp: dict[str, Any]) -> list[dict[str, Any]]:
     """The file's `regimes` (one search each, in order), or one regime from the top-level keys."""
-    top = {k: hp[k] for k in ("generations", "open_loop", "adaptive", "adapt_only", "init", "env_kwargs") if k in hp}
+    top = {k: hp[k] for k in ("generations", "open_loop", "adaptive", "adapt_only", "init", "env_kwargs", "knots_s") if k in hp}
     regimes = hp.get("regimes") or [{"name": "all", **top}]
     out = []
     for i, r in enumerate(regimes):
@@ -157,6 +175,7 @@ def _regimes(hp: dict[str, Any]) -> list[dict[str, Any]]:
                     "generations": int(r.get("generations", hp.get("generations", 300))), "open_loop": bool(r.get("open_loop", True)),
                     "adaptive": bool(r.get("adaptive", False)) or bool(r.get("adapt_only", False)),
                     "adapt_only": bool(r.get("adapt_only", False)),
+                    "knots_s": [float(t) for t in r.get("knots_s") or ()],
                     "init": dict(r.get("init") or {}), "env_kwargs": dict(r.get("env_kwargs") or {})})
     return out
 
@@ -198,7 +217,7 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
         if reg["adapt_only"] and start_law is None:
             raise ValueError(f"regimes[{ri}].adapt_only: needs the law to adapt (--trained-agent)")
         space = SearchSpace(hidden=hidden, open_loop=reg["open_loop"], adaptive=reg["adaptive"],
-                            base=start_law if reg["adapt_only"] else None)
+                            base=start_law if reg["adapt_only"] else None, knots_s=tuple(reg["knots_s"]))
         env_kwargs = merge_env_kwargs(base_kwargs, reg["env_kwargs"])
         sc = Scenario(reg["name"], args.env_id, env_kwargs,
                       SuccessRule(arrest=True, max_altitude_loss=float(hp.get("max_altitude_loss", 100.0))))
