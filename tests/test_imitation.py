@@ -53,9 +53,37 @@ def test_features_integral_band_clamp_and_restart():
     np.testing.assert_allclose(x[1, -3:], [0.022, 0.0, 0.0], rtol=1e-5)  # env 1 went on (22 steps)
 
 
+def test_features_propeller_clocks_time_the_switch_off():
+    """clock_max > 0: per propeller the time since its reported thrust was above clock_thrust,
+    clipped, restarted with the episode; without clocks the layout and settings are as before."""
+    assert "clock_max" not in HistoryFeatures(100.0).settings()
+    f = HistoryFeatures(100.0, clock_max=0.05, clock_thrust=0.3)
+    assert f.size == 26 + 2 * 10 + 3 + 4 and f.settings()["clock_max"] == 0.05
+    assert f.typical_scale().shape == (f.size,)
+    obs = np.zeros((2, 26), np.float32)
+    obs[:, OBS["thrust"]] = 1.2
+    x = f(obs, episode_start=[True, True])
+    np.testing.assert_array_equal(x[:, -4:], 0.0)
+    obs[0, OBS["thrust"].start + 1] = 0.1  # env 0: propeller 2 switched off
+    obs[1, OBS["thrust"].start + 3] = 0.31  # env 1: propeller 4 low, still above the threshold
+    x = f(obs)
+    np.testing.assert_allclose(x[:, -4:], [[0, 0.01, 0, 0], [0, 0, 0, 0]], rtol=1e-6)
+    for _ in range(2):
+        x = f(obs)
+    np.testing.assert_allclose(x[0, -4:], [0, 0.03, 0, 0], rtol=1e-6)
+    for _ in range(5):
+        x = f(obs)
+    np.testing.assert_allclose(x[0, -4:], [0, 0.05, 0, 0], rtol=1e-6)  # clipped
+    x = f(obs, episode_start=[True, False])
+    np.testing.assert_allclose(x[:, -4:], [[0, 0.01, 0, 0], [0, 0, 0, 0]], rtol=1e-6)  # env 0 restarted
+    obs[0, OBS["thrust"].start + 1] = 1.0  # on again: the clock reads 0
+    np.testing.assert_array_equal(f(obs)[0, -4:], 0.0)
+
+
 @pytest.mark.parametrize("kw, err", [({"history": 0}, ValueError), ({"history": True}, TypeError), ({"history": 2.0}, TypeError),
                                      ({"integral_band": float("nan")}, ValueError), ({"integral_limit": 0.0}, ValueError),
-                                     ({"integral_band": "1"}, TypeError)])
+                                     ({"integral_band": "1"}, TypeError), ({"clock_max": -1.0}, ValueError),
+                                     ({"clock_max": float("inf")}, ValueError), ({"clock_thrust": 0.0}, ValueError)])
 def test_features_bad_settings(kw, err):
     with pytest.raises(err, match=next(iter(kw))):
         HistoryFeatures(100.0, **kw)

@@ -14,7 +14,13 @@ current observation,
   remembered without a recurrent state);
 - the integral of the position error (m s; per axis only while |error| < `integral_band` m,
   clamped to +-`integral_limit` m s): what a mass or thrust error leaves after the outer loop, as
-  the baselines' integral action.
+  the baselines' integral action;
+- optionally (`clock_max` > 0) a clock per propeller: the time (s) since its reported thrust was
+  last above `clock_thrust` N, clipped to `clock_max`. A schedule that runs on a clock started at
+  the detection (the three-lost spin-up: full thrust, coast, law) is then a function of the input:
+  the clock of a propeller the network has switched off starts with the switch, so it times the
+  phases after the network's own identification (a feed-forward network on two steps of history
+  cannot; issue 12's first MidFlightThree attempt).
 
 The same class serves training (`propfail.training.imitation`) and `LearnedPolicy`, so both
 compute exactly the same input. Memory per env restarts at `episode_start`.
@@ -35,7 +41,7 @@ from .observation import as_obs_batch, episode_mask
 __all__ = ["HistoryFeatures", "FEATURE_DEFAULTS"]
 
 #: The feature map's settings and their defaults (steps, m, m s).
-FEATURE_DEFAULTS: dict[str, Any] = {"history": 2, "integral_band": 3.0, "integral_limit": 3.0}
+FEATURE_DEFAULTS: dict[str, Any] = {"history": 2, "integral_band": 3.0, "integral_limit": 3.0, "clock_max": 0.0, "clock_thrust": 0.3}
 
 # What changes are differenced: rates (3), velocity (3), thrusts (4).
 _DIFF = np.r_[np.arange(OBS["rates"].start, OBS["rates"].stop), np.arange(OBS["vel"].start, OBS["vel"].stop),
@@ -44,9 +50,11 @@ _DIFF = np.r_[np.arange(OBS["rates"].start, OBS["rates"].stop), np.arange(OBS["v
 
 class HistoryFeatures(EnvMemory):
     """obs (N, 26) -> features (N, `size`): [obs, the per-step changes of rates / velocity /
-    thrusts over the last `history` steps (each / dt), the position-error integral]."""
+    thrusts over the last `history` steps (each / dt), the position-error integral, with
+    `clock_max` > 0 the four propellers' clocks (s)]."""
 
-    def __init__(self, control_hz: float, history: int = 2, integral_band: float = 3.0, integral_limit: float = 3.0):
+    def __init__(self, control_hz: float, history: int = 2, integral_band: float = 3.0, integral_limit: float = 3.0,
+                 clock_max: float = 0.0, clock_thrust: float = 0.3):
         super().__init__()
         self.control_hz = arguments.rate_hz("control_hz", control_hz)
         self.dt = 1.0 / self.control_hz
@@ -60,7 +68,14 @@ class HistoryFeatures(EnvMemory):
         for name, v in (("integral_band", self.integral_band), ("integral_limit", self.integral_limit)):
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name}: must be finite and > 0 (m, m s), got {v!r}")
-        self.size = 26 + self.history * len(_DIFF) + 3
+        self.clock_max = arguments.real_number("clock_max", clock_max)
+        self.clock_thrust = arguments.real_number("clock_thrust", clock_thrust)
+        if not (math.isfinite(self.clock_max) and 0.0 <= self.clock_max <= 60.0):
+            raise ValueError(f"clock_max: must be in [0, 60] s (0: no clocks), got {clock_max!r}")
+        if not (math.isfinite(self.clock_thrust) and self.clock_thrust > 0.0):
+            raise ValueError(f"clock_thrust: must be finite and > 0 (N), got {clock_thrust!r}")
+        self.size = 26 + self.history * len(_DIFF) + 3 + (4 if self.clock_max > 0.0 else 0)
+        self._clock = np.zeros((0, 4))
         self._past = np.zeros((0, self.history, len(_DIFF)))
         self._integral = np.zeros((0, 3))
         self._fresh = np.zeros(0, dtype=bool)
@@ -72,19 +87,24 @@ class HistoryFeatures(EnvMemory):
         obs = np.ones(26)
         obs[OBS["pos"]], obs[OBS["vel"]], obs[OBS["rot"]], obs[OBS["rates"]], obs[OBS["thrust"]] = 0.5, 0.5, 0.2, 1.0, 0.5
         diff = np.r_[np.full(3, 20.0), np.full(3, 2.0), np.full(4, 20.0)]
-        return np.r_[obs, np.tile(diff, self.history), np.full(3, 0.2)]
+        return np.r_[obs, np.tile(diff, self.history), np.full(3, 0.2), np.full(4 if self.clock_max > 0.0 else 0, 0.5)]
 
     def settings(self) -> dict[str, Any]:
         """The constructor's settings (for a policy's `config.yml`)."""
-        return {"history": self.history, "integral_band": self.integral_band, "integral_limit": self.integral_limit}
+        out = {"history": self.history, "integral_band": self.integral_band, "integral_limit": self.integral_limit}
+        if self.clock_max > 0.0:  # (a file without clocks reads as before)
+            out.update(clock_max=self.clock_max, clock_thrust=self.clock_thrust)
+        return out
 
     def _allocate(self, n: int) -> None:
         self._past = np.zeros((n, self.history, len(_DIFF)))
         self._integral = np.zeros((n, 3))
+        self._clock = np.zeros((n, 4))
         self._fresh = np.ones(n, dtype=bool)
 
     def _restart(self, mask: np.ndarray) -> None:
         self._integral[mask] = 0.0
+        self._clock[mask] = 0.0
         self._fresh[mask] = True  # the history fills with the episode's first observation
 
     def __call__(self, obs: Any, episode_start: Any = None) -> np.ndarray:
@@ -104,5 +124,11 @@ class HistoryFeatures(EnvMemory):
             e = obs[:, OBS["pos"]].astype(np.float64)
             inside = np.abs(e) < self.integral_band
             self._integral = np.clip(self._integral + np.where(inside, e, 0.0) * self.dt, -self.integral_limit, self.integral_limit)
-            out = np.concatenate([obs, diffs.reshape(len(obs), -1), self._integral], axis=1)
+            parts = [obs, diffs.reshape(len(obs), -1), self._integral]
+            if self.clock_max > 0.0:
+                # advanced before the reading: a thrust below the threshold now reads one period
+                on = obs[:, OBS["thrust"]] > self.clock_thrust
+                self._clock = np.where(on, 0.0, np.minimum(self._clock + self.dt, self.clock_max))
+                parts.append(self._clock)
+            out = np.concatenate(parts, axis=1)
             return out.astype(np.float32)
