@@ -55,6 +55,7 @@ def test_train_smoke_subprocess_and_reload(tmp_path, variant):
     assert list(out.glob("*.monitor.csv")) and list(out.glob("events.out.tfevents*"))
     assert list((out / "checkpoints").glob("model_*_steps.zip"))
     assert "--total-steps 512" in (out / "command.txt").read_text()
+    assert (out / "command.txt").read_text().startswith("python training/train.py --env-id")  # no machine's path
     assert yaml.safe_load((out / "args.yml").read_text())["hyperparams"] is None  # the package's file, no machine path
     config = yaml.safe_load((out / "config.yml").read_text())
     assert config["algo"] == algo and config["env_id"] == "propfail/LoseOne-v0"

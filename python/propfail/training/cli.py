@@ -130,8 +130,11 @@ def start_run(args: Args, argv: list[str] | None) -> Path:
     run_name = f"{env_name(args.env_id)}__{args.algo}__{args.seed}__{int(time.time())}"
     run = Path(args.out) if args.out else RUNS_ROOT / run_name
     run.mkdir(parents=True, exist_ok=True)
-    command = sys.argv if argv is None else ["-m", __name__, *argv]
-    (run / "command.txt").write_text(shlex.join([sys.executable, *command]) + "\n")
+    command = list(sys.argv) if argv is None else ["-m", __name__, *argv]
+    script = Path(command[0])
+    if script.is_absolute() and script.is_relative_to(Path.cwd()):
+        command[0] = str(script.relative_to(Path.cwd()))  # as run from the checkout: no machine's path
+    (run / "command.txt").write_text(shlex.join(["python", *command]) + "\n")  # no machine path
     write_yaml(run / "args.yml", dataclasses.asdict(args))
     return run
 

@@ -345,7 +345,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> Path:
                                    cpus_per_trial=ns.cpus_per_trial, gpus_per_trial=ns.gpus_per_trial, resume=ns.resume, verbose=ns.ray_verbose)
     except (FileExistsError, ValueError) as e:
         sys.exit(f"{prog or 'sweep'}: {e}")
-    (csv_path.parent / "command.txt").write_text(shlex.join([sys.executable, "-m", __name__, *(sys.argv[1:] if argv is None else argv)]) + "\n")
+    (csv_path.parent / "command.txt").write_text(shlex.join(["python", "-m", __name__, *(sys.argv[1:] if argv is None else argv)]) + "\n")
     failed = [r["trial"] for r in rows if r["status"] != "ok"]
     print("\n" + csv_path.with_suffix(".md").read_text(), flush=True)
     print(f"[sweep] {len(rows) - len(failed)}/{len(rows)} trials done; summary: {csv_path} and {csv_path.with_suffix('.md')}", flush=True)

@@ -1,0 +1,22 @@
+env_id: propfail/LoseThree-v0
+algo: cmaes
+total_steps: null
+num_envs: null
+seed: 0
+out: runs/LoseThree-v0__cmaes_tv__0
+hyperparams: null
+env_kwargs: '{}'
+params: '{"sigma0": 0.7, "regimes": [{"name": "hover", "below_yaw_rate": 8.0, "generations":
+  300, "open_loop": true, "knots_s": [0.0, 0.4, 0.9, 1.6]}, {"name": "yawing_slow",
+  "below_yaw_rate": 20.0, "generations": 0, "open_loop": false, "env_kwargs": {"start_yaw_rate":
+  [8.0, 20.0]}}, {"name": "yawing_fast", "generations": 0, "open_loop": false, "env_kwargs":
+  {"start_yaw_rate": [20.0, 35.0]}}]}'
+trained_agent: python/propfail/policies/shipped/LoseThree-v0
+device: cpu
+torch_threads: 1
+env_threads: 1
+checkpoint_steps: 500000
+progress_bar: false
+log_interval: 1
+verbose: 1
+ship: false
