@@ -142,3 +142,17 @@ def test_dagger_continues_from_a_policy_folder(tmp_path):
     pb = PPO.load(str(b / "model.zip"), device="cpu").policy.state_dict()
     assert all(torch.equal(pa[k], pb[k]) for k in pa)  # learning rate 0: the same network
     assert (a / "vecnormalize.pkl").read_bytes() != b""
+
+
+def test_spin_up_expert_takes_its_hold():
+    """`spin_up_hold` reaches the spin-up teacher (its labels after the arrest then depend on what
+    `HistoryFeatures(arrest_point=True)` reads); the default is the shipped schedule's hold."""
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+
+    from propfail.training.imitation import DaggerConfig, _expert
+
+    venv = gym.make_vec("propfail/MidFlightThree-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    assert _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up"), venv).spin_up.hold == "position"
+    assert _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_hold="arrest"), venv).spin_up.hold == "arrest"
+    venv.close()

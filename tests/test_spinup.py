@@ -403,3 +403,57 @@ def test_search_space_with_knots():
         space.law(np.zeros(4 + n_weights(0)))
     with pytest.raises(ValueError, match="knots_s"):
         SearchSpace(adaptive=True, base=fixed, knots_s=(0.0, 1.0))
+
+
+def _hover_obs(z: float, v_z: float) -> np.ndarray:
+    obs = np.zeros((1, 26), dtype=np.float32)
+    obs[0, [6, 10, 14]] = 1.0
+    obs[0, 18] = 1.2
+    obs[0, 2], obs[0, 5] = z, v_z
+    return obs
+
+
+# a fall (v_z < -5 m/s), then arrested (v_z > -2 m/s) at z = -2 m, then on below it
+FALL = [(0.0, 0.0), (-1.0, -6.0), (-2.0, -1.0), (-2.5, 0.5), (-3.0, -6.0), (-3.1, -1.0)]
+
+
+def test_hold_modes_after_the_hand_over():
+    """"position" (the default) holds where the LQR took over; "velocity" never holds a point;
+    "arrest" holds where the first fall was arrested (`ArrestPoint`), observed values alone."""
+    v = propfail.Vehicle.paper(f_max=7.6)
+    law = _law()
+    with pytest.raises(ValueError, match="hold"):
+        SpinUpPolicy(law, v, 100.0, hold="altitude")
+    base = SpinUpPolicy(law, v, 100.0)
+    assert base.hold == "position" and base.with_hold("position") is base
+    held = {}
+    for hold in ("velocity", "arrest"):
+        policy = base.with_hold(hold)
+        assert policy.hold == hold and policy.without_adaptation().hold == hold
+        held[hold] = []
+        for z, vz in FALL:
+            policy.predict(_hover_obs(z, vz))
+            held[hold].append(policy.hold_position[0, 2])
+    assert held["velocity"] == [np.float32(z) for z, _ in FALL]
+    assert held["arrest"] == [0.0, -1.0, -2.0, -2.0, -2.0, -2.0]
+    sched = SpinUpPolicy(SpinUpSchedule.single(law), v, 100.0, hold="arrest")
+    pop = SpinUpPolicy.population([law], 1, v, 100.0, hold="arrest")
+    for p in (sched, pop):
+        for z, vz in FALL[:3]:
+            p.predict(_hover_obs(z, vz))
+        assert p.hold_position[0, 2] == -2.0
+        p.predict(_hover_obs(-2.2, 0.0), episode_start=np.array([True]))
+        assert p.hold_position[0, 2] == np.float32(-2.2)  # a new episode forgets the arrest
+
+
+def test_arrest_point_feature_reads_the_same_point():
+    from propfail.policies.features import HistoryFeatures
+
+    f = HistoryFeatures(100.0, arrest_point=True)
+    assert f.size == 26 + 2 * 10 + 3 + 4 and f.settings()["arrest_point"] is True
+    assert "arrest_point" not in HistoryFeatures(100.0).settings()
+    got = [f(_hover_obs(z, vz), episode_start=np.array([k == 0]))[0, -4:] for k, (z, vz) in enumerate(FALL)]
+    np.testing.assert_allclose(got, [[0, 0, 0, 0], [0, 0, 0, 0], [1, 0, 0, 0], [1, 0, 0, -0.5], [1, 0, 0, -1.0],
+                                     [1, 0, 0, -1.1]], atol=1e-6)
+    with pytest.raises(TypeError, match="arrest_point"):
+        HistoryFeatures(100.0, arrest_point=1)

@@ -42,7 +42,7 @@ import numpy as np
 from . import OBS
 from .policies import arguments
 from .policies.base import Policy
-from .policies.handover import LatchedHandover
+from .policies.handover import ArrestPoint, LatchedHandover
 from .policies.lqr import LqrPolicy
 from .policies.observation import env_config, up_in_body
 
@@ -52,6 +52,8 @@ N_FEATURES = 13
 L_UP = 10
 #: The one lost set the law is defined for (propeller 1 at +x remains).
 LOST = (2, 3, 4)
+#: What the LQR holds after the hand-over (`SpinUpPolicy.hold`).
+HOLDS = ("position", "velocity", "arrest")
 #: Length of `SpinUpLaw.adapt` when set: the shifts of full_thrust_s and coast_s (s) and of the
 #: 13 weights, per unit of `vehicle_delta`.
 N_ADAPT = 2 + N_FEATURES
@@ -286,14 +288,16 @@ class SpinUpPolicy(Policy):
 
     _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w", "knots", "adapt", "adaptive")
 
-    def __init__(self, law: SpinUpLaw | SpinUpSchedule, vehicle: Any, control_hz: float, **lqr_options: Any):
+    def __init__(self, law: SpinUpLaw | SpinUpSchedule, vehicle: Any, control_hz: float, hold: str = "position",
+                 **lqr_options: Any):
         if not isinstance(law, (SpinUpLaw, SpinUpSchedule)):
             raise TypeError(f"law: expected a SpinUpLaw or SpinUpSchedule, got {type(law).__name__}")
         schedule = law if isinstance(law, SpinUpSchedule) else SpinUpSchedule.single(law)
-        self._init(schedule, None, vehicle, control_hz, lqr_options)
+        self._init(schedule, None, vehicle, control_hz, hold, lqr_options)
 
     @classmethod
-    def population(cls, laws: Sequence[SpinUpLaw], each: int, vehicle: Any, control_hz: float, **lqr_options: Any) -> "SpinUpPolicy":
+    def population(cls, laws: Sequence[SpinUpLaw], each: int, vehicle: Any, control_hz: float, hold: str = "position",
+                   **lqr_options: Any) -> "SpinUpPolicy":
         if isinstance(each, (bool, np.bool_)) or not isinstance(each, (int, np.integer)):
             raise TypeError(f"each: expected an int >= 1 (envs per law), got {type(each).__name__} {each!r}")
         laws = list(laws)
@@ -301,19 +305,28 @@ class SpinUpPolicy(Policy):
         if bad:
             raise TypeError(f"laws: expected SpinUpLaw objects, got {bad[0]}")
         self = cls.__new__(cls)
-        self._init(laws, int(each), vehicle, control_hz, lqr_options)
+        self._init(laws, int(each), vehicle, control_hz, hold, lqr_options)
         return self
 
     @classmethod
-    def for_env(cls, law: SpinUpLaw | SpinUpSchedule, env: Any, **lqr_options: Any) -> "SpinUpPolicy":
+    def for_env(cls, law: SpinUpLaw | SpinUpSchedule, env: Any, hold: str = "position", **lqr_options: Any) -> "SpinUpPolicy":
         cfg = env_config(env)
         if tuple(sorted(cfg.lost)) != LOST:
             raise ValueError(f"lost: the spin-up law is for lost propellers {LOST}, the env has {tuple(cfg.lost)}")
-        return cls(law, cfg.vehicle, cfg.control_hz, **lqr_options)
+        return cls(law, cfg.vehicle, cfg.control_hz, hold=hold, **lqr_options)
 
     def _init(self, laws: SpinUpSchedule | list[SpinUpLaw], each: int | None, vehicle: Any, control_hz: float,
-              lqr_options: dict[str, Any]) -> None:
+              hold: str, lqr_options: dict[str, Any]) -> None:
         Policy.__init__(self)
+        if hold not in HOLDS:
+            raise ValueError(f"hold: expected one of {HOLDS}, got {hold!r}")
+        #: after the hand-over the LQR holds the position where it happened ("position"); with zero
+        #: position error throughout only damps the velocity ("velocity"); or damps the velocity
+        #: until the fall is arrested and then holds that point (`ArrestPoint`, "arrest"): with
+        #: "velocity" and "arrest" what it does depends on observed quantities alone, e.g. for a
+        #: student network to imitate (whose features can read the same arrest point)
+        self.hold = hold
+        self._arrest = ArrestPoint()
         control_hz = arguments.rate_hz("control_hz", control_hz)
         vehicle = arguments.vehicle(vehicle)
         if each is None:
@@ -349,6 +362,7 @@ class SpinUpPolicy(Policy):
         self._hold = np.zeros((n, 3))
         self.regime = np.zeros(n, dtype=np.int64)
         self._latch.start(n)
+        self._arrest.start(n)
         self.lqr.start(n)
 
     def _restart(self, mask: np.ndarray) -> None:
@@ -358,6 +372,7 @@ class SpinUpPolicy(Policy):
         self.lqr.reset(mask)
         self._step[mask] = 0
         self._latch.reset(mask)
+        self._arrest.reset(mask)
 
     def _assign(self, envs: np.ndarray, yaw_rate: np.ndarray) -> None:
         """Schedule: each starting env flies the law of its yaw rate at the first step."""
@@ -391,9 +406,19 @@ class SpinUpPolicy(Policy):
         control_hz = 1.0 / self.dt
         if self.schedule is None:
             return SpinUpPolicy.population(fixed, len(self._fixed["w"]) // len(fixed), self.vehicle, control_hz,
-                                           **self._lqr_options)
+                                           hold=self.hold, **self._lqr_options)
         regimes = tuple((b, law) for (b, _), law in zip(self.schedule.regimes, fixed))
-        return SpinUpPolicy(SpinUpSchedule(regimes), self.vehicle, control_hz, **self._lqr_options)
+        return SpinUpPolicy(SpinUpSchedule(regimes), self.vehicle, control_hz, hold=self.hold, **self._lqr_options)
+
+    def with_hold(self, hold: str) -> "SpinUpPolicy":
+        """This policy with `hold` ("position" or "velocity"); fresh memory (itself if unchanged)."""
+        if hold == self.hold:
+            return self
+        control_hz = 1.0 / self.dt
+        if self.schedule is None:
+            return SpinUpPolicy.population(self.laws, len(self._fixed["w"]) // len(self.laws), self.vehicle, control_hz,
+                                           hold=hold, **self._lqr_options)
+        return SpinUpPolicy(self.schedule, self.vehicle, control_hz, hold=hold, **self._lqr_options)
 
     @property
     def handed_over(self) -> np.ndarray:
@@ -411,12 +436,13 @@ class SpinUpPolicy(Policy):
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
         # the memory this step changes, restored if the LQR below rejects what it is given
         saved = ({k: v.copy() for k, v in self._p.items()}, self._step.copy(), self._hold.copy(), self.regime.copy(),
-                 self._latch._count.copy(), self._latch._latched.copy(), self._hover_thrust.copy())
+                 self._latch._count.copy(), self._latch._latched.copy(), self._hover_thrust.copy(),
+                 (self._arrest._fell.copy(), self._arrest._arrested.copy(), self._arrest._point.copy()))
         try:
             return self._act_step(obs, state)
         except BaseException:
             (self._p, self._step, self._hold, self.regime, self._latch._count, self._latch._latched,
-             self._hover_thrust) = saved
+             self._hover_thrust, (self._arrest._fell, self._arrest._arrested, self._arrest._point)) = saved
             raise
 
     def _act_step(self, obs: np.ndarray, state: Any):
@@ -438,7 +464,11 @@ class SpinUpPolicy(Policy):
         near = (np.linalg.norm(rates - self.omega_star, axis=1) < p["rate_err"]) & (phi[:, L_UP] > p["up"])
         latched = self._latch.update(near, np.maximum(1, np.round(p["hold_s"] / self.dt)))
         # the LQR sees zero position error until it takes over, then holds where that happened
-        self._hold = np.where(latched[:, None], self._hold, pos)
+        arrested, point = self._arrest.update(pos, x[:, OBS["vel"]][:, 2])
+        if self.hold == "position":
+            self._hold = np.where(latched[:, None], self._hold, pos)
+        else:
+            self._hold = np.where((arrested if self.hold == "arrest" else np.zeros(len(pos), bool))[:, None], point, pos)
         o_lqr = obs.copy()
         o_lqr[:, OBS["pos"]] = (pos - self._hold).astype(np.float32)
         a_lqr, _ = self.lqr.predict(o_lqr)

@@ -20,7 +20,10 @@ current observation,
   the detection (the three-lost spin-up: full thrust, coast, law) is then a function of the input:
   the clock of a propeller the network has switched off starts with the switch, so it times the
   phases after the network's own identification (a feed-forward network on two steps of history
-  cannot; issue 12's first MidFlightThree attempt).
+  cannot; issue 12's first MidFlightThree attempt);
+- optionally (`arrest_point`) where a fall was arrested (`propfail.policies.handover.ArrestPoint`:
+  a flag and the position relative to that point, zeros before): the point a spin-up teacher
+  with `hold="arrest"` holds, so that its labels after the arrest are a function of the input.
 
 The same class serves training (`propfail.training.imitation`) and `LearnedPolicy`, so both
 compute exactly the same input. Memory per env restarts at `episode_start`.
@@ -36,12 +39,14 @@ import numpy as np
 from .. import OBS
 from . import arguments
 from .base import EnvMemory
+from .handover import ArrestPoint
 from .observation import as_obs_batch, episode_mask
 
 __all__ = ["HistoryFeatures", "FEATURE_DEFAULTS"]
 
 #: The feature map's settings and their defaults (steps, m, m s).
-FEATURE_DEFAULTS: dict[str, Any] = {"history": 2, "integral_band": 3.0, "integral_limit": 3.0, "clock_max": 0.0, "clock_thrust": 0.3}
+FEATURE_DEFAULTS: dict[str, Any] = {"history": 2, "integral_band": 3.0, "integral_limit": 3.0, "clock_max": 0.0, "clock_thrust": 0.3,
+                                     "arrest_point": False}
 
 # What changes are differenced: rates (3), velocity (3), thrusts (4).
 _DIFF = np.r_[np.arange(OBS["rates"].start, OBS["rates"].stop), np.arange(OBS["vel"].start, OBS["vel"].stop),
@@ -51,10 +56,11 @@ _DIFF = np.r_[np.arange(OBS["rates"].start, OBS["rates"].stop), np.arange(OBS["v
 class HistoryFeatures(EnvMemory):
     """obs (N, 26) -> features (N, `size`): [obs, the per-step changes of rates / velocity /
     thrusts over the last `history` steps (each / dt), the position-error integral, with
-    `clock_max` > 0 the four propellers' clocks (s)]."""
+    `clock_max` > 0 the four propellers' clocks (s), with `arrest_point` the arrest flag and the
+    position relative to the arrest point (m)]."""
 
     def __init__(self, control_hz: float, history: int = 2, integral_band: float = 3.0, integral_limit: float = 3.0,
-                 clock_max: float = 0.0, clock_thrust: float = 0.3):
+                 clock_max: float = 0.0, clock_thrust: float = 0.3, arrest_point: bool = False):
         super().__init__()
         self.control_hz = arguments.rate_hz("control_hz", control_hz)
         self.dt = 1.0 / self.control_hz
@@ -74,7 +80,11 @@ class HistoryFeatures(EnvMemory):
             raise ValueError(f"clock_max: must be in [0, 60] s (0: no clocks), got {clock_max!r}")
         if not (math.isfinite(self.clock_thrust) and self.clock_thrust > 0.0):
             raise ValueError(f"clock_thrust: must be finite and > 0 (N), got {clock_thrust!r}")
-        self.size = 26 + self.history * len(_DIFF) + 3 + (4 if self.clock_max > 0.0 else 0)
+        if not isinstance(arrest_point, (bool, np.bool_)):
+            raise TypeError(f"arrest_point: expected a bool, got {type(arrest_point).__name__} {arrest_point!r}")
+        self.arrest_point = bool(arrest_point)
+        self._arrest = ArrestPoint()
+        self.size = 26 + self.history * len(_DIFF) + 3 + (4 if self.clock_max > 0.0 else 0) + (4 if self.arrest_point else 0)
         self._clock = np.zeros((0, 4))
         self._past = np.zeros((0, self.history, len(_DIFF)))
         self._integral = np.zeros((0, 3))
@@ -87,24 +97,29 @@ class HistoryFeatures(EnvMemory):
         obs = np.ones(26)
         obs[OBS["pos"]], obs[OBS["vel"]], obs[OBS["rot"]], obs[OBS["rates"]], obs[OBS["thrust"]] = 0.5, 0.5, 0.2, 1.0, 0.5
         diff = np.r_[np.full(3, 20.0), np.full(3, 2.0), np.full(4, 20.0)]
-        return np.r_[obs, np.tile(diff, self.history), np.full(3, 0.2), np.full(4 if self.clock_max > 0.0 else 0, 0.5)]
+        return np.r_[obs, np.tile(diff, self.history), np.full(3, 0.2), np.full(4 if self.clock_max > 0.0 else 0, 0.5),
+                     np.full(4 if self.arrest_point else 0, 0.5)]
 
     def settings(self) -> dict[str, Any]:
         """The constructor's settings (for a policy's `config.yml`)."""
         out = {"history": self.history, "integral_band": self.integral_band, "integral_limit": self.integral_limit}
         if self.clock_max > 0.0:  # (a file without clocks reads as before)
             out.update(clock_max=self.clock_max, clock_thrust=self.clock_thrust)
+        if self.arrest_point:
+            out["arrest_point"] = True
         return out
 
     def _allocate(self, n: int) -> None:
         self._past = np.zeros((n, self.history, len(_DIFF)))
         self._integral = np.zeros((n, 3))
         self._clock = np.zeros((n, 4))
+        self._arrest.start(n)
         self._fresh = np.ones(n, dtype=bool)
 
     def _restart(self, mask: np.ndarray) -> None:
         self._integral[mask] = 0.0
         self._clock[mask] = 0.0
+        self._arrest.reset(mask)
         self._fresh[mask] = True  # the history fills with the episode's first observation
 
     def __call__(self, obs: Any, episode_start: Any = None) -> np.ndarray:
@@ -130,5 +145,9 @@ class HistoryFeatures(EnvMemory):
                 on = obs[:, OBS["thrust"]] > self.clock_thrust
                 self._clock = np.where(on, 0.0, np.minimum(self._clock + self.dt, self.clock_max))
                 parts.append(self._clock)
+            if self.arrest_point:
+                pos = obs[:, OBS["pos"]].astype(np.float64)
+                arrested, point = self._arrest.update(pos, obs[:, OBS["vel"]][:, 2].astype(np.float64))
+                parts += [arrested[:, None].astype(np.float64), np.where(arrested[:, None], pos - point, 0.0)]
             out = np.concatenate(parts, axis=1)
             return out.astype(np.float32)

@@ -10,7 +10,7 @@ import numpy as np
 
 from .base import EnvMemory
 
-__all__ = ["LatchedHandover"]
+__all__ = ["LatchedHandover", "ArrestPoint", "FALL_VZ", "ARREST_VZ"]
 
 
 class LatchedHandover(EnvMemory):
@@ -39,3 +39,37 @@ class LatchedHandover(EnvMemory):
         self._count = np.where(inside & ~self._latched, self._count + 1, 0)
         self._latched |= self._count >= hold_steps
         return self._latched
+
+
+#: The arrest rule of `ArrestPoint`: a fall is a vertical velocity below FALL_VZ (m/s); it is
+#: arrested at the first step after a fall with the vertical velocity above ARREST_VZ (m/s).
+FALL_VZ = -5.0
+ARREST_VZ = -2.0
+
+
+class ArrestPoint(EnvMemory):
+    """Per env, where a fall was arrested: the position at the first step with v_z > ARREST_VZ
+    after a step with v_z < FALL_VZ (m/s; observed values, so that a controller holding this
+    point and a network's feature map reading it agree on the same flight). One rule for the
+    spin-up's hold (`SpinUpPolicy(hold="arrest")`) and `HistoryFeatures(arrest_point=True)`."""
+
+    def _allocate(self, n: int) -> None:
+        self._fell = np.zeros(n, dtype=bool)
+        self._arrested = np.zeros(n, dtype=bool)
+        self._point = np.zeros((n, 3))
+
+    def _restart(self, mask: np.ndarray) -> None:
+        self._fell[mask] = False
+        self._arrested[mask] = False
+        self._point[mask] = 0.0
+
+    def update(self, pos: np.ndarray, v_z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One step of observed positions (n, 3) and vertical velocities (n,): (arrested (n,),
+        the arrest point (n, 3), zeros where none yet), both views to read at once."""
+        if self.num_envs != len(v_z):
+            raise ValueError(f"v_z: expected {self.num_envs} values (the holder starts the memory), got {len(v_z)}")
+        now = self._fell & ~self._arrested & (v_z > ARREST_VZ)
+        self._point = np.where(now[:, None], pos, self._point)
+        self._arrested |= now
+        self._fell |= v_z < FALL_VZ
+        return self._arrested, self._point

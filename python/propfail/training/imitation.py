@@ -62,6 +62,10 @@ class DaggerConfig:
     #: "recovery": the RecoveryController told the truth; "spin-up": the same until three are down,
     #: then the shipped searched spin-up schedule (`DetectedSpinUp`), for MidFlightThree-v0.
     expert: str = "recovery"
+    #: The spin-up expert's hold after its hand-over to the LQR (`SpinUpPolicy.hold`): "position"
+    #: (where the hand-over happened, as the shipped schedule) or "velocity" (zero position error:
+    #: its labels then depend on the observed state alone, not on a point the student cannot see).
+    spin_up_hold: str = "position"
     #: The rule of the logged success rate: "hold" (within 0.5 m over the last 2 s) or "arrest"
     #: (descent arrested over the last 2 s; three lost), as the evaluation's (observed state).
     success: str = "hold"
@@ -98,7 +102,8 @@ def _expert(cfg: "DaggerConfig", venv: Any) -> Any:
         from ..policies.loading import POLICY_ROOT, load_policy
         from ..policies.spinup_handover import DetectedSpinUp
 
-        return DetectedSpinUp(recovery, load_policy("propfail/LoseThree-v0", POLICY_ROOT / "LoseThree-v0"))
+        spin_up = load_policy("propfail/LoseThree-v0", POLICY_ROOT / "LoseThree-v0")
+        return DetectedSpinUp(recovery, spin_up.with_hold(cfg.spin_up_hold))
     raise ValueError(f"expert: expected 'recovery' or 'spin-up', got {cfg.expert!r}")
 
 
