@@ -80,10 +80,38 @@ def test_features_propeller_clocks_time_the_switch_off():
     np.testing.assert_array_equal(f(obs)[0, -4:], 0.0)
 
 
+def test_features_fine_scale_copies():
+    """fine_tau > 0: tanh of the rates' (3 rad/s) and the up direction's (0.05) deviations from
+    their exponential means over fine_tau, and of the velocity (1 m/s); means restart with the episode."""
+    import math
+
+    assert "fine_tau" not in HistoryFeatures(100.0).settings()
+    f = HistoryFeatures(100.0, fine_tau=0.5)
+    assert f.size == 26 + 2 * 10 + 3 + 9 and f.settings()["fine_tau"] == 0.5
+    obs = np.zeros((2, 26), np.float32)
+    obs[:, [6, 10, 14]] = 1.0
+    obs[:, OBS["rates"].start] = 1.0
+    obs[1, OBS["vel"].start + 2] = -2.0
+    x = f(obs, episode_start=[True, True])
+    np.testing.assert_allclose(x[:, -9:-3], 0.0, atol=0)  # the means start at the first observation
+    np.testing.assert_allclose(x[1, -1], math.tanh(-2.0), rtol=1e-6)
+    obs[:, OBS["rates"].start] = 4.0
+    obs[0, OBS["rot"].start + 8] = 0.99  # up in body axes, z component
+    x = f(obs)
+    np.testing.assert_allclose(x[0, -9], math.tanh(1.0), rtol=1e-6)
+    np.testing.assert_allclose(x[0, -4], math.tanh(-0.01 / 0.05), rtol=1e-5)
+    a = 1.0 - math.exp(-0.01 / 0.5)
+    x = f(obs)
+    np.testing.assert_allclose(x[0, -9], math.tanh(3.0 * (1.0 - a) / 3.0), rtol=1e-6)
+    x = f(obs, episode_start=[True, False])
+    assert x[0, -9] == 0.0 and x[1, -9] > 0.0
+
+
 @pytest.mark.parametrize("kw, err", [({"history": 0}, ValueError), ({"history": True}, TypeError), ({"history": 2.0}, TypeError),
                                      ({"integral_band": float("nan")}, ValueError), ({"integral_limit": 0.0}, ValueError),
                                      ({"integral_band": "1"}, TypeError), ({"clock_max": -1.0}, ValueError),
-                                     ({"clock_max": float("inf")}, ValueError), ({"clock_thrust": 0.0}, ValueError)])
+                                     ({"clock_max": float("inf")}, ValueError), ({"clock_thrust": 0.0}, ValueError),
+                                     ({"fine_tau": -1.0}, ValueError), ({"fine_tau": float("inf")}, ValueError)])
 def test_features_bad_settings(kw, err):
     with pytest.raises(err, match=next(iter(kw))):
         HistoryFeatures(100.0, **kw)

@@ -23,7 +23,11 @@ current observation,
   cannot; issue 12's first MidFlightThree attempt);
 - optionally (`arrest_point`) where a fall was arrested (`propfail.policies.handover.ArrestPoint`:
   a flag and the position relative to that point, zeros before): the point a spin-up teacher
-  with `hold="arrest"` holds, so that its labels after the arrest are a function of the input.
+  with `hold="arrest"` holds, so that its labels after the arrest are a function of the input;
+- optionally (`fine_tau` > 0 s) fine-scale copies for a hold on a spinning vehicle, where the
+  normalisation's scales are set by the tumble (rates spread over ~30 rad/s): the body rates'
+  and the up direction's (body axes) deviations from their exponential means over `fine_tau`,
+  and the velocity, each through tanh at 3 rad/s, 0.05 and 1 m/s.
 
 The same class serves training (`propfail.training.imitation`) and `LearnedPolicy`, so both
 compute exactly the same input. Memory per env restarts at `episode_start`.
@@ -46,7 +50,7 @@ __all__ = ["HistoryFeatures", "FEATURE_DEFAULTS"]
 
 #: The feature map's settings and their defaults (steps, m, m s).
 FEATURE_DEFAULTS: dict[str, Any] = {"history": 2, "integral_band": 3.0, "integral_limit": 3.0, "clock_max": 0.0, "clock_thrust": 0.3,
-                                     "arrest_point": False}
+                                     "arrest_point": False, "fine_tau": 0.0}
 
 # What changes are differenced: rates (3), velocity (3), thrusts (4).
 _DIFF = np.r_[np.arange(OBS["rates"].start, OBS["rates"].stop), np.arange(OBS["vel"].start, OBS["vel"].stop),
@@ -57,10 +61,11 @@ class HistoryFeatures(EnvMemory):
     """obs (N, 26) -> features (N, `size`): [obs, the per-step changes of rates / velocity /
     thrusts over the last `history` steps (each / dt), the position-error integral, with
     `clock_max` > 0 the four propellers' clocks (s), with `arrest_point` the arrest flag and the
-    position relative to the arrest point (m)]."""
+    position relative to the arrest point (m), with `fine_tau` > 0 the nine fine-scale copies]."""
 
     def __init__(self, control_hz: float, history: int = 2, integral_band: float = 3.0, integral_limit: float = 3.0,
-                 clock_max: float = 0.0, clock_thrust: float = 0.3, arrest_point: bool = False):
+                 clock_max: float = 0.0, clock_thrust: float = 0.3, arrest_point: bool = False,
+                 fine_tau: float = 0.0):
         super().__init__()
         self.control_hz = arguments.rate_hz("control_hz", control_hz)
         self.dt = 1.0 / self.control_hz
@@ -84,7 +89,12 @@ class HistoryFeatures(EnvMemory):
             raise TypeError(f"arrest_point: expected a bool, got {type(arrest_point).__name__} {arrest_point!r}")
         self.arrest_point = bool(arrest_point)
         self._arrest = ArrestPoint()
-        self.size = 26 + self.history * len(_DIFF) + 3 + (4 if self.clock_max > 0.0 else 0) + (4 if self.arrest_point else 0)
+        self.fine_tau = arguments.real_number("fine_tau", fine_tau)
+        if not (math.isfinite(self.fine_tau) and 0.0 <= self.fine_tau <= 60.0):
+            raise ValueError(f"fine_tau: must be in [0, 60] s (0: no fine-scale copies), got {fine_tau!r}")
+        self._mean = np.zeros((0, 6))
+        self.size = (26 + self.history * len(_DIFF) + 3 + (4 if self.clock_max > 0.0 else 0) + (4 if self.arrest_point else 0)
+                     + (9 if self.fine_tau > 0.0 else 0))
         self._clock = np.zeros((0, 4))
         self._past = np.zeros((0, self.history, len(_DIFF)))
         self._integral = np.zeros((0, 3))
@@ -98,7 +108,7 @@ class HistoryFeatures(EnvMemory):
         obs[OBS["pos"]], obs[OBS["vel"]], obs[OBS["rot"]], obs[OBS["rates"]], obs[OBS["thrust"]] = 0.5, 0.5, 0.2, 1.0, 0.5
         diff = np.r_[np.full(3, 20.0), np.full(3, 2.0), np.full(4, 20.0)]
         return np.r_[obs, np.tile(diff, self.history), np.full(3, 0.2), np.full(4 if self.clock_max > 0.0 else 0, 0.5),
-                     np.full(4 if self.arrest_point else 0, 0.5)]
+                     np.full(4 if self.arrest_point else 0, 0.5), np.full(9 if self.fine_tau > 0.0 else 0, 0.5)]
 
     def settings(self) -> dict[str, Any]:
         """The constructor's settings (for a policy's `config.yml`)."""
@@ -107,12 +117,15 @@ class HistoryFeatures(EnvMemory):
             out.update(clock_max=self.clock_max, clock_thrust=self.clock_thrust)
         if self.arrest_point:
             out["arrest_point"] = True
+        if self.fine_tau > 0.0:
+            out["fine_tau"] = self.fine_tau
         return out
 
     def _allocate(self, n: int) -> None:
         self._past = np.zeros((n, self.history, len(_DIFF)))
         self._integral = np.zeros((n, 3))
         self._clock = np.zeros((n, 4))
+        self._mean = np.zeros((n, 6))
         self._arrest.start(n)
         self._fresh = np.ones(n, dtype=bool)
 
@@ -129,8 +142,10 @@ class HistoryFeatures(EnvMemory):
             episode_mask(episode_start, len(obs))
             self.begin(len(obs), episode_start)
             now = obs[:, _DIFF].astype(np.float64)
+            fine = np.c_[obs[:, OBS["rates"]], obs[:, OBS["rot"]][:, 6:9]].astype(np.float64)  # rates, up in body axes
             if self._fresh.any():
                 self._past[self._fresh] = now[self._fresh, None, :]
+                self._mean[self._fresh] = fine[self._fresh]
                 self._fresh[:] = False
             # oldest last: past[:, k] is the observation k + 1 steps ago
             chain = np.concatenate([now[:, None, :], self._past], axis=1)
@@ -149,5 +164,10 @@ class HistoryFeatures(EnvMemory):
                 pos = obs[:, OBS["pos"]].astype(np.float64)
                 arrested, point = self._arrest.update(pos, obs[:, OBS["vel"]][:, 2].astype(np.float64))
                 parts += [arrested[:, None].astype(np.float64), np.where(arrested[:, None], pos - point, 0.0)]
+            if self.fine_tau > 0.0:
+                dev = fine - self._mean
+                self._mean = self._mean + dev * (1.0 - math.exp(-self.dt / self.fine_tau))
+                parts += [np.tanh(dev[:, :3] / 3.0), np.tanh(dev[:, 3:] / 0.05),
+                          np.tanh(obs[:, OBS["vel"]].astype(np.float64) / 1.0)]
             out = np.concatenate(parts, axis=1)
             return out.astype(np.float32)
