@@ -183,4 +183,7 @@ def test_spin_up_expert_takes_its_hold():
     venv = gym.make_vec("propfail/MidFlightThree-v0", num_envs=2, vectorization_mode="vector_entry_point")
     assert _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up"), venv).spin_up.hold == "position"
     assert _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_hold="arrest"), venv).spin_up.hold == "arrest"
+    tuned = _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_hold="arrest",
+                                 spin_up_options={"orbit_filter": False, "outer_hz": 100.0}), venv).spin_up
+    assert tuned.hold == "arrest" and tuned.lqr.options["orbit_filter"] is False and tuned.lqr.options["outer_hz"] == 100.0
     venv.close()

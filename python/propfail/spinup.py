@@ -421,6 +421,11 @@ class SpinUpPolicy(Policy):
         return SpinUpPolicy(self.schedule, self.vehicle, control_hz, hold=hold, **self._lqr_options)
 
     @property
+    def lqr_options(self) -> dict[str, Any]:
+        """The LQR options this policy was built with (beyond Section V's defaults)."""
+        return dict(self._lqr_options)
+
+    @property
     def handed_over(self) -> np.ndarray:
         """Which envs fly on the LQR now."""
         return self._latch.latched

@@ -66,6 +66,9 @@ class DaggerConfig:
     #: (where the hand-over happened, as the shipped schedule) or "velocity" (zero position error:
     #: its labels then depend on the observed state alone, not on a point the student cannot see).
     spin_up_hold: str = "position"
+    #: LQR options for the spin-up teacher's LQR on top of the shipped schedule's (e.g.
+    #: {"orbit_filter": false, "outer_hz": 100}: labels without the controller's hidden memory).
+    spin_up_options: dict[str, Any] = field(default_factory=dict)
     #: The rule of the logged success rate: "hold" (within 0.5 m over the last 2 s) or "arrest"
     #: (descent arrested over the last 2 s; three lost), as the evaluation's (observed state).
     success: str = "hold"
@@ -102,7 +105,12 @@ def _expert(cfg: "DaggerConfig", venv: Any) -> Any:
         from ..policies.loading import POLICY_ROOT, load_policy
         from ..policies.spinup_handover import DetectedSpinUp
 
+        from ..spinup import SpinUpPolicy
+
         spin_up = load_policy("propfail/LoseThree-v0", POLICY_ROOT / "LoseThree-v0")
+        if cfg.spin_up_options:
+            spin_up = SpinUpPolicy(spin_up.schedule, spin_up.vehicle, 1.0 / spin_up.dt, hold=spin_up.hold,
+                                   **{**spin_up.lqr_options, **cfg.spin_up_options})
         return DetectedSpinUp(recovery, spin_up.with_hold(cfg.spin_up_hold))
     raise ValueError(f"expert: expected 'recovery' or 'spin-up', got {cfg.expert!r}")
 
