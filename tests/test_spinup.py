@@ -82,24 +82,34 @@ def _batch(n, seed, **kw):
     return env, obs
 
 
+def _assert_population_flies_as_alone(laws, each: int, steps: int):
+    """Flies `SpinUpPolicy.population(laws, each)` beside each law alone on `each` envs, law i's
+    block of the population seeded as the alone batch (5, 6, ...): their actions must agree bit
+    for bit at every step. Returns the population and its last observation."""
+    v = propfail.Vehicle.paper(f_max=7.6)
+    n = len(laws) * each
+    pop = SpinUpPolicy.population(laws, each, v, 100.0)
+    alone = [SpinUpPolicy(law, v, 100.0) for law in laws]
+    env_p, _ = _batch(n, 5)
+    for i in range(1, len(laws)):  # block i seeded 5.. like the alone batches
+        env_p.batch.reset(seed=5 - i * each, mask=np.arange(n) >= i * each)
+    obs_p = env_p.batch.observe()
+    envs = [_batch(each, 5) for _ in laws]
+    obs = [o for _, o in envs]
+    for k in range(steps):
+        a_p, _ = pop.predict(obs_p, episode_start=np.full(n, k == 0))
+        for i, pol in enumerate(alone):
+            a_i, _ = pol.predict(obs[i], episode_start=np.full(each, k == 0))
+            np.testing.assert_array_equal(a_p[each * i:each * i + each], a_i)
+            obs[i] = envs[i][0].step(a_i)[0]
+        obs_p = env_p.step(a_p)[0]
+    return pop, obs_p
+
+
 def test_population_flies_each_law_as_alone():
     """Candidate i of a population gets bit-for-bit the actions SpinUpPolicy(law_i) gives."""
     laws = [_law(), _law(full_thrust_s=0.2, coast_s=0.1, handover_rate_error=9.0)]
-    v = propfail.Vehicle.paper(f_max=7.6)
-    pop = SpinUpPolicy.population(laws, 3, v, 100.0)
-    alone = [SpinUpPolicy(law, v, 100.0) for law in laws]
-    env_p, _ = _batch(6, 5)
-    env_p.batch.reset(seed=2, mask=np.arange(6) >= 3)  # envs 3-5 seeded 5-7 like envs 0-2
-    obs_p = env_p.batch.observe()
-    envs = [_batch(3, 5) for _ in laws]
-    obs = [o for _, o in envs]
-    for k in range(120):
-        a_p, _ = pop.predict(obs_p, episode_start=np.full(6, k == 0))
-        for i, pol in enumerate(alone):
-            a_i, _ = pol.predict(obs[i], episode_start=np.full(3, k == 0))
-            np.testing.assert_array_equal(a_p[3 * i:3 * i + 3], a_i)
-            obs[i] = envs[i][0].step(a_i)[0]
-        obs_p = env_p.step(a_p)[0]
+    pop, obs_p = _assert_population_flies_as_alone(laws, 3, 120)
     with pytest.raises(ValueError, match="6 envs"):
         pop.predict(obs_p[:4])
 
@@ -368,22 +378,7 @@ def test_knotted_law_flies_each_knots_weights():
 
 def test_schedule_mixes_a_knotted_law_with_fixed_ones():
     """A population of a knotted hover law and a fixed law flies each env as the law alone."""
-    laws = [_knotted((0.0, 0.05, 0.1)), _law(full_thrust_s=0.2, coast_s=0.1)]
-    v = propfail.Vehicle.paper(f_max=7.6)
-    pop = SpinUpPolicy.population(laws, 2, v, 100.0)
-    alone = [SpinUpPolicy(law, v, 100.0) for law in laws]
-    env_p, _ = _batch(4, 5)
-    env_p.batch.reset(seed=3, mask=np.arange(4) >= 2)  # envs 2-3 seeded 5-6 like envs 0-1
-    obs_p = env_p.batch.observe()
-    envs = [_batch(2, 5) for _ in laws]
-    obs = [o for _, o in envs]
-    for k in range(60):
-        a_p, _ = pop.predict(obs_p, episode_start=np.full(4, k == 0))
-        for i, pol in enumerate(alone):
-            a_i, _ = pol.predict(obs[i], episode_start=np.full(2, k == 0))
-            np.testing.assert_array_equal(a_p[2 * i:2 * i + 2], a_i)
-            obs[i] = envs[i][0].step(a_i)[0]
-        obs_p = env_p.step(a_p)[0]
+    _assert_population_flies_as_alone([_knotted((0.0, 0.05, 0.1)), _law(full_thrust_s=0.2, coast_s=0.1)], 2, 60)
 
 
 def test_search_space_with_knots():

@@ -402,23 +402,23 @@ class SpinUpPolicy(Policy):
         """This policy with every law's `adapt` dropped (itself if none adapts); fresh memory."""
         if not any(law.adapt for law in self.laws):
             return self
-        fixed = [dataclasses.replace(law, adapt=()) for law in self.laws]
-        control_hz = 1.0 / self.dt
-        if self.schedule is None:
-            return SpinUpPolicy.population(fixed, len(self._fixed["w"]) // len(fixed), self.vehicle, control_hz,
-                                           hold=self.hold, **self._lqr_options)
-        regimes = tuple((b, law) for (b, _), law in zip(self.schedule.regimes, fixed))
-        return SpinUpPolicy(SpinUpSchedule(regimes), self.vehicle, control_hz, hold=self.hold, **self._lqr_options)
+        return self._rebuilt([dataclasses.replace(law, adapt=()) for law in self.laws], self.hold, self._lqr_options)
 
-    def with_hold(self, hold: str) -> "SpinUpPolicy":
-        """This policy with `hold` ("position" or "velocity"); fresh memory (itself if unchanged)."""
-        if hold == self.hold:
+    def with_hold(self, hold: str, **lqr_options: Any) -> "SpinUpPolicy":
+        """This policy with `hold` (one of `HOLDS`) and `lqr_options` on top of its own; fresh
+        memory (itself if nothing changes)."""
+        if hold == self.hold and not lqr_options:
             return self
+        return self._rebuilt(self.laws, hold, {**self._lqr_options, **lqr_options})
+
+    def _rebuilt(self, laws: list[SpinUpLaw], hold: str, lqr_options: dict[str, Any]) -> "SpinUpPolicy":
+        """A new policy of the same kind (schedule or population) with `laws` in place of its own."""
         control_hz = 1.0 / self.dt
         if self.schedule is None:
-            return SpinUpPolicy.population(self.laws, len(self._fixed["w"]) // len(self.laws), self.vehicle, control_hz,
-                                           hold=hold, **self._lqr_options)
-        return SpinUpPolicy(self.schedule, self.vehicle, control_hz, hold=hold, **self._lqr_options)
+            return SpinUpPolicy.population(laws, len(self._fixed["w"]) // len(laws), self.vehicle, control_hz,
+                                           hold=hold, **lqr_options)
+        regimes = tuple((b, law) for (b, _), law in zip(self.schedule.regimes, laws))
+        return SpinUpPolicy(SpinUpSchedule(regimes), self.vehicle, control_hz, hold=hold, **lqr_options)
 
     @property
     def lqr_options(self) -> dict[str, Any]:
@@ -469,11 +469,13 @@ class SpinUpPolicy(Policy):
         near = (np.linalg.norm(rates - self.omega_star, axis=1) < p["rate_err"]) & (phi[:, L_UP] > p["up"])
         latched = self._latch.update(near, np.maximum(1, np.round(p["hold_s"] / self.dt)))
         # the LQR sees zero position error until it takes over, then holds where that happened
-        arrested, point = self._arrest.update(pos, x[:, OBS["vel"]][:, 2])
         if self.hold == "position":
             self._hold = np.where(latched[:, None], self._hold, pos)
-        else:
-            self._hold = np.where((arrested if self.hold == "arrest" else np.zeros(len(pos), bool))[:, None], point, pos)
+        elif self.hold == "arrest":
+            arrested, point = self._arrest.update(pos, x[:, OBS["vel"]][:, 2])
+            self._hold = np.where(arrested[:, None], point, pos)
+        else:  # "velocity": no position error ever
+            self._hold = pos
         o_lqr = obs.copy()
         o_lqr[:, OBS["pos"]] = (pos - self._hold).astype(np.float32)
         a_lqr, _ = self.lqr.predict(o_lqr)

@@ -142,10 +142,11 @@ class HistoryFeatures(EnvMemory):
             episode_mask(episode_start, len(obs))
             self.begin(len(obs), episode_start)
             now = obs[:, _DIFF].astype(np.float64)
-            fine = np.c_[obs[:, OBS["rates"]], obs[:, OBS["rot"]][:, 6:9]].astype(np.float64)  # rates, up in body axes
+            fine = np.c_[obs[:, OBS["rates"]], obs[:, OBS["rot"]][:, 6:9]].astype(np.float64) if self.fine_tau > 0.0 else None
             if self._fresh.any():
                 self._past[self._fresh] = now[self._fresh, None, :]
-                self._mean[self._fresh] = fine[self._fresh]
+                if fine is not None:  # rates and up in body axes
+                    self._mean[self._fresh] = fine[self._fresh]
                 self._fresh[:] = False
             # oldest last: past[:, k] is the observation k + 1 steps ago
             chain = np.concatenate([now[:, None, :], self._past], axis=1)
@@ -161,10 +162,9 @@ class HistoryFeatures(EnvMemory):
                 self._clock = np.where(on, 0.0, np.minimum(self._clock + self.dt, self.clock_max))
                 parts.append(self._clock)
             if self.arrest_point:
-                pos = obs[:, OBS["pos"]].astype(np.float64)
-                arrested, point = self._arrest.update(pos, obs[:, OBS["vel"]][:, 2].astype(np.float64))
-                parts += [arrested[:, None].astype(np.float64), np.where(arrested[:, None], pos - point, 0.0)]
-            if self.fine_tau > 0.0:
+                arrested, point = self._arrest.update(e, obs[:, OBS["vel"]][:, 2].astype(np.float64))
+                parts += [arrested[:, None].astype(np.float64), np.where(arrested[:, None], e - point, 0.0)]
+            if fine is not None:
                 dev = fine - self._mean
                 self._mean = self._mean + dev * (1.0 - math.exp(-self.dt / self.fine_tau))
                 parts += [np.tanh(dev[:, :3] / 3.0), np.tanh(dev[:, 3:] / 0.05),

@@ -63,8 +63,9 @@ class DaggerConfig:
     #: then the shipped searched spin-up schedule (`DetectedSpinUp`), for MidFlightThree-v0.
     expert: str = "recovery"
     #: The spin-up expert's hold after its hand-over to the LQR (`SpinUpPolicy.hold`): "position"
-    #: (where the hand-over happened, as the shipped schedule) or "velocity" (zero position error:
-    #: its labels then depend on the observed state alone, not on a point the student cannot see).
+    #: (where the hand-over happened, as the shipped schedule), "velocity" (zero position error) or
+    #: "arrest" (where the fall was arrested): with the last two its labels depend on observed
+    #: quantities alone, not on a point the student cannot see.
     spin_up_hold: str = "position"
     #: LQR options for the spin-up teacher's LQR on top of the shipped schedule's (e.g.
     #: {"orbit_filter": false, "outer_hz": 100}: labels without the controller's hidden memory).
@@ -105,13 +106,8 @@ def _expert(cfg: "DaggerConfig", venv: Any) -> Any:
         from ..policies.loading import POLICY_ROOT, load_policy
         from ..policies.spinup_handover import DetectedSpinUp
 
-        from ..spinup import SpinUpPolicy
-
         spin_up = load_policy("propfail/LoseThree-v0", POLICY_ROOT / "LoseThree-v0")
-        if cfg.spin_up_options:
-            spin_up = SpinUpPolicy(spin_up.schedule, spin_up.vehicle, 1.0 / spin_up.dt, hold=spin_up.hold,
-                                   **{**spin_up.lqr_options, **cfg.spin_up_options})
-        return DetectedSpinUp(recovery, spin_up.with_hold(cfg.spin_up_hold))
+        return DetectedSpinUp(recovery, spin_up.with_hold(cfg.spin_up_hold, **cfg.spin_up_options))
     raise ValueError(f"expert: expected 'recovery' or 'spin-up', got {cfg.expert!r}")
 
 
