@@ -679,8 +679,11 @@ def make_policy(p: dict[str, Any]):
         from propfail.spinup import N_ADAPT, SpinUpLaw, SpinUpPolicy, n_weights
 
         adapt = tuple(np.linspace(-0.2, 0.2, N_ADAPT)) if p.get("adaptive") else ()
-        law = SpinUpLaw(full_thrust_s=0.3, coast_s=0.4, weights=tuple(np.linspace(-0.5, 0.5, n_weights(0))), adapt=adapt)
-        return SpinUpPolicy(law, build_value(p["vehicle"]), build_value(p["control_hz"]), **build_value(p["options"]))
+        knots = (0.0, 0.2) if p.get("knotted") else ()
+        weights = tuple(np.linspace(-0.5, 0.5, n_weights(0) * max(1, len(knots))))
+        law = SpinUpLaw(full_thrust_s=0.3, coast_s=0.4, weights=weights, adapt=adapt, knots_s=knots)
+        return SpinUpPolicy(law, build_value(p["vehicle"]), build_value(p["control_hz"]), hold=p.get("hold", "position"),
+                            **build_value(p["options"]))
     if kind == "recovery":
         from propfail.policies.recovery import RecoveryController
 
