@@ -173,8 +173,9 @@ def test_dagger_continues_from_a_policy_folder(tmp_path):
 
 
 def test_spin_up_expert_takes_its_hold():
-    """`spin_up_hold` reaches the spin-up teacher (its labels after the arrest then depend on what
-    `HistoryFeatures(arrest_point=True)` reads); the default is the shipped schedule's hold."""
+    """`spin_up_hold` and `spin_up_handover` reach the spin-up teacher (its labels after the
+    arrest then depend on what `HistoryFeatures(arrest_point=True)` reads); the defaults are the
+    shipped schedule's."""
     pytest.importorskip("stable_baselines3")
     import gymnasium as gym
 
@@ -186,4 +187,9 @@ def test_spin_up_expert_takes_its_hold():
     tuned = _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_hold="arrest",
                                  spin_up_options={"orbit_filter": False, "outer_hz": 100.0}), venv).spin_up
     assert tuned.hold == "arrest" and tuned.lqr.options["orbit_filter"] is False and tuned.lqr.options["outer_hz"] == 100.0
+    assert tuned.handover == "orbit"
+    early = _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_handover="arrest"), venv).spin_up
+    assert early.handover == "arrest" and early.hold == "position"
+    with pytest.raises(ValueError, match="handover"):
+        _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_handover="late"), venv)
     venv.close()

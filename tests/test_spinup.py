@@ -441,6 +441,32 @@ def test_hold_modes_after_the_hand_over():
         assert p.hold_position[0, 2] == np.float32(-2.2)  # a new episode forgets the arrest
 
 
+def test_handover_at_the_arrest():
+    """handover="arrest": the LQR takes over at the latest at the step the fall is arrested (a
+    hover far from the periodic solution never latches with the default "orbit"); it stays
+    latched; a new episode starts on the law again; copies keep the setting."""
+    v = propfail.Vehicle.paper(f_max=7.6)
+    law = _law()
+    with pytest.raises(ValueError, match="handover"):
+        SpinUpPolicy(law, v, 100.0, handover="crash")
+    with pytest.raises(ValueError, match="handover"):
+        SpinUpPolicy(law, v, 100.0).with_hold("position", handover="never")
+    orbit = SpinUpPolicy(law, v, 100.0)
+    policy = orbit.with_hold("position", "arrest")
+    assert orbit.handover == "orbit" and policy.handover == "arrest" and policy.hold == "position"
+    assert policy.with_hold("position") is policy and policy.without_adaptation().handover == "arrest"
+    assert SpinUpPolicy.population([law], 1, v, 100.0, handover="arrest").handover == "arrest"
+    latched = {"orbit": [], "arrest": []}
+    for name, p in (("orbit", orbit), ("arrest", policy)):
+        for z, vz in FALL:
+            p.predict(_hover_obs(z, vz))
+            latched[name].append(bool(p.handed_over[0]))
+    assert latched["orbit"] == [False] * len(FALL)
+    assert latched["arrest"] == [False, False, True, True, True, True]
+    p.predict(_hover_obs(0.0, 0.0), episode_start=np.array([True]))
+    assert not p.handed_over[0]
+
+
 def test_arrest_point_feature_reads_the_same_point():
     from propfail.policies.features import HistoryFeatures
 

@@ -54,6 +54,10 @@ L_UP = 10
 LOST = (2, 3, 4)
 #: What the LQR holds after the hand-over (`SpinUpPolicy.hold`).
 HOLDS = ("position", "velocity", "arrest")
+#: When the LQR takes over: near the periodic solution ("orbit", the searched schedule's rule),
+#: or at the latest where the fall is arrested (`ArrestPoint`, "arrest"): a hand-over an observer
+#: of the flight can tell, e.g. a student network's features.
+HANDOVERS = ("orbit", "arrest")
 #: Length of `SpinUpLaw.adapt` when set: the shifts of full_thrust_s and coast_s (s) and of the
 #: 13 weights, per unit of `vehicle_delta`.
 N_ADAPT = 2 + N_FEATURES
@@ -289,15 +293,15 @@ class SpinUpPolicy(Policy):
     _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w", "knots", "adapt", "adaptive")
 
     def __init__(self, law: SpinUpLaw | SpinUpSchedule, vehicle: Any, control_hz: float, hold: str = "position",
-                 **lqr_options: Any):
+                 handover: str = "orbit", **lqr_options: Any):
         if not isinstance(law, (SpinUpLaw, SpinUpSchedule)):
             raise TypeError(f"law: expected a SpinUpLaw or SpinUpSchedule, got {type(law).__name__}")
         schedule = law if isinstance(law, SpinUpSchedule) else SpinUpSchedule.single(law)
-        self._init(schedule, None, vehicle, control_hz, hold, lqr_options)
+        self._init(schedule, None, vehicle, control_hz, hold, handover, lqr_options)
 
     @classmethod
     def population(cls, laws: Sequence[SpinUpLaw], each: int, vehicle: Any, control_hz: float, hold: str = "position",
-                   **lqr_options: Any) -> "SpinUpPolicy":
+                   handover: str = "orbit", **lqr_options: Any) -> "SpinUpPolicy":
         if isinstance(each, (bool, np.bool_)) or not isinstance(each, (int, np.integer)):
             raise TypeError(f"each: expected an int >= 1 (envs per law), got {type(each).__name__} {each!r}")
         laws = list(laws)
@@ -305,21 +309,25 @@ class SpinUpPolicy(Policy):
         if bad:
             raise TypeError(f"laws: expected SpinUpLaw objects, got {bad[0]}")
         self = cls.__new__(cls)
-        self._init(laws, int(each), vehicle, control_hz, hold, lqr_options)
+        self._init(laws, int(each), vehicle, control_hz, hold, handover, lqr_options)
         return self
 
     @classmethod
-    def for_env(cls, law: SpinUpLaw | SpinUpSchedule, env: Any, hold: str = "position", **lqr_options: Any) -> "SpinUpPolicy":
+    def for_env(cls, law: SpinUpLaw | SpinUpSchedule, env: Any, hold: str = "position", handover: str = "orbit",
+                **lqr_options: Any) -> "SpinUpPolicy":
         cfg = env_config(env)
         if tuple(sorted(cfg.lost)) != LOST:
             raise ValueError(f"lost: the spin-up law is for lost propellers {LOST}, the env has {tuple(cfg.lost)}")
-        return cls(law, cfg.vehicle, cfg.control_hz, hold=hold, **lqr_options)
+        return cls(law, cfg.vehicle, cfg.control_hz, hold=hold, handover=handover, **lqr_options)
 
     def _init(self, laws: SpinUpSchedule | list[SpinUpLaw], each: int | None, vehicle: Any, control_hz: float,
-              hold: str, lqr_options: dict[str, Any]) -> None:
+              hold: str, handover: str, lqr_options: dict[str, Any]) -> None:
         Policy.__init__(self)
         if hold not in HOLDS:
             raise ValueError(f"hold: expected one of {HOLDS}, got {hold!r}")
+        if handover not in HANDOVERS:
+            raise ValueError(f"handover: expected one of {HANDOVERS}, got {handover!r}")
+        self.handover = handover
         #: after the hand-over the LQR holds the position where it happened ("position"); with zero
         #: position error throughout only damps the velocity ("velocity"); or damps the velocity
         #: until the fall is arrested and then holds that point (`ArrestPoint`, "arrest"): with
@@ -402,23 +410,25 @@ class SpinUpPolicy(Policy):
         """This policy with every law's `adapt` dropped (itself if none adapts); fresh memory."""
         if not any(law.adapt for law in self.laws):
             return self
-        return self._rebuilt([dataclasses.replace(law, adapt=()) for law in self.laws], self.hold, self._lqr_options)
+        return self._rebuilt([dataclasses.replace(law, adapt=()) for law in self.laws], self.hold, self.handover,
+                             self._lqr_options)
 
-    def with_hold(self, hold: str, **lqr_options: Any) -> "SpinUpPolicy":
-        """This policy with `hold` (one of `HOLDS`) and `lqr_options` on top of its own; fresh
-        memory (itself if nothing changes)."""
-        if hold == self.hold and not lqr_options:
+    def with_hold(self, hold: str, handover: str | None = None, **lqr_options: Any) -> "SpinUpPolicy":
+        """This policy with `hold` (one of `HOLDS`), `handover` (one of `HANDOVERS`; None: its
+        own) and `lqr_options` on top of its own; fresh memory (itself if nothing changes)."""
+        handover = self.handover if handover is None else handover
+        if hold == self.hold and handover == self.handover and not lqr_options:
             return self
-        return self._rebuilt(self.laws, hold, {**self._lqr_options, **lqr_options})
+        return self._rebuilt(self.laws, hold, handover, {**self._lqr_options, **lqr_options})
 
-    def _rebuilt(self, laws: list[SpinUpLaw], hold: str, lqr_options: dict[str, Any]) -> "SpinUpPolicy":
+    def _rebuilt(self, laws: list[SpinUpLaw], hold: str, handover: str, lqr_options: dict[str, Any]) -> "SpinUpPolicy":
         """A new policy of the same kind (schedule or population) with `laws` in place of its own."""
         control_hz = 1.0 / self.dt
         if self.schedule is None:
             return SpinUpPolicy.population(laws, len(self._fixed["w"]) // len(laws), self.vehicle, control_hz,
-                                           hold=hold, **lqr_options)
+                                           hold=hold, handover=handover, **lqr_options)
         regimes = tuple((b, law) for (b, _), law in zip(self.schedule.regimes, laws))
-        return SpinUpPolicy(SpinUpSchedule(regimes), self.vehicle, control_hz, hold=hold, **lqr_options)
+        return SpinUpPolicy(SpinUpSchedule(regimes), self.vehicle, control_hz, hold=hold, handover=handover, **lqr_options)
 
     @property
     def lqr_options(self) -> dict[str, Any]:
@@ -468,11 +478,14 @@ class SpinUpPolicy(Policy):
         # hand over near the periodic solution, with the angular momentum pointing up
         near = (np.linalg.norm(rates - self.omega_star, axis=1) < p["rate_err"]) & (phi[:, L_UP] > p["up"])
         latched = self._latch.update(near, np.maximum(1, np.round(p["hold_s"] / self.dt)))
+        if self.hold == "arrest" or self.handover == "arrest":
+            arrested, point = self._arrest.update(pos, x[:, OBS["vel"]][:, 2])
+            if self.handover == "arrest":
+                latched = self._latch.force(arrested)
         # the LQR sees zero position error until it takes over, then holds where that happened
         if self.hold == "position":
             self._hold = np.where(latched[:, None], self._hold, pos)
         elif self.hold == "arrest":
-            arrested, point = self._arrest.update(pos, x[:, OBS["vel"]][:, 2])
             self._hold = np.where(arrested[:, None], point, pos)
         else:  # "velocity": no position error ever
             self._hold = pos

@@ -683,6 +683,7 @@ def make_policy(p: dict[str, Any]):
         weights = tuple(np.linspace(-0.5, 0.5, n_weights(0) * max(1, len(knots))))
         law = SpinUpLaw(full_thrust_s=0.3, coast_s=0.4, weights=weights, adapt=adapt, knots_s=knots)
         return SpinUpPolicy(law, build_value(p["vehicle"]), build_value(p["control_hz"]), hold=p.get("hold", "position"),
+                            handover=p.get("spin_handover", "orbit"),
                             **build_value(p["options"]))
     if kind == "recovery":
         from propfail.policies.recovery import RecoveryController

@@ -6,6 +6,7 @@ saved law/schedule json): the level hover (`LoseThree-v0`, <= 100 m), the random
 
     python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 [--corners]
     python training/experiments/spinup_robust_eval.py RUN --hover-law checkpoints/hover_gen0100.json  (with RUN's yawing laws)
+    python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 --hold arrest --handover arrest
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 import propfail  # noqa: F401
-from propfail.spinup import SpinUpLaw, SpinUpPolicy, SpinUpSchedule
+from propfail.spinup import HANDOVERS, HOLDS, SpinUpLaw, SpinUpPolicy, SpinUpSchedule
 from propfail.training.evaluation import Scenario, run_scenario
 from propfail.training.metrics import SuccessRule, episode_metrics
 
@@ -49,12 +50,12 @@ def load_schedule(path: str, hover_law: str | None) -> SpinUpSchedule:
     return sched
 
 
-def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int) -> dict:
+def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = "position", handover: str = "orbit") -> dict:
     probe = gym.make(ENV)  # the nominal vehicle, as load_policy builds it (the run's env kwargs: the task's)
     out = {}
     for name, kw, bound in rows:
         sc = Scenario(name, ENV, kw, rule=SuccessRule(arrest=True, max_altitude_loss=bound))
-        log = run_scenario(sc, SpinUpPolicy.for_env(sched, probe), episodes, seed)
+        log = run_scenario(sc, SpinUpPolicy.for_env(sched, probe, hold=hold, handover=handover), episodes, seed)
         m = episode_metrics(sc.rule, log)
         a = m["altitude_loss"]
         out[name] = {"episodes": episodes, "bound_m": bound, "success": float(m["success"].mean()),
@@ -78,10 +79,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--corners", action="store_true", help="also issue 12's single-factor rows")
     ap.add_argument("--only-robust", action="store_true", help="hover and robust rows only")
+    ap.add_argument("--hold", default="position", choices=HOLDS, help="what the LQR holds after the hand-over")
+    ap.add_argument("--handover", default="orbit", choices=HANDOVERS, help="when the LQR takes over")
     ap.add_argument("--json", default=None, help="write the figures here")
     a = ap.parse_args()
     rows = ROWS[:2] if a.only_robust else ROWS
-    out = evaluate(load_schedule(a.policy, a.hover_law), rows + (CORNERS if a.corners else []), a.episodes, a.seed)
+    out = evaluate(load_schedule(a.policy, a.hover_law), rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover)
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=1) + "\n")
 

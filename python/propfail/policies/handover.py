@@ -40,6 +40,11 @@ class LatchedHandover(EnvMemory):
         self._latched |= self._count >= hold_steps
         return self._latched
 
+    def force(self, mask: np.ndarray) -> np.ndarray:
+        """Latches the envs of `mask` (bool (n,)) now, whatever their count; returns the latch."""
+        self._latched |= np.asarray(mask, dtype=bool)
+        return self._latched
+
 
 #: The arrest rule of `ArrestPoint`: a fall is a vertical velocity below FALL_VZ (m/s); it is
 #: arrested at the first step after a fall with the vertical velocity above ARREST_VZ (m/s).

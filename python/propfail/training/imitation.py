@@ -67,6 +67,10 @@ class DaggerConfig:
     #: "arrest" (where the fall was arrested): with the last two its labels depend on observed
     #: quantities alone, not on a point the student cannot see.
     spin_up_hold: str = "position"
+    #: When the spin-up expert hands over to the LQR (`SpinUpPolicy.handover`): "orbit" (near the
+    #: periodic solution, as the shipped schedule) or "arrest" (at the latest where the fall is
+    #: arrested): with "arrest" which of its two laws labels a step is observable too.
+    spin_up_handover: str = "orbit"
     #: LQR options for the spin-up teacher's LQR on top of the shipped schedule's (e.g.
     #: {"orbit_filter": false, "outer_hz": 100}: labels without the controller's hidden memory).
     spin_up_options: dict[str, Any] = field(default_factory=dict)
@@ -107,7 +111,7 @@ def _expert(cfg: "DaggerConfig", venv: Any) -> Any:
         from ..policies.spinup_handover import DetectedSpinUp
 
         spin_up = load_policy("propfail/LoseThree-v0", POLICY_ROOT / "LoseThree-v0")
-        return DetectedSpinUp(recovery, spin_up.with_hold(cfg.spin_up_hold, **cfg.spin_up_options))
+        return DetectedSpinUp(recovery, spin_up.with_hold(cfg.spin_up_hold, cfg.spin_up_handover, **cfg.spin_up_options))
     raise ValueError(f"expert: expected 'recovery' or 'spin-up', got {cfg.expert!r}")
 
 
