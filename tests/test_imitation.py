@@ -193,3 +193,43 @@ def test_spin_up_expert_takes_its_hold():
     with pytest.raises(ValueError, match="handover"):
         _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_handover="late"), venv)
     venv.close()
+
+
+def test_rollout_logs_each_first_episode_altitude_loss():
+    """The DAgger log's altitude loss: start height minus the lowest height of the first episode,
+    checked against the same flight stepped here (thrust off from the start: the vehicle falls)."""
+    import gymnasium as gym
+
+    from propfail.training.imitation import DaggerConfig, _rollout
+
+    class Off:
+        def switch_to(self, lost):
+            pass
+
+        def predict(self, obs, episode_start=None):
+            return -np.ones((len(obs), 4), dtype=np.float32), None
+
+    n, kw = 3, {"episode_seconds": 1.0}
+    cfg = DaggerConfig("propfail/MidFlightThree-v0", env_kwargs=kw, action_noise=0.0)
+    venv = gym.make_vec(cfg.env_id, num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode="same_step", **kw)
+    roll = _rollout(venv, Off(), HistoryFeatures(100.0), None, np.ones(n, bool), 5, cfg)
+    ref = gym.make_vec(cfg.env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+    obs, _ = ref.reset(seed=5)
+    z = [obs[:, 2]]
+    for _ in range(99):
+        obs, *_ = ref.step(-np.ones((n, 4), dtype=np.float32))
+        z.append(obs[:, 2])
+    want = z[0] - np.min(z, axis=0)
+    np.testing.assert_allclose(roll["altitude_loss"], want, rtol=1e-6)
+    assert (want > 2.0).all()  # it fell
+
+
+def test_one_sided_error_at_the_action_bounds():
+    """At a saturated label only a prediction on the inside of the bound is an error."""
+    torch = pytest.importorskip("torch")
+    from propfail.training.imitation import _action_error
+
+    pred = torch.tensor([1.3, 0.8, -1.4, -0.7, 0.2, 1.3])
+    label = torch.tensor([1.0, 1.0, -1.0, -1.0, 0.5, 0.5])
+    np.testing.assert_allclose(_action_error(pred, label, True).numpy(), [0.0, -0.2, 0.0, 0.3, -0.3, 0.8], atol=1e-6)
+    np.testing.assert_allclose(_action_error(pred, label, False).numpy(), (pred - label).numpy(), atol=1e-6)

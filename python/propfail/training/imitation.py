@@ -82,6 +82,10 @@ class DaggerConfig:
     init_from: str | None = None
     first_round: int = 0
     action_noise: float = 0.1
+    #: A label at an action bound (|y| = 1: the expert saturated) counts only a prediction on the
+    #: inside of that bound as an error: the flown action is clipped, so anything beyond flies
+    #: the label. False: plain squared error, which pulls such predictions back inside.
+    one_sided_at_bounds: bool = False
     torch_threads: int = 1
     clip_obs: float = 10.0
 
@@ -176,8 +180,8 @@ def _rollout(venv, expert: Any, feats: HistoryFeatures, act: Callable[[np.ndarra
              expert_flies: np.ndarray, seed: int, cfg: DaggerConfig) -> dict[str, np.ndarray]:
     """One episode of every env (reset together, same-step autoreset: an env that crashes starts
     again and keeps flying until the first episode of the slowest ends). Returns the features,
-    the expert's labels, the sample weights and per env the final position error and whether
-    the first episode was cut by a crash."""
+    the expert's labels, the sample weights and per env the final position error, whether
+    the first episode was cut by a crash and the height (m) that episode lost at its lowest."""
     n = venv.num_envs
     noise = np.random.default_rng(seed)
     obs, info = venv.reset(seed=seed)
@@ -192,7 +196,11 @@ def _rollout(venv, expert: Any, feats: HistoryFeatures, act: Callable[[np.ndarra
     err = np.zeros((n, 2 * int(round(1.0 / dt))))
     xs, ys, ws = [], [], []
     ft = np.asarray(info.get("failure_time", np.full((n, 4), np.inf)), dtype=np.float64)
+    start_z = obs[:, 2].astype(np.float64)
+    lowest_z = start_z.copy()
     for k in range(steps):
+        # the observations that start each step (the one a crash ends on is left out: it fails anyway)
+        lowest_z = np.where(first, np.minimum(lowest_z, obs[:, 2]), lowest_z)
         x = feats(obs, episode_start=starts)
         if not starts.all():
             getattr(expert, "recovery", expert).switch_to(np.where(starts, 0, _lost_bits(ft, t - cfg.label_delay)))
@@ -223,7 +231,18 @@ def _rollout(venv, expert: Any, feats: HistoryFeatures, act: Callable[[np.ndarra
         t[done] = 0.0
         starts = done
     return {"x": np.concatenate(xs), "y": np.concatenate(ys).astype(np.float32), "w": np.concatenate(ws).astype(np.float32),
-            "final_err": err, "crashed": crashed}
+            "final_err": err, "crashed": crashed, "altitude_loss": start_z - lowest_z}
+
+
+def _action_error(pred: Any, label: Any, one_sided: bool) -> Any:
+    """Prediction minus label (torch tensors); `one_sided`: see `DaggerConfig.one_sided_at_bounds`."""
+    if not one_sided:
+        return pred - label
+    import torch
+
+    err = pred - label
+    err = torch.where(label >= 1.0, torch.clamp(err, max=0.0), err)
+    return torch.where(label <= -1.0, torch.clamp(err, min=0.0), err)
 
 
 def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = print) -> Path:
@@ -283,7 +302,7 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
             perm = torch.randperm(len(x), generator=gen)
             for i in range(0, len(x), cfg.batch_size):
                 idx = perm[i:i + cfg.batch_size]
-                loss = (w[idx, None] * (mean_action(x[idx]) - y[idx]) ** 2).sum() / (4.0 * w[idx].sum())
+                loss = (w[idx, None] * _action_error(mean_action(x[idx]), y[idx], cfg.one_sided_at_bounds) ** 2).sum() / (4.0 * w[idx].sum())
                 optim.zero_grad()
                 loss.backward()
                 optim.step()
@@ -291,6 +310,7 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
         row = {"round": r, "samples": int(len(x)), "expert_envs": int(flies.sum()),
                "student_success": float(ok[student].mean()) if student.any() else float("nan"),
                "student_crashes": float(roll["crashed"][student].mean()) if student.any() else float("nan"),
+               "student_loss_median_m": float(np.median(roll["altitude_loss"][student])) if student.any() else float("nan"),
                "expert_success": float(ok[flies].mean()) if flies.any() else float("nan"),
                "loss": float(np.mean(losses[-max(1, len(losses) // cfg.epochs):])), "wall_s": round(time.perf_counter() - t0, 1)}
         log.append(row)
