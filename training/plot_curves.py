@@ -56,16 +56,21 @@ def plot_dagger(runs: list[Path], out: str) -> None:
     imitation loss on the aggregate, with the run's wall time in the legend."""
     import matplotlib.pyplot as plt
 
-    panels = [("student_success", "student success (own rollouts)"), ("student_crashes", "student crashes"),
-              ("loss", "imitation loss (weighted MSE)")]
-    fig, ax = plt.subplots(len(panels), 1, figsize=(7, 2.2 * len(panels)), sharex=True)
+    logs = []
     for run in runs:
         with open(log_file(run)) as f:
-            rows = list(csv.DictReader(f))
+            logs.append(list(csv.DictReader(f)))
+    panels = [("student_success", "student success (own rollouts)"), ("student_crashes", "student crashes"),
+              ("loss", "imitation loss (weighted MSE)")]
+    if any("student_loss_median_m" in rows[0] for rows in logs):  # logged since session 10
+        panels.append(("student_loss_median_m", "student altitude loss median (m)"))
+    fig, ax = plt.subplots(len(panels), 1, figsize=(7, 2.2 * len(panels)), sharex=True)
+    for i, (run, rows) in enumerate(zip(runs, logs)):
         r = [int(x["round"]) for x in rows]
         minutes = float(rows[-1]["wall_s"]) / 60.0
         for a, (key, label) in zip(ax, panels):
-            a.plot(r, [float(x[key]) for x in rows], marker=".", lw=1, label=f"{run.name} ({minutes:.0f} min)")
+            if key in rows[0]:
+                a.plot(r, [float(x[key]) for x in rows], marker=".", lw=1, color=f"C{i}", label=f"{run.name} ({minutes:.0f} min)")
             a.set_ylabel(label, fontsize=8)
     ax[2].set_yscale("log")
     ax[0].legend(fontsize=7)
