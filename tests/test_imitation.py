@@ -233,3 +233,30 @@ def test_one_sided_error_at_the_action_bounds():
     label = torch.tensor([1.0, 1.0, -1.0, -1.0, 0.5, 0.5])
     np.testing.assert_allclose(_action_error(pred, label, True).numpy(), [0.0, -0.2, 0.0, 0.3, -0.3, 0.8], atol=1e-6)
     np.testing.assert_allclose(_action_error(pred, label, False).numpy(), (pred - label).numpy(), atol=1e-6)
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_rollout_noise_spares_motors_commanded_off(quiet):
+    """`quiet_off_motors`: a motor commanded off keeps its reported thrust below the clock
+    threshold, as in deterministic flight; with the action noise it crosses it."""
+    import gymnasium as gym
+
+    from propfail.training.imitation import DaggerConfig, _rollout
+
+    class OneOff:
+        def switch_to(self, lost):
+            pass
+
+        def predict(self, obs, episode_start=None):
+            a = np.zeros((len(obs), 4), dtype=np.float32)
+            a[:, 0] = -1.0
+            return a, None
+
+    n, kw = 4, {"episode_seconds": 1.0}
+    cfg = DaggerConfig("propfail/MidFlightThree-v0", env_kwargs=kw, quiet_off_motors=quiet)
+    venv = gym.make_vec(cfg.env_id, num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode="same_step", **kw)
+    feats = HistoryFeatures(100.0, clock_max=3.0)
+    roll = _rollout(venv, OneOff(), feats, None, np.ones(n, bool), 5, cfg)
+    thrust0 = roll["x"][:, OBS["thrust"]][20 * n:, 0]  # after the motor has spun down
+    above = float((thrust0 > feats.clock_thrust).mean())
+    assert (above == 0.0) if quiet else (above > 0.2)

@@ -82,6 +82,12 @@ class DaggerConfig:
     init_from: str | None = None
     first_round: int = 0
     action_noise: float = 0.1
+    #: True: a motor commanded below the clock features' thrust threshold
+    #: (`HistoryFeatures.clock_thrust`, N) flies without the action noise, as in deterministic
+    #: flight; with the noise its reported thrust crosses the threshold at random (a motor
+    #: commanded off, MidFlightThree-v0, noise 0.1: in about half the steps) and restarts the
+    #: clock the network times its spin-up by.
+    quiet_off_motors: bool = False
     #: A label at an action bound (|y| = 1: the expert saturated) counts only a prediction on the
     #: inside of that bound as an error: the flown action is clipped, so anything beyond flies
     #: the label. False: plain squared error, which pulls such predictions back inside.
@@ -196,6 +202,10 @@ def _rollout(venv, expert: Any, feats: HistoryFeatures, act: Callable[[np.ndarra
     err = np.zeros((n, 2 * int(round(1.0 / dt))))
     xs, ys, ws = [], [], []
     ft = np.asarray(info.get("failure_time", np.full((n, 4), np.inf)), dtype=np.float64)
+    quiet_below = -np.inf
+    if cfg.quiet_off_motors:  # the action whose commanded thrust is the clock threshold
+        v = env_config(venv).vehicle
+        quiet_below = 2.0 * (feats.clock_thrust - v.f_min) / (v.f_max - v.f_min) - 1.0
     start_z = obs[:, 2].astype(np.float64)
     lowest_z = start_z.copy()
     for k in range(steps):
@@ -208,7 +218,8 @@ def _rollout(venv, expert: Any, feats: HistoryFeatures, act: Callable[[np.ndarra
         a = label if act is None else np.where(expert_flies[:, None], label, act(x))
         # DART (Laskey et al. 2017): noise on what is flown, not on the labels, widens the states
         # the expert is asked about to those near its path that a student's errors lead to.
-        a = np.clip(a + cfg.action_noise * noise.standard_normal(a.shape), -1.0, 1.0)
+        noisy = np.clip(a + cfg.action_noise * noise.standard_normal(a.shape), -1.0, 1.0)
+        a = np.where(a < quiet_below, a, noisy)
         t_fail = np.min(ft, axis=1)
         w = np.where((t >= t_fail) & (t < t_fail + cfg.failure_window), cfg.failure_weight, 1.0)
         xs.append(x)
