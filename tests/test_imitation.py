@@ -260,3 +260,11 @@ def test_rollout_noise_spares_motors_commanded_off(quiet):
     thrust0 = roll["x"][:, OBS["thrust"]][20 * n:, 0]  # after the motor has spun down
     above = float((thrust0 > feats.clock_thrust).mean())
     assert (above == 0.0) if quiet else (above > 0.2)
+
+
+@pytest.mark.parametrize("name", ["one_sided_at_bounds", "quiet_off_motors"])
+def test_dagger_config_flags_must_be_bools(name):
+    from propfail.training.imitation import DaggerConfig
+
+    with pytest.raises(TypeError, match=name):
+        DaggerConfig("propfail/MidFlightThree-v0", **{name: "yes"})

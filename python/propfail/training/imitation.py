@@ -95,6 +95,12 @@ class DaggerConfig:
     torch_threads: int = 1
     clip_obs: float = 10.0
 
+    def __post_init__(self) -> None:
+        for name in ("one_sided_at_bounds", "quiet_off_motors"):
+            v = getattr(self, name)
+            if not isinstance(v, (bool, np.bool_)):
+                raise TypeError(f"{name}: expected a bool (true or false), got {type(v).__name__} {v!r}")
+
 
 class PrivilegedRecovery(RecoveryController):
     """`RecoveryController` told the truth: `switch_to(lost_bits)` before each `predict` switches
