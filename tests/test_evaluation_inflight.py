@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -142,12 +143,19 @@ def test_in_flight_logs_come_from_the_truth_not_the_observation():
 
 def test_cli_end_to_end_on_an_in_flight_scenario(tmp_path):
     """The shipped MidFlightOne-v0 network (issue 12) is evaluated beside the baseline, its
-    detection as its response; a task without a learned policy gets "n/a"."""
+    detection as its response; a task without a learned policy gets "n/a" (a policy folder
+    holding MidFlightOne-v0's alone)."""
     pytest.importorskip("stable_baselines3")
+    import shutil
+
+    from propfail.policies.loading import POLICY_ENV_VAR, policy_dir
+
     out_dir = tmp_path / "eval"
+    shutil.copytree(policy_dir("propfail/MidFlightOne-v0"), tmp_path / "policies" / "MidFlightOne-v0")
     repo = Path(__file__).resolve().parents[1]
     out = subprocess.run([sys.executable, str(repo / "training" / "evaluate.py"), "--episodes", "2", "--tasks", "MidFlightOne-v0",
-                          "MidFlightThree-v0", "--no-plots", "--quiet", "--out", str(out_dir)], capture_output=True, text=True, timeout=600)
+                          "MidFlightThree-v0", "--no-plots", "--quiet", "--out", str(out_dir)], capture_output=True, text=True, timeout=600,
+                         env={**os.environ, POLICY_ENV_VAR: str(tmp_path / "policies")})
     assert out.returncode == 0, out.stderr
     results = json.loads((out_dir / "metrics.json").read_text())["results"]
     metrics = results["MidFlightOne-v0"]
