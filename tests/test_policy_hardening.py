@@ -150,7 +150,7 @@ def test_spin_up_policy_pickles_with_its_memory():
 
 
 @pytest.mark.train
-@pytest.mark.parametrize("env_id", ["propfail/LoseOne-v0", "propfail/LoseTwo-v0"])
+@pytest.mark.parametrize("env_id", ["propfail/LoseOne-v0", "propfail/LoseTwo-v0", "propfail/MidFlightThree-v0"])
 def test_shipped_learned_policy_pickles_with_its_memory(env_id):
     pytest.importorskip("stable_baselines3")
     p = propfail.load_policy(env_id)
