@@ -32,6 +32,7 @@ from typing import Any, Callable
 import gymnasium as gym
 import numpy as np
 
+from .._arguments import flag
 from ..policies import RecoveryController
 from ..policies.features import HistoryFeatures
 from ..policies.observation import env_config
@@ -97,9 +98,7 @@ class DaggerConfig:
 
     def __post_init__(self) -> None:
         for name in ("one_sided_at_bounds", "quiet_off_motors"):
-            v = getattr(self, name)
-            if not isinstance(v, (bool, np.bool_)):
-                raise TypeError(f"{name}: expected a bool (true or false), got {type(v).__name__} {v!r}")
+            flag(name, getattr(self, name))
 
 
 class PrivilegedRecovery(RecoveryController):
