@@ -184,6 +184,8 @@ def _adaptive(**kw) -> SpinUpLaw:
     from propfail.spinup import N_ADAPT
 
     adapt = kw.pop("adapt", (0.0,) * N_ADAPT)
+    if "adapt_inertia" in kw:
+        kw["adapt_inertia"] = tuple(float(a) for a in kw["adapt_inertia"])
     return _law(**{"full_thrust_s": 0.3, "coast_s": 0.2, **kw}, adapt=tuple(adapt))
 
 
@@ -478,3 +480,148 @@ def test_arrest_point_feature_reads_the_same_point():
                                      [1, 0, 0, -1.1]], atol=1e-6)
     with pytest.raises(TypeError, match="arrest_point"):
         HistoryFeatures(100.0, arrest_point=1)
+
+
+# ---- inertia-adaptive laws (issue 12: the spread row fails on slow-turning vehicles) -------------
+
+def test_inertia_adaptive_law_validates_and_round_trips(tmp_path):
+    from propfail.spinup import N_ADAPT
+
+    with pytest.raises(ValueError, match="adapt_inertia: expected"):
+        _law(adapt_inertia=(0.0,) * 3)
+    with pytest.raises(ValueError, match="adapt_inertia: must all be finite"):
+        _law(adapt_inertia=(math.inf,) * N_ADAPT)
+    with pytest.raises(ValueError, match="adapt_inertia: an adaptive law reads the vehicle"):
+        _law(full_thrust_s=0.05, adapt_inertia=(0.0,) * N_ADAPT)
+    with pytest.raises(ValueError, match="adapt_inertia: expected"):
+        _law(hidden=2, weights=(0.0,) * n_weights(2), adapt_inertia=(0.0,) * N_ADAPT)
+    a = _adaptive(adapt=np.linspace(-1, 1, N_ADAPT), adapt_inertia=np.linspace(1, -1, N_ADAPT))
+    a.save(tmp_path / "a.json")
+    assert SpinUpLaw.load(tmp_path / "a.json") == a
+    assert "adapt_inertia" not in _adaptive().to_dict()  # a law without it: its file is unchanged
+
+
+def _full_thrust_burst(n, seed, **kw):
+    """Envs flown at full thrust on propeller 1 for ADAPT_S; (first obs, obs after, thrust impulse)."""
+    env, obs = _batch(n, seed, **kw)
+    first, impulse = obs.copy(), np.zeros(n)
+    for _ in range(10):
+        impulse = impulse + obs[:, propfail.OBS["thrust"]][:, 0].astype(np.float64) * (1.0 / 100.0)
+        obs = env.step(np.tile(np.array([1.0, -1, -1, -1], dtype=np.float32), (n, 1)))[0]
+    return env, first, obs, impulse
+
+
+def test_inertia_delta_reads_the_inertia_not_the_mass():
+    """0 to the bit on the nominal start; about +-1 for inertia x 1.1 / 0.9 whatever the mass and
+    f_max; about 0 for mass alone; within 0.1 of the truth over the spread."""
+    from propfail.spinup import inertia_delta, inertia_reading, nominal_inertia_reading
+
+    v = propfail.Vehicle.paper(f_max=7.6)
+    nominal = nominal_inertia_reading(v, 100.0)
+    level = dict(init_pos_max=0.0, init_vel_max=0.0, init_tilt_max=0.0, init_rate_max=0.0, random_yaw=False)
+
+    def delta(**kw):
+        _, first, obs, impulse = _full_thrust_burst(1, 4, **{**level, **kw})
+        rates = lambda o: o[:, propfail.OBS["rates"]].astype(np.float64)  # noqa: E731
+        return inertia_delta(inertia_reading(rates(first), rates(obs), impulse), nominal)[0]
+
+    assert delta(mass_scale=1.0, inertia_scale=1.0) == 0.0
+    assert abs(delta(mass_scale=1.0, inertia_scale=1.1) - 1.0) < 0.1
+    assert abs(delta(mass_scale=1.1, inertia_scale=0.9, f_max=7.0) + 1.0) < 0.1
+    assert abs(delta(mass_scale=1.1, inertia_scale=1.0)) < 0.05
+    env, first, obs, impulse = _full_thrust_burst(64, 9, mass_scale=(0.9, 1.1), inertia_scale=(0.9, 1.1), f_max=(7.0, 8.0))
+    rates = lambda o: o[:, propfail.OBS["rates"]].astype(np.float64)  # noqa: E731
+    d = inertia_delta(inertia_reading(rates(first), rates(obs), impulse), nominal)
+    truth = (np.array([veh.inertia_body[0] for veh in env.batch.vehicles()]) / v.inertia_body[0] - 1.0) / 0.1
+    assert np.abs(d - truth).max() < 0.1, np.abs(d - truth).max()
+    # unreadable (no impulse): no shift
+    assert inertia_delta(inertia_reading(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1)), nominal)[0] == 0.0
+
+
+def test_inertia_adaptive_law_without_shift_flies_as_the_law_without_it():
+    from propfail.spinup import N_ADAPT
+
+    shift = np.zeros(N_ADAPT)
+    shift[0] = -0.1
+    plain, zero = _adaptive(adapt=shift), _adaptive(adapt=shift, adapt_inertia=(0.0,) * N_ADAPT)
+    v = propfail.Vehicle.paper(f_max=7.6)
+    env_a, obs_a = _batch(4, 3, mass_scale=(0.9, 1.1), inertia_scale=(0.9, 1.1))
+    env_b, obs_b = _batch(4, 3, mass_scale=(0.9, 1.1), inertia_scale=(0.9, 1.1))
+    pa, pb = SpinUpPolicy(plain, v, 100.0), SpinUpPolicy(zero, v, 100.0)
+    for _ in range(80):
+        a, _ = pa.predict(obs_a)
+        b, _ = pb.predict(obs_b)
+        np.testing.assert_array_equal(a, b)
+        obs_a, obs_b = env_a.step(a)[0], env_b.step(b)[0]
+
+
+def test_inertia_adaptive_law_lengthens_the_burst_of_a_slow_turning_vehicle():
+    """d(full_thrust_s)/d(inertia_delta) = +0.1 s: inertia x 1.1 (delta ~ +1) keeps full thrust
+    ~0.1 s longer, the mass does not; a restart and a population fly it the same."""
+    from propfail.spinup import N_ADAPT
+
+    shift = np.zeros(N_ADAPT)
+    shift[0] = 0.1
+    law = _law(full_thrust_s=0.305, coast_s=0.2, adapt_inertia=tuple(shift))
+    v = propfail.Vehicle.paper(f_max=7.6)
+    level = dict(init_pos_max=0.0, init_vel_max=0.0, init_tilt_max=0.0, init_rate_max=0.0)
+
+    def burst_steps(mass_scale, inertia_scale, policy, episodes=1):
+        out = []
+        for ep in range(episodes):
+            env, obs = _batch(1, 4, mass_scale=(mass_scale, mass_scale), inertia_scale=(inertia_scale, inertia_scale), **level)
+            full = 0
+            for k in range(60):
+                act, _ = policy.predict(obs, episode_start=np.array([k == 0]))
+                full += int(act[0, 0] == 1.0 and full == k)
+                obs = env.step(act)[0]
+            out.append(full)
+        return out
+
+    policy = SpinUpPolicy(law, v, 100.0)
+    assert burst_steps(1.0, 1.0, policy) == [31]
+    assert burst_steps(1.1, 1.0, policy) == [31]
+    assert burst_steps(1.0, 1.1, policy, episodes=2) == [41, 41]
+    assert burst_steps(1.0, 1.1, SpinUpPolicy.population([law], 1, v, 100.0), episodes=2) == [41, 41]
+
+
+def test_search_space_inertia_shifts():
+    from propfail.spinup import N_ADAPT
+    from propfail.training.search import SearchSpace
+
+    space = SearchSpace(adaptive=True, inertia=True)
+    assert space.dim == 4 + N_FEATURES + 2 * N_ADAPT
+    law = _adaptive(adapt=np.linspace(-0.5, 0.5, N_ADAPT), adapt_inertia=np.linspace(0.3, -0.3, N_ADAPT))
+    back = space.law(space.theta(law))
+    np.testing.assert_allclose(back.adapt, law.adapt, atol=1e-12)
+    np.testing.assert_allclose(back.adapt_inertia, law.adapt_inertia, atol=1e-12)
+    # around a base law: its T/W shifts start where they are, the inertia shifts at 0
+    base = _adaptive(adapt=np.linspace(-0.5, 0.5, N_ADAPT))
+    only = SearchSpace(adaptive=True, base=base, inertia=True)
+    assert only.dim == 2 * N_ADAPT
+    th = only.theta(base)
+    np.testing.assert_array_equal(th[N_ADAPT:], np.zeros(N_ADAPT))
+    same = only.law(th)
+    np.testing.assert_allclose(same.adapt, base.adapt, atol=1e-12)
+    assert same.adapt_inertia == (0.0,) * N_ADAPT and same.weights == base.weights
+    with pytest.raises(ValueError, match="inertia"):
+        SearchSpace(inertia=True)
+    with pytest.raises(ValueError, match="theta"):
+        only.law(np.zeros(N_ADAPT))
+
+
+def test_without_adaptation_can_keep_the_inertia_shifts():
+    """In flight the first reading is no hover, so the T/W shift cannot be read; the inertia one can."""
+    from propfail.spinup import N_ADAPT
+
+    v = propfail.Vehicle.paper(f_max=7.6)
+    law = _adaptive(adapt=np.full(N_ADAPT, 0.01), adapt_inertia=np.full(N_ADAPT, 0.02))
+    policy = SpinUpPolicy(law, v, 100.0)
+    assert [(l.adapt, l.adapt_inertia) for l in policy.without_adaptation().laws] == [((), ())]
+    kept = policy.without_adaptation(inertia=False)
+    assert [(l.adapt, l.adapt_inertia) for l in kept.laws] == [((), law.adapt_inertia)]
+    assert kept.without_adaptation(inertia=False) is kept
+    from propfail.policies.spinup_handover import DetectedSpinUp
+
+    flown = DetectedSpinUp.for_env(gym.make("propfail/MidFlightThree-v0"), spin_up=policy).spin_up
+    assert [(l.adapt, l.adapt_inertia) for l in flown.laws] == [((), law.adapt_inertia)]

@@ -19,7 +19,12 @@ burst the remaining propeller's thrust reads the vehicle's thrust limit, and at 
 hover) its hover thrust reads the weight; their ratio against the nominal vehicle's, `delta`
 (`vehicle_delta`: 0 nominal, +-1 for +-10 % thrust-to-weight), shifts the phase lengths and the
 law's weights linearly from then on. The altitude a spin-up loses is set by that ratio (RESULTS.md
-section 6), which a fixed law cannot see.
+section 6), which a fixed law cannot see. It may also adapt to the vehicle's inertia
+(`SpinUpLaw.adapt_inertia`): over the same first `ADAPT_S` of the burst the tilt rates grow by an
+amount set by the remaining propeller's thrust (read) and the inertia; their ratio against the
+nominal vehicle's (`inertia_delta`, +-1 for +-10 % inertia) shifts the same numbers. A heavy
+vehicle and a slow-turning one fail differently, and only this reading works in flight, where
+the first step of the spin-up is no hover.
 
 A `SpinUpSchedule` holds one law per start regime and picks it by the yaw rate at the episode's
 first step (the shipped policy: level hover, 8-20 rad/s, >= 20 rad/s). The laws' numbers are
@@ -31,6 +36,7 @@ them. `predict` has `LqrPolicy`'s call shape and keeps memory per env
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 from dataclasses import asdict, dataclass
@@ -63,6 +69,9 @@ HANDOVERS = ("orbit", "arrest")
 N_ADAPT = 2 + N_FEATURES
 #: When an adaptive law reads the thrust limit (s into the burst: the motor is at f_max by then).
 ADAPT_S = 0.1
+#: The inertia reading's lost propellers and start: the nominal flight it is calibrated on.
+_NOMINAL_START = {"mass_scale": 1.0, "inertia_scale": 1.0, "init_tilt_max": 0.0, "init_rate_max": 0.0,
+                  "init_vel_max": 0.0, "random_yaw": False}
 
 
 def spin_up_features(obs: np.ndarray, vehicle: Any) -> np.ndarray:
@@ -100,6 +109,51 @@ def vehicle_delta(hover_thrust: np.ndarray, burst_thrust: np.ndarray, vehicle: A
     return np.clip(np.nan_to_num((ratio - 1.0) / 0.1, nan=0.0, posinf=0.0, neginf=0.0), -3.0, 3.0)
 
 
+def inertia_reading(rates_start: np.ndarray, rates_now: np.ndarray, thrust_integral: np.ndarray) -> np.ndarray:
+    """How fast the tilt rates grew per unit of propeller 1's thrust impulse: |change of (p, q)|
+    (rad/s) over the burst so far / the sum of its thrust readings times the control period
+    (N s). The torque is the arm times that thrust, so the reading scales as 1 / inertia."""
+    d = np.linalg.norm(np.asarray(rates_now, dtype=np.float64)[:, :2] - np.asarray(rates_start, dtype=np.float64)[:, :2],
+                       axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return d / np.asarray(thrust_integral, dtype=np.float64)
+
+
+@functools.lru_cache(maxsize=16)
+def _nominal_reading(vehicle_json: str, control_hz: float) -> float:
+    from . import Vehicle
+    import gymnasium
+
+    vehicle = Vehicle(**json.loads(vehicle_json))
+    env = gymnasium.make("propfail/LoseThree-v0", vehicle=vehicle, f_max=vehicle.f_max, control_hz=control_hz,
+                         **_NOMINAL_START)
+    obs, _ = env.reset(seed=0)
+    rates0, impulse = obs[OBS["rates"]].astype(np.float64), 0.0
+    full = np.array([1.0, -1.0, -1.0, -1.0], dtype=np.float32)
+    for _ in range(int(round(ADAPT_S * control_hz))):
+        impulse += float(obs[OBS["thrust"]][0]) * (1.0 / control_hz)  # as SpinUpPolicy sums it
+        obs, *_ = env.step(full)
+    env.close()
+    return float(inertia_reading(rates0[None], obs[OBS["rates"]].astype(np.float64)[None], np.array([impulse]))[0])
+
+
+def nominal_inertia_reading(vehicle: Any, control_hz: float) -> float:
+    """`inertia_reading` of the nominal `vehicle` from a level hover with propellers 2-4 gone,
+    at full thrust for `ADAPT_S` (one flight of the LoseThree-v0 model, cached): the reading
+    that `inertia_delta` calls 0."""
+    return _nominal_reading(json.dumps(vehicle.to_dict(), sort_keys=True), float(control_hz))
+
+
+def inertia_delta(reading: np.ndarray, nominal_reading: float) -> np.ndarray:
+    """The flown vehicle's inertia against the nominal's, (ratio - 1) / 0.1, from `reading`
+    (`inertia_reading`) and the nominal vehicle's; clipped to [-3, 3] (0 where unreadable). Over
+    the spread mass and inertia x 0.9-1.1, f_max 7-8 N it follows the true ratio with a
+    correlation of 0.998 (RESULTS.md section 6)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = nominal_reading / np.asarray(reading, dtype=np.float64)
+    return np.clip(np.nan_to_num((ratio - 1.0) / 0.1, nan=0.0, posinf=0.0, neginf=0.0), -3.0, 3.0)
+
+
 def n_weights(hidden: int) -> int:
     """Length of `SpinUpLaw.weights`: 13 (linear), else W1 (13 x H), b1 (H), w2 (H), b2, skip (13)."""
     return N_FEATURES if hidden == 0 else N_FEATURES * hidden + 2 * hidden + 1 + N_FEATURES
@@ -119,6 +173,9 @@ class SpinUpLaw:
     #: () a fixed law; else `N_ADAPT` shifts per unit of `vehicle_delta` (linear laws only; they
     #: shift every knot's weights alike)
     adapt: tuple[float, ...] = ()
+    #: () no inertia adaptation; else `N_ADAPT` shifts (the same numbers as `adapt`'s) per unit
+    #: of `inertia_delta`, added to those of `adapt`
+    adapt_inertia: tuple[float, ...] = ()
     #: () weights constant in time; else K >= 2 increasing times (s after full_thrust_s + coast_s,
     #: the first 0) and `weights` holds K rows of `n_weights(hidden)`, row after row
     knots_s: tuple[float, ...] = ()
@@ -148,23 +205,27 @@ class SpinUpLaw:
             raise ValueError(f"handover_up: must be in [-1, 1], got {self.handover_up!r}")
         if not all(math.isfinite(w) for w in self.weights):
             raise ValueError("weights: must all be finite")
-        if self.adapt:
-            if self.hidden != 0 or len(self.adapt) != N_ADAPT:
-                raise ValueError(f"adapt: expected () or {N_ADAPT} numbers for a linear law (hidden=0), got {len(self.adapt)} "
+        for name in ("adapt", "adapt_inertia"):
+            shifts = getattr(self, name)
+            if not shifts:
+                continue
+            if self.hidden != 0 or len(shifts) != N_ADAPT:
+                raise ValueError(f"{name}: expected () or {N_ADAPT} numbers for a linear law (hidden=0), got {len(shifts)} "
                                  f"with hidden={self.hidden}")
-            if not all(math.isfinite(a) for a in self.adapt):
-                raise ValueError("adapt: must all be finite")
+            if not all(math.isfinite(a) for a in shifts):
+                raise ValueError(f"{name}: must all be finite")
             if self.full_thrust_s < ADAPT_S:
-                raise ValueError(f"adapt: an adaptive law reads the thrust limit in its burst: full_thrust_s must be >= "
+                raise ValueError(f"{name}: an adaptive law reads the vehicle in its burst: full_thrust_s must be >= "
                                  f"{ADAPT_S} s, got {self.full_thrust_s!r}")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["weights"] = [float(w) for w in self.weights]
-        if self.adapt:
-            d["adapt"] = [float(a) for a in self.adapt]
-        else:
-            del d["adapt"]  # a fixed law's file is as before
+        for name in ("adapt", "adapt_inertia"):
+            if getattr(self, name):
+                d[name] = [float(a) for a in getattr(self, name)]
+            else:
+                del d[name]  # a fixed law's file is as before
         if self.knots_s:
             d["knots_s"] = [float(t) for t in self.knots_s]
         else:
@@ -175,8 +236,10 @@ class SpinUpLaw:
     def from_dict(cls, d: dict[str, Any]) -> "SpinUpLaw":
         known = {k: d[k] for k in ("full_thrust_s", "coast_s", "hidden", "handover_rate_error", "handover_up", "handover_hold_s") if k in d}
         adapt = tuple(float(a) for a in d.get("adapt") or ())
+        adapt_inertia = tuple(float(a) for a in d.get("adapt_inertia") or ())
         knots = tuple(float(t) for t in d.get("knots_s") or ())
-        return cls(weights=tuple(float(w) for w in d["weights"]), adapt=adapt, knots_s=knots, **known)
+        return cls(weights=tuple(float(w) for w in d["weights"]), adapt=adapt, adapt_inertia=adapt_inertia,
+                   knots_s=knots, **known)
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps({"kind": "spin_up_law", **self.to_dict()}, indent=1) + "\n")
@@ -250,6 +313,8 @@ def _stack(laws: Sequence[SpinUpLaw], each: int) -> dict[str, np.ndarray]:
         "knots": rep(knots),
         "adapt": rep([l.adapt or (0.0,) * N_ADAPT for l in laws]),
         "adaptive": rep([bool(l.adapt) for l in laws]).astype(bool),
+        "adapt_i": rep([l.adapt_inertia or (0.0,) * N_ADAPT for l in laws]),
+        "adaptive_i": rep([bool(l.adapt_inertia) for l in laws]).astype(bool),
     }
 
 
@@ -290,7 +355,7 @@ class SpinUpPolicy(Policy):
     and thrust limit).
     """
 
-    _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w", "knots", "adapt", "adaptive")
+    _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w", "knots", "adapt", "adaptive", "adapt_i", "adaptive_i")
 
     def __init__(self, law: SpinUpLaw | SpinUpSchedule, vehicle: Any, control_hz: float, hold: str = "position",
                  handover: str = "orbit", **lqr_options: Any):
@@ -357,6 +422,8 @@ class SpinUpPolicy(Policy):
         self.omega_star = np.asarray(self.lqr.equilibrium[1], dtype=np.float64)
         self._hidden = self.laws[0].hidden
         self._latch = LatchedHandover()
+        self._nominal_reading = (nominal_inertia_reading(vehicle, control_hz) if any(l.adapt_inertia for l in self.laws)
+                                 else math.nan)
 
     # memory per env: the law's parameters, steps since the failure, the hand-over latch, the
     # position the LQR holds, and (a schedule) which regime's law it flies
@@ -367,6 +434,8 @@ class SpinUpPolicy(Policy):
             self._p = {k: np.repeat(self._tables[k][:1], n, axis=0) for k in self._KEYS}
         self._step = np.zeros(n, dtype=np.int64)
         self._hover_thrust = np.zeros(n)
+        self._rates0 = np.zeros((n, 3))
+        self._impulse = np.zeros(n)
         self._hold = np.zeros((n, 3))
         self.regime = np.zeros(n, dtype=np.int64)
         self._latch.start(n)
@@ -391,26 +460,34 @@ class SpinUpPolicy(Policy):
         for k in self._KEYS:
             self._p[k][envs] = self._tables[k][idx]
 
-    def _adapt(self, f1: np.ndarray) -> None:
+    def _adapt(self, f1: np.ndarray, rates: np.ndarray) -> None:
         """Adaptive laws, at ADAPT_S into the episode: phase lengths and weights for this
-        vehicle's `vehicle_delta` (fixed laws' parameters are left untouched, bit for bit)."""
+        vehicle's `vehicle_delta` and `inertia_delta` (fixed laws' parameters are left untouched,
+        bit for bit, and so are those of a law without `adapt_inertia`)."""
         p = self._p
-        now = p["adaptive"] & (self._step == int(round(ADAPT_S / self.dt)))
+        now = (p["adaptive"] | p["adaptive_i"]) & (self._step == int(round(ADAPT_S / self.dt)))
         if not now.any():
             return
-        d = vehicle_delta(self._hover_thrust[now], f1[now], self.vehicle)
-        a = p["adapt"][now]
-        # the burst lasts at least until the limit is read; the coast keeps a length >= 0
-        coast = np.maximum(p["t_coast"][now] - p["t_full"][now] + a[:, 1] * d, 0.0)
-        p["t_full"][now] = np.maximum(p["t_full"][now] + a[:, 0] * d, ADAPT_S)
+        a = np.where(p["adaptive"][now, None], p["adapt"][now], 0.0)
+        d = np.where(p["adaptive"][now], vehicle_delta(self._hover_thrust[now], f1[now], self.vehicle), 0.0)
+        shift = a * d[:, None]
+        inertial = p["adaptive_i"][now]
+        if inertial.any():
+            d_i = inertia_delta(inertia_reading(self._rates0[now], rates[now], self._impulse[now]), self._nominal_reading)
+            shift = np.where(inertial[:, None], shift + p["adapt_i"][now] * d_i[:, None], shift)
+        # the burst lasts at least until the vehicle is read; the coast keeps a length >= 0
+        coast = np.maximum(p["t_coast"][now] - p["t_full"][now] + shift[:, 1], 0.0)
+        p["t_full"][now] = np.maximum(p["t_full"][now] + shift[:, 0], ADAPT_S)
         p["t_coast"][now] = p["t_full"][now] + coast
-        p["w"][now] = p["w"][now] + (a[:, 2:] * d[:, None])[:, None, :]
+        p["w"][now] = p["w"][now] + shift[:, None, 2:]
 
-    def without_adaptation(self) -> "SpinUpPolicy":
-        """This policy with every law's `adapt` dropped (itself if none adapts); fresh memory."""
-        if not any(law.adapt for law in self.laws):
+    def without_adaptation(self, inertia: bool = True) -> "SpinUpPolicy":
+        """This policy with every law's `adapt` dropped, and `adapt_inertia` too unless
+        `inertia` is False (itself if nothing changes); fresh memory."""
+        drop = {"adapt": ()} if inertia is False else {"adapt": (), "adapt_inertia": ()}
+        if not any(getattr(law, k) for law in self.laws for k in drop):
             return self
-        return self._rebuilt([dataclasses.replace(law, adapt=()) for law in self.laws], self.hold, self.handover,
+        return self._rebuilt([dataclasses.replace(law, **drop) for law in self.laws], self.hold, self.handover,
                              self._lqr_options)
 
     def with_hold(self, hold: str, handover: str | None = None, **lqr_options: Any) -> "SpinUpPolicy":
@@ -452,12 +529,14 @@ class SpinUpPolicy(Policy):
         # the memory this step changes, restored if the LQR below rejects what it is given
         saved = ({k: v.copy() for k, v in self._p.items()}, self._step.copy(), self._hold.copy(), self.regime.copy(),
                  self._latch._count.copy(), self._latch._latched.copy(), self._hover_thrust.copy(),
-                 (self._arrest._fell.copy(), self._arrest._arrested.copy(), self._arrest._point.copy()))
+                 (self._arrest._fell.copy(), self._arrest._arrested.copy(), self._arrest._point.copy()),
+                 self._rates0.copy(), self._impulse.copy())
         try:
             return self._act_step(obs, state)
         except BaseException:
             (self._p, self._step, self._hold, self.regime, self._latch._count, self._latch._latched,
-             self._hover_thrust, (self._arrest._fell, self._arrest._arrested, self._arrest._point)) = saved
+             self._hover_thrust, (self._arrest._fell, self._arrest._arrested, self._arrest._point),
+             self._rates0, self._impulse) = saved
             raise
 
     def _act_step(self, obs: np.ndarray, state: Any):
@@ -469,7 +548,10 @@ class SpinUpPolicy(Policy):
         p = self._p
         f1 = x[:, OBS["thrust"]][:, 0]
         self._hover_thrust = np.where(first, f1, self._hover_thrust)
-        self._adapt(f1)
+        self._rates0 = np.where(first[:, None], rates, self._rates0)
+        self._adapt(f1, rates)
+        # the thrust impulse of the burst until the inertia is read (steps 0 .. ADAPT_S - dt)
+        self._impulse = np.where(first, 0.0, self._impulse) + np.where(self._step * self.dt < ADAPT_S - 1e-9, f1 * self.dt, 0.0)
         phi = spin_up_features(x, self.vehicle)
         t = self._step * self.dt
         w = _weights_at(t - p["t_coast"], p["knots"], p["w"])

@@ -7,6 +7,11 @@ saved law/schedule json): the level hover (`LoseThree-v0`, <= 100 m), the random
     python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 [--corners]
     python training/experiments/spinup_robust_eval.py RUN --hover-law checkpoints/hover_gen0100.json  (with RUN's yawing laws)
     python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 --hold arrest --handover arrest
+    python training/experiments/spinup_robust_eval.py RUN --in-flight [--in-flight-fixed]
+
+With --in-flight, also `MidFlightThree-v0` flown by the schedule after the RecoveryController's
+detection (`DetectedSpinUp`, the evaluation's "spin-up after detection" row: its T/W shift
+dropped, its inertia shift kept; --in-flight-fixed drops that too).
 """
 
 from __future__ import annotations
@@ -71,6 +76,25 @@ def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = 
     return out
 
 
+def evaluate_in_flight(sched: SpinUpSchedule, episodes: int, seed: int, fixed: bool) -> dict:
+    """The evaluation's MidFlightThree-v0 "spin-up after detection" row with this schedule."""
+    from propfail.policies.spinup_handover import DetectedSpinUp
+    from propfail.training.evaluation import in_flight_metrics, scenario
+
+    sc = scenario("MidFlightThree-v0")
+    probe = gym.make(sc.env_id, **sc.env_kwargs)
+    spin_up = SpinUpPolicy.for_env(sched, gym.make(ENV))
+    policy = DetectedSpinUp.for_env(probe, spin_up=spin_up.without_adaptation() if fixed else spin_up)
+    m = in_flight_metrics(sc, run_scenario(sc, policy, episodes, seed))
+    a = m["altitude_loss"]
+    r = {"episodes": episodes, "bound_m": 100.0, "success": float(m["success"].mean()), "terminated": float(m["terminated"].mean()),
+         "alt_median_m": float(np.median(a)), "alt_p90_m": float(np.percentile(a, 90)), "alt_min_m": float(a.min())}
+    print(f"{'MidFlightThree-v0 (detected)':28s} success {100 * r['success']:5.1f} % (<= 100 m)  term {100 * r['terminated']:4.1f} %  "
+          f"alt median {r['alt_median_m']:6.2f}  p90 {r['alt_p90_m']:6.2f}  min {r['alt_min_m']:6.2f}", flush=True)
+    probe.close()
+    return {"MidFlightThree-v0 spin-up after detection": r}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("policy", help="run/policy folder or schedule/law json")
@@ -81,10 +105,15 @@ def main() -> None:
     ap.add_argument("--only-robust", action="store_true", help="hover and robust rows only")
     ap.add_argument("--hold", default="position", choices=HOLDS, help="what the LQR holds after the hand-over")
     ap.add_argument("--handover", default="orbit", choices=HANDOVERS, help="when the LQR takes over")
+    ap.add_argument("--in-flight", action="store_true", help="also MidFlightThree-v0, the schedule after the detection")
+    ap.add_argument("--in-flight-fixed", action="store_true", help="--in-flight without the inertia shift")
     ap.add_argument("--json", default=None, help="write the figures here")
     a = ap.parse_args()
     rows = ROWS[:2] if a.only_robust else ROWS
-    out = evaluate(load_schedule(a.policy, a.hover_law), rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover)
+    sched = load_schedule(a.policy, a.hover_law)
+    out = evaluate(sched, rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover)
+    if a.in_flight or a.in_flight_fixed:
+        out.update(evaluate_in_flight(sched, a.episodes, a.seed, a.in_flight_fixed))
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=1) + "\n")
 

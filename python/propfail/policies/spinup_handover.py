@@ -102,8 +102,10 @@ class DetectedSpinUp(Policy):
     (the propeller the spin-up flies, 0 if none); `detections`, `detected_at`, `identified`,
     `mode` are the recovery controller's (the detections are its alone).
 
-    A vehicle-adaptive schedule (`SpinUpLaw.adapt`) flies its fixed part here: its shift reads the
-    hover thrust at the schedule's first step, which at a detection in flight is not a hover."""
+    A vehicle-adaptive schedule flies without its thrust-to-weight shift here (`SpinUpLaw.adapt`
+    reads the hover thrust at the schedule's first step, which at a detection in flight is not a
+    hover) and with its inertia shift (`SpinUpLaw.adapt_inertia` reads the rates' response to the
+    burst, which a detection does not disturb)."""
 
     def __init__(self, recovery: RecoveryController, spin_up: Any):
         super().__init__()
@@ -114,7 +116,7 @@ class DetectedSpinUp(Policy):
         from ..spinup import SpinUpPolicy
 
         if isinstance(spin_up, SpinUpPolicy):
-            spin_up = spin_up.without_adaptation()
+            spin_up = spin_up.without_adaptation(inertia=False)
         self.recovery = recovery
         self.spin_up = spin_up
 

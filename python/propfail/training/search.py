@@ -52,6 +52,9 @@ class SearchSpace:
     #: With `adaptive`: search only the shifts, around this law (which flies unchanged on the
     #: nominal vehicle); theta is then the N_ADAPT entries alone.
     base: SpinUpLaw | None = None
+    #: With `adaptive`: search `SpinUpLaw.adapt_inertia` as well (the shifts per unit of
+    #: `inertia_delta`), N_ADAPT more entries after `adapt`'s, in the same units.
+    inertia: bool = False
     #: () weights constant in time; else the law's `knots_s` (s after its open-loop phases), one
     #: row of weights searched per knot (a law with fewer knots starts every row from its last)
     knots_s: tuple[float, ...] = ()
@@ -63,12 +66,19 @@ class SearchSpace:
             raise ValueError("adaptive: needs a linear law (hidden 0) with its open-loop phases (open_loop)")
         if self.base is not None and not (self.adaptive and self.base.hidden == self.hidden):
             raise ValueError("base: only for an adaptive search, with a law of the same hidden size")
+        if self.inertia and not self.adaptive:
+            raise ValueError("inertia: the inertia shifts are searched with the adaptive ones (adaptive)")
+
+    @property
+    def n_shifts(self) -> int:
+        """theta's trailing shift entries: `adapt`'s, then `adapt_inertia`'s with `inertia`."""
+        return N_ADAPT * (int(self.adaptive) + int(self.inertia))
 
     @property
     def dim(self) -> int:
         if self.base is not None:
-            return N_ADAPT
-        return (4 if self.open_loop else 2) + self.n_knots * n_weights(self.hidden) + (N_ADAPT if self.adaptive else 0)
+            return self.n_shifts
+        return (4 if self.open_loop else 2) + self.n_knots * n_weights(self.hidden) + self.n_shifts
 
     @property
     def n_knots(self) -> int:
@@ -87,16 +97,16 @@ class SearchSpace:
     def law(self, theta: np.ndarray) -> SpinUpLaw:
         th = np.asarray(theta, dtype=np.float64)
         if self.base is not None:
-            if th.shape != (N_ADAPT,):
-                raise ValueError(f"theta: expected {N_ADAPT} shifts around the base law, got shape {th.shape}")
-            return dataclasses.replace(self.base, adapt=_shifts(th))
+            if th.shape != (self.n_shifts,):
+                raise ValueError(f"theta: expected {self.n_shifts} shifts around the base law, got shape {th.shape}")
+            return dataclasses.replace(self.base, **self._shift_fields(th))
         if th.shape != (self.dim,):
             raise ValueError(f"theta: expected {self.dim} numbers, got shape {th.shape}")
         if not self.open_loop:
             th = np.concatenate([[-3.0, -3.0], th])  # 0 s each
-        adapt: tuple[float, ...] = ()
+        shifts: dict[str, tuple[float, ...]] = {}
         if self.adaptive:
-            th, adapt = th[:-N_ADAPT], _shifts(th[-N_ADAPT:])
+            th, shifts = th[:-self.n_shifts], self._shift_fields(th[-self.n_shifts:])
         # an adaptive law's burst lasts until it has read the thrust limit (ADAPT_S)
         full = max(ADAPT_S if self.adaptive else 0.0, 0.3 + 0.1 * th[0])
         return SpinUpLaw(
@@ -106,9 +116,15 @@ class SearchSpace:
             handover_up=float(np.clip(0.97 + 0.02 * th[3], -1.0, 0.999)),
             hidden=self.hidden,
             weights=tuple(float(w) for w in th[4:]),
-            adapt=adapt,
             knots_s=tuple(self.knots_s),
+            **shifts,
         )
+
+    def _shift_fields(self, th: np.ndarray) -> dict[str, tuple[float, ...]]:
+        fields = {"adapt": _shifts(th[:N_ADAPT])}
+        if self.inertia:
+            fields["adapt_inertia"] = _shifts(th[N_ADAPT:])
+        return fields
 
     def theta(self, law: SpinUpLaw) -> np.ndarray:
         """The inverse of `law` (where not clipped), to start or continue a search from a law."""
@@ -125,8 +141,11 @@ class SearchSpace:
         weights = rows.ravel()
         if not self.adaptive:
             return np.array([*head, *weights])
-        a = np.array(law.adapt or (0.0,) * N_ADAPT)  # a fixed law starts an adaptive search with no shift
-        shifts = a / _SHIFT_SCALE
+        # a fixed law starts an adaptive search with no shift
+        shifts = [np.array(law.adapt or (0.0,) * N_ADAPT) / _SHIFT_SCALE]
+        if self.inertia:
+            shifts.append(np.array(law.adapt_inertia or (0.0,) * N_ADAPT) / _SHIFT_SCALE)
+        shifts = np.concatenate(shifts)
         return shifts if self.base is not None else np.array([*head, *weights, *shifts])
 
 
@@ -164,7 +183,8 @@ def fly(space: SearchSpace, thetas: list[np.ndarray], sc: Scenario, episodes: in
 
 def _regimes(hp: dict[str, Any]) -> list[dict[str, Any]]:
     """The file's `regimes` (one search each, in order), or one regime from the top-level keys."""
-    top = {k: hp[k] for k in ("generations", "open_loop", "adaptive", "adapt_only", "init", "env_kwargs", "knots_s") if k in hp}
+    top = {k: hp[k] for k in ("generations", "open_loop", "adaptive", "adapt_only", "adapt_inertia", "init", "env_kwargs", "knots_s")
+           if k in hp}
     regimes = hp.get("regimes") or [{"name": "all", **top}]
     out = []
     for i, r in enumerate(regimes):
@@ -173,8 +193,10 @@ def _regimes(hp: dict[str, Any]) -> list[dict[str, Any]]:
             raise ValueError(f"regimes[{i}].below_yaw_rate: every regime but the last needs a bound (rad/s), the last none")
         out.append({"name": r.get("name", f"regime{i}"), "below_yaw_rate": math.inf if bound is None else float(bound),
                     "generations": int(r.get("generations", hp.get("generations", 300))), "open_loop": bool(r.get("open_loop", True)),
-                    "adaptive": bool(r.get("adaptive", False)) or bool(r.get("adapt_only", False)),
+                    "adaptive": bool(r.get("adaptive", False)) or bool(r.get("adapt_only", False))
+                                or bool(r.get("adapt_inertia", False)),
                     "adapt_only": bool(r.get("adapt_only", False)),
+                    "adapt_inertia": bool(r.get("adapt_inertia", False)),
                     "knots_s": [float(t) for t in r.get("knots_s") or ()],
                     "init": dict(r.get("init") or {}), "env_kwargs": dict(r.get("env_kwargs") or {})})
     return out
@@ -217,7 +239,8 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
         if reg["adapt_only"] and start_law is None:
             raise ValueError(f"regimes[{ri}].adapt_only: needs the law to adapt (--trained-agent)")
         space = SearchSpace(hidden=hidden, open_loop=reg["open_loop"], adaptive=reg["adaptive"],
-                            base=start_law if reg["adapt_only"] else None, knots_s=tuple(reg["knots_s"]))
+                            base=start_law if reg["adapt_only"] else None, knots_s=tuple(reg["knots_s"]),
+                            inertia=reg["adapt_inertia"])
         env_kwargs = merge_env_kwargs(base_kwargs, reg["env_kwargs"])
         sc = Scenario(reg["name"], args.env_id, env_kwargs,
                       SuccessRule(arrest=True, max_altitude_loss=float(hp.get("max_altitude_loss", 100.0))))
