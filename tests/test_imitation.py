@@ -192,6 +192,14 @@ def test_spin_up_expert_takes_its_hold():
     assert early.handover == "arrest" and early.hold == "position"
     with pytest.raises(ValueError, match="handover"):
         _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_handover="late"), venv)
+    # the schedule's inertia shift only when asked (the runs before it existed flew its fixed part)
+    shifts = lambda cfg: [(law.adapt, bool(law.adapt_inertia)) for law in _expert(cfg, venv).spin_up.laws]  # noqa: E731
+    shipped = [bool(law.adapt_inertia) for law in _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up",
+                                                                       spin_up_adapt_inertia=True), venv).spin_up.laws]
+    assert any(shipped), "the shipped schedule's hover law adapts to the inertia ratio"
+    assert shifts(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up")) == [((), False)] * len(shipped)
+    assert shifts(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_adapt_inertia=True)) == \
+        [((), x) for x in shipped]
     venv.close()
 
 
@@ -262,7 +270,7 @@ def test_rollout_noise_spares_motors_commanded_off(quiet):
     assert (above == 0.0) if quiet else (above > 0.2)
 
 
-@pytest.mark.parametrize("name", ["one_sided_at_bounds", "quiet_off_motors"])
+@pytest.mark.parametrize("name", ["one_sided_at_bounds", "quiet_off_motors", "spin_up_adapt_inertia"])
 def test_dagger_config_flags_must_be_bools(name):
     from propfail.training.imitation import DaggerConfig
 

@@ -502,40 +502,42 @@ def test_inertia_adaptive_law_validates_and_round_trips(tmp_path):
 
 
 def _full_thrust_burst(n, seed, **kw):
-    """Envs flown at full thrust on propeller 1 for ADAPT_S; (first obs, obs after, thrust impulse)."""
+    """Envs flown at full thrust on propeller 1 for ADAPT_S; (env, first obs, obs after)."""
     env, obs = _batch(n, seed, **kw)
-    first, impulse = obs.copy(), np.zeros(n)
+    first = obs.copy()
     for _ in range(10):
-        impulse = impulse + obs[:, propfail.OBS["thrust"]][:, 0].astype(np.float64) * (1.0 / 100.0)
         obs = env.step(np.tile(np.array([1.0, -1, -1, -1], dtype=np.float32), (n, 1)))[0]
-    return env, first, obs, impulse
+    return env, first, obs
 
 
-def test_inertia_delta_reads_the_inertia_not_the_mass():
-    """0 to the bit on the nominal start; about +-1 for inertia x 1.1 / 0.9 whatever the mass and
-    f_max; about 0 for mass alone; within 0.1 of the truth over the spread."""
+def test_inertia_delta_reads_the_inertia_ratio():
+    """0 to the bit on the nominal start; about +-1 for I_zz / I_xx 10 % off whatever the mass,
+    f_max and the inertias' common scale; within 0.25 of the truth over the spread."""
     from propfail.spinup import inertia_delta, inertia_reading, nominal_inertia_reading
 
     v = propfail.Vehicle.paper(f_max=7.6)
     nominal = nominal_inertia_reading(v, 100.0)
     level = dict(init_pos_max=0.0, init_vel_max=0.0, init_tilt_max=0.0, init_rate_max=0.0, random_yaw=False)
-
-    def delta(**kw):
-        _, first, obs, impulse = _full_thrust_burst(1, 4, **{**level, **kw})
-        rates = lambda o: o[:, propfail.OBS["rates"]].astype(np.float64)  # noqa: E731
-        return inertia_delta(inertia_reading(rates(first), rates(obs), impulse), nominal)[0]
-
-    assert delta(mass_scale=1.0, inertia_scale=1.0) == 0.0
-    assert abs(delta(mass_scale=1.0, inertia_scale=1.1) - 1.0) < 0.1
-    assert abs(delta(mass_scale=1.1, inertia_scale=0.9, f_max=7.0) + 1.0) < 0.1
-    assert abs(delta(mass_scale=1.1, inertia_scale=1.0)) < 0.05
-    env, first, obs, impulse = _full_thrust_burst(64, 9, mass_scale=(0.9, 1.1), inertia_scale=(0.9, 1.1), f_max=(7.0, 8.0))
     rates = lambda o: o[:, propfail.OBS["rates"]].astype(np.float64)  # noqa: E731
-    d = inertia_delta(inertia_reading(rates(first), rates(obs), impulse), nominal)
-    truth = (np.array([veh.inertia_body[0] for veh in env.batch.vehicles()]) / v.inertia_body[0] - 1.0) / 0.1
-    assert np.abs(d - truth).max() < 0.1, np.abs(d - truth).max()
-    # unreadable (no impulse): no shift
-    assert inertia_delta(inertia_reading(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1)), nominal)[0] == 0.0
+
+    def delta(vehicle, **kw):
+        _, first, obs = _full_thrust_burst(1, 4, vehicle=vehicle, **{**level, **kw})
+        return inertia_delta(inertia_reading(rates(first), rates(obs)), nominal)[0]
+
+    ixx, _, izz = v.inertia_total
+    with_inertia = lambda sx, sz: v.replace(inertia_total=(ixx * sx, ixx * sx, izz * sz))  # noqa: E731
+    assert delta(v, mass_scale=1.0, inertia_scale=1.0) == 0.0
+    assert abs(delta(with_inertia(1.0, 1.1), mass_scale=1.0, inertia_scale=1.0) - 1.0) < 0.15
+    assert abs(delta(with_inertia(1.1, 1.0), mass_scale=1.1, inertia_scale=1.0, f_max=7.0) - (1 / 1.1 - 1) / 0.1) < 0.15
+    assert abs(delta(with_inertia(1.1, 1.1), mass_scale=1.1, inertia_scale=1.0)) < 0.1
+    env, first, obs = _full_thrust_burst(64, 9, mass_scale=(0.9, 1.1), inertia_scale=(0.9, 1.1), f_max=(7.0, 8.0))
+    d = inertia_delta(inertia_reading(rates(first), rates(obs)), nominal)
+    inertia = np.array([veh.inertia_total for veh in env.batch.vehicles()])
+    truth = ((inertia[:, 2] / inertia[:, 0]) / (izz / ixx) - 1.0) / 0.1
+    assert np.abs(d - truth).max() < 0.25, np.abs(d - truth).max()
+    assert np.corrcoef(d, truth)[0, 1] > 0.98
+    # unreadable (no change of the yaw rate): no shift
+    assert inertia_delta(inertia_reading(np.zeros((1, 3)), np.zeros((1, 3))), nominal)[0] == 0.0
 
 
 def test_inertia_adaptive_law_without_shift_flies_as_the_law_without_it():
@@ -555,9 +557,10 @@ def test_inertia_adaptive_law_without_shift_flies_as_the_law_without_it():
         obs_a, obs_b = env_a.step(a)[0], env_b.step(b)[0]
 
 
-def test_inertia_adaptive_law_lengthens_the_burst_of_a_slow_turning_vehicle():
-    """d(full_thrust_s)/d(inertia_delta) = +0.1 s: inertia x 1.1 (delta ~ +1) keeps full thrust
-    ~0.1 s longer, the mass does not; a restart and a population fly it the same."""
+def test_inertia_adaptive_law_lengthens_the_burst_by_the_inertia_ratio():
+    """d(full_thrust_s)/d(inertia_delta) = +0.1 s: I_zz x 1.1 (delta ~ +1) keeps full thrust
+    ~0.1 s longer, the mass and a common inertia scale do not; a restart and a population fly
+    it the same."""
     from propfail.spinup import N_ADAPT
 
     shift = np.zeros(N_ADAPT)
@@ -566,10 +569,14 @@ def test_inertia_adaptive_law_lengthens_the_burst_of_a_slow_turning_vehicle():
     v = propfail.Vehicle.paper(f_max=7.6)
     level = dict(init_pos_max=0.0, init_vel_max=0.0, init_tilt_max=0.0, init_rate_max=0.0)
 
-    def burst_steps(mass_scale, inertia_scale, policy, episodes=1):
+    ixx, _, izz = v.inertia_total
+
+    def burst_steps(mass_scale, inertia_scale, policy, episodes=1, izz_scale=1.0):
         out = []
         for ep in range(episodes):
-            env, obs = _batch(1, 4, mass_scale=(mass_scale, mass_scale), inertia_scale=(inertia_scale, inertia_scale), **level)
+            flown = v.replace(inertia_total=(ixx, ixx, izz * izz_scale))
+            env, obs = _batch(1, 4, vehicle=flown, mass_scale=(mass_scale, mass_scale),
+                              inertia_scale=(inertia_scale, inertia_scale), **level)
             full = 0
             for k in range(60):
                 act, _ = policy.predict(obs, episode_start=np.array([k == 0]))
@@ -581,8 +588,9 @@ def test_inertia_adaptive_law_lengthens_the_burst_of_a_slow_turning_vehicle():
     policy = SpinUpPolicy(law, v, 100.0)
     assert burst_steps(1.0, 1.0, policy) == [31]
     assert burst_steps(1.1, 1.0, policy) == [31]
-    assert burst_steps(1.0, 1.1, policy, episodes=2) == [41, 41]
-    assert burst_steps(1.0, 1.1, SpinUpPolicy.population([law], 1, v, 100.0), episodes=2) == [41, 41]
+    assert burst_steps(1.0, 1.1, policy) == [31]
+    assert burst_steps(1.0, 1.0, policy, episodes=2, izz_scale=1.1) == [41, 41]
+    assert burst_steps(1.0, 1.0, SpinUpPolicy.population([law], 1, v, 100.0), episodes=2, izz_scale=1.1) == [41, 41]
 
 
 def test_search_space_inertia_shifts():

@@ -19,12 +19,14 @@ burst the remaining propeller's thrust reads the vehicle's thrust limit, and at 
 hover) its hover thrust reads the weight; their ratio against the nominal vehicle's, `delta`
 (`vehicle_delta`: 0 nominal, +-1 for +-10 % thrust-to-weight), shifts the phase lengths and the
 law's weights linearly from then on. The altitude a spin-up loses is set by that ratio (RESULTS.md
-section 6), which a fixed law cannot see. It may also adapt to the vehicle's inertia
-(`SpinUpLaw.adapt_inertia`): over the same first `ADAPT_S` of the burst the tilt rates grow by an
-amount set by the remaining propeller's thrust (read) and the inertia; their ratio against the
-nominal vehicle's (`inertia_delta`, +-1 for +-10 % inertia) shifts the same numbers. A heavy
-vehicle and a slow-turning one fail differently, and only this reading works in flight, where
-the first step of the spin-up is no hover.
+section 6), which a fixed law cannot see. It may also adapt to the vehicle's inertia ratio
+(`SpinUpLaw.adapt_inertia`): over the same first `ADAPT_S` of the burst the one propeller's
+thrust tilts the vehicle through l f / I_xx and yaws it through kappa_tau f / I_zz, so the ratio of
+the tilt rates' growth to the yaw rate's reads I_zz / I_xx, whatever the thrust; against the
+nominal vehicle's (`inertia_delta`, +-1 for +-10 %) it shifts the same numbers. The three-lost
+dynamics turn on that ratio (the gyroscopic coupling that turns the tumble into roll goes with
+I_zz - I_xx); scaling every axis alike changes little. Unlike the thrust reading, this one works
+in flight, where the spin-up's first step is no hover.
 
 A `SpinUpSchedule` holds one law per start regime and picks it by the yaw rate at the episode's
 first step (the shipped policy: level hover, 8-20 rad/s, >= 20 rad/s). The laws' numbers are
@@ -109,14 +111,13 @@ def vehicle_delta(hover_thrust: np.ndarray, burst_thrust: np.ndarray, vehicle: A
     return np.clip(np.nan_to_num((ratio - 1.0) / 0.1, nan=0.0, posinf=0.0, neginf=0.0), -3.0, 3.0)
 
 
-def inertia_reading(rates_start: np.ndarray, rates_now: np.ndarray, thrust_integral: np.ndarray) -> np.ndarray:
-    """How fast the tilt rates grew per unit of propeller 1's thrust impulse: |change of (p, q)|
-    (rad/s) over the burst so far / the sum of its thrust readings times the control period
-    (N s). The torque is the arm times that thrust, so the reading scales as 1 / inertia."""
-    d = np.linalg.norm(np.asarray(rates_now, dtype=np.float64)[:, :2] - np.asarray(rates_start, dtype=np.float64)[:, :2],
-                       axis=1)
+def inertia_reading(rates_start: np.ndarray, rates_now: np.ndarray) -> np.ndarray:
+    """|change of the tilt rates (p, q)| / change of the yaw rate r over the burst so far (both
+    rad/s): with propeller 1 alone at full thrust it is l I_zz / (kappa_tau I_xx), nearly (the
+    gyroscopic terms move it by under 1 %), whatever the thrust and the motor."""
+    d = np.asarray(rates_now, dtype=np.float64) - np.asarray(rates_start, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return d / np.asarray(thrust_integral, dtype=np.float64)
+        return np.linalg.norm(d[:, :2], axis=1) / d[:, 2]
 
 
 @functools.lru_cache(maxsize=16)
@@ -128,13 +129,12 @@ def _nominal_reading(vehicle_json: str, control_hz: float) -> float:
     env = gymnasium.make("propfail/LoseThree-v0", vehicle=vehicle, f_max=vehicle.f_max, control_hz=control_hz,
                          **_NOMINAL_START)
     obs, _ = env.reset(seed=0)
-    rates0, impulse = obs[OBS["rates"]].astype(np.float64), 0.0
+    rates0 = obs[OBS["rates"]].astype(np.float64)
     full = np.array([1.0, -1.0, -1.0, -1.0], dtype=np.float32)
     for _ in range(int(round(ADAPT_S * control_hz))):
-        impulse += float(obs[OBS["thrust"]][0]) * (1.0 / control_hz)  # as SpinUpPolicy sums it
         obs, *_ = env.step(full)
     env.close()
-    return float(inertia_reading(rates0[None], obs[OBS["rates"]].astype(np.float64)[None], np.array([impulse]))[0])
+    return float(inertia_reading(rates0[None], obs[OBS["rates"]].astype(np.float64)[None])[0])
 
 
 def nominal_inertia_reading(vehicle: Any, control_hz: float) -> float:
@@ -145,12 +145,12 @@ def nominal_inertia_reading(vehicle: Any, control_hz: float) -> float:
 
 
 def inertia_delta(reading: np.ndarray, nominal_reading: float) -> np.ndarray:
-    """The flown vehicle's inertia against the nominal's, (ratio - 1) / 0.1, from `reading`
-    (`inertia_reading`) and the nominal vehicle's; clipped to [-3, 3] (0 where unreadable). Over
-    the spread mass and inertia x 0.9-1.1, f_max 7-8 N it follows the true ratio with a
-    correlation of 0.998 (RESULTS.md section 6)."""
+    """The flown vehicle's inertia ratio I_zz / I_xx against the nominal's, (ratio - 1) / 0.1,
+    from `reading` (`inertia_reading`) and the nominal vehicle's; clipped to [-3, 3] (0 where
+    unreadable). Over the spread (mass and each inertia scale x 0.9-1.1, f_max 7-8 N) it is
+    within 0.25 of the truth (RESULTS.md section 6)."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = nominal_reading / np.asarray(reading, dtype=np.float64)
+        ratio = np.asarray(reading, dtype=np.float64) / nominal_reading
     return np.clip(np.nan_to_num((ratio - 1.0) / 0.1, nan=0.0, posinf=0.0, neginf=0.0), -3.0, 3.0)
 
 
@@ -174,7 +174,7 @@ class SpinUpLaw:
     #: shift every knot's weights alike)
     adapt: tuple[float, ...] = ()
     #: () no inertia adaptation; else `N_ADAPT` shifts (the same numbers as `adapt`'s) per unit
-    #: of `inertia_delta`, added to those of `adapt`
+    #: of `inertia_delta` (the inertia ratio I_zz / I_xx), added to those of `adapt`
     adapt_inertia: tuple[float, ...] = ()
     #: () weights constant in time; else K >= 2 increasing times (s after full_thrust_s + coast_s,
     #: the first 0) and `weights` holds K rows of `n_weights(hidden)`, row after row
@@ -435,7 +435,6 @@ class SpinUpPolicy(Policy):
         self._step = np.zeros(n, dtype=np.int64)
         self._hover_thrust = np.zeros(n)
         self._rates0 = np.zeros((n, 3))
-        self._impulse = np.zeros(n)
         self._hold = np.zeros((n, 3))
         self.regime = np.zeros(n, dtype=np.int64)
         self._latch.start(n)
@@ -473,7 +472,7 @@ class SpinUpPolicy(Policy):
         shift = a * d[:, None]
         inertial = p["adaptive_i"][now]
         if inertial.any():
-            d_i = inertia_delta(inertia_reading(self._rates0[now], rates[now], self._impulse[now]), self._nominal_reading)
+            d_i = inertia_delta(inertia_reading(self._rates0[now], rates[now]), self._nominal_reading)
             shift = np.where(inertial[:, None], shift + p["adapt_i"][now] * d_i[:, None], shift)
         # the burst lasts at least until the vehicle is read; the coast keeps a length >= 0
         coast = np.maximum(p["t_coast"][now] - p["t_full"][now] + shift[:, 1], 0.0)
@@ -530,13 +529,13 @@ class SpinUpPolicy(Policy):
         saved = ({k: v.copy() for k, v in self._p.items()}, self._step.copy(), self._hold.copy(), self.regime.copy(),
                  self._latch._count.copy(), self._latch._latched.copy(), self._hover_thrust.copy(),
                  (self._arrest._fell.copy(), self._arrest._arrested.copy(), self._arrest._point.copy()),
-                 self._rates0.copy(), self._impulse.copy())
+                 self._rates0.copy())
         try:
             return self._act_step(obs, state)
         except BaseException:
             (self._p, self._step, self._hold, self.regime, self._latch._count, self._latch._latched,
              self._hover_thrust, (self._arrest._fell, self._arrest._arrested, self._arrest._point),
-             self._rates0, self._impulse) = saved
+             self._rates0) = saved
             raise
 
     def _act_step(self, obs: np.ndarray, state: Any):
@@ -550,8 +549,6 @@ class SpinUpPolicy(Policy):
         self._hover_thrust = np.where(first, f1, self._hover_thrust)
         self._rates0 = np.where(first[:, None], rates, self._rates0)
         self._adapt(f1, rates)
-        # the thrust impulse of the burst until the inertia is read (steps 0 .. ADAPT_S - dt)
-        self._impulse = np.where(first, 0.0, self._impulse) + np.where(self._step * self.dt < ADAPT_S - 1e-9, f1 * self.dt, 0.0)
         phi = spin_up_features(x, self.vehicle)
         t = self._step * self.dt
         w = _weights_at(t - p["t_coast"], p["knots"], p["w"])

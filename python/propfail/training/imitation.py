@@ -75,6 +75,10 @@ class DaggerConfig:
     #: LQR options for the spin-up teacher's LQR on top of the shipped schedule's (e.g.
     #: {"orbit_filter": false, "outer_hz": 100}: labels without the controller's hidden memory).
     spin_up_options: dict[str, Any] = field(default_factory=dict)
+    #: True: the spin-up expert flies the schedule's inertia shift (`SpinUpLaw.adapt_inertia`,
+    #: as `DetectedSpinUp` does); False: its fixed part alone, the teacher of the runs before
+    #: the shift existed.
+    spin_up_adapt_inertia: bool = False
     #: The rule of the logged success rate: "hold" (within 0.5 m over the last 2 s) or "arrest"
     #: (descent arrested over the last 2 s; three lost), as the evaluation's (observed state).
     success: str = "hold"
@@ -97,7 +101,7 @@ class DaggerConfig:
     clip_obs: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("one_sided_at_bounds", "quiet_off_motors"):
+        for name in ("one_sided_at_bounds", "quiet_off_motors", "spin_up_adapt_inertia"):
             flag(name, getattr(self, name))
 
 
@@ -126,6 +130,7 @@ def _expert(cfg: "DaggerConfig", venv: Any) -> Any:
         from ..policies.spinup_handover import DetectedSpinUp
 
         spin_up = load_policy("propfail/LoseThree-v0", POLICY_ROOT / "LoseThree-v0")
+        spin_up = spin_up if cfg.spin_up_adapt_inertia else spin_up.without_adaptation()
         return DetectedSpinUp(recovery, spin_up.with_hold(cfg.spin_up_hold, cfg.spin_up_handover, **cfg.spin_up_options))
     raise ValueError(f"expert: expected 'recovery' or 'spin-up', got {cfg.expert!r}")
 
