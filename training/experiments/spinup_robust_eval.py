@@ -8,7 +8,10 @@ saved law/schedule json): the level hover (`LoseThree-v0`, <= 100 m), the random
     python training/experiments/spinup_robust_eval.py RUN --hover-law checkpoints/hover_gen0100.json  (with RUN's yawing laws)
     python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 --hold arrest --handover arrest
     python training/experiments/spinup_robust_eval.py RUN --in-flight [--in-flight-fixed]
+    python training/experiments/spinup_robust_eval.py RUN --split --episodes 300 --seed 777
 
+With --split, the vehicle-spread row's success and median loss by the vehicle's thrust-to-weight
+ratio and its inertia ratio I_zz / I_xx (against the nominal's), from the episodes' drawn vehicles.
 With --in-flight, also `MidFlightThree-v0` flown by the schedule after the RecoveryController's
 detection (`DetectedSpinUp`, the evaluation's "spin-up after detection" row: its T/W shift
 dropped, its inertia shift kept; --in-flight-fixed drops that too).
@@ -40,6 +43,7 @@ CORNERS = [
     ("mass x1.10", {"mass_scale": 1.1}, 100.0),
     ("mass x0.90", {"mass_scale": 0.9}, 100.0),
     ("mass, inertia x1.10", {"mass_scale": 1.1, "inertia_scale": 1.1}, 100.0),
+    ("inertia x1.10 (every axis)", {"inertia_scale": 1.1}, 100.0),
     ("f_max 7.0", {"f_max": 7.0}, 100.0),
     ("f_max 8.0", {"f_max": 8.0}, 100.0),
     ("mass x1.1, f_max 7.0", {"mass_scale": 1.1, "f_max": 7.0}, 120.0),
@@ -55,13 +59,43 @@ def load_schedule(path: str, hover_law: str | None) -> SpinUpSchedule:
     return sched
 
 
-def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = "position", handover: str = "orbit") -> dict:
+TW_BINS = (0.0, 1.45, 1.55, 1.65, math.inf)
+RATIO_BINS = (0.0, 0.9, 0.97, 1.03, 1.1, math.inf)
+
+
+def print_split(m: dict, episodes: int, seed: int) -> dict:
+    """Success / median loss / count of the spread row by T/W (rows) and I_zz / I_xx (columns)."""
+    venv = gym.make_vec(ENV, num_envs=episodes, **ROBUST)  # env i seeded seed + i, as run_scenario's
+    venv.reset(seed=seed)
+    vehicles = venv.unwrapped.batch.vehicles()
+    venv.close()
+    nominal = gym.make(ENV).unwrapped.config.vehicle
+    tw = np.array([v.f_max / v.weight for v in vehicles])
+    ratio = np.array([v.inertia_total[2] / v.inertia_total[0] for v in vehicles]) / (nominal.inertia_total[2] / nominal.inertia_total[0])
+    s, a = m["success"], m["altitude_loss"]
+    cells = {}
+    print("T/W \\ I_zz/I_xx (x nominal): " + "  ".join(f"{lo:.2f}-{hi:.2f}" for lo, hi in zip(RATIO_BINS, RATIO_BINS[1:])))
+    for tlo, thi in zip(TW_BINS, TW_BINS[1:]):
+        line = []
+        for rlo, rhi in zip(RATIO_BINS, RATIO_BINS[1:]):
+            k = (tw >= tlo) & (tw < thi) & (ratio >= rlo) & (ratio < rhi)
+            cells[f"tw {tlo}-{thi}, ratio {rlo}-{rhi}"] = {"n": int(k.sum()), "success": float(s[k].mean()) if k.any() else None,
+                                                           "alt_median_m": float(np.median(a[k])) if k.any() else None}
+            line.append(f"{100 * s[k].mean():3.0f} % {np.median(a[k]):4.0f} m ({k.sum():2d})" if k.any() else "      -        ")
+        print(f"{tlo:.2f}-{thi:.2f}: " + "  ".join(line), flush=True)
+    return cells
+
+
+def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = "position", handover: str = "orbit",
+             split: bool = False) -> dict:
     probe = gym.make(ENV)  # the nominal vehicle, as load_policy builds it (the run's env kwargs: the task's)
     out = {}
     for name, kw, bound in rows:
         sc = Scenario(name, ENV, kw, rule=SuccessRule(arrest=True, max_altitude_loss=bound))
         log = run_scenario(sc, SpinUpPolicy.for_env(sched, probe, hold=hold, handover=handover), episodes, seed)
         m = episode_metrics(sc.rule, log)
+        if split and kw is ROBUST:
+            out["split"] = print_split(m, episodes, seed)
         a = m["altitude_loss"]
         out[name] = {"episodes": episodes, "bound_m": bound, "success": float(m["success"].mean()),
                      "success_100m": float((m["success"] & (a <= 100.0)).mean()),
@@ -105,13 +139,14 @@ def main() -> None:
     ap.add_argument("--only-robust", action="store_true", help="hover and robust rows only")
     ap.add_argument("--hold", default="position", choices=HOLDS, help="what the LQR holds after the hand-over")
     ap.add_argument("--handover", default="orbit", choices=HANDOVERS, help="when the LQR takes over")
+    ap.add_argument("--split", action="store_true", help="the spread row by thrust-to-weight and inertia ratio")
     ap.add_argument("--in-flight", action="store_true", help="also MidFlightThree-v0, the schedule after the detection")
     ap.add_argument("--in-flight-fixed", action="store_true", help="--in-flight without the inertia shift")
     ap.add_argument("--json", default=None, help="write the figures here")
     a = ap.parse_args()
     rows = ROWS[:2] if a.only_robust else ROWS
     sched = load_schedule(a.policy, a.hover_law)
-    out = evaluate(sched, rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover)
+    out = evaluate(sched, rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover, a.split)
     if a.in_flight or a.in_flight_fixed:
         out.update(evaluate_in_flight(sched, a.episodes, a.seed, a.in_flight_fixed))
     if a.json:

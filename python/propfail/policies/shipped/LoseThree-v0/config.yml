@@ -10,10 +10,12 @@ hyperparams:
   regimes:
   - name: hover
     below_yaw_rate: 8.0
-    generations: 150
+    generations: 200
     open_loop: true
     adaptive: true
     adapt_only: true
+    adapt_inertia: true
+    knots_s: []
     init: {}
     env_kwargs:
       mass_scale:
@@ -31,6 +33,8 @@ hyperparams:
     open_loop: false
     adaptive: false
     adapt_only: false
+    adapt_inertia: false
+    knots_s: []
     init: {}
     env_kwargs:
       start_yaw_rate:
@@ -42,6 +46,8 @@ hyperparams:
     open_loop: false
     adaptive: false
     adapt_only: false
+    adapt_inertia: false
+    knots_s: []
     init: {}
     env_kwargs:
       start_yaw_rate:
