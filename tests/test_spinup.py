@@ -189,17 +189,52 @@ def _adaptive(**kw) -> SpinUpLaw:
     return _law(**{"full_thrust_s": 0.3, "coast_s": 0.2, **kw}, adapt=tuple(adapt))
 
 
-def test_adaptive_law_validates_and_round_trips(tmp_path):
+def _assert_fly_alike(law_a: SpinUpLaw, law_b: SpinUpLaw, **env_kw):
+    """The two laws' actions agree bit for bit over 80 steps of the same 4 randomised envs."""
+    v = propfail.Vehicle.paper(f_max=7.6)
+    env_a, obs_a = _batch(4, 3, **env_kw)
+    env_b, obs_b = _batch(4, 3, **env_kw)
+    pa, pb = SpinUpPolicy(law_a, v, 100.0), SpinUpPolicy(law_b, v, 100.0)
+    for _ in range(80):
+        a, _ = pa.predict(obs_a)
+        b, _ = pb.predict(obs_b)
+        np.testing.assert_array_equal(a, b)
+        obs_a, obs_b = env_a.step(a)[0], env_b.step(b)[0]
+
+
+def _burst_steps(policy, episodes=1, **env_kw):
+    """Control steps of full thrust at the start of each of `episodes` level-hover episodes of
+    one env (`env_kw`: its vehicle and scales), flown by `policy` with a restart each."""
+    level = dict(init_pos_max=0.0, init_vel_max=0.0, init_tilt_max=0.0, init_rate_max=0.0)
+    out = []
+    for _ in range(episodes):
+        env, obs = _batch(1, 4, **{**level, **env_kw})
+        full = 0
+        for k in range(60):
+            act, _ = policy.predict(obs, episode_start=np.array([k == 0]))
+            full += int(act[0, 0] == 1.0 and full == k)
+            obs = env.step(act)[0]
+        out.append(full)
+    return out
+
+
+@pytest.mark.parametrize("name", ["adapt", "adapt_inertia"])
+def test_adaptive_law_rejects_bad_shifts(name):
     from propfail.spinup import N_ADAPT
 
-    with pytest.raises(ValueError, match="adapt: expected"):
-        _law(adapt=(0.0,) * 3)
-    with pytest.raises(ValueError, match="adapt: must all be finite"):
-        _law(adapt=(math.nan,) * N_ADAPT)
-    with pytest.raises(ValueError, match="full_thrust_s must be >= 0.1"):
-        _law(full_thrust_s=0.05, adapt=(0.0,) * N_ADAPT)
-    with pytest.raises(ValueError, match="adapt: expected"):
-        _law(hidden=2, weights=(0.0,) * n_weights(2), adapt=(0.0,) * N_ADAPT)
+    with pytest.raises(ValueError, match=f"{name}: expected"):
+        _law(**{name: (0.0,) * 3})
+    with pytest.raises(ValueError, match=f"{name}: must all be finite"):
+        _law(**{name: (math.nan,) * N_ADAPT})
+    with pytest.raises(ValueError, match=f"{name}: an adaptive law reads the vehicle in its burst: full_thrust_s must be >= 0.1"):
+        _law(full_thrust_s=0.05, **{name: (0.0,) * N_ADAPT})
+    with pytest.raises(ValueError, match=f"{name}: expected"):
+        _law(hidden=2, weights=(0.0,) * n_weights(2), **{name: (0.0,) * N_ADAPT})
+
+
+def test_adaptive_law_round_trips(tmp_path):
+    from propfail.spinup import N_ADAPT
+
     a = _adaptive(adapt=np.linspace(-1, 1, N_ADAPT))
     a.save(tmp_path / "a.json")
     assert SpinUpLaw.load(tmp_path / "a.json") == a
@@ -226,16 +261,7 @@ def test_vehicle_delta_reads_thrust_to_weight():
 
 def test_adaptive_law_without_shift_flies_as_the_fixed_law():
     """adapt all zero: the same actions, bit for bit, as the law without adapt."""
-    fixed, adaptive = _law(full_thrust_s=0.3, coast_s=0.2), _adaptive()
-    v = propfail.Vehicle.paper(f_max=7.6)
-    env_a, obs_a = _batch(4, 3, mass_scale=(0.9, 1.1), f_max=(7.0, 8.0))
-    env_b, obs_b = _batch(4, 3, mass_scale=(0.9, 1.1), f_max=(7.0, 8.0))
-    pa, pb = SpinUpPolicy(fixed, v, 100.0), SpinUpPolicy(adaptive, v, 100.0)
-    for _ in range(80):
-        a, _ = pa.predict(obs_a)
-        b, _ = pb.predict(obs_b)
-        np.testing.assert_array_equal(a, b)
-        obs_a, obs_b = env_a.step(a)[0], env_b.step(b)[0]
+    _assert_fly_alike(_law(full_thrust_s=0.3, coast_s=0.2), _adaptive(), mass_scale=(0.9, 1.1), f_max=(7.0, 8.0))
 
 
 def test_adaptive_law_lengthens_the_burst_of_a_heavier_vehicle():
@@ -248,26 +274,13 @@ def test_adaptive_law_lengthens_the_burst_of_a_heavier_vehicle():
     shift[0] = -0.1
     law = _adaptive(adapt=shift, full_thrust_s=0.305)
     v = propfail.Vehicle.paper(f_max=7.6)
-
-    def burst_steps(mass_scale, policy, episodes=1):
-        out = []
-        for ep in range(episodes):
-            env, obs = _batch(1, 4, mass_scale=(mass_scale, mass_scale), inertia_scale=(1.0, 1.0), init_pos_max=0.0,
-                              init_vel_max=0.0, init_tilt_max=0.0, init_rate_max=0.0)
-            full = 0
-            for k in range(60):
-                act, _ = policy.predict(obs, episode_start=np.array([k == 0]))
-                full += int(act[0, 0] == 1.0 and full == k)
-                obs = env.step(act)[0]
-            out.append(full)
-        return out
-
+    nominal, heavy = dict(mass_scale=(1.0, 1.0), inertia_scale=(1.0, 1.0)), dict(mass_scale=(1.1, 1.1), inertia_scale=(1.0, 1.0))
     policy = SpinUpPolicy(law, v, 100.0)
-    assert burst_steps(1.0, policy) == [31]
-    heavy = burst_steps(1.1, policy, episodes=2)
-    assert heavy == [40, 40], heavy  # 0.305 s + 0.1 s * 0.909, and again after a restart
+    assert _burst_steps(policy, **nominal) == [31]
+    steps = _burst_steps(policy, episodes=2, **heavy)
+    assert steps == [40, 40], steps  # 0.305 s + 0.1 s * 0.909, and again after a restart
     pop = SpinUpPolicy.population([law], 1, v, 100.0)
-    assert burst_steps(1.1, pop, episodes=2) == [40, 40]
+    assert _burst_steps(pop, episodes=2, **heavy) == [40, 40]
 
 
 def test_search_space_adaptive_inverse():
@@ -482,19 +495,11 @@ def test_arrest_point_feature_reads_the_same_point():
         HistoryFeatures(100.0, arrest_point=1)
 
 
-# ---- inertia-adaptive laws (issue 12: the spread row fails on slow-turning vehicles) -------------
+# ---- inertia-adaptive laws (issue 12: the spread row's failures follow I_zz / I_xx) ---------------
 
-def test_inertia_adaptive_law_validates_and_round_trips(tmp_path):
+def test_inertia_adaptive_law_round_trips(tmp_path):
     from propfail.spinup import N_ADAPT
 
-    with pytest.raises(ValueError, match="adapt_inertia: expected"):
-        _law(adapt_inertia=(0.0,) * 3)
-    with pytest.raises(ValueError, match="adapt_inertia: must all be finite"):
-        _law(adapt_inertia=(math.inf,) * N_ADAPT)
-    with pytest.raises(ValueError, match="adapt_inertia: an adaptive law reads the vehicle"):
-        _law(full_thrust_s=0.05, adapt_inertia=(0.0,) * N_ADAPT)
-    with pytest.raises(ValueError, match="adapt_inertia: expected"):
-        _law(hidden=2, weights=(0.0,) * n_weights(2), adapt_inertia=(0.0,) * N_ADAPT)
     a = _adaptive(adapt=np.linspace(-1, 1, N_ADAPT), adapt_inertia=np.linspace(1, -1, N_ADAPT))
     a.save(tmp_path / "a.json")
     assert SpinUpLaw.load(tmp_path / "a.json") == a
@@ -546,15 +551,7 @@ def test_inertia_adaptive_law_without_shift_flies_as_the_law_without_it():
     shift = np.zeros(N_ADAPT)
     shift[0] = -0.1
     plain, zero = _adaptive(adapt=shift), _adaptive(adapt=shift, adapt_inertia=(0.0,) * N_ADAPT)
-    v = propfail.Vehicle.paper(f_max=7.6)
-    env_a, obs_a = _batch(4, 3, mass_scale=(0.9, 1.1), inertia_scale=(0.9, 1.1))
-    env_b, obs_b = _batch(4, 3, mass_scale=(0.9, 1.1), inertia_scale=(0.9, 1.1))
-    pa, pb = SpinUpPolicy(plain, v, 100.0), SpinUpPolicy(zero, v, 100.0)
-    for _ in range(80):
-        a, _ = pa.predict(obs_a)
-        b, _ = pb.predict(obs_b)
-        np.testing.assert_array_equal(a, b)
-        obs_a, obs_b = env_a.step(a)[0], env_b.step(b)[0]
+    _assert_fly_alike(plain, zero, mass_scale=(0.9, 1.1), inertia_scale=(0.9, 1.1))
 
 
 def test_inertia_adaptive_law_lengthens_the_burst_by_the_inertia_ratio():
@@ -567,30 +564,15 @@ def test_inertia_adaptive_law_lengthens_the_burst_by_the_inertia_ratio():
     shift[0] = 0.1
     law = _law(full_thrust_s=0.305, coast_s=0.2, adapt_inertia=tuple(shift))
     v = propfail.Vehicle.paper(f_max=7.6)
-    level = dict(init_pos_max=0.0, init_vel_max=0.0, init_tilt_max=0.0, init_rate_max=0.0)
-
     ixx, _, izz = v.inertia_total
-
-    def burst_steps(mass_scale, inertia_scale, policy, episodes=1, izz_scale=1.0):
-        out = []
-        for ep in range(episodes):
-            flown = v.replace(inertia_total=(ixx, ixx, izz * izz_scale))
-            env, obs = _batch(1, 4, vehicle=flown, mass_scale=(mass_scale, mass_scale),
-                              inertia_scale=(inertia_scale, inertia_scale), **level)
-            full = 0
-            for k in range(60):
-                act, _ = policy.predict(obs, episode_start=np.array([k == 0]))
-                full += int(act[0, 0] == 1.0 and full == k)
-                obs = env.step(act)[0]
-            out.append(full)
-        return out
-
+    scaled = lambda m, i: dict(mass_scale=(m, m), inertia_scale=(i, i))  # noqa: E731
+    slow_yaw = dict(vehicle=v.replace(inertia_total=(ixx, ixx, 1.1 * izz)), **scaled(1.0, 1.0))
     policy = SpinUpPolicy(law, v, 100.0)
-    assert burst_steps(1.0, 1.0, policy) == [31]
-    assert burst_steps(1.1, 1.0, policy) == [31]
-    assert burst_steps(1.0, 1.1, policy) == [31]
-    assert burst_steps(1.0, 1.0, policy, episodes=2, izz_scale=1.1) == [41, 41]
-    assert burst_steps(1.0, 1.0, SpinUpPolicy.population([law], 1, v, 100.0), episodes=2, izz_scale=1.1) == [41, 41]
+    assert _burst_steps(policy, **scaled(1.0, 1.0)) == [31]
+    assert _burst_steps(policy, **scaled(1.1, 1.0)) == [31]
+    assert _burst_steps(policy, **scaled(1.0, 1.1)) == [31]
+    assert _burst_steps(policy, episodes=2, **slow_yaw) == [41, 41]
+    assert _burst_steps(SpinUpPolicy.population([law], 1, v, 100.0), episodes=2, **slow_yaw) == [41, 41]
 
 
 def test_search_space_inertia_shifts():
