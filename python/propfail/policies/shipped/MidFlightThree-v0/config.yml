@@ -43,8 +43,9 @@ dagger:
   spin_up_options:
     orbit_filter: false
     outer_hz: 100.0
+  spin_up_adapt_inertia: true
   success: arrest
-  init_from: runs/MidFlightThree-v0__dagger__0__quiet
+  init_from: runs/MidFlightThree-v0__dagger__0__inertia
   first_round: 12
   action_noise: 0.1
   quiet_off_motors: true
