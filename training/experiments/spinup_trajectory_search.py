@@ -13,6 +13,9 @@ the shipped law's (RESULTS.md, section 4, "Three lost from hover: what the physi
         --sigma0 0.15 --out results/experiments/spinup_trajectory/stage2
     # the idealised floor quoted in RESULTS.md (instant)
     python training/experiments/spinup_trajectory_search.py --bound
+    # another vehicle's start (--vehicle: overrides of the paper's at 7.6 N), e.g. I_zz x 0.85
+    python training/experiments/spinup_trajectory_search.py --vehicle '{"inertia_total": [0.0032, 0.0032, 0.004675]}' \
+        --families bangbang lsteer --restart-from results/experiments/spinup_trajectory/stage2/summary.json --out OUT
 
 The start: `mass_scale=1, inertia_scale=1, init_tilt_max=0, init_rate_max=0, init_vel_max=0,
 random_yaw=False` (f_max 7.6 N, RK4 at 1 ms, 100 Hz control, 20 s): every episode is the same
@@ -77,6 +80,9 @@ ENV_ID = "propfail/LoseThree-v0"
 #: The nominal, unperturbed hover start (issue 12; the shared file's start).
 NOMINAL = dict(mass_scale=1.0, inertia_scale=1.0, init_tilt_max=0.0, init_rate_max=0.0, init_vel_max=0.0,
                random_yaw=False)
+#: `--vehicle`: overrides of the task's vehicle (the paper's at 7.6 N) for the start, e.g. another
+#: inertia ratio; empty: the task's own.
+START_VEHICLE: dict = {}
 REPO = Path(__file__).resolve().parents[2]
 KNOWN = REPO.parent / "shared" / "data" / "spinup-best-nominal.npz"  # ../shared/data/spinup-best-nominal.npz
 SHIPPED = REPO / "python" / "propfail" / "policies" / "shipped" / "LoseThree-v0" / "policy.json"
@@ -315,6 +321,8 @@ class Batch:
 
 
 def make_venv(n: int, **kw):
+    if START_VEHICLE:
+        kw = {"vehicle": propfail.Vehicle.paper(**{"f_max": 7.6, **START_VEHICLE}), **kw}
     return gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", num_threads=1,
                         autoreset_mode=gym.vector.AutoresetMode.DISABLED, **NOMINAL, **kw)
 
@@ -451,7 +459,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--known", default=str(KNOWN), help="the 64.9 m trajectory (../shared/data/spinup-best-nominal.npz)")
     ap.add_argument("--out", default=str(REPO / "results" / "experiments" / "spinup_trajectory"))
     ap.add_argument("--bound", action="store_true", help="print the idealised floor (idealised_bound) and stop")
+    ap.add_argument("--vehicle", default="{}", help="JSON overrides of the start's vehicle (the paper's at 7.6 N), e.g. "
+                    "'{\"inertia_total\": [0.0032, 0.0032, 0.004675]}'; the laws see it too (a physical limit, not a policy)")
     args = ap.parse_args(argv)
+    START_VEHICLE.update(json.loads(args.vehicle))
     if args.bound:
         v = make_venv(1).config.vehicle
         print(f"idealised floor: {idealised_bound(v):.1f} m")
@@ -490,7 +501,7 @@ def main(argv: list[str] | None = None) -> None:
     summary = {
         "command": "python training/experiments/spinup_trajectory_search.py " + " ".join(
             (argv if argv is not None else __import__("sys").argv[1:])),
-        "env_id": ENV_ID, "start": NOMINAL, "physics_dt_s": 0.001, "control_hz": 100, "seed": args.seed,
+        "env_id": ENV_ID, "start": NOMINAL, "start_vehicle": START_VEHICLE, "physics_dt_s": 0.001, "control_hz": 100, "seed": args.seed,
         "cost": "loss if ARREST success else loss + 30 + 5 min(max|v_z| last 2 s, 10); terminated 350+",
         "known_trajectory": {"file": "../shared/data/spinup-best-nominal.npz", "loss_m": float(known["loss_m"]),
                              "replayed_open_loop_here_loss_m": round(float(known_replay["loss"][0]), 3),
