@@ -71,7 +71,8 @@ HANDOVERS = ("orbit", "arrest")
 N_ADAPT = 2 + N_FEATURES
 #: When an adaptive law reads the thrust limit (s into the burst: the motor is at f_max by then).
 ADAPT_S = 0.1
-#: The inertia reading's lost propellers and start: the nominal flight it is calibrated on.
+#: The start of the nominal flight (LoseThree-v0: propellers 2-4 gone) the inertia reading is
+#: calibrated on: a level hover, no perturbation.
 _NOMINAL_START = {"mass_scale": 1.0, "inertia_scale": 1.0, "init_tilt_max": 0.0, "init_rate_max": 0.0,
                   "init_vel_max": 0.0, "random_yaw": False}
 
