@@ -468,13 +468,11 @@ class SpinUpPolicy(Policy):
         now = (p["adaptive"] | p["adaptive_i"]) & (self._step == int(round(ADAPT_S / self.dt)))
         if not now.any():
             return
-        a = np.where(p["adaptive"][now, None], p["adapt"][now], 0.0)
-        d = np.where(p["adaptive"][now], vehicle_delta(self._hover_thrust[now], f1[now], self.vehicle), 0.0)
-        shift = a * d[:, None]
-        inertial = p["adaptive_i"][now]
-        if inertial.any():
+        # a law without one of the shifts has zero rows for it (`_stack`): it adds nothing
+        shift = p["adapt"][now] * vehicle_delta(self._hover_thrust[now], f1[now], self.vehicle)[:, None]
+        if p["adaptive_i"][now].any():
             d_i = inertia_delta(inertia_reading(self._rates0[now], rates[now]), self._nominal_reading)
-            shift = np.where(inertial[:, None], shift + p["adapt_i"][now] * d_i[:, None], shift)
+            shift = shift + p["adapt_i"][now] * d_i[:, None]
         # the burst lasts at least until the vehicle is read; the coast keeps a length >= 0
         coast = np.maximum(p["t_coast"][now] - p["t_full"][now] + shift[:, 1], 0.0)
         p["t_full"][now] = np.maximum(p["t_full"][now] + shift[:, 0], ADAPT_S)

@@ -63,13 +63,13 @@ TW_BINS = (0.0, 1.45, 1.55, 1.65, math.inf)
 RATIO_BINS = (0.0, 0.9, 0.97, 1.03, 1.1, math.inf)
 
 
-def print_split(m: dict, episodes: int, seed: int) -> dict:
-    """Success / median loss / count of the spread row by T/W (rows) and I_zz / I_xx (columns)."""
+def print_split(m: dict, episodes: int, seed: int, nominal) -> dict:
+    """Success / median loss / count of the spread row by T/W (rows) and I_zz / I_xx (columns,
+    against the `nominal` vehicle's)."""
     venv = gym.make_vec(ENV, num_envs=episodes, **ROBUST)  # env i seeded seed + i, as run_scenario's
     venv.reset(seed=seed)
     vehicles = venv.unwrapped.batch.vehicles()
     venv.close()
-    nominal = gym.make(ENV).unwrapped.config.vehicle
     tw = np.array([v.f_max / v.weight for v in vehicles])
     ratio = np.array([v.inertia_total[2] / v.inertia_total[0] for v in vehicles]) / (nominal.inertia_total[2] / nominal.inertia_total[0])
     s, a = m["success"], m["altitude_loss"]
@@ -95,7 +95,7 @@ def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = 
         log = run_scenario(sc, SpinUpPolicy.for_env(sched, probe, hold=hold, handover=handover), episodes, seed)
         m = episode_metrics(sc.rule, log)
         if split and kw is ROBUST:
-            out["split"] = print_split(m, episodes, seed)
+            out["split"] = print_split(m, episodes, seed, probe.unwrapped.config.vehicle)
         a = m["altitude_loss"]
         out[name] = {"episodes": episodes, "bound_m": bound, "success": float(m["success"].mean()),
                      "success_100m": float((m["success"] & (a <= 100.0)).mean()),
@@ -116,8 +116,9 @@ def evaluate_in_flight(sched: SpinUpSchedule, episodes: int, seed: int, fixed: b
     from propfail.training.evaluation import in_flight_metrics, scenario
 
     sc = scenario("MidFlightThree-v0")
-    probe = gym.make(sc.env_id, **sc.env_kwargs)
-    spin_up = SpinUpPolicy.for_env(sched, gym.make(ENV))
+    probe, lose_three = gym.make(sc.env_id, **sc.env_kwargs), gym.make(ENV)
+    spin_up = SpinUpPolicy.for_env(sched, lose_three)
+    lose_three.close()
     policy = DetectedSpinUp.for_env(probe, spin_up=spin_up.without_adaptation() if fixed else spin_up)
     m = in_flight_metrics(sc, run_scenario(sc, policy, episodes, seed))
     a = m["altitude_loss"]
