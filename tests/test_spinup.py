@@ -543,6 +543,15 @@ def test_inertia_delta_reads_the_inertia_ratio():
     assert np.corrcoef(d, truth)[0, 1] > 0.98
     # unreadable (no change of the yaw rate): no shift
     assert inertia_delta(inertia_reading(np.zeros((1, 3)), np.zeros((1, 3))), nominal)[0] == 0.0
+    # bad input: a clear error naming the argument
+    with pytest.raises(ValueError, match="rates_now: expected \\(N, 3\\)"):
+        inertia_reading(np.zeros((2, 3)), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="rates_start"):
+        inertia_reading(np.zeros(3), np.zeros(3))
+    with pytest.raises(ValueError, match="control_hz"):
+        nominal_inertia_reading(v, 0.0)
+    with pytest.raises(TypeError, match="vehicle"):
+        nominal_inertia_reading("paper", 100.0)
 
 
 def test_inertia_adaptive_law_without_shift_flies_as_the_law_without_it():

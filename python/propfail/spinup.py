@@ -116,7 +116,11 @@ def inertia_reading(rates_start: np.ndarray, rates_now: np.ndarray) -> np.ndarra
     """|change of the tilt rates (p, q)| / change of the yaw rate r over the burst so far (both
     rad/s): with propeller 1 alone at full thrust it is l I_zz / (kappa_tau I_xx), nearly (the
     gyroscopic terms move it by under 1 %), whatever the thrust and the motor."""
-    d = np.asarray(rates_now, dtype=np.float64) - np.asarray(rates_start, dtype=np.float64)
+    start, now = np.asarray(rates_start, dtype=np.float64), np.asarray(rates_now, dtype=np.float64)
+    for name, r in (("rates_start", start), ("rates_now", now)):
+        if r.ndim != 2 or r.shape[1] != 3 or r.shape != start.shape:
+            raise ValueError(f"{name}: expected (N, 3) body rates (rad/s), both the same shape, got {r.shape}")
+    d = now - start
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.linalg.norm(d[:, :2], axis=1) / d[:, 2]
 
@@ -142,6 +146,7 @@ def nominal_inertia_reading(vehicle: Any, control_hz: float) -> float:
     """`inertia_reading` of the nominal `vehicle` from a level hover with propellers 2-4 gone,
     at full thrust for `ADAPT_S` (one flight of the LoseThree-v0 model, cached): the reading
     that `inertia_delta` calls 0."""
+    vehicle, control_hz = arguments.vehicle(vehicle), arguments.rate_hz("control_hz", control_hz)
     return _nominal_reading(json.dumps(vehicle.to_dict(), sort_keys=True), float(control_hz))
 
 
