@@ -184,8 +184,9 @@ def _adaptive(**kw) -> SpinUpLaw:
     from propfail.spinup import N_ADAPT
 
     adapt = kw.pop("adapt", (0.0,) * N_ADAPT)
-    if "adapt_inertia" in kw:
-        kw["adapt_inertia"] = tuple(float(a) for a in kw["adapt_inertia"])
+    for name in ("adapt_inertia", "adapt_inertia_low"):
+        if name in kw:
+            kw[name] = tuple(float(a) for a in kw[name])
     return _law(**{"full_thrust_s": 0.3, "coast_s": 0.2, **kw}, adapt=tuple(adapt))
 
 
@@ -218,7 +219,7 @@ def _burst_steps(policy, episodes=1, **env_kw):
     return out
 
 
-@pytest.mark.parametrize("name", ["adapt", "adapt_inertia"])
+@pytest.mark.parametrize("name", ["adapt", "adapt_inertia", "adapt_inertia_low"])
 def test_adaptive_law_rejects_bad_shifts(name):
     from propfail.spinup import N_ADAPT
 
@@ -500,10 +501,12 @@ def test_arrest_point_feature_reads_the_same_point():
 def test_inertia_adaptive_law_round_trips(tmp_path):
     from propfail.spinup import N_ADAPT
 
-    a = _adaptive(adapt=np.linspace(-1, 1, N_ADAPT), adapt_inertia=np.linspace(1, -1, N_ADAPT))
+    a = _adaptive(adapt=np.linspace(-1, 1, N_ADAPT), adapt_inertia=np.linspace(1, -1, N_ADAPT),
+                  adapt_inertia_low=np.linspace(0.5, -2, N_ADAPT))
     a.save(tmp_path / "a.json")
     assert SpinUpLaw.load(tmp_path / "a.json") == a
-    assert "adapt_inertia" not in _adaptive().to_dict()  # a law without it: its file is unchanged
+    for name in ("adapt_inertia", "adapt_inertia_low"):  # a law without them: its file is unchanged
+        assert name not in _adaptive().to_dict()
 
 
 def _full_thrust_burst(n, seed, **kw):
@@ -582,6 +585,56 @@ def test_inertia_adaptive_law_lengthens_the_burst_by_the_inertia_ratio():
     assert _burst_steps(policy, **scaled(1.0, 1.1)) == [31]
     assert _burst_steps(policy, episodes=2, **slow_yaw) == [41, 41]
     assert _burst_steps(SpinUpPolicy.population([law], 1, v, 100.0), episodes=2, **slow_yaw) == [41, 41]
+
+
+def test_inertia_low_shift_acts_below_the_nominal_ratio_only():
+    """`adapt_inertia_low` adds its slope for I_zz / I_xx below the nominal's (delta ~ -1: the
+    burst ~0.1 s longer here), nothing above it or at it; zero low shifts fly as none, bit for bit."""
+    from propfail.spinup import N_ADAPT
+
+    shift = np.zeros(N_ADAPT)
+    shift[0] = -0.1
+    law = _law(full_thrust_s=0.305, coast_s=0.2, adapt_inertia_low=tuple(shift))
+    v = propfail.Vehicle.paper(f_max=7.6)
+    ixx, _, izz = v.inertia_total
+    unscaled = dict(mass_scale=(1.0, 1.0), inertia_scale=(1.0, 1.0))
+    yaw = lambda s: dict(vehicle=v.replace(inertia_total=(ixx, ixx, s * izz)), **unscaled)  # noqa: E731
+    policy = SpinUpPolicy(law, v, 100.0)
+    assert _burst_steps(policy, **unscaled) == [31]
+    assert _burst_steps(policy, **yaw(1.1)) == [31]
+    assert _burst_steps(policy, episodes=2, **yaw(0.9)) == [41, 41]
+    both = _law(full_thrust_s=0.305, coast_s=0.2, adapt_inertia=tuple(shift), adapt_inertia_low=tuple(shift))
+    assert _burst_steps(SpinUpPolicy(both, v, 100.0), **yaw(0.9)) == [51]  # the slopes add: 0.1 + 0.1 s
+    assert _burst_steps(SpinUpPolicy(both, v, 100.0), **yaw(1.1)) == [21]  # the common slope alone
+    plain = _adaptive(adapt_inertia=np.linspace(0.3, -0.3, N_ADAPT))
+    _assert_fly_alike(plain, dataclasses.replace(plain, adapt_inertia_low=(0.0,) * N_ADAPT),
+                      mass_scale=(0.9, 1.1), inertia_scale=(0.9, 1.1))
+    assert [(l.adapt_inertia, l.adapt_inertia_low) for l in SpinUpPolicy(both, v, 100.0).without_adaptation().laws] == [((), ())]
+    kept = SpinUpPolicy(both, v, 100.0).without_adaptation(inertia=False).laws[0]
+    assert (kept.adapt_inertia, kept.adapt_inertia_low) == (both.adapt_inertia, both.adapt_inertia_low)
+
+
+def test_search_space_moves_only_the_named_shifts():
+    from propfail.spinup import N_ADAPT
+    from propfail.training.search import SearchSpace
+
+    base = _adaptive(adapt=np.linspace(-0.5, 0.5, N_ADAPT), adapt_inertia=np.linspace(0.3, -0.3, N_ADAPT))
+    low = SearchSpace(adaptive=True, base=base, only=("adapt_inertia_low",))
+    assert low.dim == N_ADAPT and low.shift_fields == ("adapt_inertia_low",)
+    np.testing.assert_array_equal(low.theta(base), np.zeros(N_ADAPT))
+    th = np.linspace(-1, 1, N_ADAPT)
+    moved = low.law(th)
+    assert (moved.adapt, moved.adapt_inertia, moved.weights) == (base.adapt, base.adapt_inertia, base.weights)
+    np.testing.assert_allclose(low.theta(moved), th, atol=1e-12)
+    every = SearchSpace(adaptive=True, inertia=True, inertia_low=True)
+    assert every.dim == 4 + N_FEATURES + 3 * N_ADAPT
+    np.testing.assert_allclose(every.law(every.theta(moved)).adapt_inertia_low, moved.adapt_inertia_low, atol=1e-12)
+    for bad in [dict(only=("adapt_inertia_low",)), dict(base=base, only=("adapt_yaw",)),
+                dict(base=base, only=("adapt", "adapt"))]:
+        with pytest.raises(ValueError, match="only: distinct names"):
+            SearchSpace(adaptive=True, **bad)
+    with pytest.raises(ValueError, match="inertia_low"):
+        SearchSpace(inertia_low=True)
 
 
 def test_search_space_inertia_shifts():

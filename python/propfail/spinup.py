@@ -23,7 +23,8 @@ section 6), which a fixed law cannot see. It may also adapt to the vehicle's ine
 (`SpinUpLaw.adapt_inertia`): over the same first `ADAPT_S` of the burst the one propeller's
 thrust tilts the vehicle through l f / I_xx and yaws it through kappa_tau f / I_zz, so the ratio of
 the tilt rates' growth to the yaw rate's reads I_zz / I_xx, whatever the thrust; against the
-nominal vehicle's (`inertia_delta`, +-1 for +-10 %) it shifts the same numbers. The three-lost
+nominal vehicle's (`inertia_delta`, +-1 for +-10 %) it shifts the same numbers, with a slope of
+its own below the nominal ratio if the law has one (`SpinUpLaw.adapt_inertia_low`). The three-lost
 dynamics turn on that ratio (the gyroscopic coupling that turns the tumble into roll goes with
 I_zz - I_xx); scaling every axis alike changes little. Unlike the thrust reading, this one works
 in flight, where the spin-up's first step is no hover.
@@ -69,6 +70,9 @@ HANDOVERS = ("orbit", "arrest")
 #: Length of `SpinUpLaw.adapt` when set: the shifts of full_thrust_s and coast_s (s) and of the
 #: 13 weights, per unit of `vehicle_delta`.
 N_ADAPT = 2 + N_FEATURES
+#: `SpinUpLaw`'s shift fields, each () or `N_ADAPT` numbers: per unit of `vehicle_delta`, of
+#: `inertia_delta`, and of its negative part.
+_SHIFT_FIELDS = ("adapt", "adapt_inertia", "adapt_inertia_low")
 #: When an adaptive law reads the thrust limit (s into the burst: the motor is at f_max by then).
 ADAPT_S = 0.1
 #: The start of the nominal flight (LoseThree-v0: propellers 2-4 gone) the inertia reading is
@@ -182,6 +186,10 @@ class SpinUpLaw:
     #: () no inertia adaptation; else `N_ADAPT` shifts (the same numbers as `adapt`'s) per unit
     #: of `inertia_delta` (the inertia ratio I_zz / I_xx), added to those of `adapt`
     adapt_inertia: tuple[float, ...] = ()
+    #: () none; else `N_ADAPT` more shifts per unit of min(`inertia_delta`, 0), added to the
+    #: others: a slope of its own below the nominal ratio, where the gyroscopic coupling is weaker
+    #: and the spin-up needs other numbers than a line through the nominal and the heavy-yaw side
+    adapt_inertia_low: tuple[float, ...] = ()
     #: () weights constant in time; else K >= 2 increasing times (s after full_thrust_s + coast_s,
     #: the first 0) and `weights` holds K rows of `n_weights(hidden)`, row after row
     knots_s: tuple[float, ...] = ()
@@ -211,7 +219,7 @@ class SpinUpLaw:
             raise ValueError(f"handover_up: must be in [-1, 1], got {self.handover_up!r}")
         if not all(math.isfinite(w) for w in self.weights):
             raise ValueError("weights: must all be finite")
-        for name in ("adapt", "adapt_inertia"):
+        for name in _SHIFT_FIELDS:
             shifts = getattr(self, name)
             if not shifts:
                 continue
@@ -227,7 +235,7 @@ class SpinUpLaw:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["weights"] = [float(w) for w in self.weights]
-        for name in ("adapt", "adapt_inertia"):
+        for name in _SHIFT_FIELDS:
             if getattr(self, name):
                 d[name] = [float(a) for a in getattr(self, name)]
             else:
@@ -241,11 +249,9 @@ class SpinUpLaw:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "SpinUpLaw":
         known = {k: d[k] for k in ("full_thrust_s", "coast_s", "hidden", "handover_rate_error", "handover_up", "handover_hold_s") if k in d}
-        adapt = tuple(float(a) for a in d.get("adapt") or ())
-        adapt_inertia = tuple(float(a) for a in d.get("adapt_inertia") or ())
+        shifts = {name: tuple(float(a) for a in d.get(name) or ()) for name in _SHIFT_FIELDS}
         knots = tuple(float(t) for t in d.get("knots_s") or ())
-        return cls(weights=tuple(float(w) for w in d["weights"]), adapt=adapt, adapt_inertia=adapt_inertia,
-                   knots_s=knots, **known)
+        return cls(weights=tuple(float(w) for w in d["weights"]), knots_s=knots, **shifts, **known)
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps({"kind": "spin_up_law", **self.to_dict()}, indent=1) + "\n")
@@ -320,7 +326,9 @@ def _stack(laws: Sequence[SpinUpLaw], each: int) -> dict[str, np.ndarray]:
         "adapt": rep([l.adapt or (0.0,) * N_ADAPT for l in laws]),
         "adaptive": rep([bool(l.adapt) for l in laws]).astype(bool),
         "adapt_i": rep([l.adapt_inertia or (0.0,) * N_ADAPT for l in laws]),
-        "adaptive_i": rep([bool(l.adapt_inertia) for l in laws]).astype(bool),
+        "adaptive_i": rep([bool(l.adapt_inertia or l.adapt_inertia_low) for l in laws]).astype(bool),
+        "adapt_il": rep([l.adapt_inertia_low or (0.0,) * N_ADAPT for l in laws]),
+        "adaptive_il": rep([bool(l.adapt_inertia_low) for l in laws]).astype(bool),
     }
 
 
@@ -361,7 +369,8 @@ class SpinUpPolicy(Policy):
     and thrust limit).
     """
 
-    _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w", "knots", "adapt", "adaptive", "adapt_i", "adaptive_i")
+    _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w", "knots", "adapt", "adaptive", "adapt_i", "adaptive_i", "adapt_il",
+             "adaptive_il")
 
     def __init__(self, law: SpinUpLaw | SpinUpSchedule, vehicle: Any, control_hz: float, hold: str = "position",
                  handover: str = "orbit", **lqr_options: Any):
@@ -428,7 +437,7 @@ class SpinUpPolicy(Policy):
         self.omega_star = np.asarray(self.lqr.equilibrium[1], dtype=np.float64)
         self._hidden = self.laws[0].hidden
         self._latch = LatchedHandover()
-        self._nominal_reading = (nominal_inertia_reading(vehicle, control_hz) if any(l.adapt_inertia for l in self.laws)
+        self._nominal_reading = (nominal_inertia_reading(vehicle, control_hz) if any(l.adapt_inertia or l.adapt_inertia_low for l in self.laws)
                                  else math.nan)
 
     # memory per env: the law's parameters, steps since the failure, the hand-over latch, the
@@ -468,7 +477,7 @@ class SpinUpPolicy(Policy):
     def _adapt(self, f1: np.ndarray, rates: np.ndarray) -> None:
         """Adaptive laws, at ADAPT_S into the episode: phase lengths and weights for this
         vehicle's `vehicle_delta` and `inertia_delta` (fixed laws' parameters are left untouched,
-        bit for bit, and so are those of a law without `adapt_inertia`)."""
+        bit for bit, and so are those of a law without the inertia shifts)."""
         p = self._p
         now = (p["adaptive"] | p["adaptive_i"]) & (self._step == int(round(ADAPT_S / self.dt)))
         if not now.any():
@@ -478,6 +487,8 @@ class SpinUpPolicy(Policy):
         if p["adaptive_i"][now].any():
             d_i = inertia_delta(inertia_reading(self._rates0[now], rates[now]), self._nominal_reading)
             shift = shift + p["adapt_i"][now] * d_i[:, None]
+            if p["adaptive_il"][now].any():
+                shift = shift + p["adapt_il"][now] * np.minimum(d_i, 0.0)[:, None]
         # the burst lasts at least until the vehicle is read; the coast keeps a length >= 0
         coast = np.maximum(p["t_coast"][now] - p["t_full"][now] + shift[:, 1], 0.0)
         p["t_full"][now] = np.maximum(p["t_full"][now] + shift[:, 0], ADAPT_S)
@@ -485,9 +496,9 @@ class SpinUpPolicy(Policy):
         p["w"][now] = p["w"][now] + shift[:, None, 2:]
 
     def without_adaptation(self, inertia: bool = True) -> "SpinUpPolicy":
-        """This policy with every law's `adapt` dropped, and `adapt_inertia` too unless
+        """This policy with every law's `adapt` dropped, and the inertia shifts too unless
         `inertia` is False (itself if nothing changes); fresh memory."""
-        drop = {"adapt": ()} if inertia is False else {"adapt": (), "adapt_inertia": ()}
+        drop = {"adapt": ()} if inertia is False else {name: () for name in _SHIFT_FIELDS}
         if not any(getattr(law, k) for law in self.laws for k in drop):
             return self
         return self._rebuilt([dataclasses.replace(law, **drop) for law in self.laws], self.hold, self.handover,

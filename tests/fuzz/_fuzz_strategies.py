@@ -931,12 +931,13 @@ def nominal_policy_spec(draw):
     # a spin-up law that adapts to the vehicle reads it ADAPT_S in (5 predicts at 50 Hz)
     adaptive = draw(st.booleans()) if kind == "spinup" else False
     adaptive_inertia = draw(st.booleans()) if kind == "spinup" else False  # (its nominal reading: a flight at control_hz)
+    adaptive_inertia_low = draw(st.booleans()) if kind == "spinup" else False
     # the spin-up's memory for each hold and hand-over, and weights varying in time
     hold = draw(st.sampled_from(["position", "velocity", "arrest"])) if kind == "spinup" else "position"
     knotted = draw(st.booleans()) if kind == "spinup" else False
     spin_handover = draw(st.sampled_from(["orbit", "arrest"])) if kind == "spinup" else "orbit"
     return {"kind": kind, "vehicle": vd if kind == "learned" else ("__vehicle__", vd), "lost": lost, "adaptive": adaptive,
-            "adaptive_inertia": adaptive_inertia,
+            "adaptive_inertia": adaptive_inertia, "adaptive_inertia_low": adaptive_inertia_low,
             "hold": hold, "knotted": knotted, "spin_handover": spin_handover,
             "control_hz": draw(st.sampled_from([50.0, 100.0, 200.0, 500.0, np.float32(100.0), 100])),
             "options": draw(st.sampled_from(SAFE_OPTIONS)) if kind != "recovery" else {}, "handover": handover, "others": (),

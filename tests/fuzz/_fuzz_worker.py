@@ -682,8 +682,9 @@ def make_policy(p: dict[str, Any]):
         knots = (0.0, 0.2) if p.get("knotted") else ()
         weights = tuple(np.linspace(-0.5, 0.5, n_weights(0) * max(1, len(knots))))
         adapt_inertia = tuple(np.linspace(0.2, -0.2, N_ADAPT)) if p.get("adaptive_inertia") else ()
+        adapt_inertia_low = tuple(np.linspace(-0.3, 0.3, N_ADAPT)) if p.get("adaptive_inertia_low") else ()
         law = SpinUpLaw(full_thrust_s=0.3, coast_s=0.4, weights=weights, adapt=adapt, adapt_inertia=adapt_inertia,
-                        knots_s=knots)
+                        adapt_inertia_low=adapt_inertia_low, knots_s=knots)
         return SpinUpPolicy(law, build_value(p["vehicle"]), build_value(p["control_hz"]), hold=p.get("hold", "position"),
                             handover=p.get("spin_handover", "orbit"),
                             **build_value(p["options"]))

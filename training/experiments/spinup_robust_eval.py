@@ -11,7 +11,8 @@ saved law/schedule json): the level hover (`LoseThree-v0`, <= 100 m), the random
     python training/experiments/spinup_robust_eval.py RUN --split --episodes 300 --seed 777
 
 With --split, the vehicle-spread row's success and median loss by the vehicle's thrust-to-weight
-ratio and its inertia ratio I_zz / I_xx (against the nominal's), from the episodes' drawn vehicles.
+ratio and its inertia ratio I_zz / I_xx (against the nominal's), from the episodes' drawn vehicles
+(with --in-flight, that row's too).
 With --in-flight, also `MidFlightThree-v0` flown by the schedule after the RecoveryController's
 detection (`DetectedSpinUp`, the evaluation's "spin-up after detection" row: its T/W shift
 dropped, its inertia shift kept; --in-flight-fixed drops that too).
@@ -63,10 +64,11 @@ TW_BINS = (0.0, 1.45, 1.55, 1.65, math.inf)
 RATIO_BINS = (0.0, 0.9, 0.97, 1.03, 1.1, math.inf)
 
 
-def print_split(m: dict, episodes: int, seed: int, nominal) -> dict:
-    """Success / median loss / count of the spread row by T/W (rows) and I_zz / I_xx (columns,
-    against the `nominal` vehicle's)."""
-    venv = gym.make_vec(ENV, num_envs=episodes, **ROBUST)  # env i seeded seed + i, as run_scenario's
+def print_split(m: dict, episodes: int, seed: int, nominal, env_id: str = ENV, env_kwargs: dict | None = None) -> dict:
+    """Success / median loss / count of a row (the spread row by default) by T/W (rows) and
+    I_zz / I_xx (columns, against the `nominal` vehicle's)."""
+    env_kwargs = ROBUST if env_kwargs is None else env_kwargs
+    venv = gym.make_vec(env_id, num_envs=episodes, **env_kwargs)  # env i seeded seed + i, as run_scenario's
     venv.reset(seed=seed)
     vehicles = venv.unwrapped.batch.vehicles()
     venv.close()
@@ -110,8 +112,9 @@ def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = 
     return out
 
 
-def evaluate_in_flight(sched: SpinUpSchedule, episodes: int, seed: int, fixed: bool) -> dict:
-    """The evaluation's MidFlightThree-v0 "spin-up after detection" row with this schedule."""
+def evaluate_in_flight(sched: SpinUpSchedule, episodes: int, seed: int, fixed: bool, split: bool = False) -> dict:
+    """The evaluation's MidFlightThree-v0 "spin-up after detection" row with this schedule (with
+    `split`, also by the vehicle's T/W and inertia ratio)."""
     from propfail.policies.spinup_handover import DetectedSpinUp
     from propfail.training.evaluation import in_flight_metrics, scenario
 
@@ -121,13 +124,14 @@ def evaluate_in_flight(sched: SpinUpSchedule, episodes: int, seed: int, fixed: b
     lose_three.close()
     policy = DetectedSpinUp.for_env(probe, spin_up=spin_up.without_adaptation() if fixed else spin_up)
     m = in_flight_metrics(sc, run_scenario(sc, policy, episodes, seed))
+    cells = print_split(m, episodes, seed, probe.unwrapped.config.vehicle, sc.env_id, sc.env_kwargs) if split else None
     a = m["altitude_loss"]
     r = {"episodes": episodes, "bound_m": 100.0, "success": float(m["success"].mean()), "terminated": float(m["terminated"].mean()),
          "alt_median_m": float(np.median(a)), "alt_p90_m": float(np.percentile(a, 90)), "alt_min_m": float(a.min())}
     print(f"{'MidFlightThree-v0 (detected)':28s} success {100 * r['success']:5.1f} % (<= 100 m)  term {100 * r['terminated']:4.1f} %  "
           f"alt median {r['alt_median_m']:6.2f}  p90 {r['alt_p90_m']:6.2f}  min {r['alt_min_m']:6.2f}", flush=True)
     probe.close()
-    return {"MidFlightThree-v0 spin-up after detection": r}
+    return {"MidFlightThree-v0 spin-up after detection": r, **({"in-flight split": cells} if split else {})}
 
 
 def main() -> None:
@@ -149,7 +153,7 @@ def main() -> None:
     sched = load_schedule(a.policy, a.hover_law)
     out = evaluate(sched, rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover, a.split)
     if a.in_flight or a.in_flight_fixed:
-        out.update(evaluate_in_flight(sched, a.episodes, a.seed, a.in_flight_fixed))
+        out.update(evaluate_in_flight(sched, a.episodes, a.seed, a.in_flight_fixed, a.split))
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=1) + "\n")
 

@@ -55,6 +55,12 @@ class SearchSpace:
     #: With `adaptive`: search `SpinUpLaw.adapt_inertia` as well (the shifts per unit of
     #: `inertia_delta`), N_ADAPT more entries after `adapt`'s, in the same units.
     inertia: bool = False
+    #: With `adaptive`: search `SpinUpLaw.adapt_inertia_low` as well (the shifts per unit of the
+    #: negative part of `inertia_delta`), N_ADAPT more entries after the others, in the same units.
+    inertia_low: bool = False
+    #: With `base`: the shift fields theta moves (of "adapt", "adapt_inertia", "adapt_inertia_low"),
+    #: the others staying the base law's; () every one the flags above name.
+    only: tuple[str, ...] = ()
     #: () weights constant in time; else the law's `knots_s` (s after its open-loop phases), one
     #: row of weights searched per knot (a law with fewer knots starts every row from its last)
     knots_s: tuple[float, ...] = ()
@@ -66,13 +72,27 @@ class SearchSpace:
             raise ValueError("adaptive: needs a linear law (hidden 0) with its open-loop phases (open_loop)")
         if self.base is not None and not (self.adaptive and self.base.hidden == self.hidden):
             raise ValueError("base: only for an adaptive search, with a law of the same hidden size")
-        if self.inertia and not self.adaptive:
-            raise ValueError("inertia: the inertia shifts are searched with the adaptive ones (adaptive)")
+        for name in ("inertia", "inertia_low"):
+            if getattr(self, name) and not self.adaptive:
+                raise ValueError(f"{name}: the inertia shifts are searched with the adaptive ones (adaptive)")
+        if self.only:
+            allowed = ("adapt", "adapt_inertia", "adapt_inertia_low")
+            if self.base is None or any(n not in allowed for n in self.only) or len(set(self.only)) != len(self.only):
+                raise ValueError(f"only: distinct names of {allowed}, with a base law (adapt-only search); got {list(self.only)}")
+
+    @property
+    def shift_fields(self) -> tuple[str, ...]:
+        """The `SpinUpLaw` shift fields theta carries, in its order."""
+        if self.only:
+            return tuple(self.only)
+        if not self.adaptive:
+            return ()
+        return ("adapt",) + ("adapt_inertia",) * self.inertia + ("adapt_inertia_low",) * self.inertia_low
 
     @property
     def n_shifts(self) -> int:
-        """theta's trailing shift entries: `adapt`'s, then `adapt_inertia`'s with `inertia`."""
-        return N_ADAPT * (int(self.adaptive) + int(self.inertia))
+        """theta's trailing shift entries: N_ADAPT per field of `shift_fields`."""
+        return N_ADAPT * len(self.shift_fields)
 
     @property
     def dim(self) -> int:
@@ -121,10 +141,7 @@ class SearchSpace:
         )
 
     def _shift_fields(self, th: np.ndarray) -> dict[str, tuple[float, ...]]:
-        fields = {"adapt": _shifts(th[:N_ADAPT])}
-        if self.inertia:
-            fields["adapt_inertia"] = _shifts(th[N_ADAPT:])
-        return fields
+        return {name: _shifts(th[i * N_ADAPT:(i + 1) * N_ADAPT]) for i, name in enumerate(self.shift_fields)}
 
     def theta(self, law: SpinUpLaw) -> np.ndarray:
         """The inverse of `law` (where not clipped), to start or continue a search from a law."""
@@ -142,10 +159,8 @@ class SearchSpace:
         if not self.adaptive:
             return np.array([*head, *weights])
         # a fixed law starts an adaptive search with no shift
-        shifts = [np.array(law.adapt or (0.0,) * N_ADAPT) / _SHIFT_SCALE]
-        if self.inertia:
-            shifts.append(np.array(law.adapt_inertia or (0.0,) * N_ADAPT) / _SHIFT_SCALE)
-        shifts = np.concatenate(shifts)
+        shifts = np.concatenate([np.array(getattr(law, name) or (0.0,) * N_ADAPT) / _SHIFT_SCALE
+                                 for name in self.shift_fields])
         return shifts if self.base is not None else np.array([*head, *weights, *shifts])
 
 
@@ -183,8 +198,8 @@ def fly(space: SearchSpace, thetas: list[np.ndarray], sc: Scenario, episodes: in
 
 def _regimes(hp: dict[str, Any]) -> list[dict[str, Any]]:
     """The file's `regimes` (one search each, in order), or one regime from the top-level keys."""
-    top = {k: hp[k] for k in ("generations", "open_loop", "adaptive", "adapt_only", "adapt_inertia", "init", "env_kwargs", "knots_s")
-           if k in hp}
+    top = {k: hp[k] for k in ("generations", "open_loop", "adaptive", "adapt_only", "adapt_inertia", "adapt_inertia_low",
+                              "shifts", "init", "env_kwargs", "knots_s") if k in hp}
     regimes = hp.get("regimes") or [{"name": "all", **top}]
     out = []
     for i, r in enumerate(regimes):
@@ -194,9 +209,11 @@ def _regimes(hp: dict[str, Any]) -> list[dict[str, Any]]:
         out.append({"name": r.get("name", f"regime{i}"), "below_yaw_rate": math.inf if bound is None else float(bound),
                     "generations": int(r.get("generations", hp.get("generations", 300))), "open_loop": bool(r.get("open_loop", True)),
                     "adaptive": bool(r.get("adaptive", False)) or bool(r.get("adapt_only", False))
-                                or bool(r.get("adapt_inertia", False)),
+                                or bool(r.get("adapt_inertia", False)) or bool(r.get("adapt_inertia_low", False)),
                     "adapt_only": bool(r.get("adapt_only", False)),
                     "adapt_inertia": bool(r.get("adapt_inertia", False)),
+                    "adapt_inertia_low": bool(r.get("adapt_inertia_low", False)),
+                    "shifts": [str(n) for n in r.get("shifts") or ()],
                     "knots_s": [float(t) for t in r.get("knots_s") or ()],
                     "init": dict(r.get("init") or {}), "env_kwargs": dict(r.get("env_kwargs") or {})})
     return out
@@ -240,7 +257,7 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
             raise ValueError(f"regimes[{ri}].adapt_only: needs the law to adapt (--trained-agent)")
         space = SearchSpace(hidden=hidden, open_loop=reg["open_loop"], adaptive=reg["adaptive"],
                             base=start_law if reg["adapt_only"] else None, knots_s=tuple(reg["knots_s"]),
-                            inertia=reg["adapt_inertia"])
+                            inertia=reg["adapt_inertia"], inertia_low=reg["adapt_inertia_low"], only=tuple(reg["shifts"]))
         env_kwargs = merge_env_kwargs(base_kwargs, reg["env_kwargs"])
         sc = Scenario(reg["name"], args.env_id, env_kwargs,
                       SuccessRule(arrest=True, max_altitude_loss=float(hp.get("max_altitude_loss", 100.0))))
