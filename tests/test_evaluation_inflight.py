@@ -144,7 +144,8 @@ def test_in_flight_logs_come_from_the_truth_not_the_observation():
 def test_cli_end_to_end_on_an_in_flight_scenario(tmp_path):
     """The shipped MidFlightOne-v0 network (issue 12) is evaluated beside the baseline, its
     detection as its response; a task without a learned policy gets "n/a" (a policy folder
-    holding MidFlightOne-v0's alone)."""
+    holding MidFlightOne-v0's alone, and a copy of it standing in for the one network of
+    MidFlightOneOrTwo-v0, which the single-case rows fly too)."""
     pytest.importorskip("stable_baselines3")
     import shutil
 
@@ -152,6 +153,10 @@ def test_cli_end_to_end_on_an_in_flight_scenario(tmp_path):
 
     out_dir = tmp_path / "eval"
     shutil.copytree(policy_dir("propfail/MidFlightOne-v0"), tmp_path / "policies" / "MidFlightOne-v0")
+    stand_in = tmp_path / "policies" / "MidFlightOneOrTwo-v0"
+    shutil.copytree(policy_dir("propfail/MidFlightOne-v0"), stand_in)
+    config = stand_in / "config.yml"
+    config.write_text(config.read_text().replace("propfail/MidFlightOne-v0", "propfail/MidFlightOneOrTwo-v0"))
     repo = Path(__file__).resolve().parents[1]
     out = subprocess.run([sys.executable, str(repo / "training" / "evaluate.py"), "--episodes", "2", "--tasks", "MidFlightOne-v0",
                           "MidFlightThree-v0", "--no-plots", "--quiet", "--out", str(out_dir)], capture_output=True, text=True, timeout=600,
@@ -159,7 +164,8 @@ def test_cli_end_to_end_on_an_in_flight_scenario(tmp_path):
     assert out.returncode == 0, out.stderr
     results = json.loads((out_dir / "metrics.json").read_text())["results"]
     metrics = results["MidFlightOne-v0"]
-    assert list(metrics) == ["RecoveryController", "learned"]
+    assert list(metrics) == ["RecoveryController", "learned", "learned (MidFlightOneOrTwo-v0)"]
+    assert metrics["learned (MidFlightOneOrTwo-v0)"] == metrics["learned"]  # the same network on the same episodes
     base = metrics["RecoveryController"]
     assert base["episodes"] == 2 and base["failure_events"] == 2
     for key in ("detection_delay_median_ms", "detection_delay_p90_ms", "identification_error_rate", "false_alarm_rate",
@@ -172,7 +178,7 @@ def test_cli_end_to_end_on_an_in_flight_scenario(tmp_path):
     assert results["MidFlightThree-v0"]["learned"]["available"] is False
     with open(out_dir / "episodes.csv") as f:
         rows = [r for r in csv.DictReader(f) if r["scenario"] == "MidFlightOne-v0"]
-    assert [r["policy"] for r in rows] == ["RecoveryController"] * 2 + ["learned"] * 2
+    assert [r["policy"] for r in rows] == ["RecoveryController"] * 2 + ["learned"] * 2 + ["learned (MidFlightOneOrTwo-v0)"] * 2
     assert all(r["failure_events"] == "1" and r["detection_delay_ms"] for r in rows[:2])
     # the in-flight table, with the learned column n/a where none ships
     assert "| MidFlightThree-v0 | learned | n/a |" in out.stdout

@@ -177,7 +177,7 @@ def test_thrust_loss_preset_is_the_paper_calibration():
     assert vz == pytest.approx((eta - 1) * V.gravity * 1e-3, rel=1e-3)
 
 
-@pytest.mark.parametrize("env_id", ["propfail/MidFlightOne-v0", "propfail/MidFlightTwo-v0",
+@pytest.mark.parametrize("env_id", ["propfail/MidFlightOne-v0", "propfail/MidFlightTwo-v0", "propfail/MidFlightOneOrTwo-v0",
                                     "propfail/MidFlightThree-v0", "propfail/Successive-v0"])
 def test_in_flight_tasks_and_their_determinism(env_id):
     from gymnasium.utils.env_checker import check_env
@@ -208,6 +208,35 @@ def test_in_flight_tasks_and_their_determinism(env_id):
     vec = gym.make_vec(env_id, num_envs=8)
     ov, _ = vec.reset(seed=9)
     assert np.array_equal(o, ov[5])
+
+
+def test_mixed_failure_cases_draw_each_case_per_episode():
+    """`any-one-or-pair`: one propeller or an opposing pair at the same time, about half each;
+    `any`: the four cases (one, pair, three at once, successive), about a quarter each."""
+    def cases(env_id, case, n=400, seconds=15.0):
+        venv = gym.make_vec(env_id, num_envs=n, failures={"case": case, "time": (1.0, 2.0), "gap": (0.5, 1.0)},
+                            episode_seconds=seconds, start_height=250.0, f_max=7.6, bounds=(100.0, 100.0, 300.0),
+                            autoreset_mode=gym.vector.AutoresetMode.DISABLED)
+        venv.reset(seed=3)
+        hover = hover_action(f_max=7.6)
+        for _ in range(410):  # past the last failure (2 s + 2 gaps of <= 1 s); info shows a failure once it happened
+            *_, info = venv.step(np.tile(hover, (n, 1)).astype(np.float32))
+        t = info["failure_time"]
+        lost = np.isfinite(t).sum(axis=1)
+        at_once = np.nanmax(np.where(np.isfinite(t), t, np.nan), axis=1) == np.nanmin(np.where(np.isfinite(t), t, np.nan), axis=1)
+        return {"one": int((lost == 1).sum()), "pair": int(((lost == 2) & at_once).sum()),
+                "three": int(((lost == 3) & at_once).sum()), "successive": int(((lost == 3) & ~at_once).sum()),
+                "other": int(((lost == 0) | (lost == 4) | ((lost == 2) & ~at_once)).sum())}, t
+
+    c, t = cases("propfail/MidFlightOneOrTwo-v0", "any-one-or-pair")
+    assert c["three"] + c["successive"] + c["other"] == 0 and min(c["one"], c["pair"]) > 160, c
+    pair = np.isfinite(t).sum(axis=1) == 2
+    first = np.argmax(np.isfinite(t[pair]), axis=1)
+    assert np.isfinite(t[pair][np.arange(pair.sum()), (first + 2) % 4]).all()  # opposing
+    c, _ = cases("propfail/Quadrocopter-v0", "any", seconds=25.0)
+    assert c["other"] == 0 and min(c["one"], c["pair"], c["three"], c["successive"]) > 70, c
+    with pytest.raises(ValueError, match='failures: unknown case "any-two"; known: .*any-one-or-pair, any'):
+        gym.make("propfail/Quadrocopter-v0", failures={"case": "any-two", "time": (1.0, 2.0)})
 
 
 def test_pickled_env_continues_its_delay_lines_and_noise():

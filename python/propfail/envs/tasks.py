@@ -77,6 +77,14 @@ TASKS: dict[str, dict[str, Any]] = {
         "start_height": 10.0,
         "episode_seconds": 15.0,
     },
+    # In flight: one propeller or an opposing pair, half the episodes each (issue 12's stretch:
+    # one network for every case a 3.8 N vehicle can hold, told none of them).
+    "propfail/MidFlightOneOrTwo-v0": {
+        **IN_FLIGHT,
+        "failures": {"case": "any-one-or-pair", "time": (1.0, 4.0)},
+        "start_height": 10.0,
+        "episode_seconds": 15.0,
+    },
     # In flight: three propellers fail at once at 1-4 s; 7.6 N as LoseThree-v0, from 250 m.
     "propfail/MidFlightThree-v0": {
         **IN_FLIGHT,

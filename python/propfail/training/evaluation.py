@@ -40,6 +40,7 @@ from .metrics import (ARREST, HOLD, SuccessRule, detection_metrics, episode_metr
 
 __all__ = ["Scenario", "SCENARIOS", "scenario", "run_scenario", "evaluate_policy", "evaluate_handovers", "evaluate",
            "MissingPolicyError", "progress_bar", "write_results", "markdown_table", "in_flight_table", "TIMING_KEYS",
+           "learned_name", "ONE_OR_TWO",
            "BASELINE", "SPIN_UP_AFTER_DETECTION", "NO_LEARNED_IN_FLIGHT"]
 
 #: Summary keys that hold wall-clock timings: `write_results` puts them in `timings.json`, not in
@@ -68,10 +69,19 @@ class Scenario:
     #: The task whose learned policy flies the scenario (None: `env_id`'s); e.g. the in-flight
     #: network of MidFlightOne-v0 in healthy hovers, where it must not recover from anything.
     learned_env: str | None = None
+    #: Other tasks' learned policies flown on this in-flight scenario too, each reported as
+    #: `learned_name(id)`: e.g. the one network for one and two lost (issue 12's stretch) on the
+    #: single-case rows.
+    also_learned: tuple[str, ...] = ()
 
     @property
     def learned_id(self) -> str:
         return self.learned_env or self.env_id
+
+
+def learned_name(env_id: str) -> str:
+    """The results' name of another task's learned policy on a scenario (`Scenario.also_learned`)."""
+    return f"learned ({env_id.split('/')[-1]})"
 
 
 #: The in-flight baseline's name in the results.
@@ -80,6 +90,9 @@ BASELINE = "RecoveryController"
 SPIN_UP_AFTER_DETECTION = "spin-up after detection"
 #: The "learned" entry of an in-flight scenario without a shipped policy.
 NO_LEARNED_IN_FLIGHT = "no learned policy ships for this in-flight task (issue 12)"
+
+#: The task of the one network for every case at 3.8 N (issue 12's stretch).
+ONE_OR_TWO = "propfail/MidFlightOneOrTwo-v0"
 
 #: Healthy 15 s hovers at 10 m with issue 5's start spread (Quadrocopter-v0, no failure).
 HEALTHY_HOVER: dict[str, Any] = {"start_height": 10.0, "episode_seconds": 15.0, **RANDOM_HOVER}
@@ -96,17 +109,18 @@ SCENARIOS = (
     Scenario("LoseThree-v0 vehicle spread", "propfail/LoseThree-v0",
              {"mass_scale": (0.9, 1.1), "inertia_scale": (0.9, 1.1), "f_max": (7.0, 8.0)},
              rule=SuccessRule(arrest=True, max_altitude_loss=120.0)),
-    Scenario("MidFlightOne-v0", "propfail/MidFlightOne-v0", in_flight=True),
-    Scenario("MidFlightTwo-v0", "propfail/MidFlightTwo-v0", in_flight=True),
+    Scenario("MidFlightOne-v0", "propfail/MidFlightOne-v0", in_flight=True, also_learned=(ONE_OR_TWO,)),
+    Scenario("MidFlightTwo-v0", "propfail/MidFlightTwo-v0", in_flight=True, also_learned=(ONE_OR_TWO,)),
+    Scenario("MidFlightOneOrTwo-v0", ONE_OR_TWO, in_flight=True),
     Scenario("MidFlightThree-v0", "propfail/MidFlightThree-v0", rule=ARREST, in_flight=True, spin_up=True),
     Scenario("Successive-v0", "propfail/Successive-v0", rule=ARREST, in_flight=True),
     Scenario("LoseOne-v0 mass 1.1", "propfail/LoseOne-v0", {"mass_scale": 1.1}, in_flight=True),
     Scenario("healthy hover ideal", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "ideal"}, in_flight=True,
-             learned_env="propfail/MidFlightOne-v0"),
+             learned_env="propfail/MidFlightOne-v0", also_learned=(ONE_OR_TWO,)),
     Scenario("healthy hover mocap", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "mocap"}, in_flight=True,
-             learned_env="propfail/MidFlightOne-v0"),
+             learned_env="propfail/MidFlightOne-v0", also_learned=(ONE_OR_TWO,)),
     Scenario("healthy hover onboard", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "onboard"}, in_flight=True,
-             learned_env="propfail/MidFlightOne-v0"),
+             learned_env="propfail/MidFlightOne-v0", also_learned=(ONE_OR_TWO,)),
 )
 
 
@@ -349,6 +363,12 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
                     policies["learned"] = policy
                 else:
                     missing["learned"] = {"available": False, "note": NO_LEARNED_IN_FLIGHT}
+                for other in sc.also_learned:
+                    policy = load_learned(other, learned.get(other), say)
+                    if policy is not None:
+                        policies[learned_name(other)] = policy
+                    else:
+                        missing[learned_name(other)] = {"available": False, "note": NO_LEARNED_IN_FLIGHT}
         else:
             policies = {"LQR": LqrPolicy.for_env(probe)}
             if learned is not None and sc.env_id in available:

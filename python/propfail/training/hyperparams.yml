@@ -163,6 +163,24 @@ propfail/MidFlightTwo-v0:
     failure_window: 0.5
     features: {history: 2, integral_band: 3.0, integral_limit: 3.0}
 
+# Issue 12's stretch at 3.8 N: one network for one lost and an opposing pair, told neither.
+# The teacher's healthy outer loop is MidFlightTwo's retuned omega_n (2 rad/s); its recovery
+# integral gain the default 0.25, which one lost needs (0.5 left 12 % of one-lost episodes
+# outside the 0.5 m rule on selection seeds; RESULTS.md section 6).
+propfail/MidFlightOneOrTwo-v0:
+  dagger:
+    rounds: 20
+    num_envs: 128
+    beta: 0.5
+    net_arch: [256, 256]
+    epochs: 4
+    batch_size: 4096
+    learning_rate: 1.0e-3
+    failure_weight: 10.0
+    failure_window: 0.5
+    features: {history: 2, integral_band: 3.0, integral_limit: 3.0}
+    expert_options: {omega_n: 2.0, integral_gain: 0.25}
+
 propfail/Successive-v0:
   dagger:
     success: arrest

@@ -31,14 +31,21 @@ pub enum FailureCase {
     AnyThree,
     /// One propeller, then the opposite one, then one of the other two, each `gap` apart.
     Successive,
+    /// `AnyOne` or `AnyOpposingPair`, half the episodes each: every case a 3.8 N vehicle can
+    /// hold, for one policy that is not told which.
+    AnyOneOrPair,
+    /// `AnyOne`, `AnyOpposingPair`, `AnyThree` or `Successive`, a quarter of the episodes each.
+    Any,
 }
 
 impl FailureCase {
-    pub const NAMES: [(&'static str, FailureCase); 4] = [
+    pub const NAMES: [(&'static str, FailureCase); 6] = [
         ("any-one", FailureCase::AnyOne),
         ("any-opposing-pair", FailureCase::AnyOpposingPair),
         ("any-three", FailureCase::AnyThree),
         ("successive", FailureCase::Successive),
+        ("any-one-or-pair", FailureCase::AnyOneOrPair),
+        ("any", FailureCase::Any),
     ];
 
     pub fn from_name(name: &str) -> Result<Self, ParamError> {
@@ -142,6 +149,17 @@ impl FailureSpec {
                 let other = |k: usize| (first + 1 + 2 * k) % 4; // the two side propellers
                 let side = (rng.random::<f64>() * 2.0) as usize % 2;
                 let ev = |t: f64, p: usize| FailureEvent { time: t, propeller: p, effectiveness: 0.0 };
+                // A mixture draws its case after the draws every case makes, so that the
+                // single cases' episodes are what they were before mixtures existed.
+                let pick = |rng: &mut Pcg64Mcg, cases: &[FailureCase]| {
+                    cases[(rng.random::<f64>() * cases.len() as f64) as usize % cases.len()]
+                };
+                use FailureCase::*;
+                let case = match case {
+                    AnyOneOrPair => pick(rng, &[AnyOne, AnyOpposingPair]),
+                    Any => pick(rng, &[AnyOne, AnyOpposingPair, AnyThree, Successive]),
+                    c => *c,
+                };
                 let props: Vec<(f64, usize)> = match case {
                     FailureCase::AnyOne => vec![(t0, first)],
                     FailureCase::AnyOpposingPair => vec![(t0, first), (t0, (first + 2) % 4)],
@@ -151,6 +169,7 @@ impl FailureSpec {
                         let t2 = t1 + u(rng, gap[0], gap[1]);
                         vec![(t0, first), (t1, (first + 2) % 4), (t2, other(side))]
                     }
+                    AnyOneOrPair | Any => unreachable!("a mixture picks a single case above"),
                 };
                 for (k, (t, p)) in props.iter().enumerate() {
                     out[k] = ev(*t, *p);
@@ -457,6 +476,34 @@ mod tests {
             assert_eq!((n, ev[1].propeller), (2, (ev[0].propeller + 2) % 4));
         }
         assert!(firsts.iter().all(|&k| k > 70), "uniform over the four: {firsts:?}");
+    }
+
+    #[test]
+    fn mixtures_draw_their_cases_and_leave_the_single_ones_alone() {
+        let spec = |case| FailureSpec::Random { case, time: [1.0, 4.0], gap: [2.0, 4.0] };
+        let (mut one_or_pair, mut any) = ([0usize; 4], [0usize; 4]);
+        let mut rng = Pcg64Mcg::seed_from_u64(5);
+        for _ in 0..800 {
+            let (ev, n) = spec(FailureCase::AnyOneOrPair).draw(&mut rng);
+            if n == 2 {
+                assert_eq!(ev[1].propeller, (ev[0].propeller + 2) % 4);
+            }
+            one_or_pair[n] += 1;
+            let (ev, n) = spec(FailureCase::Any).draw(&mut rng);
+            // three at once or three in turn (successive: later ones `gap` apart)
+            any[if n == 3 && ev[1].time > ev[0].time { 0 } else { n }] += 1;
+        }
+        assert_eq!(one_or_pair[0] + one_or_pair[3], 0);
+        assert!(one_or_pair[1] > 340 && one_or_pair[2] > 340, "{one_or_pair:?}");
+        assert!(any.iter().all(|&k| k > 160), "a quarter each (successive, one, pair, three): {any:?}");
+        // Drawn from the same stream state, a mixture's first failure is the single case's.
+        for seed in 0..50 {
+            let (a, _) = spec(FailureCase::AnyOne).draw(&mut Pcg64Mcg::seed_from_u64(seed));
+            let (b, _) = spec(FailureCase::AnyOneOrPair).draw(&mut Pcg64Mcg::seed_from_u64(seed));
+            assert_eq!((a[0].time, a[0].propeller), (b[0].time, b[0].propeller));
+        }
+        assert_eq!(FailureCase::from_name("any").unwrap(), FailureCase::Any);
+        assert_eq!(FailureCase::AnyOneOrPair.name(), "any-one-or-pair");
     }
 
     #[test]
