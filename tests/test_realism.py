@@ -178,7 +178,7 @@ def test_thrust_loss_preset_is_the_paper_calibration():
 
 
 @pytest.mark.parametrize("env_id", ["propfail/MidFlightOne-v0", "propfail/MidFlightTwo-v0", "propfail/MidFlightOneOrTwo-v0",
-                                    "propfail/MidFlightThree-v0", "propfail/Successive-v0"])
+                                    "propfail/MidFlightThree-v0", "propfail/Successive-v0", "propfail/MidFlightAny-v0"])
 def test_in_flight_tasks_and_their_determinism(env_id):
     from gymnasium.utils.env_checker import check_env
 

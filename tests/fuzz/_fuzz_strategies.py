@@ -277,7 +277,7 @@ def failures_kw(draw):
             events[0][k] = v
             tags.append(t)
         return events, combine(tags)
-    d = {"case": draw(st.sampled_from(["any-one", "any-opposing-pair", "any-three", "successive"])),
+    d = {"case": draw(st.sampled_from(["any-one", "any-opposing-pair", "any-three", "successive", "any-one-or-pair", "any"])),
          "time": sorted([draw(st.floats(0.0, 5.0)), draw(st.floats(0.0, 5.0))])}
     if draw(st.booleans()):
         d["gap"] = sorted([draw(st.floats(0.0, 2.0)), draw(st.floats(0.0, 2.0))])

@@ -99,6 +99,14 @@ TASKS: dict[str, dict[str, Any]] = {
         "failures": {"case": "successive", "time": (1.0, 4.0), "gap": (2.0, 4.0)},
         "episode_seconds": 25.0,
     },
+    # Any case, a quarter of the episodes each: one, an opposing pair, three at once, or the
+    # successive three (issue 12's stretch at 7.6 N: one network for all, told none of them).
+    "propfail/MidFlightAny-v0": {
+        **IN_FLIGHT,
+        **HIGH_START,
+        "failures": {"case": "any", "time": (1.0, 4.0), "gap": (2.0, 4.0)},
+        "episode_seconds": 25.0,
+    },
 }
 
 

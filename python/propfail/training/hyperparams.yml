@@ -209,3 +209,30 @@ propfail/MidFlightThree-v0:
     failure_weight: 10.0
     failure_window: 0.5
     features: {history: 2, integral_band: 3.0, integral_limit: 3.0}
+
+# Issue 12's stretch at 7.6 N: one network for every case (MidFlightAny-v0), told none of them.
+# MidFlightThree's recipe as its shipped network was trained (results/runs/
+# MidFlightThree-v0__dagger__0__inertia): the spin-up teacher, which hands three lost (at once,
+# or the third of a successive loss, from its yawing regimes) to the searched schedule and
+# flies the RecoveryController told the truth otherwise; clocks, the arrest point and fine
+# features; the two-stage recipe's second stage via --trained-agent and --params.
+propfail/MidFlightAny-v0:
+  dagger:
+    expert: spin-up
+    success: arrest
+    rounds: 12
+    num_envs: 96
+    beta: 0.5
+    net_arch: [256, 256]
+    epochs: 4
+    batch_size: 4096
+    learning_rate: 1.0e-3
+    failure_weight: 10.0
+    failure_window: 2.0
+    features: {history: 2, integral_band: 3.0, integral_limit: 3.0, clock_max: 3.0, clock_thrust: 0.3, arrest_point: true,
+               fine_tau: 0.5}
+    spin_up_hold: arrest
+    spin_up_handover: arrest
+    spin_up_options: {orbit_filter: false, outer_hz: 100.0}
+    quiet_off_motors: true
+    spin_up_adapt_inertia: true
