@@ -230,3 +230,26 @@ def test_spin_up_after_detection_takes_over_the_remaining_propeller():
     # the schedule is for the 7.6 N vehicle it was searched on
     with pytest.raises(ValueError, match="f_max"):
         DetectedSpinUp.for_env(gym.make("propfail/MidFlightOne-v0"))
+
+
+def test_spin_up_after_a_pair_is_optional():
+    """Successive losses (one, the opposite one, a third): by default the schedule takes the
+    third; `after_pair=False` leaves the spinning vehicle to the RecoveryController, action for
+    action."""
+    from propfail.baselines import RecoveryController
+    from propfail.policies.spinup_handover import DetectedSpinUp
+
+    events = [{"time": 1.0, "propeller": 1, "effectiveness": 0.0}, {"time": 3.0, "propeller": 3, "effectiveness": 0.0},
+              {"time": 5.0, "propeller": 2, "effectiveness": 0.0}]
+    sc = Scenario("t", "propfail/Successive-v0", {"episode_seconds": 7.0, "failures": events}, in_flight=True)
+    env = gym.make(sc.env_id, **sc.env_kwargs)
+    took = DetectedSpinUp.for_env(env)
+    run_scenario(sc, took, 2, 5)
+    assert took.remaining.tolist() == [4, 4]
+    left = DetectedSpinUp.for_env(env, after_pair=False)
+    log = run_scenario(sc, left, 2, 5, log_actions=True)
+    assert left.remaining.tolist() == [0, 0] and [len(x) for x in left.recovery.controlled_lost] == [3, 3]
+    alone = run_scenario(sc, RecoveryController.for_env(env), 2, 5, log_actions=True)
+    np.testing.assert_array_equal(log["actions"], alone["actions"])
+    with pytest.raises(TypeError, match="after_pair: expected a bool"):
+        DetectedSpinUp.for_env(env, after_pair=1)

@@ -200,6 +200,9 @@ def test_spin_up_expert_takes_its_hold():
     assert shifts(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up")) == [((), False)] * len(shipped)
     assert shifts(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_adapt_inertia=True)) == \
         [((), x) for x in shipped]
+    # the third of a successive loss: the schedule's unless asked otherwise
+    assert _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up"), venv).after_pair is True
+    assert _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_after_pair=False), venv).after_pair is False
     venv.close()
 
 
@@ -270,7 +273,7 @@ def test_rollout_noise_spares_motors_commanded_off(quiet):
     assert (above == 0.0) if quiet else (above > 0.2)
 
 
-@pytest.mark.parametrize("name", ["one_sided_at_bounds", "quiet_off_motors", "spin_up_adapt_inertia"])
+@pytest.mark.parametrize("name", ["one_sided_at_bounds", "quiet_off_motors", "spin_up_adapt_inertia", "spin_up_after_pair"])
 def test_dagger_config_flags_must_be_bools(name):
     from propfail.training.imitation import DaggerConfig
 

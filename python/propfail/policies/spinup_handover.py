@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .. import OBS
+from .._arguments import flag
 from .base import Policy
 from .recovery import RecoveryController
 
@@ -105,10 +106,17 @@ class DetectedSpinUp(Policy):
     A vehicle-adaptive schedule flies without its thrust-to-weight shift here (`SpinUpLaw.adapt`
     reads the hover thrust at the schedule's first step, which at a detection in flight is not a
     hover) and with its inertia shift (`SpinUpLaw.adapt_inertia` reads the rates' response to the
-    burst, which a detection does not disturb)."""
+    burst, which a detection does not disturb).
 
-    def __init__(self, recovery: RecoveryController, spin_up: Any):
+    `after_pair=False`: an env whose controller flew an opposing pair before its third loss
+    (successive failures: the vehicle already spins at the pair's ~30 rad/s) stays with the
+    RecoveryController, whose three-lost LQR takes the spinning vehicle as the Successive-v0
+    baseline does (it holds more of those episodes than the schedule's yawing regimes: RESULTS.md
+    section 6)."""
+
+    def __init__(self, recovery: RecoveryController, spin_up: Any, after_pair: bool = True):
         super().__init__()
+        self.after_pair = flag("after_pair", after_pair)
         if not isinstance(recovery, RecoveryController):
             raise TypeError(f"recovery: expected a RecoveryController, got {type(recovery).__name__}")
         if not hasattr(spin_up, "predict"):
@@ -121,7 +129,7 @@ class DetectedSpinUp(Policy):
         self.spin_up = spin_up
 
     @classmethod
-    def for_env(cls, env: Any, spin_up: Any = None, **recovery_options: Any) -> "DetectedSpinUp":
+    def for_env(cls, env: Any, spin_up: Any = None, after_pair: bool = True, **recovery_options: Any) -> "DetectedSpinUp":
         """The RecoveryController for `env` and `spin_up` (default: the schedule that ships in
         the package, `POLICY_ROOT/LoseThree-v0`, whatever `$PROPFAIL_POLICIES` says: a fixed
         baseline); the env's nominal f_max must be the schedule's (7.6 N)."""
@@ -136,17 +144,19 @@ class DetectedSpinUp(Policy):
         dt_env, dt_law = env_config(env).control_dt, getattr(spin_up, "dt", None)
         if dt_law is not None and abs(dt_env - dt_law) > 1e-12:
             raise ValueError(f"env: the spin-up schedule flies at a control period of {dt_law} s, the env at {dt_env} s")
-        return cls(RecoveryController.for_env(env, **recovery_options), spin_up)
+        return cls(RecoveryController.for_env(env, **recovery_options), spin_up, after_pair=after_pair)
 
     def _allocate(self, n: int) -> None:
         self._remaining = np.zeros(n, dtype=np.int64)
         self._handover_step = np.full(n, -1, dtype=np.int64)
         self._steps = np.zeros(n, dtype=np.int64)
+        self._flew_pair = np.zeros(n, dtype=bool)
 
     def _restart(self, mask: np.ndarray) -> None:
         self._remaining[mask] = 0
         self._handover_step[mask] = -1
         self._steps[mask] = 0
+        self._flew_pair[mask] = False
 
     @property
     def handed_over(self) -> np.ndarray:
@@ -182,7 +192,9 @@ class DetectedSpinUp(Policy):
         flown = self.recovery.controlled_lost
         new = np.zeros(n, dtype=bool)
         for k in np.flatnonzero(self._remaining == 0):
-            if len(flown[k]) == 3:
+            if len(flown[k]) == 2 and abs(flown[k][0] - flown[k][1]) == 2:
+                self._flew_pair[k] = True
+            if len(flown[k]) == 3 and (self.after_pair or not self._flew_pair[k]):
                 self._remaining[k] = ({1, 2, 3, 4} - set(flown[k])).pop()
                 self._handover_step[k] = self._steps[k]
                 new[k] = True

@@ -212,10 +212,10 @@ propfail/MidFlightThree-v0:
 
 # Issue 12's stretch at 7.6 N: one network for every case (MidFlightAny-v0), told none of them.
 # MidFlightThree's recipe as its shipped network was trained (results/runs/
-# MidFlightThree-v0__dagger__0__inertia): the spin-up teacher, which hands three lost (at once,
-# or the third of a successive loss, from its yawing regimes) to the searched schedule and
-# flies the RecoveryController told the truth otherwise; clocks, the arrest point and fine
-# features; the two-stage recipe's second stage via --trained-agent and --params.
+# MidFlightThree-v0__dagger__0__inertia): the spin-up teacher, which hands three lost at once
+# to the searched schedule and flies the RecoveryController told the truth otherwise (the
+# third of a successive loss included, as Successive-v0's teacher); clocks, the arrest point
+# and fine features; the two-stage recipe's second stage via --trained-agent and --params.
 propfail/MidFlightAny-v0:
   dagger:
     expert: spin-up
@@ -236,3 +236,5 @@ propfail/MidFlightAny-v0:
     spin_up_options: {orbit_filter: false, outer_hz: 100.0}
     quiet_off_motors: true
     spin_up_adapt_inertia: true
+    # the third of a successive loss: the RecoveryController's LQR, as the Successive-v0 teacher
+    spin_up_after_pair: false
