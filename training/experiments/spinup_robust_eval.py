@@ -12,7 +12,8 @@ saved law/schedule json): the level hover (`LoseThree-v0`, <= 100 m), the random
 
 With --split, the vehicle-spread row's success and median loss by the vehicle's thrust-to-weight
 ratio and its inertia ratio I_zz / I_xx (against the nominal's), from the episodes' drawn vehicles
-(with --in-flight, that row's too).
+(with --in-flight, that row's too). With --successive, Successive-v0 with the shipped schedule
+taking the third loss after detection, and with the RecoveryController keeping it.
 With --in-flight, also `MidFlightThree-v0` flown by the schedule after the RecoveryController's
 detection (`DetectedSpinUp`, the evaluation's "spin-up after detection" row: its T/W shift
 dropped, its inertia shift kept; --in-flight-fixed drops that too).
@@ -134,6 +135,26 @@ def evaluate_in_flight(sched: SpinUpSchedule, episodes: int, seed: int, fixed: b
     return {"MidFlightThree-v0 spin-up after detection": r, **({"in-flight split": cells} if split else {})}
 
 
+def evaluate_successive(episodes: int, seed: int) -> dict:
+    """Successive-v0 (the third loss while spinning on an opposing pair): the shipped schedule
+    taking the third loss (`DetectedSpinUp`, its yawing regimes) against the RecoveryController's
+    three-lost LQR keeping it (`after_pair=False`, which flies as the RecoveryController)."""
+    from propfail.policies.spinup_handover import DetectedSpinUp
+    from propfail.training.evaluation import in_flight_metrics, scenario, summarise_in_flight
+
+    sc = scenario("Successive-v0")
+    probe = gym.make(sc.env_id, **sc.env_kwargs)
+    out = {}
+    for name, after_pair in (("schedule takes the third loss", True), ("RecoveryController keeps it", False)):
+        s = summarise_in_flight(in_flight_metrics(sc, run_scenario(sc, DetectedSpinUp.for_env(probe, after_pair=after_pair),
+                                                                   episodes, seed)))
+        out[f"Successive-v0, {name}"] = r = {k: s[k] for k in ("episodes", "success_rate", "terminated_rate", "altitude_loss_median_m")}
+        print(f"Successive-v0, {name:30s} success {100 * r['success_rate']:5.1f} %  term {100 * r['terminated_rate']:4.1f} %  "
+              f"alt median {r['altitude_loss_median_m']:6.2f}", flush=True)
+    probe.close()
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("policy", help="run/policy folder or schedule/law json")
@@ -147,6 +168,8 @@ def main() -> None:
     ap.add_argument("--split", action="store_true", help="the spread row by thrust-to-weight and inertia ratio")
     ap.add_argument("--in-flight", action="store_true", help="also MidFlightThree-v0, the schedule after the detection")
     ap.add_argument("--in-flight-fixed", action="store_true", help="--in-flight without the inertia shift")
+    ap.add_argument("--successive", action="store_true",
+                    help="also Successive-v0 with the schedule taking the third loss, and with the RecoveryController keeping it")
     ap.add_argument("--json", default=None, help="write the figures here")
     a = ap.parse_args()
     rows = ROWS[:2] if a.only_robust else ROWS
@@ -154,6 +177,8 @@ def main() -> None:
     out = evaluate(sched, rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover, a.split)
     if a.in_flight or a.in_flight_fixed:
         out.update(evaluate_in_flight(sched, a.episodes, a.seed, a.in_flight_fixed, a.split))
+    if a.successive:
+        out.update(evaluate_successive(a.episodes, a.seed))
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=1) + "\n")
 
