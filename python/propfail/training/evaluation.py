@@ -40,7 +40,7 @@ from .metrics import (ARREST, HOLD, SuccessRule, detection_metrics, episode_metr
 
 __all__ = ["Scenario", "SCENARIOS", "scenario", "run_scenario", "evaluate_policy", "evaluate_handovers", "evaluate",
            "MissingPolicyError", "progress_bar", "write_results", "markdown_table", "in_flight_table", "TIMING_KEYS",
-           "learned_name", "ONE_OR_TWO",
+           "learned_name", "ONE_OR_TWO", "ANY",
            "BASELINE", "SPIN_UP_AFTER_DETECTION", "NO_LEARNED_IN_FLIGHT"]
 
 #: Summary keys that hold wall-clock timings: `write_results` puts them in `timings.json`, not in
@@ -66,6 +66,9 @@ class Scenario:
     in_flight: bool = False
     #: In flight with three lost: also the spin-up schedule started at the detection.
     spin_up: bool = False
+    #: With `spin_up`: whether the schedule also takes a third loss after an opposing pair
+    #: (`DetectedSpinUp.after_pair`; False where successive failures are drawn).
+    spin_up_after_pair: bool = True
     #: The task whose learned policy flies the scenario (None: `env_id`'s); e.g. the in-flight
     #: network of MidFlightOne-v0 in healthy hovers, where it must not recover from anything.
     learned_env: str | None = None
@@ -93,6 +96,8 @@ NO_LEARNED_IN_FLIGHT = "no learned policy ships for this in-flight task (issue 1
 
 #: The task of the one network for every case at 3.8 N (issue 12's stretch).
 ONE_OR_TWO = "propfail/MidFlightOneOrTwo-v0"
+#: ... and at 7.6 N (one, two, three lost and successive).
+ANY = "propfail/MidFlightAny-v0"
 
 #: Healthy 15 s hovers at 10 m with issue 5's start spread (Quadrocopter-v0, no failure).
 HEALTHY_HOVER: dict[str, Any] = {"start_height": 10.0, "episode_seconds": 15.0, **RANDOM_HOVER}
@@ -112,8 +117,9 @@ SCENARIOS = (
     Scenario("MidFlightOne-v0", "propfail/MidFlightOne-v0", in_flight=True, also_learned=(ONE_OR_TWO,)),
     Scenario("MidFlightTwo-v0", "propfail/MidFlightTwo-v0", in_flight=True, also_learned=(ONE_OR_TWO,)),
     Scenario("MidFlightOneOrTwo-v0", ONE_OR_TWO, in_flight=True),
-    Scenario("MidFlightThree-v0", "propfail/MidFlightThree-v0", rule=ARREST, in_flight=True, spin_up=True),
-    Scenario("Successive-v0", "propfail/Successive-v0", rule=ARREST, in_flight=True),
+    Scenario("MidFlightThree-v0", "propfail/MidFlightThree-v0", rule=ARREST, in_flight=True, spin_up=True, also_learned=(ANY,)),
+    Scenario("Successive-v0", "propfail/Successive-v0", rule=ARREST, in_flight=True, also_learned=(ANY,)),
+    Scenario("MidFlightAny-v0", ANY, rule=ARREST, in_flight=True, spin_up=True, spin_up_after_pair=False),
     Scenario("LoseOne-v0 mass 1.1", "propfail/LoseOne-v0", {"mass_scale": 1.1}, in_flight=True),
     Scenario("healthy hover ideal", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "ideal"}, in_flight=True,
              learned_env="propfail/MidFlightOne-v0", also_learned=(ONE_OR_TWO,)),
@@ -438,7 +444,7 @@ def _in_flight_policies(sc: Scenario, env: Any) -> dict[str, Any]:
     if sc.spin_up:
         from ..policies.spinup_handover import DetectedSpinUp
 
-        policies[SPIN_UP_AFTER_DETECTION] = DetectedSpinUp.for_env(env)
+        policies[SPIN_UP_AFTER_DETECTION] = DetectedSpinUp.for_env(env, after_pair=sc.spin_up_after_pair)
     return policies
 
 
