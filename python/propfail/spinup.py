@@ -72,7 +72,7 @@ HANDOVERS = ("orbit", "arrest")
 N_ADAPT = 2 + N_FEATURES
 #: `SpinUpLaw`'s shift fields, each () or `N_ADAPT` numbers: per unit of `vehicle_delta`, of
 #: `inertia_delta`, and of its negative part.
-_SHIFT_FIELDS = ("adapt", "adapt_inertia", "adapt_inertia_low")
+SHIFT_FIELDS = ("adapt", "adapt_inertia", "adapt_inertia_low")
 #: When an adaptive law reads the thrust limit (s into the burst: the motor is at f_max by then).
 ADAPT_S = 0.1
 #: The start of the nominal flight (LoseThree-v0: propellers 2-4 gone) the inertia reading is
@@ -195,6 +195,11 @@ class SpinUpLaw:
     knots_s: tuple[float, ...] = ()
 
     @property
+    def reads_inertia(self) -> bool:
+        """Whether the law shifts by the inertia reading (`adapt_inertia` or `adapt_inertia_low`)."""
+        return bool(self.adapt_inertia or self.adapt_inertia_low)
+
+    @property
     def n_knots(self) -> int:
         return max(1, len(self.knots_s))
 
@@ -219,7 +224,7 @@ class SpinUpLaw:
             raise ValueError(f"handover_up: must be in [-1, 1], got {self.handover_up!r}")
         if not all(math.isfinite(w) for w in self.weights):
             raise ValueError("weights: must all be finite")
-        for name in _SHIFT_FIELDS:
+        for name in SHIFT_FIELDS:
             shifts = getattr(self, name)
             if not shifts:
                 continue
@@ -235,7 +240,7 @@ class SpinUpLaw:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["weights"] = [float(w) for w in self.weights]
-        for name in _SHIFT_FIELDS:
+        for name in SHIFT_FIELDS:
             if getattr(self, name):
                 d[name] = [float(a) for a in getattr(self, name)]
             else:
@@ -249,7 +254,7 @@ class SpinUpLaw:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "SpinUpLaw":
         known = {k: d[k] for k in ("full_thrust_s", "coast_s", "hidden", "handover_rate_error", "handover_up", "handover_hold_s") if k in d}
-        shifts = {name: tuple(float(a) for a in d.get(name) or ()) for name in _SHIFT_FIELDS}
+        shifts = {name: tuple(float(a) for a in d.get(name) or ()) for name in SHIFT_FIELDS}
         knots = tuple(float(t) for t in d.get("knots_s") or ())
         return cls(weights=tuple(float(w) for w in d["weights"]), knots_s=knots, **shifts, **known)
 
@@ -326,7 +331,7 @@ def _stack(laws: Sequence[SpinUpLaw], each: int) -> dict[str, np.ndarray]:
         "adapt": rep([l.adapt or (0.0,) * N_ADAPT for l in laws]),
         "adaptive": rep([bool(l.adapt) for l in laws]).astype(bool),
         "adapt_i": rep([l.adapt_inertia or (0.0,) * N_ADAPT for l in laws]),
-        "adaptive_i": rep([bool(l.adapt_inertia or l.adapt_inertia_low) for l in laws]).astype(bool),
+        "adaptive_i": rep([l.reads_inertia for l in laws]).astype(bool),
         "adapt_il": rep([l.adapt_inertia_low or (0.0,) * N_ADAPT for l in laws]),
         "adaptive_il": rep([bool(l.adapt_inertia_low) for l in laws]).astype(bool),
     }
@@ -437,7 +442,7 @@ class SpinUpPolicy(Policy):
         self.omega_star = np.asarray(self.lqr.equilibrium[1], dtype=np.float64)
         self._hidden = self.laws[0].hidden
         self._latch = LatchedHandover()
-        self._nominal_reading = (nominal_inertia_reading(vehicle, control_hz) if any(l.adapt_inertia or l.adapt_inertia_low for l in self.laws)
+        self._nominal_reading = (nominal_inertia_reading(vehicle, control_hz) if any(l.reads_inertia for l in self.laws)
                                  else math.nan)
 
     # memory per env: the law's parameters, steps since the failure, the hand-over latch, the
@@ -498,7 +503,7 @@ class SpinUpPolicy(Policy):
     def without_adaptation(self, inertia: bool = True) -> "SpinUpPolicy":
         """This policy with every law's `adapt` dropped, and the inertia shifts too unless
         `inertia` is False (itself if nothing changes); fresh memory."""
-        drop = {"adapt": ()} if inertia is False else {name: () for name in _SHIFT_FIELDS}
+        drop = {"adapt": ()} if inertia is False else {name: () for name in SHIFT_FIELDS}
         if not any(getattr(law, k) for law in self.laws for k in drop):
             return self
         return self._rebuilt([dataclasses.replace(law, **drop) for law in self.laws], self.hold, self.handover,

@@ -192,7 +192,7 @@ class DetectedSpinUp(Policy):
         flown = self.recovery.controlled_lost
         new = np.zeros(n, dtype=bool)
         for k in np.flatnonzero(self._remaining == 0):
-            if len(flown[k]) == 2 and abs(flown[k][0] - flown[k][1]) == 2:
+            if len(flown[k]) == 2:  # a flown pair is an opposing one (an adjacent pair is flown as three)
                 self._flew_pair[k] = True
             if len(flown[k]) == 3 and (self.after_pair or not self._flew_pair[k]):
                 self._remaining[k] = ({1, 2, 3, 4} - set(flown[k])).pop()

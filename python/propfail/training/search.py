@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .. import OBS
-from ..spinup import ADAPT_S, N_ADAPT, N_FEATURES, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
+from ..spinup import ADAPT_S, N_ADAPT, N_FEATURES, SHIFT_FIELDS, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
 from .evaluation import Scenario, run_scenario
 from .hyperparams import merge_env_kwargs, resolved_env_kwargs
 from .metrics import SuccessRule, episode_metrics
@@ -76,9 +76,8 @@ class SearchSpace:
             if getattr(self, name) and not self.adaptive:
                 raise ValueError(f"{name}: the inertia shifts are searched with the adaptive ones (adaptive)")
         if self.only:
-            allowed = ("adapt", "adapt_inertia", "adapt_inertia_low")
-            if self.base is None or any(n not in allowed for n in self.only) or len(set(self.only)) != len(self.only):
-                raise ValueError(f"only: distinct names of {allowed}, with a base law (adapt-only search); got {list(self.only)}")
+            if self.base is None or any(n not in SHIFT_FIELDS for n in self.only) or len(set(self.only)) != len(self.only):
+                raise ValueError(f"only: distinct names of {SHIFT_FIELDS}, with a base law (adapt-only search); got {list(self.only)}")
 
     @property
     def shift_fields(self) -> tuple[str, ...]:
