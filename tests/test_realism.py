@@ -239,6 +239,49 @@ def test_mixed_failure_cases_draw_each_case_per_episode():
         gym.make("propfail/Quadrocopter-v0", failures={"case": "any-two", "time": (1.0, 2.0)})
 
 
+def test_mixture_weights_set_each_case_share():
+    """`"weights"` draws a mixture's cases in proportion (a case not named keeps 1, 0 never
+    comes), equal weights give the unweighted mixture's episodes bit for bit, the setting
+    round-trips through `EnvConfig.kwargs()`, and bad weights name the field."""
+    def first_failures(weights, n=400):
+        spec = {"case": "any", "time": (0.1, 0.2), "gap": (0.2, 0.3)}
+        if weights is not None:
+            spec["weights"] = weights
+        venv = gym.make_vec("propfail/Quadrocopter-v0", num_envs=n, failures=spec, start_height=250.0, f_max=7.6,
+                            bounds=(100.0, 100.0, 300.0), autoreset_mode=gym.vector.AutoresetMode.DISABLED)
+        venv.reset(seed=21)
+        for _ in range(100):  # 1 s: past the last failure (0.2 s + 2 gaps of <= 0.3 s)
+            *_, info = venv.step(np.tile(hover_action(f_max=7.6), (n, 1)).astype(np.float32))
+        return info["failure_time"]
+
+    plain = first_failures(None)
+    assert np.array_equal(plain, first_failures({"any-one": 3.0, "any-opposing-pair": 3.0, "any-three": 3.0,
+                                                 "successive": 3.0}))
+    t = first_failures({"any-three": 4.0, "any-opposing-pair": 0.0})
+    lost = np.isfinite(t).sum(axis=1)
+    spread = np.nanmax(np.where(np.isfinite(t), t, np.nan), axis=1) - np.nanmin(np.where(np.isfinite(t), t, np.nan), axis=1)
+    three_at_once = int(((lost == 3) & (spread == 0)).sum())
+    assert (lost == 2).sum() == 0 and 220 < three_at_once < 310, three_at_once  # 4 / 6 of 400
+    assert 35 < (lost == 1).sum() < 100 and 35 < ((lost == 3) & (spread > 0)).sum() < 100  # 1 / 6 each
+
+    spec = {"case": "any-one-or-pair", "time": (1.0, 2.0), "weights": {"any-one": 0.25}}
+    kw = EnvConfig(failures=spec).kwargs()["failures"]
+    assert kw["weights"] == {"any-one": 0.25, "any-opposing-pair": 1.0}
+    assert EnvConfig(failures=kw) == EnvConfig(failures=spec)
+    for weights, match in [({"any-three": 1.0}, "failures\\['weights'\\]: \"any-three\" is not a case of \"any-one-or-pair\""),
+                           ({"any-one": -1.0}, "weights must be finite and >= 0"),
+                           ({"any-one": float("nan")}, "weights must be finite and >= 0"),
+                           ({"any-one": 0.0, "any-opposing-pair": 0.0}, "weights must not all be 0")]:
+        with pytest.raises(ValueError, match=match):
+            EnvConfig(failures={**spec, "weights": weights})
+    with pytest.raises(ValueError, match="weights apply to a mixture"):
+        EnvConfig(failures={"case": "any-three", "time": (1.0, 2.0), "weights": {"any-three": 1.0}})
+    with pytest.raises(TypeError, match="failures\\['weights'\\]: expected a dict"):
+        EnvConfig(failures={**spec, "weights": [1.0, 2.0]})
+    with pytest.raises(TypeError, match="failures\\['weights'\\]\\[\"any-one\"\\]"):
+        EnvConfig(failures={**spec, "weights": {"any-one": "heavy"}})
+
+
 def test_pickled_env_continues_its_delay_lines_and_noise():
     """A copy taken mid-flight (delay lines in their steady state, a failure pending, noise and
     gusts drawn) steps on exactly as the original, in a vector env (lanes) and alone."""

@@ -30,7 +30,8 @@ type Opt = (&'static str, fn(&mut TaskConfig));
 
 const OPTIONS: [Opt; 8] = [
     ("failures", |c| {
-        c.realism.failures = FailureSpec::Random { case: FailureCase::Successive, time: [1.0, 4.0], gap: [2.0, 4.0] }
+        c.realism.failures =
+            FailureSpec::Random { case: FailureCase::Successive, time: [1.0, 4.0], gap: [2.0, 4.0], weights: None }
     }),
     ("hidden", |c| c.realism.observe_failure = ObserveFailure::Hidden),
     ("sensors", |c| c.realism.sensors = SensorModel::ONBOARD),

@@ -58,10 +58,41 @@ fn known_keys(name: &str, d: &Bound<'_, PyDict>, known: &[&str]) -> PyResult<()>
 }
 
 /// `failures`: a list of events `{"time", "propeller" (1..4), "effectiveness"}` or a draw
-/// `{"case", "time": [t0, t1], "gap": [g0, g1]}`.
+/// `{"case", "time": [t0, t1], "gap": [g0, g1]}`, a mixture's with optional `"weights"`
+/// `{case name: relative weight}` (a case not named keeps weight 1).
+/// A mixture's `"weights"` dict, in the order of [`FailureCase::components`] (range checks are
+/// the core's).
+fn case_weights(case: FailureCase, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 4]> {
+    let d = obj
+        .cast::<PyDict>()
+        .map_err(|_| PyTypeError::new_err("failures['weights']: expected a dict {case name: relative weight}"))?;
+    let cases = case.components();
+    let names: Vec<&str> = cases.iter().map(|c| c.name()).collect();
+    if cases.is_empty() {
+        return Err(PyValueError::new_err(format!(
+            "failures['weights']: weights apply to a mixture (any-one-or-pair, any), not to {:?}",
+            case.name()
+        )));
+    }
+    let mut w = [0.0; 4];
+    w[..cases.len()].fill(1.0);
+    for (k, v) in d.iter() {
+        let k = convert::text("failures['weights'] key", &k)?;
+        let Some(i) = names.iter().position(|n| *n == k) else {
+            return Err(PyValueError::new_err(format!(
+                "failures['weights']: {k:?} is not a case of {:?}; its cases: {}",
+                case.name(),
+                names.join(", ")
+            )));
+        };
+        w[i] = convert::number(&format!("failures['weights'][{k:?}]"), &v)?;
+    }
+    Ok(w)
+}
+
 fn failures_arg(obj: &Bound<'_, PyAny>) -> PyResult<FailureSpec> {
     if let Ok(d) = obj.cast::<PyDict>() {
-        known_keys("failures", d, &["case", "time", "gap"])?;
+        known_keys("failures", d, &["case", "time", "gap", "weights"])?;
         let case = item(d, "case")?.ok_or_else(|| PyValueError::new_err("failures: a draw needs a 'case'"))?;
         let case = FailureCase::from_name(&convert::text("failures['case']", &case)?).map_err(errors::param)?;
         let time = match item(d, "time")? {
@@ -75,7 +106,11 @@ fn failures_arg(obj: &Bound<'_, PyAny>) -> PyResult<FailureSpec> {
             }
             None => [0.0, 0.0],
         };
-        return Ok(FailureSpec::Random { case, time, gap });
+        let weights = match item(d, "weights")? {
+            Some(w) => Some(case_weights(case, &w)?),
+            None => None,
+        };
+        return Ok(FailureSpec::Random { case, time, gap, weights });
     }
     if convert::is_text(obj) {
         return Err(PyTypeError::new_err("failures: expected a list of event dicts or a draw dict, got str"));
@@ -311,11 +346,18 @@ fn value<'py>(py: Python<'py>, s: &EnvSpec, name: &str) -> PyResult<Bound<'py, P
 fn failures_value<'py>(py: Python<'py>, spec: Option<&FailureSpec>) -> PyResult<Bound<'py, PyAny>> {
     Ok(match spec {
         None => py.None().into_bound(py),
-        Some(FailureSpec::Random { case, time, gap }) => {
+        Some(FailureSpec::Random { case, time, gap, weights }) => {
             let d = PyDict::new(py);
             d.set_item("case", case.name())?;
             d.set_item("time", PyTuple::new(py, time)?)?;
             d.set_item("gap", PyTuple::new(py, gap)?)?;
+            if let Some(w) = weights {
+                let wd = PyDict::new(py);
+                for (c, x) in case.components().iter().zip(w) {
+                    wd.set_item(c.name(), x)?;
+                }
+                d.set_item("weights", wd)?;
+            }
             d.into_any()
         }
         Some(FailureSpec::Schedule(events)) => {

@@ -58,6 +58,16 @@ impl FailureCase {
     pub fn name(self) -> &'static str {
         Self::NAMES.iter().find(|(_, c)| *c == self).map(|(n, _)| *n).unwrap_or("?")
     }
+
+    /// The single cases a mixture draws from (empty for a single case).
+    pub fn components(self) -> &'static [FailureCase] {
+        use FailureCase::*;
+        match self {
+            AnyOneOrPair => &[AnyOne, AnyOpposingPair],
+            Any => &[AnyOne, AnyOpposingPair, AnyThree, Successive],
+            AnyOne | AnyOpposingPair | AnyThree | Successive => &[],
+        }
+    }
 }
 
 /// The failures of an episode.
@@ -67,7 +77,28 @@ pub enum FailureSpec {
     /// `failure_time` per lost propeller, effectiveness 0).
     Schedule(Vec<FailureEvent>),
     /// Drawn per episode: the first failure uniform in `time` (s), later ones `gap` (s) apart.
-    Random { case: FailureCase, time: [f64; 2], gap: [f64; 2] },
+    /// A mixture's case is drawn with `weights` (relative, one per [`FailureCase::components`]
+    /// entry, the rest 0; `None`: equal shares).
+    Random { case: FailureCase, time: [f64; 2], gap: [f64; 2], weights: Option<[f64; 4]> },
+}
+
+/// The case of a mixture that a uniform draw `u` in [0, 1) picks: the first whose cumulative
+/// weight exceeds `u` times the total. Equal weights (`None`) give exactly the case
+/// `floor(u n)`, as mixtures drew before they had weights (u n and the sums are exact).
+fn pick(u: f64, cases: &[FailureCase], weights: Option<&[f64; 4]>) -> FailureCase {
+    let n = cases.len();
+    let w = |k: usize| weights.map_or(1.0, |w| w[k]);
+    let total: f64 = (0..n).map(w).sum();
+    let target = u * total;
+    let mut cum = 0.0;
+    for (k, c) in cases.iter().enumerate() {
+        cum += w(k);
+        if target < cum {
+            return *c;
+        }
+    }
+    // Rounding at the top end: the last case with a weight.
+    *(0..n).rev().find(|&k| w(k) > 0.0).map(|k| &cases[k]).unwrap_or(&cases[n - 1])
 }
 
 impl FailureSpec {
@@ -117,7 +148,25 @@ impl FailureSpec {
                     return Err(ParamError::new("failures", "at most three propellers can be lost completely"));
                 }
             }
-            FailureSpec::Random { time, gap, .. } => {
+            FailureSpec::Random { case, time, gap, weights } => {
+                if let Some(w) = weights {
+                    let n = case.components().len();
+                    if n == 0 {
+                        return Err(ParamError::new(
+                            "failures",
+                            format!("weights apply to a mixture (any-one-or-pair, any), not to {:?}", case.name()),
+                        ));
+                    }
+                    if !w.iter().all(|x| x.is_finite() && *x >= 0.0) || w[n..].iter().any(|&x| x != 0.0) {
+                        return Err(ParamError::new(
+                            "failures",
+                            format!("weights must be finite and >= 0, one per case of {:?}, got {w:?}", case.name()),
+                        ));
+                    }
+                    if !(w.iter().sum::<f64>() > 0.0 && w.iter().sum::<f64>().is_finite()) {
+                        return Err(ParamError::new("failures", format!("weights must not all be 0, got {w:?}")));
+                    }
+                }
                 for (what, r) in [("time", time), ("gap", gap)] {
                     if !(time_ok(r[0]) && time_ok(r[1]) && r[0] <= r[1]) {
                         return Err(ParamError::new(
@@ -142,7 +191,7 @@ impl FailureSpec {
                 out[..events.len()].sort_by(|a, b| a.time.total_cmp(&b.time));
                 events.len()
             }
-            FailureSpec::Random { case, time, gap } => {
+            FailureSpec::Random { case, time, gap, weights } => {
                 let u = |rng: &mut Pcg64Mcg, lo: f64, hi: f64| lo + (hi - lo) * rng.random::<f64>();
                 let t0 = u(rng, time[0], time[1]);
                 let first = (rng.random::<f64>() * 4.0) as usize % 4;
@@ -151,15 +200,9 @@ impl FailureSpec {
                 let ev = |t: f64, p: usize| FailureEvent { time: t, propeller: p, effectiveness: 0.0 };
                 // A mixture draws its case after the draws every case makes, so that the
                 // single cases' episodes are what they were before mixtures existed.
-                let pick = |rng: &mut Pcg64Mcg, cases: &[FailureCase]| {
-                    cases[(rng.random::<f64>() * cases.len() as f64) as usize % cases.len()]
-                };
+                let cases = case.components();
+                let case = if cases.is_empty() { *case } else { pick(rng.random::<f64>(), cases, weights.as_ref()) };
                 use FailureCase::*;
-                let case = match case {
-                    AnyOneOrPair => pick(rng, &[AnyOne, AnyOpposingPair]),
-                    Any => pick(rng, &[AnyOne, AnyOpposingPair, AnyThree, Successive]),
-                    c => *c,
-                };
                 let props: Vec<(f64, usize)> = match case {
                     FailureCase::AnyOne => vec![(t0, first)],
                     FailureCase::AnyOpposingPair => vec![(t0, first), (t0, (first + 2) % 4)],
@@ -459,7 +502,7 @@ mod tests {
     #[test]
     fn random_cases_follow_the_symmetry() {
         let mut rng = Pcg64Mcg::seed_from_u64(3);
-        let spec = |case| FailureSpec::Random { case, time: [1.0, 4.0], gap: [2.0, 4.0] };
+        let spec = |case| FailureSpec::Random { case, time: [1.0, 4.0], gap: [2.0, 4.0], weights: None };
         let mut firsts = [0usize; 4];
         for _ in 0..400 {
             let (ev, n) = spec(FailureCase::Successive).draw(&mut rng);
@@ -480,7 +523,7 @@ mod tests {
 
     #[test]
     fn mixtures_draw_their_cases_and_leave_the_single_ones_alone() {
-        let spec = |case| FailureSpec::Random { case, time: [1.0, 4.0], gap: [2.0, 4.0] };
+        let spec = |case| FailureSpec::Random { case, time: [1.0, 4.0], gap: [2.0, 4.0], weights: None };
         let (mut one_or_pair, mut any) = ([0usize; 4], [0usize; 4]);
         let mut rng = Pcg64Mcg::seed_from_u64(5);
         for _ in 0..800 {
@@ -507,12 +550,47 @@ mod tests {
     }
 
     #[test]
+    fn mixture_weights_set_the_shares_and_equal_ones_change_nothing() {
+        let spec = |case, weights| FailureSpec::Random { case, time: [1.0, 4.0], gap: [2.0, 4.0], weights };
+        // The case of a draw: 0 one, 1 pair, 2 three at once, 3 successive.
+        let kind = |ev: &[FailureEvent], n: usize| match n {
+            1 => 0,
+            2 => 1,
+            _ if ev[1].time == ev[0].time => 2,
+            _ => 3,
+        };
+        for seed in 0..200 {
+            for (case, equal) in [(FailureCase::Any, [1.0; 4]), (FailureCase::AnyOneOrPair, [2.5, 2.5, 0.0, 0.0])] {
+                let plain = spec(case, None).draw(&mut Pcg64Mcg::seed_from_u64(seed));
+                assert_eq!(plain, spec(case, Some(equal)).draw(&mut Pcg64Mcg::seed_from_u64(seed)));
+            }
+        }
+        let mut counts = [0usize; 4];
+        let mut rng = Pcg64Mcg::seed_from_u64(9);
+        let weighted = spec(FailureCase::Any, Some([1.0, 0.0, 2.0, 1.0]));
+        assert!(weighted.validate().is_ok());
+        for _ in 0..2000 {
+            let (ev, n) = weighted.draw(&mut rng);
+            counts[kind(&ev, n)] += 1;
+        }
+        assert_eq!(counts[1], 0, "a case of weight 0 is never drawn: {counts:?}");
+        assert!((900..1100).contains(&counts[2]), "half three at once: {counts:?}");
+        assert!((400..600).contains(&counts[0]) && (400..600).contains(&counts[3]), "{counts:?}");
+        for bad in [[1.0, -1.0, 1.0, 1.0], [0.0; 4], [1.0, f64::NAN, 1.0, 1.0], [1.0, f64::INFINITY, 1.0, 1.0]] {
+            let e = spec(FailureCase::Any, Some(bad)).validate().unwrap_err();
+            assert!(e.to_string().contains("weights"), "{e}");
+        }
+        assert!(spec(FailureCase::AnyOneOrPair, Some([1.0, 1.0, 1.0, 0.0])).validate().is_err(), "two cases only");
+        assert!(spec(FailureCase::AnyThree, Some([1.0, 0.0, 0.0, 0.0])).validate().is_err(), "not a mixture");
+    }
+
+    #[test]
     fn bad_failure_settings_name_the_field() {
         let ev = |t, p, e| FailureEvent { time: t, propeller: p, effectiveness: e };
         assert!(FailureSpec::Schedule(vec![ev(1.0, 0, 1.5)]).validate().is_err());
         assert!(FailureSpec::Schedule(vec![ev(f64::NAN, 0, 0.0)]).validate().is_err());
         assert!(FailureSpec::Schedule((0..4).map(|p| ev(1.0, p, 0.0)).collect()).validate().is_err());
-        assert!(FailureSpec::Random { case: FailureCase::AnyOne, time: [4.0, 1.0], gap: [0.0, 0.0] }
+        assert!(FailureSpec::Random { case: FailureCase::AnyOne, time: [4.0, 1.0], gap: [0.0, 0.0], weights: None }
             .validate()
             .is_err());
         assert_eq!(FailureCase::from_name("any-two").unwrap_err().field, "failures");
