@@ -281,10 +281,16 @@ def failures_kw(draw):
          "time": sorted([draw(st.floats(0.0, 5.0)), draw(st.floats(0.0, 5.0))])}
     if draw(st.booleans()):
         d["gap"] = sorted([draw(st.floats(0.0, 2.0)), draw(st.floats(0.0, 2.0))])
+    mixture = {"any-one-or-pair": ["any-one", "any-opposing-pair"],
+               "any": ["any-one", "any-opposing-pair", "any-three", "successive"]}.get(d["case"])
+    if mixture and draw(st.booleans()):
+        d["weights"] = {c: draw(st.floats(0.1, 10.0)) for c in draw(st.lists(st.sampled_from(mixture), unique=True))}
     if kind == "bad_draw":
         k, v, t = draw(st.sampled_from([("case", "any-two", VALUE), ("case", 3, TYPE), ("time", [2.0, 1.0], VALUE),
                                          ("time", [NAN, 1.0], VALUE), ("time", [1.0], VALUE), ("gap", [-1.0, 1.0], VALUE),
-                                         ("time", "soon", TYPE), ("extra", 1, VALUE)]))
+                                         ("time", "soon", TYPE), ("extra", 1, VALUE),
+                                         ("weights", {"bogus-case": 1.0}, VALUE), ("weights", {"any-one": -1.0}, VALUE),
+                                         ("weights", {"any-one": NAN}, VALUE), ("weights", [1.0, 2.0], TYPE)]))
         d[k] = v
         return d, t
     return d, VALID
