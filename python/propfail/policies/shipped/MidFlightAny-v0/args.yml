@@ -3,11 +3,12 @@ algo: dagger
 total_steps: null
 num_envs: null
 seed: 0
-out: runs/MidFlightAny-v0__dagger__0__cont2
+out: runs/MidFlightAny-v0__dagger__0__cont5
 hyperparams: null
-env_kwargs: '{}'
-params: '{"first_round": 24, "rounds": 12, "learning_rate": 3e-4}'
-trained_agent: runs/MidFlightAny-v0__dagger__0__cont
+env_kwargs: '{"failures": {"case": "any", "time": [1.0, 4.0], "gap": [2.0, 4.0], "weights":
+  {"any-three": 2.0}}}'
+params: '{"first_round": 59, "rounds": 5, "learning_rate": 3e-4}'
+trained_agent: runs/MidFlightAny-v0__dagger__0__cont4
 device: cpu
 torch_threads: 1
 env_threads: 1

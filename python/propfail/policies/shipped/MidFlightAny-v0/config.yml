@@ -2,7 +2,17 @@ env_id: propfail/MidFlightAny-v0
 algo: ppo
 seed: 0
 imitation: dagger
-env_kwargs: {}
+env_kwargs:
+  failures:
+    case: any
+    time:
+    - 1.0
+    - 4.0
+    gap:
+    - 2.0
+    - 4.0
+    weights:
+      any-three: 2.0
 features:
   kind: history
   history: 2
@@ -14,7 +24,17 @@ features:
   fine_tau: 0.5
 dagger:
   env_id: propfail/MidFlightAny-v0
-  env_kwargs: {}
+  env_kwargs:
+    failures:
+      case: any
+      time:
+      - 1.0
+      - 4.0
+      gap:
+      - 2.0
+      - 4.0
+      weights:
+        any-three: 2.0
   expert_options: {}
   features:
     history: 2
@@ -25,7 +45,7 @@ dagger:
     arrest_point: true
     fine_tau: 0.5
   seed: 0
-  rounds: 12
+  rounds: 5
   num_envs: 96
   beta: 0.5
   net_arch:
@@ -46,8 +66,8 @@ dagger:
   spin_up_adapt_inertia: true
   spin_up_after_pair: false
   success: arrest
-  init_from: runs/MidFlightAny-v0__dagger__0__cont
-  first_round: 24
+  init_from: runs/MidFlightAny-v0__dagger__0__cont4
+  first_round: 59
   action_noise: 0.1
   quiet_off_motors: true
   one_sided_at_bounds: false
