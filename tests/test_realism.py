@@ -210,6 +210,16 @@ def test_in_flight_tasks_and_their_determinism(env_id):
     assert np.array_equal(o, ov[5])
 
 
+def drawn_cases(failure_time):
+    """How many envs drew each failure case, from `info["failure_time"]` (N, 4) once all came."""
+    t = failure_time
+    lost = np.isfinite(t).sum(axis=1)
+    at_once = np.nanmax(np.where(np.isfinite(t), t, np.nan), axis=1) == np.nanmin(np.where(np.isfinite(t), t, np.nan), axis=1)
+    return {"one": int((lost == 1).sum()), "pair": int(((lost == 2) & at_once).sum()),
+            "three": int(((lost == 3) & at_once).sum()), "successive": int(((lost == 3) & ~at_once).sum()),
+            "other": int(((lost == 0) | (lost == 4) | ((lost == 2) & ~at_once)).sum())}
+
+
 def test_mixed_failure_cases_draw_each_case_per_episode():
     """`any-one-or-pair`: one propeller or an opposing pair at the same time, about half each;
     `any`: the four cases (one, pair, three at once, successive), about a quarter each."""
@@ -222,11 +232,7 @@ def test_mixed_failure_cases_draw_each_case_per_episode():
         for _ in range(410):  # past the last failure (2 s + 2 gaps of <= 1 s); info shows a failure once it happened
             *_, info = venv.step(np.tile(hover, (n, 1)).astype(np.float32))
         t = info["failure_time"]
-        lost = np.isfinite(t).sum(axis=1)
-        at_once = np.nanmax(np.where(np.isfinite(t), t, np.nan), axis=1) == np.nanmin(np.where(np.isfinite(t), t, np.nan), axis=1)
-        return {"one": int((lost == 1).sum()), "pair": int(((lost == 2) & at_once).sum()),
-                "three": int(((lost == 3) & at_once).sum()), "successive": int(((lost == 3) & ~at_once).sum()),
-                "other": int(((lost == 0) | (lost == 4) | ((lost == 2) & ~at_once)).sum())}, t
+        return drawn_cases(t), t
 
     c, t = cases("propfail/MidFlightOneOrTwo-v0", "any-one-or-pair")
     assert c["three"] + c["successive"] + c["other"] == 0 and min(c["one"], c["pair"]) > 160, c
@@ -257,12 +263,9 @@ def test_mixture_weights_set_each_case_share():
     plain = first_failures(None)
     assert np.array_equal(plain, first_failures({"any-one": 3.0, "any-opposing-pair": 3.0, "any-three": 3.0,
                                                  "successive": 3.0}))
-    t = first_failures({"any-three": 4.0, "any-opposing-pair": 0.0})
-    lost = np.isfinite(t).sum(axis=1)
-    spread = np.nanmax(np.where(np.isfinite(t), t, np.nan), axis=1) - np.nanmin(np.where(np.isfinite(t), t, np.nan), axis=1)
-    three_at_once = int(((lost == 3) & (spread == 0)).sum())
-    assert (lost == 2).sum() == 0 and 220 < three_at_once < 310, three_at_once  # 4 / 6 of 400
-    assert 35 < (lost == 1).sum() < 100 and 35 < ((lost == 3) & (spread > 0)).sum() < 100  # 1 / 6 each
+    c = drawn_cases(first_failures({"any-three": 4.0, "any-opposing-pair": 0.0}))
+    assert c["pair"] == 0 and c["other"] == 0 and 220 < c["three"] < 310, c  # 4 / 6 of 400
+    assert 35 < c["one"] < 100 and 35 < c["successive"] < 100, c  # 1 / 6 each
 
     spec = {"case": "any-one-or-pair", "time": (1.0, 2.0), "weights": {"any-one": 0.25}}
     kw = EnvConfig(failures=spec).kwargs()["failures"]

@@ -145,11 +145,11 @@ def linearise(xs: np.ndarray, commands: np.ndarray, kappa_f: float, eps: float =
     return A, B
 
 
-def tvlqr_gains(A: np.ndarray, B: np.ndarray, q: np.ndarray, r: float, qf_scale: float) -> np.ndarray:
-    """K (T, 8): u = u* - K dz minimises sum dz^T Q dz + r du^2 (backward Riccati)."""
+def tvlqr_gains(A: np.ndarray, B: np.ndarray, q: np.ndarray, r: float) -> np.ndarray:
+    """K (T, 8): u = u* - K dz minimises sum dz^T Q dz + r du^2 (backward Riccati, P_T = Q)."""
     T = len(A)
     Q = np.diag(q)
-    P = qf_scale * Q
+    P = Q
     K = np.zeros((T, 8))
     for k in range(T - 1, -1, -1):
         a, bk = A[k], B[k][:, None]
@@ -252,7 +252,7 @@ def main() -> None:
     rows = []
     for rs, us, vs, fs, acs in grid:
         q = 1.0 / np.array([rs, rs, rs, us, us, us, vs, fs]) ** 2
-        K = tvlqr_gains(A, B, q, 1.0 / acs ** 2, qf_scale=1.0)
+        K = tvlqr_gains(A, B, q, 1.0 / acs ** 2)
         r = {"rate_scale": rs, "up_scale": us, "vz_scale": vs, "f_scale": fs, "action_scale": acs,
              **hover_row(TvlqrSpinUp(commands, z_nom, K, handover, probe), args.episodes, args.seed)}
         print({k: round(x, 3) for k, x in r.items()}, flush=True)

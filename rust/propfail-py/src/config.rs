@@ -67,13 +67,11 @@ fn case_weights(case: FailureCase, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 4]>
         .cast::<PyDict>()
         .map_err(|_| PyTypeError::new_err("failures['weights']: expected a dict {case name: relative weight}"))?;
     let cases = case.components();
-    let names: Vec<&str> = cases.iter().map(|c| c.name()).collect();
     if cases.is_empty() {
-        return Err(PyValueError::new_err(format!(
-            "failures['weights']: weights apply to a mixture (any-one-or-pair, any), not to {:?}",
-            case.name()
-        )));
+        // Not a mixture: the core's check rejects any weights for it, with the reason.
+        return Ok([1.0; 4]);
     }
+    let names: Vec<&str> = cases.iter().map(|c| c.name()).collect();
     let mut w = [0.0; 4];
     w[..cases.len()].fill(1.0);
     for (k, v) in d.iter() {

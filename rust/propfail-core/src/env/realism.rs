@@ -163,7 +163,8 @@ impl FailureSpec {
                             format!("weights must be finite and >= 0, one per case of {:?}, got {w:?}", case.name()),
                         ));
                     }
-                    if !(w.iter().sum::<f64>() > 0.0 && w.iter().sum::<f64>().is_finite()) {
+                    let total: f64 = w.iter().sum();
+                    if !(total > 0.0 && total.is_finite()) {
                         return Err(ParamError::new("failures", format!("weights must not all be 0, got {w:?}")));
                     }
                 }
