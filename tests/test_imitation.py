@@ -200,6 +200,10 @@ def test_spin_up_expert_takes_its_hold():
     assert shifts(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up")) == [((), False)] * len(shipped)
     assert shifts(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_adapt_inertia=True)) == \
         [((), x) for x in shipped]
+    # the schedule's inertia bands only when asked (the runs before them flew without)
+    bands = lambda **kw: _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_adapt_inertia=True, **kw),  # noqa: E731
+                                 venv).spin_up.schedule.inertia_bands
+    assert bands() == () and bands(spin_up_inertia_bands=True), "the shipped schedule has an inertia band"
     # the third of a successive loss: the schedule's unless asked otherwise
     assert _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up"), venv).after_pair is True
     assert _expert(DaggerConfig("propfail/MidFlightThree-v0", expert="spin-up", spin_up_after_pair=False), venv).after_pair is False

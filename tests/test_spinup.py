@@ -677,3 +677,65 @@ def test_without_adaptation_can_keep_the_inertia_shifts():
 
     flown = DetectedSpinUp.for_env(gym.make("propfail/MidFlightThree-v0"), spin_up=policy).spin_up
     assert [(l.adapt, l.adapt_inertia) for l in flown.laws] == [((), law.adapt_inertia)]
+
+
+def test_schedule_inertia_bands_validate_and_round_trip(tmp_path):
+    a, b = _adaptive(), _adaptive(full_thrust_s=0.4)
+    yawing = _law(full_thrust_s=0.0, coast_s=0.0)
+    s = SpinUpSchedule(((8.0, a), (math.inf, yawing)), ((-0.5, b),))
+    assert s.laws == [a, yawing, b]
+    s.save(tmp_path / "s.json")
+    assert SpinUpSchedule.load(tmp_path / "s.json") == s
+    SpinUpSchedule(s.regimes).save(tmp_path / "plain.json")
+    assert "inertia_bands" not in (tmp_path / "plain.json").read_text()  # a schedule without bands: the file as before
+    with pytest.raises(ValueError, match="inertia_bands: bounds"):
+        SpinUpSchedule(s.regimes, ((-0.5, b), (-0.5, b)))
+    with pytest.raises(ValueError, match="inertia_bands: bounds"):
+        SpinUpSchedule(s.regimes, ((math.nan, b),))
+    with pytest.raises(ValueError, match="inertia_bands: the first regime's law"):
+        SpinUpSchedule(s.regimes, ((-0.5, _law(full_thrust_s=0.05)),))
+    with pytest.raises(ValueError, match="inertia_bands: the first regime's law"):
+        SpinUpSchedule(((8.0, _law(full_thrust_s=0.05)), (math.inf, yawing)), ((-0.5, b),))
+    with pytest.raises(ValueError, match="hidden"):
+        SpinUpSchedule(s.regimes, ((-0.5, _law(hidden=2, weights=(0.0,) * n_weights(2))),))
+    with pytest.raises(TypeError, match="inertia_bands: expected SpinUpLaw"):
+        SpinUpSchedule(s.regimes, ((-0.5, "law"),))  # type: ignore[arg-type]
+
+
+def test_inertia_band_switches_the_law_where_the_reading_is_below():
+    """Each env flies, bit for bit, the hover law or the band's, by its inertia reading at ADAPT_S."""
+    from propfail.spinup import N_ADAPT, inertia_delta, inertia_reading
+
+    v = propfail.Vehicle.paper(f_max=7.6)
+    hover = _adaptive(adapt_inertia=np.linspace(0.3, -0.3, N_ADAPT))
+    band = _adaptive(full_thrust_s=0.45, coast_s=0.1, weights=tuple(np.linspace(-1.0, 1.0, N_FEATURES)),
+                     adapt_inertia=np.linspace(-0.2, 0.2, N_ADAPT))
+    yawing = _law(full_thrust_s=0.0, coast_s=0.0)
+    kw = dict(inertia_scale=(0.85, 1.15), mass_scale=(0.9, 1.1))
+    policies = {name: SpinUpPolicy(SpinUpSchedule(((8.0, law), (math.inf, yawing)), bands), v, 100.0)
+                for name, law, bands in (("banded", hover, ((-0.5, band),)), ("hover", hover, ()), ("band", band, ()))}
+    envs = {name: _batch(16, 11, **kw) for name in policies}
+    acts: dict[str, list] = {name: [] for name in policies}
+    rates0 = envs["banded"][1][:, propfail.OBS["rates"]].astype(np.float64)
+    for k in range(60):
+        for name, policy in policies.items():
+            env, obs = envs[name]
+            if k == 10:  # ADAPT_S: what the banded policy reads
+                if name == "banded":
+                    reading = inertia_delta(inertia_reading(rates0, obs[:, propfail.OBS["rates"]].astype(np.float64)),
+                                            policy._nominal_reading)
+            a, _ = policy.predict(obs)
+            acts[name].append(a)
+            envs[name] = (env, env.step(a)[0])
+    switched = policies["banded"].regime == 2
+    np.testing.assert_array_equal(switched, reading < -0.5)
+    assert 0 < switched.sum() < 16, "the spread must put envs on both sides of the bound"
+    got, hov, bnd = (np.stack(acts[n]) for n in ("banded", "hover", "band"))
+    np.testing.assert_array_equal(got[:, ~switched], hov[:, ~switched])
+    np.testing.assert_array_equal(got[:, switched], bnd[:, switched])
+    assert not np.array_equal(hov[:, switched], bnd[:, switched])  # (the two laws differ there)
+    # the bands go with the inertia reading: dropped with it, kept without the T/W shift alone
+    assert policies["banded"].without_adaptation().schedule.inertia_bands == ()
+    assert policies["banded"].without_adaptation(inertia=False).schedule.inertia_bands == ((-0.5, dataclasses.replace(band, adapt=())),)
+    assert policies["banded"].without_bands().schedule.inertia_bands == ()
+    assert policies["hover"].without_bands() is policies["hover"]

@@ -274,9 +274,17 @@ class SpinUpSchedule:
     """Laws by the yaw rate at the failure: `regimes[i] = (below_yaw_rate, law)` flies episodes
     whose body yaw rate r (rad/s) at their first step is below the bound (and not below an
     earlier one); the last bound must be inf. One law per start condition, each found by its own
-    search: a tumbling spin-up from a hover and a transition from a fast yaw are different tasks."""
+    search: a tumbling spin-up from a hover and a transition from a fast yaw are different tasks.
+
+    `inertia_bands[j] = (below_inertia_delta, law)`: an episode of the first regime whose
+    `inertia_delta` read at `ADAPT_S` into the burst is below the bound (the first band whose
+    bound holds, bounds increasing) flies that law from then on, with its own shifts. Both laws
+    are still in their full-thrust burst then, so the switch is seamless. Where the gyroscopic
+    coupling is weak (I_zz / I_xx well below the nominal's) the spin-up needs other numbers than a
+    line through the nominal law gives (RESULTS.md section 6)."""
 
     regimes: tuple[tuple[float, SpinUpLaw], ...]
+    inertia_bands: tuple[tuple[float, SpinUpLaw], ...] = ()
 
     def __post_init__(self) -> None:
         if not self.regimes:
@@ -284,11 +292,31 @@ class SpinUpSchedule:
         bounds = [float(b) for b, _ in self.regimes]
         if any(not b1 < b2 for b1, b2 in zip(bounds, bounds[1:])) or bounds[-1] != math.inf:
             raise ValueError(f"regimes: bounds must increase and end with inf, got {bounds}")
-        if len({law.hidden for _, law in self.regimes}) != 1:
-            raise ValueError("regimes: all laws must have the same hidden size")
-        for _, law in self.regimes:
-            if not isinstance(law, SpinUpLaw):
-                raise TypeError(f"regimes: expected SpinUpLaw, got {type(law).__name__}")
+        for name, pairs in (("regimes", self.regimes), ("inertia_bands", self.inertia_bands)):
+            for _, law in pairs:
+                if not isinstance(law, SpinUpLaw):
+                    raise TypeError(f"{name}: expected SpinUpLaw, got {type(law).__name__}")
+        if len({law.hidden for _, law in (*self.regimes, *self.inertia_bands)}) != 1:
+            raise ValueError("regimes, inertia_bands: all laws must have the same hidden size")
+        if self.inertia_bands:
+            below = [float(b) for b, _ in self.inertia_bands]
+            if not all(math.isfinite(b) for b in below) or any(not b1 < b2 for b1, b2 in zip(below, below[1:])):
+                raise ValueError(f"inertia_bands: bounds (inertia_delta) must be finite and increase, got {below}")
+            for law in (self.regimes[0][1], *(law for _, law in self.inertia_bands)):
+                if law.full_thrust_s < ADAPT_S:
+                    raise ValueError(f"inertia_bands: the first regime's law and every band's must still be in their burst "
+                                     f"when the vehicle is read: full_thrust_s >= {ADAPT_S} s, got {law.full_thrust_s!r}")
+
+    @property
+    def laws(self) -> list[SpinUpLaw]:
+        """Every law: the regimes' in order, then the bands'."""
+        return [law for _, law in (*self.regimes, *self.inertia_bands)]
+
+    def with_laws(self, laws: Sequence[SpinUpLaw]) -> "SpinUpSchedule":
+        """The same bounds with `laws` (as `laws`) in place of its own."""
+        n = len(self.regimes)
+        return SpinUpSchedule(tuple((b, law) for (b, _), law in zip(self.regimes, laws[:n])),
+                              tuple((b, law) for (b, _), law in zip(self.inertia_bands, laws[n:])))
 
     @classmethod
     def single(cls, law: SpinUpLaw) -> "SpinUpSchedule":
@@ -296,7 +324,10 @@ class SpinUpSchedule:
 
     def save(self, path: str | Path) -> None:
         regimes = [{"below_yaw_rate": None if math.isinf(b) else b, "law": law.to_dict()} for b, law in self.regimes]
-        Path(path).write_text(json.dumps({"kind": "spin_up_schedule", "regimes": regimes}, indent=1) + "\n")
+        d: dict[str, Any] = {"kind": "spin_up_schedule", "regimes": regimes}
+        if self.inertia_bands:  # (a schedule without bands writes the file as before)
+            d["inertia_bands"] = [{"below_inertia_delta": b, "law": law.to_dict()} for b, law in self.inertia_bands]
+        Path(path).write_text(json.dumps(d, indent=1) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> "SpinUpSchedule":
@@ -307,7 +338,8 @@ class SpinUpSchedule:
         if d.get("kind") != "spin_up_schedule":
             raise ValueError(f"{path}: not a spin-up schedule or law (kind {d.get('kind')!r})")
         return cls(tuple((math.inf if r["below_yaw_rate"] is None else float(r["below_yaw_rate"]), SpinUpLaw.from_dict(r["law"]))
-                         for r in d["regimes"]))
+                         for r in d["regimes"]),
+                   tuple((float(b["below_inertia_delta"]), SpinUpLaw.from_dict(b["law"])) for b in d.get("inertia_bands") or ()))
 
 
 def _stack(laws: Sequence[SpinUpLaw], each: int) -> dict[str, np.ndarray]:
@@ -424,9 +456,10 @@ class SpinUpPolicy(Policy):
         vehicle = arguments.vehicle(vehicle)
         if each is None:
             self.schedule: SpinUpSchedule | None = laws  # type: ignore[assignment]
-            self.laws = [law for _, law in laws.regimes]  # type: ignore[union-attr]
+            self.laws = laws.laws  # type: ignore[union-attr]
             self._bounds = np.array([b for b, _ in laws.regimes])  # type: ignore[union-attr]
-            # per-regime parameter rows, indexed by regime (one row each)
+            self._bands = np.array([b for b, _ in laws.inertia_bands])  # type: ignore[union-attr]
+            # parameter rows indexed by law: the regimes' (one row each), then the bands'
             self._tables = _stack(self.laws, 1)
         else:
             if not laws or each < 1:
@@ -442,11 +475,12 @@ class SpinUpPolicy(Policy):
         self.omega_star = np.asarray(self.lqr.equilibrium[1], dtype=np.float64)
         self._hidden = self.laws[0].hidden
         self._latch = LatchedHandover()
-        self._nominal_reading = (nominal_inertia_reading(vehicle, control_hz) if any(l.reads_inertia for l in self.laws)
-                                 else math.nan)
+        reads = any(l.reads_inertia for l in self.laws) or (self.schedule is not None and bool(self.schedule.inertia_bands))
+        self._nominal_reading = nominal_inertia_reading(vehicle, control_hz) if reads else math.nan
 
     # memory per env: the law's parameters, steps since the failure, the hand-over latch, the
-    # position the LQR holds, and (a schedule) which regime's law it flies
+    # position the LQR holds, and (a schedule) which law it flies (a regime's, or past the
+    # regimes' count an inertia band's)
     def _allocate(self, n: int) -> None:
         if self.schedule is None:
             self._p = {k: self._fixed[k].copy() for k in self._KEYS}  # (adaptive laws change their rows)
@@ -484,7 +518,9 @@ class SpinUpPolicy(Policy):
         vehicle's `vehicle_delta` and `inertia_delta` (fixed laws' parameters are left untouched,
         bit for bit, and so are those of a law without the inertia shifts)."""
         p = self._p
-        now = (p["adaptive"] | p["adaptive_i"]) & (self._step == int(round(ADAPT_S / self.dt)))
+        at = self._step == int(round(ADAPT_S / self.dt))
+        self._switch_band(at & (self.regime == 0), rates)
+        now = (p["adaptive"] | p["adaptive_i"]) & at
         if not now.any():
             return
         # a law without one of the shifts has zero rows for it (`_stack`): it adds nothing
@@ -500,14 +536,35 @@ class SpinUpPolicy(Policy):
         p["t_coast"][now] = p["t_full"][now] + coast
         p["w"][now] = p["w"][now] + shift[:, None, 2:]
 
+    def _switch_band(self, envs: np.ndarray, rates: np.ndarray) -> None:
+        """Schedule with inertia bands: the first regime's envs read below a band's bound fly its law."""
+        if self.schedule is None or not len(self._bands) or not envs.any():
+            return
+        d_i = inertia_delta(inertia_reading(self._rates0[envs], rates[envs]), self._nominal_reading)
+        band = np.searchsorted(self._bands, d_i, side="right")  # the first bound above the reading
+        move = band < len(self._bands)
+        idx = np.flatnonzero(envs)[move]
+        law = len(self.schedule.regimes) + band[move]
+        self.regime[idx] = law
+        for k in self._KEYS:
+            self._p[k][idx] = self._tables[k][law]
+
+    def without_bands(self) -> "SpinUpPolicy":
+        """This policy without its schedule's inertia bands (itself if it has none); fresh memory."""
+        if self.schedule is None or not self.schedule.inertia_bands:
+            return self
+        return SpinUpPolicy(SpinUpSchedule(self.schedule.regimes), self.vehicle, 1.0 / self.dt, hold=self.hold,
+                            handover=self.handover, **self._lqr_options)
+
     def without_adaptation(self, inertia: bool = True) -> "SpinUpPolicy":
         """This policy with every law's `adapt` dropped, and the inertia shifts too unless
         `inertia` is False (itself if nothing changes); fresh memory."""
         drop = {"adapt": ()} if inertia is False else {name: () for name in SHIFT_FIELDS}
-        if not any(getattr(law, k) for law in self.laws for k in drop):
-            return self
-        return self._rebuilt([dataclasses.replace(law, **drop) for law in self.laws], self.hold, self.handover,
-                             self._lqr_options)
+        policy = self if inertia is False else self.without_bands()  # a band is chosen by the inertia reading
+        if not any(getattr(law, k) for law in policy.laws for k in drop):
+            return policy
+        return policy._rebuilt([dataclasses.replace(law, **drop) for law in policy.laws], policy.hold, policy.handover,
+                               policy._lqr_options)
 
     def with_hold(self, hold: str, handover: str | None = None, **lqr_options: Any) -> "SpinUpPolicy":
         """This policy with `hold` (one of `HOLDS`), `handover` (one of `HANDOVERS`; None: its
@@ -523,8 +580,7 @@ class SpinUpPolicy(Policy):
         if self.schedule is None:
             return SpinUpPolicy.population(laws, len(self._fixed["w"]) // len(laws), self.vehicle, control_hz,
                                            hold=hold, handover=handover, **lqr_options)
-        regimes = tuple((b, law) for (b, _), law in zip(self.schedule.regimes, laws))
-        return SpinUpPolicy(SpinUpSchedule(regimes), self.vehicle, control_hz, hold=hold, handover=handover, **lqr_options)
+        return SpinUpPolicy(self.schedule.with_laws(laws), self.vehicle, control_hz, hold=hold, handover=handover, **lqr_options)
 
     @property
     def lqr_options(self) -> dict[str, Any]:
@@ -598,5 +654,6 @@ class SpinUpPolicy(Policy):
         return actions, state
 
     def __repr__(self) -> str:
-        kind = f"population={len(self.laws)}" if self.schedule is None else f"regimes={len(self.laws)}"
+        kind = (f"population={len(self.laws)}" if self.schedule is None else f"regimes={len(self.schedule.regimes)}"
+                + (f", inertia_bands={len(self.schedule.inertia_bands)}" if self.schedule.inertia_bands else ""))
         return f"SpinUpPolicy({kind}, hidden={self._hidden}, control_dt={self.dt})"

@@ -79,6 +79,10 @@ class DaggerConfig:
     #: as `DetectedSpinUp` does); False: its fixed part alone, the teacher of the runs before
     #: the shift existed.
     spin_up_adapt_inertia: bool = False
+    #: True: the spin-up expert flies the schedule's inertia bands too (`SpinUpSchedule.inertia_bands`,
+    #: with `spin_up_adapt_inertia`); False: the schedule without them, the teacher of the runs
+    #: before the bands existed.
+    spin_up_inertia_bands: bool = False
     #: False: the spin-up expert leaves a third loss after an opposing pair (successive failures,
     #: the vehicle already spinning) to the RecoveryController (`DetectedSpinUp.after_pair`);
     #: True: the schedule takes every three lost, as in the runs before the option existed.
@@ -105,7 +109,8 @@ class DaggerConfig:
     clip_obs: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("one_sided_at_bounds", "quiet_off_motors", "spin_up_adapt_inertia", "spin_up_after_pair"):
+        for name in ("one_sided_at_bounds", "quiet_off_motors", "spin_up_adapt_inertia", "spin_up_inertia_bands",
+                     "spin_up_after_pair"):
             flag(name, getattr(self, name))
 
 
@@ -135,6 +140,7 @@ def _expert(cfg: "DaggerConfig", venv: Any) -> Any:
 
         spin_up = load_policy("propfail/LoseThree-v0", POLICY_ROOT / "LoseThree-v0")
         spin_up = spin_up if cfg.spin_up_adapt_inertia else spin_up.without_adaptation()
+        spin_up = spin_up if cfg.spin_up_inertia_bands else spin_up.without_bands()
         return DetectedSpinUp(recovery, spin_up.with_hold(cfg.spin_up_hold, cfg.spin_up_handover, **cfg.spin_up_options),
                               after_pair=cfg.spin_up_after_pair)
     raise ValueError(f"expert: expected 'recovery' or 'spin-up', got {cfg.expert!r}")

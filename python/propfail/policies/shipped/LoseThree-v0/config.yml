@@ -6,24 +6,31 @@ hyperparams:
   hidden: 0
   popsize: 24
   episodes: 32
-  sigma0: 1.0
+  sigma0: 0.5
   regimes:
   - name: hover
     below_yaw_rate: 8.0
-    generations: 200
+    generations: 150
     open_loop: true
     adaptive: true
-    adapt_only: true
+    adapt_only: false
     adapt_inertia: true
+    adapt_inertia_low: false
+    shifts: []
     knots_s: []
     init: {}
     env_kwargs:
+      vehicle:
+        inertia_total:
+        - 0.0032
+        - 0.0032
+        - 0.005115
       mass_scale:
       - 0.9
       - 1.1
       inertia_scale:
-      - 0.9
-      - 1.1
+      - 0.97
+      - 1.03
       f_max:
       - 7.0
       - 8.0
@@ -34,6 +41,8 @@ hyperparams:
     adaptive: false
     adapt_only: false
     adapt_inertia: false
+    adapt_inertia_low: false
+    shifts: []
     knots_s: []
     init: {}
     env_kwargs:
@@ -47,6 +56,8 @@ hyperparams:
     adaptive: false
     adapt_only: false
     adapt_inertia: false
+    adapt_inertia_low: false
+    shifts: []
     knots_s: []
     init: {}
     env_kwargs:
@@ -79,3 +90,7 @@ env_kwargs:
   - 0.95
   - 1.05
 trained_agent: python/propfail/policies/shipped/LoseThree-v0
+composed:
+  base: python/propfail/policies/shipped/LoseThree-v0
+  band: runs/LoseThree-v0__cmaes_band__0
+  below_inertia_delta: -0.5
