@@ -690,8 +690,13 @@ def test_schedule_inertia_bands_validate_and_round_trip(tmp_path):
     assert "inertia_bands" not in (tmp_path / "plain.json").read_text()  # a schedule without bands: the file as before
     with pytest.raises(ValueError, match="inertia_bands: bounds"):
         SpinUpSchedule(s.regimes, ((-0.5, b), (-0.5, b)))
-    with pytest.raises(ValueError, match="inertia_bands: bounds"):
-        SpinUpSchedule(s.regimes, ((math.nan, b),))
+    for bad in (((math.nan, b),), ((-math.inf, b),), ((math.inf, b), (math.inf, b)), ((math.inf, a), (1.0, b))):
+        with pytest.raises(ValueError, match="inertia_bands: bounds"):
+            SpinUpSchedule(s.regimes, bad)
+    every = SpinUpSchedule(s.regimes, ((-0.5, b), (1.0, a), (math.inf, b)))  # a band on each side of the regime's law
+    every.save(tmp_path / "every.json")
+    assert SpinUpSchedule.load(tmp_path / "every.json") == every
+    assert "Infinity" not in (tmp_path / "every.json").read_text()  # (plain JSON: null, as the regimes' last bound)
     with pytest.raises(ValueError, match="inertia_bands: the first regime's law"):
         SpinUpSchedule(s.regimes, ((-0.5, _law(full_thrust_s=0.05)),))
     with pytest.raises(ValueError, match="inertia_bands: the first regime's law"):

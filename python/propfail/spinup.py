@@ -278,10 +278,12 @@ class SpinUpSchedule:
 
     `inertia_bands[j] = (below_inertia_delta, law)`: an episode of the first regime whose
     `inertia_delta` read at `ADAPT_S` into the burst is below the bound (the first band whose
-    bound holds, bounds increasing) flies that law from then on, with its own shifts. Both laws
-    are still in their full-thrust burst then, so the switch is seamless. Where the gyroscopic
-    coupling is weak (I_zz / I_xx well below the nominal's) the spin-up needs other numbers than a
-    line through the nominal law gives (RESULTS.md section 6)."""
+    bound holds, bounds increasing; the last may be inf) flies that law from then on, with its own
+    shifts; a reading at or above every bound keeps the regime's law. Both laws are still in their
+    full-thrust burst then, so the switch is seamless. Where the gyroscopic coupling is weak or
+    strong (I_zz / I_xx well off the nominal's) the spin-up needs other numbers than a line
+    through the nominal law gives (RESULTS.md section 6); a band in the middle may repeat the
+    regime's law."""
 
     regimes: tuple[tuple[float, SpinUpLaw], ...]
     inertia_bands: tuple[tuple[float, SpinUpLaw], ...] = ()
@@ -300,8 +302,10 @@ class SpinUpSchedule:
             raise ValueError("regimes, inertia_bands: all laws must have the same hidden size")
         if self.inertia_bands:
             below = [float(b) for b, _ in self.inertia_bands]
-            if not all(math.isfinite(b) for b in below) or any(not b1 < b2 for b1, b2 in zip(below, below[1:])):
-                raise ValueError(f"inertia_bands: bounds (inertia_delta) must be finite and increase, got {below}")
+            if (not all(math.isfinite(b) for b in below[:-1]) or math.isnan(below[-1]) or below[-1] == -math.inf
+                    or any(not b1 < b2 for b1, b2 in zip(below, below[1:]))):
+                raise ValueError(f"inertia_bands: bounds (inertia_delta) must increase, finite but the last (which may be "
+                                 f"inf), got {below}")
             for law in (self.regimes[0][1], *(law for _, law in self.inertia_bands)):
                 if law.full_thrust_s < ADAPT_S:
                     raise ValueError(f"inertia_bands: the first regime's law and every band's must still be in their burst "
@@ -326,7 +330,8 @@ class SpinUpSchedule:
         regimes = [{"below_yaw_rate": None if math.isinf(b) else b, "law": law.to_dict()} for b, law in self.regimes]
         d: dict[str, Any] = {"kind": "spin_up_schedule", "regimes": regimes}
         if self.inertia_bands:  # (a schedule without bands writes the file as before)
-            d["inertia_bands"] = [{"below_inertia_delta": b, "law": law.to_dict()} for b, law in self.inertia_bands]
+            d["inertia_bands"] = [{"below_inertia_delta": None if math.isinf(b) else b, "law": law.to_dict()}
+                                  for b, law in self.inertia_bands]
         Path(path).write_text(json.dumps(d, indent=1) + "\n")
 
     @classmethod
@@ -339,7 +344,8 @@ class SpinUpSchedule:
             raise ValueError(f"{path}: not a spin-up schedule or law (kind {d.get('kind')!r})")
         return cls(tuple((math.inf if r["below_yaw_rate"] is None else float(r["below_yaw_rate"]), SpinUpLaw.from_dict(r["law"]))
                          for r in d["regimes"]),
-                   tuple((float(b["below_inertia_delta"]), SpinUpLaw.from_dict(b["law"])) for b in d.get("inertia_bands") or ()))
+                   tuple((math.inf if b["below_inertia_delta"] is None else float(b["below_inertia_delta"]),
+                          SpinUpLaw.from_dict(b["law"])) for b in d.get("inertia_bands") or ()))
 
 
 def _stack(laws: Sequence[SpinUpLaw], each: int) -> dict[str, np.ndarray]:

@@ -24,7 +24,7 @@ hyperparams:
         inertia_total:
         - 0.0032
         - 0.0032
-        - 0.005115
+        - 0.00627
       mass_scale:
       - 0.9
       - 1.1
@@ -92,5 +92,10 @@ env_kwargs:
 trained_agent: python/propfail/policies/shipped/LoseThree-v0
 composed:
   base: python/propfail/policies/shipped/LoseThree-v0
-  band: runs/LoseThree-v0__cmaes_band__0
-  below_inertia_delta: -0.5
+  bands:
+  - run: runs/LoseThree-v0__cmaes_band__0
+    below_inertia_delta: -0.5
+  - run: base
+    below_inertia_delta: 0.8
+  - run: runs/LoseThree-v0__cmaes_band_high__0
+    below_inertia_delta: .inf
