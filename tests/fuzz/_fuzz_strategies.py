@@ -938,12 +938,14 @@ def nominal_policy_spec(draw):
     adaptive = draw(st.booleans()) if kind == "spinup" else False
     adaptive_inertia = draw(st.booleans()) if kind == "spinup" else False  # (its nominal reading: a flight at control_hz)
     adaptive_inertia_low = draw(st.booleans()) if kind == "spinup" else False
+    # a schedule with inertia bands switches laws by the reading (the last band maybe open above)
+    bands = draw(st.sampled_from([(), (-0.5,), (-0.5, 0.8, math.inf), (math.inf,)])) if kind == "spinup" else ()
     # the spin-up's memory for each hold and hand-over, and weights varying in time
     hold = draw(st.sampled_from(["position", "velocity", "arrest"])) if kind == "spinup" else "position"
     knotted = draw(st.booleans()) if kind == "spinup" else False
     spin_handover = draw(st.sampled_from(["orbit", "arrest"])) if kind == "spinup" else "orbit"
     return {"kind": kind, "vehicle": vd if kind == "learned" else ("__vehicle__", vd), "lost": lost, "adaptive": adaptive,
-            "adaptive_inertia": adaptive_inertia, "adaptive_inertia_low": adaptive_inertia_low,
+            "adaptive_inertia": adaptive_inertia, "adaptive_inertia_low": adaptive_inertia_low, "bands": bands,
             "hold": hold, "knotted": knotted, "spin_handover": spin_handover,
             "control_hz": draw(st.sampled_from([50.0, 100.0, 200.0, 500.0, np.float32(100.0), 100])),
             "options": draw(st.sampled_from(SAFE_OPTIONS)) if kind != "recovery" else {}, "handover": handover, "others": (),

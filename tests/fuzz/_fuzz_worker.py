@@ -23,6 +23,7 @@ Properties checked per case:
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import math
 import os
@@ -676,7 +677,7 @@ def make_policy(p: dict[str, Any]):
         return LqrPolicy(build_value(p["vehicle"]), build_value(p["lost"]), build_value(p["control_hz"]),
                          **build_value(p["options"]))
     if kind == "spinup":
-        from propfail.spinup import N_ADAPT, SpinUpLaw, SpinUpPolicy, n_weights
+        from propfail.spinup import N_ADAPT, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
 
         adapt = tuple(np.linspace(-0.2, 0.2, N_ADAPT)) if p.get("adaptive") else ()
         knots = (0.0, 0.2) if p.get("knotted") else ()
@@ -685,7 +686,10 @@ def make_policy(p: dict[str, Any]):
         adapt_inertia_low = tuple(np.linspace(-0.3, 0.3, N_ADAPT)) if p.get("adaptive_inertia_low") else ()
         law = SpinUpLaw(full_thrust_s=0.3, coast_s=0.4, weights=weights, adapt=adapt, adapt_inertia=adapt_inertia,
                         adapt_inertia_low=adapt_inertia_low, knots_s=knots)
-        return SpinUpPolicy(law, build_value(p["vehicle"]), build_value(p["control_hz"]), hold=p.get("hold", "position"),
+        bands = tuple((b, dataclasses.replace(law, full_thrust_s=0.2 + 0.1 * i, weights=weights[::-1]))
+                      for i, b in enumerate(p.get("bands", ())))
+        sched = SpinUpSchedule(((math.inf, law),), bands)
+        return SpinUpPolicy(sched, build_value(p["vehicle"]), build_value(p["control_hz"]), hold=p.get("hold", "position"),
                             handover=p.get("spin_handover", "orbit"),
                             **build_value(p["options"]))
     if kind == "recovery":
