@@ -709,7 +709,7 @@ def test_schedule_inertia_bands_validate_and_round_trip(tmp_path):
 
 def test_inertia_band_switches_the_law_where_the_reading_is_below():
     """Each env flies, bit for bit, the hover law or the band's, by its inertia reading at ADAPT_S."""
-    from propfail.spinup import N_ADAPT, inertia_delta, inertia_reading
+    from propfail.spinup import ADAPT_S, N_ADAPT, inertia_delta, inertia_reading
 
     v = propfail.Vehicle.paper(f_max=7.6)
     hover = _adaptive(adapt_inertia=np.linspace(0.3, -0.3, N_ADAPT))
@@ -721,14 +721,13 @@ def test_inertia_band_switches_the_law_where_the_reading_is_below():
                 for name, law, bands in (("banded", hover, ((-0.5, band),)), ("hover", hover, ()), ("band", band, ()))}
     envs = {name: _batch(16, 11, **kw) for name in policies}
     acts: dict[str, list] = {name: [] for name in policies}
-    rates0 = envs["banded"][1][:, propfail.OBS["rates"]].astype(np.float64)
+    rates = lambda name: envs[name][1][:, propfail.OBS["rates"]].astype(np.float64)  # noqa: E731
+    rates0 = rates("banded")
     for k in range(60):
+        if k == int(round(ADAPT_S * 100.0)):  # what the banded policy reads
+            reading = inertia_delta(inertia_reading(rates0, rates("banded")), policies["banded"]._nominal_reading)
         for name, policy in policies.items():
             env, obs = envs[name]
-            if k == 10:  # ADAPT_S: what the banded policy reads
-                if name == "banded":
-                    reading = inertia_delta(inertia_reading(rates0, obs[:, propfail.OBS["rates"]].astype(np.float64)),
-                                            policy._nominal_reading)
             a, _ = policy.predict(obs)
             acts[name].append(a)
             envs[name] = (env, env.step(a)[0])

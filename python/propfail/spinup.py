@@ -532,7 +532,7 @@ class SpinUpPolicy(Policy):
         # a law without one of the shifts has zero rows for it (`_stack`): it adds nothing
         shift = p["adapt"][now] * vehicle_delta(self._hover_thrust[now], f1[now], self.vehicle)[:, None]
         if p["adaptive_i"][now].any():
-            d_i = inertia_delta(inertia_reading(self._rates0[now], rates[now]), self._nominal_reading)
+            d_i = self._inertia_delta(now, rates)
             shift = shift + p["adapt_i"][now] * d_i[:, None]
             if p["adaptive_il"][now].any():
                 shift = shift + p["adapt_il"][now] * np.minimum(d_i, 0.0)[:, None]
@@ -546,14 +546,17 @@ class SpinUpPolicy(Policy):
         """Schedule with inertia bands: the first regime's envs read below a band's bound fly its law."""
         if self.schedule is None or not len(self._bands) or not envs.any():
             return
-        d_i = inertia_delta(inertia_reading(self._rates0[envs], rates[envs]), self._nominal_reading)
-        band = np.searchsorted(self._bands, d_i, side="right")  # the first bound above the reading
+        band = np.searchsorted(self._bands, self._inertia_delta(envs, rates), side="right")  # the first bound above the reading
         move = band < len(self._bands)
         idx = np.flatnonzero(envs)[move]
         law = len(self.schedule.regimes) + band[move]
         self.regime[idx] = law
         for k in self._KEYS:
             self._p[k][idx] = self._tables[k][law]
+
+    def _inertia_delta(self, envs: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """`inertia_delta` of `envs` from their rates at the first step and now."""
+        return inertia_delta(inertia_reading(self._rates0[envs], rates[envs]), self._nominal_reading)
 
     def without_bands(self) -> "SpinUpPolicy":
         """This policy without its schedule's inertia bands (itself if it has none); fresh memory."""

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -68,13 +69,17 @@ def grid_points(folders: list[Path]) -> list[dict]:
     return pts
 
 
+def _mass_row(pts: list[dict], mass_kg: float) -> np.ndarray:
+    """(2, K): the inertia ratios and floors (m) of one mass's grid points, by ratio."""
+    return np.array(sorted((p["ratio"], p["floor_m"]) for p in pts if p["mass_kg"] == mass_kg)).T
+
+
 def crossing(pts: list[dict], bound: float) -> list[tuple[float, float]]:
     """(T/W, r*) per mass: the inertia ratio where the floor crosses `bound`."""
     out = []
     for m in sorted({p["mass_kg"] for p in pts}):
-        row = sorted((p["ratio"], p["floor_m"]) for p in pts if p["mass_kg"] == m)
         t_w = next(p["t_w"] for p in pts if p["mass_kg"] == m)
-        r, fl = np.array(row).T
+        r, fl = _mass_row(pts, m)
         if len(r) < 2:
             continue
         if fl.min() > bound:  # nowhere within: extrapolate from the two highest ratios
@@ -87,21 +92,23 @@ def crossing(pts: list[dict], bound: float) -> list[tuple[float, float]]:
     return sorted(out)
 
 
-def ceiling(cross: list[tuple[float, float]], mass: tuple, inertia: tuple, f_max: tuple, n: int, seed: int) -> dict:
-    """The share of a row's vehicles with ratio >= r*(T/W), r* linear in T/W (extrapolated)."""
+def draw_vehicles(mass: tuple, inertia: tuple, f_max: tuple, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A row's vehicles as the env draws them: their inertia ratios (x nominal) and T/W."""
     rng = np.random.default_rng(seed)
     v = propfail.Vehicle.paper(f_max=7.6)
     m = v.mass * rng.uniform(*mass, n)
     ratio = rng.uniform(*inertia, n) / rng.uniform(*inertia, n)  # I_zz scale / I_xx scale
-    t_w = rng.uniform(*f_max, n) / (m * v.gravity)
+    return ratio, rng.uniform(*f_max, n) / (m * v.gravity)
+
+
+def ceiling(cross: list[tuple[float, float]], ratio: np.ndarray, t_w: np.ndarray) -> float:
+    """The share of the vehicles (`draw_vehicles`) with ratio >= r*(T/W), r* linear in T/W (extrapolated)."""
     tw, rs = np.array(cross).T
     slope = np.polyfit(tw, rs, 1)[0] if len(tw) > 1 else 0.0
     r_star = np.interp(t_w, tw, rs)
     r_star = np.where(t_w < tw[0], rs[0] + slope * (t_w - tw[0]), r_star)
     r_star = np.where(t_w > tw[-1], rs[-1] + slope * (t_w - tw[-1]), r_star)
-    ok = ratio >= r_star
-    return {"ceiling": float(ok.mean()), "ratio_below_0.9": float((ratio < 0.9).mean()),
-            "t_w_range": [float(t_w.min()), float(t_w.max())]}
+    return float((ratio >= r_star).mean())
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -119,17 +126,18 @@ def main(argv: list[str] | None = None) -> None:
     check = None
     if (SEARCHES / CHECK / "summary.json").exists():
         c = grid_points([SEARCHES / CHECK])[0]
-        row = sorted((p["ratio"], p["floor_m"]) for p in pts if p["mass_kg"] == c["mass_kg"])
-        pred = float(np.interp(c["ratio"], *np.array(row).T))
+        pred = float(np.interp(c["ratio"], *_mass_row(pts, c["mass_kg"])))
         check = {**c, "interpolated_from_i_zz_row_m": round(pred, 2)}
         print(f"check, ratio {c['ratio']:.3f} through I_xx x 1.1: {c['floor_m']:.1f} m found; the I_zz row "
               f"interpolates {pred:.1f} m")
     rows = {}
     for name, mass, inertia, f_max, bound in ROWS:
         cross = crossing(pts, bound)
-        c = ceiling(cross, mass, inertia, f_max, args.samples, args.seed)
+        ratio, t_w = draw_vehicles(mass, inertia, f_max, args.samples, args.seed)
+        c = {"ceiling": ceiling(cross, ratio, t_w), "ratio_below_0.9": float((ratio < 0.9).mean()),
+             "t_w_range": [float(t_w.min()), float(t_w.max())]}
         # how much the ceiling moves if a better search found floors LOWER_BY m lower everywhere
-        lower = ceiling(crossing(pts, bound + LOWER_BY), mass, inertia, f_max, args.samples, args.seed)["ceiling"]
+        lower = ceiling(crossing(pts, bound + LOWER_BY), ratio, t_w)
         rows[name] = {"bound_m": bound, "mass_scale": mass, "inertia_scale": inertia, "f_max_n": f_max,
                       "ratio_crossing_by_t_w": [[round(a, 4), round(b, 4)] for a, b in cross], **c,
                       f"ceiling_floors_{LOWER_BY:.0f}m_lower": lower}
@@ -138,7 +146,7 @@ def main(argv: list[str] | None = None) -> None:
               f" floors {LOWER_BY:.0f} m lower: {100 * lower:.1f} %)")
     if args.out:
         res = {"command": "python training/experiments/spinup_feasibility.py " + " ".join(
-            argv if argv is not None else __import__("sys").argv[1:]), "samples": args.samples, "seed": args.seed,
+            argv if argv is not None else sys.argv[1:]), "samples": args.samples, "seed": args.seed,
             "grid": pts, "check": check, "rows": rows}
         Path(args.out).write_text(json.dumps(res, indent=1) + "\n")
 

@@ -35,8 +35,10 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     if len(args.band) != len(args.below):
         ap.error(f"--band and --below pair up: got {len(args.band)} and {len(args.below)}")
-    base = SpinUpSchedule.load(Path(args.base) / "policy.json")
     runs = [Path(b) for b in args.band if b != "base"]
+    if not runs:
+        ap.error("--band: at least one must be a run (every 'base' would compose the base schedule again)")
+    base = SpinUpSchedule.load(Path(args.base) / "policy.json")
     laws = [base.regimes[0][1] if b == "base" else SpinUpSchedule.load(Path(b) / "policy.json").regimes[0][1] for b in args.band]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
