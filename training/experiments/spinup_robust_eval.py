@@ -9,6 +9,7 @@ saved law/schedule json): the level hover (`LoseThree-v0`, <= 100 m), the random
     python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 --hold arrest --handover arrest
     python training/experiments/spinup_robust_eval.py RUN --in-flight [--in-flight-fixed]
     python training/experiments/spinup_robust_eval.py RUN --split --episodes 300 --seed 777
+    python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 --planned '{}' --only-robust
 
 With --split, the vehicle-spread row's success and median loss by the vehicle's thrust-to-weight
 ratio and its inertia ratio I_zz / I_xx (against the nominal's), from the episodes' drawn vehicles
@@ -24,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -90,12 +92,20 @@ def print_split(m: dict, episodes: int, seed: int, nominal, env_id: str = ENV, e
 
 
 def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = "position", handover: str = "orbit",
-             split: bool = False) -> dict:
+             split: bool = False, plan: dict | None = None) -> dict:
+    """With `plan` (PlanConfig fields), `propfail.planner.PlannedSpinUp` over the schedule flies instead."""
     probe = gym.make(ENV)  # the nominal vehicle, as load_policy builds it (the run's env kwargs: the task's)
     out = {}
     for name, kw, bound in rows:
         sc = Scenario(name, ENV, kw, rule=SuccessRule(arrest=True, max_altitude_loss=bound))
-        log = run_scenario(sc, SpinUpPolicy.for_env(sched, probe, hold=hold, handover=handover), episodes, seed)
+        if plan is None:
+            policy = SpinUpPolicy.for_env(sched, probe, hold=hold, handover=handover)
+        else:
+            from propfail.planner import PlanConfig, PlannedSpinUp
+
+            policy = PlannedSpinUp.for_env(probe, sched, PlanConfig(**plan))
+        t0 = time.perf_counter()
+        log = run_scenario(sc, policy, episodes, seed)
         m = episode_metrics(sc.rule, log)
         if split and kw is ROBUST:
             out["split"] = print_split(m, episodes, seed, probe.unwrapped.config.vehicle)
@@ -106,6 +116,8 @@ def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = 
                      "alt_p90_m": float(np.percentile(a, 90)), "alt_min_m": float(a.min()),
                      "within_3m": float((m["success"] & (a <= 3.0)).mean())}
         r = out[name]
+        if plan is not None:
+            r["wall_s_per_episode"] = round((time.perf_counter() - t0) / episodes, 2)
         print(f"{name:28s} success {100 * r['success']:5.1f} % (<= {bound:.0f} m; <= 100 m: {100 * r['success_100m']:5.1f} %)  "
               f"term {100 * r['terminated']:4.1f} %  alt median {r['alt_median_m']:6.2f}  p90 {r['alt_p90_m']:6.2f}  "
               f"min {r['alt_min_m']:6.2f}  within 3 m {100 * r['within_3m']:5.1f} %", flush=True)
@@ -170,11 +182,16 @@ def main() -> None:
     ap.add_argument("--in-flight-fixed", action="store_true", help="--in-flight without the inertia shift")
     ap.add_argument("--successive", action="store_true",
                     help="also Successive-v0 with the schedule taking the third loss, and with the RecoveryController keeping it")
+    ap.add_argument("--planned", default=None, metavar="JSON",
+                    help="fly propfail.planner.PlannedSpinUp over the schedule instead, with these PlanConfig fields ('{}': the defaults)")
     ap.add_argument("--json", default=None, help="write the figures here")
     a = ap.parse_args()
     rows = ROWS[:2] if a.only_robust else ROWS
     sched = load_schedule(a.policy, a.hover_law)
-    out = evaluate(sched, rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover, a.split)
+    plan = None if a.planned is None else json.loads(a.planned)
+    out = evaluate(sched, rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover, a.split, plan)
+    if plan is not None:
+        out["plan"] = plan
     if a.in_flight or a.in_flight_fixed:
         out.update(evaluate_in_flight(sched, a.episodes, a.seed, a.in_flight_fixed, a.split))
     if a.successive:

@@ -35,12 +35,15 @@ def policy_dir(env_id: str) -> Path:
 
 
 #: The kinds of shipped policy `load_policy` can be asked for besides the default.
-KINDS = ("searched",)
+#: "searched": the CMA-ES spin-up schedule; "planned": that schedule with each hover start's law
+#: planned on a model of the vehicle it identifies (`propfail.planner.PlannedSpinUp`).
+KINDS = ("searched", "planned")
 
 
 def _kind_dir(env_id: str, kind: Any) -> Path:
     """The shipped folder of `kind`: "searched" is the CMA-ES spin-up law (`<EnvName>-searched/`
-    where a network ships as the default, else the default folder if it holds the law)."""
+    where a network ships as the default, else the default folder if it holds the law); "planned"
+    plans over that law."""
     if not isinstance(kind, str):
         raise TypeError(f"kind: expected None or one of {list(KINDS)}, got {type(kind).__name__}")
     if kind not in KINDS:
@@ -54,7 +57,9 @@ def _kind_dir(env_id: str, kind: Any) -> Path:
 def load_policy(env_id: str, path: str | Path | None = None, kind: str | None = None):
     """The learned policy for `env_id`: the shipped one in `policy_dir(env_id)` (the package's
     `policies/shipped/<EnvName>/`, or `$PROPFAIL_POLICIES/<EnvName>/`), or the run or
-    policy folder `path`, or (`kind="searched"`) the shipped searched spin-up law for the id. An SB3 folder (`model.zip`, `vecnormalize.pkl`, `config.yml`) gives a
+    policy folder `path`, or (`kind="searched"`) the shipped searched spin-up law for the id, or
+    (`kind="planned"`, `LoseThree-v0`) that law with every hover start's law planned for the
+    vehicle it identifies (`propfail.planner.PlannedSpinUp`, default `PlanConfig`). An SB3 folder (`model.zip`, `vecnormalize.pkl`, `config.yml`) gives a
     `LearnedPolicy` (loaded on CPU; PPO or SAC from `config.yml`); a policy-search folder
     (`policy.json`, `config.yml` with algo `cmaes`) gives a `propfail.spinup.SpinUpPolicy`.
 
@@ -74,7 +79,7 @@ def load_policy(env_id: str, path: str | Path | None = None, kind: str | None = 
         raise ValueError(f"{folder}: the policy was trained on {config['env_id']!r}, not {env_id!r}")
     algo = str(config.get("algo", "ppo")).lower()
     if algo == "cmaes":
-        return _load_spin_up(env_id, folder, config)
+        return _load_spin_up(env_id, folder, config, planned=kind == "planned")
     missing = [n for n in ("model.zip", "vecnormalize.pkl") if not (folder / n).is_file()]
     if missing:
         raise FileNotFoundError(f"{where} for {env_id!r} in {folder} (missing {', '.join(missing)})")
@@ -89,8 +94,8 @@ def load_policy(env_id: str, path: str | Path | None = None, kind: str | None = 
     return LearnedPolicy(model, ObsNormalizer.from_pickle(folder / "vecnormalize.pkl"), config, folder)
 
 
-def _load_spin_up(env_id: str, folder: Path, config: dict[str, Any]):
-    """A policy-search folder -> SpinUpPolicy for the env kwargs it was trained with."""
+def _load_spin_up(env_id: str, folder: Path, config: dict[str, Any], planned: bool = False):
+    """A policy-search folder -> SpinUpPolicy (`planned`: PlannedSpinUp) for the env kwargs it was trained with."""
     import gymnasium as gym
 
     from ..spinup import SpinUpPolicy, SpinUpSchedule
@@ -100,6 +105,10 @@ def _load_spin_up(env_id: str, folder: Path, config: dict[str, Any]):
     law = SpinUpSchedule.load(folder / "policy.json")
     env = gym.make(env_id, **(config.get("env_kwargs") or {}))
     try:
+        if planned:
+            from ..planner import PlannedSpinUp
+
+            return PlannedSpinUp.for_env(env, law)
         return SpinUpPolicy.for_env(law, env)
     finally:
         env.close()

@@ -179,9 +179,14 @@ def episode_costs(sc: Scenario, log: dict[str, np.ndarray]) -> tuple[np.ndarray,
     last = sc.rule.tail_steps(float(log["dt"]))
     vz_tail = np.abs(log["obs"][-last:, :, OBS["vel"]][..., 2]).max(axis=0)
     flown = alive.sum(axis=0) / alive.shape[0]  # (of the logged steps)
-    cost = np.where(m["terminated"], 350.0 + 100.0 * (1.0 - flown),
-                    m["altitude_loss"] + 30.0 * ~m["success"] + 5.0 * np.minimum(vz_tail, 10.0))
-    return cost, m
+    return outcome_cost(m["terminated"], flown, m["altitude_loss"], m["success"], vz_tail), m
+
+
+def outcome_cost(terminated: np.ndarray, flown: np.ndarray, altitude_loss: np.ndarray, success: np.ndarray,
+                 vz_tail: np.ndarray) -> np.ndarray:
+    """The module doc's cost of episodes: whether each crashed or left the box, the share of
+    it flown, the altitude lost (m), whether it is a success, and its max |v_z| over the tail (m/s)."""
+    return np.where(terminated, 350.0 + 100.0 * (1.0 - flown), altitude_loss + 30.0 * ~success + 5.0 * np.minimum(vz_tail, 10.0))
 
 
 def fly(space: SearchSpace, thetas: list[np.ndarray], sc: Scenario, episodes: int, seed: int, vehicle: Any,
