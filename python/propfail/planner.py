@@ -181,6 +181,16 @@ class PlannedSpinUp(SpinUpPolicy):
         #: altitude the plan loses there (m), and the planned law
         self.plans: dict[int, dict[str, Any]] = {}
 
+    def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
+        # a call that raises leaves the planner's own memory as it was too (`SpinUpPolicy._act`
+        # restores the rest)
+        saved = (self._obs0.copy(), self._rates_hist.copy(), self.identified.copy(), dict(self.plans))
+        try:
+            return super()._act(obs, state, starts, deterministic)
+        except BaseException:
+            self._obs0, self._rates_hist, self.identified, self.plans = saved
+            raise
+
     def _act_step(self, obs: np.ndarray, state: Any):
         k = self._step.copy()
         first = k == 0
@@ -263,8 +273,8 @@ class PlannedSpinUp(SpinUpPolicy):
         from .training.search import SearchSpace
 
         pc = self.plan
-        space = SearchSpace(open_loop=True, knots_s=PLAN_KNOTS_S)
-        base = [_law_of(self._p, e) for e in envs]
+        space = SearchSpace(hidden=self._hidden, open_loop=True, knots_s=PLAN_KNOTS_S)
+        base = [_law_of(self._p, e, self._hidden) for e in envs]
         x0 = [space.theta(law) for law in base]
         stds = np.concatenate([[pc.sigma_phase_s / 0.1] * 2, [pc.sigma_rate_error / 2.0, pc.sigma_up / 0.02],
                                [pc.sigma_weight] * (space.dim - 4)])
@@ -355,16 +365,17 @@ def _planned(law: SpinUpLaw) -> SpinUpLaw:
     return law if law.full_thrust_s >= ADAPT_S else dataclasses.replace(law, full_thrust_s=ADAPT_S)
 
 
-def _law_of(p: dict[str, np.ndarray], e: int) -> SpinUpLaw:
-    """The law env `e` flies now (its parameter rows after the schedule's shifts), with the plan's knots."""
-    rows = p["w"][e]
-    knots = p["knots"][e]
-    law = SpinUpLaw(full_thrust_s=float(p["t_full"][e]), coast_s=float(p["t_coast"][e] - p["t_full"][e]),
-                    weights=tuple(float(w) for w in rows[0]), handover_rate_error=float(p["rate_err"][e]),
-                    handover_up=float(p["up"][e]), handover_hold_s=float(p["hold_s"][e]))
-    if len(rows) > 1 and not np.allclose(rows, rows[:1]):
-        raise ValueError(f"knots: the planner starts from a law constant in time, got knots {knots.tolist()}")
-    return law
+def _law_of(p: dict[str, np.ndarray], e: int, hidden: int) -> SpinUpLaw:
+    """The law env `e` flies now (its parameter rows after the schedule's shifts), its weights
+    taken at the plan's knots (the same law where they are constant in time)."""
+    from .spinup import _weights_at
+
+    t = np.asarray(PLAN_KNOTS_S)
+    rows = _weights_at(t, np.repeat(p["knots"][e][None], len(t), axis=0), np.repeat(p["w"][e][None], len(t), axis=0))
+    return SpinUpLaw(full_thrust_s=float(p["t_full"][e]), coast_s=float(p["t_coast"][e] - p["t_full"][e]),
+                     weights=tuple(float(w) for w in rows.ravel()), knots_s=PLAN_KNOTS_S,
+                     handover_rate_error=float(p["rate_err"][e]), handover_up=float(p["up"][e]),
+                     handover_hold_s=float(p["hold_s"][e]), hidden=hidden)
 
 
 def _rows(law: SpinUpLaw) -> dict[str, Any]:

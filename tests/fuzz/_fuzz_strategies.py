@@ -921,8 +921,8 @@ def recovery_options(draw):
 @st.composite
 def nominal_policy_spec(draw):
     """A policy that builds: the ops (predict, reset, pickle) are what is fuzzed."""
-    kind = draw(st.sampled_from(["lqr"] * 4 + ["spinup", "learned", "recovery"]))
-    if kind == "spinup":
+    kind = draw(st.sampled_from(["lqr"] * 4 + ["spinup", "learned", "recovery", "planned"]))
+    if kind in ("spinup", "planned"):
         lost = (2, 3, 4)
     elif kind == "recovery":  # the env the observations come from: healthy or any lost set
         lost = draw(st.sampled_from([(), (4,), (2, 4), (2, 3, 4)]))
@@ -935,14 +935,15 @@ def nominal_policy_spec(draw):
     handover = draw(st.one_of(st.none(), handover_kw().filter(lambda h: h[1] == VALID).map(lambda h: h[0]))) \
         if kind == "learned" else None
     # a spin-up law that adapts to the vehicle reads it ADAPT_S in (5 predicts at 50 Hz)
-    adaptive = draw(st.booleans()) if kind == "spinup" else False
-    adaptive_inertia = draw(st.booleans()) if kind == "spinup" else False  # (its nominal reading: a flight at control_hz)
-    adaptive_inertia_low = draw(st.booleans()) if kind == "spinup" else False
+    spin = kind in ("spinup", "planned")  # (the planner flies a spin-up schedule and plans over it)
+    adaptive = draw(st.booleans()) if spin else False
+    adaptive_inertia = draw(st.booleans()) if spin else False  # (its nominal reading: a flight at control_hz)
+    adaptive_inertia_low = draw(st.booleans()) if spin else False
     # a schedule with inertia bands switches laws by the reading (the last band maybe open above)
-    bands = draw(st.sampled_from([(), (-0.5,), (-0.5, 0.8, math.inf), (math.inf,)])) if kind == "spinup" else ()
+    bands = draw(st.sampled_from([(), (-0.5,), (-0.5, 0.8, math.inf), (math.inf,)])) if spin else ()
     # the spin-up's memory for each hold and hand-over, and weights varying in time
     hold = draw(st.sampled_from(["position", "velocity", "arrest"])) if kind == "spinup" else "position"
-    knotted = draw(st.booleans()) if kind == "spinup" else False
+    knotted = draw(st.booleans()) if spin else False
     spin_handover = draw(st.sampled_from(["orbit", "arrest"])) if kind == "spinup" else "orbit"
     return {"kind": kind, "vehicle": vd if kind == "learned" else ("__vehicle__", vd), "lost": lost, "adaptive": adaptive,
             "adaptive_inertia": adaptive_inertia, "adaptive_inertia_low": adaptive_inertia_low, "bands": bands,

@@ -676,7 +676,7 @@ def make_policy(p: dict[str, Any]):
     if kind == "lqr":
         return LqrPolicy(build_value(p["vehicle"]), build_value(p["lost"]), build_value(p["control_hz"]),
                          **build_value(p["options"]))
-    if kind == "spinup":
+    if kind in ("spinup", "planned"):
         from propfail.spinup import N_ADAPT, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
 
         adapt = tuple(np.linspace(-0.2, 0.2, N_ADAPT)) if p.get("adaptive") else ()
@@ -689,6 +689,14 @@ def make_policy(p: dict[str, Any]):
         bands = tuple((b, dataclasses.replace(law, full_thrust_s=0.2 + 0.1 * i, weights=weights[::-1]))
                       for i, b in enumerate(p.get("bands", ())))
         sched = SpinUpSchedule(((math.inf, law),), bands)
+        if kind == "planned":  # a plan as small as it gets (one generation of two, 3 s ahead)
+            from propfail import EnvConfig
+            from propfail.envs.tasks import TASKS
+            from propfail.planner import PlanConfig, PlannedSpinUp
+
+            config = EnvConfig(**{**TASKS["propfail/LoseThree-v0"], "vehicle": build_value(p["vehicle"]),
+                                  "control_hz": build_value(p["control_hz"])})
+            return PlannedSpinUp(sched, config, PlanConfig(generations=1, popsize=2, horizon_s=3.0))
         return SpinUpPolicy(sched, build_value(p["vehicle"]), build_value(p["control_hz"]), hold=p.get("hold", "position"),
                             handover=p.get("spin_handover", "orbit"),
                             **build_value(p["options"]))
