@@ -48,7 +48,7 @@ SPEED_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
 class PlanConfig:
     """How hard `PlannedSpinUp` plans (per hover start: generations x popsize model episodes)."""
 
-    generations: int = 40
+    generations: int = 60
     popsize: int = 16
     #: Step sizes of the search, per unit: the burst and coast (s), the hand-over's rate error
     #: (rad/s) and its `up` bound, and each weight.

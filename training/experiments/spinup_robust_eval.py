@@ -23,6 +23,7 @@ dropped, its inertia shift kept; --in-flight-fixed drops that too).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import time
@@ -191,7 +192,9 @@ def main() -> None:
     plan = None if a.planned is None else json.loads(a.planned)
     out = evaluate(sched, rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover, a.split, plan)
     if plan is not None:
-        out["plan"] = plan
+        from propfail.planner import PlanConfig
+
+        out["plan"] = dataclasses.asdict(PlanConfig(**plan))  # (resolved: the defaults it ran with too)
     if a.in_flight or a.in_flight_fixed:
         out.update(evaluate_in_flight(sched, a.episodes, a.seed, a.in_flight_fixed, a.split))
     if a.successive:
