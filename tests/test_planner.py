@@ -56,13 +56,14 @@ def test_states_from_obs_inverts_the_observation():
     np.testing.assert_allclose(back[:, 10:], x[:, 10:], rtol=1e-6, atol=1e-5)
 
 
-def test_identifies_mass_thrust_limit_and_inertias_in_the_burst():
-    venv = _venv(6, **SPREAD)
+def test_identifies_mass_thrust_limit_inertias_and_motor_in_the_burst():
+    venv = _venv(6, **SPREAD, motor_time_scale=(0.8, 1.2))
     policy = PlannedSpinUp.for_env(venv, plan=PlanConfig(generations=0, popsize=2, horizon_s=3.0))
     _fly(policy, venv, range(40, 46), 11)
     nominal = venv.config.vehicle
-    truth = np.array([(v.mass, v.f_max, v.inertia_total[0] / nominal.inertia_total[0], v.inertia_total[2] / nominal.inertia_total[2])
-                      for v in venv.batch.vehicles()])
+    truth = np.array([(v.mass, v.f_max, v.inertia_total[0] / nominal.inertia_total[0], v.inertia_total[2] / nominal.inertia_total[2],
+                       v.sigma_mot) for v in venv.batch.vehicles()])
+    assert np.ptp(truth[:, 4]) > 1e-3  # (the motors differ)
     np.testing.assert_allclose(policy.identified, truth, rtol=1e-5)
     venv.close()
 
@@ -125,7 +126,7 @@ def test_plan_config_rejects_bad_values(field, value):
     ("propfail/LoseThree-v0", {"sensors": "mocap"}, "sensors"),
     ("propfail/LoseThree-v0", {"action_delay": 0.01}, "action_delay"),
     ("propfail/LoseThree-v0", {"failure_time": 1.0}, "failure_time"),
-    ("propfail/LoseThree-v0", {"motor_time_scale": (0.8, 1.2)}, "motor_time_scale"),
+    ("propfail/LoseThree-v0", {"kappa_f_scale": (0.9, 1.1)}, "kappa_f_scale"),
     ("propfail/LoseTwo-v0", {}, "lost"),
 ])
 def test_for_env_rejects_what_the_model_does_not_cover(env_id, kw, field):

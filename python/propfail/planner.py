@@ -5,10 +5,9 @@ rest on a model of it (issue 12, "what the physics allows" for a policy that rea
 the full-thrust burst of a hover start, replaces each such episode's law by one planned for it:
 
 1. *Identification*: the weight from propeller 1's thrust at the first step (a hover: a quarter
-   of it), the thrust limit from its thrust at `ADAPT_S` (the first-order motor's lag undone,
-   as `vehicle_delta` reads it), and the roll/pitch and yaw inertias by Gauss-Newton on the
-   body rates of the first 0.1 s, each iteration a batch of model flights from the observed
-   start at full thrust.
+   of it); the thrust limit, the roll/pitch and yaw inertias and the motor time constant by
+   Gauss-Newton on the body rates and propeller 1's thrust over the first 0.1 s, each
+   iteration a batch of model flights from the observed start at full thrust.
 2. *Planning*: CMA-ES (the `cma` package) over a time-varying linear law (`SpinUpLaw` with
    `knots_s`, the trajectory search's `tvlinear` family), started from the law the schedule
    flies for this vehicle, every candidate flown to the end of the episode on the identified
@@ -116,8 +115,8 @@ class _Model:
         from . import BatchEnv, EnvConfig
 
         kw = config.kwargs()
-        kw.update(mass_scale=1.0, inertia_scale=1.0, f_max=float(config.vehicle.f_max), init_tilt_max=0.0, init_rate_max=0.0,
-                  init_vel_max=0.0, init_pos_max=0.0, random_yaw=False)
+        kw.update(mass_scale=1.0, inertia_scale=1.0, f_max=float(config.vehicle.f_max), motor_time_scale=1.0,
+                  init_tilt_max=0.0, init_rate_max=0.0, init_vel_max=0.0, init_pos_max=0.0, random_yaw=False)
         self.config = EnvConfig(**kw)
         self.batch = BatchEnv(self.config, n, 0, 1)
         self.batch.reset(seed=0)
@@ -129,15 +128,17 @@ class _Model:
         return self.batch.observe()
 
 
-def _vehicle(nominal: Any, mass: float, f_max: float, s_xx: float, s_zz: float) -> Any:
+def _vehicle(nominal: Any, mass: float, f_max: float, s_xx: float, s_zz: float, sigma_mot: float) -> Any:
     ixx, iyy, izz = nominal.inertia_total
-    return nominal.replace(mass=float(mass), f_max=float(f_max), inertia_total=[ixx * s_xx, iyy * s_xx, izz * s_zz])
+    return nominal.replace(mass=float(mass), f_max=float(f_max), inertia_total=[ixx * s_xx, iyy * s_xx, izz * s_zz],
+                           sigma_mot=float(sigma_mot))
 
 
 class PlannedSpinUp(SpinUpPolicy):
     """`SpinUpPolicy` over `schedule` whose hover starts fly a law planned for their vehicle
     (see the module doc). Build it with `PlannedSpinUp.for_env(env)`; `plan` sets the effort.
-    `identified` holds per env (mass kg, f_max N, I_xx scale, I_zz scale) once read, `plans` what
+    `identified` holds per env (mass kg, f_max N, I_xx scale, I_zz scale, motor time constant s)
+    once read, `plans` what
     was planned."""
 
     def __init__(self, schedule: SpinUpLaw | SpinUpSchedule, config: Any, plan: PlanConfig = PlanConfig()):
@@ -145,13 +146,15 @@ class PlannedSpinUp(SpinUpPolicy):
             raise TypeError(f"plan: expected a PlanConfig, got {type(plan).__name__}")
         super().__init__(schedule, config.vehicle, config.control_hz)
         self.plan, self.env_config = plan, config
+        self._fit_motor = config.kwargs()["motor_time_scale"] != 1.0
         self._n_id = int(round(ADAPT_S / self.dt))
 
     @classmethod
     def for_env(cls, env: Any, schedule: SpinUpLaw | SpinUpSchedule | None = None,  # type: ignore[override]
                 plan: PlanConfig = PlanConfig()) -> "PlannedSpinUp":
         """For a LoseThree-v0-like env: propellers 2-4 lost at t = 0, exact observations, and no
-        randomisation the model does not identify (mass, inertia and f_max may vary).
+        randomisation the model does not identify (mass, inertia, f_max and the motor time
+        constant may vary).
         `schedule`: None, the shipped searched one."""
         from .policies.observation import env_config
 
@@ -159,13 +162,14 @@ class PlannedSpinUp(SpinUpPolicy):
         kw = cfg.kwargs()
         needs = {"lost": (tuple(sorted(cfg.lost)), LOST), "failure_time": (cfg.failure_time, 0.0), "failures": (kw["failures"], None),
                  "sensors": (kw["sensors"], "ideal"), "obs_delay": (kw["obs_delay"], 0.0), "action_delay": (kw["action_delay"], 0.0),
-                 "motor_time_scale": (kw["motor_time_scale"], 1.0), "kappa_f_scale": (kw["kappa_f_scale"], 1.0),
+                 "kappa_f_scale": (kw["kappa_f_scale"], 1.0),
                  "arm_length_scale": (kw["arm_length_scale"], 1.0), "com_offset_max": (kw["com_offset_max"], 0.0),
                  "wind": (kw["wind"], None), "thrust_loss": (kw["thrust_loss"], 0.0), "start": (cfg.start, "hover")}
         for name, (got, want) in needs.items():
             if got != want:
                 raise ValueError(f"{name}: the planner models a hover start with propellers {LOST} lost at t = 0, seen exactly, "
-                                 f"and nothing randomised but mass, inertia and f_max: needs {want!r}, the env has {got!r}")
+                                 f"and nothing randomised but mass, inertia, f_max and the motor time constant: needs {want!r}, "
+                                 f"the env has {got!r}")
         if schedule is None:
             from .policies.loading import load_policy
 
@@ -175,8 +179,8 @@ class PlannedSpinUp(SpinUpPolicy):
     def _allocate(self, n: int) -> None:
         super()._allocate(n)
         self._obs0 = np.zeros((n, 26), dtype=np.float32)
-        self._rates_hist = np.zeros((n, self._n_id + 1, 3))
-        self.identified = np.full((n, 4), np.nan)
+        self._hist = np.zeros((n, self._n_id + 1, 4))  # body rates and propeller 1's thrust, steps 0 .. ADAPT_S
+        self.identified = np.full((n, 5), np.nan)
         #: per env index, its last plan: the schedule's and the plan's cost on the model, the
         #: altitude the plan loses there (m), and the planned law
         self.plans: dict[int, dict[str, Any]] = {}
@@ -184,11 +188,11 @@ class PlannedSpinUp(SpinUpPolicy):
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
         # a call that raises leaves the planner's own memory as it was too (`SpinUpPolicy._act`
         # restores the rest)
-        saved = (self._obs0.copy(), self._rates_hist.copy(), self.identified.copy(), dict(self.plans))
+        saved = (self._obs0.copy(), self._hist.copy(), self.identified.copy(), dict(self.plans))
         try:
             return super()._act(obs, state, starts, deterministic)
         except BaseException:
-            self._obs0, self._rates_hist, self.identified, self.plans = saved
+            self._obs0, self._hist, self.identified, self.plans = saved
             raise
 
     def _act_step(self, obs: np.ndarray, state: Any):
@@ -196,7 +200,8 @@ class PlannedSpinUp(SpinUpPolicy):
         first = k == 0
         self._obs0[first] = obs[first]
         early = k <= self._n_id
-        self._rates_hist[early, k[early]] = obs[early][:, OBS["rates"]]
+        self._hist[early, k[early], :3] = obs[early][:, OBS["rates"]]
+        self._hist[early, k[early], 3] = obs[early][:, OBS["thrust"]][:, 0]
         return super()._act_step(obs, state)
 
     def _adapt(self, f1: np.ndarray, rates: np.ndarray) -> None:
@@ -210,13 +215,14 @@ class PlannedSpinUp(SpinUpPolicy):
         ident = self._identify(envs, f1[envs])
         # a reading no vehicle of the model's family gives (not a hover at the first step, say)
         # leaves the schedule's law in place
-        nominal = np.array([self.vehicle.mass, self.vehicle.f_max, 1.0, 1.0])
+        v = self.vehicle
+        nominal = np.array([v.mass, v.f_max, 1.0, 1.0, v.sigma_mot])
         ok = np.isfinite(ident).all(axis=1) & (ident > 0.5 * nominal).all(axis=1) & (ident < 2.0 * nominal).all(axis=1)
         self.identified[envs] = ident
         envs, ident = envs[ok], ident[ok]
         if not len(envs):
             return
-        vehicles = [_vehicle(self.vehicle, *row) for row in ident]
+        vehicles = [_vehicle(v, *row) for row in ident]
         laws = self._plan(envs, vehicles)
         K = len(PLAN_KNOTS_S)
         if self._p["w"].shape[1] < K:  # room for the plan's knots: the other envs' last row and knot repeat
@@ -233,7 +239,11 @@ class PlannedSpinUp(SpinUpPolicy):
     # -- identification ------------------------------------------------------------------------
 
     def _identify(self, envs: np.ndarray, f1_now: np.ndarray) -> np.ndarray:
-        """Per env (mass kg, f_max N, I_xx scale, I_zz scale) from its first ADAPT_S."""
+        """Per env (mass kg, f_max N, I_xx scale, I_zz scale, sigma_mot s) from its first ADAPT_S:
+        the mass from the hover thrust, the thrust limit read with the nominal motor lag, the
+        inertias by Gauss-Newton on the body rates over the burst (model flights); where the task
+        varies the motor, the thrust limit and the motor time constant too, on propeller 1's
+        thrust as well."""
         v = self.vehicle
         g, kf, sigma = v.gravity, v.kappa_f, v.sigma_mot
         n = len(envs)
@@ -242,27 +252,36 @@ class PlannedSpinUp(SpinUpPolicy):
             mass = 4.0 * f_hover / g
             lag = math.exp(-ADAPT_S / sigma) if sigma > 0 else 0.0
             w_h, w_now = np.sqrt(np.maximum(f_hover, 0.0) / kf), np.sqrt(np.maximum(f1_now, 0.0) / kf)
-            f_max = kf * ((w_now - w_h * lag) / (1.0 - lag)) ** 2
-        plausible = np.isfinite(mass) & (mass > 0) & np.isfinite(f_max) & (f_max > v.f_min)
-        theta = np.zeros((n, 2))  # log inertia scales (roll/pitch, yaw)
-        m_fit, f_fit = np.where(plausible, mass, v.mass), np.where(plausible, f_max, v.f_max)
+            f_read = kf * ((w_now - w_h * lag) / (1.0 - lag)) ** 2
+        plausible = np.isfinite(mass) & (mass > 0) & np.isfinite(f_read) & (f_read > v.f_min)
+        m_fit, f0 = np.where(plausible, mass, v.mass), np.where(plausible, f_read, v.f_max)
         x0 = states_from_obs(self._obs0[envs], np.asarray(self.env_config.setpoint), kf)
-        target = self._rates_hist[envs, 1:].reshape(n, -1)  # the observed rates of steps 1 .. ADAPT_S
-        eps = 1e-3
-        model = _Model(self.env_config, 3 * n)
-        full = np.tile(np.array([1.0, -1.0, -1.0, -1.0], dtype=np.float32), (3 * n, 1))
+        # residuals: the rates (rad/s) of steps 1 .. ADAPT_S, and where the task varies the motor
+        # 10 x the thrust (N); theta: log of the roll/pitch and yaw inertia scales, and then of
+        # the thrust limit over its reading and of the motor time constant over the nominal's
+        channels = [0, 1, 2, 3] if self._fit_motor else [0, 1, 2]
+        p = 4 if self._fit_motor else 2
+        target = (self._hist[envs, 1:] * [1.0, 1.0, 1.0, 10.0])[:, :, channels].reshape(n, -1)
+        theta = np.zeros((n, 4))
+        eps, k = 1e-3, p + 1
+        model = _Model(self.env_config, k * n)
+        full = np.tile(np.array([1.0, -1.0, -1.0, -1.0], dtype=np.float32), (k * n, 1))
+        probe = np.vstack([np.zeros(4), eps * np.eye(4)[:p]])
         for _ in range(self.plan.identify_iterations):
-            th = np.repeat(theta, 3, axis=0) + np.tile([[0.0, 0.0], [eps, 0.0], [0.0, eps]], (n, 1))
-            model.start(np.repeat(x0, 3, axis=0), [_vehicle(v, m, f, math.exp(a), math.exp(b))
-                                                    for (a, b), m, f in zip(th, np.repeat(m_fit, 3), np.repeat(f_fit, 3))])
-            traj = np.zeros((3 * n, self._n_id, 3))
+            th = np.repeat(theta, k, axis=0) + np.tile(probe, (n, 1))
+            model.start(np.repeat(x0, k, axis=0), [_vehicle(v, m, f * math.exp(c), math.exp(a), math.exp(b), sigma * math.exp(d))
+                                                    for (a, b, c, d), m, f in zip(th, np.repeat(m_fit, k), np.repeat(f0, k))])
+            traj = np.zeros((k * n, self._n_id, 4))
             for s in range(self._n_id):
-                traj[:, s] = model.batch.step(full, "disabled")[0][:, OBS["rates"]]
-            traj = traj.reshape(n, 3, -1)
-            J = np.stack([traj[:, 1] - traj[:, 0], traj[:, 2] - traj[:, 0]], axis=2) / eps
+                o = model.batch.step(full, "disabled")[0]
+                traj[:, s, :3] = o[:, OBS["rates"]]
+                traj[:, s, 3] = 10.0 * o[:, OBS["thrust"]][:, 0]
+            traj = traj[:, :, channels].reshape(n, k, -1)
+            J = np.stack([traj[:, j + 1] - traj[:, 0] for j in range(p)], axis=2) / eps
             step = np.array([np.linalg.lstsq(J[i], target[i] - traj[i, 0], rcond=None)[0] for i in range(n)])
-            theta = np.clip(theta + np.clip(np.nan_to_num(step), -0.3, 0.3), math.log(0.5), math.log(2.0))
-        return np.column_stack([np.where(plausible, mass, np.nan), f_max, np.exp(theta)])
+            theta[:, :p] = np.clip(theta[:, :p] + np.clip(np.nan_to_num(step), -0.3, 0.3), math.log(0.5), math.log(2.0))
+        return np.column_stack([np.where(plausible, mass, np.nan), f0 * np.exp(theta[:, 2]), np.exp(theta[:, 0]),
+                                np.exp(theta[:, 1]), sigma * np.exp(theta[:, 3])])
 
     # -- planning ------------------------------------------------------------------------------
 

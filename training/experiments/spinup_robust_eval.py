@@ -10,6 +10,7 @@ saved law/schedule json): the level hover (`LoseThree-v0`, <= 100 m), the random
     python training/experiments/spinup_robust_eval.py RUN --in-flight [--in-flight-fixed]
     python training/experiments/spinup_robust_eval.py RUN --split --episodes 300 --seed 777
     python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 --planned '{}' --only-robust
+    python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 --planned '{}' --only-midflight-vehicles
 
 With --split, the vehicle-spread row's success and median loss by the vehicle's thrust-to-weight
 ratio and its inertia ratio I_zz / I_xx (against the nominal's), from the episodes' drawn vehicles
@@ -44,6 +45,11 @@ ROWS = [
     ("vehicle 0.9-1.1, f_max 7-8", ROBUST, 120.0),
     ("r0 20-35", {"start_yaw_rate": (20.0, 35.0)}, 100.0),
 ]
+#: MidFlightThree-v0's vehicles (mass and both inertia scales x 0.9-1.1, motor time constant
+#: x 0.8-1.2, 7.6 N) failing at once from LoseThree-v0's hover, seen exactly: that task without
+#: its detection, its sensors and its hidden failure (an upper reference for it).
+MIDFLIGHT_VEHICLES = [("MidFlightThree-v0's vehicles, failure at once",
+                       {"mass_scale": (0.9, 1.1), "inertia_scale": (0.9, 1.1), "motor_time_scale": (0.8, 1.2)}, 100.0)]
 CORNERS = [
     ("mass x1.10", {"mass_scale": 1.1}, 100.0),
     ("mass x0.90", {"mass_scale": 0.9}, 100.0),
@@ -179,6 +185,9 @@ def main() -> None:
     ap.add_argument("--hold", default="position", choices=HOLDS, help="what the LQR holds after the hand-over")
     ap.add_argument("--handover", default="orbit", choices=HANDOVERS, help="when the LQR takes over")
     ap.add_argument("--split", action="store_true", help="the spread row by thrust-to-weight and inertia ratio")
+    ap.add_argument("--midflight-vehicles", action="store_true",
+                    help="also MidFlightThree-v0's vehicles (and motors) failing at once from a hover, seen exactly")
+    ap.add_argument("--only-midflight-vehicles", action="store_true", help="that row alone")
     ap.add_argument("--in-flight", action="store_true", help="also MidFlightThree-v0, the schedule after the detection")
     ap.add_argument("--in-flight-fixed", action="store_true", help="--in-flight without the inertia shift")
     ap.add_argument("--successive", action="store_true",
@@ -190,7 +199,10 @@ def main() -> None:
     rows = ROWS[:2] if a.only_robust else ROWS
     sched = load_schedule(a.policy, a.hover_law)
     plan = None if a.planned is None else json.loads(a.planned)
-    out = evaluate(sched, rows + (CORNERS if a.corners else []), a.episodes, a.seed, a.hold, a.handover, a.split, plan)
+    rows = rows + (CORNERS if a.corners else []) + (MIDFLIGHT_VEHICLES if a.midflight_vehicles else [])
+    if a.only_midflight_vehicles:
+        rows = MIDFLIGHT_VEHICLES
+    out = evaluate(sched, rows, a.episodes, a.seed, a.hold, a.handover, a.split, plan)
     if plan is not None:
         from propfail.planner import PlanConfig
 
