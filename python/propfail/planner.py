@@ -146,7 +146,6 @@ class PlannedSpinUp(SpinUpPolicy):
             raise TypeError(f"plan: expected a PlanConfig, got {type(plan).__name__}")
         super().__init__(schedule, config.vehicle, config.control_hz)
         self.plan, self.env_config = plan, config
-        self._fit_motor = config.kwargs()["motor_time_scale"] != 1.0
         self._n_id = int(round(ADAPT_S / self.dt))
 
     @classmethod
@@ -240,10 +239,9 @@ class PlannedSpinUp(SpinUpPolicy):
 
     def _identify(self, envs: np.ndarray, f1_now: np.ndarray) -> np.ndarray:
         """Per env (mass kg, f_max N, I_xx scale, I_zz scale, sigma_mot s) from its first ADAPT_S:
-        the mass from the hover thrust, the thrust limit read with the nominal motor lag, the
-        inertias by Gauss-Newton on the body rates over the burst (model flights); where the task
-        varies the motor, the thrust limit and the motor time constant too, on propeller 1's
-        thrust as well."""
+        the mass from the hover thrust; the inertias, the thrust limit (from its reading with the
+        nominal motor's lag) and the motor time constant by Gauss-Newton on the body rates and
+        propeller 1's thrust over the burst (model flights)."""
         v = self.vehicle
         g, kf, sigma = v.gravity, v.kappa_f, v.sigma_mot
         n = len(envs)
@@ -256,17 +254,17 @@ class PlannedSpinUp(SpinUpPolicy):
         plausible = np.isfinite(mass) & (mass > 0) & np.isfinite(f_read) & (f_read > v.f_min)
         m_fit, f0 = np.where(plausible, mass, v.mass), np.where(plausible, f_read, v.f_max)
         x0 = states_from_obs(self._obs0[envs], np.asarray(self.env_config.setpoint), kf)
-        # residuals: the rates (rad/s) of steps 1 .. ADAPT_S, and where the task varies the motor
-        # 10 x the thrust (N); theta: log of the roll/pitch and yaw inertia scales, and then of
-        # the thrust limit over its reading and of the motor time constant over the nominal's
-        channels = [0, 1, 2, 3] if self._fit_motor else [0, 1, 2]
-        p = 4 if self._fit_motor else 2
-        target = (self._hist[envs, 1:] * [1.0, 1.0, 1.0, 10.0])[:, :, channels].reshape(n, -1)
+        # residuals: the rates (rad/s) and 10 x propeller 1's thrust (N) of steps 1 .. ADAPT_S;
+        # theta: log of the roll/pitch and yaw inertia scales, of the thrust limit over its
+        # reading and of the motor time constant over the nominal's (whatever the env says it
+        # varies: a policy built for one env may fly another)
+        p = 4
+        target = (self._hist[envs, 1:] * [1.0, 1.0, 1.0, 10.0]).reshape(n, -1)
         theta = np.zeros((n, 4))
         eps, k = 1e-3, p + 1
         model = _Model(self.env_config, k * n)
         full = np.tile(np.array([1.0, -1.0, -1.0, -1.0], dtype=np.float32), (k * n, 1))
-        probe = np.vstack([np.zeros(4), eps * np.eye(4)[:p]])
+        probe = np.vstack([np.zeros(4), eps * np.eye(4)])
         for _ in range(self.plan.identify_iterations):
             th = np.repeat(theta, k, axis=0) + np.tile(probe, (n, 1))
             model.start(np.repeat(x0, k, axis=0), [_vehicle(v, m, f * math.exp(c), math.exp(a), math.exp(b), sigma * math.exp(d))
@@ -276,10 +274,10 @@ class PlannedSpinUp(SpinUpPolicy):
                 o = model.batch.step(full, "disabled")[0]
                 traj[:, s, :3] = o[:, OBS["rates"]]
                 traj[:, s, 3] = 10.0 * o[:, OBS["thrust"]][:, 0]
-            traj = traj[:, :, channels].reshape(n, k, -1)
+            traj = traj.reshape(n, k, -1)
             J = np.stack([traj[:, j + 1] - traj[:, 0] for j in range(p)], axis=2) / eps
             step = np.array([np.linalg.lstsq(J[i], target[i] - traj[i, 0], rcond=None)[0] for i in range(n)])
-            theta[:, :p] = np.clip(theta[:, :p] + np.clip(np.nan_to_num(step), -0.3, 0.3), math.log(0.5), math.log(2.0))
+            theta = np.clip(theta + np.clip(np.nan_to_num(step), -0.3, 0.3), math.log(0.5), math.log(2.0))
         return np.column_stack([np.where(plausible, mass, np.nan), f0 * np.exp(theta[:, 2]), np.exp(theta[:, 0]),
                                 np.exp(theta[:, 1]), sigma * np.exp(theta[:, 3])])
 
