@@ -58,7 +58,8 @@ def test_states_from_obs_inverts_the_observation():
 
 def test_identifies_mass_thrust_limit_inertias_and_motor_in_the_burst():
     venv = _venv(6, **SPREAD, motor_time_scale=(0.8, 1.2))
-    policy = PlannedSpinUp.for_env(venv, plan=PlanConfig(generations=0, popsize=2, horizon_s=3.0))
+    # built for the nominal task, flown on vehicles and motors it has to read
+    policy = PlannedSpinUp.for_env(gym.make("propfail/LoseThree-v0"), plan=PlanConfig(generations=0, popsize=2, horizon_s=3.0))
     _fly(policy, venv, range(40, 46), 11)
     nominal = venv.config.vehicle
     truth = np.array([(v.mass, v.f_max, v.inertia_total[0] / nominal.inertia_total[0], v.inertia_total[2] / nominal.inertia_total[2],
