@@ -58,7 +58,7 @@ class PlanConfig:
     #: Model flights last this long from the failure (s; None: to the episode's end); the last
     #: 2 s of it must show the descent arrested (the evaluation's rule, on the model).
     horizon_s: float | None = None
-    #: Gauss-Newton iterations of the inertia identification.
+    #: Gauss-Newton iterations of the identification (inertias, thrust limit, motor).
     identify_iterations: int = 3
     seed: int = 0
 
@@ -138,8 +138,7 @@ class PlannedSpinUp(SpinUpPolicy):
     """`SpinUpPolicy` over `schedule` whose hover starts fly a law planned for their vehicle
     (see the module doc). Build it with `PlannedSpinUp.for_env(env)`; `plan` sets the effort.
     `identified` holds per env (mass kg, f_max N, I_xx scale, I_zz scale, motor time constant s)
-    once read, `plans` what
-    was planned."""
+    once read, `plans` what was planned."""
 
     def __init__(self, schedule: SpinUpLaw | SpinUpSchedule, config: Any, plan: PlanConfig = PlanConfig()):
         if not isinstance(plan, PlanConfig):
@@ -211,18 +210,19 @@ class PlannedSpinUp(SpinUpPolicy):
         if not at.any():
             return
         envs = np.flatnonzero(at)
-        ident = self._identify(envs, f1[envs])
+        starts = states_from_obs(self._obs0[envs], np.asarray(self.env_config.setpoint), self.vehicle.kappa_f)
+        ident = self._identify(envs, starts, f1[envs])
         # a reading no vehicle of the model's family gives (not a hover at the first step, say)
         # leaves the schedule's law in place
         v = self.vehicle
         nominal = np.array([v.mass, v.f_max, 1.0, 1.0, v.sigma_mot])
         ok = np.isfinite(ident).all(axis=1) & (ident > 0.5 * nominal).all(axis=1) & (ident < 2.0 * nominal).all(axis=1)
         self.identified[envs] = ident
-        envs, ident = envs[ok], ident[ok]
+        envs, ident, starts = envs[ok], ident[ok], starts[ok]
         if not len(envs):
             return
         vehicles = [_vehicle(v, *row) for row in ident]
-        laws = self._plan(envs, vehicles)
+        laws = self._plan(envs, starts, vehicles)
         K = len(PLAN_KNOTS_S)
         if self._p["w"].shape[1] < K:  # room for the plan's knots: the other envs' last row and knot repeat
             pad = K - self._p["w"].shape[1]
@@ -237,11 +237,11 @@ class PlannedSpinUp(SpinUpPolicy):
 
     # -- identification ------------------------------------------------------------------------
 
-    def _identify(self, envs: np.ndarray, f1_now: np.ndarray) -> np.ndarray:
+    def _identify(self, envs: np.ndarray, x0: np.ndarray, f1_now: np.ndarray) -> np.ndarray:
         """Per env (mass kg, f_max N, I_xx scale, I_zz scale, sigma_mot s) from its first ADAPT_S:
         the mass from the hover thrust; the inertias, the thrust limit (from its reading with the
         nominal motor's lag) and the motor time constant by Gauss-Newton on the body rates and
-        propeller 1's thrust over the burst (model flights)."""
+        propeller 1's thrust over the burst (model flights from the start states `x0`)."""
         v = self.vehicle
         g, kf, sigma = v.gravity, v.kappa_f, v.sigma_mot
         n = len(envs)
@@ -253,15 +253,13 @@ class PlannedSpinUp(SpinUpPolicy):
             f_read = kf * ((w_now - w_h * lag) / (1.0 - lag)) ** 2
         plausible = np.isfinite(mass) & (mass > 0) & np.isfinite(f_read) & (f_read > v.f_min)
         m_fit, f0 = np.where(plausible, mass, v.mass), np.where(plausible, f_read, v.f_max)
-        x0 = states_from_obs(self._obs0[envs], np.asarray(self.env_config.setpoint), kf)
         # residuals: the rates (rad/s) and 10 x propeller 1's thrust (N) of steps 1 .. ADAPT_S;
         # theta: log of the roll/pitch and yaw inertia scales, of the thrust limit over its
         # reading and of the motor time constant over the nominal's (whatever the env says it
         # varies: a policy built for one env may fly another)
-        p = 4
         target = (self._hist[envs, 1:] * [1.0, 1.0, 1.0, 10.0]).reshape(n, -1)
         theta = np.zeros((n, 4))
-        eps, k = 1e-3, p + 1
+        eps, k = 1e-3, 5  # a flight at theta, and one per parameter moved by eps
         model = _Model(self.env_config, k * n)
         full = np.tile(np.array([1.0, -1.0, -1.0, -1.0], dtype=np.float32), (k * n, 1))
         probe = np.vstack([np.zeros(4), eps * np.eye(4)])
@@ -275,7 +273,7 @@ class PlannedSpinUp(SpinUpPolicy):
                 traj[:, s, :3] = o[:, OBS["rates"]]
                 traj[:, s, 3] = 10.0 * o[:, OBS["thrust"]][:, 0]
             traj = traj.reshape(n, k, -1)
-            J = np.stack([traj[:, j + 1] - traj[:, 0] for j in range(p)], axis=2) / eps
+            J = np.stack([traj[:, j + 1] - traj[:, 0] for j in range(4)], axis=2) / eps
             step = np.array([np.linalg.lstsq(J[i], target[i] - traj[i, 0], rcond=None)[0] for i in range(n)])
             theta = np.clip(theta + np.clip(np.nan_to_num(step), -0.3, 0.3), math.log(0.5), math.log(2.0))
         return np.column_stack([np.where(plausible, mass, np.nan), f0 * np.exp(theta[:, 2]), np.exp(theta[:, 0]),
@@ -283,7 +281,7 @@ class PlannedSpinUp(SpinUpPolicy):
 
     # -- planning ------------------------------------------------------------------------------
 
-    def _plan(self, envs: np.ndarray, vehicles: list[Any]) -> list[SpinUpLaw]:
+    def _plan(self, envs: np.ndarray, starts: np.ndarray, vehicles: list[Any]) -> list[SpinUpLaw]:
         import cma
 
         from .training.metrics import ARREST
@@ -311,8 +309,6 @@ class PlannedSpinUp(SpinUpPolicy):
             rng[i] = np.random.get_state()
             return out
 
-        setpoint = np.asarray(self.env_config.setpoint)
-        starts = states_from_obs(self._obs0[envs], setpoint, self.vehicle.kappa_f)
         n, P = len(envs), pc.popsize
         model = _Model(self.env_config, n * P)
         best = list(base)
