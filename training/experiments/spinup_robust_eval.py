@@ -196,6 +196,9 @@ def main() -> None:
                     help="fly propfail.planner.PlannedSpinUp over the schedule instead, with these PlanConfig fields ('{}': the defaults)")
     ap.add_argument("--json", default=None, help="write the figures here")
     a = ap.parse_args()
+    if a.planned is not None and (a.hold != "position" or a.handover != "orbit" or a.in_flight or a.in_flight_fixed):
+        ap.error("--planned flies the schedule's own hold and hand-over on LoseThree-v0's rows: no --hold, --handover "
+                 "or --in-flight with it (their rows would fly the schedule without the plan)")
     rows = ROWS[:2] if a.only_robust else ROWS
     sched = load_schedule(a.policy, a.hover_law)
     plan = None if a.planned is None else json.loads(a.planned)
