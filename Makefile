@@ -34,7 +34,7 @@ test-python:
 bench: setup
 	$(PYTHON) -m pip install -e ".[train,test,bench]"
 	cargo bench -p propfail-core --bench step
-	$(PYTHON) -m propfail bench --out target/bench/throughput.json
+	OPENBLAS_NUM_THREADS=1 $(PYTHON) -m propfail bench --out target/bench/throughput.json
 
 paper: setup
 	$(PYTHON) -m propfail paper --out figures/fig3_rho_sweep.png

@@ -7,9 +7,14 @@ library is `propfail.bench` (the same as `propfail bench`, which also writes a J
     python benchmarks/throughput.py --json results/benchmarks/throughput.json
 """
 
+import os
 import sys
 
-from propfail.bench import main
+# numpy's idle OpenBLAS threads would spin beside rayon's and numba's on the same cores (set
+# before numpy loads; `make bench` sets it for `propfail bench`).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from propfail.bench import main  # noqa: E402
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -12,10 +12,14 @@ Measures, in one run:
   env with the same spaces and the same wrappers (its step returns a constant observation), so
   the ratio shows the per-step overhead of the env itself.
 
-Actions are pre-generated (not timed). Each measurement is repeated ``--repeats`` times, each
-repeat lasting at least ``--min-time`` seconds (whole calls); the table shows medians and the
-ratios rust / numpy. The ratios are the point: absolute numbers depend on the machine and its
-load (the machine info is printed with the results).
+Actions are pre-generated (not timed). The contenders of one N (rust, numpy, numba), and the
+single and empty env, take turns: ``--repeats`` rounds, one block of at least ``--min-time``
+seconds (whole calls) each per round, so that a slow phase of a shared machine (its speed swings
+by tens of percent from one minute to the next) falls on every contender alike. The table shows
+each contender's median and the ratios, each the median of its round-by-round ratios. The ratios
+are the point: absolute numbers depend on the machine and its load (the machine info is printed
+with the results). Run it with ``OPENBLAS_NUM_THREADS=1`` (`make bench` and
+`benchmarks/throughput.py` set it): idle OpenBLAS threads spin beside rayon's.
 
     propfail bench                                        # N = 1, 64, 1024, 4096, 5 repeats
     propfail bench --sizes 1 64 --repeats 1 --min-time 0.2   # a quick check
@@ -46,8 +50,8 @@ from propfail.reference import Reference
 
 from ._progress import progress_bar
 
-__all__ = ["TARGETS", "machine_info", "timed", "bench_vector", "bench_numpy", "bench_numba", "bench_single", "bench_empty",
-           "build_parser", "main"]
+__all__ = ["TARGETS", "Case", "machine_info", "timed", "take_turns", "bench_vector", "bench_numpy", "bench_numba",
+           "bench_single", "bench_empty", "build_parser", "main"]
 
 # Targets of issue 2 (this project's 2-core reference machine); printed for comparison only.
 TARGETS = {"steps_4096": 1_000_000, "ratio_4096": 5.0, "ratio_1": 100.0, "single": 300_000}
@@ -76,28 +80,61 @@ def machine_info() -> dict[str, Any]:
         "gymnasium": gym.__version__,
         "propfail": propfail.__version__,
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", "(not set)"),
+        "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "(not set)"),
         "RAYON_NUM_THREADS": os.environ.get("RAYON_NUM_THREADS", "(not set)"),
         "platform": platform.platform(),
     }
 
 
-def timed(run_calls: Callable[[int], None], min_time: float, repeats: int, warmup_calls: int = 2) -> list[float]:
-    """Calls/s of `run_calls(k)` (k calls), `repeats` times; each repeat at least `min_time` s."""
-    run_calls(warmup_calls)
-    rates = []
-    for _ in range(repeats):
+class Case:
+    """One measured loop: `run(k)` makes k calls of `per_call` items (env steps) each; `block`
+    times one repeat of at least `min_time` seconds (whole calls, in doubling chunks) and keeps
+    its rate (items/s) in `rates`."""
+
+    def __init__(self, run: Callable[[int], None], per_call: int = 1, close: Callable[[], None] | None = None):
+        self.run, self.per_call, self._close = run, per_call, close
+        self.rates: list[float] = []
+
+    def block(self, min_time: float) -> None:
         calls, elapsed, chunk = 0, 0.0, 1
         t0 = time.perf_counter()
         while elapsed < min_time:
-            run_calls(chunk)
+            self.run(chunk)
             calls += chunk
             elapsed = time.perf_counter() - t0
             chunk = min(chunk * 2, 4096)
-        rates.append(calls / elapsed)
-    return rates
+        self.rates.append(self.per_call * calls / elapsed)
+
+    def close(self) -> None:
+        if self._close is not None:
+            self._close()
 
 
-def bench_vector(env_id: str, n: int, kwargs: dict[str, Any], min_time: float, repeats: int, pool: int, seed: int) -> dict[str, Any]:
+def take_turns(cases: list[Case], min_time: float, repeats: int, warmup_calls: int = 2) -> None:
+    """Times `cases` in turns: after a warm-up of each, `repeats` rounds of one block each, so
+    that the machine's drift falls on all of them alike (compare them round by round)."""
+    for case in cases:
+        case.run(warmup_calls)
+    for _ in range(repeats):
+        for case in cases:
+            case.block(min_time)
+
+
+def timed(run_calls: Callable[[int], None], min_time: float, repeats: int, warmup_calls: int = 2) -> list[float]:
+    """Calls/s of `run_calls(k)` (k calls), `repeats` times; each repeat at least `min_time` s."""
+    case = Case(run_calls)
+    take_turns([case], min_time, repeats, warmup_calls)
+    return case.rates
+
+
+def round_ratio(a: Case, b: Case) -> float:
+    """The median of `a`'s rate over `b`'s, round by round (cases timed by `take_turns`)."""
+    return statistics.median(x / y for x, y in zip(a.rates, b.rates))
+
+
+def vector_case(env_id: str, n: int, kwargs: dict[str, Any], pool: int, seed: int) -> tuple[Case, dict[str, Any]]:
+    """`gymnasium.make_vec(env_id, n)` under a pool of seeded random actions (items: env steps),
+    and what the other contenders need of its task (substeps, physics step, lost set, vehicle)."""
     env = gym.make_vec(env_id, num_envs=n, **kwargs)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
@@ -116,12 +153,20 @@ def bench_vector(env_id: str, n: int, kwargs: dict[str, Any], min_time: float, r
 
     cfg = env.unwrapped.config
     substeps = int(round(cfg.control_dt / cfg.physics_dt))
-    rates = [r * n for r in timed(run, min_time, repeats)]
-    env.close()
-    return {"steps_per_s": rates, "substeps": substeps, "physics_dt": cfg.physics_dt, "control_hz": cfg.control_hz, "lost": cfg.lost, "vehicle": cfg.vehicle}
+    meta = {"substeps": substeps, "physics_dt": cfg.physics_dt, "control_hz": cfg.control_hz, "lost": cfg.lost, "vehicle": cfg.vehicle}
+    return Case(run, n, env.close), meta
 
 
-def bench_numpy(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, substeps: int, min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
+def bench_vector(env_id: str, n: int, kwargs: dict[str, Any], min_time: float, repeats: int, pool: int, seed: int) -> dict[str, Any]:
+    """`vector_case` timed alone: its env steps/s and its task."""
+    case, meta = vector_case(env_id, n, kwargs, pool, seed)
+    take_turns([case], min_time, repeats)
+    case.close()
+    return {"steps_per_s": case.rates, **meta}
+
+
+def numpy_case(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, substeps: int, pool: int, seed: int) -> Case:
+    """The numpy reference stepping n states (physics only; items: env steps)."""
     ref = Reference(vehicle, lost=lost, physics_dt=physics_dt)
     x0 = ref.hover_state(n, height=10.0)
     rng = np.random.default_rng(seed)
@@ -138,7 +183,13 @@ def bench_numpy(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, 
                 i, x = 0, x0
         state["x"], state["i"] = x, i
 
-    return [r * n for r in timed(run, min_time, repeats)]
+    return Case(run, n)
+
+
+def bench_numpy(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, substeps: int, min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
+    case = numpy_case(n, vehicle, lost, physics_dt, substeps, pool, seed)
+    take_turns([case], min_time, repeats)
+    return case.rates
 
 
 _NUMBA_KERNEL: Any = None
@@ -219,10 +270,10 @@ def _numba_kernel() -> Any:
     return step
 
 
-def bench_numba(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, substeps: int, min_time: float, repeats: int, pool: int, seed: int) -> list[float] | None:
+def numba_case(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, substeps: int, pool: int, seed: int) -> Case | None:
     """A plain numba RK4 of the same model and 17-value state (f64, ``parallel=True`` over the
     N vehicles, no fastmath, physics only: no observation, reward or termination; speed
-    commands are computed before timing). None when numba is not installed."""
+    commands are computed before timing; items: env steps). None when numba is not installed."""
     step = _numba_kernel()
     if step is None:
         return None
@@ -247,7 +298,15 @@ def bench_numba(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, 
                 x[:] = x0
         state["i"] = i
 
-    return [r * n for r in timed(run, min_time, repeats)]
+    return Case(run, n)
+
+
+def bench_numba(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, substeps: int, min_time: float, repeats: int, pool: int, seed: int) -> list[float] | None:
+    case = numba_case(n, vehicle, lost, physics_dt, substeps, pool, seed)
+    if case is None:
+        return None
+    take_turns([case], min_time, repeats)
+    return case.rates
 
 
 class _EmptyEnv(gym.Env):
@@ -266,25 +325,40 @@ class _EmptyEnv(gym.Env):
         return self._obs, 0.0, False, False, {}
 
 
-def bench_empty(env_id: str, kwargs: dict[str, Any], min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
-    """Steps/s of an empty env with `env_id`'s spaces through ``gymnasium.make`` (the same
-    default wrappers: PassiveEnvChecker, OrderEnforcing), stepped as `bench_single` does."""
+def empty_case(env_id: str, kwargs: dict[str, Any], pool: int, seed: int) -> Case:
+    """An empty env with `env_id`'s spaces through ``gymnasium.make`` (the same default
+    wrappers: PassiveEnvChecker, OrderEnforcing), stepped as `single_case` steps the env."""
     probe = gym.make(env_id, **kwargs)
     spaces = {"observation_space": probe.observation_space, "action_space": probe.action_space}
     probe.close()
     name = "propfail-bench/Empty-v0"
     if name not in gym.registry:
         gym.register(name, entry_point=_EmptyEnv)
-    return _step_rates(gym.make(name, **spaces), min_time, repeats, pool, seed)
+    return _step_case(gym.make(name, **spaces), pool, seed)
+
+
+def single_case(env_id: str, kwargs: dict[str, Any], pool: int, seed: int) -> Case:
+    """The single env through ``gymnasium.make`` (items: steps)."""
+    return _step_case(gym.make(env_id, **kwargs), pool, seed)
+
+
+def bench_empty(env_id: str, kwargs: dict[str, Any], min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
+    return _alone(empty_case(env_id, kwargs, pool, seed), min_time, repeats)
 
 
 def bench_single(env_id: str, kwargs: dict[str, Any], min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
-    return _step_rates(gym.make(env_id, **kwargs), min_time, repeats, pool, seed)
+    return _alone(single_case(env_id, kwargs, pool, seed), min_time, repeats)
 
 
-def _step_rates(env: Any, min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
-    """Steps/s of `env` under a pool of seeded random actions (resetting as episodes end); the
-    one loop behind `bench_single` and `bench_empty`, so the two rates compare like for like."""
+def _alone(case: Case, min_time: float, repeats: int) -> list[float]:
+    take_turns([case], min_time, repeats)
+    case.close()
+    return case.rates
+
+
+def _step_case(env: Any, pool: int, seed: int) -> Case:
+    """`env` under a pool of seeded random actions (resetting as episodes end); the one loop
+    behind `single_case` and `empty_case`, so the two rates compare like for like."""
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-1, 1, (pool, 4)).astype(np.float32)
@@ -302,9 +376,7 @@ def _step_rates(env: Any, min_time: float, repeats: int, pool: int, seed: int) -
                 i = 0
         state["i"] = i
 
-    rates = timed(run, min_time, repeats)
-    env.close()
-    return rates
+    return Case(run, 1, env.close)
 
 
 def fmt(x: float) -> str:
@@ -315,7 +387,7 @@ def build_parser(prog: str | None = None, default_out: str | None = None) -> arg
     ap = argparse.ArgumentParser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env-id", default="propfail/LoseOne-v0")
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096], help="batch sizes N")
-    ap.add_argument("--repeats", type=int, default=5, help="repeats per measurement (median reported)")
+    ap.add_argument("--repeats", type=int, default=5, help="rounds; each contender runs one block per round (median reported)")
     ap.add_argument("--min-time", type=float, default=1.0, help="minimum seconds per repeat")
     ap.add_argument("--control-hz", type=float, default=100.0)
     ap.add_argument("--physics-dt", type=float, default=0.001, help="RK4 step (s)")
@@ -343,37 +415,37 @@ def main(argv: list[str] | None = None, prog: str | None = None, default_out: st
     info = machine_info()
     print("machine: " + ", ".join(f"{k}={v}" for k, v in info.items()), flush=True)
     print(f"env {args.env_id}, control {args.control_hz:g} Hz, physics {args.physics_dt * 1e3:g} ms, "
-          f"{args.repeats} repeats x >= {args.min_time:g} s, medians\n", flush=True)
+          f"{args.repeats} rounds x >= {args.min_time:g} s, contenders in turns; medians, ratios round by round\n",
+          flush=True)
 
     rows = []
     bar = progress_bar("bench", False if args.quiet else None, unit="measurement",
                        total=len(args.sizes) * (1 + (not args.no_numpy) + (not args.no_numba)) + 2 * (not args.no_single))
     for n in args.sizes:
-        bar.set_description(f"N={n} rust")
-        vec = bench_vector(args.env_id, n, kwargs, args.min_time, args.repeats, args.pool, args.seed)
-        sub = vec["substeps"]
-        row: dict[str, Any] = {"N": n, "substeps": sub, "rust_steps_per_s": vec["steps_per_s"]}
-        rust = statistics.median(vec["steps_per_s"])
-        row["rust_median"] = rust
-        row["rust_substeps_per_s"] = rust * sub
-        bar.update(1)
+        bar.set_description(f"N={n}")
+        vec, task = vector_case(args.env_id, n, kwargs, args.pool, args.seed)
+        sub = task["substeps"]
+        others = (task["vehicle"], task["lost"], task["physics_dt"], sub, args.pool, args.seed)
+        cases = {"rust": vec}
         if not args.no_numpy:
-            bar.set_description(f"N={n} numpy")
-            np_rates = bench_numpy(n, vec["vehicle"], vec["lost"], vec["physics_dt"], sub, args.min_time, args.repeats, args.pool, args.seed)
-            row["numpy_steps_per_s"] = np_rates
-            row["numpy_median"] = statistics.median(np_rates)
-            row["numpy_substeps_per_s"] = row["numpy_median"] * sub
-            row["ratio"] = rust / row["numpy_median"]
-            bar.update(1)
+            cases["numpy"] = numpy_case(n, *others)
         if not args.no_numba:
-            bar.set_description(f"N={n} numba")
-            nb = bench_numba(n, vec["vehicle"], vec["lost"], vec["physics_dt"], sub, args.min_time, args.repeats, args.pool, args.seed)
+            nb = numba_case(n, *others)
             if nb is not None:
-                row["numba_steps_per_s"] = nb
-                row["numba_median"] = statistics.median(nb)
-                row["numba_substeps_per_s"] = row["numba_median"] * sub
-                row["ratio_numba"] = rust / row["numba_median"]
-            bar.update(1)
+                cases["numba"] = nb
+        take_turns(list(cases.values()), args.min_time, args.repeats)
+        vec.close()
+        bar.update(1 + (not args.no_numpy) + (not args.no_numba))
+        rust = statistics.median(vec.rates)
+        row: dict[str, Any] = {"N": n, "substeps": sub, "rust_steps_per_s": vec.rates, "rust_median": rust,
+                               "rust_substeps_per_s": rust * sub}
+        for name, key in (("numpy", "ratio"), ("numba", "ratio_numba")):
+            if name in cases:
+                rates = cases[name].rates
+                row[f"{name}_steps_per_s"] = rates
+                row[f"{name}_median"] = statistics.median(rates)
+                row[f"{name}_substeps_per_s"] = row[f"{name}_median"] * sub
+                row[key] = round_ratio(vec, cases[name])
         rows.append(row)
         line = f"  N={n:<5d} rust {fmt(rust)} steps/s ({fmt(rust * sub)} substeps/s)"
         if "ratio" in row:
@@ -384,16 +456,14 @@ def main(argv: list[str] | None = None, prog: str | None = None, default_out: st
 
     single = None
     if not args.no_single:
-        bar.set_description("single env")
-        rates = bench_single(args.env_id, kwargs, args.min_time, args.repeats, args.pool, args.seed)
-        single = {"steps_per_s": rates, "median": statistics.median(rates)}
-        bar.update(1)
-        bar.set_description("empty env")
-        empty = bench_empty(args.env_id, kwargs, args.min_time, args.repeats, args.pool, args.seed)
-        single["empty_steps_per_s"] = empty
-        single["empty_median"] = statistics.median(empty)
-        single["ratio_empty"] = single["median"] / single["empty_median"]
-        bar.update(1)
+        bar.set_description("single and empty env")
+        one, empty = single_case(args.env_id, kwargs, args.pool, args.seed), empty_case(args.env_id, kwargs, args.pool, args.seed)
+        take_turns([one, empty], args.min_time, args.repeats)
+        one.close()
+        empty.close()
+        single = {"steps_per_s": one.rates, "median": statistics.median(one.rates), "empty_steps_per_s": empty.rates,
+                  "empty_median": statistics.median(empty.rates), "ratio_empty": round_ratio(one, empty)}
+        bar.update(2)
     bar.close()
 
     head = (f"| {'N':>5} | {'rust env steps/s':>17} | {'rust substeps/s':>16} | {'numpy steps/s':>14} | {'numpy substeps/s':>16} "

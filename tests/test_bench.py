@@ -1,0 +1,42 @@
+"""The throughput benchmark's timing: contenders take turns, ratios are taken round by round."""
+
+from __future__ import annotations
+
+import pytest
+
+from propfail.bench import Case, round_ratio, take_turns, timed
+
+
+def test_contenders_take_turns_block_by_block():
+    log: list[str] = []
+
+    def runner(name: str):
+        def run(k: int) -> None:
+            log.extend([name] * k)
+
+        return run
+
+    a, b = Case(runner("a"), per_call=10), Case(runner("b"))
+    take_turns([a, b], min_time=1e-6, repeats=3)
+    # Warm-up (two calls each), then one block each per round, in turn.
+    blocks = [name for i, name in enumerate(log) if i == 0 or log[i - 1] != name]
+    assert blocks == ["a", "b"] * 4
+    assert len(a.rates) == len(b.rates) == 3
+    assert all(r > 0 for r in a.rates + b.rates)
+
+
+def test_rates_count_items_per_call():
+    fast = Case(lambda k: None, per_call=1000)
+    take_turns([fast], min_time=0.01, repeats=1)
+    calls = timed(lambda k: None, 0.01, 1)
+    assert fast.rates[0] > 100 * calls[0] / 1000  # items/s, not calls/s
+
+
+def test_ratio_is_the_median_of_the_round_by_round_ratios():
+    a, b = Case(lambda k: None), Case(lambda k: None)
+    # The machine slows down by half in the middle round: a's medians would give 200/100,
+    # its ratio round by round stays 2.
+    a.rates, b.rates = [200.0, 100.0, 200.0], [100.0, 50.0, 100.0]
+    assert round_ratio(a, b) == pytest.approx(2.0)
+    a.rates, b.rates = [300.0, 100.0, 250.0], [100.0, 100.0, 100.0]
+    assert round_ratio(a, b) == pytest.approx(2.5)
