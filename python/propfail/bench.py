@@ -40,6 +40,7 @@ import platform
 import statistics
 import sys
 import time
+import warnings
 from typing import Any, Callable
 
 import gymnasium as gym
@@ -334,7 +335,15 @@ def empty_case(env_id: str, kwargs: dict[str, Any], pool: int, seed: int) -> Cas
     name = "propfail-bench/Empty-v0"
     if name not in gym.registry:
         gym.register(name, entry_point=_EmptyEnv)
-    return _step_case(gym.make(name, **spaces), pool, seed)
+    env = gym.make(name, **spaces)
+    # Its one constant observation is what makes it the cheapest env possible, and the one thing
+    # the env checker warns about (on its first steps): those steps run here, the warning muted.
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*share an object.*")
+        env.reset(seed=seed)
+        for _ in range(3):
+            env.step(env.action_space.sample())
+    return _step_case(env, pool, seed)
 
 
 def single_case(env_id: str, kwargs: dict[str, Any], pool: int, seed: int) -> Case:
