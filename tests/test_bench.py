@@ -40,3 +40,16 @@ def test_ratio_is_the_median_of_the_round_by_round_ratios():
     assert round_ratio(a, b) == pytest.approx(2.0)
     a.rates, b.rates = [300.0, 100.0, 250.0], [100.0, 100.0, 100.0]
     assert round_ratio(a, b) == pytest.approx(2.5)
+
+
+def test_the_empty_baseline_makes_the_env_checker_warn_about_nothing():
+    import warnings
+
+    from propfail.bench import empty_case
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        case = empty_case("propfail/LoseOne-v0", {}, pool=4, seed=0)
+        take_turns([case], min_time=1e-3, repeats=1)
+        case.close()
+    assert case.rates[0] > 0
