@@ -53,3 +53,30 @@ def test_the_empty_baseline_makes_the_env_checker_warn_about_nothing():
         take_turns([case], min_time=1e-3, repeats=1)
         case.close()
     assert case.rates[0] > 0
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [({"min_time": 0.0}, "min_time"), ({"min_time": float("nan")}, "min_time"), ({"min_time": float("inf")}, "min_time"),
+     ({"min_time": -1.0}, "min_time"), ({"repeats": 0}, "repeats"), ({"repeats": 1.5}, "repeats"),
+     ({"warmup_calls": -1}, "warmup_calls")],
+)
+def test_bad_timing_settings_name_the_field_and_time_nothing(kwargs, field):
+    calls: list[int] = []
+    case = Case(calls.append)
+    with pytest.raises(ValueError, match=field):
+        take_turns([case], **{"min_time": 1e-3, "repeats": 1, **kwargs})
+    assert calls == [] and case.rates == []
+
+
+def test_bad_cases_and_ratios_name_the_field():
+    with pytest.raises(ValueError, match="per_call"):
+        Case(lambda k: None, per_call=0)
+    with pytest.raises(TypeError, match="run"):
+        Case("not callable")  # type: ignore[arg-type]
+    a, b = Case(lambda k: None), Case(lambda k: None)
+    with pytest.raises(ValueError, match="rates"):
+        round_ratio(a, b)
+    a.rates, b.rates = [1.0, 2.0], [1.0]
+    with pytest.raises(ValueError, match="rates"):
+        round_ratio(a, b)

@@ -51,8 +51,9 @@ from propfail.reference import Reference
 
 from ._progress import progress_bar
 
-__all__ = ["TARGETS", "Case", "machine_info", "timed", "take_turns", "bench_vector", "bench_numpy", "bench_numba",
-           "bench_single", "bench_empty", "build_parser", "main"]
+__all__ = ["TARGETS", "Case", "machine_info", "timed", "take_turns", "round_ratio", "vector_case", "numpy_case",
+           "numba_case", "single_case", "empty_case", "bench_vector", "bench_numpy", "bench_numba", "bench_single",
+           "bench_empty", "build_parser", "main"]
 
 # Targets of issue 2 (this project's 2-core reference machine); printed for comparison only.
 TARGETS = {"steps_4096": 1_000_000, "ratio_4096": 5.0, "ratio_1": 100.0, "single": 300_000}
@@ -93,7 +94,11 @@ class Case:
     its rate (items/s) in `rates`."""
 
     def __init__(self, run: Callable[[int], None], per_call: int = 1, close: Callable[[], None] | None = None):
-        self.run, self.per_call, self._close = run, per_call, close
+        if not callable(run):
+            raise TypeError(f"run: expected a callable run(k), got {type(run).__name__}")
+        if isinstance(per_call, bool) or not isinstance(per_call, (int, np.integer)) or per_call < 1:
+            raise ValueError(f"per_call: expected an int >= 1 (items per call), got {per_call!r}")
+        self.run, self.per_call, self._close = run, int(per_call), close
         self.rates: list[float] = []
 
     def block(self, min_time: float) -> None:
@@ -114,6 +119,11 @@ class Case:
 def take_turns(cases: list[Case], min_time: float, repeats: int, warmup_calls: int = 2) -> None:
     """Times `cases` in turns: after a warm-up of each, `repeats` rounds of one block each, so
     that the machine's drift falls on all of them alike (compare them round by round)."""
+    if not (isinstance(min_time, (int, float)) and not isinstance(min_time, bool) and 0 < min_time < float("inf")):
+        raise ValueError(f"min_time: expected a finite number of seconds > 0, got {min_time!r}")
+    for name, value, low in (("repeats", repeats, 1), ("warmup_calls", warmup_calls, 0)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name}: expected an int >= {low}, got {value!r}")
     for case in cases:
         case.run(warmup_calls)
     for _ in range(repeats):
@@ -130,6 +140,8 @@ def timed(run_calls: Callable[[int], None], min_time: float, repeats: int, warmu
 
 def round_ratio(a: Case, b: Case) -> float:
     """The median of `a`'s rate over `b`'s, round by round (cases timed by `take_turns`)."""
+    if not a.rates or len(a.rates) != len(b.rates):
+        raise ValueError(f"rates: expected cases timed in the same rounds, got {len(a.rates)} and {len(b.rates)} blocks")
     return statistics.median(x / y for x, y in zip(a.rates, b.rates))
 
 
@@ -161,9 +173,7 @@ def vector_case(env_id: str, n: int, kwargs: dict[str, Any], pool: int, seed: in
 def bench_vector(env_id: str, n: int, kwargs: dict[str, Any], min_time: float, repeats: int, pool: int, seed: int) -> dict[str, Any]:
     """`vector_case` timed alone: its env steps/s and its task."""
     case, meta = vector_case(env_id, n, kwargs, pool, seed)
-    take_turns([case], min_time, repeats)
-    case.close()
-    return {"steps_per_s": case.rates, **meta}
+    return {"steps_per_s": _alone(case, min_time, repeats), **meta}
 
 
 def numpy_case(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, substeps: int, pool: int, seed: int) -> Case:
@@ -188,9 +198,7 @@ def numpy_case(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, s
 
 
 def bench_numpy(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, substeps: int, min_time: float, repeats: int, pool: int, seed: int) -> list[float]:
-    case = numpy_case(n, vehicle, lost, physics_dt, substeps, pool, seed)
-    take_turns([case], min_time, repeats)
-    return case.rates
+    return _alone(numpy_case(n, vehicle, lost, physics_dt, substeps, pool, seed), min_time, repeats)
 
 
 _NUMBA_KERNEL: Any = None
@@ -304,10 +312,7 @@ def numba_case(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, s
 
 def bench_numba(n: int, vehicle: Any, lost: tuple[int, ...], physics_dt: float, substeps: int, min_time: float, repeats: int, pool: int, seed: int) -> list[float] | None:
     case = numba_case(n, vehicle, lost, physics_dt, substeps, pool, seed)
-    if case is None:
-        return None
-    take_turns([case], min_time, repeats)
-    return case.rates
+    return None if case is None else _alone(case, min_time, repeats)
 
 
 class _EmptyEnv(gym.Env):
@@ -360,6 +365,7 @@ def bench_single(env_id: str, kwargs: dict[str, Any], min_time: float, repeats: 
 
 
 def _alone(case: Case, min_time: float, repeats: int) -> list[float]:
+    """`case` timed on its own (the `bench_*` functions), then closed: its rates."""
     take_turns([case], min_time, repeats)
     case.close()
     return case.rates

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 fn main() {
     let arg = |i: usize, default: usize| std::env::args().nth(i).and_then(|a| a.parse().ok()).unwrap_or(default);
-    let (n, threads, blocks, steps) = (arg(1, 4096), arg(2, 1), arg(3, 12), arg(4, 100));
+    let (n, threads, blocks, steps) = (arg(1, 4096), arg(2, 1), arg(3, 12).max(1), arg(4, 100));
     let cfg = TaskConfig::default();
     let substeps = cfg.substeps() as usize;
     let mut env = BatchEnv::new(cfg, n, 0, Some(threads)).expect("valid config");
