@@ -2,7 +2,7 @@
 than the evaluation seed: both yawing-failure scenarios, 100 episodes each, no hand-over and four
 (min_yaw_rate, min_up, max_speed) settings (hold 0.5 s).
 
-    python training/experiments/handover_sweep_three.py python/propfail/policies/shipped/archive/LoseThree-v0-ppo-residual 777 [--episodes 100]
+    python training/experiments/handover_sweep_three.py results/ablations/archived_ppo_residual/policy 777 [--episodes 100]
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ Families (theta -> the law; each family also searches `rate_err` and `up`):
 - `bangbang`: open loop, bang-bang: alternating full/minimum thrust arcs whose K = 18 durations
   are searched (a control step that a switch cuts gets the mean command), then the shipped
   hover law's feedback (tanh(w . phi / 2), its 13 weights) until the hand-over. Started from the switching pattern of the 64.9 m trajectory
-  (../shared/data/spinup-best-nominal.npz: 0.45 s full, 0.41 s coast, pulses, full from 1.87 s).
+  (data/spinup-best-nominal.npz: 0.45 s full, 0.41 s coast, pulses, full from 1.87 s).
 - `bangbang_long`: the same, first burst at least 0.6 s (started from 0.8 s full, 0.2 s coast,
   six 50/30 ms pulses).
 - `tvlinear`: time-varying linear feedback: a full-thrust burst of searched length, then
@@ -53,7 +53,7 @@ rule holds (|v_z| < 0.5 m/s and |v_xy| < 1 m/s over the last 2 s, no termination
 lost), else + 30 + 5 min(max |v_z| of the last 2 s, 10); a termination 350 + 100 x (share of
 the episode not flown). The best successful candidate of each family is kept (the episode is
 deterministic, so its flown loss is its value). The overall best is written as
-`best_trajectory.npz` (the keys of the shared file), re-flown at physics_dt = 0.5 ms (closed
+`best_trajectory.npz` (the keys of data/spinup-best-nominal.npz), re-flown at physics_dt = 0.5 ms (closed
 loop) and replayed open loop from its recorded commands; `best_vs_known.png` compares it with
 the 64.9 m trajectory; `summary.json` holds per family the parameters, best loss, evaluations,
 wall time and seed.
@@ -77,14 +77,14 @@ from propfail.spinup import L_UP, N_FEATURES, SpinUpSchedule, spin_up_features
 from propfail.training.metrics import ARREST
 
 ENV_ID = "propfail/LoseThree-v0"
-#: The nominal, unperturbed hover start (issue 12; the shared file's start).
+#: The nominal, unperturbed hover start (issue 12; the start of data/spinup-best-nominal.npz).
 NOMINAL = dict(mass_scale=1.0, inertia_scale=1.0, init_tilt_max=0.0, init_rate_max=0.0, init_vel_max=0.0,
                random_yaw=False)
 #: `--vehicle`: overrides of the task's vehicle (the paper's at 7.6 N) for the start, e.g. another
 #: inertia ratio; empty: the task's own.
 START_VEHICLE: dict = {}
 REPO = Path(__file__).resolve().parents[2]
-KNOWN = REPO.parent / "shared" / "data" / "spinup-best-nominal.npz"  # ../shared/data/spinup-best-nominal.npz
+KNOWN = REPO / "data" / "spinup-best-nominal.npz"  # the 64.9 m trajectory (data/README.md)
 SHIPPED = REPO / "python" / "propfail" / "policies" / "shipped" / "LoseThree-v0" / "policy.json"
 HOLD_S = 0.3  # the hand-over's hold time, as the shipped law
 TB_KNOTS = np.array([0.0, 0.4, 0.9, 1.6])  # tvlinear knots after the burst (s)
@@ -456,7 +456,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--restart-from", default=None,
                     help="a summary.json: start each family from its best theta there (a second, local stage)")
     ap.add_argument("--sigma0", type=float, default=None, help="override every family's initial step size")
-    ap.add_argument("--known", default=str(KNOWN), help="the 64.9 m trajectory (../shared/data/spinup-best-nominal.npz)")
+    ap.add_argument("--known", default=str(KNOWN), help="the 64.9 m trajectory (data/spinup-best-nominal.npz)")
     ap.add_argument("--out", default=str(REPO / "results" / "experiments" / "spinup_trajectory"))
     ap.add_argument("--bound", action="store_true", help="print the idealised floor (idealised_bound) and stop")
     ap.add_argument("--vehicle", default="{}", help="JSON overrides of the start's vehicle (the paper's at 7.6 N), e.g. "
@@ -503,7 +503,7 @@ def main(argv: list[str] | None = None) -> None:
             (argv if argv is not None else __import__("sys").argv[1:])),
         "env_id": ENV_ID, "start": NOMINAL, "start_vehicle": START_VEHICLE, "physics_dt_s": 0.001, "control_hz": 100, "seed": args.seed,
         "cost": "loss if ARREST success else loss + 30 + 5 min(max|v_z| last 2 s, 10); terminated 350+",
-        "known_trajectory": {"file": "../shared/data/spinup-best-nominal.npz", "loss_m": float(known["loss_m"]),
+        "known_trajectory": {"file": "data/spinup-best-nominal.npz", "loss_m": float(known["loss_m"]),
                              "replayed_open_loop_here_loss_m": round(float(known_replay["loss"][0]), 3),
                              "replayed_open_loop_here_success": bool(known_replay["success"][0])},
         "search_wall_s": round(search_wall, 1),

@@ -1,6 +1,6 @@
 """Issue 12: does feedback along the best known three-lost trajectory make it robust?
 
-The 64.9 m trajectory (`../shared/data/spinup-best-nominal.npz`) is open loop on the nominal hover
+The 64.9 m trajectory (`data/spinup-best-nominal.npz`) is open loop on the nominal hover
 start; flown on `LoseThree-v0`'s randomised starts it falls apart (section 4: a law tuned to it
 arrests 15 %). This wraps it in a time-varying LQR (TVLQR): the commands u*(t) plus K(t) times the
 deviation from the trajectory's state, clipped to [-1, 1], until the trajectory's own hand-over
@@ -37,7 +37,7 @@ from propfail.training.evaluation import Scenario, run_scenario
 from propfail.training.metrics import SuccessRule, episode_metrics
 
 ENV = "propfail/LoseThree-v0"
-DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "spinup-best-nominal.npz"
+DATA = Path(__file__).resolve().parents[2] / "data" / "spinup-best-nominal.npz"
 SHIPPED = Path(__file__).resolve().parents[2] / "python" / "propfail" / "policies" / "shipped" / "LoseThree-v0"
 QUAT, OMEGA, PROP = 6, 10, 13
 
