@@ -25,9 +25,11 @@ test-rust:
 	cargo clippy --workspace --all-targets -- -D warnings
 	cargo test --workspace
 
-# The stub is checked against the built module before the tests use it.
+# The stub is checked against the built module, and the import contracts (pyproject.toml) against
+# the package, before the tests use them.
 test-python:
 	$(PYTHON) -m mypy.stubtest propfail._core
+	lint-imports
 	$(PYTHON) -m pytest -q
 
 # The numba baseline of issue 14's comparison comes with the bench extra.

@@ -1,4 +1,4 @@
-"""What the flight-as-it-happens options cost (issue 11): the native vector env with every option
+"""What the flight-as-it-happens options cost (docs/realism.md): the native vector env with every option
 off and with all of them on, in the same build and run, as physics substeps per second.
 
     python benchmarks/realism_overhead.py [--envs 4096] [--steps 200] [--repeats 5] [--out FILE]
@@ -31,7 +31,7 @@ import numpy as np
 
 import propfail  # noqa: F401  (registers the ids)
 
-#: Every option of issue 11 switched on at once.
+#: Every flight-as-it-happens option switched on at once.
 ALL_ON = {
     "failures": {"case": "successive", "time": (1.0, 4.0), "gap": (2.0, 4.0)},
     "observe_failure": "none",

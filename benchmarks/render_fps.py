@@ -1,4 +1,4 @@
-"""Frames per second of `render_mode="rgb_array"` (issue 13 asks >= 200 at 480x480), headless.
+"""Frames per second of `render_mode="rgb_array"` (the target: >= 200 at 480x480), headless.
 
     python benchmarks/render_fps.py [--size 480] [--frames 200] [--repeats 5]
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Soak test (issue 10): a long run of the native vector env with random actions and autoreset,
+"""Soak test: a long run of the native vector env with random actions and autoreset,
 sampling the process's resident memory and checking every observation and reward.
 
     python benchmarks/soak.py                                   # 1e9 physics substeps (minutes)

@@ -1,4 +1,4 @@
-"""The LQR baseline (issue 4): call shape, closed loop on the nonlinear sim, bad input."""
+"""The LQR baseline: call shape, closed loop on the nonlinear sim, bad input."""
 
 from __future__ import annotations
 

@@ -49,11 +49,11 @@ def test_overview_lists_every_subcommand():
 def test_subcommand_help_names_out(name):
     if name == "animate":
         try:
-            found = importlib.util.find_spec("propfail.render.animate") is not None
+            found = importlib.util.find_spec("propfail.cli.animate") is not None
         except ImportError:
             found = False
         if not found:
-            pytest.skip("propfail.render.animate is not there (yet)")
+            pytest.skip("propfail.cli.animate is not there (yet)")
     out = run_cli(name, "--help")
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith(f"usage: propfail {name}"), out.stdout[:200]
@@ -62,12 +62,12 @@ def test_subcommand_help_names_out(name):
 
 def test_animate_without_its_module_says_so():
     try:
-        if importlib.util.find_spec("propfail.render.animate") is not None:
-            pytest.skip("propfail.render.animate is installed")
+        if importlib.util.find_spec("propfail.cli.animate") is not None:
+            pytest.skip("propfail.cli.animate is installed")
     except ImportError:
         pass
     out = run_cli("animate", "--help")
-    assert out.returncode == 1 and "propfail.render.animate" in out.stderr
+    assert out.returncode == 1 and "propfail.cli.animate" in out.stderr
 
 
 def test_evaluate_writes_into_out_and_prints_it(tmp_path):
@@ -209,8 +209,8 @@ def test_shipped_files_are_not_git_ignored():
 
 
 def test_load_policy_kind_searched():
-    """`kind="searched"` gives the CMA-ES spin-up law (issue 12: it stays loadable beside a network)."""
-    from propfail.spinup import SpinUpPolicy
+    """`kind="searched"` gives the CMA-ES spin-up law (it stays loadable beside a network)."""
+    from propfail.policies.spinup.law import SpinUpPolicy
 
     assert isinstance(propfail.load_policy("propfail/LoseThree-v0", kind="searched"), SpinUpPolicy)
     with pytest.raises(FileNotFoundError, match="searched"):

@@ -1,4 +1,4 @@
-"""The evaluation's in-flight scenarios (issue 11): detection delay, false alarms and
+"""The evaluation's in-flight scenarios: detection delay, false alarms and
 identification errors from the truth (synthetic cases), the truth-only logging, the spin-up's
 symmetry map, and a tiny end-to-end run through the command line."""
 
@@ -18,7 +18,7 @@ import pytest
 
 from propfail import OBS
 from propfail.training.evaluation import SCENARIOS, Scenario, run_scenario, scenario, true_obs
-from propfail.training.metrics import detection_metrics, failure_events, summarise_detections
+from propfail.envs.success import detection_metrics, failure_events, summarise_detections
 
 INF = math.inf
 DT = 0.01
@@ -91,7 +91,7 @@ def test_identification_errors_per_failure_event():
 def test_in_flight_scenarios_are_appended_after_the_original_five():
     names = [s.name for s in SCENARIOS]
     assert names[:5] == ["LoseOne-v0", "LoseTwo-v0", "LoseThree-v0", "LoseThree-v0 r0 10-20", "LoseThree-v0 r0 20-35"]
-    assert names[5] == "LoseThree-v0 vehicle spread"  # issue 12's robustness row, judged at 120 m
+    assert names[5] == "LoseThree-v0 vehicle spread"  # the robustness row, judged at 120 m
     assert scenario(names[5]).rule.max_altitude_loss == 120.0 and not scenario(names[5]).in_flight
     assert not any(s.in_flight for s in SCENARIOS[:6]) and all(s.in_flight for s in SCENARIOS[6:])
     assert {scenario(f"healthy hover {p}").env_kwargs["sensors"] for p in ("ideal", "mocap", "onboard")} == {"ideal", "mocap", "onboard"}
@@ -142,7 +142,7 @@ def test_in_flight_logs_come_from_the_truth_not_the_observation():
 
 
 def test_cli_end_to_end_on_an_in_flight_scenario(tmp_path):
-    """The shipped MidFlightOne-v0 network (issue 12) is evaluated beside the baseline, its
+    """The shipped MidFlightOne-v0 network is evaluated beside the baseline, its
     detection as its response; a task without a learned policy gets "n/a" (a policy folder
     holding MidFlightOne-v0's alone, and a copy of it standing in for the one network of
     MidFlightOneOrTwo-v0, which the single-case rows fly too)."""
@@ -188,7 +188,7 @@ def test_cli_end_to_end_on_an_in_flight_scenario(tmp_path):
 
 @pytest.mark.parametrize("remaining", [1, 2, 3, 4])
 def test_spin_up_symmetry_puts_the_remaining_propeller_where_propeller_1_is(remaining):
-    from propfail.policies.spinup_handover import from_canonical, symmetry_map, to_canonical
+    from propfail.policies.spinup.detected import from_canonical, symmetry_map, to_canonical
 
     b, w, perm = symmetry_map(remaining)
     arms = np.array([[1.0, 0, 0], [0, 1.0, 0], [-1.0, 0, 0], [0, -1.0, 0]])  # docs/conventions.md
@@ -219,7 +219,7 @@ def test_spin_up_symmetry_puts_the_remaining_propeller_where_propeller_1_is(rema
 
 
 def test_spin_up_after_detection_takes_over_the_remaining_propeller():
-    from propfail.policies.spinup_handover import DetectedSpinUp
+    from propfail.policies.spinup.detected import DetectedSpinUp
 
     sc = Scenario("t", "propfail/MidFlightThree-v0", {"episode_seconds": 5.0}, in_flight=True, spin_up=True)
     policy = DetectedSpinUp.for_env(gym.make(sc.env_id, **sc.env_kwargs))
@@ -237,7 +237,7 @@ def test_spin_up_after_a_pair_is_optional():
     third; `after_pair=False` leaves the spinning vehicle to the RecoveryController, action for
     action."""
     from propfail.baselines import RecoveryController
-    from propfail.policies.spinup_handover import DetectedSpinUp
+    from propfail.policies.spinup.detected import DetectedSpinUp
 
     events = [{"time": 1.0, "propeller": 1, "effectiveness": 0.0}, {"time": 3.0, "propeller": 3, "effectiveness": 0.0},
               {"time": 5.0, "propeller": 2, "effectiveness": 0.0}]

@@ -1,4 +1,4 @@
-"""Issue 10's hardening, case by case: caps checked before allocation, plausibility checks at
+"""Hardening, case by case: caps checked before allocation, plausibility checks at
 construction, strict types, nothing changed by a rejected call, and the env lifecycle (close,
 pickle, copy, concurrent use, gym.make's max_episode_steps). The property-based sweep over the
 same ground is tests/fuzz/."""

@@ -1,4 +1,4 @@
-"""Issue 12's feature map (`HistoryFeatures`) and DAgger imitation (`propfail.training.imitation`)."""
+"""The in-flight feature map (`HistoryFeatures`) and DAgger imitation (`propfail.training.imitation`)."""
 
 from __future__ import annotations
 

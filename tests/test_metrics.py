@@ -1,4 +1,4 @@
-"""propfail.training.metrics: the one success rule, and its streaming form (training) agreeing
+"""propfail.envs.success: the one success rule, and its streaming form (training) agreeing
 with the evaluation's (no torch)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 from propfail import OBS
 from propfail.policies import LqrPolicy
 from propfail.training.evaluation import Scenario, run_scenario, scenario
-from propfail.training.metrics import ARREST, HOLD, EpisodeStats, SuccessRule, episode_metrics, summarise
+from propfail.envs.success import ARREST, HOLD, EpisodeStats, SuccessRule, episode_metrics, summarise
 
 
 def test_rule_by_task_and_bad_numbers():
@@ -93,14 +93,14 @@ def test_success_needs_the_whole_tail_and_the_altitude_limit():
 def test_metrics_need_no_torch():
     import subprocess
 
-    code = "import sys, propfail.training.metrics, propfail.training.evaluation, propfail.policies; print('torch' in sys.modules)"
+    code = "import sys, propfail.envs.success, propfail.training.evaluation, propfail.policies; print('torch' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"
 
 
 def test_response_delay_of_a_network():
-    """Issue 12's detection of a network: the first step at or after the failure whose action
+    """The detection of a network: the first step at or after the failure whose action
     differs by more than 0.2 from the unfailed flight's."""
-    from propfail.training.metrics import response_delay
+    from propfail.envs.success import response_delay
 
     dt = 0.01
     a = np.zeros((100, 3, 4), np.float32)
@@ -117,7 +117,7 @@ def test_response_delay_of_a_network():
 
 def test_healthy_spin_up():
     from propfail import OBS
-    from propfail.training.metrics import healthy_spin_up
+    from propfail.envs.success import healthy_spin_up
 
     obs = np.zeros((50, 3, 26), np.float32)
     obs[10, 0, OBS["rates"].start + 2] = 6.0  # env 0 spins up while healthy

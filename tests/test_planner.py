@@ -1,4 +1,4 @@
-"""`propfail.planner.PlannedSpinUp`: the state read back from an observation, the vehicle
+"""`propfail.policies.spinup.planner.PlannedSpinUp`: the state read back from an observation, the vehicle
 identified in the burst, the plan on its model, and the planner as a policy (determinism,
 yawing starts, bad input). Small plans (a few generations on a short horizon) keep it fast;
 RESULTS.md section 6 has the full-size figures."""
@@ -12,8 +12,8 @@ import pytest
 pytest.importorskip("cma")
 
 import propfail  # noqa: E402
-from propfail.planner import PlanConfig, PlannedSpinUp, states_from_obs  # noqa: E402
-from propfail.spinup import SpinUpPolicy  # noqa: E402
+from propfail.policies.spinup.planner import PlanConfig, PlannedSpinUp, states_from_obs  # noqa: E402
+from propfail.policies.spinup.law import SpinUpPolicy  # noqa: E402
 from propfail.training.evaluation import true_obs  # noqa: E402
 
 SPREAD = {"mass_scale": (0.9, 1.1), "inertia_scale": (0.9, 1.1), "f_max": (7.0, 8.0)}
@@ -73,14 +73,14 @@ def test_the_plan_is_never_worse_than_the_schedule_on_the_model_and_flies_as_pla
     venv = _venv(3, **SPREAD)
     policy = PlannedSpinUp.for_env(venv, plan=PlanConfig(generations=3, popsize=6, horizon_s=20.0))
     obs, _ = venv.reset(seed=[7, 8, 9])
-    z0 = venv.batch.states()[:, 2].copy()
+    z0 = venv.batch.states()[:, propfail.STATE["pos"]][:, 2].copy()
     zmin = z0.copy()
     start = np.ones(3, dtype=bool)
     for _ in range(2000):
         a, _ = policy.predict(obs, episode_start=start)
         start[:] = False
         obs, _, term, trunc, _ = venv.step(a)
-        zmin = np.minimum(zmin, venv.batch.states()[:, 2])
+        zmin = np.minimum(zmin, venv.batch.states()[:, propfail.STATE["pos"]][:, 2])
     plans = [policy.plans[e] for e in range(3)]
     assert all(p["cost"] <= p["schedule_cost"] for p in plans)
     assert any(p["cost"] < p["schedule_cost"] for p in plans)  # three generations find something

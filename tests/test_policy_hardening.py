@@ -1,4 +1,4 @@
-"""Issue 10, policies: strict argument checks before any memory change, pickle and deepcopy
+"""Hardening of the policies: strict argument checks before any memory change, pickle and deepcopy
 (the fuzz suite in tests/fuzz covers the same at random; these are the named cases)."""
 
 from __future__ import annotations
@@ -133,7 +133,7 @@ def test_lqr_policy_pickles_and_deepcopies_with_its_memory(how):
 
 
 def test_spin_up_policy_pickles_with_its_memory():
-    from propfail.spinup import SpinUpLaw, SpinUpPolicy, n_weights
+    from propfail.policies.spinup.law import SpinUpLaw, SpinUpPolicy, n_weights
 
     law = SpinUpLaw(full_thrust_s=0.02, coast_s=0.03, weights=tuple(np.linspace(-0.5, 0.5, n_weights(0))))
     env = gym.make_vec("propfail/LoseThree-v0", num_envs=2)
@@ -201,7 +201,7 @@ def test_residual_scale_is_checked(scale, exc):
 
 @pytest.mark.parametrize("each, exc", [(2.5, TypeError), ("2", TypeError), (True, TypeError), (0, ValueError)])
 def test_population_each_is_checked(each, exc):
-    from propfail.spinup import SpinUpLaw, SpinUpPolicy, n_weights
+    from propfail.policies.spinup.law import SpinUpLaw, SpinUpPolicy, n_weights
 
     law = SpinUpLaw(full_thrust_s=0.02, coast_s=0.03, weights=tuple(np.zeros(n_weights(0))))
     with pytest.raises(exc, match="each"):

@@ -1,6 +1,6 @@
-"""Issue 11's simulator options, each against what it promises: failure timing and scaling,
-hidden failures, sensor statistics, exact delays, per-episode spreads, wind, thrust loss, the
-in-flight tasks, and determinism with all of them on."""
+"""The simulator's flight-as-it-happens options, each against what it promises: failure timing
+and scaling, hidden failures, sensor statistics, exact delays, per-episode spreads, wind, thrust
+loss, the in-flight tasks, and determinism with all of them on."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import propfail
-from propfail import OBS, EnvConfig
+from propfail import OBS, STATE, EnvConfig
 from propfail.envs import QuadrocopterEnv
 
 V = propfail.Vehicle.paper()
@@ -160,7 +160,7 @@ def test_wind_pushes_through_the_drag_and_needs_it():
     for _ in range(20):
         gusty.step(act)
         twin.step(act)
-    assert np.array_equal(gusty.batch.states(), twin.batch.states()) and np.abs(gusty.batch.states()[:, 3]).max() > 1e-3
+    assert np.array_equal(gusty.batch.states(), twin.batch.states()) and np.abs(gusty.batch.states()[:, STATE["vel"]][:, 0]).max() > 1e-3
 
 
 def test_thrust_loss_preset_is_the_paper_calibration():

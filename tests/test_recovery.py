@@ -1,4 +1,4 @@
-"""`propfail.baselines.RecoveryController` (issue 11): the detector's delay and identification
+"""`propfail.baselines.RecoveryController`: the detector's delay and identification
 (one, two opposing, successive), no false alarm in healthy hovers under "mocap" noise, integral
 action removing the mass-error offset, the mask never read, and the memory rules of the base."""
 
@@ -30,7 +30,7 @@ def _accepts(**kwargs) -> bool:
 
 HAS_FAILURES = _accepts(failures=[{"time": 1.0, "propeller": 4, "effectiveness": 0.0}])
 HAS_REALISM = _accepts(**REALISM)
-needs_failures = pytest.mark.skipif(not HAS_FAILURES, reason="the core has no `failures` keyword yet (issue 11's env side)")
+needs_failures = pytest.mark.skipif(not HAS_FAILURES, reason="the core has no `failures` keyword yet (the in-flight failures)")
 needs_realism = pytest.mark.skipif(not HAS_REALISM, reason="the core has no observe_failure / sensors / motor_time_scale yet")
 
 

@@ -1,5 +1,5 @@
-"""Rendering (issue 13): rgb_array frames, the human window headless, the vector env's tuple of
-frames, and `propfail.render.animate`. Headless throughout; skipped without pygame-ce."""
+"""Rendering: rgb_array frames, the human window headless, the vector env's tuple of
+frames, and `propfail.cli.animate`. Headless throughout; skipped without pygame-ce."""
 
 from __future__ import annotations
 
@@ -275,7 +275,7 @@ def test_vector_human_mode_headless():
 def test_animate_writes_a_gif(tmp_path, capsys):
     import imageio.v3 as iio
 
-    from propfail.render import animate
+    from propfail.cli import animate
 
     out = tmp_path / "lqr.gif"
     assert animate.main(["--env-id", "propfail/LoseOne-v0", "--policy", "lqr", "--seconds", "0.5", "--fps", "10",
@@ -288,7 +288,7 @@ def test_animate_writes_a_gif(tmp_path, capsys):
 
 
 def test_animate_side_by_side_matches_the_single_panels():
-    from propfail.render import animate
+    from propfail.cli import animate
 
     kw = dict(seed=1, seconds=0.3, fps=10, size=48)
     lqr = animate.episode_frames("propfail/LoseTwo-v0", "lqr", label="LQR", **kw)
@@ -300,7 +300,7 @@ def test_animate_side_by_side_matches_the_single_panels():
 
 def test_animate_learned_and_both(tmp_path):
     pytest.importorskip("stable_baselines3", reason="the learned policy needs the train extra")
-    from propfail.render import animate
+    from propfail.cli import animate
 
     out = tmp_path / "both.mp4"
     pytest.importorskip("imageio_ffmpeg", reason="MP4 needs imageio-ffmpeg")
@@ -313,7 +313,7 @@ def test_animate_learned_and_both(tmp_path):
 
 
 def test_animate_rejects_bad_arguments(tmp_path):
-    from propfail.render import animate
+    from propfail.cli import animate
 
     for argv in (["--out", str(tmp_path / "x.avi")], ["--seconds", "0"], ["--fps", "-1"], ["--size", "4"],
                  ["--policy", "pid"], ["--env-id", "propfail/LoseFive-v0"]):
@@ -322,7 +322,7 @@ def test_animate_rejects_bad_arguments(tmp_path):
 
 
 def test_animate_reports_a_policy_it_cannot_make(tmp_path, capsys):
-    from propfail.render import animate
+    from propfail.cli import animate
 
     out = tmp_path / "none.gif"
     # The LQR baseline needs a lost set; the healthy vehicle has none.
@@ -332,7 +332,7 @@ def test_animate_reports_a_policy_it_cannot_make(tmp_path, capsys):
 
 def test_animate_runs_as_a_module(tmp_path):
     out = tmp_path / "m.gif"
-    r = subprocess.run([sys.executable, "-m", "propfail.render.animate", "--env-id", "propfail/LoseOne-v0", "--policy",
+    r = subprocess.run([sys.executable, "-m", "propfail.cli.animate", "--env-id", "propfail/LoseOne-v0", "--policy",
                         "lqr", "--seconds", "0.2", "--fps", "10", "--size", "32", "--out", str(out)],
                        check=True, capture_output=True, text=True)
     assert r.stdout.strip() == str(out) and out.is_file()

@@ -1,4 +1,4 @@
-"""propfail.spinup: the three-lost spin-up law, its schedule and its batched policy (no torch)."""
+"""propfail.policies.spinup.law: the three-lost spin-up law, its schedule and its batched policy (no torch)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 
 import propfail
 from propfail.envs.vector import QuadrocopterVectorEnv
-from propfail.spinup import N_FEATURES, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights, spin_up_features
+from propfail.policies.spinup.law import N_FEATURES, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights, spin_up_features
 
 THREE = gym.spec("propfail/LoseThree-v0").kwargs
 
@@ -178,10 +178,10 @@ def test_for_env_checks_lost_set_and_predict_checks_shapes():
         policy.predict(obs, episode_start=np.ones(3, dtype=bool))
 
 
-# ---- vehicle-adaptive laws (issue 12: the vehicle-spread row) ---------------------------------
+# ---- vehicle-adaptive laws (the vehicle-spread row) -------------------------------------------
 
 def _adaptive(**kw) -> SpinUpLaw:
-    from propfail.spinup import N_ADAPT
+    from propfail.policies.spinup.law import N_ADAPT
 
     adapt = kw.pop("adapt", (0.0,) * N_ADAPT)
     for name in ("adapt_inertia", "adapt_inertia_low"):
@@ -221,7 +221,7 @@ def _burst_steps(policy, episodes=1, **env_kw):
 
 @pytest.mark.parametrize("name", ["adapt", "adapt_inertia", "adapt_inertia_low"])
 def test_adaptive_law_rejects_bad_shifts(name):
-    from propfail.spinup import N_ADAPT
+    from propfail.policies.spinup.law import N_ADAPT
 
     with pytest.raises(ValueError, match=f"{name}: expected"):
         _law(**{name: (0.0,) * 3})
@@ -234,7 +234,7 @@ def test_adaptive_law_rejects_bad_shifts(name):
 
 
 def test_adaptive_law_round_trips(tmp_path):
-    from propfail.spinup import N_ADAPT
+    from propfail.policies.spinup.law import N_ADAPT
 
     a = _adaptive(adapt=np.linspace(-1, 1, N_ADAPT))
     a.save(tmp_path / "a.json")
@@ -243,7 +243,7 @@ def test_adaptive_law_round_trips(tmp_path):
 
 
 def test_vehicle_delta_reads_thrust_to_weight():
-    from propfail.spinup import vehicle_delta
+    from propfail.policies.spinup.law import vehicle_delta
 
     v = propfail.Vehicle.paper(f_max=7.6)
     hover = v.weight / 4.0
@@ -269,7 +269,7 @@ def test_adaptive_law_lengthens_the_burst_of_a_heavier_vehicle():
     """d(full_thrust_s)/d(delta) = -0.1 s: a vehicle with 10 % less thrust-to-weight (delta ~ -0.9)
     keeps full thrust ~0.09 s longer; the nominal one as the law says; and a population of it
     flies each env as the law alone (restarted episodes get the unshifted law back)."""
-    from propfail.spinup import N_ADAPT
+    from propfail.policies.spinup.law import N_ADAPT
 
     shift = np.zeros(N_ADAPT)
     shift[0] = -0.1
@@ -285,8 +285,8 @@ def test_adaptive_law_lengthens_the_burst_of_a_heavier_vehicle():
 
 
 def test_search_space_adaptive_inverse():
-    from propfail.spinup import N_ADAPT
-    from propfail.training.search import SearchSpace
+    from propfail.policies.spinup.law import N_ADAPT
+    from propfail.policies.spinup.space import SearchSpace
 
     space = SearchSpace(adaptive=True)
     assert space.dim == 4 + N_FEATURES + N_ADAPT
@@ -302,8 +302,8 @@ def test_search_space_adaptive_inverse():
 
 
 def test_search_space_adapt_only_keeps_the_base_law():
-    from propfail.spinup import N_ADAPT
-    from propfail.training.search import SearchSpace
+    from propfail.policies.spinup.law import N_ADAPT
+    from propfail.policies.spinup.space import SearchSpace
 
     base = _law(full_thrust_s=0.4, coast_s=0.0)
     space = SearchSpace(adaptive=True, base=base)
@@ -321,8 +321,8 @@ def test_search_space_adapt_only_keeps_the_base_law():
 
 def test_without_adaptation_drops_the_shifts_only():
     """The in-flight hand-over (DetectedSpinUp) flies an adaptive schedule's fixed part."""
-    from propfail.policies.spinup_handover import DetectedSpinUp
-    from propfail.spinup import N_ADAPT
+    from propfail.policies.spinup.detected import DetectedSpinUp
+    from propfail.policies.spinup.law import N_ADAPT
 
     shift = np.zeros(N_ADAPT)
     shift[0] = -0.1
@@ -362,18 +362,18 @@ def test_knots_validate_and_round_trip(tmp_path):
 
 
 def test_weights_between_knots_are_linear_and_constant_outside():
-    from propfail.spinup import _weights_at
+    from propfail.policies.spinup.law import weights_at
 
     rng = np.random.default_rng(3)
     knots = np.array([[0.0, 0.4, 0.9, 1.6], [0.0, 0.1, 0.2, 0.3]])
     rows = rng.normal(size=(2, 4, 5))
     t = np.array([-0.2, 0.0, 0.25, 0.4, 0.77, 1.6, 3.0])
     for ti in t:
-        got = _weights_at(np.full(2, ti), knots, rows)
+        got = weights_at(np.full(2, ti), knots, rows)
         want = [[np.interp(ti, knots[n], rows[n, :, i]) for i in range(5)] for n in range(2)]
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-14)
     one = rows[:, :1]
-    np.testing.assert_array_equal(_weights_at(np.full(2, 0.5), knots[:, :1], one), one[:, 0])
+    np.testing.assert_array_equal(weights_at(np.full(2, 0.5), knots[:, :1], one), one[:, 0])
 
 
 def test_knotted_law_flies_each_knots_weights():
@@ -398,7 +398,7 @@ def test_schedule_mixes_a_knotted_law_with_fixed_ones():
 
 
 def test_search_space_with_knots():
-    from propfail.training.search import SearchSpace
+    from propfail.policies.spinup.space import SearchSpace
 
     space = SearchSpace(knots_s=(0.0, 0.4, 0.9))
     assert space.dim == 4 + 3 * n_weights(0)
@@ -496,10 +496,10 @@ def test_arrest_point_feature_reads_the_same_point():
         HistoryFeatures(100.0, arrest_point=1)
 
 
-# ---- inertia-adaptive laws (issue 12: the spread row's failures follow I_zz / I_xx) ---------------
+# ---- inertia-adaptive laws (the spread row's failures follow I_zz / I_xx) ------------------------
 
 def test_inertia_adaptive_law_round_trips(tmp_path):
-    from propfail.spinup import N_ADAPT
+    from propfail.policies.spinup.law import N_ADAPT
 
     a = _adaptive(adapt=np.linspace(-1, 1, N_ADAPT), adapt_inertia=np.linspace(1, -1, N_ADAPT),
                   adapt_inertia_low=np.linspace(0.5, -2, N_ADAPT))
@@ -521,7 +521,7 @@ def _full_thrust_burst(n, seed, **kw):
 def test_inertia_delta_reads_the_inertia_ratio():
     """0 to the bit on the nominal start; about +-1 for I_zz / I_xx 10 % off whatever the mass,
     f_max and the inertias' common scale; within 0.25 of the truth over the spread."""
-    from propfail.spinup import inertia_delta, inertia_reading, nominal_inertia_reading
+    from propfail.policies.spinup.law import inertia_delta, inertia_reading, nominal_inertia_reading
 
     v = propfail.Vehicle.paper(f_max=7.6)
     nominal = nominal_inertia_reading(v, 100.0)
@@ -558,7 +558,7 @@ def test_inertia_delta_reads_the_inertia_ratio():
 
 
 def test_inertia_adaptive_law_without_shift_flies_as_the_law_without_it():
-    from propfail.spinup import N_ADAPT
+    from propfail.policies.spinup.law import N_ADAPT
 
     shift = np.zeros(N_ADAPT)
     shift[0] = -0.1
@@ -570,7 +570,7 @@ def test_inertia_adaptive_law_lengthens_the_burst_by_the_inertia_ratio():
     """d(full_thrust_s)/d(inertia_delta) = +0.1 s: I_zz x 1.1 (delta ~ +1) keeps full thrust
     ~0.1 s longer, the mass and a common inertia scale do not; a restart and a population fly
     it the same."""
-    from propfail.spinup import N_ADAPT
+    from propfail.policies.spinup.law import N_ADAPT
 
     shift = np.zeros(N_ADAPT)
     shift[0] = 0.1
@@ -590,7 +590,7 @@ def test_inertia_adaptive_law_lengthens_the_burst_by_the_inertia_ratio():
 def test_inertia_low_shift_acts_below_the_nominal_ratio_only():
     """`adapt_inertia_low` adds its slope for I_zz / I_xx below the nominal's (delta ~ -1: the
     burst ~0.1 s longer here), nothing above it or at it; zero low shifts fly as none, bit for bit."""
-    from propfail.spinup import N_ADAPT
+    from propfail.policies.spinup.law import N_ADAPT
 
     shift = np.zeros(N_ADAPT)
     shift[0] = -0.1
@@ -615,8 +615,8 @@ def test_inertia_low_shift_acts_below_the_nominal_ratio_only():
 
 
 def test_search_space_moves_only_the_named_shifts():
-    from propfail.spinup import N_ADAPT
-    from propfail.training.search import SearchSpace
+    from propfail.policies.spinup.law import N_ADAPT
+    from propfail.policies.spinup.space import SearchSpace
 
     base = _adaptive(adapt=np.linspace(-0.5, 0.5, N_ADAPT), adapt_inertia=np.linspace(0.3, -0.3, N_ADAPT))
     low = SearchSpace(adaptive=True, base=base, only=("adapt_inertia_low",))
@@ -638,8 +638,8 @@ def test_search_space_moves_only_the_named_shifts():
 
 
 def test_search_space_inertia_shifts():
-    from propfail.spinup import N_ADAPT
-    from propfail.training.search import SearchSpace
+    from propfail.policies.spinup.law import N_ADAPT
+    from propfail.policies.spinup.space import SearchSpace
 
     space = SearchSpace(adaptive=True, inertia=True)
     assert space.dim == 4 + N_FEATURES + 2 * N_ADAPT
@@ -664,7 +664,7 @@ def test_search_space_inertia_shifts():
 
 def test_without_adaptation_can_keep_the_inertia_shifts():
     """In flight the first reading is no hover, so the T/W shift cannot be read; the inertia one can."""
-    from propfail.spinup import N_ADAPT
+    from propfail.policies.spinup.law import N_ADAPT
 
     v = propfail.Vehicle.paper(f_max=7.6)
     law = _adaptive(adapt=np.full(N_ADAPT, 0.01), adapt_inertia=np.full(N_ADAPT, 0.02))
@@ -673,7 +673,7 @@ def test_without_adaptation_can_keep_the_inertia_shifts():
     kept = policy.without_adaptation(inertia=False)
     assert [(l.adapt, l.adapt_inertia) for l in kept.laws] == [((), law.adapt_inertia)]
     assert kept.without_adaptation(inertia=False) is kept
-    from propfail.policies.spinup_handover import DetectedSpinUp
+    from propfail.policies.spinup.detected import DetectedSpinUp
 
     flown = DetectedSpinUp.for_env(gym.make("propfail/MidFlightThree-v0"), spin_up=policy).spin_up
     assert [(l.adapt, l.adapt_inertia) for l in flown.laws] == [((), law.adapt_inertia)]
@@ -709,7 +709,7 @@ def test_schedule_inertia_bands_validate_and_round_trip(tmp_path):
 
 def test_inertia_band_switches_the_law_where_the_reading_is_below():
     """Each env flies, bit for bit, the hover law or the band's, by its inertia reading at ADAPT_S."""
-    from propfail.spinup import ADAPT_S, N_ADAPT, inertia_delta, inertia_reading
+    from propfail.policies.spinup.law import ADAPT_S, N_ADAPT, inertia_delta, inertia_reading
 
     v = propfail.Vehicle.paper(f_max=7.6)
     hover = _adaptive(adapt_inertia=np.linspace(0.3, -0.3, N_ADAPT))

@@ -91,7 +91,7 @@ def test_sweep_two_trials_on_local_ray(tmp_path):
 
 
 def test_propfail_sweep_subcommand(capsys):
-    from propfail.__main__ import COMMANDS, main
+    from propfail.cli import COMMANDS, main
 
     assert "sweep" in COMMANDS
     with pytest.raises(SystemExit) as e:

@@ -115,7 +115,7 @@ def test_train_cmaes_smoke_subprocess_and_reload(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["total_env_steps"] == (2 + 1) * 4 * 2 * 100 and set(summary["validation"]) == {"hover", "fast"}
 
-    from propfail.spinup import SpinUpPolicy
+    from propfail.policies.spinup.law import SpinUpPolicy
 
     policy = load_policy("propfail/LoseThree-v0", path=out)
     assert isinstance(policy, SpinUpPolicy) and len(policy.laws) == 2

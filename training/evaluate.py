@@ -1,13 +1,13 @@
 """Baseline vs learned: the LQR controller and each shipped policy on the same fixed, seeded,
 randomised scenarios per task. The project's main job (`make evaluate`); the same as
-`propfail evaluate` (see `propfail.training.evaluate_cli`, or `--help`).
+`propfail evaluate` (see `propfail.cli.evaluate`, or `--help`).
 
     python training/evaluate.py [--episodes 100] [--seed 2026] [--out results/evaluation] ...
 """
 
 import sys
 
-from propfail.training.evaluate_cli import main
+from propfail.cli.evaluate import main
 
 if __name__ == "__main__":
     sys.exit(main())

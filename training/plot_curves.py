@@ -62,7 +62,7 @@ def plot_dagger(runs: list[Path], out: str) -> None:
             logs.append(list(csv.DictReader(f)))
     panels = [("student_success", "student success (own rollouts)"), ("student_crashes", "student crashes"),
               ("loss", "imitation loss (weighted MSE)")]
-    if any("student_loss_median_m" in rows[0] for rows in logs):  # logged since session 10
+    if any("student_loss_median_m" in rows[0] for rows in logs):  # older logs lack it
         panels.append(("student_loss_median_m", "student altitude loss median (m)"))
     fig, ax = plt.subplots(len(panels), 1, figsize=(7, 2.2 * len(panels)), sharex=True)
     for i, (run, rows) in enumerate(zip(runs, logs)):

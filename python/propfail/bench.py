@@ -46,8 +46,9 @@ from typing import Any, Callable
 import gymnasium as gym
 import numpy as np
 
-import propfail
-from propfail.reference import Reference
+from . import envs  # noqa: F401  (registers the ids)
+from ._version import __version__
+from .reference import Reference
 
 from ._progress import progress_bar
 
@@ -55,7 +56,7 @@ __all__ = ["TARGETS", "Case", "machine_info", "timed", "take_turns", "round_rati
            "numba_case", "single_case", "empty_case", "bench_vector", "bench_numpy", "bench_numba", "bench_single",
            "bench_empty", "build_parser", "main"]
 
-# Targets of issue 2 (this project's 2-core reference machine); printed for comparison only.
+# The throughput targets (this project's 2-core reference machine); printed for comparison only.
 TARGETS = {"steps_4096": 1_000_000, "ratio_4096": 5.0, "ratio_1": 100.0, "single": 300_000}
 
 
@@ -80,7 +81,7 @@ def machine_info() -> dict[str, Any]:
         "python": platform.python_version(),
         "numpy": np.__version__,
         "gymnasium": gym.__version__,
-        "propfail": propfail.__version__,
+        "propfail": __version__,
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", "(not set)"),
         "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "(not set)"),
         "RAYON_NUM_THREADS": os.environ.get("RAYON_NUM_THREADS", "(not set)"),
@@ -497,7 +498,7 @@ def main(argv: list[str] | None = None, prog: str | None = None, default_out: st
               f"empty env, same wrappers: {fmt(single['empty_median'])} steps/s; ratio {100 * single['ratio_empty']:.0f} %")
 
     by_n = {r["N"]: r for r in rows}
-    print("\nissue 2 targets (2-core reference machine; informational):")
+    print("\nthroughput targets (2-core reference machine; informational):")
     if 4096 in by_n:
         r = by_n[4096]
         print(f"  N=4096 env steps/s >= {TARGETS['steps_4096']:,}: {fmt(r['rust_median'])}")

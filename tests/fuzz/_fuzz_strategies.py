@@ -352,7 +352,7 @@ def kw_strategies():
         "lost": lost_kw(),
         "failure_time": pos(),
         "vehicle": vehicle_kw(),
-        "f_max": range_kw("pos", optional=True),  # a value or a per-episode range (issue 11)
+        "f_max": range_kw("pos", optional=True),  # a value or a per-episode range
         "control_hz": pos(),
         "physics_dt": pos(),
         "start_height": pos(),
@@ -899,7 +899,7 @@ RECOVERY_NUMBERS = ["threshold", "threshold_recovering", "relative_threshold", "
 
 @st.composite
 def recovery_options(draw):
-    """Keyword settings of propfail.policies.RecoveryController (issue 11)."""
+    """Keyword settings of propfail.policies.RecoveryController."""
     keys = draw(st.lists(st.sampled_from(RECOVERY_NUMBERS + ["persist", "thrust_model", "lqr_options"]), max_size=2, unique=True))
     d, tags = {}, []
     for k in keys:

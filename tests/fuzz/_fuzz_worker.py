@@ -677,7 +677,7 @@ def make_policy(p: dict[str, Any]):
         return LqrPolicy(build_value(p["vehicle"]), build_value(p["lost"]), build_value(p["control_hz"]),
                          **build_value(p["options"]))
     if kind in ("spinup", "planned"):
-        from propfail.spinup import N_ADAPT, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
+        from propfail.policies.spinup.law import N_ADAPT, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, n_weights
 
         adapt = tuple(np.linspace(-0.2, 0.2, N_ADAPT)) if p.get("adaptive") else ()
         knots = (0.0, 0.2) if p.get("knotted") else ()
@@ -692,7 +692,7 @@ def make_policy(p: dict[str, Any]):
         if kind == "planned":  # a plan as small as it gets (one generation of two, 3 s ahead)
             from propfail import EnvConfig
             from propfail.envs.tasks import TASKS
-            from propfail.planner import PlanConfig, PlannedSpinUp
+            from propfail.policies.spinup.planner import PlanConfig, PlannedSpinUp
 
             config = EnvConfig(**{**TASKS["propfail/LoseThree-v0"], "vehicle": build_value(p["vehicle"]),
                                   "control_hz": build_value(p["control_hz"])})

@@ -1,4 +1,4 @@
-"""Property-based fuzzing of the envs, the core bindings, the analysis and the policies (issue 10).
+"""Property-based fuzzing of the envs, the core bindings, the analysis and the policies.
 
 Hypothesis generates plain-data case descriptions here; a long-lived worker process
 (`_fuzz_harness`, `_fuzz_worker`) builds the objects and checks the properties under a

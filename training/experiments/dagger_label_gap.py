@@ -1,5 +1,5 @@
 """How far a MidFlightThree-v0 DAgger student is from its spin-up teacher's labels, by phase
-(issue 12's MidFlightThree attempt, RESULTS.md section 6): the student flies (deterministic),
+(the MidFlightThree attempts, RESULTS.md section 7): the student flies (deterministic),
 the privileged teacher (`DetectedSpinUp` over `PrivilegedRecovery`, hold "arrest") labels every
 step; printed per phase (before the arrest point, after it, and after it split by whether the
 teacher has handed over to its LQR or still flies its law) for the remaining propeller: the

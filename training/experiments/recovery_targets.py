@@ -1,4 +1,4 @@
-"""Measures issue 11's targets of `propfail.baselines.RecoveryController` (100 seeded episodes
+"""Measures the in-flight targets of `propfail.baselines.RecoveryController` (100 seeded episodes
 each, seed 2026):
 
 - `MidFlightOne-v0`, `MidFlightTwo-v0`: >= 95 % within 0.5 m of the setpoint over the last 2 s;

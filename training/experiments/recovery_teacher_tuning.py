@@ -1,4 +1,4 @@
-"""The outer loop of the DAgger teacher for `MidFlightTwo-v0` (issue 12, RESULTS.md section 6):
+"""The outer loop of the DAgger teacher for `MidFlightTwo-v0` (RESULTS.md section 7):
 the `RecoveryController`'s healthy `omega_n` and its recovery `integral_gain`, against the
 evaluation's "RMS after" (position RMS from the recovery on; for two lost the whole episode).
 

@@ -1,4 +1,4 @@
-"""Issue 12: which of a task's vehicles does the best trajectory we know of arrest in time?
+"""Which of a task's vehicles does the best trajectory we know of arrest in time?
 
 `spinup_trajectory_search.py --vehicle ...` searches the three-lost spin-up of one vehicle (the
 law sees that vehicle: a physical question, not a policy's) from a level hover. Run on a grid of

@@ -1,4 +1,4 @@
-"""Issue 12: a spin-up schedule with inertia bands (`SpinUpSchedule.inertia_bands`): the base
+"""A spin-up schedule with inertia bands (`SpinUpSchedule.inertia_bands`): the base
 schedule, whose hover law switches to a band run's hover law for vehicles that read an inertia
 ratio I_zz / I_xx below the band's bound (and not below the previous band's), at `ADAPT_S` into
 the burst (RESULTS.md section 6). `--band` and `--below` pair up in order; `--band base` repeats
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import yaml
 
-from propfail.spinup import SpinUpSchedule
+from propfail.policies.spinup.law import SpinUpSchedule
 
 
 def main(argv: list[str] | None = None) -> None:

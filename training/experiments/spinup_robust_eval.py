@@ -1,7 +1,7 @@
-"""Issue 12's three-lost robustness rows for a spin-up schedule (a run or policy folder, or a
+"""The three-lost robustness rows (RESULTS.md section 6) for a spin-up schedule (a run or policy folder, or a
 saved law/schedule json): the level hover (`LoseThree-v0`, <= 100 m), the randomised vehicle
 (mass and inertia x 0.9-1.1, f_max 7.0-8.0 N; its own bound, <= 120 m), the yawing start r0 20-35
-(within 3 m), and with --corners the single-factor rows of issue 12's table. Evaluation seeds
+(within 3 m), and with --corners the single-factor rows. Evaluation seeds
 2026 + i, as `training/evaluate.py`; the policy flies on the nominal vehicle as `load_policy` builds it.
 
     python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 [--corners]
@@ -34,9 +34,9 @@ import gymnasium as gym
 import numpy as np
 
 import propfail  # noqa: F401
-from propfail.spinup import HANDOVERS, HOLDS, SpinUpLaw, SpinUpPolicy, SpinUpSchedule
+from propfail.policies.spinup.law import HANDOVERS, HOLDS, SpinUpLaw, SpinUpPolicy, SpinUpSchedule
 from propfail.training.evaluation import Scenario, run_scenario
-from propfail.training.metrics import SuccessRule, episode_metrics
+from propfail.envs.success import SuccessRule, episode_metrics
 
 ENV = "propfail/LoseThree-v0"
 ROBUST = {"mass_scale": (0.9, 1.1), "inertia_scale": (0.9, 1.1), "f_max": (7.0, 8.0)}
@@ -100,7 +100,7 @@ def print_split(m: dict, episodes: int, seed: int, nominal, env_id: str = ENV, e
 
 def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = "position", handover: str = "orbit",
              split: bool = False, plan: dict | None = None) -> dict:
-    """With `plan` (PlanConfig fields), `propfail.planner.PlannedSpinUp` over the schedule flies instead."""
+    """With `plan` (PlanConfig fields), `propfail.policies.spinup.planner.PlannedSpinUp` over the schedule flies instead."""
     probe = gym.make(ENV)  # the nominal vehicle, as load_policy builds it (the run's env kwargs: the task's)
     out = {}
     for name, kw, bound in rows:
@@ -108,7 +108,7 @@ def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = 
         if plan is None:
             policy = SpinUpPolicy.for_env(sched, probe, hold=hold, handover=handover)
         else:
-            from propfail.planner import PlanConfig, PlannedSpinUp
+            from propfail.policies.spinup.planner import PlanConfig, PlannedSpinUp
 
             policy = PlannedSpinUp.for_env(probe, sched, PlanConfig(**plan))
         t0 = time.perf_counter()
@@ -135,7 +135,7 @@ def evaluate(sched: SpinUpSchedule, rows, episodes: int, seed: int, hold: str = 
 def evaluate_in_flight(sched: SpinUpSchedule, episodes: int, seed: int, fixed: bool, split: bool = False) -> dict:
     """The evaluation's MidFlightThree-v0 "spin-up after detection" row with this schedule (with
     `split`, also by the vehicle's T/W and inertia ratio)."""
-    from propfail.policies.spinup_handover import DetectedSpinUp
+    from propfail.policies.spinup.detected import DetectedSpinUp
     from propfail.training.evaluation import in_flight_metrics, scenario
 
     sc = scenario("MidFlightThree-v0")
@@ -158,7 +158,7 @@ def evaluate_successive(episodes: int, seed: int) -> dict:
     """Successive-v0 (the third loss while spinning on an opposing pair): the shipped schedule
     taking the third loss (`DetectedSpinUp`, its yawing regimes) against the RecoveryController's
     three-lost LQR keeping it (`after_pair=False`, which flies as the RecoveryController)."""
-    from propfail.policies.spinup_handover import DetectedSpinUp
+    from propfail.policies.spinup.detected import DetectedSpinUp
     from propfail.training.evaluation import in_flight_metrics, scenario, summarise_in_flight
 
     sc = scenario("Successive-v0")
@@ -180,7 +180,7 @@ def main() -> None:
     ap.add_argument("--hover-law", default=None, help="a law json replacing the schedule's first (hover) regime")
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--seed", type=int, default=2026)
-    ap.add_argument("--corners", action="store_true", help="also issue 12's single-factor rows")
+    ap.add_argument("--corners", action="store_true", help="also the single-factor rows")
     ap.add_argument("--only-robust", action="store_true", help="hover and robust rows only")
     ap.add_argument("--hold", default="position", choices=HOLDS, help="what the LQR holds after the hand-over")
     ap.add_argument("--handover", default="orbit", choices=HANDOVERS, help="when the LQR takes over")
@@ -193,7 +193,7 @@ def main() -> None:
     ap.add_argument("--successive", action="store_true",
                     help="also Successive-v0 with the schedule taking the third loss, and with the RecoveryController keeping it")
     ap.add_argument("--planned", default=None, metavar="JSON",
-                    help="fly propfail.planner.PlannedSpinUp over the schedule instead, with these PlanConfig fields ('{}': the defaults)")
+                    help="fly propfail.policies.spinup.planner.PlannedSpinUp over the schedule instead, with these PlanConfig fields ('{}': the defaults)")
     ap.add_argument("--json", default=None, help="write the figures here")
     a = ap.parse_args()
     if a.planned is not None and (a.hold != "position" or a.handover != "orbit" or a.in_flight or a.in_flight_fixed):
@@ -207,7 +207,7 @@ def main() -> None:
         rows = MIDFLIGHT_VEHICLES
     out = evaluate(sched, rows, a.episodes, a.seed, a.hold, a.handover, a.split, plan)
     if plan is not None:
-        from propfail.planner import PlanConfig
+        from propfail.policies.spinup.planner import PlanConfig
 
         out["plan"] = dataclasses.asdict(PlanConfig(**plan))  # (resolved: the defaults it ran with too)
     if a.in_flight or a.in_flight_fixed:

@@ -1,5 +1,5 @@
 """The three-lost spin-up search (`training/train.py --algo cmaes`) on a randomised vehicle, with
-the policy flying on the *nominal* vehicle (issue 12, the robustness row).
+the policy flying on the *nominal* vehicle (RESULTS.md's vehicle-spread row).
 
 `propfail.training.search` builds each regime's policy from the vehicle of that regime's env
 kwargs; with `f_max` given as a range that vehicle has f_max = the range's upper end (8.0 N for
@@ -11,7 +11,7 @@ run's top-level env kwargs (the task's nominal vehicle); the randomised mass, in
 each episode stay unknown to the policy. Everything else is `training/train.py`'s: same arguments,
 same run folder.
 
-Issue 12's run (hover regime re-searched on the robust spread from the shipped law, the yawing
+The run behind it (hover regime re-searched on the robust spread from the shipped law, the yawing
 laws kept: 0 generations; 350 generations, 1222 s on the shared 2-core machine):
 
     nice -n 19 env OMP_NUM_THREADS=1 RAYON_NUM_THREADS=1 python training/experiments/spinup_robust_search.py \

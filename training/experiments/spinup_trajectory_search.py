@@ -1,6 +1,6 @@
-"""Issue 12, "what the physics allows": a trajectory search for the three-lost spin-up from the
+"""What the physics allows: a trajectory search for the three-lost spin-up from the
 nominal, unperturbed hover start of `propfail/LoseThree-v0`, over solution families other than
-the shipped law's (RESULTS.md, section 4, "Three lost from hover: what the physics allows").
+the shipped law's (RESULTS.md, section 6, "Three lost from hover: what the physics allows").
 
     # stage 1: five families from their initial means (815 s wall, single-threaded, under
     # nice -n 19 on the shared 2-core machine; writes results/experiments/spinup_trajectory/)
@@ -23,7 +23,7 @@ one, so each candidate is flown once and the search is deterministic (CMA-ES see
 is bit-identical for any batch size).
 
 Every candidate flies propeller 1 (the only one left) by its family's law until the paper's LQR
-takes over, latched, exactly as `propfail.spinup.SpinUpPolicy` hands over: once the body rates
+takes over, latched, exactly as `propfail.policies.spinup.law.SpinUpPolicy` hands over: once the body rates
 are within `rate_err` of the periodic solution's and the angular momentum's direction has a
 vertical component above `up`, for 0.3 s; the LQR then holds the position where that happened.
 Families (theta -> the law; each family also searches `rate_err` and `up`):
@@ -36,7 +36,7 @@ Families (theta -> the law; each family also searches `rate_err` and `up`):
   six 50/30 ms pulses).
 - `tvlinear`: time-varying linear feedback: a full-thrust burst of searched length, then
   a = tanh(w(t) . phi / 2) on the shipped law's 13 body-frame features
-  (`propfail.spinup.spin_up_features`), w(t) piecewise linear between 4 knots at burst end
+  (`propfail.policies.spinup.law.spin_up_features`), w(t) piecewise linear between 4 knots at burst end
   + (0, 0.4, 0.9, 1.6) s, constant after (55 numbers); started from the shipped hover law
   (which loses 76.2 m here).
 - `lsteer`: world-frame angular-momentum steering (pulses as a function of the attitude/rates
@@ -71,13 +71,13 @@ import gymnasium as gym
 import numpy as np
 
 import propfail  # noqa: F401  (registers the ids)
-from propfail import OBS
+from propfail import OBS, STATE
 from propfail.policies.lqr import LqrPolicy
-from propfail.spinup import L_UP, N_FEATURES, SpinUpSchedule, spin_up_features
-from propfail.training.metrics import ARREST
+from propfail.policies.spinup.law import L_UP, N_FEATURES, SpinUpSchedule, spin_up_features
+from propfail.envs.success import ARREST
 
 ENV_ID = "propfail/LoseThree-v0"
-#: The nominal, unperturbed hover start (issue 12; the start of data/spinup-best-nominal.npz).
+#: The nominal, unperturbed hover start (the start of data/spinup-best-nominal.npz).
 NOMINAL = dict(mass_scale=1.0, inertia_scale=1.0, init_tilt_max=0.0, init_rate_max=0.0, init_vel_max=0.0,
                random_yaw=False)
 #: `--vehicle`: overrides of the task's vehicle (the paper's at 7.6 N) for the start, e.g. another
@@ -335,7 +335,7 @@ def fly(plist: list[dict], record: bool = False, actions: np.ndarray | None = No
     cfg = venv.config
     steps = cfg.max_episode_steps
     obs, _ = venv.reset(seed=0)
-    z0 = venv.batch.states()[:, 2].copy()
+    z0 = venv.batch.states()[:, STATE["pos"]][:, 2].copy()
     ctrl = Batch(plist, cfg, steps) if actions is None else None
     alive = np.ones(n, dtype=bool)
     term = np.zeros(n, dtype=bool)
@@ -352,7 +352,7 @@ def fly(plist: list[dict], record: bool = False, actions: np.ndarray | None = No
             act = np.full((1, 4), -1.0, dtype=np.float32)
             act[0, 0] = actions[k]
         obs, _, te, tr, _ = venv.step(act)
-        z = venv.batch.states()[:, 2] - z0
+        z = venv.batch.states()[:, STATE["pos"]][:, 2] - z0
         zmin = np.where(alive, np.minimum(zmin, z), zmin)
         flown += alive
         term |= te & alive

@@ -1,8 +1,8 @@
-"""Issue 12: does feedback along the best known three-lost trajectory make it robust?
+"""Does feedback along the best known three-lost trajectory make it robust?
 
 The 64.9 m trajectory (`data/spinup-best-nominal.npz`) is open loop on the nominal hover
-start; flown on `LoseThree-v0`'s randomised starts it falls apart (section 4: a law tuned to it
-arrests 15 %). This wraps it in a time-varying LQR (TVLQR): the commands u*(t) plus K(t) times the
+start; flown on `LoseThree-v0`'s randomised starts it falls apart (RESULTS.md, "Negative
+results": a law tuned to it arrests 15 %). This wraps it in a time-varying LQR (TVLQR): the commands u*(t) plus K(t) times the
 deviation from the trajectory's state, clipped to [-1, 1], until the trajectory's own hand-over
 time, then the paper's LQR holding where the vehicle is (as `SpinUpPolicy` hands over).
 
@@ -32,9 +32,9 @@ import numpy as np
 
 import propfail  # noqa: F401
 from propfail.policies.observation import OBS, up_in_body
-from propfail.spinup import _NOMINAL_START, LOST, SpinUpPolicy, SpinUpSchedule
+from propfail.policies.spinup.law import _NOMINAL_START, LOST, SpinUpPolicy, SpinUpSchedule
 from propfail.training.evaluation import Scenario, run_scenario
-from propfail.training.metrics import SuccessRule, episode_metrics
+from propfail.envs.success import SuccessRule, episode_metrics
 
 ENV = "propfail/LoseThree-v0"
 DATA = Path(__file__).resolve().parents[2] / "data" / "spinup-best-nominal.npz"

@@ -14,7 +14,7 @@ import gymnasium as gym
 import propfail
 from propfail.policies import LqrPolicy
 from propfail.training.evaluation import Scenario, evaluate_policy
-from propfail.training.metrics import ARREST
+from propfail.envs.success import ARREST
 
 #: Bands of r0 (rad/s), with the evaluation's two yawing scenarios and the bands around the
 #: schedule's switches.

@@ -11,7 +11,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .._core import OBS_DIM, EnvConfig
-from .. import OBS
+from .._layout import OBS
 
 #: The reward weights' defaults (per second), a read-only view of the core's.
 DEFAULT_REWARD: "MappingProxyType[str, float]" = MappingProxyType(EnvConfig.default_reward())

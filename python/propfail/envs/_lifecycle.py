@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import copy
 import pickle
+import sys
 from typing import Any
 
 import numpy as np
+from gymnasium.envs import registration
 from gymnasium.error import ClosedEnvironmentError
 
 
@@ -41,10 +43,6 @@ def make_time_limit() -> int | None:
     truncates itself after `episode_seconds`) would cut the episode first; reading it from the
     `make` frame lets it win, as a user of `gym.make` expects. Only `make`'s own frame (found by
     its code object) is read, and only that documented argument."""
-    import sys
-
-    from gymnasium.envs import registration
-
     frame = sys._getframe(1)
     for _ in range(8):  # make -> env_creator -> __init__ (and a subclass or two)
         if frame is None:

@@ -6,11 +6,12 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
 from .._core import REASONS, BatchEnv
 from ._config import action_space, build_config, observation_space
 from ._lifecycle import CoreEnvLifecycle, as_action, check_render_mode, core_seed, make_time_limit, reset_options, seed_value
+from ..render import EnvView  # (pygame only when a view is made)
+from ..render.frame import parse_size
 
 
 class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
@@ -96,8 +97,6 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
 
     def __init__(self, render_mode: str | None = None, render_size: Any = 480, **kwargs: Any):
         check_render_mode(render_mode, self.metadata["render_modes"])
-        from ..render.view import parse_size  # no pygame: a bad size fails even when not rendering
-
         parse_size(render_size)
         self.render_mode = render_mode
         self._render_size = render_size
@@ -113,8 +112,6 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
         self.metadata = {**self.metadata, "render_fps": self.config.control_hz}
 
     def _make_view(self) -> Any:
-        from ..render import EnvView  # pygame only when rendering
-
         return EnvView(self._batch, self.config, self.render_mode, size=self._render_size, fps=self.config.control_hz)
 
     @property

@@ -7,8 +7,9 @@ from typing import Any
 
 import gymnasium as gym
 
-#: The start distribution of issue 5's recovery tasks: a randomised level hover (tilt <= 5 deg,
-#: rates <= 0.5 rad/s, speed <= 0.5 m/s per axis, mass and inertia +-5 %) at a random heading.
+#: The start distribution of the recovery tasks (LoseOne/Two/Three-v0): a randomised level hover
+#: (tilt <= 5 deg, rates <= 0.5 rad/s, speed <= 0.5 m/s per axis, mass and inertia +-5 %) at a
+#: random heading.
 RANDOM_HOVER: dict[str, Any] = {
     "init_tilt_max": math.radians(5.0),
     "init_rate_max": 0.5,
@@ -18,7 +19,7 @@ RANDOM_HOVER: dict[str, Any] = {
     "inertia_scale": (0.95, 1.05),
 }
 
-#: Issue 11's in-flight tasks: a healthy randomised hover, the failure at an unknown moment
+#: The in-flight tasks: a healthy randomised hover, the failure at an unknown moment
 #: (uniform in 1-4 s) drawn over the symmetry, nothing in the observation revealing it, motion-
 #: capture sensors, and a wider vehicle spread (mass and inertia +-10 %, motor time constant
 #: +-20 %). Episodes are long enough to show the hold after the failure.
@@ -77,8 +78,8 @@ TASKS: dict[str, dict[str, Any]] = {
         "start_height": 10.0,
         "episode_seconds": 15.0,
     },
-    # In flight: one propeller or an opposing pair, half the episodes each (issue 12's stretch:
-    # one network for every case a 3.8 N vehicle can hold, told none of them).
+    # In flight: one propeller or an opposing pair, half the episodes each (one network for every
+    # case a 3.8 N vehicle can hold, told none of them).
     "propfail/MidFlightOneOrTwo-v0": {
         **IN_FLIGHT,
         "failures": {"case": "any-one-or-pair", "time": (1.0, 4.0)},
@@ -100,7 +101,7 @@ TASKS: dict[str, dict[str, Any]] = {
         "episode_seconds": 25.0,
     },
     # Any case, a quarter of the episodes each: one, an opposing pair, three at once, or the
-    # successive three (issue 12's stretch at 7.6 N: one network for all, told none of them).
+    # successive three (at 7.6 N: one network for all, told none of them).
     "propfail/MidFlightAny-v0": {
         **IN_FLIGHT,
         **HIGH_START,

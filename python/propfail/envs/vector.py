@@ -11,6 +11,8 @@ from gymnasium.vector.utils import batch_space
 from .._core import BatchEnv
 from ._config import action_space, build_config, observation_space
 from ._lifecycle import CoreEnvLifecycle, as_action, check_render_mode, core_seed, reset_options, seed_value
+from ..render import VectorView  # (pygame only when a view is made)
+from ..render.frame import parse_size
 
 _MODES = {
     AutoresetMode.NEXT_STEP: "next_step",
@@ -60,8 +62,6 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
         **kwargs: Any,
     ):
         check_render_mode(render_mode, self.metadata["render_modes"])
-        from ..render.view import parse_size  # no pygame: a bad size fails even when not rendering
-
         parse_size(render_size)
         if isinstance(render_envs, bool) or not isinstance(render_envs, (int, np.integer)):
             raise TypeError(f"render_envs: expected an integer >= 1, got {type(render_envs).__name__}")
@@ -92,8 +92,6 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
         self._view: Any = self._make_view() if render_mode is not None else None
 
     def _make_view(self) -> Any:
-        from ..render import VectorView  # pygame only when rendering
-
         return VectorView(
             self._batch, self.config, self.render_mode, self._render_envs, size=self._render_size, fps=self.config.control_hz
         )

@@ -1,36 +1,12 @@
-"""The memory a feed-forward network flies with on the in-flight tasks (issue 12): an estimator
-feature map from the raw observations of a batch of envs to the network's input.
+"""The memory a feed-forward network flies with on the in-flight tasks: a feature map from the
+raw observations of a batch of envs to the network's input.
 
-A failure on the `MidFlight*` ids shows only in how the vehicle moves: the reported thrusts are
-those of intact motors and no mask is set. The map therefore gives the network, besides the
-current observation,
-
-- the change of the body rates, the velocity and the reported thrusts over each of the last
-  `history` control steps, divided by the control period (rad/s^2, m/s^2, N/s): the angular
-  acceleration that a lost propeller leaves unexplained is there, one step after the loss;
-- (not its own previous action: with it, imitation learns to repeat the last action, the
-  "copycat" failure of behaviour cloning, and drifts off in healthy hover within a second; a
-  propeller it has switched off shows in the reported thrusts anyway, so the identified set is
-  remembered without a recurrent state);
-- the integral of the position error (m s; per axis only while |error| < `integral_band` m,
-  clamped to +-`integral_limit` m s): what a mass or thrust error leaves after the outer loop, as
-  the baselines' integral action;
-- optionally (`clock_max` > 0) a clock per propeller: the time (s) since its reported thrust was
-  last above `clock_thrust` N, clipped to `clock_max`. A schedule that runs on a clock started at
-  the detection (the three-lost spin-up: full thrust, coast, law) is then a function of the input:
-  the clock of a propeller the network has switched off starts with the switch, so it times the
-  phases after the network's own identification (a feed-forward network on two steps of history
-  cannot; issue 12's first MidFlightThree attempt);
-- optionally (`arrest_point`) where a fall was arrested (`propfail.policies.handover.ArrestPoint`:
-  a flag and the position relative to that point, zeros before): the point a spin-up teacher
-  with `hold="arrest"` holds, so that its labels after the arrest are a function of the input;
-- optionally (`fine_tau` > 0 s) fine-scale copies for a hold on a spinning vehicle, where the
-  normalisation's scales are set by the tumble (rates spread over ~30 rad/s): the body rates'
-  and the up direction's (body axes) deviations from their exponential means over `fine_tau`,
-  and the velocity, each through tanh at 3 rad/s, 0.05 and 1 m/s.
-
-The same class serves training (`propfail.training.imitation`) and `LearnedPolicy`, so both
-compute exactly the same input. Memory per env restarts at `episode_start`.
+A failure on the `MidFlight*` ids shows only in how the vehicle moves (no mask, the reported
+thrusts those of intact motors), so besides the observation the map gives recent changes, an
+integral, and optionally clocks, an arrest point and fine-scale copies (`HistoryFeatures`). Not
+the previous action: with it, imitation learns to repeat the last action. The same class serves
+training (`propfail.training.imitation`) and `LearnedPolicy`, so both compute exactly the same
+input. Why each feature is there: docs/learned-recovery.md.
 """
 
 from __future__ import annotations
@@ -40,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import OBS
-from . import arguments
+from .._layout import OBS
+from .. import _arguments as arguments
 from .base import EnvMemory
 from .handover import ArrestPoint
 from .observation import as_obs_batch, episode_mask
@@ -61,7 +37,21 @@ class HistoryFeatures(EnvMemory):
     """obs (N, 26) -> features (N, `size`): [obs, the per-step changes of rates / velocity /
     thrusts over the last `history` steps (each / dt), the position-error integral, with
     `clock_max` > 0 the four propellers' clocks (s), with `arrest_point` the arrest flag and the
-    position relative to the arrest point (m), with `fine_tau` > 0 the nine fine-scale copies]."""
+    position relative to the arrest point (m), with `fine_tau` > 0 the nine fine-scale copies].
+
+    - changes: of the body rates, the velocity and the reported thrusts over each of the last
+      `history` control steps, divided by the control period (rad/s^2, m/s^2, N/s);
+    - integral of the position error (m s): per axis only while |error| < `integral_band` m,
+      clamped to +-`integral_limit` m s;
+    - clocks: per propeller the time (s) since its reported thrust was last above `clock_thrust`
+      N, clipped to `clock_max` (a propeller the network switched off starts its clock);
+    - arrest point: `propfail.policies.handover.ArrestPoint`'s flag and the position relative
+      to it (zeros before);
+    - fine-scale copies: the body rates' and the up direction's (body axes) deviations from
+      their exponential means over `fine_tau`, and the velocity, each through tanh at 3 rad/s,
+      0.05 and 1 m/s.
+
+    Memory per env restarts at `episode_start`."""
 
     def __init__(self, control_hz: float, history: int = 2, integral_band: float = 3.0, integral_limit: float = 3.0,
                  clock_max: float = 0.0, clock_thrust: float = 0.3, arrest_point: bool = False,

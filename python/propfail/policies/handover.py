@@ -1,6 +1,6 @@
 """The latched hand-over to the paper's LQR: once an env has been inside the LQR's basin for a
 number of consecutive steps, the LQR flies it for the rest of the episode. Used by the residual
-policies (`ResidualLqr`) and by the three-lost spin-up (`propfail.spinup.SpinUpPolicy`)."""
+policies (`ResidualLqr`) and by the three-lost spin-up (`propfail.policies.spinup.law.SpinUpPolicy`)."""
 
 from __future__ import annotations
 

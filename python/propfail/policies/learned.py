@@ -1,9 +1,9 @@
 """The shipped SB3 policies (needs the `train` extra: stable-baselines3 and torch, at load time).
 
-A policy folder (`policies/<EnvName>/` in the repository, or any run folder written by
-`training/train.py`) holds `model.zip` (the SB3 model), `vecnormalize.pkl` (the observation
-normalisation statistics of training), `config.yml` (algorithm, hyperparameters, env kwargs),
-`command.txt`, `train_log.csv` and `summary.json`; `propfail.policies.load_policy` reads it.
+A policy folder (`policies/shipped/<EnvName>/`, or any run folder written by `training/train.py`)
+holds `model.zip` (the SB3 model), `vecnormalize.pkl` (the observation normalisation statistics
+of training), `config.yml` (algorithm, hyperparameters, env kwargs), `command.txt` and
+`summary.json`; `propfail.policies.load_policy` reads it.
 `LearnedPolicy.predict` applies the observation normalisation itself, so it takes raw env
 observations.
 """
@@ -18,13 +18,14 @@ from typing import Any
 
 import numpy as np
 
-from .. import OBS
-from . import arguments
+from .._layout import OBS
+from .. import _arguments as arguments
 from .base import EnvMemory, Policy
 from .features import HistoryFeatures
 from .handover import LatchedHandover
 from .lqr import LqrPolicy
 from .observation import _numbers, as_obs_batch, episode_mask, up_in_body
+from ..envs import build_config
 
 __all__ = ["ObsNormalizer", "ResidualLqr", "LearnedPolicy"]
 
@@ -92,8 +93,6 @@ class ResidualLqr(EnvMemory):
     by `LearnedPolicy`, so the two apply exactly the same map."""
 
     def __init__(self, env_kwargs: dict[str, Any], scale: float = 2.0, handover: dict[str, float] | None = None, **lqr_options: Any):
-        from ..envs import build_config
-
         super().__init__()
         if not isinstance(env_kwargs, dict):
             raise TypeError(f"env_kwargs: expected a dict of env keyword arguments, got {type(env_kwargs).__name__}")
@@ -189,8 +188,6 @@ class LearnedPolicy(Policy):
             feats = dict(feats)
             if feats.pop("kind", "history") != "history":
                 raise ValueError(f"config features.kind: only 'history' is known, got {config['features'].get('kind')!r}")
-            from ..envs import build_config
-
             self.features = HistoryFeatures(build_config(**config.get("env_kwargs", {})).control_hz, **feats)
 
     def with_handover(self, handover: dict[str, float] | None) -> "LearnedPolicy":

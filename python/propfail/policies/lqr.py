@@ -12,17 +12,17 @@ from typing import Any
 
 import numpy as np
 
-from .. import OBS
+from .._layout import OBS
 from .._core import OBS_DIM, LqrController
-from . import arguments
+from .. import _arguments as arguments
 from .base import Policy
 from .observation import env_config
 
 # The ranges the core's `LqrController.act` accepts (it checks them too, but only as part of
 # acting): checked here before the policy's memory changes, until the core offers the check
 # on its own (`LqrController.check_obs`, used when present).
-_OBS_LIMITS = {"rot": 1.0 + 1e-6, "lost": 1.0 + 1e-6, "thrust": 1e7}
-_OBS_LIMIT_OTHER = 1e9
+OBS_LIMITS = {"rot": 1.0 + 1e-6, "lost": 1.0 + 1e-6, "thrust": 1e7}
+OBS_LIMIT_OTHER = 1e9
 _LIMITS: np.ndarray | None = None
 
 
@@ -30,9 +30,9 @@ def _limits() -> np.ndarray:
     """The limits above per observation entry, (26,) float64."""
     global _LIMITS
     if _LIMITS is None:
-        lim = np.full(OBS_DIM, _OBS_LIMIT_OTHER)
+        lim = np.full(OBS_DIM, OBS_LIMIT_OTHER)
         for name, sl in OBS.items():
-            lim[sl] = _OBS_LIMITS.get(name, _OBS_LIMIT_OTHER)
+            lim[sl] = OBS_LIMITS.get(name, OBS_LIMIT_OTHER)
         _LIMITS = lim
     return _LIMITS
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import OBS
+from .._layout import OBS
 from .._core import OBS_DIM
 
 __all__ = ["OBS", "as_obs_batch", "episode_mask", "env_config", "up_in_body"]

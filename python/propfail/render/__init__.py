@@ -1,7 +1,7 @@
 """Rendering of the envs with pygame-ce (the `render` extra), headless for `rgb_array`.
 
 `propfail.render.Scene` draws one frame from a `Snapshot` and a trail; `EnvView` /
-`VectorView` are the envs' render hooks; `propfail.render.animate` writes episodes to GIF/MP4.
+`VectorView` are the envs' render hooks; `propfail.cli.animate` writes episodes to GIF/MP4.
 Importing this package does not import pygame; making a view or scene does.
 
 What a frame shows (camera: perspective, following the vehicle, fixed world-up, looking down
@@ -17,7 +17,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from .view import EnvView, Snapshot, Trail, VectorView, import_pygame, parse_size, snapshots
+from .frame import Snapshot, Trail, import_pygame, parse_size, snapshots
+from .view import EnvView, VectorView
 
 __all__ = ["EnvView", "VectorView", "Snapshot", "Trail", "Scene", "import_pygame", "parse_size", "snapshots"]
 

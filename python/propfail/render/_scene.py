@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .view import Snapshot, import_pygame
+from .frame import Snapshot, import_pygame
 
 pygame = import_pygame()
 import pygame.gfxdraw  # noqa: E402

@@ -29,6 +29,9 @@ from typing import Any
 
 from .hyperparams import DEFAULT_HYPERPARAMS, load_hyperparams
 from .runs import RUNS_ROOT, env_name, ship, write_yaml
+import ast
+import inspect
+from . import imitation, search
 
 __all__ = ["Args", "parse_args", "main", "start_run"]
 
@@ -38,7 +41,7 @@ class Args:
     env_id: str = "propfail/LoseThree-v0"
     """the id of the task (`propfail/LoseOne-v0`, `LoseTwo-v0`, `LoseThree-v0`, `Quadrocopter-v0`)"""
     algo: str = "ppo"
-    """the algorithm: `ppo`, `sac`, `cmaes` (policy search over `propfail.spinup`'s law, three lost only), or
+    """the algorithm: `ppo`, `sac`, `cmaes` (policy search over `propfail.policies.spinup.law`'s law, three lost only), or
     `dagger` (imitation of the `RecoveryController` by a network, `propfail.training.imitation`)"""
     total_steps: int | None = None
     """total env steps (all envs together); default the file's `n_timesteps`"""
@@ -104,9 +107,6 @@ def parse_args(argv: list[str] | None = None, prog: str | None = None) -> Args:
 
 def _field_docs() -> dict[str, str]:
     """The docstring under each field of `Args` (cleanrl's convention), for `--help`."""
-    import ast
-    import inspect
-
     tree = ast.parse(inspect.getsource(Args))
     body = tree.body[0].body  # type: ignore[attr-defined]
     docs = {}
@@ -144,14 +144,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> Path:
     args = parse_args(argv, prog)
     hp = hyperparams(args)
     if args.algo == "cmaes":
-        from . import search
-
         run = start_run(args, argv)
         random.seed(args.seed)
         search.train(args, hp, run)
     elif args.algo == "dagger":
-        from . import imitation
-
         run = start_run(args, argv)
         imitation.train(args, hp, run)
     else:

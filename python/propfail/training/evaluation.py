@@ -1,23 +1,15 @@
 """Baseline vs learned on fixed, seeded, randomised scenarios (`propfail evaluate`,
-`training/evaluate.py`; the command line is `propfail.training.evaluate_cli`).
+`training/evaluate.py`; the command line is `propfail.cli.evaluate`).
 
 For every scenario, all episodes run in one native vector env (env i seeded with seed + i), so
-every policy sees identical start states and vehicles; `propfail.training.metrics` judges them.
+every policy sees identical start states and vehicles; `propfail.envs.success` judges them.
 `write_results` keeps the deterministic figures (`metrics.json`, `episodes.csv`) apart from the
 wall-clock timings (`timings.json`), so a rerun reproduces the tracked files byte for byte.
 
-In-flight scenarios (issue 11, `Scenario.in_flight`, appended after the original five, which are
-flown and written exactly as before): the failure comes at an unknown moment (or never: healthy
-hovers under each sensor preset), so the baseline is `propfail.baselines.RecoveryController`
-(healthy hover, detection, the paper's LQR for the identified case; for three lost that LQR
-falls from a hover), with `Scenario.spin_up` also the searched spin-up schedule started at the
-detection (`propfail.policies.spinup_handover.DetectedSpinUp`), the paper's LQR where the
-scenario's lost set is fixed, and the learned policy where one ships (else an "n/a" entry).
-Their figures come from the truth only: the logged "observations" are rebuilt from the true
-state (`batch.states()`: position, velocity, attitude, rates, and thrusts from the propeller
-speeds times `info["effectiveness"]`), never from the noisy or failure-hiding observation the
-policy sees, and the failure times from `info["failure_time"]`; the detection figures
-(`metrics.detection_metrics`) compare them with the controller's `detections`.
+In-flight scenarios (`Scenario.in_flight`: the failure at an unknown moment, or never) fly the
+`RecoveryController` as the baseline and are judged on the truth only: the true state
+(`true_obs`) and `info["failure_time"]`, never the noisy or failure-hiding observation the
+policy flew on; the detection figures compare that truth with the controller's `detections`.
 """
 
 from __future__ import annotations
@@ -27,16 +19,19 @@ import json
 import os
 import dataclasses
 import time
-from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .. import OBS, OBS_DIM
+from .._layout import OBS, OBS_DIM, STATE
 from .._progress import progress_bar
-from ..envs.tasks import RANDOM_HOVER
-from .metrics import (ARREST, HOLD, SuccessRule, detection_metrics, episode_metrics, healthy_spin_up, response_delay, summarise,
+from ..envs.scenario import ANY, ONE_OR_TWO, SCENARIOS, Scenario, scenario
+from ..envs.success import (detection_metrics, episode_metrics, healthy_spin_up, response_delay, summarise,
                       summarise_detections)
+import gymnasium as gym
+from ..policies import LqrPolicy, RecoveryController, env_config, load_policy, policy_root
+from ..policies.spinup import DetectedSpinUp
+from .plots import plot_bars, plot_trajectories
 
 __all__ = ["Scenario", "SCENARIOS", "scenario", "run_scenario", "evaluate_policy", "evaluate_handovers", "evaluate",
            "MissingPolicyError", "progress_bar", "write_results", "markdown_table", "in_flight_table", "TIMING_KEYS",
@@ -53,35 +48,6 @@ class MissingPolicyError(RuntimeError):
     under `$PROPFAIL_POLICIES`, or stable-baselines3 missing)."""
 
 
-@dataclass(frozen=True)
-class Scenario:
-    """A named start distribution (env id and kwargs) and the rule that judges its episodes."""
-
-    name: str
-    env_id: str
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
-    rule: SuccessRule = HOLD
-    #: Issue 11's flight as it happens: judged on the true state, with detection figures, the
-    #: `RecoveryController` as the baseline (module doc).
-    in_flight: bool = False
-    #: In flight with three lost: also the spin-up schedule started at the detection.
-    spin_up: bool = False
-    #: With `spin_up`: whether the schedule also takes a third loss after an opposing pair
-    #: (`DetectedSpinUp.after_pair`; False where successive failures are drawn).
-    spin_up_after_pair: bool = True
-    #: The task whose learned policy flies the scenario (None: `env_id`'s); e.g. the in-flight
-    #: network of MidFlightOne-v0 in healthy hovers, where it must not recover from anything.
-    learned_env: str | None = None
-    #: Other tasks' learned policies flown on this in-flight scenario too, each reported as
-    #: `learned_name(id)`: e.g. the one network for one and two lost (issue 12's stretch) on the
-    #: single-case rows.
-    also_learned: tuple[str, ...] = ()
-
-    @property
-    def learned_id(self) -> str:
-        return self.learned_env or self.env_id
-
-
 def learned_name(env_id: str) -> str:
     """The results' name of another task's learned policy on a scenario (`Scenario.also_learned`)."""
     return f"learned ({env_id.split('/')[-1]})"
@@ -92,51 +58,7 @@ BASELINE = "RecoveryController"
 #: The spin-up schedule started at the RecoveryController's three-lost detection.
 SPIN_UP_AFTER_DETECTION = "spin-up after detection"
 #: The "learned" entry of an in-flight scenario without a shipped policy.
-NO_LEARNED_IN_FLIGHT = "no learned policy ships for this in-flight task (issue 12)"
-
-#: The task of the one network for every case at 3.8 N (issue 12's stretch).
-ONE_OR_TWO = "propfail/MidFlightOneOrTwo-v0"
-#: ... and at 7.6 N (one, two, three lost and successive).
-ANY = "propfail/MidFlightAny-v0"
-
-#: Healthy 15 s hovers at 10 m with issue 5's start spread (Quadrocopter-v0, no failure).
-HEALTHY_HOVER: dict[str, Any] = {"start_height": 10.0, "episode_seconds": 15.0, **RANDOM_HOVER}
-
-#: The evaluation set (RESULTS.md): the original five, issue 12's robustness row, then issue 11's in-flight
-#: scenarios.
-SCENARIOS = (
-    Scenario("LoseOne-v0", "propfail/LoseOne-v0"),
-    Scenario("LoseTwo-v0", "propfail/LoseTwo-v0"),
-    Scenario("LoseThree-v0", "propfail/LoseThree-v0", rule=ARREST),
-    Scenario("LoseThree-v0 r0 10-20", "propfail/LoseThree-v0", {"start_yaw_rate": (10.0, 20.0)}, rule=ARREST),
-    Scenario("LoseThree-v0 r0 20-35", "propfail/LoseThree-v0", {"start_yaw_rate": (20.0, 35.0)}, rule=ARREST),
-    # Issue 12's robustness row: mass and inertia x 0.9-1.1, f_max 7-8 N, judged at its own 120 m.
-    Scenario("LoseThree-v0 vehicle spread", "propfail/LoseThree-v0",
-             {"mass_scale": (0.9, 1.1), "inertia_scale": (0.9, 1.1), "f_max": (7.0, 8.0)},
-             rule=SuccessRule(arrest=True, max_altitude_loss=120.0)),
-    Scenario("MidFlightOne-v0", "propfail/MidFlightOne-v0", in_flight=True, also_learned=(ONE_OR_TWO,)),
-    Scenario("MidFlightTwo-v0", "propfail/MidFlightTwo-v0", in_flight=True, also_learned=(ONE_OR_TWO,)),
-    Scenario("MidFlightOneOrTwo-v0", ONE_OR_TWO, in_flight=True),
-    Scenario("MidFlightThree-v0", "propfail/MidFlightThree-v0", rule=ARREST, in_flight=True, spin_up=True, also_learned=(ANY,)),
-    Scenario("Successive-v0", "propfail/Successive-v0", rule=ARREST, in_flight=True, also_learned=(ANY,)),
-    Scenario("MidFlightAny-v0", ANY, rule=ARREST, in_flight=True, spin_up=True, spin_up_after_pair=False),
-    Scenario("LoseOne-v0 mass 1.1", "propfail/LoseOne-v0", {"mass_scale": 1.1}, in_flight=True),
-    Scenario("healthy hover ideal", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "ideal"}, in_flight=True,
-             learned_env="propfail/MidFlightOne-v0", also_learned=(ONE_OR_TWO,)),
-    Scenario("healthy hover mocap", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "mocap"}, in_flight=True,
-             learned_env="propfail/MidFlightOne-v0", also_learned=(ONE_OR_TWO,)),
-    Scenario("healthy hover onboard", "propfail/Quadrocopter-v0", {**HEALTHY_HOVER, "sensors": "onboard"}, in_flight=True,
-             learned_env="propfail/MidFlightOne-v0", also_learned=(ONE_OR_TWO,)),
-)
-
-
-def scenario(name: str) -> Scenario:
-    """The evaluation scenario called `name`."""
-    for sc in SCENARIOS:
-        if sc.name == name:
-            return sc
-    raise ValueError(f"scenario: unknown {name!r}; known: {[s.name for s in SCENARIOS]}")
-
+NO_LEARNED_IN_FLIGHT = "no learned policy ships for this in-flight task"
 
 def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: int = 1, progress: Any = None,
                  log_actions: bool = False) -> dict[str, np.ndarray]:
@@ -151,8 +73,6 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
     (env c * episodes + j is seeded seed + j: common random numbers for a policy search).
     `progress` (a `progress_bar`, optional) gets its `total` (control steps) and one `update`
     per step; it changes nothing that is computed. `log_actions`: also `actions` (T, N, 4)."""
-    import gymnasium as gym
-
     n_envs = episodes * repeat
     venv = gym.make_vec(sc.env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                         autoreset_mode=gym.vector.AutoresetMode.DISABLED, **sc.env_kwargs)
@@ -164,7 +84,7 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
         venv.batch.reset(seed=(seed - c * episodes) % 2**64, mask=block)
     obs = venv.batch.observe()
     first_obs = obs.copy()
-    start_z = venv.batch.states()[:, 2].copy()
+    start_z = venv.batch.states()[:, STATE["pos"]][:, 2].copy()
     alive = np.ones(n_envs, dtype=bool)
     terminated_any = np.zeros(n_envs, dtype=bool)
     steps = cfg.max_episode_steps
@@ -275,8 +195,6 @@ def summarise_in_flight(m: dict[str, np.ndarray]) -> dict[str, Any]:
 def with_failure_deferred(sc: Scenario, env: Any) -> Scenario:
     """`sc` with its failures drawn as before but timed after the episode's end: the same
     episodes (the draws of the failure stream are the same), flown with no failure."""
-    from ..policies import env_config
-
     cfg = env_config(env)
     failures = cfg.kwargs().get("failures")
     if not isinstance(failures, dict):
@@ -301,10 +219,8 @@ def evaluate_handovers(policy: Any, settings: Sequence[dict[str, float] | None],
 
 def load_learned(env_id: str, path: str | None = None, say: Callable[[str], None] = print):
     """The shipped (or `path`'s) learned policy, or None (said why) where there is none."""
-    import propfail
-
     try:
-        return propfail.load_policy(env_id, path)
+        return load_policy(env_id, path)
     except (FileNotFoundError, ImportError) as e:
         say(f"  (no learned policy for {env_id}: {e})")
         return None
@@ -314,8 +230,6 @@ def _load_all_learned(env_ids: Sequence[str], learned: dict[str, str], allow_mis
                       say: Callable[[str], None]) -> dict[str, Any]:
     """Each task's learned policy, loaded before anything is flown; raises `MissingPolicyError`
     naming every one that cannot be loaded (unless `allow_missing`: then they are skipped)."""
-    from ..policies import policy_root
-
     found: dict[str, Any] = {}
     missing: list[str] = []
     for env_id in dict.fromkeys(env_ids):
@@ -345,10 +259,6 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
     policy where one loads (a shipped one missing is no error there: its entry is
     `{"available": False, "note": NO_LEARNED_IN_FLIGHT}`, "n/a" in the tables); with
     `plot_dir` their bar chart is `in_flight.png`."""
-    import gymnasium as gym
-
-    from ..policies import LqrPolicy, env_config
-
     # Not every in-flight task ships a learned policy: only one asked for by path must load.
     checked = [sc.learned_id for sc in scenarios if not sc.in_flight or (learned is not None and sc.learned_id in learned)]
     preloaded = {} if learned is None else _load_all_learned(checked, learned, allow_missing, say)
@@ -409,12 +319,8 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
                              **{k: _cell(v[i]) for k, v in m.items()}})
         results[sc.name].update(missing)
         if plot_dir is not None:
-            from .plots import plot_trajectories
-
-            plot_trajectories(sc.name, logs, os.path.join(plot_dir, f"trajectory_{sc.name.replace(' ', '_')}.png"))
+                plot_trajectories(sc.name, logs, os.path.join(plot_dir, f"trajectory_{sc.name.replace(' ', '_')}.png"))
     if plot_dir is not None:
-        from .plots import plot_bars
-
         first = {n: r for n, r in results.items() if not _is_in_flight(n, r)}
         later = {n: r for n, r in results.items() if _is_in_flight(n, r)}
         if first:
@@ -436,14 +342,10 @@ def _cell(v: Any) -> Any:
 def _in_flight_policies(sc: Scenario, env: Any) -> dict[str, Any]:
     """The baselines of an in-flight scenario: the RecoveryController; with `spin_up`, the
     spin-up schedule after its detection; where the env's lost set is fixed, the paper's LQR."""
-    from ..baselines import LqrPolicy, RecoveryController, env_config
-
     policies: dict[str, Any] = {BASELINE: RecoveryController.for_env(env)}
     if env_config(env).lost:
         policies["LQR"] = LqrPolicy.for_env(env)
     if sc.spin_up:
-        from ..policies.spinup_handover import DetectedSpinUp
-
         policies[SPIN_UP_AFTER_DETECTION] = DetectedSpinUp.for_env(env, after_pair=sc.spin_up_after_pair)
     return policies
 
@@ -500,7 +402,7 @@ def in_flight_table(results: dict[str, dict[str, dict[str, Any]]]) -> str:
     """The in-flight scenarios' table (truth-based figures; "-" where a figure does not apply,
     "n/a" for a policy that is not there). False alarms: episodes whose controller left its
     healthy mode before the first failure (with no failure: at all). A network's detection is its
-    response (`metrics.response_delay`). Healthy spin-ups: |r| > 5 rad/s before the first failure."""
+    response (`propfail.envs.success.response_delay`). Healthy spin-ups: |r| > 5 rad/s before the first failure."""
     fmt = lambda v, d=2: "-" if v is None else f"{v:.{d}f}"  # noqa: E731
     pct = lambda v: "-" if v is None else f"{v:.0%}"  # noqa: E731
     lines = ["| scenario | policy | success | terminated | alt. loss median / max (m) | RMS after (m) | recover after failure median (s) "

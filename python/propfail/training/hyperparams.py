@@ -25,6 +25,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import gymnasium as gym
+import yaml
 
 #: The hyperparameters of the shipped policies (package data next to this module).
 DEFAULT_HYPERPARAMS = Path(__file__).resolve().with_name("hyperparams.yml")
@@ -37,8 +39,6 @@ ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "Leak
 
 def load_hyperparams(path: str | Path, env_id: str, algo: str) -> dict[str, Any]:
     """The entry `[env_id][algo]` of a YAML file, falling back to `[default][algo]`."""
-    import yaml
-
     with open(path) as f:
         table = yaml.safe_load(f) or {}
     for key in (env_id, "default"):
@@ -93,6 +93,4 @@ def curriculum_stages(hp: dict[str, Any], total_steps: int, n_envs: int, overrid
 
 def resolved_env_kwargs(env_id: str, overrides: dict[str, Any]) -> dict[str, Any]:
     """The registered kwargs of `env_id` with `overrides` on top (what the env is built with)."""
-    import gymnasium as gym
-
     return {**gym.spec(env_id).kwargs, **overrides}

@@ -84,7 +84,7 @@ propfail/LoseThree-v0:
       - {fraction: 0.25, env_kwargs: {start_yaw_rate: [0.0, 15.0]}}
       - {fraction: 0.35, env_kwargs: {start_yaw_rate: [0.0, 6.0]}}
       - {fraction: 0.30, env_kwargs: {start_yaw_rate: [0.0, 35.0]}}
-  # Policy search (propfail.training.search) over propfail.spinup's law: full thrust, coast, a linear
+  # Policy search (propfail.training.search) over propfail.policies.spinup's law: full thrust, coast, a linear
   # thrust law on 13 body-frame features, hand-over to the LQR near the periodic solution.
   # ~17 numbers; every candidate flies the same `episodes` fresh failures per generation. One
   # search per regime of the yaw rate r0 at the failure (the policy picks the law by r at its
@@ -135,7 +135,7 @@ propfail/LoseOne-v0:
 propfail/LoseTwo-v0:
   ppo: *hold_ppo
 
-# Issue 12: networks that fly the whole in-flight episode, by DAgger from the RecoveryController
+# In flight: networks that fly the whole episode, by DAgger from the RecoveryController
 # (propfail/training/imitation.py; DaggerConfig's fields).
 propfail/MidFlightOne-v0:
   dagger:
@@ -163,10 +163,10 @@ propfail/MidFlightTwo-v0:
     failure_window: 0.5
     features: {history: 2, integral_band: 3.0, integral_limit: 3.0}
 
-# Issue 12's stretch at 3.8 N: one network for one lost and an opposing pair, told neither.
+# At 3.8 N: one network for one lost and an opposing pair, told neither.
 # The teacher's healthy outer loop is MidFlightTwo's retuned omega_n (2 rad/s); its recovery
 # integral gain the default 0.25, which one lost needs (0.5 left 12 % of one-lost episodes
-# outside the 0.5 m rule on selection seeds; RESULTS.md section 6).
+# outside the 0.5 m rule on selection seeds; RESULTS.md section 7).
 propfail/MidFlightOneOrTwo-v0:
   dagger:
     rounds: 20
@@ -210,7 +210,7 @@ propfail/MidFlightThree-v0:
     failure_window: 0.5
     features: {history: 2, integral_band: 3.0, integral_limit: 3.0}
 
-# Issue 12's stretch at 7.6 N: one network for every case (MidFlightAny-v0), told none of them.
+# At 7.6 N: one network for every case (MidFlightAny-v0), told none of them.
 # MidFlightThree's recipe as its shipped network was trained (results/runs/
 # MidFlightThree-v0__dagger__0__inertia): the spin-up teacher, which hands three lost at once
 # to the searched schedule and flies the RecoveryController told the truth otherwise (the

@@ -1,23 +1,12 @@
-"""Imitation of a full-flight expert by a feed-forward network (issue 12; imports SB3 and torch).
+"""Imitation of a full-flight expert by a feed-forward network (imports SB3 and torch).
 
-DAgger (Ross et al. 2011): a privileged expert labels every observation of rollouts that the
-network itself increasingly flies. The expert is the `RecoveryController` (reading the thrusts
-from the observation, so that it can follow a flight it does not fly) with its detector switched
-off and the truth in its place: it switches to the recovery of the true lost set one control
-period after the loss (`label_delay`), when the loss shows in the network's features. Its own
-detector, fooled by a clumsy student's manoeuvres, would label healthy flight as recovery.
-The network learns the detection from the labels; the network (SB3's `ActorCriticPolicy`,
-on `HistoryFeatures` of the observation) is fitted to the aggregate of all labels by weighted
-least squares on its action mean. Round 0 is flown by the expert alone; in round k >= 1 a
-fraction `beta ** k` of the envs is flown by the expert, the rest by the network.
-
-The few steps right after a failure decide the recovery but are a sliver of a 15 s flight: they
-get `failure_weight` times the weight of the others (for `failure_window` s after the first
-failure, from `info["failure_time"]`).
-
-The result is an SB3 PPO model (`model.zip`, so RL fine-tuning and `load_policy` take it as it
-is), its fixed observation normalisation (`vecnormalize.pkl`, from round 0's features) and a
-`config.yml` whose `features` entry makes `LearnedPolicy` apply the same feature map.
+DAgger (Ross et al. 2011): a privileged expert, the `RecoveryController` told the true failure
+(`PrivilegedRecovery`), labels every observation of rollouts that the network increasingly flies;
+the network (SB3's `ActorCriticPolicy` on `HistoryFeatures`) is fitted to the aggregate of all
+labels by weighted least squares on its action mean, the steps right after a failure weighted up.
+The result is an SB3 PPO model (`model.zip`), its fixed observation normalisation
+(`vecnormalize.pkl`) and a `config.yml` whose `features` entry makes `LearnedPolicy` apply the
+same feature map. Why the teacher, the features and the weights: docs/learned-recovery.md.
 """
 
 from __future__ import annotations
@@ -37,6 +26,8 @@ from ..policies import RecoveryController
 from ..policies.features import HistoryFeatures
 from ..policies.observation import env_config
 from .runs import write_json, write_yaml
+from ..policies.learned import ObsNormalizer
+from ..policies.spinup import DetectedSpinUp, folder as spin_up_folder
 
 __all__ = ["DaggerConfig", "dagger", "train"]
 
@@ -52,13 +43,19 @@ class DaggerConfig:
     seed: int = 0
     rounds: int = 12
     num_envs: int = 64
+    #: Round k is flown by the expert in a fraction `beta ** k` of the envs (round 0: all of
+    #: them), by the network in the rest.
     beta: float = 0.5
     net_arch: list[int] = field(default_factory=lambda: [256, 256])
     epochs: int = 4
     batch_size: int = 4096
     learning_rate: float = 1e-3
+    #: The steps within `failure_window` s after the first failure (`info["failure_time"]`) weigh
+    #: `failure_weight` times the others: they decide the recovery but are a sliver of the flight.
     failure_weight: float = 10.0
     failure_window: float = 0.5
+    #: The expert switches to the recovery of the true lost set this long (s) after the loss (one
+    #: control period at 100 Hz), when the loss shows in the network's features.
     label_delay: float = 0.01
     #: "recovery": the RecoveryController told the truth; "spin-up": the same until three are down,
     #: then the shipped searched spin-up schedule (`DetectedSpinUp`), for MidFlightThree-v0.
@@ -135,10 +132,7 @@ def _expert(cfg: "DaggerConfig", venv: Any) -> Any:
     if cfg.expert == "recovery":
         return recovery
     if cfg.expert == "spin-up":
-        from ..policies.loading import POLICY_ROOT, load_policy
-        from ..policies.spinup_handover import DetectedSpinUp
-
-        spin_up = load_policy("propfail/LoseThree-v0", POLICY_ROOT / "LoseThree-v0")
+        spin_up = spin_up_folder.shipped()
         spin_up = spin_up if cfg.spin_up_adapt_inertia else spin_up.without_adaptation()
         spin_up = spin_up if cfg.spin_up_inertia_bands else spin_up.without_bands()
         return DetectedSpinUp(recovery, spin_up.with_hold(cfg.spin_up_hold, cfg.spin_up_handover, **cfg.spin_up_options),
@@ -186,8 +180,6 @@ class _Normalizer:
     @classmethod
     def load(cls, path: Path) -> "_Normalizer":
         """The statistics a `save` wrote."""
-        from ..policies.learned import ObsNormalizer
-
         saved = ObsNormalizer.from_pickle(path)
         norm = cls.__new__(cls)
         norm.mean, norm.var, norm.clip, norm.eps = saved.mean, saved.var, saved.clip_obs, saved.epsilon

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import OBS
+from .._layout import OBS
 
 
 def _pyplot():

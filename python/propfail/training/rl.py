@@ -21,6 +21,7 @@ from ..sb3 import PropfailVecEnv
 from .hyperparams import SCRIPT_KEYS, curriculum_stages, merge_env_kwargs, resolve_policy_kwargs, resolved_env_kwargs
 from .runs import write_json, write_yaml
 from .wrappers import ResidualWrapper, TaskStats, TaskStatsCallback
+import pickle
 
 __all__ = ["seed_everything", "make_env", "train"]
 
@@ -165,7 +166,5 @@ def train(args: Any, hp: dict[str, Any], new_run: Callable[[], Path]) -> Path:
 
 def _load_norm(folder: Path):
     """The VecNormalize statistics of a finished run (no env needed)."""
-    import pickle
-
     with open(folder / "vecnormalize.pkl", "rb") as f:
         return pickle.load(f)

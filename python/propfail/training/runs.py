@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from ..policies import policy_dir
+import csv
+import yaml
 
 def _runs_root() -> Path:
     """`<repo>/runs/` when the package is a source checkout's (`<repo>/python/propfail`, the
@@ -51,8 +53,6 @@ def to_yaml_data(obj: Any) -> Any:
 
 
 def write_yaml(path: Path, data: Any) -> None:
-    import yaml
-
     with open(path, "w") as f:
         yaml.safe_dump(to_yaml_data(data), f, sort_keys=False)
 
@@ -65,22 +65,22 @@ def write_json(path: Path, data: Any) -> None:
 
 #: What a shipped policy folder holds (copied from a run folder), by algorithm.
 SHIPPED_FILES = ("model.zip", "vecnormalize.pkl", "config.yml", "args.yml", "command.txt", "summary.json")
-SHIPPED_FILES_CMAES = ("policy.json", "config.yml", "args.yml", "command.txt", "summary.json", "train_log.csv")
+SHIPPED_FILES_CMAES = ("policy.json", "config.yml", "args.yml", "command.txt", "summary.json")
 
 
 def ship(run_dir: str | Path, dest: str | Path | None = None) -> Path:
     """Copies a finished run into `policy_dir(env_id)` (model, normalisation stats, config,
-    args, command, summary, and `progress.csv` as `train_log.csv`). In a source checkout that is
+    args, command, summary: what flying it needs). Its learning curve stays in the run folder, as
+    `train_log.csv` (written from SB3's `progress.csv` where the run has none), which is the
+    compact record to keep under `results/runs/`. In a source checkout the destination is
     `python/propfail/policies/shipped/<EnvName>/` (commit it); for an installed wheel it would be
     inside site-packages, so set `PROPFAIL_POLICIES` (or pass `dest`) there."""
     run = Path(run_dir)
-    import yaml
-
     with open(run / "config.yml") as f:
         cfg = yaml.safe_load(f)
     out = Path(dest) if dest is not None else policy_dir(cfg["env_id"])
     out.mkdir(parents=True, exist_ok=True)
-    for stale in ("model.zip", "vecnormalize.pkl", "policy.json"):
+    for stale in ("model.zip", "vecnormalize.pkl", "policy.json", "train_log.csv"):
         (out / stale).unlink(missing_ok=True)
     if cfg.get("algo") == "cmaes":
         for name in SHIPPED_FILES_CMAES:
@@ -88,22 +88,18 @@ def ship(run_dir: str | Path, dest: str | Path | None = None) -> Path:
         return out
     for name in SHIPPED_FILES:
         shutil.copy2(run / name, out / name)
-    if cfg.get("imitation"):  # DAgger writes its curve (one row per round) itself
-        shutil.copy2(run / "train_log.csv", out / "train_log.csv")
-    else:
-        write_train_log(run / "progress.csv", out / "train_log.csv")
+    if not (run / "train_log.csv").is_file():  # (DAgger and the search write their curve themselves)
+        write_train_log(run / "progress.csv", run / "train_log.csv")
     return out
 
 
-#: Columns of SB3's progress.csv kept in a shipped `train_log.csv` (the learning curve).
+#: Columns of SB3's progress.csv kept in a run's `train_log.csv` (the learning curve).
 TRAIN_LOG_PREFIXES = ("time/total_timesteps", "time/time_elapsed", "rollout/", "task/", "curriculum/", "train/std",
                       "train/explained_variance", "train/approx_kl", "train/value_loss")
 
 
 def write_train_log(progress: Path, dest: Path) -> None:
     """The learning-curve columns of `progress.csv` (rows of each rollout logged)."""
-    import csv
-
     with open(progress, newline="") as f:
         rows = list(csv.DictReader(f))
     if not rows:

@@ -33,6 +33,9 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
+import yaml
+from . import cli as train_cli
+from .runs import write_yaml
 
 __all__ = ["Trial", "plan", "headline", "run_sweep", "write_summary", "main"]
 
@@ -68,9 +71,7 @@ def load_grid(grid: str | None) -> dict[str, list[Any]]:
         return {}
     path = Path(grid)
     if not grid.lstrip().startswith("{") and path.is_file():
-        import yaml
-
-        data = yaml.safe_load(path.read_text())
+            data = yaml.safe_load(path.read_text())
     else:
         try:
             data = json.loads(grid)
@@ -95,13 +96,11 @@ def plan(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list[Any]
     for k in grid:
         if k.split("=")[0] in _OWN_TRAIN_OPTIONS:
             raise ValueError(f"--grid: {k}: a sweep sets it per trial (use --seeds and --out)")
-    from .cli import parse_args
-
     train_argv = list(train_argv)
     for opt in train_argv:
         if opt.split("=")[0] in _OWN_TRAIN_OPTIONS or opt.split("=")[0] in ("--no-ship",):
             raise ValueError(f"{opt}: a sweep sets it per trial (use --seeds and --out)")
-    base = parse_args(["--env-id", env_id, "--algo", algo, *train_argv])  # (errors now, not in every trial)
+    base = train_cli.parse_args(["--env-id", env_id, "--algo", algo, *train_argv])  # (errors now, not in every trial)
     base_params = json.loads(base.params)
     train_argv = _without_params(train_argv)  # (each trial's --params is the sweep's with its point on top)
     out = Path(out).resolve()
@@ -119,7 +118,7 @@ def plan(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list[Any]
             argv = ["--env-id", env_id, "--algo", algo, "--no-progress-bar", *train_argv, *options,
                     "--params", json.dumps(params), "--seed", str(seed), "--out", str(out / name)]
             if options:
-                parse_args(argv)  # (a grid option's error now)
+                train_cli.parse_args(argv)  # (a grid option's error now)
             trials.append(Trial(name, int(seed), point, argv))
     return trials
 
@@ -181,12 +180,10 @@ def _trainable(config: dict[str, Any]) -> None:
     """A Ray Tune trial: one train.py run, then its summary as the trial's result."""
     from ray import tune
 
-    from .cli import main as train_main
-
     cwd = config.get("cwd")
     if cwd and os.path.isdir(cwd):  # (relative --hyperparams / --trained-agent as from the sweep's folder)
         os.chdir(cwd)
-    run = train_main(list(config["trial"]["argv"]))
+    run = train_cli.main(list(config["trial"]["argv"]))
     summary = json.loads((Path(run) / "summary.json").read_text())
     name, value = headline(summary)
     metrics = {k: v for k, v in _flatten(summary).items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
@@ -263,8 +260,6 @@ def run_sweep(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list
             raise FileExistsError(f"{out}: run folders exist ({', '.join(clash[:3])}{', ...' if len(clash) > 3 else ''}); "
                                   "use --resume or another --out")
         done = set()
-    from .runs import write_yaml
-
     write_yaml(out / "sweep.yml", {"env_id": env_id, "algo": algo, "seeds": list(seeds), "grid": grid,
                                    "train_argv": list(train_argv), "trials": [{"name": t.name, "argv": t.argv} for t in trials]})
     todo = [t for t in trials if t.name not in done]

@@ -11,7 +11,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from ..policies import ResidualLqr, env_config
-from .metrics import EpisodeStats, SuccessRule
+from ..envs.success import EpisodeStats, SuccessRule
 
 __all__ = ["TaskStats", "ResidualWrapper", "TaskStatsCallback"]
 
@@ -19,7 +19,7 @@ __all__ = ["TaskStats", "ResidualWrapper", "TaskStatsCallback"]
 class TaskStats(VecEnvWrapper):
     """Placed under `VecNormalize` (so it sees raw observations): adds `info["task"] =
     {alt_loss, success, final_dz, final_dxy, final_speed, truncated, r0, reason}` when an episode
-    ends, by `propfail.training.metrics` (the evaluation's rule for the task's lost set, unless
+    ends, by `propfail.envs.success` (the evaluation's rule for the task's lost set, unless
     `rule` is given)."""
 
     def __init__(self, venv, rule: SuccessRule | None = None):

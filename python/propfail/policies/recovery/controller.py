@@ -1,92 +1,10 @@
-"""The baseline for the whole flight: healthy hover, failure detection and identification from the
-observation alone, and the paper's controller for the identified case (issue 11).
-
-`RecoveryController` flies a batch of envs. Each env is in one of two modes:
-
-- **healthy**: a hover LQR on four propellers (derived here, below), under the outer loop;
-- **recovering**: the paper's cascade (`propfail._core.LqrController`) for the identified lost set,
-  spin-up (Section V-D) included, under the same outer loop.
-
-A failure is detected (healthy -> recovering) and a further one again (recovering for {i} ->
-recovering for {i, j}, or for three lost), each time by the same detector.
-
-**Outer loop.** Both modes use the paper's (44), acc = -2 zeta omega_n v - omega_n^2 e, plus
-integral action: acc -= a_I with a_I = k_i int(e) dt (m/s^2), k_i = `healthy_integral_gain`
-while healthy and `integral_gain` * omega_n^3 while recovering (`integral_gain` in 1/s^3 at the
-paper's omega_n = 1 rad/s, on by default here, 0: the paper's PD; scaled with the case's omega_n
-so that the outer loop's poles scale together: three lost, at 0.5 rad/s, gets 1/8 of it). Anti-windup: each axis of a_I is clamped to `integral_limit` (m/s^2) and integrates
-only while that axis of |e| < `integral_band` (the spin-up sag is not integrated). While healthy the
-outer loop is the controller's own, at `omega_n` (3 rad/s by default: a healthy vehicle can hold
-position tighter than the paper's 1 rad/s of the damaged one). In recovery a_I enters the core's
-outer loop as a shift of the position error it is given, e + a_I / omega_n^2 (omega_n the core's
-for that case), which is exactly the law acc = -2 zeta omega_n v - omega_n^2 e - a_I. The integral
-is kept per env and carried over the switch, so what it learned about the mass error while
-healthy is not lost at the failure; the core's `integral_gain` option (issue 11), which starts
-at zero when the controller is reset at the switch, is therefore not used.
-
-**Healthy inner loop.** The small-angle model about a level hover, state s = (p, q, r, n_x, n_y,
-df_1..df_4): body rates, the horizontal components of the desired thrust axis in the body (n = R^T
-n_des, as the paper's reduced attitude), and the four first-order motor states (force deviations,
-N, from the measured thrusts); inputs the four force commands' deviations from f_sum / 4. With
-tau = ((f2 - f4) l, (f3 - f1) l, kappa_tau (f1 - f2 + f3 - f4)): dp/dt = tau_x / I_xx^B, dq/dt =
-tau_y / I_yy^B, dr/dt = (tau_z - gamma r) / I_zz^B, dn_x/dt = -q, dn_y/dt = p (from (15)), d(df)/dt
-= (u - df) / sigma_mot. LQR (`propfail.analysis.lqr`, the core's DARE at the control rate) with
-Q = diag(q_rates, q_rates, q_yaw_rate, q_axis, q_axis, 0, 0, 0, 0) = diag(1, 1, 1, 100, 100, 0, 0,
-0, 0) and R = r_input I_4 = I_4 (N^-2): the paper's q_rates = 1 and r_input = 1 of Section V, but
-q_axis = 100 instead of its 20, which puts the axis poles at 10 rad/s (20: 4.5 rad/s, too close
-to the healthy outer loop's 3 rad/s; healthy hover RMS 0.034 -> 0.027 m on MidFlightOne-v0 with
-`failures=[]`, 100 seeds); the yaw-rate pole is at 6.3 rad/s, the rate / motor poles at 60-67
-rad/s. The common mode of the forces does not act on the attitude (its motor mode is stable), so
-the gain spreads no collective thrust; the yaw angle is free, only the yaw rate is damped.
-
-**Detector.** Every control step compares the measured mean angular acceleration over the last
-step, (omega_k - omega_{k-1}) / dt from the gyro (a constant gyro bias cancels), with the one the
-rigid-body model (12)-(14) predicts for an intact vehicle from the thrusts over that step
-(trapezoid of the model at both ends; `thrust_model`: "command", the default, runs the nominal
-first-order motor model on this controller's own commands, exact over the zero-order-hold step and
-delayed by the loop's latency `delay` (observation plus actuation), so it works with
-`observe_failure` "mask" and "none" alike; it starts at the reported thrusts (a reading below
-f_min, impossible for a running motor, at the median of the four); "obs" uses the reported thrusts,
-trapezoidal, which in "none" are the motor model's thrust as if intact; identified-lost
-propellers are predicted at zero thrust). The residual torque tau_res = I^B (measured -
-predicted), in force units r = (tau_x / l, tau_y / l, tau_z / kappa_tau) (N), is what the lost
-thrust leaves: propeller i lost with thrust f_i shows as r = -f_i g_i, g_1 = (0, -1, 1), g_2 =
-(1, 0, -1), g_3 = (0, 1, 1), g_4 = (-1, 0, -1). Slow model errors (the inertia in the gyroscopic
-terms of a spinning vehicle: 0.17 N rms on roll / pitch in one-lost flight with inertia +-10 %)
-are a bias in the body frame: a low-pass of r with time constant `bias_time` (frozen during an
-alarm, restarted at a switch) is subtracted, which leaves 0.005 N there. An alarm is |r| >
-`threshold` + `relative_threshold` |predicted I^B d(omega)/dt| (in the same force units: the
-inertia and motor errors grow with the predicted torques) on `persist` consecutive steps, with
-`threshold_recovering` instead of `threshold` while recovering, and none within `holdoff` s after
-a switch (the spin-up and the LQR catching the attitude: model errors up to 2.4 N at 7.6 N). With
-gyro noise sigma_g per sample the noise of r is about sqrt(2) sigma_g / dt * I / (l or kappa_tau):
-0.003 N on roll / pitch and 0.05 N on yaw for "mocap" (1e-3 rad/s); a lost hover propeller leaves
-|r| = 1.2 N * sqrt(2), so one full step after the loss is enough and the detection comes 2 steps
-after it (20 ms at 100 Hz, 10-30 ms with the loss inside a step). Margins (100 healthy 15 s
-hovers of MidFlightOne-v0 with `failures=[]`): the largest two-step statistic is 0.19 N under
-"mocap" (threshold 0.4 N) and 0.54 N under "onboard" (use `threshold=0.8` there: no false alarm in
-100, the detection still 19 ms).
-
-**Identification.** Over the steps of the alarm, the summed residual R is compared with each
-candidate set's signature S_c = -sum_i (summed predicted thrust of i) g_i, scaled by the best
-alpha in [0, 1.5]; the candidate with the smallest relative misfit |R - alpha S_c| / |R| wins if
-below `max_misfit` (otherwise the alarm is dropped). Candidates: healthy: the four singles,
-the two opposing pairs and the four triples; one lost: the other three singles; two lost: the
-two remaining. A new set that is an adjacent pair (outside the paper) is flown as three lost:
-the lower-numbered of the two remaining propellers is switched off too (its thrust is then
-commanded to f_min). A partial loss (effectiveness 0.3-0.7) is identified the same way and flown
-as the full loss of that propeller.
-
-**Switching.** At a detection the env's mode becomes recovering for the identified set, the core
-controller of that set (one per set flown, batched over all envs and stepped only while some env
-flies it; rows of other envs are ignored) restarts that env's memory, so the spin-up of Section
-V-D begins, and the detector holds off; the integral carries over.
-
-**Per env** (for metrics): `mode` ("healthy" / "recovering"), `detected_at` (control step of the
-latest detection, -1 if none), `identified` (the identified lost propellers), `detections` (every
-(step, propellers) detection of the episode), `controlled_lost` (the lost set the active
-controller flies).
-"""
+"""`RecoveryController`: the baseline for the whole flight. Each env is **healthy** (a hover LQR on
+four propellers with integral action, under the paper's outer loop (44)) or **recovering** (the
+paper's cascade, `propfail._core.LqrController`, for the identified lost set, its spin-up
+included). A failure, and a further one, is detected by comparing the gyro's angular
+acceleration with the one the rigid-body model predicts for an intact vehicle, and identified by
+the residual torque's signature (`detector`). The design, its weights and their reasons:
+docs/recovery-controller.md; its measured figures: RESULTS.md."""
 
 from __future__ import annotations
 
@@ -95,25 +13,20 @@ from typing import Any
 
 import numpy as np
 
-from .. import OBS
-from .._core import LqrController
-from . import arguments
-from .base import Policy
-from .lqr import _OBS_LIMIT_OTHER, _OBS_LIMITS
-from .observation import env_config
+from ... import _arguments as arguments
+from ... import analysis
+from ..._core import LqrController
+from ..._layout import OBS
+from ..base import Policy
+from ..lqr import OBS_LIMIT_OTHER, OBS_LIMITS
+from ..observation import env_config
+from . import detector
 
 __all__ = ["RecoveryController", "HEALTHY", "RECOVERING", "DEFAULT_CASE_OPTIONS"]
 
 HEALTHY = 0
 RECOVERING = 1
 _MODE_NAMES = {HEALTHY: "healthy", RECOVERING: "recovering"}
-
-# Spin sense of propellers 1..4 (1 and 3 negative) and their torque signatures per N of thrust,
-# in force units (tau_x / l, tau_y / l, tau_z / kappa_tau).
-_SPIN = np.array([-1.0, 1.0, -1.0, 1.0])
-_SIG = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [0.0, 1.0, 1.0], [-1.0, 0.0, -1.0]])
-#: Number of propellers in each lost set 0..15 (bit i: propeller i + 1).
-_POPCOUNT = np.array([bin(b).count("1") for b in range(16)])
 
 #: Options of the recovery `LqrController` per number of lost propellers (overridable with
 #: `case_options`; `lqr_options` wins over both). One lost: the spin-up hands over to the LQR at
@@ -139,39 +52,6 @@ def _setting(name: str, x: Any, strict: bool) -> float:
         rel = "> 0" if strict else ">= 0"
         raise ValueError(f"{name}: must be finite, {rel} and <= {_SETTING_MAX:g}, got {x!r}")
     return v
-
-
-def _bits(props) -> int:
-    return sum(1 << (p - 1) for p in props)
-
-
-def _props(bits: int) -> tuple[int, ...]:
-    return tuple(i + 1 for i in range(4) if bits >> i & 1)
-
-
-def _valid(bits: int) -> bool:
-    """One lost, two opposing, or three lost."""
-    n = bin(bits).count("1")
-    return n in (1, 3) or bits in (0b0101, 0b1010)
-
-
-def _flown_set(bits: int) -> int:
-    """The lost set the controller flies for the lost set `bits`: itself when it is a paper case;
-    an adjacent pair is flown as three lost (the lower-numbered remaining propeller off too)."""
-    if _valid(bits):
-        return bits
-    remaining = [i for i in range(4) if not bits >> i & 1]
-    return bits | (1 << remaining[0])
-
-
-def _candidates(lost_bits: int) -> list[int]:
-    """New lost sets (bits of the newly lost propellers) the identification considers."""
-    if lost_bits == 0:
-        return [1 << i for i in range(4)] + [0b0101, 0b1010] + [0b1111 ^ (1 << i) for i in range(4)]
-    n = bin(lost_bits).count("1")
-    if n >= 3:
-        return []
-    return [1 << i for i in range(4) if not lost_bits >> i & 1]
 
 
 class RecoveryController(Policy):
@@ -312,7 +192,7 @@ class RecoveryController(Policy):
         # omega_n of the outer loop flown for each lost set 0..15 (the same for every set of a
         # case, whose options are per number lost; 1 for the healthy entry, never used)
         case_bits = {1: 0b1000, 2: 0b1010, 3: 0b1110}
-        self._wn_table = np.array([1.0] + [self._wn[case_bits.get(int(_POPCOUNT[b]), 0b1010)] for b in range(1, 16)])
+        self._wn_table = np.array([1.0] + [self._wn[case_bits.get(int(detector.POPCOUNT[b]), 0b1010)] for b in range(1, 16)])
 
     @classmethod
     def for_env(cls, env: Any, **kwargs: Any) -> "RecoveryController":
@@ -327,8 +207,6 @@ class RecoveryController(Policy):
     # ---- design ----------------------------------------------------------------------------
 
     def _design_healthy(self, q_rates: float, q_yaw_rate: float, q_axis: float, r_input: float) -> np.ndarray:
-        from ..analysis import lqr
-
         l, kt, ib = self._l, self._kt, self._ib
         a = np.zeros((9, 9))
         b = np.zeros((9, 4))
@@ -350,14 +228,14 @@ class RecoveryController(Policy):
         q[np.arange(5), np.arange(5)] = [q_rates, q_rates, q_yaw_rate, q_axis, q_axis]
         #: The healthy hover model (A, B) the gain is designed on (continuous time; module docstring).
         self.healthy_model = (a, b)
-        k = np.asarray(lqr(a, b, q, r_input * np.eye(4), dt=self.dt).K)
+        k = np.asarray(analysis.lqr(a, b, q, r_input * np.eye(4), dt=self.dt).K)
         if not np.isfinite(k).all():
             raise ValueError(f"healthy LQR: no finite gain for q_rates={q_rates}, q_yaw_rate={q_yaw_rate}, q_axis={q_axis}, r_input={r_input}")
         return k
 
     def _design(self, bits: int) -> LqrController:
         if bits not in self._designs:
-            c = LqrController(self.vehicle, list(_props(bits)), self.dt, 1, **self._options_for(bits))
+            c = LqrController(self.vehicle, list(detector.propellers(bits)), self.dt, 1, **self._options_for(bits))
             self._designs[bits] = c
             self._wn[bits] = float(c.options()["omega_n"])
         return self._designs[bits]
@@ -371,7 +249,7 @@ class RecoveryController(Policy):
         c = self._controllers.get(bits)
         if c is None:
             self._design(bits)
-            c = LqrController(self.vehicle, list(_props(bits)), self.dt, self._n, **self._options_for(bits))
+            c = LqrController(self.vehicle, list(detector.propellers(bits)), self.dt, self._n, **self._options_for(bits))
             self._controllers[bits] = c
         return c
 
@@ -440,14 +318,14 @@ class RecoveryController(Policy):
         """Per env: the propellers identified as lost (empty while healthy)."""
         if self.num_envs is None:
             return []
-        return [_props(int(b)) for b in self._lost]
+        return [detector.propellers(int(b)) for b in self._lost]
 
     @property
     def controlled_lost(self) -> list[tuple[int, ...]]:
         """Per env: the lost set the active controller flies (an adjacent pair is flown as three)."""
         if self.num_envs is None:
             return []
-        return [_props(int(b)) for b in self._flown]
+        return [detector.propellers(int(b)) for b in self._flown]
 
     @property
     def detections(self) -> list[list[tuple[int, tuple[int, ...]]]]:
@@ -466,24 +344,11 @@ class RecoveryController(Policy):
             check(np.ascontiguousarray(obs))
             return
         for name, sl in OBS.items():
-            lim = _OBS_LIMITS.get(name, _OBS_LIMIT_OTHER)
+            lim = OBS_LIMITS.get(name, OBS_LIMIT_OTHER)
             part = np.abs(obs[:, sl].astype(np.float64))
             if (part > lim).any():
                 k, j = np.argwhere(part > lim)[0]
                 raise ValueError(f"observation: '{name}' of env {k} is {obs[k, sl][j]}, outside the controller's range |x| <= {lim:e}")
-
-    def _motor(self, w0: np.ndarray, cmd: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
-        """The nominal first-order motor from speeds w0 under the constant force command `cmd`
-        for `duration` s: (end speeds, mean thrust), exact."""
-        kf = self._kf
-        wc = np.sqrt(np.maximum(cmd, 0.0) / kf)
-        if self._sigma <= 0:
-            return wc, kf * wc * wc
-        a = np.exp(-duration / self._sigma)
-        c1 = self._sigma / duration * (1 - a)
-        c2 = self._sigma / (2 * duration) * (1 - a * a)
-        d = w0 - wc
-        return wc + d * a, kf * (wc * wc + 2 * wc * d * c1 + d * d * c2)
 
     def _predicted_thrust(self, obs: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Mean thrust over the last step, and the propellers' signed speed sum at its start and
@@ -501,16 +366,16 @@ class RecoveryController(Policy):
             m, delta = self._delay_steps, self._delay_frac
             w0 = self._w
             if delta > 0:
-                wm, f_first = self._motor(w0, self._hist[:, m + 1], delta)
-                w1, f_second = self._motor(wm, self._hist[:, m], dt - delta)
+                wm, f_first = detector.motor_step(self._kf, self._sigma, w0, self._hist[:, m + 1], delta)
+                w1, f_second = detector.motor_step(self._kf, self._sigma, wm, self._hist[:, m], dt - delta)
                 favg = (delta * f_first + (dt - delta) * f_second) / dt
             else:
-                w1, favg = self._motor(w0, self._hist[:, m], dt)
+                w1, favg = detector.motor_step(self._kf, self._sigma, w0, self._hist[:, m], dt)
             self._w = np.where(starts[:, None], self._w, w1)
         favg = np.where(lostmask, 0.0, favg)
         w0 = np.where(lostmask, 0.0, w0)
         w1 = np.where(lostmask, 0.0, w1)
-        return favg, (w0 * _SPIN).sum(1), (w1 * _SPIN).sum(1)
+        return favg, (w0 * detector.SPIN).sum(1), (w1 * detector.SPIN).sum(1)
 
     def _omega_dot(self, om: np.ndarray, f: np.ndarray, wsum: np.ndarray) -> np.ndarray:
         l, kt = self._l, self._kt
@@ -540,7 +405,7 @@ class RecoveryController(Policy):
         scale = np.linalg.norm(pred * self._ib / units, axis=1)
         self.last_scale = scale
         thr = np.where(self._mode == HEALTHY, self.threshold, self.threshold_recovering) + self.relative_threshold * scale
-        armed = (~starts) & (self._steps >= self._quiet_until) & (_POPCOUNT[self._lost] < 3)
+        armed = (~starts) & (self._steps >= self._quiet_until) & (detector.POPCOUNT[self._lost] < 3)
         alarm = armed & (mag > thr)
         if self.bias_time > 0:
             track = ~alarm & ~starts
@@ -560,30 +425,15 @@ class RecoveryController(Policy):
         self._prev_thrust = obs[:, OBS["thrust"]].astype(np.float64)
 
     def _identify(self, k: int) -> int | None:
-        big_r = self._run_r[k]
-        nr = float(big_r @ big_r)
-        best, best_err = None, np.inf
-        for cand in _candidates(int(self._lost[k])):
-            idx = [i for i in range(4) if cand >> i & 1]
-            s = -(self._run_f[k, idx, None] * _SIG[idx]).sum(0)
-            ns = float(s @ s)
-            if ns <= 0:
-                continue
-            alpha = min(max(float(big_r @ s) / ns, 0.0), 1.5)
-            err = float(np.sum((big_r - alpha * s) ** 2)) / max(nr, 1e-12)
-            if err < best_err - 1e-9:
-                best, best_err = cand, err
-        if best is None or np.sqrt(best_err) > self.max_misfit:
-            return None
-        return best
+        return detector.identify(self._run_r[k], self._run_f[k], int(self._lost[k]), self.max_misfit)
 
     def _switch(self, k: int, bits: int) -> None:
-        flown = _flown_set(bits)
+        flown = detector.flown_set(bits)
         self._lost[k] = bits
         self._flown[k] = flown
         self._mode[k] = RECOVERING
         self._detected_at[k] = self._steps[k]
-        self._detections[k].append((int(self._steps[k]), _props(bits)))
+        self._detections[k].append((int(self._steps[k]), detector.propellers(bits)))
         self._quiet_until[k] = self._steps[k] + self.holdoff_steps
         self._run[k] = 0
         self._run_r[k] = 0.0

@@ -1,0 +1,95 @@
+"""The `propfail` command (console script; `python -m propfail` is the same).
+
+    propfail evaluate [--out results/evaluation] ...   LQR baseline vs the shipped learned policies
+    propfail paper [--out figures/fig3_rho_sweep.png]   the paper's numbers next to ours, Fig. 3
+    propfail animate ...                                an episode as an animation (render extra)
+    propfail train [--out runs/...] ...                 train a policy (train extra)
+    propfail sweep --out sweeps/NAME ...                seeds x hyperparameters on Ray Tune (sweep extra)
+    propfail bench [--out throughput.json] ...          env throughput vs a numpy RK4
+
+`propfail <command> --help` gives each command's arguments and its `--out` default (relative
+to the current folder); every command prints where it wrote at the end.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable, Sequence
+
+from .. import bench, paper
+from .._version import __version__
+from ..training import cli as train_cli, sweep
+from . import animate, evaluate
+
+__all__ = ["COMMANDS", "main"]
+
+PROG = "propfail"
+
+
+def _evaluate(argv: list[str], prog: str) -> int:
+    return evaluate.main(argv, prog=prog)
+
+
+def _paper(argv: list[str], prog: str) -> int:
+    return paper.main(argv, prog=prog)
+
+
+def _animate(argv: list[str], prog: str) -> int:
+    rc = animate.main(argv, prog=prog)
+    return rc if isinstance(rc, int) else 0
+
+
+def _train(argv: list[str], prog: str) -> int:
+    run = train_cli.main(argv, prog=prog)
+    print(f"\nrun folder: {run.resolve()}", flush=True)
+    return 0
+
+
+def _sweep(argv: list[str], prog: str) -> int:
+    sweep.main(argv, prog=prog)  # (prints the summary table's path; a failed trial exits 1)
+    return 0
+
+
+def _bench(argv: list[str], prog: str) -> int:
+    return bench.main(argv, prog=prog, default_out="throughput.json")
+
+
+#: name -> (one line for the overview, runner(argv, prog) -> exit status). No command's module
+#: imports an extra before it runs, so `propfail --help` needs none of them.
+COMMANDS: dict[str, tuple[str, Callable[[list[str], str], int]]] = {
+    "evaluate": ("LQR baseline vs the shipped learned policies on the seeded scenarios (the main job)", _evaluate),
+    "paper": ("the paper's numbers next to ours, and the Fig. 3 plot", _paper),
+    "animate": ("an episode as an animation (propfail.render; the render extra)", _animate),
+    "train": ("train a policy: PPO/SAC (SB3) or the CMA-ES spin-up search (the train extra)", _train),
+    "sweep": ("seeds x hyperparameters as Ray Tune trials of train, and their summary table (the sweep extra)", _sweep),
+    "bench": ("throughput of the envs against a plain-numpy RK4", _bench),
+    # Further commands register here: name -> (summary, runner).
+}
+
+
+def usage() -> str:
+    width = max(map(len, COMMANDS))
+    lines = [f"usage: {PROG} <command> [--help] [arguments]", "", "commands:"]
+    lines += [f"  {name:<{width}}  {summary}" for name, (summary, _) in COMMANDS.items()]
+    lines += ["", f"`{PROG} <command> --help` lists a command's arguments, with its --out default.",
+              "Shipped policies: the package's propfail/policies/shipped/; PROPFAIL_POLICIES=DIR overrides it."]
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] in ("-h", "--help", "help"):
+        print(usage())
+        return 0 if args else 2
+    if args[0] == "--version":
+        print(f"{PROG} {__version__}")
+        return 0
+    name, rest = args[0], args[1:]
+    if name not in COMMANDS:
+        print(usage(), file=sys.stderr)
+        print(f"\n{PROG}: error: unknown command {name!r}", file=sys.stderr)
+        return 2
+    # argparse's --help and usage errors leave through SystemExit (status 0 and 2).
+    rc = COMMANDS[name][1](rest, f"{PROG} {name}")
+    return int(rc or 0)
+

@@ -1,0 +1,150 @@
+"""`propfail animate`: an episode (or two side by side) to a GIF or MP4.
+
+    python -m propfail animate --env-id propfail/LoseThree-v0 --policy both \\
+        --seconds 4 --fps 15 --size 240 --out figures/spinup_lqr_vs_learned.gif
+
+Each policy flies its own env from the same seed (`--seed`), so with `both` the LQR baseline
+(`propfail.baselines.LqrPolicy`) and the shipped learned policy (`propfail.load_policy`, needs
+the `train` extra) start from the same state. A frame is drawn every control_hz / fps control
+steps; an episode that ends early holds its last frame. GIF through imageio's pillow plugin,
+MP4 (H.264) through imageio-ffmpeg.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+import gymnasium as gym
+import numpy as np
+
+from ..policies import LqrPolicy, load_policy
+from ..render.view import EnvView
+
+POLICIES = ("lqr", "learned", "both")
+LABELS = {"lqr": "LQR", "learned": "learned"}
+
+
+def _policy(name: str, env_id: str, env: Any) -> Any:
+    if name == "lqr":
+        return LqrPolicy.for_env(env)
+    return load_policy(env_id)
+
+
+def episode_frames(env_id: str, policy: str, *, seed: int = 0, seconds: float = 4.0, fps: float = 15.0,
+                   size: Any = 240, label: str | None = None, env_kwargs: dict[str, Any] | None = None) -> list[np.ndarray]:
+    """`round(seconds * fps)` frames of one seeded episode of `env_id` flown by `policy`
+    ("lqr" or "learned"); the first frame is the reset state."""
+    env = gym.make(env_id, **(env_kwargs or {}))
+    core: Any = env.unwrapped
+    view = EnvView(core.batch, core.config, "rgb_array", size=size, label=label)
+    pol = _policy(policy, env_id, env)
+    n_frames = max(1, int(round(seconds * fps)))
+    control_hz = float(core.config.control_hz)
+    obs, _ = env.reset(seed=seed)
+    view.on_reset()
+    start = True
+    done = False
+    frames = [view.render()]
+    steps = 0
+    while len(frames) < n_frames:
+        # Step until the control time reaches the next frame's time.
+        target = int(math.floor(len(frames) * control_hz / fps + 1e-9))
+        stepped = False
+        while not done and steps < target:
+            action, _ = pol.predict(obs, episode_start=np.array([start]), deterministic=True)
+            start = False
+            obs, _, terminated, truncated, _ = env.step(action)
+            view.on_step()
+            steps += 1
+            done = bool(terminated or truncated)
+            stepped = True
+        frames.append(view.render() if stepped else frames[-1])
+    env.close()
+    return frames
+
+
+def side_by_side(panels: Sequence[Sequence[np.ndarray]], gap: int = 2) -> list[np.ndarray]:
+    """Frames of several episodes next to each other (same length), with a `gap` px dark bar."""
+    out = []
+    for frames in zip(*panels):
+        h = frames[0].shape[0]
+        bar = np.full((h, gap, 3), 40, dtype=np.uint8)
+        parts: list[np.ndarray] = []
+        for i, f in enumerate(frames):
+            if i:
+                parts.append(bar)
+            parts.append(f)
+        out.append(np.concatenate(parts, axis=1))
+    return out
+
+
+def write(path: str | Path, frames: Sequence[np.ndarray], fps: float) -> Path:
+    """Writes `frames` to `path` (.gif or .mp4) at `fps` frames per second."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"--out: expected a .gif or .mp4 path, got {str(path)!r}")
+    try:
+        import imageio.v3 as iio
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ImportError("animate needs imageio: pip install 'propfail[render]'") from exc
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stack = np.stack(list(frames))
+    if suffix == ".gif":
+        iio.imwrite(path, stack, extension=".gif", duration=1000.0 / fps, loop=0)
+    else:
+        h, w = stack.shape[1:3]
+        if h % 2 or w % 2:  # H.264 with yuv420p needs even sizes
+            stack = np.pad(stack, ((0, 0), (0, h % 2), (0, w % 2), (0, 0)), mode="edge")
+        iio.imwrite(path, stack, plugin="FFMPEG", fps=fps, codec="libx264", macro_block_size=2, pixelformat="yuv420p")
+    return path
+
+
+def parse_args(argv: Sequence[str] | None = None, prog: str = "propfail animate") -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog=prog, description="Render an episode to a GIF or MP4.")
+    p.add_argument("--env-id", default="propfail/LoseThree-v0", help="registered env id (default: %(default)s)")
+    p.add_argument("--policy", choices=POLICIES, default="both", help="lqr, learned, or both side by side (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="reset seed of every env (default: %(default)s)")
+    p.add_argument("--seconds", type=float, default=4.0, help="simulated seconds (default: %(default)s)")
+    p.add_argument("--fps", type=float, default=15.0, help="frames per second of the file (default: %(default)s)")
+    p.add_argument("--size", type=int, default=240, help="pixels of each square panel (default: %(default)s)")
+    p.add_argument("--out", default="spinup.gif", help="output path, .gif or .mp4 (default: %(default)s)")
+    args = p.parse_args(argv)
+    if not (args.seconds > 0 and math.isfinite(args.seconds)):
+        p.error(f"--seconds: must be > 0, got {args.seconds}")
+    if not (args.fps > 0 and math.isfinite(args.fps)):
+        p.error(f"--fps: must be > 0, got {args.fps}")
+    if not 16 <= args.size <= 4096:
+        p.error(f"--size: must be in [16, 4096], got {args.size}")
+    if Path(args.out).suffix.lower() not in (".gif", ".mp4"):
+        p.error(f"--out: expected a .gif or .mp4 path, got {args.out!r}")
+    if args.env_id not in gym.registry:
+        known = sorted(k for k in gym.registry if k.startswith("propfail/"))
+        p.error(f"--env-id: unknown id {args.env_id!r} (propfail's: {', '.join(known)})")
+    return args
+
+
+def main(argv: Sequence[str] | None = None, prog: str = "propfail animate") -> int:
+    args = parse_args(argv, prog)
+    names = ["lqr", "learned"] if args.policy == "both" else [args.policy]
+    try:
+        panels = [
+            episode_frames(args.env_id, name, seed=args.seed, seconds=args.seconds, fps=args.fps, size=args.size,
+                           label=LABELS[name])
+            for name in names
+        ]
+    except (ValueError, FileNotFoundError, ImportError) as exc:  # no policy for this env, a missing extra
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 1
+    frames = side_by_side(panels) if len(panels) > 1 else panels[0]
+    path = write(args.out, frames, args.fps)
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
