@@ -1,5 +1,5 @@
-"""The README's keyword, reward and observation tables are the core's: a change on either side
-without the other fails here."""
+"""The keyword, reward and observation tables of docs/environments.md are the core's: a change on
+either side without the other fails here."""
 
 from __future__ import annotations
 
@@ -11,15 +11,15 @@ import pytest
 import propfail
 from propfail import OBS, OBS_DIM, OBS_LAYOUT, EnvConfig
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ENVIRONMENTS_MD = Path(__file__).resolve().parents[1] / "docs" / "environments.md"
 
 
 def _table(first_header: str) -> list[list[str]]:
     """The rows (cells stripped) of the Markdown table whose header starts with `first_header`."""
-    lines = README.read_text().splitlines()
+    lines = ENVIRONMENTS_MD.read_text().splitlines()
     start = next((i for i, l in enumerate(lines) if l.replace(" ", "").startswith(f"|{first_header}|")), None)
     if start is None:
-        pytest.fail(f"README.md has no table headed '| {first_header} |'")
+        pytest.fail(f"docs/environments.md has no table headed '| {first_header} |'")
     rows = []
     for line in lines[start + 2:]:
         if not line.startswith("|"):
@@ -35,11 +35,11 @@ def _code(cell: str) -> str:
 
 @pytest.mark.parametrize("header, rows", [("name|default", EnvConfig.parameters), ("weight|default", EnvConfig.reward_parameters)])
 def test_keyword_tables_match_the_core(header, rows):
-    readme, core = _table(header), rows()
-    assert [_code(r[0]) for r in readme] == [c[0] for c in core], "names or order differ"
-    for r, (name, default, unit, meaning) in zip(readme, core):
-        assert ast.literal_eval(_code(r[1])) == default, f"{name}: README default {r[1]} != core {default!r}"
-        assert (r[2], r[3]) == (unit, meaning), f"{name}: README unit/meaning differ from the core"
+    doc, core = _table(header), rows()
+    assert [_code(r[0]) for r in doc] == [c[0] for c in core], "names or order differ"
+    for r, (name, default, unit, meaning) in zip(doc, core):
+        assert ast.literal_eval(_code(r[1])) == default, f"{name}: documented default {r[1]} != core {default!r}"
+        assert (r[2], r[3]) == (unit, meaning), f"{name}: documented unit/meaning differ from the core"
 
 
 def test_every_documented_default_is_what_an_env_gets():
@@ -55,8 +55,8 @@ def test_every_documented_default_is_what_an_env_gets():
 
 
 def test_observation_table_and_obs_mapping_match_the_core():
-    readme = _table("name|index")
-    assert [(_code(r[0]), r[1], r[2], r[3]) for r in readme] == [(n, f"{a}:{b}", u, m) for n, a, b, u, m in OBS_LAYOUT]
+    doc = _table("name|index")
+    assert [(_code(r[0]), r[1], r[2], r[3]) for r in doc] == [(n, f"{a}:{b}", u, m) for n, a, b, u, m in OBS_LAYOUT]
     covered = sorted(i for s in OBS.values() for i in range(OBS_DIM)[s])
     assert covered == list(range(OBS_DIM))
     with pytest.raises(TypeError):
