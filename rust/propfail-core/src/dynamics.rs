@@ -12,11 +12,29 @@ use nalgebra::{SVector, Vector3};
 /// (p, q, r) (rad/s), `[13:17]` signed propeller speeds omega_1..4 (rad/s, relative to the body).
 pub type State = SVector<f64, 17>;
 
+/// Length of the state vector.
+pub const STATE_DIM: usize = 17;
+/// Start of the position (m, inertial, z up).
 pub const POS: usize = 0;
+/// Start of the velocity (m/s, inertial).
 pub const VEL: usize = 3;
+/// Start of the unit quaternion body-to-inertial (w, x, y, z).
 pub const QUAT: usize = 6;
+/// Start of the body rates (p, q, r) (rad/s).
 pub const OMEGA: usize = 10;
+/// Start of the signed propeller speeds (rad/s).
 pub const PROP: usize = 13;
+
+/// Name, index range, unit and meaning of each block of [`State`], in order; the blocks tile
+/// `0..STATE_DIM`. Exported to Python (`propfail._core.STATE_LAYOUT`) so that no reader of
+/// `BatchEnv.states()` spells an index.
+pub const STATE_LAYOUT: [(&str, std::ops::Range<usize>, &str, &str); 5] = [
+    ("pos", POS..VEL, "m", "position, inertial frame, z up"),
+    ("vel", VEL..QUAT, "m/s", "velocity, inertial frame"),
+    ("quat", QUAT..OMEGA, "-", "unit quaternion body-to-inertial (w, x, y, z)"),
+    ("rates", OMEGA..PROP, "rad/s", "body rates p, q, r"),
+    ("prop_speeds", PROP..STATE_DIM, "rad/s", "signed propeller speeds 1-4 (1 and 3 negative), relative to the body"),
+];
 
 /// How the rigid-body equation (4) is reduced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -115,79 +133,18 @@ impl Model {
         self.perturbation = p;
     }
 
-    /// Thrust of each propeller (N) from signed speeds, eq. (10), times its gain.
-    #[inline(always)]
-    pub fn forces(&self, prop_speeds: &[f64; 4]) -> [f64; 4] {
-        let k = self.vehicle.kappa_f;
-        if self.perturbed {
-            let g = self.perturbation.gain;
-            return std::array::from_fn(|i| k * g[i] * prop_speeds[i] * prop_speeds[i]);
-        }
-        std::array::from_fn(|i| k * prop_speeds[i] * prop_speeds[i])
-    }
-
-    /// The fraction of thrust left at body rate `omega` (1 without a thrust-loss model).
-    #[inline(always)]
-    fn thrust_factor(&self, omega: &Vector3<f64>) -> f64 {
-        if self.perturbed && self.perturbation.thrust_loss > 0.0 {
-            1.0 / (1.0 + self.perturbation.thrust_loss * omega.norm_squared())
-        } else {
-            1.0
-        }
-    }
-
-    /// Body torque from propeller forces: arm moments (8) and reaction torques (9), plus drag.
-    /// `eta` scales the thrust (not the rotors' drag torque) at high body rates.
-    #[inline(always)]
-    pub fn torque(&self, f: &[f64; 4], omega: &Vector3<f64>) -> Vector3<f64> {
-        self.torque_at(f, omega, self.thrust_factor(omega))
-    }
-
-    #[inline(always)]
-    fn torque_at(&self, f: &[f64; 4], omega: &Vector3<f64>, eta: f64) -> Vector3<f64> {
-        let v = &self.vehicle;
-        let l = v.arm_length;
-        // tau_i = (-1)^(i+1) kappa_tau f_i: propellers 1, 3 push yaw positive.
-        let yaw = v.kappa_tau * (f[0] - f[1] + f[2] - f[3]);
-        let c = self.aero.rotational_damping;
-        if self.perturbed {
-            let [cx, cy] = self.perturbation.com_offset;
-            let f_sum = (f[0] + f[1] + f[2] + f[3]) * eta;
-            return Vector3::new(
-                (f[1] - f[3]) * l * eta - cy * f_sum - c * omega.x,
-                (f[2] - f[0]) * l * eta + cx * f_sum - c * omega.y,
-                yaw - v.gamma * omega.z,
-            );
-        }
-        Vector3::new((f[1] - f[3]) * l - c * omega.x, (f[2] - f[0]) * l - c * omega.y, yaw - v.gamma * omega.z)
-    }
-
-    /// d(omega_body)/dt from (4): general diagonal inertia, gyroscopic term (7).
-    /// `prop_accel` are the motors' angular accelerations (only used by [`RigidBody::Exact`]).
-    #[inline(always)]
+    /// d(omega_body)/dt from (4) at body rate `omega` and signed propeller speeds: the kernel's
+    /// [`kernel::rotational_accel`] with its thrusts, thrust factor and torque, so that the
+    /// analysis linearises exactly the equations the simulator integrates. `prop_accel` are the
+    /// motors' angular accelerations (only used by [`RigidBody::Exact`]).
+    #[inline]
     pub fn omega_dot(&self, omega: &Vector3<f64>, prop_speeds: &[f64; 4], prop_accel: &[f64; 4]) -> Vector3<f64> {
-        self.omega_dot_with(omega, prop_speeds, prop_accel, &self.forces(prop_speeds), self.thrust_factor(omega))
-    }
-
-    /// [`Self::omega_dot`] with the forces and thrust factor already computed.
-    #[inline(always)]
-    fn omega_dot_with(
-        &self,
-        omega: &Vector3<f64>,
-        prop_speeds: &[f64; 4],
-        prop_accel: &[f64; 4],
-        f: &[f64; 4],
-        eta: f64,
-    ) -> Vector3<f64> {
-        let omega_sum: f64 = prop_speeds.iter().sum();
-        // H = I^T omega + (0, 0, I_zz^P omega_sum): body plus propellers' angular momentum.
-        let mut h = self.inertia_total.component_mul(omega);
-        h.z += self.izz_p * omega_sum;
-        let mut rhs = self.torque_at(f, omega, eta) - omega.cross(&h);
-        if self.rigid_body == RigidBody::Exact {
-            rhs.z -= self.izz_p * prop_accel.iter().sum::<f64>();
-        }
-        rhs.component_mul(&self.inv_inertia_lhs)
+        let (c, v) = (self.kernel_consts(), self.variant());
+        let omega = [omega.x, omega.y, omega.z];
+        let f = kernel::thrusts(&c, v, prop_speeds);
+        let eta = kernel::thrust_factor(&c, v, &omega);
+        let torque = kernel::body_torque(&c, v, &f, eta, &omega);
+        Vector3::from(kernel::rotational_accel(&c, v, &omega, prop_speeds, prop_accel, &torque))
     }
 
     /// Which terms of the right-hand side this model has ([`kernel::Variant`]).
@@ -258,33 +215,23 @@ pub fn speed_commands(vehicle: &Vehicle, lost: LostSet, f_cmd: &[f64; 4]) -> [f6
     })
 }
 
-/// Rotation matrix body-to-inertial of a unit quaternion (w, x, y, z), row-major.
+/// Rotation matrix body-to-inertial of the state's unit quaternion (w, x, y, z), row-major
+/// ([`kernel::rotation_matrix`]).
 #[inline(always)]
 pub fn rotation_matrix(x: &State) -> [f64; 9] {
-    let (w, a, b, c) = (x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]);
-    [
-        1.0 - 2.0 * (b * b + c * c),
-        2.0 * (a * b - w * c),
-        2.0 * (a * c + w * b),
-        2.0 * (a * b + w * c),
-        1.0 - 2.0 * (a * a + c * c),
-        2.0 * (b * c - w * a),
-        2.0 * (a * c - w * b),
-        2.0 * (b * c + w * a),
-        1.0 - 2.0 * (a * a + b * b),
-    ]
+    kernel::rotation_matrix(&[x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]])
 }
 
 /// Angular momentum in the inertial frame (kg m^2/s): R (I^T omega + I_zz^P omega_sum z).
 pub fn angular_momentum_inertial(model: &Model, x: &State) -> Vector3<f64> {
-    let omega = Vector3::new(x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]);
-    let mut h = model.inertia_total.component_mul(&omega);
-    h.z += model.izz_p * (x[PROP] + x[PROP + 1] + x[PROP + 2] + x[PROP + 3]);
+    let omega = [x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]];
+    let w = [x[PROP], x[PROP + 1], x[PROP + 2], x[PROP + 3]];
+    let [hx, hy, hz] = kernel::angular_momentum(&model.kernel_consts(), &omega, &w);
     let r = rotation_matrix(x);
     Vector3::new(
-        r[0] * h.x + r[1] * h.y + r[2] * h.z,
-        r[3] * h.x + r[4] * h.y + r[5] * h.z,
-        r[6] * h.x + r[7] * h.y + r[8] * h.z,
+        r[0] * hx + r[1] * hy + r[2] * hz,
+        r[3] * hx + r[4] * hy + r[5] * hz,
+        r[6] * hx + r[7] * hy + r[8] * hz,
     )
 }
 

@@ -11,13 +11,9 @@ pub fn rk4_step(model: &Model, x: &State, speed_cmd: &[f64; 4], dt: f64) -> Stat
     State::from(kernel::rk4(&model.kernel_consts(), model.variant(), &to_array(x), speed_cmd, dt))
 }
 
+/// Renormalises the state's quaternion in place ([`kernel::normalized`], the step's own).
 #[inline(always)]
 pub fn normalize_quaternion(x: &mut State) {
-    let n =
-        (x[QUAT] * x[QUAT] + x[QUAT + 1] * x[QUAT + 1] + x[QUAT + 2] * x[QUAT + 2] + x[QUAT + 3] * x[QUAT + 3]).sqrt();
-    if n > 0.0 && n.is_finite() {
-        for i in 0..4 {
-            x[QUAT + i] /= n;
-        }
-    }
+    let q = kernel::normalized(&[x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]]);
+    x.fixed_rows_mut::<4>(QUAT).copy_from_slice(&q);
 }

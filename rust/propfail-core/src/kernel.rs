@@ -199,86 +199,197 @@ fn map17<L: Lane>(f: impl Fn(usize) -> L) -> [L; 17] {
     [f(0), f(1), f(2), f(3), f(4), f(5), f(6), f(7), f(8), f(9), f(10), f(11), f(12), f(13), f(14), f(15), f(16)]
 }
 
-/// Layout of the 17 state values (see [`crate::dynamics::State`]).
-const VEL: usize = 3;
-const QUAT: usize = 6;
-const OMEGA: usize = 10;
-const PROP: usize = 13;
+use crate::dynamics::{OMEGA, PROP, QUAT, VEL};
 
-/// The full right-hand side: (1), (4)-(11) and the first-order motors. `cmd` are the signed
-/// commanded propeller speeds. Multiplications by exactly 1 and additions of exactly 0 of the
-/// nominal model are kept where the scalar code always had them, so the bits are unchanged.
+// The equations of Section II, one function each. The scalar path (`crate::dynamics`), the
+// lane kernel and the analysis (`Model::omega_dot`) all call these, so there is one copy of
+// each formula; writing one twice would let the copies drift apart by an ulp and break the
+// bit-for-bit agreement of lanes and scalar code.
+
+/// Thrust of one propeller, (10): kappa_f omega^2 (N), with `kappa_f` times a gain where the
+/// model has one. Written `(kappa_f omega) omega`: the order the simulator has always rounded in.
 #[inline(always)]
-pub fn derivative<L: Lane>(c: &Consts<L>, v: Variant, x: &[L; 17], cmd: &[L; 4]) -> [L; 17] {
-    let (vx, vy, vz) = (x[VEL], x[VEL + 1], x[VEL + 2]);
-    let (qw, qx, qy, qz) = (x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]);
-    let (p, q, r) = (x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]);
-    let w = [x[PROP], x[PROP + 1], x[PROP + 2], x[PROP + 3]];
-    let w_dot = map4(|i| (cmd[i] - w[i]) * c.inv_sigma);
+pub fn thrust<L: Lane>(kappa_f: L, omega: L) -> L {
+    kappa_f * omega * omega
+}
 
-    // (10): thrusts, times the gains when perturbed.
-    let f: [L; 4] =
-        if v.perturbed { map4(|i| c.kappa_f * c.gain[i] * w[i] * w[i]) } else { map4(|i| c.kappa_f * w[i] * w[i]) };
+/// Thrusts of the four propellers from their signed speeds `w`, times the gains when perturbed.
+#[inline(always)]
+pub fn thrusts<L: Lane>(c: &Consts<L>, v: Variant, w: &[L; 4]) -> [L; 4] {
+    if v.perturbed {
+        map4(|i| thrust(c.kappa_f * c.gain[i], w[i]))
+    } else {
+        map4(|i| thrust(c.kappa_f, w[i]))
+    }
+}
+
+/// The fraction of thrust left at body rate omega = (p, q, r): 1 / (1 + c |omega|^2) with a
+/// thrust-loss model, else exactly 1.
+#[inline(always)]
+pub fn thrust_factor<L: Lane>(c: &Consts<L>, v: Variant, omega: &[L; 3]) -> L {
     let one = L::splat(1.0);
-    let eta = if v.perturbed && v.thrust_loss { one / (one + c.thrust_loss * (p * p + q * q + r * r)) } else { one };
-    let f_sum = f[0] + f[1] + f[2] + f[3];
+    let [p, q, r] = *omega;
+    if v.perturbed && v.thrust_loss {
+        one / (one + c.thrust_loss * (p * p + q * q + r * r))
+    } else {
+        one
+    }
+}
 
-    // (1): only R's third column is needed.
-    let two = L::splat(2.0);
-    let bz = [two * (qx * qz + qw * qy), two * (qy * qz - qw * qx), one - two * (qx * qx + qy * qy)];
+/// First-order motors: d(omega_i)/dt = (command - omega_i) / sigma_mot.
+#[inline(always)]
+pub fn motor_accel<L: Lane>(c: &Consts<L>, w: &[L; 4], cmd: &[L; 4]) -> [L; 4] {
+    map4(|i| (cmd[i] - w[i]) * c.inv_sigma)
+}
+
+/// Rotation matrix body-to-inertial of the unit quaternion (w, x, y, z), row-major.
+#[inline(always)]
+pub fn rotation_matrix<L: Lane>(q: &[L; 4]) -> [L; 9] {
+    let [w, a, b, c] = *q;
+    let (one, two) = (L::splat(1.0), L::splat(2.0));
+    [
+        one - two * (b * b + c * c),
+        two * (a * b - w * c),
+        two * (a * c + w * b),
+        two * (a * b + w * c),
+        one - two * (a * a + c * c),
+        two * (b * c - w * a),
+        two * (a * c - w * b),
+        two * (b * c + w * a),
+        one - two * (a * a + b * b),
+    ]
+}
+
+/// (1): acceleration (inertial) from the thrusts `f` along the body z axis `bz` (R's third
+/// column), the linear drag (against the wind when perturbed) and gravity.
+#[inline(always)]
+pub fn translational_accel<L: Lane>(
+    c: &Consts<L>,
+    v: Variant,
+    vel: &[L; 3],
+    bz: &[L; 3],
+    f: &[L; 4],
+    eta: L,
+) -> [L; 3] {
+    let f_sum = f[0] + f[1] + f[2] + f[3];
     let zero = L::splat(0.0);
     let grav = [zero, zero, -c.gravity];
-    let acc: [L; 3] = if v.perturbed {
-        let vel = [vx, vy, vz];
+    let d = c.linear_drag * c.inv_mass;
+    if v.perturbed {
         let s = f_sum * eta * c.inv_mass;
-        let d = c.linear_drag * c.inv_mass;
         map3(|i| bz[i] * s + (c.wind[i] - vel[i]) * d + grav[i])
     } else {
-        let vel = [vx, vy, vz];
         let s = f_sum * c.inv_mass;
-        let d = c.linear_drag * c.inv_mass;
         map3(|i| bz[i] * s - vel[i] * d + grav[i])
-    };
+    }
+}
 
-    // (8), (9), (11): body torque.
+/// (8), (9), (11): body torque from the arm moments (thrust scaled by `eta`, arms shifted by
+/// the centre-of-mass offset when perturbed), the reaction torques, yaw drag and rotational
+/// damping.
+#[inline(always)]
+pub fn body_torque<L: Lane>(c: &Consts<L>, v: Variant, f: &[L; 4], eta: L, omega: &[L; 3]) -> [L; 3] {
+    let [p, q, r] = *omega;
     let l = c.arm_length;
+    // tau_i = (-1)^(i+1) kappa_tau f_i: propellers 1, 3 push yaw positive.
     let yaw = c.kappa_tau * (f[0] - f[1] + f[2] - f[3]);
     let cd = c.rotational_damping;
-    let torque = if v.perturbed {
+    if v.perturbed {
         let [cx, cy] = c.com_offset;
         let fs = (f[0] + f[1] + f[2] + f[3]) * eta;
         [(f[1] - f[3]) * l * eta - cy * fs - cd * p, (f[2] - f[0]) * l * eta + cx * fs - cd * q, yaw - c.gamma * r]
     } else {
         [(f[1] - f[3]) * l - cd * p, (f[2] - f[0]) * l - cd * q, yaw - c.gamma * r]
-    };
+    }
+}
 
-    // (4), (7): H = I^T omega + (0, 0, I_zz^P omega_sum); omega_dot = I_lhs^-1 (tau - omega x H).
+/// (7): angular momentum in the body frame, H = I^T omega + (0, 0, I_zz^P omega_sum), of the
+/// body and the propellers spinning at signed speeds `w`.
+#[inline(always)]
+pub fn angular_momentum<L: Lane>(c: &Consts<L>, omega: &[L; 3], w: &[L; 4]) -> [L; 3] {
+    let [p, q, r] = *omega;
     let omega_sum = w[0] + w[1] + w[2] + w[3];
     let it = c.inertia_total;
-    let h = [it[0] * p, it[1] * q, it[2] * r + c.izz_p * omega_sum];
+    [it[0] * p, it[1] * q, it[2] * r + c.izz_p * omega_sum]
+}
+
+/// (4): the rigid body with the propellers' angular momentum H ([`angular_momentum`]):
+/// d(omega)/dt = I_lhs^-1 (tau - omega x H), with the motors' reaction
+/// -I_zz^P sum(d omega_i / dt) on z for the exact rigid body (`w_dot`, unused otherwise).
+#[inline(always)]
+pub fn rotational_accel<L: Lane>(
+    c: &Consts<L>,
+    v: Variant,
+    omega: &[L; 3],
+    w: &[L; 4],
+    w_dot: &[L; 4],
+    torque: &[L; 3],
+) -> [L; 3] {
+    let [p, q, r] = *omega;
+    let h = angular_momentum(c, omega, w);
     let cross = [q * h[2] - r * h[1], r * h[0] - p * h[2], p * h[1] - q * h[0]];
     let mut rhs = [torque[0] - cross[0], torque[1] - cross[1], torque[2] - cross[2]];
     if v.exact {
         rhs[2] = rhs[2] - c.izz_p * (w_dot[0] + w_dot[1] + w_dot[2] + w_dot[3]);
     }
     let inv = c.inv_inertia_lhs;
+    [rhs[0] * inv[0], rhs[1] * inv[1], rhs[2] * inv[2]]
+}
 
+/// The attitude kinematics q' = 1/2 q (x) (0, omega).
+#[inline(always)]
+pub fn quaternion_rate<L: Lane>(quat: &[L; 4], omega: &[L; 3]) -> [L; 4] {
+    let [qw, qx, qy, qz] = *quat;
+    let [p, q, r] = *omega;
     let half = L::splat(0.5);
     [
-        vx,
-        vy,
-        vz,
-        acc[0],
-        acc[1],
-        acc[2],
-        // q' = 1/2 q (x) (0, omega)
         half * (-qx * p - qy * q - qz * r),
         half * (qw * p + qy * r - qz * q),
         half * (qw * q + qz * p - qx * r),
         half * (qw * r + qx * q - qy * p),
-        rhs[0] * inv[0],
-        rhs[1] * inv[1],
-        rhs[2] * inv[2],
+    ]
+}
+
+/// The quaternion scaled to unit norm (RK4 does not keep the norm, and a drifting norm would
+/// scale the thrust direction); one that is zero or not finite is left as it is.
+#[inline(always)]
+pub fn normalized<L: Lane>(q: &[L; 4]) -> [L; 4] {
+    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    map4(|i| q[i].div_if_norm(n))
+}
+
+/// The full right-hand side: (1), (4)-(11) and the first-order motors. `cmd` are the signed
+/// commanded propeller speeds. Multiplications by exactly 1 and additions of exactly 0 of the
+/// nominal model are kept where the scalar code always had them, so the bits are unchanged.
+#[inline(always)]
+pub fn derivative<L: Lane>(c: &Consts<L>, v: Variant, x: &[L; 17], cmd: &[L; 4]) -> [L; 17] {
+    let vel = [x[VEL], x[VEL + 1], x[VEL + 2]];
+    let quat = [x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]];
+    let omega = [x[OMEGA], x[OMEGA + 1], x[OMEGA + 2]];
+    let w = [x[PROP], x[PROP + 1], x[PROP + 2], x[PROP + 3]];
+    let w_dot = motor_accel(c, &w, cmd);
+    let f = thrusts(c, v, &w);
+    let eta = thrust_factor(c, v, &omega);
+    // Only R's third column (the body z axis) enters (1); the rest is optimised away.
+    let rot = rotation_matrix(&quat);
+    let acc = translational_accel(c, v, &vel, &[rot[2], rot[5], rot[8]], &f, eta);
+    let torque = body_torque(c, v, &f, eta, &omega);
+    let omega_dot = rotational_accel(c, v, &omega, &w, &w_dot, &torque);
+    let quat_dot = quaternion_rate(&quat, &omega);
+    [
+        vel[0],
+        vel[1],
+        vel[2],
+        acc[0],
+        acc[1],
+        acc[2],
+        quat_dot[0],
+        quat_dot[1],
+        quat_dot[2],
+        quat_dot[3],
+        omega_dot[0],
+        omega_dot[1],
+        omega_dot[2],
         w_dot[0],
         w_dot[1],
         w_dot[2],
@@ -307,13 +418,11 @@ pub fn rk4<L: Lane>(c: &Consts<L>, v: Variant, x: &[L; 17], cmd: &[L; 4], dt: f6
     out
 }
 
+/// Renormalises the quaternion of a state in place ([`normalized`]).
 #[inline(always)]
 pub fn normalize_quaternion<L: Lane>(x: &mut [L; 17]) {
-    let q = [x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]];
-    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
-    for i in 0..4 {
-        x[QUAT + i] = q[i].div_if_norm(n);
-    }
+    let q = normalized(&[x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]]);
+    x[QUAT..QUAT + 4].copy_from_slice(&q);
 }
 
 /// Whether a state may be kept after a substep and the next one run without a per-vehicle

@@ -165,6 +165,12 @@ impl Vehicle {
         }
     }
 
+    /// Thrust (N) of a propeller at signed speed `omega` (rad/s), (10) ([`crate::kernel::thrust`]).
+    #[inline(always)]
+    pub fn thrust(&self, omega: f64) -> f64 {
+        crate::kernel::thrust(self.kappa_f, omega)
+    }
+
     /// Signed propeller speed (rad/s) that produces thrust `force` (N), by (10) and the spin sense.
     pub fn speed_for_force(&self, i: usize, force: f64) -> f64 {
         Self::spin(i) * (force.max(0.0) / self.kappa_f).sqrt()

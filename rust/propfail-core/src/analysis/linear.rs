@@ -126,7 +126,7 @@ fn attitude_rhs(model: &Model, sol: &PeriodicSolution, m: &DMatrix<f64>, s: &[f6
             0.0
         } else {
             let f = sol.forces[i] + (0..m.ncols()).map(|j| m[(i, j)] * u[j]).sum::<f64>();
-            Vehicle::spin(i) * (f / v.kappa_f).sqrt()
+            v.speed_for_force(i, f)
         }
     });
     let wd = model.omega_dot(&omega, &speeds, &[0.0; 4]);

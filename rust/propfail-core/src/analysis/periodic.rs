@@ -236,7 +236,7 @@ impl<'a> System<'a> {
     fn reduced(&self, f_scale: f64) -> (Vector3<f64>, f64, f64) {
         let v = self.v;
         let f: [f64; 4] = std::array::from_fn(|i| f_scale * self.c[i]);
-        let omega_sum: f64 = (0..4).map(|i| Vehicle::spin(i) * (f[i] / v.kappa_f).sqrt()).sum();
+        let omega_sum: f64 = (0..4).map(|i| v.speed_for_force(i, f[i])).sum();
         let r = f_scale * self.yaw_shape() / v.gamma;
         let [ixx, iyy, izz] = v.inertia_total;
         let izz_p = v.prop_inertia[1];
@@ -287,14 +287,14 @@ impl<'a> System<'a> {
     /// Residuals (scaled to be dimensionless) and, per equation, the size of its terms.
     fn residual(&self, x: &X) -> (X, X) {
         let v = self.v;
-        let (l, kf, kt, gam) = (v.arm_length, v.kappa_f, v.kappa_tau, v.gamma);
+        let (l, kt, gam) = (v.arm_length, v.kappa_tau, v.gamma);
         let [ix, iy, iz] = v.inertia_total;
         let ip = v.prop_inertia[1];
         let n = Vector3::new(x[0], x[1], x[2]);
         let (p, q, r) = (x[3], x[4], x[5]);
         let eps = x[6];
         let w = [x[7], x[8], x[9], x[10]];
-        let f: [f64; 4] = std::array::from_fn(|i| kf * w[i] * w[i]);
+        let f: [f64; 4] = std::array::from_fn(|i| v.thrust(w[i]));
         let sum: f64 = (0..4).map(|i| Vehicle::spin(i) * w[i]).sum();
         let hz = iz * r + ip * sum;
         let m_scale = l * v.weight();
@@ -414,7 +414,7 @@ impl<'a> System<'a> {
             j[(3 + i, 6)] = -x[3 + i];
             j[(6, i)] = 2.0 * x[i];
         }
-        let fsum: f64 = (0..4).map(|i| kf * w[i] * w[i]).sum();
+        let fsum: f64 = (0..4).map(|i| v.thrust(w[i])).sum();
         j[(7, 2)] = fsum / v.weight();
         for i in 0..4 {
             j[(7, 7 + i)] = df[i] * x[2] / v.weight();
@@ -697,7 +697,7 @@ fn build(
         }
         let w = w.max(0.0);
         speeds[i] = Vehicle::spin(i) * w;
-        forces[i] = v.kappa_f * w * w;
+        forces[i] = v.thrust(w);
         within &= forces[i] >= v.f_min && forces[i] <= v.f_max;
     }
     let _ = rho_v;

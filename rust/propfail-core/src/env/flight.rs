@@ -259,7 +259,7 @@ impl Flight {
     fn filled_cmd_line(&mut self, d: usize, x: &State, vehicle: &Vehicle) -> &mut VecDeque<[f64; 4]> {
         let line = self.cmd_line(d);
         if d > 0 && line.is_empty() {
-            let held: [f64; 4] = std::array::from_fn(|i| vehicle.kappa_f * x[PROP + i] * x[PROP + i]);
+            let held: [f64; 4] = std::array::from_fn(|i| vehicle.thrust(x[PROP + i]));
             line.extend(std::iter::repeat_n(held, d));
         }
         line
@@ -502,7 +502,7 @@ impl Flight {
                     o[obs::LOST.start + i] = 0.0;
                     if lost.is_lost(i) {
                         let w = self.telemetry[i];
-                        o[obs::THRUST.start + i] = (v.kappa_f * w * w).min(v.f_max) as f32;
+                        o[obs::THRUST.start + i] = v.thrust(w).min(v.f_max) as f32;
                     }
                 }
             }

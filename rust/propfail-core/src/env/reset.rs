@@ -65,7 +65,7 @@ pub fn sample_start(cfg: &TaskConfig, rng: &mut Pcg64Mcg) -> (State, Vehicle) {
             // velocity -(z x a_h) / Omega.
             let omega_bar = Vector3::from(p.omega_body);
             let big_omega = omega_bar.dot(&n);
-            let f_sum: f64 = p.propeller_speeds.iter().map(|w| vehicle.kappa_f * w * w).sum();
+            let f_sum: f64 = p.propeller_speeds.iter().map(|&w| vehicle.thrust(w)).sum();
             let a = (heading * align) * Vector3::z() * (f_sum / vehicle.mass);
             let a_h = Vector3::new(a.x, a.y, 0.0);
             if big_omega.abs() > 1e-9 {

@@ -364,24 +364,15 @@ impl Slot {
         self.obs_of(&self.x)
     }
 
-    /// The true observation of state `x` (this env's setpoint, vehicle and lost set).
+    /// The true observation of state `x` (this env's setpoint, vehicle and lost set): the
+    /// thrust from the motor speed capped at `f_max` and the rotation inside [-1, 1], the
+    /// bounds of the observation space.
     fn obs_of(&self, x: &State) -> Obs {
-        let mut o = [0f32; OBS_DIM];
-        for i in 0..3 {
-            o[obs::POS.start + i] = (x[POS + i] - self.setpoint[i]) as f32;
-            o[obs::VEL.start + i] = x[VEL + i] as f32;
-            o[obs::RATES.start + i] = x[OMEGA + i] as f32;
-        }
-        let r = rotation_matrix(x);
-        for i in 0..9 {
-            o[obs::ROT.start + i] = r[i].clamp(-1.0, 1.0) as f32;
-        }
         let v = &self.model.vehicle;
-        for i in 0..4 {
-            let w = x[PROP + i];
-            o[obs::THRUST.start + i] = (v.kappa_f * w * w).min(v.f_max) as f32;
-            o[obs::LOST.start + i] = if self.lost_now.is_lost(i) { 1.0 } else { 0.0 };
-        }
+        let thrust: [f64; 4] = std::array::from_fn(|i| v.thrust(x[PROP + i]).min(v.f_max));
+        let lost: [f32; 4] = std::array::from_fn(|i| if self.lost_now.is_lost(i) { 1.0 } else { 0.0 });
+        let mut o = obs::observation(&to_array(x), &self.setpoint, &thrust, &lost);
+        obs::clamp_rotation(&mut o);
         o
     }
 }
