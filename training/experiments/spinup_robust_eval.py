@@ -1,8 +1,10 @@
-"""The three-lost robustness rows (RESULTS.md section 6) for a spin-up schedule (a run or policy folder, or a
-saved law/schedule json): the level hover (`LoseThree-v0`, <= 100 m), the randomised vehicle
-(mass and inertia x 0.9-1.1, f_max 7.0-8.0 N; its own bound, <= 120 m), the yawing start r0 20-35
-(within 3 m), and with --corners the single-factor rows. Evaluation seeds
-2026 + i, as `training/evaluate.py`; the policy flies on the nominal vehicle as `load_policy` builds it.
+"""The three-lost robustness rows of a spin-up schedule (RESULTS.md section 6).
+
+The schedule is a run or policy folder, or a saved law/schedule json. Rows: the level hover
+(`LoseThree-v0`, <= 100 m), the randomised vehicle (mass and inertia x 0.9-1.1, f_max 7.0-8.0 N;
+its own bound, <= 120 m), the yawing start r0 20-35 (within 3 m), and with --corners the
+single-factor rows. Evaluation seeds 2026 + i, as `training/evaluate.py`; the policy flies on the
+nominal vehicle as `load_policy` builds it.
 
     python training/experiments/spinup_robust_eval.py python/propfail/policies/shipped/LoseThree-v0 [--corners]
     python training/experiments/spinup_robust_eval.py RUN --hover-law checkpoints/hover_gen0100.json  (with RUN's yawing laws)

@@ -402,7 +402,8 @@ def in_flight_table(results: dict[str, dict[str, dict[str, Any]]]) -> str:
     """The in-flight scenarios' table (truth-based figures; "-" where a figure does not apply,
     "n/a" for a policy that is not there). False alarms: episodes whose controller left its
     healthy mode before the first failure (with no failure: at all). A network's detection is its
-    response (`propfail.envs.success.response_delay`). Healthy spin-ups: |r| > 5 rad/s before the first failure."""
+    response (`propfail.envs.success.response_delay`). Healthy spin-ups: |r| > 5 rad/s before
+    the first failure."""
     fmt = lambda v, d=2: "-" if v is None else f"{v:.{d}f}"  # noqa: E731
     pct = lambda v: "-" if v is None else f"{v:.0%}"  # noqa: E731
     lines = ["| scenario | policy | success | terminated | alt. loss median / max (m) | RMS after (m) | recover after failure median (s) "

@@ -30,13 +30,10 @@ _MODE_NAMES = {HEALTHY: "healthy", RECOVERING: "recovering"}
 
 #: Options of the recovery `LqrController` per number of lost propellers (overridable with
 #: `case_options`; `lqr_options` wins over both). One lost: the spin-up hands over to the LQR at
-#: 15 rad/s instead of V-D's 10: on LoseOne-v0 with mass_scale=1.1 (32 seeds) the median largest
-#: deviation falls from 6.4 m to 3.7 m and all end within 0.5 m (10: 20 of 32; 12: 32, 4.3 m;
-#: 18: 29, 4.9 m; 20: 17; 25: the LQR no longer catches it). Two lost: the paper's axis weights
-#: (1000, 2) are fragile to I_zz +-10 %: on LoseTwo-v0 with failure_time=2, mass and inertia
-#: +-10 %, a growing nutation leaves 8 of 64 seeds (4 of 32 of another seed set) metres off at
-#: the end (LqrPolicy from t = 0 as well); q_axis (20, 20) (10, 40, 80 alike): all 64 within
-#: 0.02 m. Three lost: the core's.
+#: 15 rad/s instead of V-D's 10, which catches a heavier vehicle closer to the setpoint. Two
+#: lost: axis weights (20, 20), where the paper's (1000, 2) leave some vehicles with mass and
+#: inertia +-10 % metres off (a growing nutation). Three lost: the core's. The measurements behind
+#: both: RESULTS.md section 5.
 DEFAULT_CASE_OPTIONS: dict[int, dict[str, Any]] = {1: {"spin_up_rate": 15.0}, 2: {"q_axis": [20.0, 20.0]}}
 
 

@@ -1,7 +1,7 @@
 """The three-lost spin-up, started by a detection: `DetectedSpinUp` flies a
 `RecoveryController` until it has three propellers down for an env (identified, or flown as
 three after an adjacent pair), then hands that env to the searched spin-up schedule
-(`propfail.policies.spinup.law.SpinUpPolicy`, `propfail.load_policy("propfail/LoseThree-v0")`) with the
+(`propfail.policies.spinup.law.SpinUpPolicy`, the shipped one by default) with the
 schedule's memory restarted, so the schedule's clock (full thrust, coast, law, LQR) starts at the
 detection instead of at the episode start it was searched for.
 
@@ -17,8 +17,6 @@ The observation is mapped into that frame (world vectors x' = W x, body rates w'
 pseudo-vector, R' = W R B^T, thrusts and mask permuted) and the schedule's actions back
 (permuted). Envs not handed over fly the `RecoveryController`; the schedule also flies them (its
 output is unused) and restarts at the hand-over.
-
-Not exported from `propfail.policies` (it imports `propfail.policies.spinup.law`, which imports the policies).
 """
 
 from __future__ import annotations
