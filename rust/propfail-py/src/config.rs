@@ -4,16 +4,12 @@
 use crate::convert;
 use crate::errors;
 use crate::vehicle::{self, PyVehicle};
-use propfail_core::dynamics::RigidBody;
-use propfail_core::env::realism::{
-    paper_thrust_loss, FailureCase, FailureEvent, FailureSpec, ObserveFailure, SensorModel, WindModel,
-};
+use propfail_core::env::realism::{paper_thrust_loss, FailureCase, FailureEvent, FailureSpec, SensorModel, WindModel};
 use propfail_core::env::spec::DEFAULT_VEHICLE;
 use propfail_core::env::{
-    EnvSpec, GroundKind, Named, ParamDoc, RewardWeights, StartKind, StartMode, TaskConfig, PARAMETERS,
-    REWARD_PARAMETERS,
+    EnvSpec, Named, ParamDoc, RewardWeights, StartMode, TaskConfig, PARAMETERS, REWARD_PARAMETERS,
 };
-use propfail_core::Vehicle;
+use propfail_core::{LostSet, Vehicle};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -198,67 +194,263 @@ fn thrust_loss_arg(obj: &Bound<'_, PyAny>) -> PyResult<f64> {
     convert::number("thrust_loss", obj)
 }
 
-/// Sets keyword `name` of `s` from a Python value (None where the keyword is optional).
-fn set(s: &mut EnvSpec, name: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
-    let none = v.is_none();
-    match name {
-        "lost" => s.lost = convert::lost(v)?,
-        "failure_time" => s.failure_time = convert::number(name, v)?,
-        "vehicle" => s.vehicle = vehicle::from_arg(v)?,
-        "f_max" => s.f_max = if none { None } else { Some(convert::range(name, v)?) },
-        "failures" => s.failures = if none { None } else { Some(failures_arg(v)?) },
-        "observe_failure" => s.observe_failure = convert::named::<ObserveFailure>(v)?,
-        "sensors" => s.sensors = sensors_arg(v)?,
-        "obs_delay" => s.obs_delay = convert::number(name, v)?,
-        "action_delay" => s.action_delay = convert::number(name, v)?,
-        "motor_time_scale" => s.motor_time_scale = convert::range(name, v)?,
-        "kappa_f_scale" => s.kappa_f_scale = convert::range(name, v)?,
-        "arm_length_scale" => s.arm_length_scale = convert::range(name, v)?,
-        "com_offset_max" => s.com_offset_max = convert::number(name, v)?,
-        "wind" => s.wind = if none { None } else { Some(wind_arg(v)?) },
-        "thrust_loss" => s.thrust_loss = thrust_loss_arg(v)?,
-        "control_hz" => s.control_hz = convert::number(name, v)?,
-        "physics_dt" => s.physics_dt = convert::number(name, v)?,
-        "start_height" => s.start_height = convert::number(name, v)?,
-        "episode_seconds" => s.episode_seconds = convert::number(name, v)?,
-        "max_episode_steps" => {
-            s.max_episode_steps = if none { None } else { Some(convert::count(name, v, 1, u32::MAX as u64)?) }
-        }
-        "setpoint" => s.setpoint = if none { None } else { Some(convert::array(name, v)?) },
-        "start" => s.start = convert::named::<StartKind>(v)?,
-        "periodic_rho" => s.periodic_rho = convert::number(name, v)?,
-        "start_offset" => s.start_offset = convert::array(name, v)?,
-        "start_yaw_rate" => s.start_yaw_rate = convert::range(name, v)?,
-        "init_pos_max" => s.init_pos_max = convert::number(name, v)?,
-        "init_tilt_max" => s.init_tilt_max = convert::number(name, v)?,
-        "init_rate_max" => s.init_rate_max = convert::number(name, v)?,
-        "init_vel_max" => s.init_vel_max = convert::number(name, v)?,
-        "random_yaw" => s.random_yaw = convert::flag(name, v)?,
-        "mass_scale" => s.mass_scale = convert::range(name, v)?,
-        "inertia_scale" => s.inertia_scale = convert::range(name, v)?,
-        "reward" => {
-            s.reward = RewardWeights::default();
-            if !none {
-                reward_overrides(&mut s.reward, v)?;
-            }
-        }
-        "bounds" => s.bounds = convert::array(name, v)?,
-        "max_body_rate" => s.max_body_rate = convert::number(name, v)?,
-        "linear_drag" => s.linear_drag = convert::number(name, v)?,
-        "rotational_damping" => s.rotational_damping = convert::number(name, v)?,
-        "rigid_body" => s.rigid_body = convert::named::<RigidBody>(v)?,
-        "ground" => s.ground = convert::named::<GroundKind>(v)?,
-        "max_landing_speed" => s.max_landing_speed = convert::number(name, v)?,
-        other => {
-            let known: Vec<&str> = PARAMETERS.iter().map(|p| p.name).collect();
-            return Err(PyTypeError::new_err(format!(
-                "unexpected keyword argument '{other}'; known: {}",
-                known.join(", ")
-            )));
+/// How one keyword converts from and to Python; `kind` in the core's keyword table
+/// (`propfail_core::env_keywords`) names the implementation.
+trait Keyword<T> {
+    /// The value of keyword `name` from a Python object (None where the keyword is optional).
+    fn from_py(name: &str, v: &Bound<'_, PyAny>) -> PyResult<T>;
+    /// The Python value (what passing it back would reproduce).
+    fn to_py<'py>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyAny>>;
+    /// The default as `EnvConfig.parameters()` shows it.
+    fn doc_default<'py>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyAny>> {
+        Self::to_py(py, v)
+    }
+}
+
+/// The conversions named in the keyword table.
+#[allow(non_camel_case_types)]
+mod kinds {
+    pub struct number;
+    pub struct range;
+    pub struct optional_range;
+    pub struct array;
+    pub struct optional_array;
+    pub struct optional_count;
+    pub struct flag;
+    pub struct named;
+    pub struct lost;
+    pub struct vehicle;
+    pub struct failures;
+    pub struct sensors;
+    pub struct wind;
+    pub struct thrust_loss;
+    pub struct reward;
+}
+
+fn float(py: Python<'_>, v: f64) -> PyResult<Bound<'_, PyAny>> {
+    Ok(v.into_pyobject(py)?.into_any())
+}
+
+impl Keyword<f64> for kinds::number {
+    fn from_py(name: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
+        convert::number(name, v)
+    }
+    fn to_py<'py>(py: Python<'py>, v: &f64) -> PyResult<Bound<'py, PyAny>> {
+        float(py, *v)
+    }
+}
+
+impl Keyword<[f64; 2]> for kinds::range {
+    fn from_py(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
+        convert::range(name, v)
+    }
+    fn to_py<'py>(py: Python<'py>, v: &[f64; 2]) -> PyResult<Bound<'py, PyAny>> {
+        range_value(py, *v)
+    }
+}
+
+impl Keyword<Option<[f64; 2]>> for kinds::optional_range {
+    fn from_py(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Option<[f64; 2]>> {
+        if v.is_none() {
+            Ok(None)
+        } else {
+            Ok(Some(convert::range(name, v)?))
         }
     }
-    Ok(())
+    fn to_py<'py>(py: Python<'py>, v: &Option<[f64; 2]>) -> PyResult<Bound<'py, PyAny>> {
+        match v {
+            None => Ok(py.None().into_bound(py)),
+            Some(r) => range_value(py, *r),
+        }
+    }
 }
+
+impl Keyword<[f64; 3]> for kinds::array {
+    fn from_py(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
+        convert::array(name, v)
+    }
+    fn to_py<'py>(py: Python<'py>, v: &[f64; 3]) -> PyResult<Bound<'py, PyAny>> {
+        Ok(PyTuple::new(py, v)?.into_any())
+    }
+}
+
+impl Keyword<Option<[f64; 3]>> for kinds::optional_array {
+    fn from_py(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Option<[f64; 3]>> {
+        if v.is_none() {
+            Ok(None)
+        } else {
+            Ok(Some(convert::array(name, v)?))
+        }
+    }
+    fn to_py<'py>(py: Python<'py>, v: &Option<[f64; 3]>) -> PyResult<Bound<'py, PyAny>> {
+        match v {
+            None => Ok(py.None().into_bound(py)),
+            Some(p) => Ok(PyTuple::new(py, p)?.into_any()),
+        }
+    }
+}
+
+impl Keyword<Option<u64>> for kinds::optional_count {
+    fn from_py(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Option<u64>> {
+        if v.is_none() {
+            Ok(None)
+        } else {
+            Ok(Some(convert::count(name, v, 1, u32::MAX as u64)?))
+        }
+    }
+    fn to_py<'py>(py: Python<'py>, v: &Option<u64>) -> PyResult<Bound<'py, PyAny>> {
+        Ok(v.into_pyobject(py)?.into_any())
+    }
+}
+
+impl Keyword<bool> for kinds::flag {
+    fn from_py(name: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
+        convert::flag(name, v)
+    }
+    fn to_py<'py>(py: Python<'py>, v: &bool) -> PyResult<Bound<'py, PyAny>> {
+        Ok(v.into_pyobject(py)?.to_owned().into_any())
+    }
+}
+
+impl<T: Named + PartialEq> Keyword<T> for kinds::named {
+    fn from_py(_name: &str, v: &Bound<'_, PyAny>) -> PyResult<T> {
+        convert::named::<T>(v)
+    }
+    fn to_py<'py>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyAny>> {
+        Ok(v.name().into_pyobject(py)?.into_any())
+    }
+}
+
+impl Keyword<LostSet> for kinds::lost {
+    fn from_py(_name: &str, v: &Bound<'_, PyAny>) -> PyResult<LostSet> {
+        convert::lost(v)
+    }
+    fn to_py<'py>(py: Python<'py>, v: &LostSet) -> PyResult<Bound<'py, PyAny>> {
+        Ok(PyTuple::new(py, v.propellers())?.into_any())
+    }
+}
+
+impl Keyword<Vehicle> for kinds::vehicle {
+    fn from_py(_name: &str, v: &Bound<'_, PyAny>) -> PyResult<Vehicle> {
+        vehicle::from_arg(v)
+    }
+    fn to_py<'py>(py: Python<'py>, v: &Vehicle) -> PyResult<Bound<'py, PyAny>> {
+        Ok(Bound::new(py, PyVehicle { inner: v.clone() })?.into_any())
+    }
+    /// The default is shown by its preset name.
+    fn doc_default<'py>(py: Python<'py>, _v: &Vehicle) -> PyResult<Bound<'py, PyAny>> {
+        Ok(DEFAULT_VEHICLE.into_pyobject(py)?.into_any())
+    }
+}
+
+impl Keyword<Option<FailureSpec>> for kinds::failures {
+    fn from_py(_name: &str, v: &Bound<'_, PyAny>) -> PyResult<Option<FailureSpec>> {
+        if v.is_none() {
+            Ok(None)
+        } else {
+            Ok(Some(failures_arg(v)?))
+        }
+    }
+    fn to_py<'py>(py: Python<'py>, v: &Option<FailureSpec>) -> PyResult<Bound<'py, PyAny>> {
+        failures_value(py, v.as_ref())
+    }
+}
+
+impl Keyword<SensorModel> for kinds::sensors {
+    fn from_py(_name: &str, v: &Bound<'_, PyAny>) -> PyResult<SensorModel> {
+        sensors_arg(v)
+    }
+    fn to_py<'py>(py: Python<'py>, v: &SensorModel) -> PyResult<Bound<'py, PyAny>> {
+        sensors_value(py, v)
+    }
+}
+
+impl Keyword<Option<WindModel>> for kinds::wind {
+    fn from_py(_name: &str, v: &Bound<'_, PyAny>) -> PyResult<Option<WindModel>> {
+        if v.is_none() {
+            Ok(None)
+        } else {
+            Ok(Some(wind_arg(v)?))
+        }
+    }
+    fn to_py<'py>(py: Python<'py>, v: &Option<WindModel>) -> PyResult<Bound<'py, PyAny>> {
+        match v {
+            None => Ok(py.None().into_bound(py)),
+            Some(w) => {
+                let d = PyDict::new(py);
+                d.set_item("mean", PyTuple::new(py, w.mean)?)?;
+                d.set_item("gust_std", w.gust_std)?;
+                d.set_item("gust_time", w.gust_time)?;
+                Ok(d.into_any())
+            }
+        }
+    }
+}
+
+impl Keyword<f64> for kinds::thrust_loss {
+    fn from_py(_name: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
+        thrust_loss_arg(v)
+    }
+    fn to_py<'py>(py: Python<'py>, v: &f64) -> PyResult<Bound<'py, PyAny>> {
+        float(py, *v)
+    }
+}
+
+impl Keyword<RewardWeights> for kinds::reward {
+    /// Overrides of the default weights (None: the defaults).
+    fn from_py(_name: &str, v: &Bound<'_, PyAny>) -> PyResult<RewardWeights> {
+        let mut w = RewardWeights::default();
+        if !v.is_none() {
+            reward_overrides(&mut w, v)?;
+        }
+        Ok(w)
+    }
+    fn to_py<'py>(py: Python<'py>, v: &RewardWeights) -> PyResult<Bound<'py, PyAny>> {
+        Ok(reward_dict(py, v)?.into_any())
+    }
+    /// The default is "no overrides".
+    fn doc_default<'py>(py: Python<'py>, _v: &RewardWeights) -> PyResult<Bound<'py, PyAny>> {
+        Ok(py.None().into_bound(py))
+    }
+}
+
+/// The setter, getter and documented default of every keyword, expanded from the core's table.
+macro_rules! keyword_bindings {
+    ($($name:ident: $ty:ty = $default:expr, $kind:ident, $unit:literal, $meaning:literal;)*) => {
+        /// Sets keyword `name` of `s` from a Python value.
+        fn set(s: &mut EnvSpec, name: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
+            match name {
+                $(stringify!($name) => s.$name = <kinds::$kind as Keyword<$ty>>::from_py(name, v)?,)*
+                other => {
+                    let known: Vec<&str> = PARAMETERS.iter().map(|p| p.name).collect();
+                    return Err(PyTypeError::new_err(format!(
+                        "unexpected keyword argument '{other}'; known: {}",
+                        known.join(", ")
+                    )));
+                }
+            }
+            Ok(())
+        }
+
+        /// Keyword `name` of `s` as a Python value (what passing it back would reproduce).
+        fn value<'py>(py: Python<'py>, s: &EnvSpec, name: &str) -> PyResult<Bound<'py, PyAny>> {
+            match name {
+                $(stringify!($name) => <kinds::$kind as Keyword<$ty>>::to_py(py, &s.$name),)*
+                other => unreachable!("undocumented keyword {other}"),
+            }
+        }
+
+        /// The default of keyword `name` as the keyword table shows it.
+        fn doc_default<'py>(py: Python<'py>, d: &EnvSpec, name: &str) -> PyResult<Bound<'py, PyAny>> {
+            match name {
+                $(stringify!($name) => <kinds::$kind as Keyword<$ty>>::doc_default(py, &d.$name),)*
+                other => unreachable!("undocumented keyword {other}"),
+            }
+        }
+    };
+}
+
+propfail_core::env_keywords!(keyword_bindings);
 
 /// A range as the user writes it: a value when lo == hi, else (lo, hi).
 fn range_value<'py>(py: Python<'py>, r: [f64; 2]) -> PyResult<Bound<'py, PyAny>> {
@@ -275,70 +467,6 @@ fn reward_dict<'py>(py: Python<'py>, w: &RewardWeights) -> PyResult<Bound<'py, P
         d.set_item(k, v)?;
     }
     Ok(d)
-}
-
-/// Keyword `name` of `s` as a Python value (what passing it back would reproduce).
-fn value<'py>(py: Python<'py>, s: &EnvSpec, name: &str) -> PyResult<Bound<'py, PyAny>> {
-    let tuple = |v: &[f64]| -> PyResult<Bound<'py, PyAny>> { Ok(PyTuple::new(py, v)?.into_any()) };
-    let f = |v: f64| -> PyResult<Bound<'py, PyAny>> { Ok(v.into_pyobject(py)?.into_any()) };
-    Ok(match name {
-        "lost" => PyTuple::new(py, s.lost.propellers())?.into_any(),
-        "failure_time" => f(s.failure_time)?,
-        "vehicle" => Bound::new(py, PyVehicle { inner: s.vehicle.clone() })?.into_any(),
-        "f_max" => match s.f_max {
-            None => py.None().into_bound(py),
-            Some(r) => range_value(py, r)?,
-        },
-        "failures" => failures_value(py, s.failures.as_ref())?,
-        "observe_failure" => s.observe_failure.name().into_pyobject(py)?.into_any(),
-        "sensors" => sensors_value(py, &s.sensors)?,
-        "obs_delay" => f(s.obs_delay)?,
-        "action_delay" => f(s.action_delay)?,
-        "motor_time_scale" => range_value(py, s.motor_time_scale)?,
-        "kappa_f_scale" => range_value(py, s.kappa_f_scale)?,
-        "arm_length_scale" => range_value(py, s.arm_length_scale)?,
-        "com_offset_max" => f(s.com_offset_max)?,
-        "wind" => match s.wind {
-            None => py.None().into_bound(py),
-            Some(w) => {
-                let d = PyDict::new(py);
-                d.set_item("mean", PyTuple::new(py, w.mean)?)?;
-                d.set_item("gust_std", w.gust_std)?;
-                d.set_item("gust_time", w.gust_time)?;
-                d.into_any()
-            }
-        },
-        "thrust_loss" => f(s.thrust_loss)?,
-        "control_hz" => f(s.control_hz)?,
-        "physics_dt" => f(s.physics_dt)?,
-        "start_height" => f(s.start_height)?,
-        "episode_seconds" => f(s.episode_seconds)?,
-        "max_episode_steps" => s.max_episode_steps.into_pyobject(py)?.into_any(),
-        "setpoint" => match s.setpoint {
-            None => py.None().into_bound(py),
-            Some(p) => tuple(&p)?,
-        },
-        "start" => s.start.name().into_pyobject(py)?.into_any(),
-        "periodic_rho" => f(s.periodic_rho)?,
-        "start_offset" => tuple(&s.start_offset)?,
-        "start_yaw_rate" => range_value(py, s.start_yaw_rate)?,
-        "init_pos_max" => f(s.init_pos_max)?,
-        "init_tilt_max" => f(s.init_tilt_max)?,
-        "init_rate_max" => f(s.init_rate_max)?,
-        "init_vel_max" => f(s.init_vel_max)?,
-        "random_yaw" => s.random_yaw.into_pyobject(py)?.to_owned().into_any(),
-        "mass_scale" => range_value(py, s.mass_scale)?,
-        "inertia_scale" => range_value(py, s.inertia_scale)?,
-        "reward" => reward_dict(py, &s.reward)?.into_any(),
-        "bounds" => tuple(&s.bounds)?,
-        "max_body_rate" => f(s.max_body_rate)?,
-        "linear_drag" => f(s.linear_drag)?,
-        "rotational_damping" => f(s.rotational_damping)?,
-        "rigid_body" => s.rigid_body.name().into_pyobject(py)?.into_any(),
-        "ground" => s.ground.name().into_pyobject(py)?.into_any(),
-        "max_landing_speed" => f(s.max_landing_speed)?,
-        other => unreachable!("undocumented keyword {other}"),
-    })
 }
 
 fn failures_value<'py>(py: Python<'py>, spec: Option<&FailureSpec>) -> PyResult<Bound<'py, PyAny>> {
@@ -431,11 +559,7 @@ impl PyEnvConfig {
     #[staticmethod]
     fn parameters(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyTuple>>> {
         let d = EnvSpec::default();
-        doc_rows(py, PARAMETERS, |name| match name {
-            "vehicle" => Ok(DEFAULT_VEHICLE.into_pyobject(py)?.into_any()),
-            "reward" => Ok(py.None().into_bound(py)),
-            _ => value(py, &d, name),
-        })
+        doc_rows(py, PARAMETERS, |name| doc_default(py, &d, name))
     }
 
     /// (name, default, unit, meaning) of every reward weight, from the core.

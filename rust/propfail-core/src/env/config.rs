@@ -1,5 +1,6 @@
 //! Everything that defines a task: vehicle, failure, timing, start distribution, reward, limits.
 
+use super::spec::ParamDoc;
 use crate::dynamics::{Aero, RigidBody};
 use crate::error::ParamError;
 use crate::failure::LostSet;
@@ -69,39 +70,74 @@ impl Default for StartDistribution {
     }
 }
 
-/// Shaped position-hold reward. Per control step the reward is
-/// `dt * (alive - pos * min(|e|, pos_clip) - vel * min(|v|, vel_clip) - tilt * (1 - n_up) - action * mean(a^2))`
-/// with `e` the position error (m), `v` the velocity (m/s), `n_up` the vertical component of the
-/// body z axis, `a` the normalised action; `crash` (unitless) is subtracted once on a terminal
-/// failure. Scaling by dt makes returns independent of the control rate (units: seconds). The
-/// defaults keep the shaping terms below `alive`, so staying in the air always pays more than
-/// ending the episode. Names, units and defaults: [`super::spec::REWARD_PARAMETERS`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RewardWeights {
-    pub alive: f64,
-    pub pos: f64,
-    pub vel: f64,
-    pub tilt: f64,
-    pub action: f64,
-    pub crash: f64,
-    /// Position error is clipped at this distance (m) so far-away states still rank by survival.
-    pub pos_clip: f64,
-    /// Speed is clipped at this value (m/s), for the same reason.
-    pub vel_clip: f64,
+/// The reward weights, declared once: `name = default, "unit", "meaning";`, expanded into
+/// [`RewardWeights`], its default, [`REWARD_PARAMETERS`] and the lookups by name.
+macro_rules! reward_weights {
+    ($($name:ident = $default:expr, $unit:literal, $meaning:literal;)*) => {
+        /// Shaped position-hold reward. Per control step the reward is
+        /// `dt * (alive - pos * min(|e|, pos_clip) - vel * min(|v|, vel_clip) - tilt * (1 - n_up) - action * mean(a^2))`
+        /// with `e` the position error (m), `v` the velocity (m/s), `n_up` the vertical component of the
+        /// body z axis, `a` the normalised action; `crash` (unitless) is subtracted once on a terminal
+        /// failure. Scaling by dt makes returns independent of the control rate (units: seconds). The
+        /// defaults keep the shaping terms below `alive`, so staying in the air always pays more than
+        /// ending the episode. The clips let far-away or fast states still rank by survival.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct RewardWeights {
+            $(
+                #[doc = $meaning]
+                #[doc = concat!("(", $unit, ")")]
+                pub $name: f64,
+            )*
+        }
+
+        impl RewardWeights {
+            /// The default weights.
+            pub const DEFAULT: RewardWeights = RewardWeights { $($name: $default,)* };
+
+            /// The weight called `name` (as in [`REWARD_PARAMETERS`]).
+            pub fn get_mut(&mut self, name: &str) -> Result<&mut f64, ParamError> {
+                match name {
+                    $(stringify!($name) => Ok(&mut self.$name),)*
+                    other => {
+                        let known: Vec<&str> = REWARD_PARAMETERS.iter().map(|p| p.name).collect();
+                        Err(ParamError::new(
+                            "reward",
+                            format!("unknown weight {other:?}; known: {}", known.join(", ")),
+                        ))
+                    }
+                }
+            }
+
+            /// (name, value) in [`REWARD_PARAMETERS`] order.
+            pub fn items(&self) -> Vec<(&'static str, f64)> {
+                vec![$((stringify!($name), self.$name),)*]
+            }
+
+            /// (keyword, value) of each weight, the keyword named as its errors name it.
+            fn fields(&self) -> Vec<(&'static str, f64)> {
+                vec![$((concat!("reward_", stringify!($name)), self.$name),)*]
+            }
+        }
+
+        /// Name, unit and meaning of each weight of [`RewardWeights`] (see its docs for the formula).
+        pub const REWARD_PARAMETERS: &[ParamDoc] = &[$(ParamDoc { name: stringify!($name), unit: $unit, meaning: $meaning },)*];
+    };
+}
+
+reward_weights! {
+    alive = 1.0, "1/s", "paid per second airborne";
+    pos = 0.04, "1/(m s)", "times the position error, clipped at `pos_clip`";
+    vel = 0.01, "1/(m/s s)", "times the speed, clipped at `vel_clip`";
+    tilt = 0.0, "1/s", "times 1 - n_up (n_up: vertical component of the body z axis)";
+    action = 0.0, "1/s", "times the mean squared normalised action";
+    crash = 10.0, "-", "subtracted once when the episode terminates";
+    pos_clip = 10.0, "m", "position error clip";
+    vel_clip = 20.0, "m/s", "speed clip";
 }
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        RewardWeights {
-            alive: 1.0,
-            pos: 0.04,
-            vel: 0.01,
-            tilt: 0.0,
-            action: 0.0,
-            crash: 10.0,
-            pos_clip: 10.0,
-            vel_clip: 20.0,
-        }
+        RewardWeights::DEFAULT
     }
 }
 
@@ -159,6 +195,39 @@ pub mod limits {
     /// Explicit RK4 is stable for real eigenvalues with |lambda| dt < 2.78; settings whose
     /// damping would exceed this are rejected instead of producing an overflow.
     pub const MAX_STIFFNESS: f64 = 2.5;
+}
+
+/// `failure_time`: finite and >= 0 s.
+pub(crate) fn check_failure_time(t: f64) -> Result<(), ParamError> {
+    if t.is_finite() && t >= 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::new("failure_time", format!("must be finite and >= 0 s, got {t}")))
+    }
+}
+
+/// `max_landing_speed` (m/s): finite and > 0, and at most [`limits::MAX_SPEED`] where the
+/// contact model uses it (`used`).
+pub(crate) fn check_landing_speed(v: f64, used: bool) -> Result<(), ParamError> {
+    if !(v.is_finite() && v > 0.0) {
+        return Err(ParamError::new("max_landing_speed", format!("must be finite and > 0 m/s, got {v}")));
+    }
+    if used && v > limits::MAX_SPEED {
+        return Err(ParamError::new(
+            "max_landing_speed",
+            format!("must be in (0, {}] m/s, got {v}", limits::MAX_SPEED),
+        ));
+    }
+    Ok(())
+}
+
+/// The number of env steps before truncation: a whole number in 1..=u32::MAX.
+pub(crate) fn check_episode_steps(steps: f64) -> Result<(), ParamError> {
+    if steps >= 1.0 && steps <= u32::MAX as f64 {
+        Ok(())
+    } else {
+        Err(ParamError::new("max_episode_steps", format!("must be in 1..={}, got {steps}", u32::MAX)))
+    }
 }
 
 fn range(field: &'static str, r: [f64; 2], lo: f64) -> Result<(), ParamError> {
@@ -232,15 +301,8 @@ impl TaskConfig {
                 ),
             ));
         }
-        if self.max_episode_steps == 0 {
-            return Err(ParamError::new("max_episode_steps", "must be >= 1"));
-        }
-        if !(self.failure_time.is_finite() && self.failure_time >= 0.0) {
-            return Err(ParamError::new(
-                "failure_time",
-                format!("must be finite and >= 0 s, got {}", self.failure_time),
-            ));
-        }
+        check_episode_steps(self.max_episode_steps as f64)?;
+        check_failure_time(self.failure_time)?;
         self.validate_start()?;
         if !(self.max_body_rate > 0.0 && self.max_body_rate <= limits::MAX_BODY_RATE) {
             return Err(ParamError::new(
@@ -248,17 +310,7 @@ impl TaskConfig {
                 format!("must be in (0, {}] rad/s, got {}", limits::MAX_BODY_RATE, self.max_body_rate),
             ));
         }
-        let r = &self.reward;
-        for (field, v) in [
-            ("reward_alive", r.alive),
-            ("reward_pos", r.pos),
-            ("reward_vel", r.vel),
-            ("reward_tilt", r.tilt),
-            ("reward_action", r.action),
-            ("reward_crash", r.crash),
-            ("reward_pos_clip", r.pos_clip),
-            ("reward_vel_clip", r.vel_clip),
-        ] {
+        for (field, v) in self.reward.fields() {
             if !(v.is_finite() && v.abs() <= limits::MAX_WEIGHT) {
                 return Err(ParamError::new(
                     field,
@@ -267,12 +319,7 @@ impl TaskConfig {
             }
         }
         if let Ground::Contact { max_landing_speed } = self.ground {
-            if !(max_landing_speed > 0.0 && max_landing_speed <= limits::MAX_SPEED) {
-                return Err(ParamError::new(
-                    "max_landing_speed",
-                    format!("must be in (0, {}] m/s, got {max_landing_speed}", limits::MAX_SPEED),
-                ));
-            }
+            check_landing_speed(max_landing_speed, true)?;
         }
         self.validate_stiffness()?;
         self.realism.validate()?;

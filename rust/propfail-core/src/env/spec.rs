@@ -2,8 +2,9 @@
 //! their resolution into a [`TaskConfig`]. The Python envs are built from this (through the
 //! `EnvConfig` binding); the README's keyword table is held against [`PARAMETERS`] by a test.
 
-use super::config::{Ground, PeriodicStart, RewardWeights, StartDistribution, StartMode, TaskConfig};
-use super::realism::{FailureSpec, ObserveFailure, Realism, SensorModel, WindModel};
+pub use super::config::REWARD_PARAMETERS;
+use super::config::{self, Ground, PeriodicStart, StartDistribution, StartMode, TaskConfig};
+use super::realism::{FailureSpec, ObserveFailure, Realism};
 use crate::analysis::periodic_solution;
 use crate::dynamics::{Aero, RigidBody};
 use crate::error::{AnalysisError, ParamError};
@@ -68,104 +69,72 @@ impl Named for RigidBody {
     const NAMES: &'static [(&'static str, Self)] = &[("paper", RigidBody::Paper), ("exact", RigidBody::Exact)];
 }
 
-/// The environment keyword arguments (SI units). `Default` is the one place of their defaults.
-#[derive(Clone, Debug, PartialEq)]
-pub struct EnvSpec {
-    pub lost: LostSet,
-    pub failure_time: f64,
-    /// Failures beyond the `lost` / `failure_time` shorthand (None: the shorthand).
-    pub failures: Option<FailureSpec>,
-    pub observe_failure: ObserveFailure,
-    pub sensors: SensorModel,
-    /// Delays (s), multiples of `physics_dt`.
-    pub obs_delay: f64,
-    pub action_delay: f64,
-    pub motor_time_scale: [f64; 2],
-    pub kappa_f_scale: [f64; 2],
-    pub arm_length_scale: [f64; 2],
-    pub com_offset_max: f64,
-    pub wind: Option<WindModel>,
-    pub thrust_loss: f64,
-    pub vehicle: Vehicle,
-    /// The largest thrust (N): a value overrides the vehicle's, a range is drawn per episode.
-    pub f_max: Option<[f64; 2]>,
-    pub control_hz: f64,
-    pub physics_dt: f64,
-    pub start_height: f64,
-    pub episode_seconds: f64,
-    pub max_episode_steps: Option<u64>,
-    pub setpoint: Option<[f64; 3]>,
-    pub start: StartKind,
-    pub periodic_rho: f64,
-    pub start_offset: [f64; 3],
-    pub start_yaw_rate: [f64; 2],
-    pub init_pos_max: f64,
-    pub init_tilt_max: f64,
-    pub init_rate_max: f64,
-    pub init_vel_max: f64,
-    pub random_yaw: bool,
-    pub mass_scale: [f64; 2],
-    pub inertia_scale: [f64; 2],
-    pub reward: RewardWeights,
-    pub bounds: [f64; 3],
-    pub max_body_rate: f64,
-    pub linear_drag: f64,
-    pub rotational_damping: f64,
-    pub rigid_body: RigidBody,
-    pub ground: GroundKind,
-    pub max_landing_speed: f64,
-}
-
-/// Name of the vehicle preset used when none is given.
-pub const DEFAULT_VEHICLE: &str = "paper";
-
-impl Default for EnvSpec {
-    fn default() -> Self {
-        EnvSpec {
-            lost: LostSet::NONE,
-            failure_time: 0.0,
-            failures: None,
-            observe_failure: ObserveFailure::Mask,
-            sensors: SensorModel::IDEAL,
-            obs_delay: 0.0,
-            action_delay: 0.0,
-            motor_time_scale: [1.0, 1.0],
-            kappa_f_scale: [1.0, 1.0],
-            arm_length_scale: [1.0, 1.0],
-            com_offset_max: 0.0,
-            wind: None,
-            thrust_loss: 0.0,
-            vehicle: Vehicle::paper(),
-            f_max: None,
-            control_hz: 100.0,
-            physics_dt: 0.001,
-            start_height: 10.0,
-            episode_seconds: 10.0,
-            max_episode_steps: None,
-            setpoint: None,
-            start: StartKind::Hover,
-            periodic_rho: 0.5,
-            start_offset: [0.0; 3],
-            start_yaw_rate: [0.0, 0.0],
-            init_pos_max: 0.0,
-            init_tilt_max: 0.0,
-            init_rate_max: 0.0,
-            init_vel_max: 0.0,
-            random_yaw: false,
-            mass_scale: [1.0, 1.0],
-            inertia_scale: [1.0, 1.0],
-            reward: RewardWeights::default(),
-            bounds: [10.0; 3],
+/// Every environment keyword, declared once, in the README's order:
+/// `name: Type = default, kind, "unit", "meaning";`. This crate expands the table into
+/// [`EnvSpec`] (fields and `Default`) and [`PARAMETERS`]; the Python bindings expand the same
+/// table into `EnvConfig`'s setter and getter of each keyword, `kind` naming how it converts
+/// from and to Python. Call it with the name of a macro that takes the rows.
+#[macro_export]
+macro_rules! env_keywords {
+    ($then:ident) => {
+        $then! {
+            lost: $crate::failure::LostSet = $crate::failure::LostSet::NONE, lost, "-",
+                "lost propellers (1..4): one, two opposing, three, or none";
+            failure_time: f64 = 0.0, number, "s", "when the propellers in `lost` stop (0: lost from the start)";
+            failures: Option<$crate::env::realism::FailureSpec> = None, failures, "-",
+                "failure events `[{time, propeller, effectiveness}]`, or a draw `{case, time, gap}` (table below)";
+            observe_failure: $crate::env::realism::ObserveFailure = $crate::env::realism::ObserveFailure::Mask, named, "-",
+                "'mask' (the mask shows 1 - effectiveness) or 'none' (no trace of a failure in the observation)";
+            sensors: $crate::env::realism::SensorModel = $crate::env::realism::SensorModel::IDEAL, sensors, "-",
+                "'ideal', 'mocap', 'onboard', or a dict of the sensor model (table below)";
+            obs_delay: f64 = 0.0, number, "s", "observation latency (a multiple of physics_dt)";
+            action_delay: f64 = 0.0, number, "s", "actuation latency (a multiple of physics_dt)";
+            vehicle: $crate::vehicle::Vehicle = $crate::vehicle::Vehicle::paper(), vehicle, "-",
+                "preset name, dict of `Vehicle` parameters, or a `propfail.Vehicle`";
+            f_max: Option<[f64; 2]> = None, optional_range, "N",
+                "overrides the vehicle's largest thrust per propeller: a value or a (lo, hi) range per episode";
+            motor_time_scale: [f64; 2] = [1.0, 1.0], range, "-", "motor time constant scale: a value or a (lo, hi) range per episode";
+            kappa_f_scale: [f64; 2] = [1.0, 1.0], range, "-", "thrust coefficient scale, drawn per propeller: a value or a (lo, hi) range";
+            arm_length_scale: [f64; 2] = [1.0, 1.0], range, "-", "arm length scale: a value or a (lo, hi) range per episode";
+            com_offset_max: f64 = 0.0, number, "m", "largest centre-of-mass offset per body axis x, y (uniform per episode)";
+            wind: Option<$crate::env::realism::WindModel> = None, wind, "-",
+                "None, or `{mean (m/s, 3), gust_std (m/s), gust_time (s)}` acting through linear_drag";
+            thrust_loss: f64 = 0.0, thrust_loss, "s^2/rad^2",
+                "thrust times 1 / (1 + c omega^2), omega the body rate (rad/s); 'paper': the preset of the paper's 6.1 N hold; 0: off";
+            control_hz: f64 = 100.0, number, "Hz", "control rate: one env step per period";
+            physics_dt: f64 = 0.001, number, "s", "RK4 step; must divide the control period";
+            start_height: f64 = 10.0, number, "m", "start height, and the default setpoint's height";
+            episode_seconds: f64 = 10.0, number, "s", "truncation time (when `max_episode_steps` is not given)";
+            max_episode_steps: Option<u64> = None, optional_count, "-", "truncation after this many steps; wins over `episode_seconds`";
+            setpoint: Option<[f64; 3]> = None, optional_array, "m", "position to hold (default: the start position without offset)";
+            start: $crate::env::spec::StartKind = $crate::env::spec::StartKind::Hover, named, "-",
+                "'hover' (level, four propellers) or 'periodic' (on the lost set's periodic solution)";
+            periodic_rho: f64 = 0.5, number, "-", "rho = f_opposite / f_side of the one-lost periodic start";
+            start_offset: [f64; 3] = [0.0; 3], array, "m", "start position minus setpoint";
+            start_yaw_rate: [f64; 2] = [0.0, 0.0], range, "rad/s", "yaw rate at the start: a value or a (lo, hi) range";
+            init_pos_max: f64 = 0.0, number, "m", "largest random position offset per axis";
+            init_tilt_max: f64 = 0.0, number, "rad", "largest random tilt of the body z axis (< pi/2)";
+            init_rate_max: f64 = 0.0, number, "rad/s", "largest random body rate per axis";
+            init_vel_max: f64 = 0.0, number, "m/s", "largest random speed per axis";
+            random_yaw: bool = false, flag, "-", "uniform random heading";
+            mass_scale: [f64; 2] = [1.0, 1.0], range, "-", "mass scale: a value or a (lo, hi) range drawn per episode";
+            inertia_scale: [f64; 2] = [1.0, 1.0], range, "-",
+                "inertia scale: a value or a (lo, hi) range (I_xx = I_yy share a draw, I_zz another)";
+            reward: $crate::env::RewardWeights = $crate::env::RewardWeights::DEFAULT, reward, "1/s",
+                "overrides of the reward weights (table below)";
+            bounds: [f64; 3] = [10.0; 3], array, "m", "half-widths of the box around the setpoint; leaving it ends the episode";
             // At 1 ms, RK4 of a rotation beyond ~1000 rad/s turns over 1 rad per step and is no
             // longer trustworthy.
-            max_body_rate: 1000.0,
-            linear_drag: 0.0,
-            rotational_damping: 0.0,
-            rigid_body: RigidBody::Paper,
-            ground: GroundKind::Crash,
-            max_landing_speed: 1.0,
+            max_body_rate: f64 = 1000.0, number, "rad/s", "body rate beyond which the state counts as diverged";
+            linear_drag: f64 = 0.0, number, "N s/m", "translational drag -c v (0: the paper's model)";
+            rotational_damping: f64 = 0.0, number, "N m s/rad", "rotational damping on p, q, r (0: the paper's model)";
+            rigid_body: $crate::dynamics::RigidBody = $crate::dynamics::RigidBody::Paper, named, "-",
+                "'paper' (Section II) or 'exact' (propeller inertia and motor reactions; docs/errata.md, erratum 8)";
+            ground: $crate::env::spec::GroundKind = $crate::env::spec::GroundKind::Crash, named, "-",
+                "'crash' (contact ends the episode) or 'contact' (landing and lift-off)";
+            max_landing_speed: f64 = 1.0, number, "m/s", "fastest touch-down that is not a crash (ground='contact')";
         }
-    }
+    };
 }
 
 /// A documented keyword: name, unit, meaning (the README's table holds the same rows).
@@ -176,110 +145,33 @@ pub struct ParamDoc {
     pub meaning: &'static str,
 }
 
-const fn doc(name: &'static str, unit: &'static str, meaning: &'static str) -> ParamDoc {
-    ParamDoc { name, unit, meaning }
-}
+macro_rules! declare_env_spec {
+    ($($name:ident: $ty:ty = $default:expr, $kind:ident, $unit:literal, $meaning:literal;)*) => {
+        /// The environment keyword arguments (SI units), as [`env_keywords`] declares them.
+        #[derive(Clone, Debug, PartialEq)]
+        pub struct EnvSpec {
+            $(
+                #[doc = $meaning]
+                #[doc = concat!("(", $unit, ")")]
+                pub $name: $ty,
+            )*
+        }
 
-/// Every keyword of [`EnvSpec`], in the README's order.
-pub const PARAMETERS: &[ParamDoc] = &[
-    doc("lost", "-", "lost propellers (1..4): one, two opposing, three, or none"),
-    doc("failure_time", "s", "when the propellers in `lost` stop (0: lost from the start)"),
-    doc(
-        "failures",
-        "-",
-        "failure events `[{time, propeller, effectiveness}]`, or a draw `{case, time, gap}` (table below)",
-    ),
-    doc(
-        "observe_failure",
-        "-",
-        "'mask' (the mask shows 1 - effectiveness) or 'none' (no trace of a failure in the observation)",
-    ),
-    doc("sensors", "-", "'ideal', 'mocap', 'onboard', or a dict of the sensor model (table below)"),
-    doc("obs_delay", "s", "observation latency (a multiple of physics_dt)"),
-    doc("action_delay", "s", "actuation latency (a multiple of physics_dt)"),
-    doc("vehicle", "-", "preset name, dict of `Vehicle` parameters, or a `propfail.Vehicle`"),
-    doc("f_max", "N", "overrides the vehicle's largest thrust per propeller: a value or a (lo, hi) range per episode"),
-    doc("motor_time_scale", "-", "motor time constant scale: a value or a (lo, hi) range per episode"),
-    doc("kappa_f_scale", "-", "thrust coefficient scale, drawn per propeller: a value or a (lo, hi) range"),
-    doc("arm_length_scale", "-", "arm length scale: a value or a (lo, hi) range per episode"),
-    doc("com_offset_max", "m", "largest centre-of-mass offset per body axis x, y (uniform per episode)"),
-    doc("wind", "-", "None, or `{mean (m/s, 3), gust_std (m/s), gust_time (s)}` acting through linear_drag"),
-    doc(
-        "thrust_loss",
-        "s^2/rad^2",
-        "thrust times 1 / (1 + c omega^2), omega the body rate (rad/s); 'paper': the preset of the paper's 6.1 N hold; 0: off",
-    ),
-    doc("control_hz", "Hz", "control rate: one env step per period"),
-    doc("physics_dt", "s", "RK4 step; must divide the control period"),
-    doc("start_height", "m", "start height, and the default setpoint's height"),
-    doc("episode_seconds", "s", "truncation time (when `max_episode_steps` is not given)"),
-    doc("max_episode_steps", "-", "truncation after this many steps; wins over `episode_seconds`"),
-    doc("setpoint", "m", "position to hold (default: the start position without offset)"),
-    doc("start", "-", "'hover' (level, four propellers) or 'periodic' (on the lost set's periodic solution)"),
-    doc("periodic_rho", "-", "rho = f_opposite / f_side of the one-lost periodic start"),
-    doc("start_offset", "m", "start position minus setpoint"),
-    doc("start_yaw_rate", "rad/s", "yaw rate at the start: a value or a (lo, hi) range"),
-    doc("init_pos_max", "m", "largest random position offset per axis"),
-    doc("init_tilt_max", "rad", "largest random tilt of the body z axis (< pi/2)"),
-    doc("init_rate_max", "rad/s", "largest random body rate per axis"),
-    doc("init_vel_max", "m/s", "largest random speed per axis"),
-    doc("random_yaw", "-", "uniform random heading"),
-    doc("mass_scale", "-", "mass scale: a value or a (lo, hi) range drawn per episode"),
-    doc("inertia_scale", "-", "inertia scale: a value or a (lo, hi) range (I_xx = I_yy share a draw, I_zz another)"),
-    doc("reward", "1/s", "overrides of the reward weights (table below)"),
-    doc("bounds", "m", "half-widths of the box around the setpoint; leaving it ends the episode"),
-    doc("max_body_rate", "rad/s", "body rate beyond which the state counts as diverged"),
-    doc("linear_drag", "N s/m", "translational drag -c v (0: the paper's model)"),
-    doc("rotational_damping", "N m s/rad", "rotational damping on p, q, r (0: the paper's model)"),
-    doc(
-        "rigid_body",
-        "-",
-        "'paper' (Section II) or 'exact' (propeller inertia and motor reactions; docs/errata.md, erratum 8)",
-    ),
-    doc("ground", "-", "'crash' (contact ends the episode) or 'contact' (landing and lift-off)"),
-    doc("max_landing_speed", "m/s", "fastest touch-down that is not a crash (ground='contact')"),
-];
-
-/// The reward weights of [`RewardWeights`] (see its docs for the formula).
-pub const REWARD_PARAMETERS: &[ParamDoc] = &[
-    doc("alive", "1/s", "paid per second airborne"),
-    doc("pos", "1/(m s)", "times the position error, clipped at `pos_clip`"),
-    doc("vel", "1/(m/s s)", "times the speed, clipped at `vel_clip`"),
-    doc("tilt", "1/s", "times 1 - n_up (n_up: vertical component of the body z axis)"),
-    doc("action", "1/s", "times the mean squared normalised action"),
-    doc("crash", "-", "subtracted once when the episode terminates"),
-    doc("pos_clip", "m", "position error clip"),
-    doc("vel_clip", "m/s", "speed clip"),
-];
-
-impl RewardWeights {
-    /// The weight called `name` (as in [`REWARD_PARAMETERS`]).
-    pub fn get_mut(&mut self, name: &str) -> Result<&mut f64, ParamError> {
-        Ok(match name {
-            "alive" => &mut self.alive,
-            "pos" => &mut self.pos,
-            "vel" => &mut self.vel,
-            "tilt" => &mut self.tilt,
-            "action" => &mut self.action,
-            "crash" => &mut self.crash,
-            "pos_clip" => &mut self.pos_clip,
-            "vel_clip" => &mut self.vel_clip,
-            other => {
-                let known: Vec<&str> = REWARD_PARAMETERS.iter().map(|p| p.name).collect();
-                return Err(ParamError::new(
-                    "reward",
-                    format!("unknown weight {other:?}; known: {}", known.join(", ")),
-                ));
+        impl Default for EnvSpec {
+            fn default() -> Self {
+                EnvSpec { $($name: $default,)* }
             }
-        })
-    }
+        }
 
-    /// (name, value) in [`REWARD_PARAMETERS`] order.
-    pub fn items(&self) -> Vec<(&'static str, f64)> {
-        let mut copy = *self;
-        REWARD_PARAMETERS.iter().map(|p| (p.name, *copy.get_mut(p.name).expect("documented weight"))).collect()
-    }
+        /// Every keyword of [`EnvSpec`], in the README's order.
+        pub const PARAMETERS: &[ParamDoc] = &[$(ParamDoc { name: stringify!($name), unit: $unit, meaning: $meaning },)*];
+    };
 }
+
+env_keywords!(declare_env_spec);
+
+/// Name of the vehicle preset used when none is given.
+pub const DEFAULT_VEHICLE: &str = "paper";
 
 impl EnvSpec {
     /// The vehicle after the `f_max` override.
@@ -309,14 +201,13 @@ impl EnvSpec {
 
     /// The flight-as-it-happens part of the task.
     fn realism(&self) -> Result<Realism, ParamError> {
-        if !(self.failure_time.is_finite() && self.failure_time >= 0.0) {
-            return Err(ParamError::new(
-                "failure_time",
-                format!("must be finite and >= 0 s, got {}", self.failure_time),
-            ));
-        }
-        if self.failures.is_some() && self.lost != LostSet::NONE {
-            return Err(ParamError::new("failures", "give `lost` / `failure_time` or `failures`, not both"));
+        if self.failures.is_some() {
+            // The task drops `failure_time` when `failures` replaces it; a bad value is still
+            // an error (elsewhere [`TaskConfig::validate`] checks it).
+            config::check_failure_time(self.failure_time)?;
+            if self.lost != LostSet::NONE {
+                return Err(ParamError::new("failures", "give `lost` / `failure_time` or `failures`, not both"));
+            }
         }
         Ok(Realism {
             // Empty: the task's `lost` / `failure_time` (TaskConfig::failures).
@@ -367,16 +258,17 @@ impl EnvSpec {
             Some(n) => n as f64,
             None => (self.episode_seconds * self.control_hz).round_ties_even(),
         };
-        if !(steps >= 1.0 && steps <= u32::MAX as f64) {
-            return Err(ParamError::new("max_episode_steps", format!("must be in 1..={}, got {steps}", u32::MAX)));
-        }
+        config::check_episode_steps(steps)?;
         Ok(steps as u32)
     }
 
-    /// Validates and resolves the keywords; the periodic start is solved here.
+    /// Validates and resolves the keywords; the periodic start is solved here. Each keyword is
+    /// checked in one place: [`TaskConfig::validate`] checks every value the task carries as
+    /// given, and this only what the resolution changes or drops (the control rate before it
+    /// becomes a period, the delays before they become steps, the truncation, settings unused
+    /// by this task).
     pub fn build(&self) -> Result<TaskConfig, AnalysisError> {
         let vehicle = self.resolved_vehicle();
-        vehicle.validate()?;
         if self.lost.count() == 4 {
             return Err(
                 ParamError::new("lost", "at most three propellers can be lost (none, one, two or three)").into()
@@ -388,12 +280,9 @@ impl EnvSpec {
                 ParamError::new("periodic_rho", format!("must be finite and > 0, got {}", self.periodic_rho)).into()
             );
         }
-        if !(self.max_landing_speed.is_finite() && self.max_landing_speed > 0.0) {
-            return Err(ParamError::new(
-                "max_landing_speed",
-                format!("must be finite and > 0 m/s, got {}", self.max_landing_speed),
-            )
-            .into());
+        if self.ground == GroundKind::Crash {
+            // Unused without ground contact (the task drops it), but a bad value is a mistake.
+            config::check_landing_speed(self.max_landing_speed, false)?;
         }
         if !(self.control_hz.is_finite() && self.control_hz > 0.0) {
             return Err(
@@ -465,6 +354,7 @@ impl EnvSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::RewardWeights;
 
     #[test]
     fn defaults_build_and_match_the_task_default() {
