@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from propfail.bench import Case, round_ratio, take_turns, timed
+from propfail._benchmarks import load_bench
+
+bench = load_bench()  # benchmarks/bench.py of the checkout
+Case, round_ratio, take_turns, timed = bench.Case, bench.round_ratio, bench.take_turns, bench.timed
 
 
 def test_contenders_take_turns_block_by_block():
@@ -45,7 +48,7 @@ def test_ratio_is_the_median_of_the_round_by_round_ratios():
 def test_the_empty_baseline_makes_the_env_checker_warn_about_nothing():
     import warnings
 
-    from propfail.bench import empty_case
+    empty_case = bench.empty_case
 
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)

@@ -164,7 +164,7 @@ def test_state_layout_names_the_state_vector():
 #: Public names the documentation has named (the README's and its examples'), each importable;
 #: the second group moved and must keep working through an alias.
 PUBLIC = ["propfail.EnvConfig", "propfail.OBS", "propfail.Vehicle", "propfail.load_policy", "propfail.register_envs",
-          "propfail.analysis", "propfail.baselines.LqrPolicy", "propfail.baselines.RecoveryController", "propfail.bench",
+          "propfail.analysis", "propfail.baselines.LqrPolicy", "propfail.baselines.RecoveryController",
           "propfail.envs.DEFAULT_REWARD", "propfail.envs.QuadrocopterEnv", "propfail.envs.QuadrocopterVectorEnv",
           "propfail.paper", "propfail.policies.LqrPolicy", "propfail.sb3.PropfailVecEnv", "propfail.training.imitation",
           "propfail.training.search", "propfail.training.evaluation.Scenario", "propfail.training.evaluation.run_scenario"]

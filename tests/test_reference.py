@@ -1,4 +1,4 @@
-"""The numpy reference model (`propfail.reference`) against the Rust core, and both against the
+"""The numpy reference model (`benchmarks/reference.py`) against the Rust core, and both against the
 paper's equations (12)-(14) written out literally."""
 
 from __future__ import annotations
@@ -9,7 +9,10 @@ import pytest
 
 import propfail
 from propfail import _core
-from propfail.reference import Params, Reference, derivative, lost_mask, rk4_step
+from propfail._benchmarks import load_bench
+
+load_bench()  # puts the checkout's benchmarks/ (reference.py) on sys.path
+from reference import Params, Reference, derivative, lost_mask, rk4_step  # noqa: E402
 
 # A vehicle with every term switched on: unequal I_xx/I_yy, non-zero I_xx^P, different numbers.
 ODD = dict(mass=0.7, arm_length=0.2, inertia_total=(3.0e-3, 3.7e-3, 6.1e-3), prop_inertia=(2.0e-6, 2.0e-5),

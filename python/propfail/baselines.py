@@ -1,12 +1,10 @@
-"""The paper's cascaded LQR controller as a policy: `propfail.baselines.LqrPolicy` (the README's
-name for `propfail.policies.LqrPolicy`, which documents it), and the baseline for the whole flight,
-`propfail.baselines.RecoveryController` (healthy hover, failure detection, the paper's LQR for the
-identified case; `propfail.policies.recovery`)."""
+"""The classical baselines under a short name: the paper's cascaded LQR (`LqrPolicy`) and the
+whole-flight `RecoveryController`, both defined in `propfail.policies`."""
 
 from __future__ import annotations
 
 from .policies.lqr import LqrPolicy
-from .policies.recovery import RecoveryController
 from .policies.observation import as_obs_batch, env_config, episode_mask
+from .policies.recovery import RecoveryController
 
 __all__ = ["LqrPolicy", "RecoveryController", "as_obs_batch", "episode_mask", "env_config"]

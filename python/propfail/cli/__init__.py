@@ -16,7 +16,8 @@ from __future__ import annotations
 import sys
 from typing import Callable, Sequence
 
-from .. import bench, paper
+from .. import paper
+from .._benchmarks import load_bench
 from .._version import __version__
 from ..training import cli as train_cli, sweep
 from . import animate, evaluate
@@ -51,6 +52,11 @@ def _sweep(argv: list[str], prog: str) -> int:
 
 
 def _bench(argv: list[str], prog: str) -> int:
+    try:
+        bench = load_bench()
+    except ImportError as e:
+        print(f"{prog}: {e}", file=sys.stderr)
+        return 1
     return bench.main(argv, prog=prog, default_out="throughput.json")
 
 

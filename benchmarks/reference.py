@@ -31,7 +31,7 @@ Internally the arrays are used transposed, (17, N), so that each component is a 
 Example::
 
     from propfail import Vehicle
-    from propfail.reference import Reference
+    from reference import Reference  # (benchmarks/ on sys.path)
     ref = Reference(Vehicle.paper(), lost=(4,), physics_dt=0.001)
     X = ref.hover_state(n=64, height=10.0)
     X = ref.step(X, actions, substeps=10)     # actions (64, 4) in [-1, 1]
