@@ -4,11 +4,13 @@
 //! wrong value, each naming the argument.
 
 use crate::errors;
+use nalgebra::DMatrix;
+use numpy::PyReadonlyArray2;
 use propfail_core::env::Named;
 use propfail_core::LostSet;
 use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyComplex, PyString};
+use pyo3::types::{PyBool, PyComplex, PyDict, PyFloat, PyInt, PyString, PyTuple};
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into())
@@ -138,4 +140,107 @@ pub fn lost(obj: &Bound<'_, PyAny>) -> PyResult<LostSet> {
         v.iter().map(|p| integer("lost", p)).collect::<PyResult<_>>()?
     };
     LostSet::from_propellers(&props).map_err(errors::param)
+}
+
+/// An argument that may be left out: `Given(None)` when it was, so that a Python default that
+/// is not None (`exact=False`, `lost=(4,)`) keeps its meaning and a `None` passed for it is
+/// rejected as the wrong type.
+pub struct Given<'py>(pub Option<Bound<'py, PyAny>>);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Given<'py> {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        Ok(Given(Some(obj.to_owned())))
+    }
+}
+
+impl<'py> Given<'py> {
+    /// A flag ([`flag`]); `default` when left out.
+    pub fn flag(&self, name: &str, default: bool) -> PyResult<bool> {
+        match &self.0 {
+            None => Ok(default),
+            Some(v) => flag(name, v),
+        }
+    }
+}
+
+/// A real number as the analysis functions take it, the rule of `propfail._arguments.real_number`:
+/// an int, float or numpy scalar (`numbers.Real`, `numpy.integer`, `numpy.floating`), not a
+/// bool, as float; an int beyond float's range is a ValueError.
+pub fn real(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let py = obj.py();
+    let np = py.import("numpy")?;
+    let real_types =
+        PyTuple::new(py, [py.import("numbers")?.getattr("Real")?, np.getattr("integer")?, np.getattr("floating")?])?;
+    if is_bool(obj) || !obj.is_instance(real_types.as_any())? {
+        return Err(PyTypeError::new_err(format!(
+            "{name}: expected a real number, got {} {}",
+            type_name(obj),
+            obj.repr()?
+        )));
+    }
+    match py.get_type::<PyFloat>().call1((obj,)) {
+        Ok(f) => f.extract::<f64>(),
+        Err(e) if e.is_instance_of::<PyOverflowError>(py) => {
+            let bits = py.get_type::<PyInt>().call1((obj,))?.call_method0("bit_length")?;
+            Err(PyValueError::new_err(format!("{name}: must be finite, got an int of {bits} bits")))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// [`real`], or None.
+pub fn optional_real(name: &str, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<f64>> {
+    match obj {
+        Some(v) if !v.is_none() => Ok(Some(real(name, v)?)),
+        _ => Ok(None),
+    }
+}
+
+/// A real 2-D array as float64: complex arrays, strings and arrays of other kinds (objects,
+/// dates) are TypeErrors, what numpy cannot convert and other dimensions ValueErrors naming
+/// the argument. `shape` (None entries: any size) only words the dimension error; the sizes and
+/// values are the core's checks (`propfail_core::analysis::check`).
+pub fn matrix(name: &str, obj: &Bound<'_, PyAny>, shape: Option<[Option<usize>; 2]>) -> PyResult<DMatrix<f64>> {
+    let py = obj.py();
+    let np = py.import("numpy")?;
+    if np.getattr("iscomplexobj")?.call1((obj,))?.is_truthy()? {
+        return Err(PyTypeError::new_err(format!(
+            "{name}: expected a real array, got a complex one (its imaginary part would be lost)"
+        )));
+    }
+    let ndarray = np.getattr("ndarray")?;
+    let other_kind =
+        obj.is_instance(&ndarray)? && !"biuf".contains(&*obj.getattr("dtype")?.getattr("kind")?.str()?.to_cow()?);
+    if is_text(obj) || other_kind {
+        let what = if other_kind { obj.getattr("dtype")?.str()?.to_string() } else { type_name(obj) };
+        return Err(PyTypeError::new_err(format!("{name}: expected a real 2-D array, got {what}")));
+    }
+    let kw = PyDict::new(py);
+    kw.set_item("dtype", np.getattr("float64")?)?;
+    let a = match np.getattr("asarray")?.call((obj,), Some(&kw)) {
+        Ok(a) => a,
+        Err(e) if e.is_instance_of::<PyTypeError>(py) || e.is_instance_of::<PyValueError>(py) => {
+            return Err(PyValueError::new_err(format!("{name}: expected a real 2-D array, got {}", type_name(obj))));
+        }
+        Err(e) => return Err(e),
+    };
+    let ndim: usize = a.getattr("ndim")?.extract()?;
+    if ndim != 2 {
+        let want = match shape {
+            None => "2-D".to_string(),
+            Some(s) => {
+                let dim = |d: Option<usize>| d.map_or("n".to_string(), |v| v.to_string());
+                format!("shape ({}, {})", dim(s[0]), dim(s[1]))
+            }
+        };
+        return Err(PyValueError::new_err(format!(
+            "{name}: expected a {want} array, got shape {}",
+            a.getattr("shape")?.repr()?
+        )));
+    }
+    let a: PyReadonlyArray2<'_, f64> = a.extract()?;
+    let v = a.as_array();
+    let (r, c) = v.dim();
+    Ok(DMatrix::from_fn(r, c, |i, j| v[[i, j]]))
 }

@@ -7,7 +7,8 @@ use crate::errors;
 use crate::vehicle::PyVehicle;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
-use propfail_core::env::{limits, Autoreset, BatchEnv, SlotState, OBS_DIM};
+use propfail_core::dynamics::STATE_DIM;
+use propfail_core::env::{limits, obs, Autoreset, BatchEnv, SlotState, OBS_DIM};
 use propfail_core::LostSet;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -278,7 +279,7 @@ impl PyBatchEnv {
     fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let env = self.lock()?;
         let v: Vec<f64> = env.slots().iter().flat_map(|s| s.x.iter().copied()).collect();
-        Ok(to_2d(py, v, 17))
+        Ok(to_2d(py, v, STATE_DIM))
     }
 
     /// Overwrites env `env_index`'s full state (17 values, as in `states`).
@@ -417,4 +418,61 @@ fn to_2d<T: numpy::Element>(py: Python<'_>, v: Vec<T>, cols: usize) -> Bound<'_,
     let rows = v.len() / cols;
     // The length is rows * cols by construction.
     Array2::from_shape_vec((rows, cols), v).expect("rows * cols").into_pyarray(py)
+}
+
+/// `array` as float64 broadcast to `shape`: a ValueError naming `name` when it cannot be.
+fn broadcast<'py>(name: &str, array: &Bound<'py, PyAny>, shape: (usize, usize), what: &str) -> PyResult<Vec<f64>> {
+    let py = array.py();
+    let np = py.import("numpy")?;
+    let kw = PyDict::new(py);
+    kw.set_item("dtype", np.getattr("float64")?)?;
+    let a = np.getattr("asarray")?.call((array,), Some(&kw))?;
+    let b = np.getattr("broadcast_to")?.call1((&a, shape)).map_err(|_| {
+        PyValueError::new_err(format!(
+            "{name}: expected {what}, got shape {}",
+            a.getattr("shape").and_then(|s| s.repr()).map(|r| r.to_string()).unwrap_or_default()
+        ))
+    })?;
+    let b: numpy::PyReadonlyArray2<'_, f64> = b.extract()?;
+    Ok(b.as_array().iter().copied().collect())
+}
+
+/// The true observation (n, 26) float32 of true states (n, 17) (`BatchEnv.states()`): position
+/// relative to `setpoint` ((3,) or (n, 3)), velocity, the rotation matrix body-to-inertial
+/// row-major, body rates, the thrusts kappa_f omega^2 times the true `effectiveness` ((4,) or
+/// (n, 4)), the mask zero; nothing clamped. What an ideal sensor shows, whatever the env's
+/// sensors and `observe_failure` hide.
+#[pyfunction]
+pub fn true_obs<'py>(
+    py: Python<'py>,
+    states: &Bound<'py, PyAny>,
+    setpoint: &Bound<'py, PyAny>,
+    kappa_f: &Bound<'py, PyAny>,
+    effectiveness: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let np = py.import("numpy")?;
+    let kw = PyDict::new(py);
+    kw.set_item("dtype", np.getattr("float64")?)?;
+    let x = np.getattr("asarray")?.call((states,), Some(&kw))?;
+    let shape: Vec<usize> = x.getattr("shape")?.extract()?;
+    if shape.len() != 2 || shape[1] != STATE_DIM {
+        return Err(PyValueError::new_err(format!(
+            "states: expected shape (n, {STATE_DIM}), got {}",
+            x.getattr("shape")?.repr()?
+        )));
+    }
+    let n = shape[0];
+    let x: numpy::PyReadonlyArray2<'_, f64> = x.extract()?;
+    let x: Vec<f64> = x.as_array().iter().copied().collect();
+    let sp = broadcast("setpoint", setpoint, (n, 3), "shape (3,) or (n, 3)")?;
+    let eff = broadcast("effectiveness", effectiveness, (n, 4), "shape (4,) or (n, 4)")?;
+    let kf = convert::real("kappa_f", kappa_f)?;
+    let mut out = Vec::with_capacity(n * OBS_DIM);
+    for i in 0..n {
+        let xi: [f64; STATE_DIM] = x[i * STATE_DIM..(i + 1) * STATE_DIM].try_into().expect("a row");
+        let spi: [f64; 3] = sp[3 * i..3 * i + 3].try_into().expect("a row");
+        let ei: [f64; 4] = eff[4 * i..4 * i + 4].try_into().expect("a row");
+        out.extend_from_slice(&obs::true_obs(&xi, &spi, kf, &ei));
+    }
+    Ok(Array2::from_shape_vec((n, OBS_DIM), out).expect("n rows of OBS_DIM").into_pyarray(py))
 }

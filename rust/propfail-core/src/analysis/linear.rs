@@ -17,6 +17,7 @@
 // Negated comparisons are deliberate: they treat NaN as failure.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+use crate::analysis::check;
 use crate::analysis::periodic::{LossCase, PeriodicSolution};
 use crate::dynamics::{Aero, Model, RigidBody};
 use crate::error::{AnalysisError, ParamError};
@@ -61,6 +62,18 @@ pub fn coupling_constant(vehicle: &Vehicle, r_bar: f64, omega_sum: f64) -> f64 {
 /// a-bar as printed in (28), dividing by I_zz^B (for comparison only; erratum 3).
 pub fn coupling_constant_as_printed(vehicle: &Vehicle, r_bar: f64, omega_sum: f64) -> f64 {
     coupling_constant(vehicle, r_bar, omega_sum) * vehicle.inertia_body()[0] / vehicle.inertia_body()[2]
+}
+
+/// [`coupling_constant`] (or, `as_printed`, [`coupling_constant_as_printed`]) of finite
+/// `r_bar` (rad/s) and `omega_sum` (rad/s).
+pub fn coupling(vehicle: &Vehicle, r_bar: f64, omega_sum: f64, as_printed: bool) -> Result<f64, AnalysisError> {
+    check::finite_number("r_bar", r_bar)?;
+    check::finite_number("omega_sum", omega_sum)?;
+    Ok(if as_printed {
+        coupling_constant_as_printed(vehicle, r_bar, omega_sum)
+    } else {
+        coupling_constant(vehicle, r_bar, omega_sum)
+    })
 }
 
 fn check_solution(vehicle: &Vehicle, sol: &PeriodicSolution) -> Result<LossCase, AnalysisError> {
@@ -229,33 +242,9 @@ pub fn model_difference(vehicle: &Vehicle, sol: &PeriodicSolution) -> Result<Mod
     })
 }
 
-fn check_ab(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), AnalysisError> {
-    if a.nrows() != a.ncols() || a.nrows() == 0 {
-        return Err(ParamError::new(
-            "A",
-            format!("must be square (n, n) with n >= 1, got ({}, {})", a.nrows(), a.ncols()),
-        )
-        .into());
-    }
-    if b.nrows() != a.nrows() || b.ncols() == 0 {
-        return Err(ParamError::new(
-            "B",
-            format!("must have shape ({}, m) with m >= 1, got ({}, {})", a.nrows(), b.nrows(), b.ncols()),
-        )
-        .into());
-    }
-    if a.iter().any(|v| !v.is_finite()) {
-        return Err(ParamError::new("A", "contains NaN or infinity").into());
-    }
-    if b.iter().any(|v| !v.is_finite()) {
-        return Err(ParamError::new("B", "contains NaN or infinity").into());
-    }
-    Ok(())
-}
-
 /// The controllability matrix [B, AB, ..., A^(n-1) B] (n x n m).
 pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
-    check_ab(a, b)?;
+    check::pair(a, b)?;
     let n = a.nrows();
     let m = b.ncols();
     let mut c = DMatrix::zeros(n, n * m);
@@ -292,7 +281,7 @@ pub fn numerical_rank(m: &DMatrix<f64>, tol: Option<f64>) -> Result<usize, Analy
 /// from the balanced pair (T A T^-1, T B) with T diagonal, to make the default tolerance
 /// independent of the units of the states (rank is invariant under this change of coordinates).
 pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>, tol: Option<f64>) -> Result<usize, AnalysisError> {
-    check_ab(a, b)?;
+    check::pair(a, b)?;
     if tol.is_some() {
         return numerical_rank(&controllability_matrix(a, b)?, tol);
     }
@@ -316,6 +305,12 @@ pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>, tol: Option<f64>
         blk = (a * &blk) / na;
     }
     numerical_rank(&c, None)
+}
+
+/// Whether (A, B) is controllable: full [`controllability_rank`] (default tolerance).
+pub fn controllable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<bool, AnalysisError> {
+    let (n, _) = check::pair(a, b)?;
+    Ok(controllability_rank(a, b, None)? == n)
 }
 
 /// The paper's analytic controllability conditions at a periodic solution (Section IV).
@@ -394,14 +389,8 @@ pub fn extended_model(
     b: &DMatrix<f64>,
     sigma_mot: f64,
 ) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
-    check_ab(a, b)?;
-    if !(sigma_mot.is_finite() && sigma_mot > 0.0) {
-        return Err(ParamError::new(
-            "sigma_mot",
-            format!("must be finite and > 0 for the extended system, got {sigma_mot}"),
-        )
-        .into());
-    }
+    check::motor_time_constant(sigma_mot)?;
+    check::pair(a, b)?;
     let n = a.nrows();
     let m = b.ncols();
     let mut ae = DMatrix::zeros(n + m, n + m);

@@ -6,6 +6,7 @@
 //! - [`riccati`]: CARE / DARE solvers, zero-order-hold discretisation, LQR gains.
 //! - [`presets`]: the paper's cost weights (V-D, V-E, V-F) and a complete LQR design per case.
 
+pub mod check;
 pub mod linear;
 pub mod periodic;
 pub mod presets;
@@ -13,13 +14,13 @@ pub mod riccati;
 pub mod svd;
 
 pub use linear::{
-    controllability_conditions, controllability_matrix, controllability_rank, coupling_constant,
-    coupling_constant_as_printed, exact_attitude_jacobian, extended_model, input_map, model_difference, numerical_rank,
-    reduced_attitude_model, ControllabilityConditions, ModelDifference,
+    controllability_conditions, controllability_matrix, controllability_rank, controllable, coupling,
+    coupling_constant, coupling_constant_as_printed, exact_attitude_jacobian, extended_model, input_map,
+    model_difference, numerical_rank, reduced_attitude_model, ControllabilityConditions, ModelDifference,
 };
 pub use periodic::{periodic_solution, rho_sweep, LossCase, PeriodicSolution, PAPER_RHO, RESIDUAL_TOL};
 pub use presets::{paper_costs, paper_design, Design, PAPER_CONTROL_DT};
 pub use riccati::{
-    care_residual, dare_residual, discretize_zoh, eigenvalues, is_stabilisable, lqr, solve_care, solve_dare, Lqr,
-    RICCATI_TOL,
+    care_residual, dare_residual, discretize_zoh, eigenvalues, is_stabilisable, lqr, riccati_residual, solve_care,
+    solve_dare, Lqr, RICCATI_TOL,
 };

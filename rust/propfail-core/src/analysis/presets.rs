@@ -52,6 +52,9 @@ pub fn paper_design(
     dt: Option<f64>,
     exact: bool,
 ) -> Result<Design, AnalysisError> {
+    if let Some(h) = dt {
+        crate::analysis::check::sample_time(h)?;
+    }
     let solution = periodic_solution(vehicle, lost, rho)?;
     let (a, b) = if exact {
         exact_attitude_jacobian(vehicle, &solution, RigidBody::Paper)?

@@ -17,6 +17,7 @@
 // Negated comparisons are deliberate: they treat NaN as failure.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+use crate::analysis::check;
 use crate::error::{AnalysisError, ParamError};
 use nalgebra::{Complex, DMatrix, Schur};
 
@@ -29,14 +30,6 @@ fn param(field: &'static str, msg: impl Into<String>) -> AnalysisError {
     AnalysisError::Param(ParamError::new(field, msg))
 }
 
-fn finite(field: &'static str, m: &M) -> Result<(), AnalysisError> {
-    if m.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(param(field, "contains NaN or infinity"))
-    }
-}
-
 fn symmetric(field: &'static str, m: &M) -> Result<M, AnalysisError> {
     let asym = (m - m.transpose()).amax();
     if asym > 1e-10 * m.amax().max(f64::MIN_POSITIVE) {
@@ -45,26 +38,10 @@ fn symmetric(field: &'static str, m: &M) -> Result<M, AnalysisError> {
     Ok((m + m.transpose()) * 0.5)
 }
 
-/// Validates (A, B, Q, R) and returns symmetrised Q, R.
+/// Validates (A, B, Q, R) ([`check::weighted`], Q and R symmetric, R positive definite) and
+/// returns symmetrised Q, R.
 fn validate(a: &M, b: &M, q: &M, r: &M) -> Result<(M, M), AnalysisError> {
-    let n = a.nrows();
-    if n == 0 || a.ncols() != n {
-        return Err(param("A", format!("must be square (n, n) with n >= 1, got ({}, {})", a.nrows(), a.ncols())));
-    }
-    if b.nrows() != n || b.ncols() == 0 {
-        return Err(param("B", format!("must have shape ({n}, m) with m >= 1, got ({}, {})", b.nrows(), b.ncols())));
-    }
-    let m = b.ncols();
-    if q.nrows() != n || q.ncols() != n {
-        return Err(param("Q", format!("must have shape ({n}, {n}), got ({}, {})", q.nrows(), q.ncols())));
-    }
-    if r.nrows() != m || r.ncols() != m {
-        return Err(param("R", format!("must have shape ({m}, {m}), got ({}, {})", r.nrows(), r.ncols())));
-    }
-    finite("A", a)?;
-    finite("B", b)?;
-    finite("Q", q)?;
-    finite("R", r)?;
+    check::weighted(a, b, q, r)?;
     let q = symmetric("Q", q)?;
     let r = symmetric("R", r)?;
     if r.clone().cholesky().is_none() {
@@ -116,11 +93,7 @@ fn pbh_failure(a: &M, b: &M, discrete: bool, rel_tol: f64) -> Result<Option<Comp
 /// Whether (A, B) is stabilisable (PBH test with relative tolerance 1e-9); `discrete` selects
 /// the unit disc instead of the left half plane.
 pub fn is_stabilisable(a: &M, b: &M, discrete: bool) -> Result<bool, AnalysisError> {
-    if a.nrows() != a.ncols() || b.nrows() != a.nrows() {
-        return Err(param("B", "A must be (n, n) and B (n, m)"));
-    }
-    finite("A", a)?;
-    finite("B", b)?;
+    check::pair(a, b)?;
     Ok(pbh_failure(a, b, discrete, 1e-9)?.is_none())
 }
 
@@ -189,6 +162,22 @@ pub fn care_residual(a: &M, b: &M, q: &M, r: &M, p: &M) -> f64 {
     let t3 = p * &g * p;
     let res = &t1 + &t2 - &t3 + q;
     res.norm() / (t1.norm() + t2.norm() + t3.norm() + q.norm()).max(f64::MIN_POSITIVE)
+}
+
+/// The relative residual of the CARE ([`care_residual`]) or, `discrete`, the DARE
+/// ([`dare_residual`]) at `p`: the inputs checked as the solvers check them, R positive definite
+/// (Q as given), and a residual that overflows is an error.
+pub fn riccati_residual(a: &M, b: &M, q: &M, r: &M, p: &M, discrete: bool) -> Result<f64, AnalysisError> {
+    let (n, _) = check::weighted(a, b, q, r)?;
+    check::sized("P", p, n, n)?;
+    if r.clone().cholesky().is_none() {
+        return Err(param("R", "must be positive definite"));
+    }
+    let res = if discrete { dare_residual(a, b, q, r, p) } else { care_residual(a, b, q, r, p) };
+    if !res.is_finite() {
+        return Err(param("P", "the residual overflows for matrices of this scale (scale A, B, Q, R, P down)"));
+    }
+    Ok(res)
 }
 
 /// Relative residual of the DARE: |A^T P A - P - A^T P B (R + B^T P B)^-1 B^T P A + Q|_F over the
@@ -418,19 +407,8 @@ pub fn solve_dare(a: &M, b: &M, q: &M, r: &M) -> Result<M, AnalysisError> {
 /// Zero-order-hold discretisation at sample time `dt` (s): [[A_d, B_d], [0, I]] =
 /// expm([[A, B], [0, 0]] dt).
 pub fn discretize_zoh(a: &M, b: &M, dt: f64) -> Result<(M, M), AnalysisError> {
-    let n = a.nrows();
-    if n == 0 || a.ncols() != n {
-        return Err(param("A", format!("must be square (n, n) with n >= 1, got ({}, {})", a.nrows(), a.ncols())));
-    }
-    if b.nrows() != n || b.ncols() == 0 {
-        return Err(param("B", format!("must have shape ({n}, m) with m >= 1, got ({}, {})", b.nrows(), b.ncols())));
-    }
-    finite("A", a)?;
-    finite("B", b)?;
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(param("dt", format!("must be finite and > 0, got {dt}")));
-    }
-    let m = b.ncols();
+    let (n, m) = check::pair(a, b)?;
+    check::sample_time(dt)?;
     let mut big = DMatrix::zeros(n + m, n + m);
     big.view_mut((0, 0), (n, n)).copy_from(&(a * dt));
     big.view_mut((0, n), (n, m)).copy_from(&(b * dt));
@@ -468,6 +446,11 @@ pub struct Lqr {
 /// K = (R + B_d^T P B_d)^-1 B_d^T P A_d (DARE) with the same Q and R per step (scaling Q and R
 /// together by h would not change K).
 pub fn lqr(a: &M, b: &M, q: &M, r: &M, dt: Option<f64>) -> Result<Lqr, AnalysisError> {
+    // The problem before the sample time, whichever design follows.
+    check::weighted(a, b, q, r)?;
+    if let Some(h) = dt {
+        check::sample_time(h)?;
+    }
     match dt {
         None => {
             let p = solve_care(a, b, q, r)?;

@@ -409,7 +409,8 @@ impl TaskConfig {
         // The smallest scaled total inertia must still exceed the propellers' (I^B > 0).
         let v = &self.vehicle;
         let lo = s.inertia_scale[0];
-        let ib = [v.inertia_total[0] * lo - 4.0 * v.prop_inertia[0], v.inertia_total[2] * lo - 4.0 * v.prop_inertia[1]];
+        let ib_lo = v.scaled(lo, lo, lo).inertia_body();
+        let ib = [ib_lo[0], ib_lo[2]];
         if ib.iter().any(|&i| !(i > 0.0)) {
             return Err(ParamError::new(
                 "inertia_scale",
@@ -478,9 +479,9 @@ impl TaskConfig {
         let mass = v.mass * self.start.mass_scale[0];
         let lo = self.start.inertia_scale[0];
         let ib = v.inertia_body();
-        let i_min =
-            (v.inertia_total[0] * lo - 4.0 * v.prop_inertia[0]).min(v.inertia_total[2] * lo - 4.0 * v.prop_inertia[1]);
-        let izz = (v.inertia_total[2] * lo - 4.0 * v.prop_inertia[1]).min(ib[2]);
+        let ib_lo = v.scaled(lo, lo, lo).inertia_body();
+        let i_min = ib_lo[0].min(ib_lo[2]);
+        let izz = ib_lo[2].min(ib[2]);
         let checks = [
             ("linear_drag", self.aero.linear_drag / mass, "linear_drag / m"),
             ("rotational_damping", self.aero.rotational_damping / i_min, "rotational_damping / I^B"),
