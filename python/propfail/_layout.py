@@ -15,12 +15,8 @@ __all__ = ["OBS", "STATE", "OBS_DIM", "STATE_DIM"]
 OBS: "MappingProxyType[str, slice]" = MappingProxyType({name: slice(a, b) for name, a, b, _, _ in _core.OBS_LAYOUT})
 OBS_DIM: int = _core.OBS_DIM
 
-# FALLBACK-UNTIL-CORE: the layout the core exports as STATE_LAYOUT (removed once it does).
-_STATE_UNTIL_CORE = [("pos", 0, 3, "", ""), ("vel", 3, 6, "", ""), ("quat", 6, 10, "", ""), ("rates", 10, 13, "", ""),
-                     ("prop_speeds", 13, 17, "", "")]
-
 #: The true state: `pos` m, `vel` m/s (inertial), `quat` (w, x, y, z) body-to-inertial, `rates`
 #: rad/s (body), `prop_speeds` rad/s (signed: 1 and 3 spin negative).
 STATE: "MappingProxyType[str, slice]" = MappingProxyType(
-    {name: slice(a, b) for name, a, b, _, _ in getattr(_core, "STATE_LAYOUT", _STATE_UNTIL_CORE)})
-STATE_DIM: int = max((s.stop for s in STATE.values()), default=17)
+    {name: slice(a, b) for name, a, b, _, _ in _core.STATE_LAYOUT})
+STATE_DIM: int = _core.STATE_DIM

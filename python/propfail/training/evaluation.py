@@ -23,7 +23,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .._layout import OBS, OBS_DIM, STATE
+from .. import _core
+from .._layout import OBS_DIM, STATE
 from .._progress import progress_bar
 from ..envs.scenario import ANY, ONE_OR_TWO, SCENARIOS, Scenario, scenario
 from ..envs.success import (detection_metrics, episode_metrics, healthy_spin_up, response_delay, summarise,
@@ -138,23 +139,10 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
 
 
 def true_obs(states: np.ndarray, setpoint: np.ndarray, kappa_f: float, effectiveness: np.ndarray) -> np.ndarray:
-    """The observation layout (N, 26) float32 of the true state (`batch.states()`: position,
-    velocity, quaternion (w, x, y, z), body rates, signed propeller speeds): position relative to
-    `setpoint`, the rotation matrix body-to-inertial row-major, thrusts kappa_f omega^2 times the
-    true `effectiveness` (N, 4), the mask zero. What an ideal sensor shows, whatever the env's
-    sensors and `observe_failure` hide."""
-    x = np.asarray(states, dtype=np.float64)
-    w, a, b, c = x[:, 6], x[:, 7], x[:, 8], x[:, 9]
-    rot = np.stack([1 - 2 * (b * b + c * c), 2 * (a * b - w * c), 2 * (a * c + w * b),
-                    2 * (a * b + w * c), 1 - 2 * (a * a + c * c), 2 * (b * c - w * a),
-                    2 * (a * c - w * b), 2 * (b * c + w * a), 1 - 2 * (a * a + b * b)], axis=1)
-    out = np.zeros((len(x), OBS_DIM), dtype=np.float32)
-    out[:, OBS["pos"]] = x[:, 0:3] - setpoint
-    out[:, OBS["vel"]] = x[:, 3:6]
-    out[:, OBS["rot"]] = rot
-    out[:, OBS["rates"]] = x[:, 10:13]
-    out[:, OBS["thrust"]] = kappa_f * x[:, 13:17] ** 2 * effectiveness
-    return out
+    """The observation (N, 26) float32 of the true states (`batch.states()`) as an ideal sensor
+    shows them, whatever the env's sensors and `observe_failure` hide: the core's `true_obs`."""
+    return _core.true_obs(np.ascontiguousarray(states, dtype=np.float64), np.ascontiguousarray(setpoint, dtype=np.float64),
+                          float(kappa_f), np.ascontiguousarray(effectiveness, dtype=np.float64))
 
 
 def in_flight_metrics(sc: Scenario, log: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
