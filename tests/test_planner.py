@@ -115,11 +115,12 @@ def test_load_policy_kind_planned():
         propfail.load_policy("propfail/LoseThree-v0", kind="plan")
 
 
-@pytest.mark.parametrize("field, value", [("generations", -1), ("popsize", 1), ("popsize", 2.5), ("sigma_weight", 0.0),
-                                          ("sigma_up", float("nan")), ("horizon_s", 1.0), ("horizon_s", float("inf")),
-                                          ("identify_iterations", True)])
-def test_plan_config_rejects_bad_values(field, value):
-    with pytest.raises(ValueError, match=field):
+@pytest.mark.parametrize("field, value, exc", [("generations", -1, ValueError), ("popsize", 1, ValueError),
+                                               ("popsize", 2.5, TypeError), ("sigma_weight", 0.0, ValueError),
+                                               ("sigma_up", float("nan"), ValueError), ("horizon_s", 1.0, ValueError),
+                                               ("horizon_s", float("inf"), ValueError), ("identify_iterations", True, TypeError)])
+def test_plan_config_rejects_bad_values(field, value, exc):
+    with pytest.raises(exc, match=field):
         PlanConfig(**{field: value})
 
 

@@ -64,9 +64,11 @@ def test_render_size():
     env = QuadrocopterEnv(render_mode="rgb_array", render_size=96)
     env.reset(seed=0)
     assert env.render().shape == (96, 96, 3)
-    for bad in (0, (10, 5000), "big", (1, 2, 3)):
+    for bad in (0, (10, 5000), (1, 2, 3)):
         with pytest.raises(ValueError, match="render_size"):
             QuadrocopterEnv(render_mode="rgb_array", render_size=bad)
+    with pytest.raises(TypeError, match="render_size"):
+        QuadrocopterEnv(render_mode="rgb_array", render_size="big")
 
 
 def test_frames_change_with_the_state():

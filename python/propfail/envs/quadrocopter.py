@@ -9,7 +9,7 @@ import gymnasium as gym
 
 from .._core import REASONS, BatchEnv
 from ._config import action_space, build_config, observation_space
-from ._lifecycle import CoreEnvLifecycle, as_action, check_render_mode, core_seed, make_time_limit, reset_options, seed_value
+from ._lifecycle import CoreEnvLifecycle, RenderModes, as_action, check_render_mode, core_seed, make_call, reset_options, seed_value
 from ..render import EnvView  # (pygame only when a view is made)
 from ..render.frame import parse_size
 
@@ -86,21 +86,34 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
 
     ## Rendering
     `render_mode="rgb_array"`: `render()` returns a `(render_size, render_size, 3)` uint8 frame
-    (default 480; an int or `(width, height)`); `"human"`: a window, updated every step at
-    `render_fps`. Drawn with pygame-ce by `propfail.render` (the `render` extra).
+    (default 480; an int or a `(width, height)` pair of ints, each in [16, 4096]); `"human"`: a
+    window, updated every step at `render_fps`. Drawn with pygame-ce by `propfail.render` (the
+    `render` extra) from the true state and setpoint. `render()` after `close()` raises
+    `gymnasium.error.ClosedEnvironmentError`, as `step` and `reset` do.
+
+    ## Copies
+    `copy.copy`, `copy.deepcopy` and pickling give a full, independent copy: the simulator's
+    state and random streams (the copy continues bit-identically) and the render trail.
+    `gym.make` returns the env itself (no wrapper unless asked for, e.g. a `TimeLimit` for
+    `max_episode_steps`), so `copy.copy(gym.make(id))` is such a copy; as gymnasium's own
+    envs, it refuses `step` and `render` before the first `reset` (ResetNeeded). A gymnasium
+    wrapper's `copy.copy` is shallow (its copy wraps the same env): copy a wrapped env with
+    `copy.deepcopy`.
 
     ## Version History
     * v0: initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"]}
+    metadata = {"render_modes": RenderModes(["rgb_array", "human"])}
 
     def __init__(self, render_mode: str | None = None, render_size: Any = 480, **kwargs: Any):
         check_render_mode(render_mode, self.metadata["render_modes"])
         parse_size(render_size)
         self.render_mode = render_mode
         self._render_size = render_size
-        steps = make_time_limit()
+        made, steps = make_call()
+        self._order_enforced = made
+        self._has_reset = False
         if steps is not None and "max_episode_steps" not in kwargs:
             kwargs = {**kwargs, "max_episode_steps": steps}
         self.config = build_config(**kwargs)
@@ -126,6 +139,7 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
         super().reset(seed=seed)
         obs = self._batch.reset(core_seed(self, seed, self._seeded))
         self._seeded = True
+        self._has_reset = True
         if self._view is not None:
             self._view.on_reset()
         return obs[0], self._truth()
@@ -139,6 +153,7 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
 
     def step(self, action: Any):
         self._check_open()
+        self._check_reset("step")
         action = as_action(action, "action")
         obs, reward, terminated, truncated, reason, eff, times = self._batch.step_single(action)
         info = {"effectiveness": eff, "failure_time": times}
@@ -150,6 +165,8 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
 
     def render(self) -> Any:
         """The current frame (`rgb_array`), or draws it in the window (`human`, returns None)."""
+        self._check_open()
+        self._check_reset("render")
         if self._view is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None

@@ -119,6 +119,11 @@ def register_envs() -> None:
     `gym.make` / `make_vec` is honoured instead of being capped by a registered TimeLimit;
     `gym.make(id, max_episode_steps=n)` wins over both (`QuadrocopterEnv` reads it from
     the `make` call that builds it, since make keeps it for its outer `TimeLimit`).
+
+    No `OrderEnforcing` or `PassiveEnvChecker` wrapper either: an env made by `gym.make` refuses
+    step and render before its first reset itself, so `gym.make` returns the env, and
+    `copy.copy` of it is a full, independent copy (a wrapper's shallow copy would share the
+    simulator with the original). `disable_env_checker=False` still adds the checker.
     """
     for env_id, kwargs in TASKS.items():
         if env_id in gym.registry:
@@ -127,5 +132,7 @@ def register_envs() -> None:
             id=env_id,
             entry_point="propfail.envs.quadrocopter:QuadrocopterEnv",
             vector_entry_point="propfail.envs.vector:QuadrocopterVectorEnv",
+            order_enforce=False,
+            disable_env_checker=True,
             kwargs=dict(kwargs),
         )

@@ -10,7 +10,7 @@ from gymnasium.vector.utils import batch_space
 
 from .._core import BatchEnv
 from ._config import action_space, build_config, observation_space
-from ._lifecycle import CoreEnvLifecycle, as_action, check_render_mode, core_seed, reset_options, seed_value
+from ._lifecycle import CoreEnvLifecycle, RenderModes, as_action, check_render_mode, core_seed, reset_options, seed_value
 from ..render import VectorView  # (pygame only when a view is made)
 from ..render.frame import parse_size
 
@@ -45,10 +45,15 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
 
     Rendering (`render_mode` as the single env's, `render_size` likewise): `render()` returns a
     tuple of frames of the first `render_envs` envs (default 1) for `rgb_array`, as gymnasium's
-    `SyncVectorEnv`; `human` shows them side by side in one window and returns None.
+    `SyncVectorEnv`; `human` shows them side by side in one window and returns None. After
+    `close()` it raises `gymnasium.error.ClosedEnvironmentError`.
+
+    Copies: `copy.copy`, like `copy.deepcopy` and pickling, is a full, independent copy (every
+    env's state and random stream, the autoreset state and the render trails), as a gymnasium
+    user copying an env to branch a rollout expects; nothing is shared with the original.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": RenderModes(["rgb_array", "human"]), "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self,
@@ -172,6 +177,7 @@ class QuadrocopterVectorEnv(CoreEnvLifecycle, VectorEnv):
 
     def render(self) -> Any:
         """A tuple of the first `render_envs` envs' frames (`rgb_array`); None for `human`."""
+        self._check_open()
         if self._view is None:
             return None
         return self._view.render()

@@ -9,9 +9,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .._layout import OBS
+from .._layout import OBS, STATE
 
-__all__ = ["TRAIL_SECONDS", "Snapshot", "Trail", "import_pygame", "parse_size", "snapshots"]
+__all__ = ["TRAIL_SECONDS", "MIN_SIZE", "MAX_SIZE", "Snapshot", "Trail", "import_pygame", "parse_size", "setpoints", "snapshots"]
 
 #: Seconds of trail kept (positions are recorded every control step).
 TRAIL_SECONDS = 3.0
@@ -29,18 +29,43 @@ def import_pygame() -> Any:
     return pygame
 
 
+#: The smallest and largest width and height of a frame (pixels).
+MIN_SIZE, MAX_SIZE = 16, 4096
+
+
+def _shown(x: Any) -> str:
+    """`repr(x)`, cut short (an error message quotes what it was given, not a novel)."""
+    r = repr(x)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+def _side(v: Any, size: Any) -> int:
+    """One side of `render_size`: an int (Python or numpy; not a bool) in [MIN_SIZE, MAX_SIZE]."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer, float, np.floating)):
+        raise TypeError(f"render_size: expected an int or a (width, height) pair of ints in [{MIN_SIZE}, {MAX_SIZE}], "
+                        f"got {type(v).__name__} in {_shown(size)}")
+    if not isinstance(v, (int, np.integer)):  # a float, integral or not, finite or not: not coerced
+        raise ValueError(f"render_size: width and height must be ints in [{MIN_SIZE}, {MAX_SIZE}], got {_shown(v)} in {_shown(size)}")
+    n = int(v)
+    if not MIN_SIZE <= n <= MAX_SIZE:
+        raise ValueError(f"render_size: width and height must be in [{MIN_SIZE}, {MAX_SIZE}], got {_shown(n)} in {_shown(size)}")
+    return n
+
+
 def parse_size(size: Any) -> tuple[int, int]:
-    """(width, height) from an int or a pair; both in [16, 4096]."""
-    if isinstance(size, (int, np.integer)) and not isinstance(size, bool):
-        w = h = int(size)
-    else:
-        try:
-            w, h = (int(v) for v in size)
-        except (TypeError, ValueError):
-            raise ValueError(f"render_size: expected an int or (width, height), got {size!r}") from None
-    if not (16 <= w <= 4096 and 16 <= h <= 4096):
-        raise ValueError(f"render_size: width and height must be in [16, 4096], got {(w, h)}")
-    return w, h
+    """(width, height) from an int or a pair (tuple, list or 1-d array) of ints, each in
+    [MIN_SIZE, MAX_SIZE]. Nothing is coerced: a str, a bool or a float is an error naming
+    `render_size` (TypeError for what is not a number, ValueError for a float or a value out of
+    range)."""
+    if isinstance(size, (tuple, list)) or (isinstance(size, np.ndarray) and size.ndim == 1):
+        if len(size) != 2:
+            raise ValueError(f"render_size: expected an int or a (width, height) pair, got {len(size)} values: {_shown(size)}")
+        return _side(size[0], size), _side(size[1], size)
+    if isinstance(size, (bool, np.bool_)) or not isinstance(size, (int, np.integer, float, np.floating)):
+        raise TypeError(f"render_size: expected an int or a (width, height) pair of ints in [{MIN_SIZE}, {MAX_SIZE}], "
+                        f"got {type(size).__name__} {_shown(size)}")
+    w = _side(size, size)
+    return w, w
 
 
 @dataclass
@@ -56,25 +81,36 @@ class Snapshot:
     setpoint: np.ndarray  # (3,) m
 
 
+def setpoints(batch: Any) -> np.ndarray:
+    """(N, 3) the true setpoint of every env of a core `BatchEnv` (m). Not from the observation:
+    its position error is measured (noise, drift, delay) and cannot give it."""
+    getter = getattr(batch, "setpoints", None)
+    if getter is not None:
+        return np.asarray(getter(), dtype=np.float64).reshape(-1, 3)
+    # FALLBACK-UNTIL-CORE: the slots' states hold them (O(num_envs) per frame, ~14 us an env;
+    # removed once the core has `BatchEnv.setpoints()`).
+    return np.array([slot["setpoint"] for slot in batch.__getstate__()], dtype=np.float64).reshape(-1, 3)
+
+
 def snapshots(batch: Any, indices: Sequence[int]) -> list[Snapshot]:
     """Snapshots of envs `indices` of a core `BatchEnv`: the state rows for position, attitude
-    and rates, the observation for thrust, lost mask and (position minus setpoint) the setpoint."""
+    and rates, the slots' true setpoints, the observation for thrust and the lost mask."""
     states = batch.states()
     obs = batch.observe()
     times = batch.time()
+    targets = setpoints(batch)
     out = []
     for i in indices:
         s, o = states[i], obs[i]
-        pos = np.array(s[0:3])
         out.append(
             Snapshot(
-                pos=pos,
-                quat=np.array(s[6:10]),
-                rates=np.array(s[10:13]),
+                pos=np.array(s[STATE["pos"]]),
+                quat=np.array(s[STATE["quat"]]),
+                rates=np.array(s[STATE["rates"]]),
                 thrust=np.asarray(o[OBS["thrust"]], dtype=np.float64),
                 lost=np.asarray(o[OBS["lost"]]) > 0.5,
                 time=float(times[i]),
-                setpoint=pos - np.asarray(o[OBS["pos"]], dtype=np.float64),
+                setpoint=targets[i].copy(),
             )
         )
     return out
@@ -87,6 +123,10 @@ class Trail:
         self._buf = np.zeros((max(2, int(capacity)), 3))
         self._n = 0
         self._head = 0
+
+    @property
+    def capacity(self) -> int:
+        return len(self._buf)
 
     def clear(self) -> None:
         self._n = 0

@@ -80,6 +80,14 @@ class VectorView:
         self.trails = [Trail(capacity) for _ in range(self.n)]
         self._window = _Window(fps, "propfail") if mode == "human" else None
 
+    def restore_trails(self, trails: Sequence[Trail]) -> None:
+        """Takes over the trails of a copied or unpickled view (one per rendered env, the same
+        capacity; anything else leaves this view's own, fresh ones)."""
+        trails = list(trails)
+        if len(trails) == len(self.trails) and all(isinstance(t, Trail) and t.capacity == o.capacity
+                                                   for t, o in zip(trails, self.trails)):
+            self.trails = trails
+
     def _record(self, only: np.ndarray | None = None) -> None:
         states = self.batch.states()
         for i, trail in enumerate(self.trails):

@@ -39,6 +39,10 @@ DEFAULT_CASE_OPTIONS: dict[int, dict[str, Any]] = {1: {"spin_up_rate": 15.0}, 2:
 
 #: The largest value of a numeric setting (beyond it the arithmetic would overflow).
 _SETTING_MAX = 1e6
+#: The range of the healthy LQR's positive weights `q_axis` and `r_input`: R = r_input I is
+#: inverted in the design, so a tiny one overflows it (and a tiny q_axis leaves the DARE no
+#: stabilising solution); checked up front, so an error names the weight, not the control rate.
+_WEIGHT_RANGE = (1e-6, 1e6)
 
 
 def _setting(name: str, x: Any, strict: bool) -> float:
@@ -67,8 +71,8 @@ class RecoveryController(Policy):
     use the core's per-case values: 1 rad/s, 0.5 for three lost), `healthy_integral_gain` 2 1/s^3,
     `integral_gain` 0.25 1/s^3 while recovering (times omega_n^3; 0: the paper's PD), `integral_limit` 2 m/s^2
     (0.2 g), `integral_band` 3 m, `max_tilt` 0.5 rad (healthy; the core's likewise).
-    Healthy LQR: `q_rates` 1, `q_yaw_rate` 1, `q_axis` 100, `r_input` 1 (`healthy_gain`,
-    `healthy_model`).
+    Healthy LQR (`healthy_gain`, `healthy_model`): `q_rates` 1, `q_yaw_rate` 1 (each in [0, 1e6]),
+    `q_axis` 100, `r_input` 1 (each in [1e-6, 1e6]).
     `lqr_options`: extra options of every recovery `LqrController` (e.g. `{"spin_up_rate": 10.0}`
     for V-D's value); `case_options`: per number lost (default `DEFAULT_CASE_OPTIONS`: one lost
     spins up to 15 rad/s, two lost weighs the axis (20, 20)).
@@ -118,6 +122,10 @@ class RecoveryController(Policy):
                         "q_yaw_rate": q_yaw_rate}
         vals = {k: _setting(k, x, strict=True) for k, x in positive.items()}
         vals.update({k: _setting(k, x, strict=False) for k, x in non_negative.items()})
+        lo, hi = _WEIGHT_RANGE
+        for k in ("q_axis", "r_input"):
+            if not lo <= vals[k] <= hi:
+                raise ValueError(f"{k}: the healthy LQR's weight must be in [{lo:g}, {hi:g}], got {positive[k]!r}")
         d = _setting("delay", delay, strict=False)
         if d > 1.0:
             raise ValueError(f"delay: at most 1 s, got {delay!r}")
@@ -184,8 +192,10 @@ class RecoveryController(Policy):
             self._design(bits)
         try:
             self.healthy_gain = self._design_healthy(q_rates, q_yaw_rate, q_axis, r_input)
-        except ValueError as e:  # the discretisation at this control rate: say which argument
-            raise ValueError(f"control_hz: the healthy hover LQR cannot be designed at {self.control_hz:g} Hz ({e})") from None
+        except ValueError as e:  # each in range, but not this combination at this control rate: name them all
+            raise ValueError(f"q_rates, q_yaw_rate, q_axis, r_input, control_hz: the healthy hover LQR cannot be designed "
+                             f"with q_rates={q_rates:g}, q_yaw_rate={q_yaw_rate:g}, q_axis={q_axis:g}, r_input={r_input:g} "
+                             f"at {self.control_hz:g} Hz ({e})") from None
         # omega_n of the outer loop flown for each lost set 0..15 (the same for every set of a
         # case, whose options are per number lost; 1 for the healthy entry, never used)
         case_bits = {1: 0b1000, 2: 0b1010, 3: 0b1110}

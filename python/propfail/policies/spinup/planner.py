@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import zlib
 from dataclasses import dataclass
 from typing import Any
@@ -35,9 +36,29 @@ PLAN_KNOTS_S = (0.0, 0.4, 0.9, 1.6)
 SPEED_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
 
 
+#: The most envs one model batch holds (the core's `limits::MAX_NUM_ENVS`). A generation flies
+#: `popsize` model episodes per planning env in one batch; the planner splits the envs planned at
+#: once (and those identified at once, 5 model flights each) so that a batch stays within it.
+MAX_MODEL_ENVS = 1 << 20
+#: The largest `popsize`: one env's generation in one model batch of at most 65,536 envs (about
+#: 100 MB; CMA-ES's own default, 4 + 3 ln(dimension), is 16 to 22 for the planned laws).
+MAX_POPSIZE = 1 << 16
+#: The ranges of `PlanConfig`'s integer fields.
+_INT_FIELDS = {"generations": (0, 1_000_000), "popsize": (2, MAX_POPSIZE), "identify_iterations": (0, 1000),
+               "seed": (0, 2**64 - 1)}
+#: The largest step size of the search and the longest model flight (s).
+_MAX_SIGMA = 1e6
+_MAX_HORIZON_S = 1e6
+
+
 @dataclass(frozen=True)
 class PlanConfig:
-    """How hard `PlannedSpinUp` plans (per hover start: generations x popsize model episodes)."""
+    """How hard `PlannedSpinUp` plans (per hover start: generations x popsize model episodes).
+
+    Every field is checked here (TypeError for the wrong type, bools included; ValueError out of
+    range, naming the field): `generations` an int in [0, 10^6], `popsize` in [2, MAX_POPSIZE],
+    `identify_iterations` in [0, 1000], `seed` in [0, 2^64); the `sigma_*` real numbers in
+    (0, 10^6]; `horizon_s` None or in [3, 10^6] s."""
 
     generations: int = 60
     popsize: int = 16
@@ -55,17 +76,28 @@ class PlanConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("generations", "popsize", "identify_iterations", "seed"):
+        for name, (lo, hi) in _INT_FIELDS.items():
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (2 if name == "popsize" else 0):
-                raise ValueError(f"{name}: expected an int >= {2 if name == 'popsize' else 0}, got {v!r}")
-        for name in ("sigma_phase_s", "sigma_rate_error", "sigma_up", "sigma_weight"):
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+                raise TypeError(f"{name}: expected an int in [{lo}, {hi}], got {type(v).__name__} {v!r:.60}")
+            if not lo <= v <= hi:
+                raise ValueError(f"{name}: expected an int in [{lo}, {hi}], got {v!r:.60}")
+        for name in ("sigma_phase_s", "sigma_rate_error", "sigma_up", "sigma_weight", "horizon_s"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: expected a finite number > 0, got {v!r}")
-        h = self.horizon_s
-        if h is not None and not (isinstance(h, (int, float)) and math.isfinite(h) and h >= 3.0):
-            raise ValueError(f"horizon_s: expected None or a finite number >= 3 s (the rule's 2 s tail after the spin-up), got {h!r}")
+            if v is None and name == "horizon_s":
+                continue
+            lo, hi = (3.0, _MAX_HORIZON_S) if name == "horizon_s" else (0.0, _MAX_SIGMA)
+            what = (f"None or a finite number of seconds in [{lo:g}, {hi:g}] (the rule's 2 s tail after the spin-up)"
+                    if name == "horizon_s" else f"a finite number in ({lo:g}, {hi:g}]")
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (numbers.Real, np.integer, np.floating)):
+                raise TypeError(f"{name}: expected {what}, got {type(v).__name__} {v!r:.60}")
+            try:
+                x = float(v)
+            except OverflowError:  # an int beyond float range
+                x = math.inf
+            ok = lo <= x <= hi if name == "horizon_s" else lo < x <= hi
+            if not (math.isfinite(x) and ok):
+                raise ValueError(f"{name}: expected {what}, got {v!r:.60}")
 
 
 def states_from_obs(obs: np.ndarray, setpoint: np.ndarray, kappa_f: float) -> np.ndarray:
@@ -203,7 +235,7 @@ class PlannedSpinUp(SpinUpPolicy):
             return
         envs = np.flatnonzero(at)
         starts = states_from_obs(self._obs0[envs], np.asarray(self.env_config.setpoint), self.vehicle.kappa_f)
-        ident = self._identify(envs, starts, f1[envs])
+        ident = np.concatenate([self._identify(envs[c], starts[c], f1[envs][c]) for c in _chunks(len(envs), MAX_MODEL_ENVS // 5)])
         # a reading no vehicle of the model's family gives (not a hover at the first step, say)
         # leaves the schedule's law in place
         v = self.vehicle
@@ -214,7 +246,8 @@ class PlannedSpinUp(SpinUpPolicy):
         if not len(envs):
             return
         vehicles = [_vehicle(v, *row) for row in ident]
-        laws = self._plan(envs, starts, vehicles)
+        laws = [law for c in _chunks(len(envs), MAX_MODEL_ENVS // self.plan.popsize)
+                for law in self._plan(envs[c], starts[c], vehicles[c])]
         K = len(PLAN_KNOTS_S)
         if self._p["w"].shape[1] < K:  # room for the plan's knots: the other envs' last row and knot repeat
             pad = K - self._p["w"].shape[1]
@@ -358,6 +391,12 @@ class PlannedSpinUp(SpinUpPolicy):
         success = ~term & settled & (loss <= rule.max_altitude_loss)  # (a crash inside the horizon is the only termination)
         cost = outcome_cost(term, flown / steps, loss, success, vz_tail)
         return cost.reshape(n, P), loss.reshape(n, P)
+
+
+def _chunks(n: int, size: int) -> list[slice]:
+    """Slices of at most `size` (>= 1) covering 0..n: one when everything fits."""
+    size = max(1, size)
+    return [slice(a, min(a + size, n)) for a in range(0, n, size)]
 
 
 def _planned(law: SpinUpLaw) -> SpinUpLaw:
