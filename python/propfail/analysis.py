@@ -12,6 +12,9 @@ mapped to the propellers by :func:`input_map`. SI units throughout. A wrong type
 TypeError, a wrong value a ValueError, each naming the argument; a numerical method that misses
 its tolerance is a :class:`propfail.ConvergenceError` (a ValueError).
 
+Constants: :data:`PAPER_RHO`, the paper's choice rho = f2 / f1 = 0.5 for one lost propeller
+(Section V-D); :data:`PAPER_CONTROL_DT`, the paper's attitude-controller period, 1e-3 s (V-A).
+
 Results are frozen core classes, passed back into the functions as they are:
 `PeriodicSolution` (lost, rho, forces, propeller_speeds, omega_body, primary_axis, epsilon,
 total_thrust, yaw_rate, period, radius, within_limits, residual, omega_norm, omega_sum,
@@ -91,6 +94,3 @@ __all__ = [
     "PaperDesign",
     "paper_design",
 ]
-
-#: The paper's choice rho = f2 / f1 for one lost propeller (Section V-D): ``PAPER_RHO``.
-#: The paper's attitude-controller period (s), 1 kHz (Section V-A): ``PAPER_CONTROL_DT``.

@@ -1,4 +1,4 @@
-//! What each flight-as-it-happens option costs in the core alone (issue 11): `BatchEnv::step`
+//! What each flight-as-it-happens option costs in the core alone: `BatchEnv::step`
 //! on one thread, 1024 envs, the best instruction set, with every option off, all on, all on but
 //! one, and each one alone; the sustained rate over ROUNDS blocks of 10 steps, options off
 //! measured again beside every row, so compare rows of the same run only. (It was the best of

@@ -1,4 +1,4 @@
-//! How the batch scales over threads on this machine (issue 14): `BatchEnv::step` of the
+//! How the batch scales over threads on this machine: `BatchEnv::step` of the
 //! default task (`propfail/Quadrocopter-v0`: 100 Hz, 1 ms RK4, crashes and resets included)
 //! under seeded random actions, N envs on T threads, one rate per block of steps, so the
 //! machine's drift shows. Run two copies with T = 1 side by side to see what a second core

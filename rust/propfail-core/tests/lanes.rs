@@ -153,7 +153,7 @@ fn check_golden(configs: Vec<(&str, TaskConfig, Autoreset)>, golden: &[(&str, u6
     }
 }
 
-/// The flight-as-it-happens options (issue 11) in lanes: successive hidden failures, sensors,
+/// The flight-as-it-happens options in lanes: successive hidden failures, sensors,
 /// delay lines shorter and longer than a control step, wind gusts, spreads, thrust loss, ground
 /// contact, and a control step of more substeps than one lane plan holds.
 fn realism_configs() -> Vec<(&'static str, TaskConfig, Autoreset)> {
