@@ -203,7 +203,7 @@ def test_shipped_files_are_not_git_ignored():
     if shutil.which("git") is None or not (REPO / ".git").exists():
         pytest.skip("not a git checkout")
     files = [str(p.relative_to(REPO)) for p in POLICY_ROOT.rglob("*") if p.is_file()]
-    assert any(f.endswith("model.zip") for f in files) and any(f.endswith("vecnormalize.pkl") for f in files)
+    assert any(f.endswith("model.zip") for f in files) and any(f.endswith("vecnormalize.npz") for f in files)
     out = subprocess.run(["git", "check-ignore", "--no-index", *files], cwd=REPO, capture_output=True, text=True)
     assert out.stdout.strip() == "", f"ignored, so left out of the wheel:\n{out.stdout}"
 

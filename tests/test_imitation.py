@@ -170,6 +170,7 @@ def test_dagger_continues_from_a_policy_folder(tmp_path):
     pb = PPO.load(str(b / "model.zip"), device="cpu").policy.state_dict()
     assert all(torch.equal(pa[k], pb[k]) for k in pa)  # learning rate 0: the same network
     assert (a / "vecnormalize.pkl").read_bytes() != b""
+    assert (b / "vecnormalize.npz").read_bytes() == (a / "vecnormalize.npz").read_bytes()  # continued from a's statistics
 
 
 def test_spin_up_expert_takes_its_hold():

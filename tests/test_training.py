@@ -25,7 +25,8 @@ pytestmark = pytest.mark.train
 REPO = Path(__file__).resolve().parents[1]
 TRAIN = REPO / "training" / "train.py"
 
-RUN_FILES = ("config.yml", "args.yml", "command.txt", "model.zip", "vecnormalize.pkl", "progress.csv", "summary.json")
+RUN_FILES = ("config.yml", "args.yml", "command.txt", "model.zip", "vecnormalize.pkl", "vecnormalize.npz", "progress.csv",
+             "summary.json")
 
 TINY = {
     "ppo": {"n_steps": 64, "batch_size": 64, "n_epochs": 1, "policy_kwargs": {"net_arch": [16, 16]}, "curriculum": None},

@@ -17,9 +17,10 @@ from ._layout import OBS, STATE
 from ._version import __version__
 from .envs import register_envs
 from .policies.loading import load_policy
+from .policies.paths import PolicyFolderError
 
 __all__ = ["Vehicle", "EnvConfig", "BatchEnv", "ConvergenceError", "InternalError", "OBS", "STATE", "OBS_DIM", "OBS_LAYOUT", "REASONS",
-           "load_policy", "register_envs"]
+           "load_policy", "PolicyFolderError", "register_envs"]
 
 
 register_envs()

@@ -12,7 +12,9 @@ call shape, on one base (`Policy`, `base`) that owns the memory per env:
 - `LatchedHandover`: the hand-over to the LQR the residual and spin-up policies share
   (`handover`).
 
-`load_policy(env_id, path=None)` turns a shipped or run folder into one of them (`loading`).
+`load_policy(env_id, path=None)` turns a shipped or run folder into one of them (`loading`),
+without running code from the folder (`sb3_model`; the normalisation statistics are an .npz); a
+malformed folder is a `PolicyFolderError` naming the folder and the file (`paths`).
 Importing this package needs neither torch nor stable-baselines3; loading an SB3 policy does.
 """
 
@@ -24,13 +26,13 @@ from .learned import LearnedPolicy, ObsNormalizer, ResidualLqr
 from .loading import KINDS, load_policy
 from .lqr import LqrPolicy
 from .observation import as_obs_batch, env_config, episode_mask, up_in_body
-from .paths import POLICY_ENV_VAR, POLICY_ROOT, policy_dir, policy_root
+from .paths import POLICY_ENV_VAR, POLICY_ROOT, PolicyFolderError, policy_dir, policy_root, shipped_ids
 from .recovery import RecoveryController
 from .spinup import DetectedSpinUp, PlanConfig, PlannedSpinUp, SpinUpLaw, SpinUpPolicy, SpinUpSchedule
 
 __all__ = [
     "EnvMemory", "Policy", "LqrPolicy", "RecoveryController", "LearnedPolicy", "ObsNormalizer", "ResidualLqr", "LatchedHandover",
     "SpinUpLaw", "SpinUpSchedule", "SpinUpPolicy", "PlannedSpinUp", "PlanConfig", "DetectedSpinUp",
-    "POLICY_ROOT", "POLICY_ENV_VAR", "KINDS", "policy_root", "policy_dir", "load_policy", "as_obs_batch", "episode_mask",
+    "POLICY_ROOT", "POLICY_ENV_VAR", "KINDS", "PolicyFolderError", "policy_root", "policy_dir", "shipped_ids", "load_policy", "as_obs_batch", "episode_mask",
     "env_config", "up_in_body",
 ]

@@ -1,17 +1,22 @@
 """The shipped SB3 policies (needs the `train` extra: stable-baselines3 and torch, at load time).
 
 A policy folder (`policies/shipped/<EnvName>/`, or any run folder written by `training/train.py`)
-holds `model.zip` (the SB3 model), `vecnormalize.pkl` (the observation normalisation statistics
-of training), `config.yml` (algorithm, hyperparameters, env kwargs), `command.txt` and
-`summary.json`; `propfail.policies.load_policy` reads it.
+holds `model.zip` (the SB3 model), `vecnormalize.npz` (the observation normalisation statistics
+of training, plain arrays: `NORM_FILE`), `config.yml` (algorithm, hyperparameters, env kwargs),
+`command.txt` and `summary.json`; `propfail.policies.load_policy` reads it. A run folder also
+holds SB3's own `vecnormalize.pkl` (to continue training), which is a pickle: loading it runs
+code from the file, so `load_policy` reads it only when told (`allow_pickle=True`).
 `LearnedPolicy.predict` applies the observation normalisation itself, so it takes raw env
 observations.
 """
 
 from __future__ import annotations
 
+import io
 import math
+import os
 import pickle
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,14 +30,138 @@ from .features import HistoryFeatures
 from .handover import LatchedHandover
 from .lqr import LqrPolicy
 from .observation import _numbers, as_obs_batch, episode_mask, up_in_body
+from .paths import PolicyFolderError
 from ..envs import build_config
 
-__all__ = ["ObsNormalizer", "ResidualLqr", "LearnedPolicy"]
+__all__ = ["ObsNormalizer", "ResidualLqr", "LearnedPolicy", "NORM_FILE", "NORM_PICKLE", "norm_stats", "save_norm_stats",
+           "read_norm_stats", "check_norm_stats", "read_normalizer"]
+
+#: The normalisation statistics of a policy folder, without pickle (`save_norm_stats`).
+NORM_FILE = "vecnormalize.npz"
+#: SB3's `VecNormalize.save` of a run folder (a pickle).
+NORM_PICKLE = "vecnormalize.pkl"
+
+#: What `NORM_FILE` holds: SB3 `VecNormalize`'s statistics and settings, each a float64 array
+#: (the scalars 0-d), the two switches bool. `obs_*` normalise the observations (what
+#: `ObsNormalizer` uses); `ret_*`, `gamma` and `clip_reward` are the return statistics that
+#: continuing a training run needs.
+NORM_FLOATS = ("obs_mean", "obs_var", "obs_count", "ret_mean", "ret_var", "ret_count", "clip_obs", "clip_reward", "gamma", "epsilon")
+NORM_BOOLS = ("norm_obs", "norm_reward")
+#: The format of `NORM_FILE` (its `format` entry).
+NORM_FORMAT = 1
+
+
+def norm_stats(vn: Any) -> dict[str, np.ndarray]:
+    """The statistics of an SB3 `VecNormalize` (or anything with its attributes) as `NORM_FILE`
+    holds them: the same float64 numbers, bit for bit."""
+    return {
+        "format": np.array(NORM_FORMAT, dtype=np.int64),
+        "obs_mean": np.array(vn.obs_rms.mean, dtype=np.float64), "obs_var": np.array(vn.obs_rms.var, dtype=np.float64),
+        "obs_count": np.array(vn.obs_rms.count, dtype=np.float64),
+        "ret_mean": np.array(vn.ret_rms.mean, dtype=np.float64), "ret_var": np.array(vn.ret_rms.var, dtype=np.float64),
+        "ret_count": np.array(vn.ret_rms.count, dtype=np.float64),
+        "clip_obs": np.array(vn.clip_obs, dtype=np.float64), "clip_reward": np.array(vn.clip_reward, dtype=np.float64),
+        "gamma": np.array(vn.gamma, dtype=np.float64), "epsilon": np.array(vn.epsilon, dtype=np.float64),
+        "norm_obs": np.array(bool(getattr(vn, "norm_obs", True))), "norm_reward": np.array(bool(getattr(vn, "norm_reward", True))),
+    }
+
+
+def save_norm_stats(path: str | os.PathLike, stats: dict[str, np.ndarray]) -> Path:
+    """Writes `stats` (`norm_stats`) as an .npz that `np.load(allow_pickle=False)` reads, byte for
+    byte the same for the same numbers (fixed entry order and times), through a temporary file."""
+    path = Path(path)
+    check_norm_stats(stats, path)  # what is written is what loads
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        for key in ("format", *NORM_FLOATS, *NORM_BOOLS):
+            arr = io.BytesIO()
+            np.lib.format.write_array(arr, np.asarray(stats[key]), allow_pickle=False)
+            z.writestr(zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0)), arr.getvalue(), zipfile.ZIP_DEFLATED)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(buf.getvalue())
+    os.replace(tmp, path)
+    return path
+
+
+def check_norm_stats(data: Any, path: Path) -> dict[str, np.ndarray]:
+    """The entries of `NORM_FILE` checked (`PolicyFolderError` naming `path` otherwise): every key,
+    float64 / bool of the right shapes, the observation statistics finite with variances >= 0."""
+    def bad(reason: str) -> PolicyFolderError:
+        return PolicyFolderError(path.parent, path.name, reason)
+
+    missing = [k for k in ("format", *NORM_FLOATS, *NORM_BOOLS) if k not in data]
+    if missing:
+        raise bad(f"not normalisation statistics: missing {', '.join(missing)}")
+    out = {k: np.asarray(data[k]) for k in ("format", *NORM_FLOATS, *NORM_BOOLS)}
+    if out["format"].shape != () or out["format"].dtype.kind not in "iu" or int(out["format"]) != NORM_FORMAT:
+        raise bad(f"format: expected {NORM_FORMAT}, got {out['format']!r}")
+    for k in NORM_FLOATS:
+        if out[k].dtype != np.float64:
+            raise bad(f"{k}: expected float64 numbers, got dtype {out[k].dtype}")
+    for k in NORM_BOOLS:
+        if out[k].dtype != np.bool_ or out[k].shape != ():
+            raise bad(f"{k}: expected one bool, got {out[k].dtype} of shape {out[k].shape}")
+    mean, var = out["obs_mean"], out["obs_var"]
+    if mean.ndim != 1 or mean.size == 0 or var.shape != mean.shape:
+        raise bad(f"obs_mean, obs_var: expected two vectors of the same length, got shapes {mean.shape} and {var.shape}")
+    scalars = [k for k in NORM_FLOATS if k not in ("obs_mean", "obs_var", "ret_mean", "ret_var")]
+    for k in scalars:
+        if out[k].shape != ():
+            raise bad(f"{k}: expected one number, got shape {out[k].shape}")
+    if out["ret_mean"].shape != out["ret_var"].shape:
+        raise bad(f"ret_mean, ret_var: expected the same shape, got {out['ret_mean'].shape} and {out['ret_var'].shape}")
+    for k in ("obs_count", "ret_mean", "ret_var", "ret_count", "gamma", "clip_reward"):
+        if np.isnan(out[k]).any() or (k != "clip_reward" and not np.isfinite(out[k]).all()):
+            raise bad(f"{k}: must be {'a number' if k == 'clip_reward' else 'finite'}, got {out[k].tolist()!r}"[:300])
+    try:
+        ObsNormalizer(mean=mean, var=var, clip_obs=float(out["clip_obs"]), epsilon=float(out["epsilon"]),
+                      enabled=bool(out["norm_obs"]))
+    except (TypeError, ValueError) as e:
+        raise bad(str(e)) from None
+    return out
+
+
+#: The largest `NORM_FILE` read, packed and unpacked (a real one is a few kB).
+MAX_NORM_BYTES = 1 << 24
+
+
+def read_norm_stats(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The statistics `save_norm_stats` wrote, checked (`check_norm_stats`); no pickle is read
+    (an object array in the file is a `PolicyFolderError`)."""
+    path = Path(path)
+    if path.stat().st_size > MAX_NORM_BYTES:  # (a missing file stays a FileNotFoundError)
+        raise PolicyFolderError(path.parent, path.name, f"{path.stat().st_size} bytes: not normalisation statistics "
+                                f"(at most {MAX_NORM_BYTES})")
+    raw = path.read_bytes()
+    try:
+        with zipfile.ZipFile(io.BytesIO(raw)) as z:
+            unpacked = sum(i.file_size for i in z.infolist())
+        if unpacked > MAX_NORM_BYTES:
+            raise ValueError(f"{unpacked} bytes unpacked (at most {MAX_NORM_BYTES})")
+        with np.load(io.BytesIO(raw), allow_pickle=False) as npz:
+            data = {k: npz[k] for k in npz.files}
+    except Exception as e:  # not an archive, a truncated one, pickled arrays, ...
+        raise PolicyFolderError(path.parent, path.name, f"not normalisation statistics (.npz): {type(e).__name__}: {e}") from None
+    return check_norm_stats(data, path)
+
+
+def read_normalizer(folder: str | os.PathLike, allow_pickle: bool = False) -> "ObsNormalizer":
+    """The observation normalisation of a policy folder: its `NORM_FILE`; where it holds only
+    `NORM_PICKLE`, that pickle with `allow_pickle=True` (which runs code from the file), else a
+    `PolicyFolderError` saying so. Neither: FileNotFoundError."""
+    folder = Path(folder)
+    if (folder / NORM_FILE).is_file():
+        return ObsNormalizer.from_stats(read_norm_stats(folder / NORM_FILE))
+    if (folder / NORM_PICKLE).is_file():
+        return ObsNormalizer.from_pickle(folder / NORM_PICKLE, allow_pickle=allow_pickle)
+    raise FileNotFoundError(f"no normalisation statistics in {folder} (missing {NORM_FILE})")
 
 
 @dataclass(frozen=True)
 class ObsNormalizer:
-    """SB3 `VecNormalize`'s observation transform: clip((obs - mean) / sqrt(var + eps), +-clip)."""
+    """SB3 `VecNormalize`'s observation transform: clip((obs - mean) / sqrt(var + eps), +-clip).
+
+    `mean` and `var` are vectors of one length, finite, `var + epsilon > 0`; `clip_obs` > 0."""
 
     mean: np.ndarray
     var: np.ndarray
@@ -40,19 +169,64 @@ class ObsNormalizer:
     epsilon: float
     enabled: bool = True
 
+    def __post_init__(self) -> None:
+        for name in ("mean", "var"):
+            x = getattr(self, name)
+            if not isinstance(x, np.ndarray) or x.dtype.kind != "f":
+                raise TypeError(f"{name}: expected a numpy array of floats, got {type(x).__name__}"
+                                + (f" of {x.dtype}" if isinstance(x, np.ndarray) else ""))
+            if x.ndim != 1 or x.size == 0:
+                raise ValueError(f"{name}: expected a vector (one number per observation entry), got shape {x.shape}")
+            if not np.isfinite(x).all():
+                raise ValueError(f"{name}: must be finite, got {np.count_nonzero(~np.isfinite(x))} non-finite entries")
+        if self.var.shape != self.mean.shape:
+            raise ValueError(f"var: expected the shape of mean {self.mean.shape}, got {self.var.shape}")
+        if (self.var < 0).any():
+            raise ValueError(f"var: must be >= 0, got min {float(self.var.min())!r}")
+        clip = arguments.real_number("clip_obs", self.clip_obs)
+        eps = arguments.real_number("epsilon", self.epsilon)
+        if not (clip > 0.0):
+            raise ValueError(f"clip_obs: must be > 0, got {self.clip_obs!r}")
+        if not (math.isfinite(eps) and eps >= 0.0):
+            raise ValueError(f"epsilon: must be finite and >= 0, got {self.epsilon!r}")
+        if not (self.var + eps > 0).all():
+            raise ValueError("var, epsilon: var + epsilon must be > 0 (the scale divides by its square root)")
+        arguments.flag("enabled", self.enabled)
+
+    @property
+    def size(self) -> int:
+        """The length of the observations it normalises."""
+        return int(self.mean.shape[0])
+
     @classmethod
-    def from_pickle(cls, path: str | Path) -> "ObsNormalizer":
-        """Reads the statistics out of a saved `VecNormalize` (no env needed)."""
+    def from_stats(cls, stats: dict[str, np.ndarray]) -> "ObsNormalizer":
+        """From `norm_stats` / `read_norm_stats` arrays."""
+        return cls(mean=np.asarray(stats["obs_mean"], dtype=np.float64), var=np.asarray(stats["obs_var"], dtype=np.float64),
+                   clip_obs=float(stats["clip_obs"]), epsilon=float(stats["epsilon"]), enabled=bool(stats["norm_obs"]))
+
+    @classmethod
+    def from_npz(cls, path: str | os.PathLike) -> "ObsNormalizer":
+        """From a `NORM_FILE` (`save_norm_stats`); reads no pickle."""
+        return cls.from_stats(read_norm_stats(path))
+
+    @classmethod
+    def from_pickle(cls, path: str | os.PathLike, allow_pickle: bool = False) -> "ObsNormalizer":
+        """Reads the statistics out of a saved `VecNormalize` (SB3's `vecnormalize.pkl`; no env
+        needed). A pickle runs code from the file as it loads: pass `allow_pickle=True` only for a
+        file you trust (your own run's); otherwise this raises `PolicyFolderError`. Convert a
+        trusted one to `NORM_FILE` once (`python -m propfail.training.convert_vecnormalize`)."""
+        path = Path(path)
+        if allow_pickle is not True:
+            raise PolicyFolderError(path.parent, path.name, f"a pickle, and loading it runs code from the file: {NORM_FILE} "
+                                    "holds the statistics without; pass allow_pickle=True only if you trust the file, or "
+                                    "convert it once with `python -m propfail.training.convert_vecnormalize FOLDER`")
         with open(path, "rb") as f:
-            vn = pickle.load(f)
-        rms = vn.obs_rms
-        return cls(
-            mean=np.asarray(rms.mean, dtype=np.float64),
-            var=np.asarray(rms.var, dtype=np.float64),
-            clip_obs=float(vn.clip_obs),
-            epsilon=float(vn.epsilon),
-            enabled=bool(getattr(vn, "norm_obs", True)),
-        )
+            try:
+                vn = pickle.load(f)
+                stats = norm_stats(vn)
+            except Exception as e:  # a trusted file that is still not a VecNormalize
+                raise PolicyFolderError(path.parent, path.name, f"not a saved VecNormalize: {type(e).__name__}: {e}") from None
+        return cls.from_stats(check_norm_stats(stats, path))
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         if not self.enabled:

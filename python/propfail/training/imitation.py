@@ -5,8 +5,9 @@ DAgger (Ross et al. 2011): a privileged expert, the `RecoveryController` told th
 the network (SB3's `ActorCriticPolicy` on `HistoryFeatures`) is fitted to the aggregate of all
 labels by weighted least squares on its action mean, the steps right after a failure weighted up.
 The result is an SB3 PPO model (`model.zip`), its fixed observation normalisation
-(`vecnormalize.pkl`) and a `config.yml` whose `features` entry makes `LearnedPolicy` apply the
-same feature map. Why the teacher, the features and the weights: docs/learned-recovery.md.
+(`vecnormalize.npz`, and SB3's `vecnormalize.pkl`) and a `config.yml` whose `features` entry
+makes `LearnedPolicy` apply the same feature map. Why the teacher, the features and the weights:
+docs/learned-recovery.md.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from ..policies import RecoveryController
 from ..policies.features import HistoryFeatures
 from ..policies.observation import env_config
 from .runs import write_json, write_yaml
-from ..policies.learned import ObsNormalizer
+from ..policies.learned import NORM_FILE, NORM_PICKLE, norm_stats, read_normalizer, save_norm_stats
 from ..policies.spinup import DetectedSpinUp, folder as spin_up_folder
 
 __all__ = ["DaggerConfig", "dagger", "train"]
@@ -178,21 +179,24 @@ class _Normalizer:
         return np.clip((x - self.mean) / np.sqrt(self.var + self.eps), -self.clip, self.clip).astype(np.float32)
 
     @classmethod
-    def load(cls, path: Path) -> "_Normalizer":
-        """The statistics a `save` wrote."""
-        saved = ObsNormalizer.from_pickle(path)
+    def load(cls, folder: Path) -> "_Normalizer":
+        """The statistics a `save` wrote into `folder` (its vecnormalize.npz; a folder written
+        before the .npz: its vecnormalize.pkl, unpickled, as `--trained-agent` names it)."""
+        saved = read_normalizer(folder, allow_pickle=True)
         norm = cls.__new__(cls)
         norm.mean, norm.var, norm.clip, norm.eps = saved.mean, saved.var, saved.clip_obs, saved.epsilon
         return norm
 
-    def save(self, path: Path, size: int) -> None:
+    def save(self, folder: Path, size: int) -> None:
+        """`folder`'s vecnormalize.npz (what `load_policy` reads) and SB3's vecnormalize.pkl."""
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
         vn = VecNormalize(DummyVecEnv([lambda: _spaces_env(size)]), norm_obs=True, norm_reward=False,
                           clip_obs=self.clip, epsilon=self.eps)
         vn.obs_rms.mean = self.mean.copy()
         vn.obs_rms.var = self.var.copy()
-        vn.save(str(path))
+        vn.save(str(folder / NORM_PICKLE))
+        save_norm_stats(folder / NORM_FILE, norm_stats(vn))
 
 
 def _rollout(venv, expert: Any, feats: HistoryFeatures, act: Callable[[np.ndarray], np.ndarray] | None,
@@ -270,8 +274,8 @@ def _action_error(pred: Any, label: Any, one_sided: bool) -> Any:
 
 
 def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = print) -> Path:
-    """Runs DAgger per `cfg`; writes the policy folder `out` (model.zip, vecnormalize.pkl,
-    config.yml, train_log.csv, summary.json) and returns it."""
+    """Runs DAgger per `cfg`; writes the policy folder `out` (model.zip, vecnormalize.npz and
+    .pkl, config.yml, train_log.csv, summary.json) and returns it."""
     import torch
     from stable_baselines3 import PPO
 
@@ -289,7 +293,7 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
     norm: _Normalizer | None = None
     if cfg.init_from is not None:
         model.policy.load_state_dict(PPO.load(str(Path(cfg.init_from) / "model.zip"), device="cpu").policy.state_dict())
-        norm = _Normalizer.load(Path(cfg.init_from) / "vecnormalize.pkl")
+        norm = _Normalizer.load(Path(cfg.init_from))
     policy = model.policy
     optim = torch.optim.Adam(policy.parameters(), lr=cfg.learning_rate)
 
@@ -349,7 +353,7 @@ def _write(out: Path, model: Any, norm: _Normalizer, feats: HistoryFeatures, cfg
            wall_s: float) -> None:
     """The policy folder as of the latest round."""
     model.save(str(out / "model.zip"))
-    norm.save(out / "vecnormalize.pkl", feats.size)
+    norm.save(out, feats.size)
     with open(out / "train_log.csv", "w", newline="") as f:
         wr = csv.DictWriter(f, fieldnames=list(log[0]))
         wr.writeheader()

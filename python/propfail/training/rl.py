@@ -8,15 +8,18 @@ import os
 import random
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any, Callable
 
 import numpy as np
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 from stable_baselines3.common.logger import configure
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from ..policies import ResidualLqr
+from ..policies.learned import NORM_FILE, NORM_PICKLE, norm_stats, read_norm_stats, save_norm_stats
 from ..sb3 import PropfailVecEnv
 from .hyperparams import SCRIPT_KEYS, curriculum_stages, merge_env_kwargs, resolve_policy_kwargs, resolved_env_kwargs
 from .runs import write_json, write_yaml
@@ -132,7 +135,8 @@ def train(args: Any, hp: dict[str, Any], new_run: Callable[[], Path]) -> Path:
         norm_from = venv
     assert model is not None and venv is not None
     model.save(str(run / "model.zip"))
-    venv.save(str(run / "vecnormalize.pkl"))
+    venv.save(str(run / NORM_PICKLE))  # (SB3's own, to continue from with SB3 alone)
+    save_norm_stats(run / NORM_FILE, norm_stats(venv))  # what load_policy and ship read: no pickle
     wall = time.time() - t0
     summary = {
         "env_id": args.env_id,
@@ -165,6 +169,17 @@ def train(args: Any, hp: dict[str, Any], new_run: Callable[[], Path]) -> Path:
 
 
 def _load_norm(folder: Path):
-    """The VecNormalize statistics of a finished run (no env needed)."""
-    with open(folder / "vecnormalize.pkl", "rb") as f:
-        return pickle.load(f)
+    """The VecNormalize statistics of a finished run or policy folder (no env needed): its
+    vecnormalize.npz, else the vecnormalize.pkl of a run written before the .npz (unpickled: the
+    folder is the one `--trained-agent` names)."""
+    if not (folder / NORM_FILE).is_file():
+        with open(folder / NORM_PICKLE, "rb") as f:
+            return pickle.load(f)
+    stats = read_norm_stats(folder / NORM_FILE)
+
+    def rms(prefix: str) -> RunningMeanStd:
+        r = RunningMeanStd(shape=stats[f"{prefix}_mean"].shape)
+        r.mean, r.var, r.count = stats[f"{prefix}_mean"].copy(), stats[f"{prefix}_var"].copy(), float(stats[f"{prefix}_count"])
+        return r
+
+    return SimpleNamespace(obs_rms=rms("obs"), ret_rms=rms("ret"))

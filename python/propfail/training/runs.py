@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from ..policies import policy_dir
+from ..policies.learned import NORM_FILE, NORM_PICKLE
+from .convert_vecnormalize import convert
 import csv
 import yaml
 
@@ -63,14 +65,17 @@ def write_json(path: Path, data: Any) -> None:
         f.write("\n")
 
 
-#: What a shipped policy folder holds (copied from a run folder), by algorithm.
-SHIPPED_FILES = ("model.zip", "vecnormalize.pkl", "config.yml", "args.yml", "command.txt", "summary.json")
+#: What a shipped policy folder holds (copied from a run folder), by algorithm: the normalisation
+#: statistics as `vecnormalize.npz` (no pickle ships).
+SHIPPED_FILES = ("model.zip", NORM_FILE, "config.yml", "args.yml", "command.txt", "summary.json")
 SHIPPED_FILES_CMAES = ("policy.json", "config.yml", "args.yml", "command.txt", "summary.json")
 
 
 def ship(run_dir: str | Path, dest: str | Path | None = None) -> Path:
     """Copies a finished run into `policy_dir(env_id)` (model, normalisation stats, config,
-    args, command, summary: what flying it needs). Its learning curve stays in the run folder, as
+    args, command, summary: what flying it needs). The statistics ship as `vecnormalize.npz`: the
+    run's own, or converted from the run's `vecnormalize.pkl` (which this unpickles: the run
+    folder is yours). Its learning curve stays in the run folder, as
     `train_log.csv` (written from SB3's `progress.csv` where the run has none), which is the
     compact record to keep under `results/runs/`. In a source checkout the destination is
     `python/propfail/policies/shipped/<EnvName>/` (commit it); for an installed wheel it would be
@@ -80,14 +85,17 @@ def ship(run_dir: str | Path, dest: str | Path | None = None) -> Path:
         cfg = yaml.safe_load(f)
     out = Path(dest) if dest is not None else policy_dir(cfg["env_id"])
     out.mkdir(parents=True, exist_ok=True)
-    for stale in ("model.zip", "vecnormalize.pkl", "policy.json", "train_log.csv"):
+    for stale in ("model.zip", NORM_PICKLE, NORM_FILE, "policy.json", "train_log.csv"):
         (out / stale).unlink(missing_ok=True)
     if cfg.get("algo") == "cmaes":
         for name in SHIPPED_FILES_CMAES:
             shutil.copy2(run / name, out / name)
         return out
     for name in SHIPPED_FILES:
-        shutil.copy2(run / name, out / name)
+        if name == NORM_FILE and not (run / NORM_FILE).is_file():  # a run written before training wrote the .npz
+            convert(run, out=out / NORM_FILE)
+        else:
+            shutil.copy2(run / name, out / name)
     if not (run / "train_log.csv").is_file():  # (DAgger and the search write their curve themselves)
         write_train_log(run / "progress.csv", run / "train_log.csv")
     return out

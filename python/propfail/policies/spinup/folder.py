@@ -6,9 +6,8 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import yaml
 
-from ..paths import POLICY_ROOT
+from ..paths import POLICY_ROOT, PolicyFolderError, read_yaml
 from .law import SpinUpPolicy, SpinUpSchedule
 from .planner import PlannedSpinUp
 
@@ -21,11 +20,19 @@ def load(env_id: str, folder: Path, config: dict[str, Any], planned: bool = Fals
     if not (folder / "policy.json").is_file():
         raise FileNotFoundError(f"no policy for {env_id!r} in {folder} (missing policy.json)")
     law = SpinUpSchedule.load(folder / "policy.json")
-    env = gym.make(env_id, **(config.get("env_kwargs") or {}))
+    env_kwargs = config.get("env_kwargs") or {}
+    if not isinstance(env_kwargs, dict):
+        raise PolicyFolderError(folder, "config.yml", f"env_kwargs: expected a mapping, got {type(env_kwargs).__name__}")
+    try:
+        env = gym.make(env_id, **env_kwargs)
+    except (TypeError, ValueError) as e:
+        raise PolicyFolderError(folder, "config.yml", f"env_kwargs: {e}") from None
     try:
         if planned:
             return PlannedSpinUp.for_env(env, law)
         return SpinUpPolicy.for_env(law, env)
+    except (TypeError, ValueError) as e:  # a law for another lost set, vehicle or rate
+        raise PolicyFolderError(folder, "policy.json", f"does not fly {env_id!r}: {e}") from None
     finally:
         env.close()
 
@@ -34,6 +41,4 @@ def shipped(env_id: str = "propfail/LoseThree-v0") -> SpinUpPolicy:
     """The schedule that ships in the package (`POLICY_ROOT`, whatever `$PROPFAIL_POLICIES`
     says: a fixed baseline)."""
     folder = POLICY_ROOT / env_id.split("/")[-1]
-    with open(folder / "config.yml") as f:
-        config = yaml.safe_load(f) or {}
-    return load(env_id, folder, config)
+    return load(env_id, folder, read_yaml(folder / "config.yml"))

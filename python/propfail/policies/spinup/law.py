@@ -12,13 +12,14 @@ flies them. Why the law looks like this: docs/three-lost-spin-up.md.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
 import gymnasium
 import numpy as np
@@ -30,6 +31,7 @@ from ..base import Policy
 from ..handover import ArrestPoint, LatchedHandover
 from ..lqr import LqrPolicy
 from ..observation import env_config, up_in_body
+from ..paths import PolicyFolderError, read_json
 
 #: Length of `spin_up_features`.
 N_FEATURES = 13
@@ -142,6 +144,18 @@ def n_weights(hidden: int) -> int:
     return N_FEATURES if hidden == 0 else N_FEATURES * hidden + 2 * hidden + 1 + N_FEATURES
 
 
+@contextlib.contextmanager
+def _file_errors(path: Path) -> Iterator[None]:
+    """What building a law from a file's entries raises (a missing key, a wrong type or value) as
+    one `PolicyFolderError` naming the file."""
+    try:
+        yield
+    except KeyError as e:
+        raise PolicyFolderError(path.parent, path.name, f"missing entry {e.args[0]!r}"[:300]) from None
+    except (TypeError, ValueError, AttributeError, IndexError, OverflowError) as e:
+        raise PolicyFolderError(path.parent, path.name, f"{type(e).__name__}: {e}"[:500]) from None
+
+
 @dataclass(frozen=True)
 class SpinUpLaw:
     """The numbers of one spin-up policy (s, rad/s, and the weights of u(phi))."""
@@ -236,10 +250,13 @@ class SpinUpLaw:
 
     @classmethod
     def load(cls, path: str | Path) -> "SpinUpLaw":
-        d = json.loads(Path(path).read_text())
+        """A saved law; a file that is not one is a `PolicyFolderError` naming it."""
+        path = Path(path)
+        d = read_json(path)
         if d.get("kind") != "spin_up_law":
-            raise ValueError(f"{path}: not a spin-up law (kind {d.get('kind')!r})")
-        return cls.from_dict(d)
+            raise PolicyFolderError(path.parent, path.name, f"not a spin-up law (kind {d.get('kind')!r})"[:300])
+        with _file_errors(path):
+            return cls.from_dict(d)
 
 
 @dataclass(frozen=True)
@@ -310,15 +327,17 @@ class SpinUpSchedule:
     @classmethod
     def load(cls, path: str | Path) -> "SpinUpSchedule":
         """A saved schedule, or a saved single law."""
-        d = json.loads(Path(path).read_text())
-        if d.get("kind") == "spin_up_law":
-            return cls.single(SpinUpLaw.from_dict(d))
-        if d.get("kind") != "spin_up_schedule":
-            raise ValueError(f"{path}: not a spin-up schedule or law (kind {d.get('kind')!r})")
-        return cls(tuple((math.inf if r["below_yaw_rate"] is None else float(r["below_yaw_rate"]), SpinUpLaw.from_dict(r["law"]))
-                         for r in d["regimes"]),
-                   tuple((math.inf if b["below_inertia_delta"] is None else float(b["below_inertia_delta"]),
-                          SpinUpLaw.from_dict(b["law"])) for b in d.get("inertia_bands") or ()))
+        path = Path(path)
+        d = read_json(path)
+        if d.get("kind") not in ("spin_up_law", "spin_up_schedule"):
+            raise PolicyFolderError(path.parent, path.name, f"not a spin-up schedule or law (kind {d.get('kind')!r})"[:300])
+        with _file_errors(path):
+            if d.get("kind") == "spin_up_law":
+                return cls.single(SpinUpLaw.from_dict(d))
+            return cls(tuple((math.inf if r["below_yaw_rate"] is None else float(r["below_yaw_rate"]), SpinUpLaw.from_dict(r["law"]))
+                             for r in d["regimes"]),
+                       tuple((math.inf if b["below_inertia_delta"] is None else float(b["below_inertia_delta"]),
+                              SpinUpLaw.from_dict(b["law"])) for b in d.get("inertia_bands") or ()))
 
 
 def stack_rows(laws: Sequence[SpinUpLaw], each: int) -> dict[str, np.ndarray]:
