@@ -47,13 +47,14 @@ import gymnasium as gym
 import numpy as np
 
 import propfail  # noqa: F401  (registers the ids)
+from propfail import _arguments as arguments
 from propfail._progress import progress_bar
 from propfail._version import __version__
 from reference import Reference
 
 __all__ = ["TARGETS", "Case", "machine_info", "timed", "take_turns", "round_ratio", "vector_case", "numpy_case",
            "numba_case", "single_case", "empty_case", "bench_vector", "bench_numpy", "bench_numba", "bench_single",
-           "bench_empty", "build_parser", "main"]
+           "bench_empty", "build_parser", "check_args", "main"]
 
 # The throughput targets (this project's 2-core reference machine); printed for comparison only.
 TARGETS = {"steps_4096": 1_000_000, "ratio_4096": 5.0, "ratio_1": 100.0, "single": 300_000}
@@ -398,33 +399,75 @@ def fmt(x: float) -> str:
     return f"{x:,.0f}" if x >= 100 else f"{x:.3g}"
 
 
+#: The largest action pool: --pool x the largest of --sizes pre-generated action rows (memory).
+MAX_POOL_ROWS = 1 << 24
+
+
 def build_parser(prog: str | None = None, default_out: str | None = None) -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--env-id", default="propfail/LoseOne-v0")
-    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096], help="batch sizes N")
-    ap.add_argument("--repeats", type=int, default=5, help="rounds; each contender runs one block per round (median reported)")
-    ap.add_argument("--min-time", type=float, default=1.0, help="minimum seconds per repeat")
-    ap.add_argument("--control-hz", type=float, default=100.0)
-    ap.add_argument("--physics-dt", type=float, default=0.001, help="RK4 step (s)")
-    ap.add_argument("--pool", type=int, default=64, help="distinct pre-generated action batches, cycled")
+    ids = ", ".join(k for k in gym.registry if k.startswith("propfail/"))
+    ap = arguments.OneLineParser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="Exit status: 0 done, 2 a bad argument (checked before anything runs), 1 a failed run.")
+    ap.add_argument("--env-id", default="propfail/LoseOne-v0", help=f"the task benchmarked (default: %(default)s): {ids}")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096],
+                    help=f"batch sizes N, each 1 to {arguments.MAX_NUM_ENVS:,} (default: %(default)s)")
+    ap.add_argument("--repeats", type=int, default=5,
+                    help="rounds, >= 1; each contender runs one block per round (median reported) (default: %(default)s)")
+    ap.add_argument("--min-time", type=float, default=1.0, help="minimum seconds per block, > 0 (default: %(default)s)")
+    ap.add_argument("--control-hz", type=float, default=100.0,
+                    help="control rate of the env and the references (Hz; the env's checks apply) (default: %(default)s)")
+    ap.add_argument("--physics-dt", type=float, default=0.001,
+                    help="RK4 step (s), at most the control period (default: %(default)s)")
+    ap.add_argument("--pool", type=int, default=64,
+                    help=f"distinct pre-generated action batches, cycled; >= 1, and pool x the largest N at most "
+                         f"{MAX_POOL_ROWS:,} (default: %(default)s)")
     ap.add_argument("--no-numpy", action="store_true", help="skip the numpy reference")
     ap.add_argument("--no-numba", action="store_true", help="skip the numba RK4 (skipped anyway without numba)")
     ap.add_argument("--no-single", action="store_true", help="skip the single env (and the empty env)")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0,
+                    help="seed of the envs (env i of N gets seed + i, below 2**63) and of the random actions (default: %(default)s)")
     where = f"default: {default_out}, relative to the current folder" if default_out else "default: none written"
     ap.add_argument("--out", "--json", dest="json", metavar="PATH", default=default_out,
-                    help=f"also write the results as JSON to PATH ({where})")
+                    help=f"also write the results as JSON to PATH, written once all is measured ({where})")
     ap.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     return ap
 
 
+def check_args(args: argparse.Namespace) -> None:
+    """Every flag against what it takes (a ValueError starting with the flag's name), the env's
+    config built once; runs and writes nothing."""
+    ids = [k for k in gym.registry if k.startswith("propfail/")]
+    arguments.choice("--env-id", args.env_id, ids, "env id")
+    for n in args.sizes:
+        arguments.integer("--sizes", n, 1, arguments.MAX_NUM_ENVS)
+    arguments.integer("--repeats", args.repeats, 1)
+    arguments.number("--min-time", args.min_time, 0.0, low_open=True)
+    arguments.integer("--pool", args.pool, 1)
+    if args.pool * max(args.sizes) > MAX_POOL_ROWS:
+        raise ValueError(f"--pool: {args.pool} x the largest --sizes {max(args.sizes)} is more than {MAX_POOL_ROWS:,} "
+                         "pre-generated action rows")
+    arguments.seed("--seed", args.seed, count=max(args.sizes))
+    for flag, value in (("--control-hz", args.control_hz), ("--physics-dt", args.physics_dt)):
+        arguments.number(flag, value, 0.0, low_open=True)
+    try:
+        arguments.env_kwargs("", gym.spec(args.env_id).kwargs, {"control_hz": args.control_hz, "physics_dt": args.physics_dt})
+    except ValueError as e:  # (the env names the field: name the flag)
+        msg = str(e).removeprefix(": ")
+        flag = "--physics-dt" if msg.startswith("physics_dt") or "control_hz" not in msg else "--control-hz"
+        raise ValueError(f"{flag}: {msg}") from None
+    if args.json:
+        arguments.output_path("--out", args.json, folder=False)
+
+
 def main(argv: list[str] | None = None, prog: str | None = None, default_out: str | None = None) -> int:
     """Runs the benchmark; `prog` names the command in `--help` and in the JSON's `command`
-    (default `python <script>`), `default_out` is the JSON written without `--out`."""
+    (default `python <script>`), `default_out` is the JSON written without `--out`. A bad
+    argument exits 2 (one line) before anything runs."""
     ap = build_parser(prog, default_out)
     args = ap.parse_args(argv)
-    if args.repeats < 1 or args.min_time <= 0 or args.pool < 1 or any(n < 1 for n in args.sizes):
-        ap.error("--repeats, --pool and --sizes must be >= 1, --min-time > 0")
+    try:
+        check_args(args)
+    except ValueError as e:
+        ap.error(str(e))
 
     kwargs = {"control_hz": args.control_hz, "physics_dt": args.physics_dt}
     info = machine_info()
@@ -512,12 +555,11 @@ def main(argv: list[str] | None = None, prog: str | None = None, default_out: st
         out = {"machine": info, "env_id": args.env_id, "control_hz": args.control_hz, "physics_dt": args.physics_dt,
                "repeats": args.repeats, "min_time": args.min_time, "command": " ".join([prog or f"python {os.path.relpath(sys.argv[0])}", *(sys.argv[1:] if argv is None else argv)]),
                "vector": rows, "single": single, "targets": TARGETS}
-        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
-        with open(args.json, "w") as f:
+        with arguments.staged_file(args.json) as tmp, open(tmp, "w") as f:  # (moved into place once written)
             json.dump(out, f, indent=2, default=str)
         print(f"\nwrote {os.path.abspath(args.json)}")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(arguments.guarded(main, f"python {os.path.relpath(sys.argv[0])}"))

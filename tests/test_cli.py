@@ -42,7 +42,7 @@ def test_overview_lists_every_subcommand():
         assert f"  {name} " in out.stdout
     assert run_cli().returncode == 2
     bad = run_cli("no-such-command")
-    assert bad.returncode == 2 and "unknown command" in bad.stderr
+    assert bad.returncode == 2 and "unknown command" in bad.stderr and len(bad.stderr.splitlines()) == 1
 
 
 @pytest.mark.parametrize("name", SUBCOMMANDS)
@@ -88,6 +88,23 @@ def test_evaluate_writes_into_out_and_prints_it(tmp_path):
     assert not (tmp_path / "results").exists(), "wrote into the current folder despite --out"
 
 
+def test_evaluate_into_an_existing_folder_writes_the_same_files(tmp_path):
+    """The files are written beside --out and moved there at the end: into a fresh folder or
+    one that exists (its other files kept), byte for byte the same figures."""
+    args = ["evaluate", "--episodes", "2", "--tasks", "LoseOne-v0", "--no-plots", "--quiet", "--no-learned"]
+    fresh, again = tmp_path / "fresh", tmp_path / "again"
+    again.mkdir()
+    (again / "notes.txt").write_text("kept")
+    (again / "metrics.json").write_text("stale")
+    for out_dir in (fresh, again):
+        out = run_cli(*args, "--out", str(out_dir))
+        assert out.returncode == 0, out.stderr
+    for name in ("metrics.json", "episodes.csv"):
+        assert (fresh / name).read_bytes() == (again / name).read_bytes(), name
+    assert (again / "notes.txt").read_text() == "kept"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["again", "fresh"]  # no staging folder left
+
+
 def test_evaluate_fails_when_a_requested_policy_is_missing(tmp_path):
     empty = tmp_path / "no_policies"
     empty.mkdir()
@@ -96,7 +113,8 @@ def test_evaluate_fails_when_a_requested_policy_is_missing(tmp_path):
                   env={"PROPFAIL_POLICIES": str(empty)})
     assert out.returncode == 1, (out.stdout, out.stderr)
     assert "propfail/LoseThree-v0" in out.stderr and "PROPFAIL_POLICIES" in out.stderr
-    assert not (out_dir / "metrics.json").exists()
+    assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
+    assert not out_dir.exists()  # (a failed evaluation leaves no folder)
     # --no-learned asks for none: the baseline alone is fine.
     ok = run_cli("evaluate", "--episodes", "1", "--tasks", "LoseThree-v0", "--no-plots", "--quiet", "--no-learned",
                  "--out", str(out_dir), env={"PROPFAIL_POLICIES": str(empty)})
@@ -105,9 +123,12 @@ def test_evaluate_fails_when_a_requested_policy_is_missing(tmp_path):
 
 
 def test_evaluate_rejects_bad_arguments():
-    assert run_cli("evaluate", "--tasks", "NoSuchTask").returncode == 2
-    assert run_cli("evaluate", "--episodes", "0").returncode == 2
-    assert run_cli("evaluate", "--env-kwargs", "[1]").returncode == 2
+    # (every flag of every subcommand, one line each: tests/test_cli_errors.py)
+    for args, flag in ((("--tasks", "NoSuchTask"), "--tasks"), (("--episodes", "0"), "--episodes"),
+                       (("--env-kwargs", "[1]"), "--env-kwargs")):
+        out = run_cli("evaluate", *args)
+        assert out.returncode == 2 and out.stderr.startswith(f"propfail evaluate: error: {flag}"), out.stderr
+        assert len(out.stderr.splitlines()) == 1
 
 
 def test_bench_writes_its_json_to_out(tmp_path):

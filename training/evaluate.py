@@ -7,7 +7,9 @@ randomised scenarios per task. The project's main job (`make evaluate`); the sam
 
 import sys
 
+from propfail._arguments import guarded
 from propfail.cli.evaluate import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # A bad argument: one line, exit status 2; a failed run: one line, exit status 1.
+    sys.exit(guarded(main, "evaluate.py"))

@@ -7,7 +7,11 @@ then a summary table; see `propfail.training.sweep` (or `--help`). Needs the `sw
 Local Ray by default (`--cpus`, default all); `--address auto` (or HOST:PORT) joins a cluster.
 """
 
+import sys
+
+from propfail._arguments import guarded
 from propfail.training.sweep import main
 
 if __name__ == "__main__":
-    main()
+    # A bad argument: one line, exit status 2; a failed run or trial: one line, exit status 1.
+    sys.exit(guarded(lambda: bool(main()) and 0, "sweep.py"))

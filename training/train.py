@@ -11,7 +11,11 @@ kwargs and curriculum), the policy, the logs and `summary.json`. `--ship` copies
 run into `python/propfail/policies/shipped/<EnvName>/` (or `$PROPFAIL_POLICIES/<EnvName>/`), where `propfail.load_policy(env_id)` finds it.
 """
 
+import sys
+
+from propfail._arguments import guarded
 from propfail.training.cli import main
 
 if __name__ == "__main__":
-    main()
+    # A bad argument: one line, exit status 2; a failed run: one line, exit status 1.
+    sys.exit(guarded(lambda: bool(main()) and 0, "train.py"))

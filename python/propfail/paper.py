@@ -9,7 +9,6 @@ tuning), and writes the Fig. 3 plot (angular velocity, primary axis, forces, rad
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import sys
@@ -18,6 +17,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from . import analysis as an
+from ._arguments import OneLineParser, output_path
 from ._core import Vehicle
 
 ONE, TWO, THREE = (4,), (2, 4), (2, 3, 4)
@@ -247,13 +247,23 @@ def plot_fig3(v: Vehicle, out: str) -> bool:
     return True
 
 
+#: The plot formats `--out` takes (by suffix; matplotlib's savefig picks the format from it).
+PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp")
+
+
 def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=prog or "python -m propfail.paper", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog=prog or "python -m propfail.paper", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=os.path.join("figures", "fig3_rho_sweep.png"),
-                    help="path of the Fig. 3 plot (default: %(default)s, relative to the current folder)")
+                    help=f"path of the Fig. 3 plot, one of {', '.join(PLOT_SUFFIXES)} (default: %(default)s, relative to the "
+                         "current folder)")
     ap.add_argument("--markdown", action="store_true", help="print the tables as markdown (for RESULTS.md)")
     ap.add_argument("--no-plot", action="store_true", help="do not write the plot")
     args = ap.parse_args(argv)
+    if not args.no_plot:
+        try:
+            output_path("--out", args.out, folder=False, suffixes=PLOT_SUFFIXES)
+        except ValueError as e:
+            ap.error(str(e))
     v = Vehicle.paper() if hasattr(Vehicle, "paper") else Vehicle()
     print_table(all_rows(v), args.markdown)
     if not args.no_plot and plot_fig3(v, args.out):

@@ -8,7 +8,12 @@
     propfail bench [--out throughput.json] ...          env throughput vs a numpy RK4
 
 `propfail <command> --help` gives each command's arguments and its `--out` default (relative
-to the current folder); every command prints where it wrote at the end.
+to the current folder); every command prints where it wrote at the end. A command writes its
+output beside its place and moves it there at the end, so a failed one leaves nothing behind.
+
+Exit status: 0 done; 2 a bad argument (one line on stderr, `propfail <command>: error: ...`,
+naming the flag and what it takes), checked before anything runs or is written; 1 a failed run
+(one line the same way; PROPFAIL_TRACEBACK=1 shows the traceback instead); 130 interrupted.
 """
 
 from __future__ import annotations
@@ -17,12 +22,13 @@ import sys
 from typing import Callable, Sequence
 
 from .. import paper
+from .._arguments import describe, guarded
 from .._benchmarks import load_bench
 from .._version import __version__
 from ..training import cli as train_cli, sweep
 from . import animate, evaluate
 
-__all__ = ["COMMANDS", "main"]
+__all__ = ["COMMANDS", "main", "guarded", "describe"]
 
 PROG = "propfail"
 
@@ -41,22 +47,17 @@ def _animate(argv: list[str], prog: str) -> int:
 
 
 def _train(argv: list[str], prog: str) -> int:
-    run = train_cli.main(argv, prog=prog)
-    print(f"\nrun folder: {run.resolve()}", flush=True)
+    train_cli.main(argv, prog=prog)  # (prints the run folder last but --ship's line)
     return 0
 
 
 def _sweep(argv: list[str], prog: str) -> int:
-    sweep.main(argv, prog=prog)  # (prints the summary table's path; a failed trial exits 1)
+    sweep.main(argv, prog=prog)  # (prints the summary table's path; a failed trial raises)
     return 0
 
 
 def _bench(argv: list[str], prog: str) -> int:
-    try:
-        bench = load_bench()
-    except ImportError as e:
-        print(f"{prog}: {e}", file=sys.stderr)
-        return 1
+    bench = load_bench()  # (an ImportError in a wheel: one line, exit status 1)
     return bench.main(argv, prog=prog, default_out="throughput.json")
 
 
@@ -86,16 +87,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "--help", "help"):
         print(usage())
+        if not args:
+            print(f"{PROG}: error: no command given; one of: {', '.join(COMMANDS)}", file=sys.stderr)
         return 0 if args else 2
     if args[0] == "--version":
         print(f"{PROG} {__version__}")
         return 0
     name, rest = args[0], args[1:]
     if name not in COMMANDS:
-        print(usage(), file=sys.stderr)
-        print(f"\n{PROG}: error: unknown command {name!r}", file=sys.stderr)
+        print(f"{PROG}: error: unknown command {name!r}; one of: {', '.join(COMMANDS)} ({PROG} --help says what each does)",
+              file=sys.stderr)
         return 2
     # argparse's --help and usage errors leave through SystemExit (status 0 and 2).
-    rc = COMMANDS[name][1](rest, f"{PROG} {name}")
-    return int(rc or 0)
+    prog = f"{PROG} {name}"
+    runner = COMMANDS[name][1]
+    return guarded(lambda: runner(rest, prog), prog)
 

@@ -13,6 +13,7 @@ MP4 (H.264) through imageio-ffmpeg.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import sys
 from pathlib import Path
@@ -21,11 +22,16 @@ from typing import Any, Sequence
 import gymnasium as gym
 import numpy as np
 
+from .. import _arguments as arguments
 from ..policies import LqrPolicy, load_policy
 from ..render.view import EnvView
 
 POLICIES = ("lqr", "learned", "both")
 LABELS = {"lqr": "LQR", "learned": "learned"}
+#: `--fps` at most this (a frame more often than the control rate only repeats one).
+MAX_FPS = 120.0
+#: `--seconds` x `--fps` at most this many frames (each panel's frames are held in memory).
+MAX_FRAMES = 10_000
 
 
 def _policy(name: str, env_id: str, env: Any) -> Any:
@@ -35,13 +41,15 @@ def _policy(name: str, env_id: str, env: Any) -> Any:
 
 
 def episode_frames(env_id: str, policy: str, *, seed: int = 0, seconds: float = 4.0, fps: float = 15.0,
-                   size: Any = 240, label: str | None = None, env_kwargs: dict[str, Any] | None = None) -> list[np.ndarray]:
+                   size: Any = 240, label: str | None = None, env_kwargs: dict[str, Any] | None = None,
+                   loaded: Any = None) -> list[np.ndarray]:
     """`round(seconds * fps)` frames of one seeded episode of `env_id` flown by `policy`
-    ("lqr" or "learned"); the first frame is the reset state."""
+    ("lqr" or "learned"; `loaded`: that policy, already loaded); the first frame is the reset
+    state."""
     env = gym.make(env_id, **(env_kwargs or {}))
     core: Any = env.unwrapped
     view = EnvView(core.batch, core.config, "rgb_array", size=size, label=label)
-    pol = _policy(policy, env_id, env)
+    pol = loaded if loaded is not None else _policy(policy, env_id, env)
     n_frames = max(1, int(round(seconds * fps)))
     control_hz = float(core.config.control_hz)
     obs, _ = env.reset(seed=seed)
@@ -104,47 +112,82 @@ def write(path: str | Path, frames: Sequence[np.ndarray], fps: float) -> Path:
     return path
 
 
-def parse_args(argv: Sequence[str] | None = None, prog: str = "propfail animate") -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog=prog, description="Render an episode to a GIF or MP4.")
-    p.add_argument("--env-id", default="propfail/LoseThree-v0", help="registered env id (default: %(default)s)")
+def build_parser(prog: str = "propfail animate") -> argparse.ArgumentParser:
+    p = arguments.OneLineParser(prog=prog, description="Render an episode to a GIF or MP4.",
+                                epilog="Exit status: 0 done, 2 a bad argument (checked before anything is rendered), 1 a "
+                                       "failed run (no policy for the env, a missing extra); the file is written once "
+                                       "all frames are drawn.")
+    ids = ", ".join(k for k in gym.registry if k.startswith("propfail/"))
+    p.add_argument("--env-id", default="propfail/LoseThree-v0", help=f"registered env id (default: %(default)s): {ids}")
     p.add_argument("--policy", choices=POLICIES, default="both", help="lqr, learned, or both side by side (default: %(default)s)")
-    p.add_argument("--seed", type=int, default=0, help="reset seed of every env (default: %(default)s)")
-    p.add_argument("--seconds", type=float, default=4.0, help="simulated seconds (default: %(default)s)")
-    p.add_argument("--fps", type=float, default=15.0, help="frames per second of the file (default: %(default)s)")
-    p.add_argument("--size", type=int, default=240, help="pixels of each square panel (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="reset seed of every env, in [0, 2**63) (default: %(default)s)")
+    p.add_argument("--seconds", type=float, default=4.0, help="simulated seconds, > 0 (default: %(default)s)")
+    p.add_argument("--fps", type=float, default=15.0,
+                   help=f"frames per second of the file, > 0 and <= {MAX_FPS:g}; seconds x fps at most {MAX_FRAMES:,} frames "
+                        "(default: %(default)s)")
+    p.add_argument("--size", type=int, default=240, help="pixels of each square panel, 16 to 4096 (default: %(default)s)")
     p.add_argument("--out", default="spinup.gif", help="output path, .gif or .mp4 (default: %(default)s)")
+    return p
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """Every flag against what it takes (a ValueError starting with the flag's name)."""
+    ids = [k for k in gym.registry if k.startswith("propfail/")]
+    arguments.choice("--env-id", args.env_id, ids, "env id")
+    arguments.seed("--seed", args.seed)
+    arguments.number("--seconds", args.seconds, 0.0, low_open=True)
+    arguments.number("--fps", args.fps, 0.0, MAX_FPS, low_open=True)
+    frames = round(args.seconds * args.fps)
+    if frames > MAX_FRAMES:
+        raise ValueError(f"--seconds/--fps: {args.seconds:g} s x {args.fps:g} fps is {frames:,} frames; at most {MAX_FRAMES:,}")
+    arguments.integer("--size", args.size, 16, 4096)
+    arguments.output_path("--out", args.out, folder=False, suffixes=(".gif", ".mp4"))
+
+
+def parse_args(argv: Sequence[str] | None = None, prog: str = "propfail animate") -> argparse.Namespace:
+    p = build_parser(prog)
     args = p.parse_args(argv)
-    if not (args.seconds > 0 and math.isfinite(args.seconds)):
-        p.error(f"--seconds: must be > 0, got {args.seconds}")
-    if not (args.fps > 0 and math.isfinite(args.fps)):
-        p.error(f"--fps: must be > 0, got {args.fps}")
-    if not 16 <= args.size <= 4096:
-        p.error(f"--size: must be in [16, 4096], got {args.size}")
-    if Path(args.out).suffix.lower() not in (".gif", ".mp4"):
-        p.error(f"--out: expected a .gif or .mp4 path, got {args.out!r}")
-    if args.env_id not in gym.registry:
-        known = sorted(k for k in gym.registry if k.startswith("propfail/"))
-        p.error(f"--env-id: unknown id {args.env_id!r} (propfail's: {', '.join(known)})")
+    try:
+        check_args(args)
+    except ValueError as e:
+        p.error(str(e))
     return args
 
 
+def _needs_writer(suffix: str) -> None:
+    """An ImportError naming the render extra where the writer of `suffix` is missing."""
+    try:
+        import imageio.v3  # noqa: F401
+    except ImportError:
+        raise ImportError("animate needs imageio, which is not installed: pip install \"propfail[render]\"") from None
+    if suffix == ".mp4" and importlib.util.find_spec("imageio_ffmpeg") is None:
+        raise ImportError("an .mp4 needs imageio-ffmpeg, which is not installed: pip install \"propfail[render]\" "
+                          "(or write a .gif)")
+
+
 def main(argv: Sequence[str] | None = None, prog: str = "propfail animate") -> int:
+    """Parses, renders, writes `--out` (through a temporary file beside it); returns the exit
+    status. A bad argument exits 2 (one line) before anything is rendered; a learned policy
+    that cannot be loaded or a missing extra is an error (one line, status 1) before too."""
     args = parse_args(argv, prog)
     names = ["lqr", "learned"] if args.policy == "both" else [args.policy]
     try:
+        _needs_writer(Path(args.out).suffix.lower())
+        learned = load_policy(args.env_id) if "learned" in names else None  # (before anything is rendered)
         panels = [
             episode_frames(args.env_id, name, seed=args.seed, seconds=args.seconds, fps=args.fps, size=args.size,
-                           label=LABELS[name])
+                           label=LABELS[name], loaded=learned if name == "learned" else None)
             for name in names
         ]
-    except (ValueError, FileNotFoundError, ImportError) as exc:  # no policy for this env, a missing extra
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+    except (ValueError, OSError, ImportError) as exc:  # no policy for this env, a missing extra
+        print(f"{prog}: error: {arguments.one_line(exc)}", file=sys.stderr)
         return 1
     frames = side_by_side(panels) if len(panels) > 1 else panels[0]
-    path = write(args.out, frames, args.fps)
-    print(path)
+    with arguments.staged_file(args.out) as tmp:
+        write(tmp, frames, args.fps)
+    print(Path(args.out))
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(arguments.guarded(main, "python -m propfail.cli.animate"))

@@ -1,5 +1,5 @@
 """Seeds x hyperparameters as Ray Tune trials (`training/sweep.py`, `propfail sweep`; needs the
-`sweep` extra: `pip install -e ".[sweep]"`).
+`sweep` extra: `pip install "propfail[sweep]"`, or `pip install -e ".[sweep]"` in a clone).
 
     python training/sweep.py --env-id propfail/LoseOne-v0 --algo ppo --seeds 0 1 2 \\
         --grid '{"learning_rate": [3e-4, 1e-4]}' --out sweeps/lr --total-steps 2000000
@@ -12,6 +12,10 @@ ones. Options the sweep does not know are passed to every trial as train.py opti
 `--` is such an option too (`{"--total-steps": [1e6, 2e6]}`), the others are hyperparameters. At the end the trials'
 `summary.json` are collected into `<out>/summary.csv` and `<out>/summary.md`, best first by the
 run's headline metric (`headline`). Ray Tune's own records go to `<out>/ray/`.
+
+Every argument, the trials' train.py options included, is checked before anything is written
+(a bad one: one line, exit status 2); a trial that fails is a row with its error in the table
+and the sweep's exit status is 1.
 
 Ray: a local instance with `--cpus` CPUs (default all) by default; `--address auto` or
 `--address ray://HOST:10001` joins an existing cluster. On a cluster every node needs propfail
@@ -29,11 +33,13 @@ import math
 import os
 import re
 import shlex
+import shutil
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 import yaml
+from .. import _arguments as arguments
 from . import cli as train_cli
 from .runs import write_yaml
 
@@ -48,8 +54,8 @@ def _ray():
         import ray
         from ray import tune
     except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ImportError("propfail sweep needs Ray Tune: install the `sweep` extra (pip install -e \".[sweep]\", "
-                          "or pip install \"ray[tune]>=2.9\")") from e
+        raise ImportError("a sweep needs Ray Tune, which is not installed: pip install \"propfail[sweep]\" "
+                          "(or pip install \"ray[tune]>=2.9\")") from e
     return ray, tune
 
 
@@ -79,7 +85,11 @@ def load_grid(grid: str | None) -> dict[str, list[Any]]:
             raise ValueError(f"--grid: neither a file nor JSON ({e})") from None
     if not isinstance(data, dict):
         raise ValueError("--grid: expected an object of hyperparameter -> list of values")
-    return {str(k): list(v) if isinstance(v, (list, tuple)) else [v] for k, v in data.items()}
+    out = {str(k): list(v) if isinstance(v, (list, tuple)) else [v] for k, v in data.items()}
+    empty = [k for k, v in out.items() if not v]
+    if empty:
+        raise ValueError(f"--grid: {', '.join(empty)}: no values (a sweep of no trials)")
+    return out
 
 
 def _slug(value: Any) -> str:
@@ -100,7 +110,10 @@ def plan(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list[Any]
     for opt in train_argv:
         if opt.split("=")[0] in _OWN_TRAIN_OPTIONS or opt.split("=")[0] in ("--no-ship",):
             raise ValueError(f"{opt}: a sweep sets it per trial (use --seeds and --out)")
-    base = train_cli.parse_args(["--env-id", env_id, "--algo", algo, *train_argv])  # (errors now, not in every trial)
+    try:  # (errors now, not in every trial)
+        base = train_cli.parse_args(["--env-id", env_id, "--algo", algo, *train_argv], exit_on_error=False)
+    except ValueError as e:
+        raise ValueError(str(e)) from None
     base_params = json.loads(base.params)
     train_argv = _without_params(train_argv)  # (each trial's --params is the sweep's with its point on top)
     out = Path(out).resolve()
@@ -118,7 +131,10 @@ def plan(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list[Any]
             argv = ["--env-id", env_id, "--algo", algo, "--no-progress-bar", *train_argv, *options,
                     "--params", json.dumps(params), "--seed", str(seed), "--out", str(out / name)]
             if options:
-                train_cli.parse_args(argv)  # (a grid option's error now)
+                try:  # (a grid option's error now)
+                    train_cli.parse_args(argv, exit_on_error=False)
+                except ValueError as e:
+                    raise ValueError(f"--grid: trial {name}: {e}") from None
             trials.append(Trial(name, int(seed), point, argv))
     return trials
 
@@ -271,7 +287,7 @@ def run_sweep(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list
             if address:
                 ray.init(address=address)
             else:
-                ray.init(address="local", num_cpus=cpus or os.cpu_count(), include_dashboard=False)
+                ray.init(address="local", num_cpus=os.cpu_count() if cpus is None else cpus, include_dashboard=False)
             started = True
         try:
             tuner = tune.Tuner(
@@ -302,53 +318,99 @@ def run_sweep(env_id: str, algo: str, seeds: Sequence[int], grid: dict[str, list
     return csv_path, rows
 
 
-def parse_args(argv: list[str] | None = None, prog: str | None = None) -> tuple[argparse.Namespace, list[str]]:
-    parser = argparse.ArgumentParser(
+def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
+    paragraphs = __doc__.split("\n\n")
+    parser = arguments.OneLineParser(
         prog=prog, allow_abbrev=False, formatter_class=argparse.RawDescriptionHelpFormatter,
-        description=__doc__.split("\n")[0],
-        epilog="Any other option is a train.py option given to every trial (python training/train.py --help), e.g. "
-               "--total-steps 2000000 --env-kwargs '{...}' --params '{...}' (the grid's values go on top).\n\n" + __doc__.split("\n\n", 2)[2])
-    parser.add_argument("--env-id", default="propfail/LoseThree-v0", help="the task (default %(default)s)")
-    parser.add_argument("--algo", default="ppo", help="ppo, sac or cmaes (default %(default)s)")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="the seeds (default 0)")
+        description=paragraphs[0].replace("\n", " "),
+        epilog="Any other option is a train.py option given to every trial (propfail train --help), e.g. "
+               "--total-steps 2000000 --env-kwargs '{...}' --params '{...}' (the grid's values go on top).\n\n"
+               + "\n\n".join(paragraphs[2:]))
+    parser.add_argument("--env-id", default="propfail/LoseThree-v0", help="the task (default %(default)s; propfail train --help lists them)")
+    parser.add_argument("--algo", default="ppo", help="ppo, sac, cmaes or dagger, as the env id takes (default %(default)s)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0],
+                        help=f"the seeds, each in [0, {arguments._power_of_two(train_cli.SEED_LIMIT)}) (default 0)")
     parser.add_argument("--grid", default=None,
                         help="hyperparameter -> list of values, JSON (e.g. '{\"learning_rate\": [3e-4, 1e-4]}') or a YAML/JSON file")
     parser.add_argument("--out", required=True, help="the sweep folder: <out>/<trial>/ run folders, summary.csv/.md, ray/")
     parser.add_argument("--address", default=None, help="an existing Ray cluster (auto, HOST:PORT, ray://HOST:10001); default a local one")
-    parser.add_argument("--cpus", type=int, default=None, help="CPUs of the local Ray instance (default os.cpu_count())")
-    parser.add_argument("--cpus-per-trial", type=float, default=1.0, help="CPUs each trial reserves (default 1)")
-    parser.add_argument("--gpus-per-trial", type=float, default=0.0, help="GPUs each trial reserves (default 0; with --device cuda)")
+    parser.add_argument("--cpus", type=int, default=None, help="CPUs of the local Ray instance, >= 1 (default os.cpu_count())")
+    parser.add_argument("--cpus-per-trial", type=float, default=1.0, help="CPUs each trial reserves, > 0 (default 1)")
+    parser.add_argument("--gpus-per-trial", type=float, default=0.0, help="GPUs each trial reserves, >= 0 (default 0; with --device cuda)")
     parser.add_argument("--resume", action="store_true", help="skip trials whose run folder has a summary.json")
     parser.add_argument("--ray-verbose", type=int, default=1, help="Ray Tune verbosity 0-3 (default 1)")
-    return parser.parse_known_args(argv)
+    return parser
+
+
+def parse_args(argv: list[str] | None = None, prog: str | None = None) -> tuple[argparse.Namespace, list[str]]:
+    """The sweep's own arguments (checked: a bad one exits 2 with one line) and the rest (the
+    trials' train.py options, checked by `main` through train.py's own checks)."""
+    return _parse(build_parser(prog), argv)
+
+
+def _parse(parser: argparse.ArgumentParser, argv: list[str] | None) -> tuple[argparse.Namespace, list[str]]:
+    ns, rest = parser.parse_known_args(argv)
+    try:
+        check_args(ns)
+    except ValueError as e:
+        parser.error(str(e))
+    return ns, rest
+
+
+def check_args(ns: argparse.Namespace) -> None:
+    """The sweep's own flags (a ValueError starting with the flag's name); writes nothing."""
+    for s in ns.seeds:
+        arguments.seed("--seeds", s, limit=train_cli.SEED_LIMIT)
+    if len(set(ns.seeds)) != len(ns.seeds):
+        raise ValueError(f"--seeds: each seed once, got {ns.seeds}")
+    if ns.cpus is not None:
+        arguments.integer("--cpus", ns.cpus, 1)
+    arguments.number("--cpus-per-trial", ns.cpus_per_trial, 0.0, low_open=True)
+    arguments.number("--gpus-per-trial", ns.gpus_per_trial, 0.0)
+    if ns.cpus is not None and ns.cpus_per_trial > ns.cpus:
+        raise ValueError(f"--cpus-per-trial: {ns.cpus_per_trial:g} is more than the {ns.cpus} --cpus; no trial could start")
+    arguments.integer("--ray-verbose", ns.ray_verbose, 0, 3)
+    arguments.output_path("--out", ns.out, folder=True)
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> Path:
     """`propfail sweep` / `training/sweep.py`: runs the sweep, prints and returns the summary
-    table's path (exit status 1 when a trial failed)."""
-    ns, train_argv = parse_args(argv, prog)
+    table's path. A bad argument (the trials' train.py options included) exits 2 with one line
+    before anything is written; a missing Ray is an ImportError, a failed trial a RuntimeError
+    naming it (`propfail sweep`: one line, exit status 1)."""
+    parser = build_parser(prog)
+    ns, train_argv = _parse(parser, argv)
     try:
         grid = load_grid(ns.grid)
-    except ValueError as e:
-        sys.exit(f"{prog or 'sweep'}: {e}")
+    except (ValueError, OSError, yaml.YAMLError) as e:
+        msg = arguments.one_line(e)
+        parser.error(msg if msg.startswith("--grid") else f"--grid: {msg}")
     try:
-        _ray()
-    except ImportError as e:
-        sys.exit(f"{prog or 'sweep'}: {e}")
+        plan(ns.env_id, ns.algo, ns.seeds, grid, ns.out, train_argv)  # (the trials' train.py options checked)
+    except ValueError as e:
+        parser.error(arguments.one_line(e))
+    _ray()
+    out = Path(ns.out)
+    existed = out.exists()
     try:
         csv_path, rows = run_sweep(ns.env_id, ns.algo, ns.seeds, grid, ns.out, train_argv, address=ns.address, cpus=ns.cpus,
                                    cpus_per_trial=ns.cpus_per_trial, gpus_per_trial=ns.gpus_per_trial, resume=ns.resume, verbose=ns.ray_verbose)
-    except (FileExistsError, ValueError) as e:
-        sys.exit(f"{prog or 'sweep'}: {e}")
+    except FileExistsError as e:
+        parser.error(f"--out: {arguments.one_line(e)}")
+    except BaseException:
+        # Nothing half-written: a sweep folder this call made goes again unless a trial finished in it.
+        if not existed and out.is_dir() and not any(out.glob("*/summary.json")):
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     (csv_path.parent / "command.txt").write_text(shlex.join(["python", "-m", __name__, *(sys.argv[1:] if argv is None else argv)]) + "\n")
     failed = [r["trial"] for r in rows if r["status"] != "ok"]
     print("\n" + csv_path.with_suffix(".md").read_text(), flush=True)
     print(f"[sweep] {len(rows) - len(failed)}/{len(rows)} trials done; summary: {csv_path} and {csv_path.with_suffix('.md')}", flush=True)
     if failed:
-        print(f"[sweep] failed: {', '.join(failed)}", file=sys.stderr, flush=True)
-        raise SystemExit(1)
+        raise RuntimeError(f"{len(failed)} of {len(rows)} trials failed ({', '.join(failed)}); their errors are in "
+                           f"{csv_path.with_suffix('.md')}")
     return csv_path
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(arguments.guarded(lambda: bool(main()) and 0, "python -m propfail.training.sweep"))
