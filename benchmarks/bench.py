@@ -333,14 +333,16 @@ class _EmptyEnv(gym.Env):
 
 
 def empty_case(env_id: str, kwargs: dict[str, Any], pool: int, seed: int) -> Case:
-    """An empty env with `env_id`'s spaces through ``gymnasium.make`` (the same default
-    wrappers: PassiveEnvChecker, OrderEnforcing), stepped as `single_case` steps the env."""
+    """An empty env with `env_id`'s spaces through ``gymnasium.make``, registered with the same
+    wrapper settings as `env_id` (its order enforcing and env checker on or off alike), stepped as
+    `single_case` steps the env."""
     probe = gym.make(env_id, **kwargs)
+    spec = gym.spec(env_id)
     spaces = {"observation_space": probe.observation_space, "action_space": probe.action_space}
     probe.close()
-    name = "propfail-bench/Empty-v0"
+    name = f"propfail-bench/Empty-{int(spec.order_enforce)}{int(spec.disable_env_checker)}-v0"
     if name not in gym.registry:
-        gym.register(name, entry_point=_EmptyEnv)
+        gym.register(name, entry_point=_EmptyEnv, order_enforce=spec.order_enforce, disable_env_checker=spec.disable_env_checker)
     env = gym.make(name, **spaces)
     # Its one constant observation is what makes it the cheapest env possible, and the one thing
     # the env checker warns about (on its first steps): those steps run here, the warning muted.

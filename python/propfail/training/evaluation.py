@@ -30,7 +30,7 @@ from ..envs.scenario import ANY, ONE_OR_TWO, SCENARIOS, Scenario, scenario
 from ..envs.success import (detection_metrics, episode_metrics, healthy_spin_up, response_delay, summarise,
                       summarise_detections)
 import gymnasium as gym
-from ..policies import LqrPolicy, RecoveryController, env_config, load_policy, policy_root
+from ..policies import PolicyFolderError, LqrPolicy, RecoveryController, env_config, load_policy, policy_root
 from ..policies.spinup import DetectedSpinUp
 from .plots import plot_bars, plot_trajectories
 
@@ -209,7 +209,7 @@ def load_learned(env_id: str, path: str | None = None, say: Callable[[str], None
     """The shipped (or `path`'s) learned policy, or None (said why) where there is none."""
     try:
         return load_policy(env_id, path)
-    except (FileNotFoundError, ImportError) as e:
+    except (FileNotFoundError, ImportError, PolicyFolderError) as e:
         say(f"  (no learned policy for {env_id}: {e})")
         return None
 

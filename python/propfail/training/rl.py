@@ -164,7 +164,7 @@ def train(args: Any, hp: dict[str, Any], new_run: Callable[[], Path]) -> Path:
                                     "return_mean": float(np.mean([e["r"] for e in model.ep_info_buffer])),
                                     "length_mean": float(np.mean([e["l"] for e in model.ep_info_buffer]))}
     write_json(run / "summary.json", summary)
-    print(f"[train] done in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s): {run}", flush=True)
+    print(f"[train] done in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s)", flush=True)  # (the command prints the run folder once it is in place)
     return run
 
 

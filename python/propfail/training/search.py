@@ -137,7 +137,7 @@ def train(args: Any, hp: dict[str, Any], run: Path) -> Path:
     write_json(run / "summary.json", summary)
     if writer is not None:
         writer.close()
-    print(f"[train] done in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s): {run}", flush=True)
+    print(f"[train] done in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s)", flush=True)  # (the command prints the run folder once it is in place)
     return run
 
 
