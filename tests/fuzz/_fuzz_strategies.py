@@ -1054,3 +1054,332 @@ def policy_op(draw, n: int, single: bool):
     det, td = draw(st.one_of(st.sampled_from(["__absent__"] * 4 + [True, False, np.bool_(False)]).map(lambda d: (d, VALID)),
                              st.sampled_from(["yes", 1, None, 0.0]).map(lambda d: (d, TYPE))))
     return ("predict", obs, es, det, combine([tc, te, td], strict=True))
+
+
+# ----------------------------------------------------------------------------- second pass: the newer surfaces
+# (failure schedules, randomisation keywords, delays against the memory cap, render arguments,
+# policy folders, the command line)
+
+SCHEDULE_TIMES = [0.0, 0.0, 0.05, 0.1, 0.2, 0.3]
+
+
+def schedule_counts(events: list[dict]) -> tuple[int, int, bool]:
+    """(most lost at once after each instant's events, the same with an instant's losses applied
+    before its restores, whether a propeller gets two values at one instant)."""
+    eff = [1.0] * 4
+    most_after = most_losses_first = 0
+    ambiguous = False
+    for t in sorted({e["time"] for e in events}):
+        group = [e for e in events if e["time"] == t]
+        props = [e["propeller"] for e in group]
+        ambiguous |= len(set(props)) < len(props) and len({(e["propeller"], e["effectiveness"]) for e in group}) > len(set(props))
+        losses_first = list(eff)
+        for e in group:
+            if e["effectiveness"] == 0.0:
+                losses_first[e["propeller"] - 1] = 0.0
+        most_losses_first = max(most_losses_first, sum(x == 0.0 for x in losses_first))
+        for e in group:
+            eff[e["propeller"] - 1] = e["effectiveness"]
+        most_after = max(most_after, sum(x == 0.0 for x in eff))
+    return most_after, max(most_losses_first, most_after), ambiguous
+
+
+@st.composite
+def schedule_case(draw):
+    """failures= as a list, tuple, iterator, generator or endless iterator of events that lose
+    and restore propellers (more than three at once too), or a draw {case, time, gap}; with
+    failure_time / lost beside it now and then; through EnvConfig, the single or the vector env."""
+    via = draw(st.sampled_from(["config", "single", "single", "vector"]))
+    names = ["failures", "time", "propeller", "effectiveness", "case", "gap", "weights"]
+    extra, tags = {}, []
+    if draw(st.integers(0, 3)) == 0:
+        k, v, t = draw(st.sampled_from([("failure_time", 0.0, MAYBE), ("failure_time", 3.0, VALUE), ("failure_time", 0.5, VALUE),
+                                         ("lost", (2,), VALUE), ("lost", (), MAYBE)]))
+        extra[k] = v
+        tags.append(t)
+        names += ["failure_time", "lost"]
+    if draw(st.integers(0, 4)) == 0:  # a draw
+        case = draw(st.sampled_from(["any", "any", "successive", "any-one", "any-three", "any-one-or-pair"]))
+        t0 = draw(st.sampled_from([0.0, 0.1, 0.25]))
+        d = {"case": case, "time": [t0, t0 + draw(st.sampled_from([0.0, 0.0, 0.1]))]}
+        gap = draw(st.sampled_from([None, None, [0.0, 0.0], [0.05, 0.1], [0.1, 0.1]]))
+        if gap is not None:
+            d["gap"] = gap
+        successive_only = False
+        if case == "any" and draw(st.booleans()):
+            d["weights"] = {"any-one": 0.0, "any-opposing-pair": 0.0, "any-three": 0.0}
+            successive_only = True
+        tag = VALUE if case == "successive" and gap is None else VALID
+        return {"kind": "schedule", "via": via, "failures": d, "extra": extra, "tag": combine(tags + [tag], strict=True),
+                "names": tuple(names), "draw": True, "no_gap": gap is None,
+                "successive_only": successive_only or case == "successive", "seed0": draw(st.integers(0, 2 ** 32))}
+    n = draw(st.sampled_from([1, 1, 2, 3, 4, 5, 6, 8, 9]))
+    events = []
+    for _ in range(n):
+        t = draw(st.one_of(st.sampled_from(SCHEDULE_TIMES), st.integers(0, 40).map(lambda i: i / 100)))
+        e = draw(st.sampled_from([0.0, 0.0, 0.0, 1.0, 1.0, 0.3, 0.5])) if draw(st.integers(0, 4)) else draw(st.floats(0.0, 1.0))
+        events.append({"time": t, "propeller": draw(st.integers(1, 4)), "effectiveness": e})
+    if draw(st.booleans()):  # each propeller's effectiveness only falls (failures that accumulate)
+        for p in range(1, 5):
+            mine = sorted((e for e in events if e["propeller"] == p), key=lambda e: e["time"])
+            for a, b in zip(mine, mine[1:]):
+                b["effectiveness"] = min(b["effectiveness"], a["effectiveness"])
+    if draw(st.integers(0, 3)) == 0:  # a loss and a restore of one propeller, then a loss again
+        p, t = draw(st.integers(1, 4)), draw(st.sampled_from([0.0, 0.05, 0.1]))
+        events[: 0] = [{"time": t, "propeller": p, "effectiveness": 0.0},
+                       {"time": t + 0.1, "propeller": p, "effectiveness": 1.0}]
+        if draw(st.booleans()):  # lose-4 / restore-4 / lose the other three
+            events += [{"time": t + 0.2, "propeller": q, "effectiveness": 0.0} for q in range(1, 5) if q != p]
+    events = events[:10]
+    after, losses_first, ambiguous = schedule_counts(events)
+    if len(events) > 8 or after > 3:
+        tag = VALUE
+    elif losses_first > 3 or ambiguous:
+        tag = MAYBE
+    else:
+        tag = VALID
+    form = draw(st.sampled_from(["list", "list", "tuple", "iter", "generator", "repeat", "chain_repeat", "bad_item"]))
+    if form in ("repeat", "chain_repeat"):
+        tag = VALUE  # endless: more than 8 events, must be refused without reading it all
+    if form == "bad_item":
+        tag = TYPE if tag != VALUE else ERROR
+    return {"kind": "schedule", "via": via, "failures": ("__events__", form, events), "extra": extra,
+            "tag": combine(tags + [tag], strict=True), "names": tuple(names), "draw": False, "ambiguous": ambiguous,
+            "events": events, "seed0": draw(st.integers(0, 2 ** 32))}
+
+
+def randomisation_keywords() -> list[str]:
+    """The keywords drawn at random per episode, from EnvConfig.parameters(): a value or a range,
+    the init_* spreads, random_yaw, com_offset_max."""
+    import propfail
+
+    out = []
+    for name, _default, _unit, doc in propfail.EnvConfig.parameters():
+        if "range" in doc or name.startswith("init_") or "random" in doc or name in ("com_offset_max", "random_yaw"):
+            out.append(name)
+    return sorted(set(out))
+
+
+RANGED = ["f_max", "mass_scale", "inertia_scale", "motor_time_scale", "kappa_f_scale", "arm_length_scale", "start_yaw_rate"]
+RAND_VALUES = [0.0, 1e-300, 1e-6, 0.01, 0.05, 0.1, 0.2, 0.5, 0.9, 1.0, 1.1, 1.5, 2.0, 3.0, 5.0, 10.0, 100.0, 1e6, 1e300,
+               1.5707963, 1.5707964, 3.2, -0.0]
+
+
+@st.composite
+def rand_value(draw, key: str):
+    """(value, tag) of one randomisation keyword: fixed or a (lo, hi) range, at and beyond the
+    limits."""
+    any_sign = key == "start_yaw_rate"
+    if key == "random_yaw":
+        return draw(bool_kw())
+
+    def scalar():
+        return draw(st.one_of(st.sampled_from(RAND_VALUES), st.floats(0.0, 10.0), st.floats(0.0, 1e3)))
+
+    kind = draw(st.sampled_from(["fixed"] * 4 + ["range"] * (4 if key in RANGED else 0) + ["neg", "nonfinite", "wrong"]))
+    if kind == "neg":
+        v = draw(st.sampled_from([-1e-9, -0.5, -1.0, -1e300]))
+        return (v, VALID) if any_sign else (v, VALUE)
+    if kind == "nonfinite":
+        v = draw(st.sampled_from(NONFINITE))
+        if key in RANGED and draw(st.booleans()):
+            return (1.0, v), VALUE
+        return v, VALUE
+    if kind == "wrong":
+        return draw(st.sampled_from(["1.0", None, [1.0], (1.0, "x"), True, 1 + 0j] if key not in ("f_max",) else
+                                    ["1.0", [1.0, 2.0, 3.0], (1.0, "x"), True, 1 + 0j])), ERROR
+    if kind == "fixed":
+        v = scalar()
+        if any_sign and draw(st.booleans()):
+            v = -v
+        return draw(st.sampled_from([v, np.float64(v)])), VALID
+    lo, hi = sorted([scalar(), scalar()])
+    if any_sign and draw(st.booleans()):
+        lo, hi = -hi, -lo
+    if draw(st.integers(0, 5)) == 0 and lo != hi:
+        return (hi, lo), VALUE
+    return draw(st.sampled_from([(lo, hi), [lo, hi]])), VALID
+
+
+@st.composite
+def randomisation_case(draw):
+    keys = randomisation_keywords()
+    chosen = draw(st.lists(st.sampled_from(keys), min_size=1, max_size=2, unique=True))
+    kw, tags = {}, []
+    for k in chosen:
+        v, t = draw(rand_value(k))
+        kw[k] = v
+        tags.append(t)
+    if draw(st.integers(0, 2)) == 0:  # the path where some other option draws at random
+        kw["sensors"] = draw(st.sampled_from(["mocap", "onboard"]))
+    return {"kind": "randomisation", "kwargs": kw, "keys": chosen, "tag": combine(tags, strict=True),
+            "names": tuple(chosen), "seed0": draw(st.integers(0, 2 ** 32))}
+
+
+# (control_hz, physics_dt) pairs for the delay cases
+DELAY_RATES = [(100.0, 1e-3), (1000.0, 1e-3), (500.0, 1e-4), (1000.0, 1e-4), (200.0, 5e-4)]
+MAX_DELAY_STEPS = 10_000
+
+
+@st.composite
+def delay_case(draw):
+    """obs_delay / action_delay up to their maximum (and beyond) at high control rates, and a
+    num_envs either small enough that the batch stays under ~200 MB or so large that it must be
+    refused (MemoryError / ValueError) before anything is allocated."""
+    hz, dt = draw(st.sampled_from(DELAY_RATES))
+    tags = []
+
+    def delay():
+        k = draw(st.one_of(st.sampled_from([0, 1, 2, 10, 100, 1000, 9999, MAX_DELAY_STEPS, MAX_DELAY_STEPS]),
+                           st.integers(0, MAX_DELAY_STEPS), st.sampled_from([MAX_DELAY_STEPS + 1, 2 * MAX_DELAY_STEPS, -1])))
+        tags.append(VALID if 0 <= k <= MAX_DELAY_STEPS else VALUE)
+        return k
+
+    ko, ka = delay(), delay()
+    steps = max(ko, ka, 1)
+    # an upper bound of one env's bytes (state, outputs and both delay lines) and a lower bound
+    upper = 8192 + (ko + ka + 2) * 200
+    lower = max(ko, ka) * 8
+    if draw(st.integers(0, 2)) == 0 and lower > 0:
+        ne = draw(st.sampled_from([2 ** 17, 2 ** 18, 2 ** 20, 2 ** 20 + 1, 2 ** 40]))
+        huge = True
+        if ne * lower < 16 << 30 and ne <= 2 ** 20:
+            ne, huge = draw(st.integers(1, max(1, (200 << 20) // upper))), False
+    else:
+        ne, huge = draw(st.integers(1, max(1, min(64, (200 << 20) // upper)))), False
+    via = draw(st.sampled_from(["gym", "gym", "vector"]))
+    return {"kind": "delay", "via": via, "num_envs": ne, "huge": huge, "control_hz": hz, "physics_dt": dt,
+            "obs_delay": ko * dt, "action_delay": ka * dt, "steps_delay": steps, "tag": combine(tags),
+            "seed0": draw(st.integers(0, 2 ** 32))}
+
+
+RENDER_SIZE_VALID = [16, 17, 64, 100, 4096, np.int64(32), np.int32(48), (40, 30), [16, 64], (np.int64(20), 24)]
+RENDER_SIZE_BAD = [(0, VALUE), (15, VALUE), (4097, VALUE), (-1, VALUE), (10 ** 6, VALUE), (2 ** 64, VALUE), ((15, 40), VALUE),
+                   ((40, 4097), VALUE), ((40,), VALUE), ((40, 30, 3), VALUE), ((), VALUE),
+                   (64.0, ERROR), (64.5, ERROR), (INF, ERROR), (NAN, ERROR), (-INF, ERROR), ((INF, 100), ERROR),
+                   ((40.9, 30.9), ERROR), ((40, 30.0), ERROR), ((NAN, 40), ERROR),
+                   ("64", TYPE), (("40", "30"), TYPE), ((40, "30"), TYPE), (True, TYPE), (False, TYPE), ((True, 40), TYPE),
+                   (None, TYPE), (b"64", TYPE), ({"w": 40}, ERROR), (1 + 0j, TYPE), ((40, None), TYPE)]
+RENDER_MODE = [(None, VALID), ("rgb_array", VALID), ("rgb_array", VALID), ("bogus", VALUE), ("RGB_ARRAY", VALUE), ("", VALUE),
+               ("ansi", VALUE), (5, TYPE), (True, TYPE), (b"rgb_array", TYPE), (["rgb_array"], TYPE), (1.0, TYPE),
+               ({"mode": "rgb_array"}, TYPE)]
+
+
+@st.composite
+def render_case(draw):
+    """render_size of any type (ints, floats, strings, bools, mixed tuples, inf / nan) and
+    render_mode of any type, through gym.make, gym.make_vec and the envs themselves; a frame of
+    the asked size, and render() after close() raises."""
+    via = draw(st.sampled_from(["gym", "gym", "gym_vec", "single", "vector"]))
+    kw, tags = {}, []
+    if draw(st.integers(0, 5)):
+        m, t = draw(st.sampled_from(RENDER_MODE))
+        kw["render_mode"] = m
+        tags.append(t)
+    if draw(st.integers(0, 3)):
+        if draw(st.booleans()):
+            kw["render_size"], t = draw(st.sampled_from(RENDER_SIZE_VALID)), VALID
+        else:
+            kw["render_size"], t = draw(st.sampled_from(RENDER_SIZE_BAD))
+        tags.append(t)
+    return {"kind": "render", "via": via, "env_id": draw(st.sampled_from(["propfail/LoseOne-v0", "propfail/LoseThree-v0"])),
+            "kwargs": kw, "tag": combine(tags, strict=True), "names": ("render_mode", "render_size"),
+            "seed0": draw(st.integers(0, 2 ** 32)), "after_close": draw(st.booleans())}
+
+
+POLICY_IDS_OK = ["propfail/LoseOne-v0", "propfail/LoseThree-v0"]
+POLICY_FILES = ["config.yml", "args.yml", "model.zip", "vecnormalize.npz", "policy.json", "summary.json", "selection.json",
+                "command.txt"]
+
+
+@st.composite
+def policy_folder_case(draw):
+    """load_policy(env_id, path=folder): a copy of a shipped folder with files removed,
+    truncated, replaced by random bytes or wrong YAML / JSON, NaN statistics, a crafted
+    vecnormalize.pkl; env ids of any type and length."""
+    source = draw(st.sampled_from(["LoseOne-v0", "LoseOne-v0", "LoseThree-v0", "MidFlightOne-v0"]))
+    env_id, tid = draw(st.one_of(
+        st.just((f"propfail/{source}", VALID)), st.just((f"propfail/{source}", VALID)),
+        st.sampled_from(["propfail/LoseTwo-v0", "propfail/LoseThree-v0", "propfail/LoseOne-v0"]).map(lambda s: (s, MAYBE)),
+        st.sampled_from(["propfail/Nope-v0", "", "../x", "propfail/../../etc", "a" * 5000, "x\x00y", "propfail/LoseFour-v0",
+                         "propfail/LoseOne-v0 ", "\u00e9\u00e9"]).map(lambda s: (s, MAYBE)),
+        st.sampled_from([None, 5, 1.5, b"propfail/LoseOne-v0", ["propfail/LoseOne-v0"], True]).map(lambda s: (s, TYPE)),
+        st.text(max_size=30).map(lambda s: (s, MAYBE)),
+    ))
+    ops = []
+    for _ in range(draw(st.integers(0 if tid == VALID else 0, 3))):
+        f = draw(st.sampled_from(POLICY_FILES))
+        how = draw(st.sampled_from(["remove", "truncate", "random", "yaml", "json", "empty", "nan_stats", "shape_stats",
+                                    "crafted_pkl", "crafted_pkl_only", "dir"]))
+        ops.append((f, how, draw(st.integers(0, 2 ** 32 - 1))))
+    use_path = draw(st.integers(0, 9)) > 0
+    return {"kind": "policy_folder", "source": source, "env_id": env_id, "id_tag": tid, "ops": ops, "use_path": use_path,
+            "path_kind": draw(st.sampled_from(["folder"] * 8 + ["missing", "file"])) if use_path else "folder"}
+
+
+CLI_OK = {
+    "evaluate": {"--episodes": ["1", "2"], "--seed": ["0", "2026"], "--tasks": ["LoseOne-v0"], "--no-learned": None,
+                 "--no-plots": None, "--quiet": None, "--env-kwargs": ['{"physics_dt": 0.0005}', "{}"],
+                 "--policy": ["propfail/LoseOne-v0=DIR"], "--out": ["OUT"]},
+    "train": {"--env-id": ["propfail/LoseOne-v0", "propfail/LoseThree-v0"], "--algo": ["ppo", "sac", "cmaes", "dagger"],
+              "--total-steps": ["10", "1"], "--num-envs": ["2"], "--seed": ["0", "7"], "--out": ["OUT"],
+              "--hyperparams": ["GARBAGE"], "--env-kwargs": ["{}"], "--params": ["{}", '{"n_steps": 16}'],
+              "--trained-agent": ["DIR"], "--device": ["cpu", "auto", "cuda:0", "mps"], "--torch-threads": ["1"],
+              "--env-threads": ["1", "2"], "--checkpoint-steps": ["0", "100"], "--progress-bar": None, "--no-progress-bar": None,
+              "--log-interval": ["1"], "--verbose": ["0", "2"], "--ship": None, "--no-ship": None},
+    "sweep": {"--env-id": ["propfail/LoseThree-v0"], "--algo": ["cmaes", "ppo"], "--seeds": ["0", "1"],
+              "--grid": ['{"sigma0": [0.1]}'], "--out": ["OUT"], "--address": ["auto", "localhost:1"], "--cpus": ["1"],
+              "--cpus-per-trial": ["1", "0.5"], "--gpus-per-trial": ["0"], "--resume": None, "--ray-verbose": ["0"],
+              "--total-steps": ["10"]},
+    "bench": {"--env-id": ["propfail/LoseOne-v0"], "--sizes": ["1", "4"], "--repeats": ["1"], "--min-time": ["0.01"],
+              "--control-hz": ["100"], "--physics-dt": ["0.001"], "--pool": ["1"], "--no-numpy": None, "--no-numba": None,
+              "--no-single": None, "--seed": ["0"], "--out": ["OUT"], "--json": ["OUT"], "--quiet": None, "-q": None},
+    "animate": {"--env-id": ["propfail/LoseThree-v0"], "--policy": ["lqr", "learned", "both"], "--seed": ["0"],
+                "--seconds": ["0.1"], "--fps": ["15", "1"], "--size": ["16", "64"], "--out": ["OUT"]},
+    "paper": {"--out": ["OUT"], "--markdown": None, "--no-plot": None},
+}
+# a flag value every command refuses before it runs anything: appended last (argparse keeps the last)
+CLI_BAD = {"evaluate": [["--episodes", "0"], ["--seed", "-1"], ["--env-kwargs", "[1]"], ["--tasks", "Nope"]],
+           "train": [["--total-steps", "0"], ["--torch-threads", "0"], ["--device", "tpu9"], ["--seed", "-1"]],
+           "sweep": [["--cpus", "0"], ["--ray-verbose", "9"], ["--seeds", "-1"]],
+           "bench": [["--repeats", "0"], ["--pool", "0"], ["--min-time", "nan"], ["--sizes", "0"]],
+           "animate": [["--size", "5"], ["--fps", "1e9"], ["--seed", "-1"]],
+           "paper": [["--out", "fig.txt"]]}
+CLI_GARBAGE = ["-1", "0", "-5", str(2 ** 63), str(2 ** 70), "1e309", "nan", "inf", "-inf", "1.5", "x", "", " ", "{", "[1]", "null",
+               '{"nope": 1}', '{"physics_dt": "x"}', '{"reward": {"zz": 1}}', '{"failures": 3}', '{"obs_delay": 1e300}',
+               '{"num_envs": 1}', '"str"', "/dev/null/x", "no/such/path", "NOFILE", "--", "\u00e9", "a" * 300, "1,000",
+               "0x10", "propfail/Nope-v0", "LoseOne-v0=DIR", "propfail/LoseOne-v0=no/such", "tpu", "cuda:99"]
+
+
+@st.composite
+def cli_case(draw):
+    """`propfail <command> <flags>`: every flag with drawn values (valid ones, numbers of every
+    size, strings, JSON garbage, paths that do not exist or cannot be written), then one flag
+    value the command must refuse, or --help."""
+    cmd = draw(st.sampled_from(sorted(CLI_OK)))
+    flags = CLI_OK[cmd]
+    argv = [cmd]
+    for flag in draw(st.lists(st.sampled_from(sorted(flags)), max_size=6)):
+        argv.append(flag)
+        if flags[flag] is None:
+            continue
+        k = draw(st.integers(0, 2))
+        vals = [draw(st.sampled_from(flags[flag]))] if k == 0 else \
+            [draw(st.one_of(st.sampled_from(CLI_GARBAGE), st.integers(-2 ** 70, 2 ** 70).map(str),
+                            st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                            st.text(alphabet=st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00"),
+                                    max_size=12).filter(lambda s: not s.startswith("-"))))]
+        if flag in ("--tasks", "--sizes", "--seeds") and draw(st.booleans()):
+            vals.append(draw(st.sampled_from(flags[flag])))
+        argv += vals
+    end = draw(st.sampled_from(["bad"] * 6 + ["help", "bogus"]))
+    if end == "help":
+        argv.append("--help")
+    elif end == "bogus":
+        argv.append("--bogus-flag")
+    elif cmd == "paper" and "--no-plot" in argv:  # (no plot: --out is not used, any path may pass)
+        argv.append("--bogus-flag")
+        end = "bogus"
+    else:
+        argv += draw(st.sampled_from(CLI_BAD[cmd]))
+    return {"kind": "cli", "argv": argv, "end": end}

@@ -1070,8 +1070,541 @@ def run_selftest(case: Case, c: dict[str, Any]) -> None:
         os.abort()
 
 
+
+# ----------------------------------------------------------------------------- second pass: the newer surfaces
+
+def build_failures(desc: Any) -> Any:
+    """("__events__", form, events) -> the schedule as a list, tuple, iterator, generator or an
+    endless iterator; anything else as build_value."""
+    import itertools
+
+    if not (isinstance(desc, tuple) and desc and desc[0] == "__events__"):
+        return build_value(desc)
+    _, form, events = desc
+    events = [dict(e) for e in events]
+    if form == "list":
+        return events
+    if form == "tuple":
+        return tuple(events)
+    if form == "iter":
+        return iter(events)
+    if form == "generator":
+        return (e for e in events)
+    if form == "repeat":
+        return itertools.repeat(events[0])
+    if form == "chain_repeat":
+        return itertools.chain(events, itertools.repeat(events[-1]))
+    if form == "bad_item":
+        return events[:-1] + ["time 1.0, propeller 2"]
+    raise AssertionError(form)
+
+
+def expected_effectiveness(events: list[dict], t: float) -> list[float]:
+    eff = [1.0] * 4
+    for e in sorted(events, key=lambda e: e["time"]):
+        if e["time"] <= t:
+            eff[e["propeller"] - 1] = e["effectiveness"]
+    return eff
+
+
+def _check_truth(case: Case, what: str, eff: np.ndarray, ft: np.ndarray, now: float) -> bool:
+    if eff.shape[-1] != 4 or ft.shape != eff.shape:
+        case.fail(f"{what}: truth() shapes {eff.shape} {ft.shape}, expected (n, 4)")
+        return False
+    if not (np.isfinite(eff).all() and (eff >= 0).all() and (eff <= 1).all()):
+        case.fail(f"{what}: effectiveness {eff.tolist()} outside [0, 1]")
+        return False
+    if ((eff == 0.0).sum(axis=-1) > 3).any():
+        case.fail(f"{what}: four propellers lost at once (effectiveness {eff.tolist()}); at most three is the rule")
+        return False
+    if np.isnan(ft).any() or (ft < 0).any() or (np.isfinite(ft) & (ft > now + 1e-9)).any():
+        case.fail(f"{what}: failure_time {ft.tolist()} not in [0, now = {now}] or inf")
+        return False
+    if (np.isinf(ft) & (eff < 1.0)).any():
+        case.fail(f"{what}: a propeller below full effectiveness with failure_time inf: {eff.tolist()} {ft.tolist()}")
+        return False
+    return True
+
+
+def _same_physics(case: Case, what: str, state: np.ndarray, eff: np.ndarray, act: np.ndarray, after: np.ndarray,
+                  kwargs: dict) -> None:
+    """The physics oracle: a twin env whose propellers have `eff` from the start, put in `state`
+    and given `act`, must land where the scheduled env did (a propeller reported at
+    effectiveness e gives e of its thrust: 0 none, 1 all)."""
+    from propfail.envs import QuadrocopterEnv
+
+    fixed = [{"time": 0.0, "propeller": p + 1, "effectiveness": float(eff[p])} for p in range(4) if eff[p] < 1.0]
+    twin = QuadrocopterEnv(**{**kwargs, "failures": fixed or None})
+    twin.reset(seed=0)
+    twin.unwrapped.batch.set_state(0, state.tolist())
+    twin.step(act)
+    got = np.asarray(twin.unwrapped.batch.states())[0]
+    scale = np.maximum(1.0, np.abs(after))
+    if not np.all(np.abs(got - after) <= 1e-9 * scale):
+        k = int(np.argmax(np.abs(got - after) / scale))
+        case.fail(f"{what}: the reported effectiveness {eff.tolist()} does not match the physics: a twin with those "
+                  f"propellers from the start differs in state[{k}] ({after[k]!r} scheduled, {got[k]!r} twin)")
+
+
+def run_schedule(case: Case, c: dict[str, Any]) -> None:
+    """failures= of every form: works (info's effectiveness equals truth(), follows the schedule,
+    at most three lost, and matches the physics) or raises TypeError / ValueError naming it;
+    an endless iterator is refused quickly (the watchdog catches a hang)."""
+    import propfail
+    from propfail.envs import QuadrocopterEnv, QuadrocopterVectorEnv
+
+    base = {"bounds": (100.0, 100.0, 100.0), "start_height": 50.0}
+    kwargs = {**base, **build_value(c["extra"])}
+    what = f"construct {c['via']} with failures={_short(c['failures'], 200)}"
+    case.calls += 1
+    try:
+        fails = build_failures(c["failures"])
+        if c["via"] == "config":
+            propfail.EnvConfig(failures=fails, **kwargs)
+            env = None
+        elif c["via"] == "single":
+            env = QuadrocopterEnv(failures=fails, **kwargs)
+        else:
+            env = QuadrocopterVectorEnv(2, failures=fails, autoreset_mode="disabled", **kwargs)
+    except BaseException as e:  # noqa: BLE001
+        check_error(case, what, e, c["tag"], tuple(c["names"]))
+        return
+    expect_raised(case, what, c["tag"])
+    if env is None:
+        return
+    u = raw(env)
+    obs, info = env.reset(seed=c["seed0"])
+    dt = 1.0 / float(u.batch.config.control_hz) if hasattr(u.batch.config, "control_hz") else 0.01
+    rng = np.random.default_rng(c["seed0"])
+    n = u.num_envs if c["via"] == "vector" else 1
+    events = None if c.get("draw") or c.get("ambiguous") else c.get("events")
+    oracle_every = 7
+    for k in range(45):
+        act = rng.uniform(-0.3, 0.3, (n, 4) if c["via"] == "vector" else (4,)).astype(np.float32)
+        before_state = np.asarray(u.batch.states())[0].copy()
+        eff0, ft0 = (np.asarray(x, dtype=np.float64) for x in u.batch.truth())
+        out = env.step(act)
+        case.calls += 1
+        check_step(case, f"step {k}", env, out)
+        eff, ft = (np.asarray(x, dtype=np.float64) for x in u.batch.truth())
+        now = float(np.asarray(u.batch.time()).ravel()[0])
+        if not _check_truth(case, f"step {k}", eff, ft, now):
+            return
+        info = out[4]
+        ie = np.asarray(info.get("effectiveness"), dtype=np.float64) if "effectiveness" in info else None
+        if ie is None or ie.reshape(-1, 4).shape != eff.reshape(-1, 4).shape or not np.array_equal(ie.reshape(-1, 4), eff.reshape(-1, 4)):
+            case.fail(f"step {k}: info['effectiveness'] {None if ie is None else ie.tolist()} is not truth() {eff.tolist()}")
+            return
+        if events is not None and not any(abs(e["time"] - now) < 2.5 * dt for e in events):
+            want = expected_effectiveness(events, now)
+            if not np.allclose(eff.reshape(-1, 4)[0], want, atol=1e-12, rtol=0):
+                case.fail(f"step {k} (t = {now:.3f} s): effectiveness {eff.reshape(-1, 4)[0].tolist()}, the schedule "
+                          f"{_short(events, 300)} says {want}")
+                return
+        if k % oracle_every == 3 and np.array_equal(eff0, eff) and np.array_equal(ft0, ft) and not (out[2] if n == 1 else out[2][0]):
+            a0 = act if n == 1 else act[0]
+            _same_physics(case, f"step {k}", before_state, eff.reshape(-1, 4)[0], a0,
+                          np.asarray(u.batch.states())[0].copy(), kwargs)
+            case.calls += 2
+        done = (out[2] or out[3]) if n == 1 else bool(np.asarray(out[2])[0] or np.asarray(out[3])[0])
+        if done:
+            break
+    if c.get("draw") and c.get("no_gap") and c.get("successive_only"):
+        # 'successive' without a gap: refused, or the losses come one after another
+        lost_times = [t for e_, t in zip(eff.reshape(-1, 4)[0], ft.reshape(-1, 4)[0]) if e_ == 0.0 and np.isfinite(t)]
+        if len(lost_times) >= 2 and len(set(lost_times)) == 1:
+            case.fail(f"a successive draw without 'gap' lost {len(lost_times)} propellers at one instant {lost_times[0]}")
+
+
+def _scalar_or_range(v: Any) -> tuple[float, float] | None:
+    if isinstance(v, (tuple, list)) and len(v) == 2:
+        return float(v[0]), float(v[1])
+    if isinstance(v, (bool, np.bool_)) or v is None:
+        return None
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x, x
+
+
+def run_randomisation(case: Case, c: dict[str, Any]) -> None:
+    """Each randomisation keyword fixed or as a (lo, hi) range: refused naming it, or applied
+    (the drawn vehicle inside the range, the fixed value used even where nothing else draws, the
+    start spreads obeyed) and flown with finite outputs; a range is accepted only where both its
+    ends are accepted as fixed values (a range escapes no check)."""
+    import propfail
+    from propfail.envs import QuadrocopterVectorEnv
+
+    kw = build_value(c["kwargs"])
+    what = f"construct with {_short(c['kwargs'], 200)}"
+    case.calls += 1
+    try:
+        env = QuadrocopterVectorEnv(3, autoreset_mode="disabled", **kw)
+    except BaseException as e:  # noqa: BLE001
+        check_error(case, what, e, c["tag"], tuple(c["names"]))
+        return
+    expect_raised(case, what, c["tag"])
+    for k in c["keys"]:
+        v = kw[k]
+        if k in ("random_yaw",) or not (isinstance(v, (tuple, list)) and len(v) == 2):
+            continue
+        for end in (v[0], v[1]):
+            case.calls += 1
+            try:
+                QuadrocopterVectorEnv(1, **{**kw, k: end})
+            except BaseException as e:  # noqa: BLE001
+                case.fail(f"{k}={v!r} accepted as a range, but its end {end!r} as a fixed value raised {_exc(e)} "
+                          "(a range must pass the checks its values do)")
+                return
+    nominal = propfail.Vehicle.paper().to_dict()
+    scales = {"mass_scale": ("mass",), "arm_length_scale": ("arm_length",), "motor_time_scale": ("sigma_mot",)}
+    for seed in (c["seed0"], c["seed0"] + 99):
+        env.reset(seed=seed)
+        case.calls += 1
+        vs = [v.to_dict() for v in env.batch.vehicles()]
+        st = np.asarray(env.batch.states())
+        for k in c["keys"]:
+            r = _scalar_or_range(kw[k])
+            if r is None:
+                continue
+            lo, hi = r
+            tol = lambda x: 1e-9 * max(1.0, abs(x))  # noqa: E731
+            checks = []
+            if k in scales:
+                f = scales[k][0]
+                checks = [(f, d[f], nominal[f] * lo, nominal[f] * hi) for d in vs]
+            elif k == "f_max":
+                checks = [("f_max", d["f_max"], lo, hi) for d in vs]
+            elif k == "inertia_scale":
+                checks = [(f"inertia_total[{j}]", d["inertia_total"][j], nominal["inertia_total"][j] * lo,
+                           nominal["inertia_total"][j] * hi) for d in vs for j in range(3)]
+            elif k == "init_vel_max":
+                checks = [("|vel|", float(np.abs(s[3:6]).max()), 0.0, hi) for s in st]
+            elif k == "init_tilt_max":
+                # body z's vertical component: 1 - 2 (x^2 + y^2) of the (w, x, y, z) quaternion
+                checks = [("tilt", float(np.arccos(np.clip(1 - 2 * (s[7] ** 2 + s[8] ** 2), -1, 1))), 0.0, hi + 1e-7) for s in st]
+            elif k == "init_rate_max":
+                checks = [("|p|, |q|", float(np.abs(s[10:12]).max()), 0.0, hi) for s in st]
+            for name, x, a, b in checks:
+                if not (np.isfinite(x) and a - tol(a) <= x <= b + tol(b)):
+                    case.fail(f"{k}={kw[k]!r}: the episode's {name} is {x!r}, outside [{a!r}, {b!r}] (seed {seed})")
+                    return
+        for j in range(5):
+            out = env.step(np.zeros((3, 4), np.float32))
+            case.calls += 1
+            before = len(case.violations)
+            check_step(case, f"seed {seed} step {j}", env, out)
+            if len(case.violations) > before:
+                return
+
+
+def run_delay(case: Case, c: dict[str, Any]) -> None:
+    """obs_delay / action_delay against the memory cap: a batch within the cap builds and steps;
+    one beyond it raises MemoryError (or ValueError) before allocating, never aborts."""
+    import gymnasium as gym
+
+    from propfail.envs import QuadrocopterVectorEnv
+
+    kw = dict(obs_delay=c["obs_delay"], action_delay=c["action_delay"], control_hz=c["control_hz"], physics_dt=c["physics_dt"])
+    what = f"construct {c['num_envs']} envs with {kw}"
+    case.calls += 1
+    try:
+        if c["via"] == "gym":
+            env = gym.make_vec("propfail/Quadrocopter-v0", num_envs=c["num_envs"], vectorization_mode="vector_entry_point", **kw)
+        else:
+            env = QuadrocopterVectorEnv(c["num_envs"], **kw)
+    except BaseException as e:  # noqa: BLE001
+        allowed = ALLOWED + (MemoryError,)
+        if isinstance(e, MemoryError):
+            if not any(nm in str(e) for nm in ("num_envs", "obs_delay", "action_delay", "memory", "bytes")):
+                case.fail(f"{what}: MemoryError naming nothing: {_exc(e)}")
+            return
+        check_error(case, what, e, VALUE if c["tag"] == VALUE else MAYBE, ("obs_delay", "action_delay", "num_envs"),
+                    allowed=allowed)
+        return
+    if c["tag"] == VALUE:
+        case.fail(f"{what}: a delay beyond {MAX_DELAY} physics steps accepted")
+        return
+    if c["huge"]:
+        case.fail(f"{what}: accepted, though its delay lines alone need more than 16 GB (the cap must refuse it "
+                  "before allocating)")
+        return
+    env.reset(seed=c["seed0"])
+    rng = np.random.default_rng(c["seed0"])
+    n = raw(env).num_envs
+    for k in range(3):
+        out = env.step(rng.uniform(-1, 1, (n, 4)).astype(np.float32))
+        case.calls += 1
+        check_step(case, f"step {k}", env, out)
+    env.close()
+
+
+MAX_DELAY = 10_000
+
+
+def run_render(case: Case, c: dict[str, Any]) -> None:
+    """render_mode / render_size of any type: refused with TypeError / ValueError naming it, or
+    frames of the asked (height, width, 3) uint8; render() after close() raises."""
+    import gymnasium as gym
+
+    from propfail.envs import QuadrocopterEnv, QuadrocopterVectorEnv
+    from propfail.envs.tasks import TASKS
+
+    kw = build_value(c["kwargs"])
+    what = f"construct {c['via']} {c['env_id']} with {_short(c['kwargs'])}"
+    case.calls += 1
+    try:
+        if c["via"] == "gym":
+            env = gym.make(c["env_id"], **kw)
+        elif c["via"] == "gym_vec":
+            env = gym.make_vec(c["env_id"], num_envs=2, vectorization_mode="vector_entry_point", **kw)
+        elif c["via"] == "single":
+            env = QuadrocopterEnv(**TASKS[c["env_id"]], **kw)
+        else:
+            env = QuadrocopterVectorEnv(2, **TASKS[c["env_id"]], **kw)
+    except BaseException as e:  # noqa: BLE001
+        check_error(case, what, e, c["tag"], tuple(c["names"]))
+        return
+    expect_raised(case, what, c["tag"])
+    env.reset(seed=c["seed0"])
+    env.step(np.zeros((2, 4) if c["via"] in ("gym_vec", "vector") else (4,), np.float32))
+    mode = kw.get("render_mode")
+    case.calls += 1
+    try:
+        frame = env.render()
+    except BaseException as e:  # noqa: BLE001
+        if not (mode in ("rgb_array", "rgb_array_list") and isinstance(e, ImportError)):  # (the render extra missing)
+            case.fail(f"render() with render_mode={mode!r} raised {_exc(e)}")
+        return
+    if mode in ("rgb_array", "rgb_array_list"):
+        size = kw.get("render_size", 480)
+        w, h = (int(size), int(size)) if np.ndim(size) == 0 else (int(size[0]), int(size[1]))
+        frames = frame if isinstance(frame, (list, tuple)) else [frame]
+        arr = [np.asarray(f) for f in frames]
+        arr = [a for f in arr for a in (f if f.ndim == 4 else [f])]
+        if not arr:
+            case.fail("render() gave no frame")
+        for f in arr:
+            if f.dtype != np.uint8 or f.shape != (h, w, 3):
+                case.fail(f"render() gave {f.dtype} {f.shape}, expected uint8 {(h, w, 3)} for render_size={size!r}")
+                break
+    if c["after_close"]:
+        env.close()
+        case.calls += 1
+        try:
+            out = env.render()
+        except BaseException as e:  # noqa: BLE001
+            if type(e).__name__ == "PanicException" or not isinstance(e, Exception):
+                case.fail(f"render() after close(): {_exc(e)}")
+            return
+        if mode is not None:
+            case.fail(f"render() after close() returned {type(out).__name__} (must raise)")
+
+
+SHIPPED = None
+
+
+def _shipped_root():
+    from pathlib import Path
+
+    import propfail
+
+    return Path(propfail.__file__).parent / "policies" / "shipped"
+
+
+class _Crafted:
+    """A pickle whose loading creates a marker file: proof that a pickle ran."""
+
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def _corrupt(folder, f: str, how: str, seed: int, marker: str) -> None:
+    import json
+
+    import shutil
+
+    rng = np.random.default_rng(seed)
+    p = folder / f
+    if p.is_dir() and how not in ("dir", "nan_stats", "shape_stats", "crafted_pkl", "crafted_pkl_only"):
+        shutil.rmtree(p)
+    if how == "remove":
+        if p.is_file():
+            p.unlink()
+    elif how == "truncate":
+        if p.is_file():
+            data = p.read_bytes()
+            p.write_bytes(data[: int(rng.integers(0, max(1, len(data))))])
+    elif how == "random":
+        p.write_bytes(rng.integers(0, 256, int(rng.integers(1, 4096)), dtype=np.uint8).tobytes())
+    elif how == "yaml":
+        p.write_text(str(rng.choice(["- a\n- b\n", "key: [1, 2\n", "algo: 5\n", "!!python/object:os.system 'x'\n", ": :\n",
+                                     "env_id: propfail/LoseTwo-v0\nalgo: ppo\n", "\t\tbad: tabs\n", "null\n"])))
+    elif how == "json":
+        p.write_text(str(rng.choice(["{", "[]", "null", '{"weights": "x"}', '{"params": [NaN]}', '"str"', "{} {}",
+                                     json.dumps({"law": {}, "params": {"a": 1e400}})])))
+    elif how == "empty":
+        p.write_bytes(b"")
+    elif how == "dir":
+        if p.is_file():
+            p.unlink()
+        p.mkdir(exist_ok=True)
+    elif how in ("nan_stats", "shape_stats"):
+        q = folder / "vecnormalize.npz"
+        if q.is_file():
+            try:
+                with np.load(q, allow_pickle=False) as z:
+                    d = {k: np.array(z[k]) for k in z.files}
+            except Exception:  # noqa: BLE001  (already corrupted by an earlier op)
+                return
+            for k, v in d.items():
+                if v.dtype.kind == "f" and v.size:
+                    if how == "nan_stats":
+                        v.reshape(-1)[int(rng.integers(0, v.size))] = rng.choice([np.nan, np.inf, -np.inf])
+                    else:
+                        d[k] = np.ones(v.size + 1)
+                    break
+            with open(q, "wb") as fh:
+                np.savez(fh, **d)
+    elif how in ("crafted_pkl", "crafted_pkl_only"):
+        (folder / "vecnormalize.pkl").write_bytes(pickle.dumps(_Crafted(marker)))
+        if how == "crafted_pkl_only":
+            q = folder / "vecnormalize.npz"
+            if q.is_file():
+                q.unlink()
+
+
+def run_policy_folder(case: Case, c: dict[str, Any]) -> None:
+    """load_policy over corrupted copies of the shipped folders: a working policy (finite
+    actions in [-1, 1]) or FileNotFoundError / PolicyFolderError / TypeError / ValueError; a
+    vecnormalize.pkl is never unpickled without allow_pickle=True."""
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    import propfail
+
+    with tempfile.TemporaryDirectory(prefix="propfail-fuzz-") as tmp:
+        tmp = Path(tmp)
+        folder = tmp / c["source"]
+        shutil.copytree(_shipped_root() / c["source"], folder)
+        marker = str(tmp / "PICKLE_RAN")
+        for f, how, seed in c["ops"]:
+            _corrupt(folder, f, how, seed, marker)
+        path = folder if c["path_kind"] == "folder" else tmp / "missing" if c["path_kind"] == "missing" else folder / "config.yml"
+        env_id = c["env_id"]
+        what = f"load_policy({_short(env_id, 60)}, path={'folder' if c['use_path'] else None}) after {c['ops']}"
+        case.calls += 1
+        try:
+            pol = propfail.load_policy(env_id, path=str(path)) if c["use_path"] else propfail.load_policy(env_id)
+        except BaseException as e:  # noqa: BLE001
+            if os.path.exists(marker):
+                case.fail(f"{what}: a vecnormalize.pkl was unpickled without allow_pickle=True (the crafted file ran)")
+            if not isinstance(e, (FileNotFoundError, TypeError, ValueError)):
+                case.fail(f"{what}: raised {_exc(e)} (FileNotFoundError / PolicyFolderError / TypeError / ValueError only)")
+                return
+            if c["id_tag"] == TYPE and not isinstance(e, TypeError):
+                case.fail(f"{what}: an env id of the wrong type raised {_exc(e)}, expected TypeError")
+            if isinstance(e, TypeError) and c["id_tag"] != TYPE:
+                case.fail(f"{what}: raised TypeError for a str env id: {_exc(e)}")
+            if isinstance(e, (TypeError,)) and "env_id" not in str(e):
+                case.fail(f"{what}: the TypeError does not name env_id: {_exc(e)}")
+            if isinstance(e, propfail.PolicyFolderError) and c["use_path"] and c["source"] not in str(e) \
+                    and "folder" not in str(e):
+                case.fail(f"{what}: the PolicyFolderError names no folder: {_exc(e)}")
+            return
+        if os.path.exists(marker):
+            case.fail(f"{what}: a vecnormalize.pkl was unpickled without allow_pickle=True (the crafted file ran)")
+        if c["id_tag"] == TYPE:
+            case.fail(f"{what}: an env id of the wrong type was accepted")
+        # a working policy: finite actions in [-1, 1] on observations of its own task
+        import gymnasium as gym
+
+        eid = env_id if isinstance(env_id, str) and env_id in gym.registry else f"propfail/{c['source']}"
+        env = gym.make(eid)
+        obs, _ = env.reset(seed=0)
+        for k in range(3):
+            case.calls += 1
+            try:
+                a = np.asarray(pol.predict(obs[None], deterministic=True)[0])
+            except BaseException as e:  # noqa: BLE001
+                case.fail(f"{what}: loaded, then predict raised {_exc(e)} (a malformed folder must fail at load)")
+                return
+            if not (np.isfinite(a).all() and np.abs(a).max() <= 1.0):
+                case.fail(f"{what}: loaded, then predicted {a.tolist()} (finite, in [-1, 1] expected)")
+                return
+            obs = env.step(a.reshape(4))[0]
+
+
+def run_cli(case: Case, c: dict[str, Any]) -> None:
+    """propfail.cli.main(argv) in this process: exit status 0, 1 or 2 (2 where a refused flag
+    value is given), one line `propfail <cmd>: error: ...` on stderr, no uncaught exception and
+    nothing left in the working folder."""
+    import contextlib
+    import io
+    import tempfile
+    from pathlib import Path
+
+    import propfail.cli as cli
+
+    cwd = os.getcwd()
+    env_before = {k: os.environ.pop(k) for k in ("PROPFAIL_POLICIES", "PROPFAIL_TRACEBACK") if k in os.environ}
+    with tempfile.TemporaryDirectory(prefix="propfail-fuzz-cli-") as tmp:
+        tmp = Path(tmp)
+        work = tmp / "work"
+        work.mkdir()
+        folder = tmp / "not_a_policy"
+        folder.mkdir()
+        garbage = tmp / "garbage.yml"
+        garbage.write_text("- just\n- a list\n")
+        subs = {"OUT": str(work / "new" / "out"), "DIR": str(folder), "GARBAGE": str(garbage), "NOFILE": str(tmp / "nofile")}
+        argv = [subs.get(a, a).replace("DIR", str(folder)) for a in c["argv"]]
+        cmd = argv[0]
+        out, err = io.StringIO(), io.StringIO()
+        os.chdir(work)
+        case.calls += 1
+        try:
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                try:
+                    rc = cli.main(argv)
+                except SystemExit as e:
+                    rc = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+        except BaseException as e:  # noqa: BLE001
+            case.fail(f"propfail {' '.join(argv)[:300]}: uncaught {_exc(e)} (a traceback)")
+            return
+        finally:
+            os.chdir(cwd)
+            os.environ.update(env_before)
+        left = sorted(str(p.relative_to(work)) for p in work.rglob("*"))
+        stderr = err.getvalue()
+        lines = [ln for ln in stderr.splitlines() if ln.strip()]
+        line = f"propfail {' '.join(argv)[:300]}"
+        if rc not in (0, 1, 2):
+            case.fail(f"{line}: exit status {rc!r}, expected 0, 1 or 2")
+        if "Traceback" in stderr:
+            case.fail(f"{line}: stderr holds a traceback: {stderr[-600:]}")
+        if c["end"] in ("bad", "bogus") and rc != 2:
+            case.fail(f"{line}: a refused flag value gave exit status {rc!r}, expected 2 (stderr {stderr[-300:]!r})")
+        if c["end"] == "help" and rc not in (0, 2):
+            case.fail(f"{line}: --help gave exit status {rc!r}")
+        if rc in (1, 2):
+            if not lines or not lines[-1].startswith(f"propfail {cmd}: error: "):
+                case.fail(f"{line}: exit {rc} without a last stderr line `propfail {cmd}: error: ...`: {stderr[-400:]!r}")
+            elif rc == 2 and len(lines) != 1:
+                case.fail(f"{line}: a usage error of {len(lines)} stderr lines, expected one: {stderr[-600:]!r}")
+        if rc != 0 and left:
+            case.fail(f"{line}: exit {rc} left {left[:8]} behind in the working folder")
+        if c["end"] == "help" and rc == 0 and left:
+            case.fail(f"{line}: --help wrote {left[:8]}")
+
+
 RUNNERS = {"selftest": run_selftest, "long": run_long, "sb3": run_sb3, "lanes": run_lanes, "vehicle": run_vehicle, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
-           "policy": run_policy}
+           "policy": run_policy, "schedule": run_schedule, "randomisation": run_randomisation, "delay": run_delay,
+           "render": run_render, "policy_folder": run_policy_folder, "cli": run_cli}
 
 
 def run_case(c: dict[str, Any]) -> dict[str, Any]:

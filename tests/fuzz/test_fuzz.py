@@ -299,6 +299,77 @@ def test_two_threads_on_one_vector_env_or_policy(num_envs, mix, target):
     check({"kind": "threads", "num_envs": num_envs, "steps": 30, "mix": mix, "target": target})
 
 
+# ----------------------------------------------------------------------------- the newer surfaces
+
+
+@settings(BASE, max_examples=n(700))
+@given(S.schedule_case())
+def test_failure_schedules(case):
+    """failures= as lists, tuples, iterators, generators and endless iterators (refused quickly),
+    events that restore a propeller, more than three lost at once, with failure_time or lost
+    beside it, draws with and without gap: TypeError / ValueError naming it, or a schedule whose
+    info['effectiveness'] is truth(), follows the events, keeps at most three lost and matches
+    the physics (a twin with those effectivenesses from the start lands in the same state)."""
+    check(case)
+
+
+def test_every_randomisation_keyword_is_fuzzed():
+    names = S.randomisation_keywords()
+    for k in ("mass_scale", "inertia_scale", "f_max", "motor_time_scale", "kappa_f_scale", "arm_length_scale",
+              "com_offset_max", "start_yaw_rate", "init_pos_max", "init_tilt_max", "init_rate_max", "init_vel_max",
+              "random_yaw"):
+        assert k in names, k
+    assert set(S.RANGED) <= set(names)
+
+
+@settings(BASE, max_examples=n(600))
+@given(S.randomisation_case())
+def test_randomisation_keywords(case):
+    """Every randomisation keyword fixed and as a (lo, hi) range, at and beyond its limits (with
+    and without another option drawing at random): refused naming it, or applied (each episode's
+    vehicle and start inside what was asked) and flown finitely; a range passes only where its
+    ends pass as fixed values."""
+    check(case)
+
+
+@settings(BASE, max_examples=n(250))
+@given(S.delay_case())
+def test_delays_against_the_memory_cap(case):
+    """obs_delay / action_delay up to 10^4 physics steps (and beyond) at high control rates, via
+    gym.make_vec and the vector env: a batch within ~200 MB builds and steps; one whose delay lines
+    need more than 16 GB raises MemoryError / ValueError before allocating (never an abort)."""
+    check(case)
+
+
+@settings(BASE, max_examples=n(400))
+@given(S.render_case())
+def test_render_arguments(case):
+    """render_size of ints, floats, strings, bools, mixed tuples, inf / nan and render_mode of any
+    type, through gym.make, gym.make_vec and the envs: TypeError / ValueError naming it, or frames
+    of the asked size; render() after close() raises."""
+    check(case)
+
+
+@settings(BASE, max_examples=n(250))
+@given(S.policy_folder_case())
+def test_corrupt_policy_folders(case):
+    """load_policy over copies of the shipped folders with files removed, truncated, random,
+    wrong YAML / JSON, NaN statistics, a crafted vecnormalize.pkl (never unpickled: its marker
+    file must not appear), and env ids of any type and length: a working policy or
+    FileNotFoundError / PolicyFolderError / TypeError / ValueError."""
+    check(case)
+
+
+@settings(BASE, max_examples=n(300))
+@given(S.cli_case())
+def test_command_line_flags(case):
+    """propfail.cli.main([command, flags...]) with drawn values for every flag of evaluate, train,
+    sweep, bench, animate and paper, ending in a refused value, an unknown flag or --help: exit
+    status 2 with one line `propfail <cmd>: error: ...` (0 for --help), no uncaught exception,
+    nothing written."""
+    check(case)
+
+
 @pytest.fixture(scope="module", autouse=True)
 def _close_second_worker():
     yield
