@@ -84,12 +84,7 @@ class Snapshot:
 def setpoints(batch: Any) -> np.ndarray:
     """(N, 3) the true setpoint of every env of a core `BatchEnv` (m). Not from the observation:
     its position error is measured (noise, drift, delay) and cannot give it."""
-    getter = getattr(batch, "setpoints", None)
-    if getter is not None:
-        return np.asarray(getter(), dtype=np.float64).reshape(-1, 3)
-    # FALLBACK-UNTIL-CORE: the slots' states hold them (O(num_envs) per frame, ~14 us an env;
-    # removed once the core has `BatchEnv.setpoints()`).
-    return np.array([slot["setpoint"] for slot in batch.__getstate__()], dtype=np.float64).reshape(-1, 3)
+    return np.asarray(batch.setpoints(), dtype=np.float64).reshape(-1, 3)
 
 
 def snapshots(batch: Any, indices: Sequence[int]) -> list[Snapshot]:

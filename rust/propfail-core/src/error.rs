@@ -9,12 +9,71 @@ pub struct ParamError {
     pub field: &'static str,
     /// What was expected and what was given.
     pub message: String,
+    /// The request needs more memory than the cap allows or the allocator gives
+    /// ([`ParamError::out_of_memory`]); the bindings raise `MemoryError` for it.
+    memory: bool,
 }
 
 impl ParamError {
     pub fn new(field: &'static str, message: impl Into<String>) -> Self {
-        ParamError { field, message: message.into() }
+        ParamError { field, message: message.into(), memory: false }
     }
+
+    /// A request that needs more memory than allowed (the cap) or available (a failed
+    /// allocation): nothing was allocated or changed.
+    pub fn out_of_memory(field: &'static str, message: impl Into<String>) -> Self {
+        ParamError { field, message: message.into(), memory: true }
+    }
+
+    /// Whether this is an [`ParamError::out_of_memory`] error.
+    pub fn is_out_of_memory(&self) -> bool {
+        self.memory
+    }
+}
+
+/// Up to three of `known` closest to `name` by edit distance (Levenshtein, at most
+/// max(2, len / 3) edits, or one containing the other), closest first: the "did you mean" of
+/// a misspelt name.
+pub fn closest<'a>(name: &str, known: &[&'a str]) -> Vec<&'a str> {
+    let lower = name.to_lowercase();
+    let limit = (lower.chars().count() / 3).max(2);
+    let mut scored: Vec<(usize, usize, &'a str)> = known
+        .iter()
+        .enumerate()
+        .filter_map(|(k, &cand)| {
+            let d = edit_distance(&lower, &cand.to_lowercase());
+            let contains = lower.len() >= 3 && (cand.contains(lower.as_str()) || lower.contains(cand));
+            (d <= limit || contains).then_some((d, k, cand))
+        })
+        .collect();
+    scored.sort_unstable();
+    scored.into_iter().take(3).map(|(_, _, c)| c).collect()
+}
+
+/// " (did you mean 'a' or 'b'?)" for the [`closest`] names, empty when none is close.
+pub fn did_you_mean(name: &str, known: &[&str]) -> String {
+    let near = closest(name, known);
+    if near.is_empty() {
+        return String::new();
+    }
+    let quoted: Vec<String> = near.iter().map(|n| format!("'{n}'")).collect();
+    format!(" (did you mean {}?)", quoted.join(" or "))
+}
+
+/// Levenshtein distance over chars.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
 }
 
 impl fmt::Display for ParamError {
@@ -94,7 +153,18 @@ impl From<ParamError> for AnalysisError {
 
 #[cfg(test)]
 mod tests {
-    use super::py_float;
+    use super::{closest, did_you_mean, py_float};
+
+    #[test]
+    fn misspelt_names_get_the_closest_first() {
+        let known = ["control_hz", "physics_dt", "obs_delay", "action_delay", "start_height"];
+        assert_eq!(closest("contol_hz", &known), vec!["control_hz"]);
+        assert_eq!(closest("obs_dely", &known)[0], "obs_delay");
+        assert_eq!(closest("delay", &known), vec!["obs_delay", "action_delay"]);
+        assert!(closest("zzzzzzzz", &known).is_empty());
+        assert_eq!(did_you_mean("Physics_DT", &known), " (did you mean 'physics_dt'?)");
+        assert_eq!(did_you_mean("qqqq", &known), "");
+    }
 
     #[test]
     fn floats_read_as_python_writes_them() {

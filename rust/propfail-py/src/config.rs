@@ -4,7 +4,9 @@
 use crate::convert;
 use crate::errors;
 use crate::vehicle::{self, PyVehicle};
-use propfail_core::env::realism::{paper_thrust_loss, FailureCase, FailureEvent, FailureSpec, SensorModel, WindModel};
+use propfail_core::env::realism::{
+    paper_thrust_loss, FailureCase, FailureEvent, FailureSpec, SensorModel, WindModel, MAX_EVENTS,
+};
 use propfail_core::env::spec::DEFAULT_VEHICLE;
 use propfail_core::env::{
     EnvSpec, Named, ParamDoc, RewardWeights, StartMode, TaskConfig, PARAMETERS, REWARD_PARAMETERS,
@@ -114,6 +116,13 @@ fn failures_arg(obj: &Bound<'_, PyAny>) -> PyResult<FailureSpec> {
     })?;
     let mut events = Vec::new();
     for (k, e) in list.enumerate() {
+        // The limit while reading: an endless iterable ends here.
+        if k >= MAX_EVENTS {
+            return Err(PyValueError::new_err(format!(
+                "failures: at most {MAX_EVENTS} events, got more (stopped reading at event {})",
+                k + 1
+            )));
+        }
         let e = e?;
         let name = format!("failures[{k}]");
         let d = dict_arg(&name, &e)?;
@@ -424,7 +433,8 @@ macro_rules! keyword_bindings {
                 other => {
                     let known: Vec<&str> = PARAMETERS.iter().map(|p| p.name).collect();
                     return Err(PyTypeError::new_err(format!(
-                        "unexpected keyword argument '{other}'; known: {}",
+                        "unexpected keyword argument '{other}'{}; known: {}",
+                        propfail_core::error::did_you_mean(other, &known),
                         known.join(", ")
                     )));
                 }
@@ -586,6 +596,20 @@ impl PyEnvConfig {
             d.set_item(p.name, value(py, &self.spec, p.name)?)?;
         }
         Ok(d)
+    }
+
+    /// Memory (bytes) one env of this task holds: its state, random streams, failure, sensor
+    /// and gust state, its delay lines at their full length, and one step's outputs. A batch
+    /// needs `num_envs` times this, at most `max_batch_bytes()` (else `MemoryError`).
+    fn bytes_per_env(&self) -> usize {
+        self.task.bytes_per_env()
+    }
+
+    /// The cap on a batch's per-env memory (bytes): `num_envs * bytes_per_env()` beyond it
+    /// raises `MemoryError` before anything is allocated.
+    #[staticmethod]
+    fn max_batch_bytes() -> usize {
+        propfail_core::env::limits::MAX_BATCH_BYTES
     }
 
     /// The vehicle, `f_max` applied.

@@ -58,15 +58,14 @@ pub fn integer(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<i64> {
 
 /// A non-negative integer below `max` (inclusive).
 pub fn count(name: &str, obj: &Bound<'_, PyAny>, min: u64, max: u64) -> PyResult<u64> {
-    let v = integer(name, obj).or_else(|e| {
-        // Beyond i64 but an integer: report the allowed range below.
-        if e.is_instance_of::<PyValueError>(obj.py()) {
-            Ok(i64::MAX)
-        } else {
-            Err(e)
-        }
-    })?;
-    if v >= 0 && (min..=max).contains(&(v as u64)) && obj.extract::<u64>().is_ok() {
+    // As i128: every u64 and i64 exactly (an integer beyond both is out of range), never
+    // saturated, so that two different integers never give one count.
+    let v: Option<i128> = match integer(name, obj) {
+        Ok(v) => Some(v as i128),
+        Err(e) if e.is_instance_of::<PyValueError>(obj.py()) => obj.extract::<u64>().ok().map(|u| u as i128),
+        Err(e) => return Err(e),
+    };
+    if let Some(v) = v.filter(|v| (min as i128..=max as i128).contains(v)) {
         return Ok(v as u64);
     }
     Err(PyValueError::new_err(format!("{name}: must be an integer in {min}..={max}, got {obj}")))

@@ -303,6 +303,14 @@ impl PyBatchEnv {
         Ok(())
     }
 
+    /// The setpoint each env holds (num_envs, 3) float64, m: the true one, not the observed
+    /// position error (which carries sensor noise, drift and delay).
+    fn setpoints<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let env = self.lock()?;
+        let v: Vec<f64> = env.slots().iter().flat_map(|s| s.setpoint).collect();
+        Ok(to_2d(py, v, 3))
+    }
+
     /// Simulated time since each env's reset (s).
     fn time<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(Array1::from_iter(self.lock()?.slots().iter().map(|s| s.t)).into_pyarray(py))

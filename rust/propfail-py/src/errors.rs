@@ -4,7 +4,7 @@
 //! `InternalError` instead of pyo3's `PanicException` (which `except Exception` misses).
 
 use propfail_core::{AnalysisError, ParamError};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
 use pyo3::{create_exception, PyErr, PyResult};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -21,8 +21,14 @@ create_exception!(
     "A bug in propfail: a Rust panic caught at the binding boundary (please report it with the inputs)."
 );
 
+/// A parameter problem is a `ValueError` naming the field; a request beyond the memory cap,
+/// or an allocation that failed, a `MemoryError` (nothing was changed).
 pub fn param(e: ParamError) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    if e.is_out_of_memory() {
+        PyMemoryError::new_err(e.to_string())
+    } else {
+        PyValueError::new_err(e.to_string())
+    }
 }
 
 pub fn analysis(e: AnalysisError) -> PyErr {

@@ -78,8 +78,35 @@ impl BatchEnv {
                     .map_err(|e| ParamError::new("num_threads", e.to_string()))?,
             )),
         };
-        let slots = (0..num_envs).map(|i| Slot::new(&cfg, seed.wrapping_add(i as u64))).collect();
-        Ok(BatchEnv { cfg, slots, out: vec![EnvOutput::default(); num_envs], pool, isa: Some(kernel::best_isa()) })
+        // Every per-env buffer is counted and capped before anything is allocated, and each
+        // allocation is fallible: too much memory is an error, never an abort.
+        let per_env = cfg.bytes_per_env();
+        let cap = super::config::limits::MAX_BATCH_BYTES;
+        if num_envs.saturating_mul(per_env) > cap {
+            return Err(ParamError::out_of_memory(
+                "num_envs",
+                format!(
+                    "{num_envs} envs of this task need {} bytes ({per_env} bytes per env: delay lines of {} and {} \
+                     physics steps); at most {cap} bytes (MAX_BATCH_BYTES), so at most {} envs",
+                    num_envs.saturating_mul(per_env),
+                    cfg.realism.obs_delay,
+                    cfg.realism.action_delay,
+                    cap / per_env
+                ),
+            ));
+        }
+        let oom = |what: &str, e: std::collections::TryReserveError| {
+            ParamError::out_of_memory("num_envs", format!("cannot allocate {what} of {num_envs} envs: {e}"))
+        };
+        let mut slots = Vec::new();
+        slots.try_reserve_exact(num_envs).map_err(|e| oom("the states", e))?;
+        for i in 0..num_envs {
+            slots.push(Slot::try_new(&cfg, seed.wrapping_add(i as u64))?);
+        }
+        let mut out = Vec::new();
+        out.try_reserve_exact(num_envs).map_err(|e| oom("the outputs", e))?;
+        out.resize(num_envs, EnvOutput::default());
+        Ok(BatchEnv { cfg, slots, out, pool, isa: Some(kernel::best_isa()) })
     }
 
     /// The kernel used for groups of four envs: `Some(isa)` (the default is the best this CPU

@@ -178,8 +178,16 @@ impl Default for TaskConfig {
 
 /// Caps on work and memory, checked before anything is allocated or stepped.
 pub mod limits {
-    /// Largest batch (envs); 2^20 envs use about 1 GB.
+    /// Largest batch (envs); 2^20 envs of the default task use about 1.9 GB
+    /// ([`super::TaskConfig::bytes_per_env`]).
     pub const MAX_NUM_ENVS: usize = 1 << 20;
+    /// Largest memory of a batch's per-env buffers (bytes): `num_envs *`
+    /// [`super::TaskConfig::bytes_per_env`] must not exceed it (4 GiB: the default task at
+    /// [`MAX_NUM_ENVS`], or about 2,400 envs of the longest delays at the fastest rate).
+    pub const MAX_BATCH_BYTES: usize = 1 << 32;
+    /// Slowest control rate (Hz): one step per 1000 s (RK4 substeps and the stiffness limits
+    /// bound it tighter for most vehicles).
+    pub const MIN_CONTROL_HZ: f64 = 1e-3;
     /// Largest number of RK4 substeps per control step (work per env step, GIL held or not).
     pub const MAX_SUBSTEPS: u32 = 10_000;
     /// Fastest control rate (Hz): ten times the paper's 1 kHz.
@@ -196,6 +204,11 @@ pub mod limits {
     /// damping would exceed this are rejected instead of producing an overflow.
     pub const MAX_STIFFNESS: f64 = 2.5;
 }
+
+/// What one step hands the caller per env (bytes): observation and final observation
+/// (float32), reward (f64), terminated / truncated / reset flags and the reason code (one byte
+/// each), effectiveness and failure times (f64, 4 each).
+pub const STEP_OUTPUT_BYTES: usize = 2 * super::obs::OBS_DIM * 4 + 8 + 4 + 2 * 4 * 8;
 
 /// `failure_time`: finite and >= 0 s.
 pub(crate) fn check_failure_time(t: f64) -> Result<(), ParamError> {
@@ -230,6 +243,39 @@ pub(crate) fn check_episode_steps(steps: f64) -> Result<(), ParamError> {
     }
 }
 
+/// `control_hz`: finite, in [[`limits::MIN_CONTROL_HZ`], [`limits::MAX_CONTROL_HZ`]].
+pub(crate) fn check_control_hz(hz: f64) -> Result<(), ParamError> {
+    if hz.is_finite() && (limits::MIN_CONTROL_HZ..=limits::MAX_CONTROL_HZ).contains(&hz) {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            "control_hz",
+            format!(
+                "must be finite and in [{}, {}] Hz, got {}",
+                crate::error::py_float(limits::MIN_CONTROL_HZ),
+                crate::error::py_float(limits::MAX_CONTROL_HZ),
+                crate::error::py_float(hz)
+            ),
+        ))
+    }
+}
+
+/// `physics_dt` on its own: finite and > 0 s, at most the control period `control_dt`.
+pub(crate) fn check_physics_dt(dt: f64, control_dt: f64) -> Result<(), ParamError> {
+    if dt.is_finite() && dt > 0.0 && dt <= control_dt {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            "physics_dt",
+            format!(
+                "must be in (0, control period = {} s], got {}",
+                crate::error::py_float(control_dt),
+                crate::error::py_float(dt)
+            ),
+        ))
+    }
+}
+
 fn range(field: &'static str, r: [f64; 2], lo: f64) -> Result<(), ParamError> {
     if r[0].is_finite() && r[1].is_finite() && r[0] <= r[1] && r[0] >= lo {
         Ok(())
@@ -256,6 +302,21 @@ impl TaskConfig {
         (self.control_dt / self.physics_dt).round() as u32
     }
 
+    /// Memory (bytes) one env of this task holds: its slot (state, vehicle, model, random
+    /// streams, failures, sensor and gust state), its output record, the observation and action
+    /// delay lines at their full length (reserved when the env is made, never grown), and the
+    /// arrays one step hands to the caller (observation, final observation, reward, flags,
+    /// failure truth). A batch of `n` envs needs `n` times this, at most
+    /// [`limits::MAX_BATCH_BYTES`].
+    pub fn bytes_per_env(&self) -> usize {
+        let (cmd, states) = super::flight::Flight::line_capacities(self);
+        std::mem::size_of::<super::slot::Slot>()
+            + std::mem::size_of::<super::batch::EnvOutput>()
+            + cmd * super::flight::CMD_ENTRY_BYTES
+            + states * super::flight::STATE_ENTRY_BYTES
+            + STEP_OUTPUT_BYTES
+    }
+
     pub fn setpoint(&self) -> [f64; 3] {
         self.setpoint.unwrap_or([0.0, 0.0, self.start.height])
     }
@@ -275,12 +336,7 @@ impl TaskConfig {
                 format!("must be <= {} Hz, got {} Hz", limits::MAX_CONTROL_HZ, 1.0 / self.control_dt),
             ));
         }
-        if !(self.physics_dt.is_finite() && self.physics_dt > 0.0 && self.physics_dt <= self.control_dt) {
-            return Err(ParamError::new(
-                "physics_dt",
-                format!("must be in (0, control period = {} s], got {}", self.control_dt, self.physics_dt),
-            ));
-        }
+        check_physics_dt(self.physics_dt, self.control_dt)?;
         let n = self.control_dt / self.physics_dt;
         if n > limits::MAX_SUBSTEPS as f64 {
             return Err(ParamError::new(
@@ -496,6 +552,27 @@ impl TaskConfig {
                         "{what} = {rate:.4e} 1/s is too stiff for RK4 at physics_dt = {dt} s (needs rate * dt <= {}); \
                          lower it or the step",
                         limits::MAX_STIFFNESS
+                    ),
+                ));
+            }
+        }
+        // The motor lag of every episode: the vehicle's sigma_mot times any motor_time_scale
+        // drawn (or fixed), the smallest at the range's low end.
+        let scale = self.realism.motor_time_scale;
+        if v.sigma_mot > 0.0 && scale[1] > 0.0 {
+            let sigma_lo = v.sigma_mot * scale[0];
+            let rate = if sigma_lo > 0.0 { 1.0 / sigma_lo } else { f64::INFINITY };
+            if !(rate * dt <= limits::MAX_STIFFNESS) {
+                return Err(ParamError::new(
+                    "motor_time_scale",
+                    format!(
+                        "lo = {} gives sigma_mot = {} s, 1 / sigma_mot = {rate:.4e} 1/s, too stiff for RK4 at \
+                         physics_dt = {dt} s (needs dt / sigma_mot <= {}, so lo >= {:.4e} here, or 0 for a fixed \
+                         instant motor); got {scale:?}",
+                        crate::error::py_float(scale[0]),
+                        crate::error::py_float(sigma_lo),
+                        limits::MAX_STIFFNESS,
+                        dt / (limits::MAX_STIFFNESS * v.sigma_mot)
                     ),
                 ));
             }

@@ -33,6 +33,11 @@ impl Default for SubstepPlan {
     }
 }
 
+/// Bytes of one entry of the action delay line (a thrust command per propeller).
+pub(crate) const CMD_ENTRY_BYTES: usize = std::mem::size_of::<[f64; 4]>();
+/// Bytes of one entry of the observation delay line (substep count and state).
+pub(crate) const STATE_ENTRY_BYTES: usize = std::mem::size_of::<(u64, [f64; 17])>();
+
 /// A standard normal draw (Ziggurat, exact: [`rand_distr::StandardNormal`]'s bits).
 #[inline(always)]
 fn normal(aux: &mut Pcg64Mcg) -> f64 {
@@ -118,6 +123,31 @@ impl Flight {
         }
     }
 
+    /// The most entries the action and the observation delay lines of task `cfg` ever hold:
+    /// `action_delay` commands plus the one pushed before the oldest is taken, and
+    /// `obs_delay / substeps + 2` states (none when the delay is shorter than a control step:
+    /// the newest is kept in the slot).
+    pub(crate) fn line_capacities(cfg: &TaskConfig) -> (usize, usize) {
+        let d = cfg.realism.action_delay as usize;
+        let cmd = if d > 0 { d + 1 } else { 0 };
+        let n = cfg.substeps().max(1);
+        let states = if cfg.realism.obs_delay > 0 && cfg.realism.obs_delay >= n {
+            (cfg.realism.obs_delay / n) as usize + 2
+        } else {
+            0
+        };
+        (cmd, states)
+    }
+
+    /// Reserves the delay lines at their full length ([`Self::line_capacities`]), so that
+    /// stepping never allocates; a failed allocation is an error, not an abort.
+    pub(crate) fn reserve_lines(&mut self, cfg: &TaskConfig) -> Result<(), std::collections::TryReserveError> {
+        let (cmd, states) = Self::line_capacities(cfg);
+        self.cmd_line.try_reserve_exact(cmd.saturating_sub(self.cmd_line.len()))?;
+        self.state_line.try_reserve_exact(states.saturating_sub(self.state_line.len()))?;
+        Ok(())
+    }
+
     /// A standard normal draw.
     fn normal(&mut self) -> f64 {
         normal(&mut self.aux)
@@ -169,8 +199,21 @@ impl Flight {
                     self.gust[i] = w.gust_std * self.normal();
                 }
             }
-        } else if let Some(r) = re.f_max {
-            vehicle.f_max = r[0];
+        } else {
+            // Nothing drawn: the scales are fixed values (lo == hi), applied as the draws
+            // above would (lo + 0 u = lo); a scale of 1 changes no bit.
+            vehicle.sigma_mot *= re.motor_time_scale[0];
+            vehicle.arm_length *= re.arm_length_scale[0];
+            if let Some(r) = re.f_max {
+                vehicle.f_max = r[0];
+            }
+            let k = re.kappa_f_scale[0];
+            if k != 1.0 {
+                for i in 0..4 {
+                    self.kappa_scale[i] = k;
+                    x[PROP + i] /= k.sqrt();
+                }
+            }
         }
         self.telemetry = std::array::from_fn(|i| x[PROP + i]);
         self.cmd_line.clear();
@@ -217,6 +260,10 @@ impl Flight {
             let e = self.events[self.next_event];
             self.next_event += 1;
             let i = e.propeller;
+            if e.effectiveness == self.effectiveness[i] {
+                // Nothing changes (an intact propeller "failing" to 1, a repeated loss).
+                continue;
+            }
             self.effectiveness[i] = e.effectiveness;
             self.failure_time[i] = Some(t);
             if e.effectiveness == 0.0 {

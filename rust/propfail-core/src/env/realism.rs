@@ -112,6 +112,41 @@ impl FailureSpec {
         )
     }
 
+    /// The events of a schedule in the order an episode applies them: by time, stable for
+    /// equal times.
+    fn in_time_order(events: &[FailureEvent]) -> Vec<FailureEvent> {
+        let mut v = events.to_vec();
+        v.sort_by(|a, b| a.time.total_cmp(&b.time));
+        v
+    }
+
+    /// Each propeller's effectiveness after the whole schedule (events in time order).
+    pub fn final_effectiveness(events: &[FailureEvent]) -> [f64; 4] {
+        let mut eff = [1.0; 4];
+        for e in Self::in_time_order(events) {
+            if e.propeller < 4 {
+                eff[e.propeller] = e.effectiveness;
+            }
+        }
+        eff
+    }
+
+    /// Whether a draw can give successive failures (`successive`, or `any` unless its weights
+    /// give `successive` 0).
+    pub fn can_draw_successive(&self) -> bool {
+        match self {
+            FailureSpec::Schedule(_) => false,
+            FailureSpec::Random { case, weights, .. } => match case {
+                FailureCase::Successive => true,
+                c => c
+                    .components()
+                    .iter()
+                    .enumerate()
+                    .any(|(k, x)| *x == FailureCase::Successive && weights.is_none_or(|w| w[k] > 0.0)),
+            },
+        }
+    }
+
     pub fn validate(&self) -> Result<(), ParamError> {
         let time_ok = |t: f64| t.is_finite() && (0.0..=1e6).contains(&t);
         match self {
@@ -139,11 +174,29 @@ impl FailureSpec {
                         ));
                     }
                 }
-                // Four propellers lost at once leave nothing to fly with: the same rule as `lost`.
+                // A failure is permanent: in time order (as the episode applies them), no event
+                // raises a propeller's effectiveness back (a "restore" would leave the propeller
+                // stopped while the effectiveness said otherwise).
                 let mut eff = [1.0; 4];
-                for e in events {
+                for e in Self::in_time_order(events) {
+                    let before = eff[e.propeller];
+                    if e.effectiveness > before {
+                        return Err(ParamError::new(
+                            "failures",
+                            format!(
+                                "a failure is permanent: the event at {} s raises propeller {}'s effectiveness from {} \
+                                 to {} (events in time order may only lower it)",
+                                crate::error::py_float(e.time),
+                                e.propeller + 1,
+                                crate::error::py_float(before),
+                                crate::error::py_float(e.effectiveness)
+                            ),
+                        ));
+                    }
                     eff[e.propeller] = e.effectiveness;
                 }
+                // Four propellers lost at once leave nothing to fly with: the same rule as `lost`
+                // (losses being permanent, the end of the schedule is its worst point in time).
                 if eff.iter().all(|&x| x == 0.0) {
                     return Err(ParamError::new("failures", "at most three propellers can be lost completely"));
                 }
@@ -175,6 +228,17 @@ impl FailureSpec {
                             format!("{what} must be a range [lo, hi] with 0 <= lo <= hi <= 1e6 s, got {r:?}"),
                         ));
                     }
+                }
+                // Successive failures `gap` apart: a gap of 0 would lose three at once.
+                if self.can_draw_successive() && !(gap[0] > 0.0) {
+                    return Err(ParamError::new(
+                        "failures",
+                        format!(
+                            "case {:?} draws successive failures: 'gap' must be a range (s) with 0 < lo <= hi, got \
+                             {gap:?} (no default: give the time between failures)",
+                            case.name()
+                        ),
+                    ));
                 }
             }
         }
@@ -595,5 +659,31 @@ mod tests {
             .validate()
             .is_err());
         assert_eq!(FailureCase::from_name("any-two").unwrap_err().field, "failures");
+    }
+
+    #[test]
+    fn failures_are_permanent_and_successive_draws_need_a_gap() {
+        let ev = |t, p, e| FailureEvent { time: t, propeller: p, effectiveness: e };
+        // A restore (lose 4, restore 4, lose 1, 2, 3) is refused, naming the event.
+        let restore = vec![ev(1.0, 3, 0.0), ev(2.0, 3, 1.0), ev(3.0, 0, 0.0), ev(3.0, 1, 0.0), ev(3.0, 2, 0.0)];
+        let e = FailureSpec::Schedule(restore).validate().unwrap_err();
+        assert!(e.field == "failures" && e.message.contains("permanent"), "{e}");
+        // Listed out of time order: the order in time counts, as the episode applies them.
+        let late_loss = vec![ev(2.0, 0, 0.0), ev(1.0, 0, 0.5)];
+        assert!(FailureSpec::Schedule(late_loss.clone()).validate().is_ok());
+        assert_eq!(FailureSpec::final_effectiveness(&late_loss)[0], 0.0);
+        assert!(FailureSpec::Schedule(vec![ev(1.0, 0, 0.5), ev(2.0, 0, 0.3), ev(3.0, 0, 0.0)]).validate().is_ok());
+        assert!(FailureSpec::Schedule(vec![ev(1.0, 0, 0.3), ev(2.0, 0, 0.5)]).validate().is_err());
+        let draw = |case, gap, weights| FailureSpec::Random { case, time: [0.5, 0.5], gap, weights };
+        for case in [FailureCase::Any, FailureCase::Successive] {
+            let e = draw(case, [0.0, 0.0], None).validate().unwrap_err();
+            assert!(e.message.contains("gap"), "{e}");
+            assert!(draw(case, [0.1, 0.2], None).validate().is_ok());
+        }
+        assert!(
+            draw(FailureCase::Any, [0.0, 0.0], Some([1.0, 1.0, 1.0, 0.0])).validate().is_ok(),
+            "no successive share"
+        );
+        assert!(draw(FailureCase::AnyOne, [0.0, 0.0], None).validate().is_ok());
     }
 }

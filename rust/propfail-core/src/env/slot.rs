@@ -89,8 +89,23 @@ pub struct Slot {
     pub flight: Flight,
 }
 
+/// A failed allocation of an env's delay lines, as the error the caller gets.
+fn no_memory(cfg: &TaskConfig, e: std::collections::TryReserveError) -> ParamError {
+    ParamError::out_of_memory(
+        "num_envs",
+        format!("cannot allocate an env's delay lines ({} bytes per env): {e}", cfg.bytes_per_env()),
+    )
+}
+
 impl Slot {
+    /// A new env of task `cfg` (see [`Slot::try_new`]; this panics where that fails).
     pub fn new(cfg: &TaskConfig, seed: u64) -> Self {
+        Self::try_new(cfg, seed).expect("the env's memory")
+    }
+
+    /// A new env of task `cfg`, its delay lines reserved at their full length (stepping never
+    /// allocates); a failed allocation is an out-of-memory error.
+    pub fn try_new(cfg: &TaskConfig, seed: u64) -> Result<Self, ParamError> {
         let mut slot = Slot {
             x: State::zeros(),
             model: Model::new(cfg.vehicle.clone(), cfg.aero, cfg.rigid_body),
@@ -103,8 +118,9 @@ impl Slot {
             done: false,
             flight: Flight::new(seed),
         };
+        slot.flight.reserve_lines(cfg).map_err(|e| no_memory(cfg, e))?;
         slot.reset(cfg, None);
-        slot
+        Ok(slot)
     }
 
     /// Everything this env carries between steps.
@@ -133,8 +149,9 @@ impl Slot {
         }
         let rng: Pcg64Mcg = serde_json::from_str(&s.rng)
             .map_err(|e| ParamError::new("state", format!("random stream state unreadable: {e}")))?;
-        let flight: Flight = serde_json::from_str(&s.flight)
+        let mut flight: Flight = serde_json::from_str(&s.flight)
             .map_err(|e| ParamError::new("state", format!("flight state unreadable: {e}")))?;
+        flight.reserve_lines(cfg).map_err(|e| no_memory(cfg, e))?;
         let mut model = Model::new(s.vehicle.clone(), cfg.aero, cfg.rigid_body);
         model.set_perturbation(flight.perturbation(cfg));
         Ok(Slot {

@@ -208,6 +208,16 @@ impl EnvSpec {
             if self.lost != LostSet::NONE {
                 return Err(ParamError::new("failures", "give `lost` / `failure_time` or `failures`, not both"));
             }
+            if self.failure_time != 0.0 {
+                return Err(ParamError::new(
+                    "failures",
+                    format!(
+                        "give `failures` or `failure_time`, not both: failure_time = {} s would be unused \
+                         (`failures` carries its own times; `failure_time` goes with `lost`)",
+                        crate::error::py_float(self.failure_time)
+                    ),
+                ));
+            }
         }
         Ok(Realism {
             // Empty: the task's `lost` / `failure_time` (TaskConfig::failures).
@@ -233,10 +243,9 @@ impl EnvSpec {
             None => self.lost,
             Some(FailureSpec::Random { .. }) => LostSet::NONE,
             Some(FailureSpec::Schedule(events)) => {
-                let mut eff = [1.0; 4];
-                for e in events {
-                    eff[e.propeller] = e.effectiveness;
-                }
+                // In time order (as the episode applies them; an event never raises an
+                // effectiveness, `FailureSpec::validate`).
+                let eff = FailureSpec::final_effectiveness(events);
                 let bits = (0..4).filter(|&i| eff[i] == 0.0).fold(0u8, |b, i| b | (1 << i));
                 LostSet::from_bits(bits).expect("4 bits")
             }
@@ -256,7 +265,26 @@ impl EnvSpec {
         }
         let steps = match self.max_episode_steps {
             Some(n) => n as f64,
-            None => (self.episode_seconds * self.control_hz).round_ties_even(),
+            None => {
+                let steps = (self.episode_seconds * self.control_hz).round_ties_even();
+                if !(steps >= 1.0 && steps <= u32::MAX as f64) {
+                    // The truncation comes from these two: name the one given for it.
+                    return Err(ParamError::new(
+                        "episode_seconds",
+                        format!(
+                            "gives {} env steps at control_hz = {} Hz; episode_seconds * control_hz must round to \
+                             1..={} steps, so episode_seconds in ({}, {}] s here, got {}",
+                            crate::error::py_float(steps),
+                            crate::error::py_float(self.control_hz),
+                            u32::MAX,
+                            crate::error::py_float(0.5 / self.control_hz),
+                            crate::error::py_float(u32::MAX as f64 / self.control_hz),
+                            crate::error::py_float(self.episode_seconds)
+                        ),
+                    ));
+                }
+                steps
+            }
         };
         config::check_episode_steps(steps)?;
         Ok(steps as u32)
@@ -284,11 +312,9 @@ impl EnvSpec {
             // Unused without ground contact (the task drops it), but a bad value is a mistake.
             config::check_landing_speed(self.max_landing_speed, false)?;
         }
-        if !(self.control_hz.is_finite() && self.control_hz > 0.0) {
-            return Err(
-                ParamError::new("control_hz", format!("must be finite and > 0 Hz, got {}", self.control_hz)).into()
-            );
-        }
+        // The rate and the step first: the delays and the truncation are counted in them.
+        config::check_control_hz(self.control_hz)?;
+        config::check_physics_dt(self.physics_dt, 1.0 / self.control_hz)?;
         let realism = self.realism()?;
         let lost = self.final_lost();
         let failure_time = match &self.failures {
@@ -354,6 +380,7 @@ impl EnvSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::realism::FailureEvent;
     use crate::env::RewardWeights;
 
     #[test]
@@ -389,6 +416,81 @@ mod tests {
         assert_eq!(spec.build().unwrap().max_episode_steps, 2000);
         let spec = EnvSpec { max_episode_steps: Some(0), ..EnvSpec::default() };
         assert!(spec.build().is_err());
+    }
+
+    fn field_of(spec: EnvSpec) -> &'static str {
+        match spec.build() {
+            Err(AnalysisError::Param(e)) => e.field,
+            other => panic!("expected a parameter error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn errors_name_the_field_given_wrong() {
+        assert_eq!(field_of(EnvSpec { physics_dt: 0.0, obs_delay: 0.01, ..EnvSpec::default() }), "physics_dt");
+        assert_eq!(field_of(EnvSpec { physics_dt: f64::NAN, ..EnvSpec::default() }), "physics_dt");
+        assert_eq!(field_of(EnvSpec { control_hz: 1e-300, ..EnvSpec::default() }), "control_hz");
+        assert_eq!(field_of(EnvSpec { control_hz: 0.0, ..EnvSpec::default() }), "control_hz");
+        assert_eq!(field_of(EnvSpec { episode_seconds: 1e-4, ..EnvSpec::default() }), "episode_seconds");
+        assert_eq!(field_of(EnvSpec { max_episode_steps: Some(0), ..EnvSpec::default() }), "max_episode_steps");
+        let events = vec![FailureEvent { time: 1.0, propeller: 0, effectiveness: 0.0 }];
+        let both = EnvSpec { failures: Some(FailureSpec::Schedule(events)), failure_time: 3.0, ..EnvSpec::default() };
+        match both.build() {
+            Err(AnalysisError::Param(e)) => assert!(e.field == "failures" && e.message.contains("failure_time"), "{e}"),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_motor_time_scale_range_is_held_to_the_stiffness_limit() {
+        assert_eq!(field_of(EnvSpec { motor_time_scale: [0.01, 0.02], ..EnvSpec::default() }), "motor_time_scale");
+        assert_eq!(field_of(EnvSpec { motor_time_scale: [0.0, 1.0], ..EnvSpec::default() }), "motor_time_scale");
+        assert!(EnvSpec { motor_time_scale: [0.8, 1.2], ..EnvSpec::default() }.build().is_ok());
+        assert!(EnvSpec { motor_time_scale: [0.0, 0.0], ..EnvSpec::default() }.build().is_ok(), "instant motors");
+        let mut stiff = Vehicle::paper();
+        stiff.sigma_mot = 2e-4;
+        assert_eq!(field_of(EnvSpec { vehicle: stiff, ..EnvSpec::default() }), "vehicle");
+    }
+
+    #[test]
+    fn a_fixed_scale_applies_without_any_draw() {
+        let cfg = EnvSpec { motor_time_scale: [5.0, 5.0], arm_length_scale: [1.5, 1.5], ..EnvSpec::default() }
+            .build()
+            .unwrap();
+        assert!(!cfg.realism.draws());
+        let slot = crate::env::Slot::new(&cfg, 0);
+        let v = Vehicle::paper();
+        assert_eq!(slot.model.vehicle.sigma_mot, v.sigma_mot * 5.0);
+        assert_eq!(slot.model.vehicle.arm_length, v.arm_length * 1.5);
+        let plain = crate::env::Slot::new(&TaskConfig::default(), 0);
+        assert_eq!(plain.model.vehicle, v, "a scale of 1 changes nothing");
+    }
+
+    #[test]
+    fn every_per_env_buffer_is_counted_and_capped() {
+        use crate::env::{limits, BatchEnv};
+        let default = TaskConfig::default();
+        let worst = EnvSpec {
+            control_hz: limits::MAX_CONTROL_HZ,
+            physics_dt: 1e-4,
+            obs_delay: 1.0,
+            action_delay: 1.0,
+            ..EnvSpec::default()
+        }
+        .build()
+        .unwrap();
+        let (d, w) = (default.bytes_per_env(), worst.bytes_per_env());
+        assert!(d < 2000 && w > 1_700_000, "{d} {w}");
+        assert!(limits::MAX_NUM_ENVS * d <= limits::MAX_BATCH_BYTES, "the default task fits at the env cap");
+        let n = limits::MAX_BATCH_BYTES / w + 1;
+        let e = BatchEnv::new(worst.clone(), n, 0, None).err().unwrap();
+        assert!(e.is_out_of_memory() && e.field == "num_envs", "{e}");
+        assert!(!BatchEnv::new(default, 0, 0, None).err().unwrap().is_out_of_memory());
+        // The lines are reserved at their full length: stepping does not grow them.
+        let mut env = BatchEnv::new(worst, 2, 0, None).unwrap();
+        for _ in 0..3 {
+            env.step(&[0.0; 8], crate::env::Autoreset::NextStep).unwrap();
+        }
     }
 
     #[test]
