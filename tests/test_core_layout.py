@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from propfail import _core
+from propfail._layout import OBS, OBS_DIM, STATE, STATE_DIM
 
 RUST = Path(__file__).resolve().parents[1] / "rust"
 CORE = RUST / "propfail-core" / "src"
@@ -19,16 +20,16 @@ def numpy_true_obs(states: np.ndarray, setpoint: np.ndarray, kappa_f: float, eff
     """The formula the evaluation has always logged the truth with (numpy, before the core had
     it): the reference `_core.true_obs` must reproduce bit for bit."""
     x = np.asarray(states, dtype=np.float64)
-    w, a, b, c = x[:, 6], x[:, 7], x[:, 8], x[:, 9]
+    w, a, b, c = x[:, STATE["quat"]].T
     rot = np.stack([1 - 2 * (b * b + c * c), 2 * (a * b - w * c), 2 * (a * c + w * b),
                     2 * (a * b + w * c), 1 - 2 * (a * a + c * c), 2 * (b * c - w * a),
                     2 * (a * c - w * b), 2 * (b * c + w * a), 1 - 2 * (a * a + b * b)], axis=1)
-    out = np.zeros((len(x), 26), dtype=np.float32)
-    out[:, 0:3] = x[:, 0:3] - setpoint
-    out[:, 3:6] = x[:, 3:6]
-    out[:, 6:15] = rot
-    out[:, 15:18] = x[:, 10:13]
-    out[:, 18:22] = kappa_f * x[:, 13:17] ** 2 * effectiveness
+    out = np.zeros((len(x), OBS_DIM), dtype=np.float32)
+    out[:, OBS["pos"]] = x[:, STATE["pos"]] - setpoint
+    out[:, OBS["vel"]] = x[:, STATE["vel"]]
+    out[:, OBS["rot"]] = rot
+    out[:, OBS["rates"]] = x[:, STATE["rates"]]
+    out[:, OBS["thrust"]] = kappa_f * x[:, STATE["prop_speeds"]] ** 2 * effectiveness
     return out
 
 
@@ -66,17 +67,17 @@ def test_layouts_are_the_same_objects_in_the_env_submodule():
 
 
 def random_states(rng: np.random.Generator, n: int) -> np.ndarray:
-    x = np.empty((n, 17))
-    x[:, 0:3] = rng.normal(size=(n, 3)) * 30.0
-    x[:, 3:6] = rng.normal(size=(n, 3)) * 5.0
+    x = np.empty((n, STATE_DIM))
+    x[:, STATE["pos"]] = rng.normal(size=(n, 3)) * 30.0
+    x[:, STATE["vel"]] = rng.normal(size=(n, 3)) * 5.0
     q = rng.normal(size=(n, 4))
-    x[:, 6:10] = q / np.linalg.norm(q, axis=1, keepdims=True)
-    x[:, 10:13] = rng.normal(size=(n, 3)) * 20.0
-    x[:, 13:17] = rng.uniform(-1200.0, 1200.0, (n, 4))
+    x[:, STATE["quat"]] = q / np.linalg.norm(q, axis=1, keepdims=True)
+    x[:, STATE["rates"]] = rng.normal(size=(n, 3)) * 20.0
+    x[:, STATE["prop_speeds"]] = rng.uniform(-1200.0, 1200.0, (n, 4))
     # Not only unit quaternions, exact zeros, signed zeros, huge and tiny values.
-    x[: n // 8, 6:10] *= rng.uniform(0.5, 2.0, (n // 8, 1))
-    x[n // 8: n // 4, 13:17] = 0.0
-    x[n // 4: n // 4 + 5, 7] = -0.0
+    x[: n // 8, STATE["quat"]] *= rng.uniform(0.5, 2.0, (n // 8, 1))
+    x[n // 8: n // 4, STATE["prop_speeds"]] = 0.0
+    x[n // 4: n // 4 + 5, STATE["quat"].start + 1] = -0.0
     if n >= 8:
         x[-3:] *= np.array([1e30, 1e-30, 1e200])[:, None]
     return x

@@ -143,7 +143,9 @@ def test_import_contracts_hold():
 
 
 #: A read of the state vector (`BatchEnv.states()`, 17 values) by a column number: use `STATE`.
-RAW_STATE_READ = re.compile(r"states\(\)\s*\[\s*(\.\.\.|:)\s*,\s*-?\d")
+#: Either on the call (`states()[:, 2]`) or on an array named after states (`states[:, 0:3]`,
+#: `state[3:6]`); a row index (`states[0]`) is an env's row, not a column.
+RAW_STATE_READ = re.compile(r"states\(\)\s*\[\s*(\.\.\.|:)\s*,\s*-?\d|\b\w*states?\b\[(?:[^\]\n]*,\s*-?\d+(?::\d+)?|-?\d+:\d+)\]")
 
 
 def test_no_state_vector_read_by_raw_index():
@@ -152,6 +154,8 @@ def test_no_state_vector_read_by_raw_index():
             if RAW_STATE_READ.search(line)]
     assert hits == []
     assert RAW_STATE_READ.search("z = batch.states()[:, 2]") and not RAW_STATE_READ.search("x = batch.states()[0]")
+    assert RAW_STATE_READ.search("p = states[i, 0:3]") and RAW_STATE_READ.search("v = state[3:6]")
+    assert not RAW_STATE_READ.search("row = states[k]") and not RAW_STATE_READ.search('z = states[:, STATE["pos"]][:, 2]')
 
 
 def test_state_layout_names_the_state_vector():

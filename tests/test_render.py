@@ -89,11 +89,11 @@ def test_frames_follow_the_attitude():
     env = QuadrocopterEnv(render_mode="rgb_array")
     env.reset(seed=0)
     s = env.batch.states()[0].copy()
-    s[6:10] = [1.0, 0.0, 0.0, 0.0]
+    s[propfail.STATE["quat"]] = [1.0, 0.0, 0.0, 0.0]
     env.batch.set_state(0, s)
     a = env.render()
     c, sn = np.cos(np.pi / 8), np.sin(np.pi / 8)
-    s[6:10] = [c, sn, 0.0, 0.0]  # 45 degrees about x
+    s[propfail.STATE["quat"]] = [c, sn, 0.0, 0.0]  # 45 degrees about x
     env.batch.set_state(0, s)
     b = env.render()
     assert np.any(a != b, axis=-1).sum() > 500
@@ -126,8 +126,9 @@ def test_thrust_arrows_scale_with_thrust():
         for _ in range(30):
             env.step(a)
         s = env.batch.states()[0].copy()
-        s[0:10] = s0[0:10]  # same pose, only the propeller speeds differ
-        s[10:13] = 0.0
+        pose = slice(propfail.STATE["pos"].start, propfail.STATE["quat"].stop)
+        s[pose] = s0[pose]  # same pose, only the propeller speeds differ
+        s[propfail.STATE["rates"]] = 0.0
         env.batch.set_state(0, s)
         counts.append(near(env.render(), _scene.THRUST, 25))
     assert counts[1] > 2 * counts[0] + 50, counts

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 import propfail
-from propfail import OBS
+from propfail import OBS, STATE
 from propfail.envs import QuadrocopterEnv
 from propfail.policies import LqrPolicy, up_in_body
 
@@ -130,7 +130,7 @@ def fly(exp: Experiment, hz: float) -> dict[str, Any]:
     t, states, obs_log, spin, setpoint = t[:n], states[:n], obs_log[:n], spin[:n], setpoint[:n]
     handover = float(t[np.argmin(spin)]) if (spin[0] and not spin.all()) else (0.0 if not spin[0] else None)
     hold = (t >= exp.hold[0]) & (t < exp.hold[1])
-    err = states[:, 0:3] - setpoint
+    err = states[:, STATE["pos"]] - setpoint
     n_body = up_in_body(obs_log)  # R^T e_z: the inertial vertical in the body frame
     forces, rates = obs_log[:, OBS["thrust"]], obs_log[:, OBS["rates"]]
     lost = set(exp.env["lost"])
@@ -143,7 +143,7 @@ def fly(exp: Experiment, hz: float) -> dict[str, Any]:
         "duration_flown": float(t[-1]),
         "spin_up_handover_s": handover,
         "landed_at_s": landed_at,
-        "min_height_m": float(states[:, 2].min()),
+        "min_height_m": float(states[:, STATE["pos"]][:, 2].min()),
         "hold_window_s": list(exp.hold),
         "hold_position_error_rms_m": [float(v) for v in np.sqrt(np.mean(err[hold] ** 2, axis=0))] if hold.any() else None,
         "hold_mean_error_m": [float(v) for v in err[hold].mean(axis=0)] if hold.any() else None,
@@ -164,7 +164,7 @@ def plot(run: dict[str, Any], path: str) -> None:
     t, x, sp, o = run["t"], run["states"], run["setpoint"], run["obs"]
     fig, ax = plt.subplots(5, 1, figsize=(7, 9), sharex=True)
     for i, lab in enumerate(["x [m]", "y [m]", "z [m]"]):
-        ax[i].plot(t, x[:, i], label="simulated")
+        ax[i].plot(t, x[:, STATE["pos"]][:, i], label="simulated")
         ax[i].plot(t, sp[:, i], "k--", lw=0.8, label="setpoint")
         ax[i].set_ylabel(lab)
     ax[0].legend(loc="upper left", fontsize=8)

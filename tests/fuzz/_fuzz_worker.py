@@ -1280,12 +1280,12 @@ def run_randomisation(case: Case, c: dict[str, Any]) -> None:
                 checks = [(f"inertia_total[{j}]", d["inertia_total"][j], nominal["inertia_total"][j] * lo,
                            nominal["inertia_total"][j] * hi) for d in vs for j in range(3)]
             elif k == "init_vel_max":
-                checks = [("|vel|", float(np.abs(s[3:6]).max()), 0.0, hi) for s in st]
+                checks = [("|vel|", float(np.abs(s[propfail.STATE["vel"]]).max()), 0.0, hi) for s in st]
             elif k == "init_tilt_max":
                 # body z's vertical component: 1 - 2 (x^2 + y^2) of the (w, x, y, z) quaternion
-                checks = [("tilt", float(np.arccos(np.clip(1 - 2 * (s[7] ** 2 + s[8] ** 2), -1, 1))), 0.0, hi + 1e-7) for s in st]
+                checks = [("tilt", float(np.arccos(np.clip(1 - 2 * (s[propfail.STATE["quat"]][1] ** 2 + s[propfail.STATE["quat"]][2] ** 2), -1, 1))), 0.0, hi + 1e-7) for s in st]
             elif k == "init_rate_max":
-                checks = [("|p|, |q|", float(np.abs(s[10:12]).max()), 0.0, hi) for s in st]
+                checks = [("|p|, |q|", float(np.abs(s[propfail.STATE["rates"]][:2]).max()), 0.0, hi) for s in st]
             for name, x, a, b in checks:
                 if not (np.isfinite(x) and a - tol(a) <= x <= b + tol(b)):
                     case.fail(f"{k}={kw[k]!r}: the episode's {name} is {x!r}, outside [{a!r}, {b!r}] (seed {seed})")

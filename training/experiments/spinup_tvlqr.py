@@ -30,7 +30,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-import propfail  # noqa: F401
+import propfail
 from propfail.policies.observation import OBS, up_in_body
 from propfail.policies.spinup.law import _NOMINAL_START, LOST, SpinUpPolicy, SpinUpSchedule
 from propfail.training.evaluation import Scenario, run_scenario
@@ -39,7 +39,9 @@ from propfail.envs.success import SuccessRule, episode_metrics
 ENV = "propfail/LoseThree-v0"
 DATA = Path(__file__).resolve().parents[2] / "data" / "spinup-best-nominal.npz"
 SHIPPED = Path(__file__).resolve().parents[2] / "python" / "propfail" / "policies" / "shipped" / "LoseThree-v0"
-QUAT, OMEGA, PROP = 6, 10, 13
+# The state vector's parts by name (propfail.STATE): quaternion, body rates, propeller 1's speed, v_z.
+QUAT, OMEGA, PROP = propfail.STATE["quat"].start, propfail.STATE["rates"].start, propfail.STATE["prop_speeds"].start
+VZ = propfail.STATE["vel"].start + 2
 
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -57,7 +59,7 @@ def up_of(x: np.ndarray) -> np.ndarray:
 
 def reduced(x: np.ndarray, kappa_f: float) -> np.ndarray:
     """The 8 coordinates of a full state (17,): p, q, r, up (3), v_z, f_1."""
-    return np.concatenate([x[OMEGA:OMEGA + 3], up_of(x), [x[5], kappa_f * x[PROP] ** 2]])
+    return np.concatenate([x[OMEGA:OMEGA + 3], up_of(x), [x[VZ], kappa_f * x[PROP] ** 2]])
 
 
 def reduced_obs(obs: np.ndarray) -> np.ndarray:
@@ -113,7 +115,7 @@ def linearise(xs: np.ndarray, commands: np.ndarray, kappa_f: float, eps: float =
                     q = quat_mul(y[QUAT:QUAT + 4], np.concatenate([[1.0], 0.5 * dth]))
                     y[QUAT:QUAT + 4] = q / np.linalg.norm(q)
                 elif d == 5:
-                    y[5] += sgn * eps
+                    y[VZ] += sgn * eps
                 elif d == 6:
                     f = kappa_f * y[PROP] ** 2 + sgn * eps
                     y[PROP] = -np.sqrt(f / kappa_f)

@@ -9,6 +9,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .._layout import STATE
 from .frame import TRAIL_SECONDS, Trail, import_pygame, parse_size, snapshots
 
 def _is_macos() -> bool:
@@ -93,7 +94,7 @@ class VectorView:
         for i, trail in enumerate(self.trails):
             if only is not None and not only[i]:
                 continue
-            trail.append(states[i, 0:3])
+            trail.append(states[i, STATE["pos"]])
 
     def on_reset(self, mask: np.ndarray | None = None) -> None:
         for i, trail in enumerate(self.trails):

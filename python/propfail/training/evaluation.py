@@ -115,7 +115,7 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
             failure_time = np.where(alive[:, None], np.asarray(info["failure_time"], dtype=np.float64), failure_time)
         else:
             log_obs[k] = obs
-        log_z[k] = states[:, 2]
+        log_z[k] = states[:, STATE["pos"]][:, 2]
         terminated_any |= term & alive
         alive &= ~(term | trunc)
         if progress is not None:
