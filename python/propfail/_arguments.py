@@ -25,6 +25,7 @@ from typing import Any, Callable, Iterator, Mapping, NoReturn, Sequence
 
 import numpy as np
 
+from . import _core
 from ._core import EnvConfig, Vehicle
 
 __all__ = ["real_number", "flag", "rate_hz", "vehicle", "lost_set",
@@ -92,10 +93,11 @@ def lost_set(x: Any) -> tuple[int, ...]:
 # (the caller turns it into `parser.error`), and its outputs go through `staged_folder` /
 # `staged_file`, so a failed run leaves nothing half-written.
 
-#: The core's seed range: env seeds are in [0, 2**63), and env i of a batch gets seed + i.
+#: The commands' seed range, [0, 2**63): env i of a batch gets seed + i, so a command's largest
+#: seed stays inside it without wrapping (the envs themselves take [0, 2**64), wrapping).
 SEED_LIMIT = 2**63
 #: The core's largest batch (`num_envs`); `BatchEnv` refuses a larger one before allocating.
-MAX_NUM_ENVS = 1 << 20
+MAX_NUM_ENVS: int = _core.MAX_NUM_ENVS
 #: The torch devices a command takes (`cuda:N` a CUDA device by number).
 DEVICES = ("cpu", "cuda", "cuda:N", "mps", "auto")
 

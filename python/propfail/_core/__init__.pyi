@@ -18,6 +18,7 @@ from .control import LqrController as LqrController
 from .env import OBS_DIM as OBS_DIM
 from .env import OBS_LAYOUT as OBS_LAYOUT
 from .env import REASONS as REASONS
+from .env import MAX_NUM_ENVS as MAX_NUM_ENVS
 from .env import STATE_DIM as STATE_DIM
 from .env import STATE_LAYOUT as STATE_LAYOUT
 from .env import BatchEnv as BatchEnv
@@ -41,6 +42,7 @@ __all__ = [
     "PeriodicSolution",
     "REASONS",
     "STATE_DIM",
+    "MAX_NUM_ENVS",
     "STATE_LAYOUT",
     "Vehicle",
     "analysis",

@@ -12,6 +12,7 @@ __all__ = [
     "BatchEnv",
     "derivative",
     "EnvConfig",
+    "MAX_NUM_ENVS",
     "OBS_DIM",
     "OBS_LAYOUT",
     "REASONS",
@@ -25,6 +26,8 @@ OBS_DIM: int
 OBS_LAYOUT: list[tuple[str, int, int, str, str]]
 STATE_DIM: int
 STATE_LAYOUT: list[tuple[str, int, int, str, str]]
+#: The largest batch (`num_envs`) the core makes.
+MAX_NUM_ENVS: int
 REASONS: list[str]
 
 @final

@@ -48,6 +48,7 @@ fn fill_env(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_LAYOUT", layout(&propfail_core::env::obs::LAYOUT))?;
     m.add("STATE_DIM", propfail_core::dynamics::STATE_DIM)?;
     m.add("STATE_LAYOUT", layout(&propfail_core::dynamics::STATE_LAYOUT))?;
+    m.add("MAX_NUM_ENVS", propfail_core::env::limits::MAX_NUM_ENVS)?;
     m.add("REASONS", propfail_core::env::Reason::ALL.iter().map(|r| r.name()).collect::<Vec<_>>())?;
     Ok(())
 }
@@ -71,6 +72,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "OBS_LAYOUT",
         "STATE_DIM",
         "STATE_LAYOUT",
+        "MAX_NUM_ENVS",
         "REASONS",
     ] {
         m.add(name, env.getattr(name)?)?;

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ... import _core
 from ..._core import BatchEnv, EnvConfig
 from ..._layout import OBS, STATE, STATE_DIM
 from ...envs.success import ARREST
@@ -36,10 +37,10 @@ PLAN_KNOTS_S = (0.0, 0.4, 0.9, 1.6)
 SPEED_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
 
 
-#: The most envs one model batch holds (the core's `limits::MAX_NUM_ENVS`). A generation flies
+#: The most envs one model batch holds (the core's largest batch). A generation flies
 #: `popsize` model episodes per planning env in one batch; the planner splits the envs planned at
 #: once (and those identified at once, 5 model flights each) so that a batch stays within it.
-MAX_MODEL_ENVS = 1 << 20
+MAX_MODEL_ENVS: int = _core.MAX_NUM_ENVS
 #: The largest `popsize`: one env's generation in one model batch of at most 65,536 envs (about
 #: 100 MB; CMA-ES's own default, 4 + 3 ln(dimension), is 16 to 22 for the planned laws).
 MAX_POPSIZE = 1 << 16
