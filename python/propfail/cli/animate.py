@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import _arguments as arguments
 from ..policies import LqrPolicy, load_policy
+from ..render.frame import MAX_SIZE, MIN_SIZE
 from ..render.view import EnvView
 
 POLICIES = ("lqr", "learned", "both")
@@ -125,7 +126,7 @@ def build_parser(prog: str = "propfail animate") -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, default=15.0,
                    help=f"frames per second of the file, > 0 and <= {MAX_FPS:g}; seconds x fps at most {MAX_FRAMES:,} frames "
                         "(default: %(default)s)")
-    p.add_argument("--size", type=int, default=240, help="pixels of each square panel, 16 to 4096 (default: %(default)s)")
+    p.add_argument("--size", type=int, default=240, help=f"pixels of each square panel, {MIN_SIZE} to {MAX_SIZE} (default: %(default)s)")
     p.add_argument("--out", default="spinup.gif", help="output path, .gif or .mp4 (default: %(default)s)")
     return p
 
@@ -140,7 +141,7 @@ def check_args(args: argparse.Namespace) -> None:
     frames = round(args.seconds * args.fps)
     if frames > MAX_FRAMES:
         raise ValueError(f"--seconds/--fps: {args.seconds:g} s x {args.fps:g} fps is {frames:,} frames; at most {MAX_FRAMES:,}")
-    arguments.integer("--size", args.size, 16, 4096)
+    arguments.integer("--size", args.size, MIN_SIZE, MAX_SIZE)
     arguments.output_path("--out", args.out, folder=False, suffixes=(".gif", ".mp4"))
 
 
