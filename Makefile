@@ -1,7 +1,7 @@
 # One place for the project's commands; the README's two commands are `make evaluate` and `make test`.
 PYTHON ?= python3
 
-.PHONY: setup setup-test evaluate test test-rust test-python bench paper
+.PHONY: setup setup-evaluate evaluate test test-rust test-python bench paper
 
 # Installs the package (Rust extension built by maturin, abi3) with every extra. torch comes
 # with the train extra: pip skips it when this machine already has one (torch>=2.1); from the
@@ -11,10 +11,17 @@ setup:
 	@echo "setup: pip install -e \".[train,test]\" (the first time: downloads, incl. torch, and a release build of the Rust extension, ~3 minutes on 2 cores, silent)"
 	$(PYTHON) -m pip install -e ".[train,test]"
 
+# What the main job needs and no more: the package (the Rust extension built by maturin) and
+# matplotlib for its plots. The shipped networks fly from their torch-free weights
+# (network.npz), so no torch: a ~0.3 GB environment.
+setup-evaluate:
+	@echo "setup-evaluate: pip install -e \".[evaluate]\" (the first time: a release build of the Rust extension, ~3 minutes on 2 cores, silent)"
+	$(PYTHON) -m pip install -e ".[evaluate]"
+
 # Main job: LQR baseline vs the shipped learned policies on the fixed evaluation scenarios
 # (`propfail evaluate`, the same as training/evaluate.py). Rewrites results/evaluation/ as
 # committed; its wall-clock timings go to the git-ignored timings.json.
-evaluate: setup
+evaluate: setup-evaluate
 	$(PYTHON) -m propfail evaluate --out results/evaluation
 
 test: setup test-rust test-python

@@ -221,7 +221,7 @@ def test_plain_install_evaluate_without_matplotlib_says_so(tmp_path):
     proc = run_cli(["evaluate", "--no-learned", "--tasks", "LoseOne-v0", "--episodes", "1", "--quiet", "--out", str(out)],
                    cwd=tmp_path, env=_without(tmp_path, "matplotlib"))
     line = assert_one_line_error(proc, "evaluate", "matplotlib", 1)
-    assert 'pip install "propfail[train]"' in line and "--no-plots" in line
+    assert 'pip install "propfail[evaluate]"' in line and "--no-plots" in line
     assert not out.exists()
 
 

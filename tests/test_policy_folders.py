@@ -11,6 +11,7 @@ import base64
 import json
 import pathlib
 import pickle
+import importlib.util
 import shutil
 import subprocess
 import sys
@@ -38,6 +39,13 @@ def _copy(tmp_path: Path, name: str = "LoseOne-v0") -> Path:
     """A copy of the shipped folder `name` under `tmp_path/policies/` (a `PROPFAIL_POLICIES` root)."""
     dest = tmp_path / "policies" / name
     shutil.copytree(POLICY_ROOT / name, dest)
+    return dest
+
+
+def _sb3_folder(tmp_path: Path, name: str = "LoseOne-v0") -> Path:
+    """`_copy` without the torch-free `network.npz`: a folder that flies through SB3's model."""
+    dest = _copy(tmp_path, name)
+    (dest / "network.npz").unlink()
     return dest
 
 
@@ -236,7 +244,7 @@ def _model_entries(name: str = "LoseOne-v0") -> dict[str, bytes]:
 ])
 def test_a_model_zip_sb3_cannot_read_is_a_policy_folder_error(tmp_path, make, says):
     _sb3()
-    folder = _copy(tmp_path)
+    folder = _sb3_folder(tmp_path)
     make(folder / "model.zip")
     with pytest.raises(Exception) as err:
         load_policy("propfail/LoseOne-v0", path=folder)
@@ -354,7 +362,7 @@ def test_sb3_itself_runs_code_from_a_crafted_model_zip(tmp_path):
 @pytest.mark.parametrize("key", ["observation_space", "policy_class", "policy_kwargs", "an_entry_of_its_own"])
 def test_a_crafted_model_zip_runs_nothing_and_is_a_policy_folder_error(tmp_path, monkeypatch, key):
     _sb3()
-    folder = _copy(tmp_path)
+    folder = _sb3_folder(tmp_path)
     marker = tmp_path / "pwned"
     _crafted_model(folder / "model.zip", marker, key)
     monkeypatch.setenv("PROPFAIL_POLICIES", str(tmp_path / "policies"))
@@ -362,6 +370,21 @@ def test_a_crafted_model_zip_runs_nothing_and_is_a_policy_folder_error(tmp_path,
         load_policy("propfail/LoseOne-v0")
     assert key in _check(err, folder, "model.zip") and "running code" in str(err.value)
     assert not marker.exists()
+
+
+def test_a_crafted_model_zip_beside_network_npz_runs_nothing(tmp_path, monkeypatch):
+    """The torch-free path reads only the hash of model.zip's state dict; the model itself (its
+    crafted `data`) is read, through the allowlisting unpickler, only when something asks for it."""
+    folder = _copy(tmp_path)
+    marker = tmp_path / "pwned"
+    _crafted_model(folder / "model.zip", marker, "observation_space")
+    policy = load_policy("propfail/LoseOne-v0", path=folder)
+    policy.predict(np.zeros(26, dtype=np.float32))
+    assert not marker.exists()
+    if importlib.util.find_spec("stable_baselines3") is not None:
+        with pytest.raises(PolicyFolderError, match="running code"):
+            policy.model
+        assert not marker.exists()
 
 
 @pytest.mark.parametrize("key", ["lr_schedule", "clip_range", "ep_info_buffer", "_last_obs"])
@@ -504,19 +527,24 @@ def test_ship_writes_npz_from_the_runs_pickle(tmp_path):
 # --- a plain install ---------------------------------------------------------------------------
 
 @pytest.mark.parametrize("blocked", ["stable_baselines3", "torch"])
-def test_without_the_train_extra_loading_a_network_says_what_to_install(blocked):
+def test_without_the_train_extra_only_a_folder_without_network_npz_says_what_to_install(blocked, tmp_path):
+    run = tmp_path / "LoseOne-v0"
+    shutil.copytree(POLICY_ROOT / "LoseOne-v0", run)
+    (run / "network.npz").unlink()  # a run folder of an SB3 policy that has no torch-free export
     code = (f"import sys; sys.modules[{blocked!r}] = None\n"
             "import propfail\n"
             "try:\n"
-            "    propfail.load_policy('propfail/LoseOne-v0')\n"
+            f"    propfail.load_policy('propfail/LoseOne-v0', path={str(run)!r})\n"
             "except ImportError as e:\n"
             "    print('ImportError:', e)\n"
+            "print(type(propfail.load_policy('propfail/LoseOne-v0')).__name__)\n"
             "print(type(propfail.load_policy('propfail/LoseThree-v0')).__name__)\n")
     env = {k: v for k, v in __import__("os").environ.items() if k != "PROPFAIL_POLICIES"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env, cwd=REPO)
     assert out.returncode == 0, out.stderr
     assert 'ImportError:' in out.stdout and 'pip install "propfail[train]"' in out.stdout, out.stdout
-    assert out.stdout.strip().endswith("SpinUpPolicy")  # the spin-up law needs no extra
+    # the shipped network flies from network.npz, the spin-up law needs no extra
+    assert out.stdout.split()[-2:] == ["LearnedPolicy", "SpinUpPolicy"], out.stdout
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])

@@ -1,6 +1,6 @@
 """Type stubs of the native module (Rust, pyo3). Physics, env logic and analysis live there, in
 three submodules: `env` (the simulator), `analysis` (the paper's analysis, documented by
-`propfail.analysis`) and `control` (the LQR controller); the names the package imports are
+`propfail.analysis`) and `control` (the LQR controller, the networks' feature map and network policies); the names the package imports are
 re-exported here. Checked against the module by ``python -m mypy.stubtest propfail._core``
 (``make test``)."""
 

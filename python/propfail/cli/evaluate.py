@@ -107,7 +107,7 @@ def _needs_matplotlib() -> None:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise ImportError(f"the plots need matplotlib, which is not installed: pip install \"propfail[train]\" "
+        raise ImportError(f"the plots need matplotlib, which is not installed: pip install \"propfail[evaluate]\" "
                           f"(or pip install matplotlib), or pass --no-plots") from None
 
 

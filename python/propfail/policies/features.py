@@ -6,7 +6,8 @@ thrusts those of intact motors), so besides the observation the map gives recent
 integral, and optionally clocks, an arrest point and fine-scale copies (`HistoryFeatures`). Not
 the previous action: with it, imitation learns to repeat the last action. The same class serves
 training (`propfail.training.imitation`) and `LearnedPolicy`, so both compute exactly the same
-input. Why each feature is there: docs/learned-recovery.md.
+input; it runs in the core (`propfail._core.control.HistoryFeatures`, the same map that
+`NetworkPolicy` flies). Why each feature is there: docs/learned-recovery.md.
 """
 
 from __future__ import annotations
@@ -16,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from .._core import control as _control
 from .._layout import OBS
 from .. import _arguments as arguments
 from .base import EnvMemory
-from .handover import ArrestPoint
 from .observation import as_obs_batch, episode_mask
 
 __all__ = ["HistoryFeatures", "FEATURE_DEFAULTS"]
@@ -78,17 +79,12 @@ class HistoryFeatures(EnvMemory):
         if not isinstance(arrest_point, (bool, np.bool_)):
             raise TypeError(f"arrest_point: expected a bool, got {type(arrest_point).__name__} {arrest_point!r}")
         self.arrest_point = bool(arrest_point)
-        self._arrest = ArrestPoint()
         self.fine_tau = arguments.real_number("fine_tau", fine_tau)
         if not (math.isfinite(self.fine_tau) and 0.0 <= self.fine_tau <= 60.0):
             raise ValueError(f"fine_tau: must be in [0, 60] s (0: no fine-scale copies), got {fine_tau!r}")
-        self._mean = np.zeros((0, 6))
         self.size = (26 + self.history * len(_DIFF) + 3 + (4 if self.clock_max > 0.0 else 0) + (4 if self.arrest_point else 0)
                      + (9 if self.fine_tau > 0.0 else 0))
-        self._clock = np.zeros((0, 4))
-        self._past = np.zeros((0, self.history, len(_DIFF)))
-        self._integral = np.zeros((0, 3))
-        self._fresh = np.zeros(0, dtype=bool)
+        self._core: Any = None
 
     def typical_scale(self) -> np.ndarray:
         """A physical scale per feature (m, m/s, -, rad/s, N; per second for the changes; m s):
@@ -111,19 +107,17 @@ class HistoryFeatures(EnvMemory):
             out["fine_tau"] = self.fine_tau
         return out
 
+    def settings_all(self) -> dict[str, Any]:
+        """Every setting (the core's keywords)."""
+        return {"history": self.history, "integral_band": self.integral_band, "integral_limit": self.integral_limit,
+                "clock_max": self.clock_max, "clock_thrust": self.clock_thrust, "arrest_point": self.arrest_point,
+                "fine_tau": self.fine_tau}
+
     def _allocate(self, n: int) -> None:
-        self._past = np.zeros((n, self.history, len(_DIFF)))
-        self._integral = np.zeros((n, 3))
-        self._clock = np.zeros((n, 4))
-        self._mean = np.zeros((n, 6))
-        self._arrest.start(n)
-        self._fresh = np.ones(n, dtype=bool)
+        self._core = _control.HistoryFeatures(self.dt, n, **self.settings_all())
 
     def _restart(self, mask: np.ndarray) -> None:
-        self._integral[mask] = 0.0
-        self._clock[mask] = 0.0
-        self._arrest.reset(mask)
-        self._fresh[mask] = True  # the history fills with the episode's first observation
+        self._core.reset(np.ascontiguousarray(mask, dtype=bool))  # the history fills with the episode's first observation
 
     def __call__(self, obs: Any, episode_start: Any = None) -> np.ndarray:
         """The features of `obs` (raw, (N, 26)) as float32 (N, size); advances the memory."""
@@ -131,33 +125,18 @@ class HistoryFeatures(EnvMemory):
             obs, _ = as_obs_batch(obs)
             episode_mask(episode_start, len(obs))
             self.begin(len(obs), episode_start)
-            now = obs[:, _DIFF].astype(np.float64)
-            fine = np.c_[obs[:, OBS["rates"]], obs[:, OBS["rot"]][:, 6:9]].astype(np.float64) if self.fine_tau > 0.0 else None
-            if self._fresh.any():
-                self._past[self._fresh] = now[self._fresh, None, :]
-                if fine is not None:  # rates and up in body axes
-                    self._mean[self._fresh] = fine[self._fresh]
-                self._fresh[:] = False
-            # oldest last: past[:, k] is the observation k + 1 steps ago
-            chain = np.concatenate([now[:, None, :], self._past], axis=1)
-            diffs = (chain[:, :-1] - chain[:, 1:]) / self.dt
-            self._past = chain[:, :-1].copy()
-            e = obs[:, OBS["pos"]].astype(np.float64)
-            inside = np.abs(e) < self.integral_band
-            self._integral = np.clip(self._integral + np.where(inside, e, 0.0) * self.dt, -self.integral_limit, self.integral_limit)
-            parts = [obs, diffs.reshape(len(obs), -1), self._integral]
-            if self.clock_max > 0.0:
-                # advanced before the reading: a thrust below the threshold now reads one period
-                on = obs[:, OBS["thrust"]] > self.clock_thrust
-                self._clock = np.where(on, 0.0, np.minimum(self._clock + self.dt, self.clock_max))
-                parts.append(self._clock)
-            if self.arrest_point:
-                arrested, point = self._arrest.update(e, obs[:, OBS["vel"]][:, 2].astype(np.float64))
-                parts += [arrested[:, None].astype(np.float64), np.where(arrested[:, None], e - point, 0.0)]
-            if fine is not None:
-                dev = fine - self._mean
-                self._mean = self._mean + dev * (1.0 - math.exp(-self.dt / self.fine_tau))
-                parts += [np.tanh(dev[:, :3] / 3.0), np.tanh(dev[:, 3:] / 0.05),
-                          np.tanh(obs[:, OBS["vel"]].astype(np.float64) / 1.0)]
-            out = np.concatenate(parts, axis=1)
-            return out.astype(np.float32)
+            return self._core.step(np.ascontiguousarray(obs, dtype=np.float32))
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()
+        core = state.pop("_core", None)  # a core object: rebuilt on load with its memory
+        state["_core_memory"] = None if core is None else np.array(core.memory(), dtype=np.float64)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        memory = state.pop("_core_memory", None)
+        super().__setstate__(state)
+        self._core = None
+        if memory is not None and self._n is not None:
+            self._allocate(self._n)
+            self._core.set_memory(memory.tolist())

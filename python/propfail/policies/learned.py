@@ -1,11 +1,15 @@
-"""The shipped SB3 policies (needs the `train` extra: stable-baselines3 and torch, at load time).
+"""The shipped trained policies: a network, its observation normalisation and its action map.
 
 A policy folder (`policies/shipped/<EnvName>/`, or any run folder written by `training/train.py`)
-holds `model.zip` (the SB3 model), `vecnormalize.npz` (the observation normalisation statistics
-of training, plain arrays: `NORM_FILE`), `config.yml` (algorithm, hyperparameters, env kwargs),
-`command.txt` and `summary.json`; `propfail.policies.load_policy` reads it. A run folder also
-holds SB3's own `vecnormalize.pkl` (to continue training), which is a pickle: loading it runs
-code from the file, so `load_policy` reads it only when told (`allow_pickle=True`).
+holds `network.npz` (the actor's float32 weights, `propfail.policies.network`; what flies),
+`model.zip` (the SB3 model: the training record, which `PPO.load` reads), `vecnormalize.npz` (the
+observation normalisation statistics of training, plain arrays: `NORM_FILE`), `config.yml`
+(algorithm, hyperparameters, env kwargs), `command.txt` and `summary.json`;
+`propfail.policies.load_policy` reads it. With `network.npz` the whole decision (feature map,
+normalisation, network, clip) runs in the core (`propfail._core.control.NetworkPolicy`) and needs
+no torch; a folder without it flies through SB3 (the `train` extra). A run folder also holds
+SB3's own `vecnormalize.pkl` (to continue training), which is a pickle: loading it runs code from
+the file, so `load_policy` reads it only when told (`allow_pickle=True`).
 `LearnedPolicy.predict` applies the observation normalisation itself, so it takes raw env
 observations.
 """
@@ -23,14 +27,17 @@ from typing import Any
 
 import numpy as np
 
+from .._core import control as _control
 from .._layout import OBS
 from .. import _arguments as arguments
 from .base import EnvMemory, Policy
 from .features import HistoryFeatures
 from .handover import LatchedHandover
 from .lqr import LqrPolicy
+from .network import NetworkWeights
 from .observation import _numbers, as_obs_batch, episode_mask, up_in_body
 from .paths import PolicyFolderError
+from .sb3_model import load_model
 from ..envs import build_config
 
 __all__ = ["ObsNormalizer", "ResidualLqr", "LearnedPolicy", "NORM_FILE", "NORM_PICKLE", "norm_stats", "save_norm_stats",
@@ -330,18 +337,27 @@ class ResidualLqr(EnvMemory):
 
 
 class LearnedPolicy(Policy):
-    """A trained SB3 model plus its observation normalisation, with `LqrPolicy`'s call shape.
+    """A trained network plus its observation normalisation, with `LqrPolicy`'s call shape.
 
-    With `config["residual"]` (e.g. `{"base": "lqr", "scale": 2.0}`) the model outputs a
-    correction to the paper's LQR (`ResidualLqr`); the LQR keeps memory per env, so pass
+    `network` (`NetworkWeights`, from the folder's `network.npz`): the deterministic action runs
+    in the core, torch-free; `model` (the SB3 model) is read from `model.zip` on first use where
+    something needs it (a stochastic action, a recurrent or non-MLP policy, `PPO`'s own methods),
+    or given. With `config["residual"]` (e.g. `{"base": "lqr", "scale": 2.0}`) the network
+    outputs a correction to the paper's LQR (`ResidualLqr`); the LQR keeps memory per env, so pass
     `episode_start` (bool (N,)) as SB3's `evaluate_policy` does, or call `reset()` between
     episodes, exactly as with `LqrPolicy`. SB3's recurrent `state` and `episode_start` go to
     the model's own `predict`, so a recurrent model keeps its hidden state there.
     """
 
-    def __init__(self, model: Any, normalizer: ObsNormalizer, config: dict[str, Any], path: Path):
+    def __init__(self, model: Any, normalizer: ObsNormalizer, config: dict[str, Any], path: Path,
+                 network: NetworkWeights | None = None):
         super().__init__()
-        self.model = model
+        if model is None and network is None:
+            raise ValueError("LearnedPolicy: needs a model or a network")
+        if network is not None and not isinstance(network, NetworkWeights):
+            raise TypeError(f"network: expected NetworkWeights, got {type(network).__name__}")
+        self._model = model
+        self.network = network
         self.normalizer = normalizer
         self.config = config
         self.path = path
@@ -357,12 +373,28 @@ class LearnedPolicy(Policy):
         #: The network's input map (`config["features"]`, e.g. `{"kind": "history", ...}`), or None:
         #: the normalised observation itself.
         self.features: HistoryFeatures | None = None
+        self._control_dt = 1.0 / build_config(**config.get("env_kwargs", {})).control_hz
         feats = config.get("features")
         if feats:
             feats = dict(feats)
             if feats.pop("kind", "history") != "history":
                 raise ValueError(f"config features.kind: only 'history' is known, got {config['features'].get('kind')!r}")
             self.features = HistoryFeatures(build_config(**config.get("env_kwargs", {})).control_hz, **feats)
+        self._net: Any = None
+
+    @property
+    def model(self) -> Any:
+        """The SB3 model (`model.zip`), read on first use (needs the `train` extra)."""
+        if self._model is None:
+            self._model = load_model(self.path / "model.zip", self.algo.lower() or "ppo")
+        return self._model
+
+    def _new_core(self, n: int) -> Any:
+        assert self.network is not None
+        nm = self.normalizer
+        return _control.NetworkPolicy(self.network.core_layers(), self.network.activation, np.asarray(nm.mean, dtype=np.float64),
+                                      np.asarray(nm.var, dtype=np.float64), float(nm.clip_obs), float(nm.epsilon), bool(nm.enabled), n,
+                                      self._control_dt, None if self.features is None else self.features.settings_all())
 
     def with_handover(self, handover: dict[str, float] | None) -> "LearnedPolicy":
         """The same model and normalisation with another hand-over to the plain LQR (None: none);
@@ -370,35 +402,61 @@ class LearnedPolicy(Policy):
         if self.residual is None:
             raise ValueError(f"handover: {self.path} is not a residual policy")
         residual = {**self.config["residual"], "handover": None if handover is None else dict(handover)}
-        return LearnedPolicy(self.model, self.normalizer, {**self.config, "residual": residual}, self.path)
+        return LearnedPolicy(self._model, self.normalizer, {**self.config, "residual": residual}, self.path, self.network)
 
     def _allocate(self, n: int) -> None:
         if self.residual is not None:
             self.residual.start(n)
         if self.features is not None:
             self.features.start(n)
+        if self.network is not None:
+            self._net = self._new_core(n)
 
     def _restart(self, mask: np.ndarray) -> None:
         if self.residual is not None:
             self.residual.reset(mask)
         if self.features is not None:
             self.features.reset(mask)
+        if self._net is not None:
+            self._net.reset(np.ascontiguousarray(mask, dtype=bool))
 
     def _check_obs(self, obs: np.ndarray) -> None:
         if self.residual is not None:
             self.residual.lqr._check_obs(obs)
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
-        x = obs if self.features is None else self.features(obs)
-        actions, state = self.model.predict(self.normalizer(x), state=state, episode_start=starts, deterministic=deterministic)
-        actions = np.asarray(actions, dtype=np.float32)
-        if actions.shape != (len(obs), 4) or not np.isfinite(actions).all():
-            raise RuntimeError(f"model: {self.path} gave actions of shape {actions.shape} that are not all finite / (N, 4); "
-                               "a model with non-finite weights?")
-        actions = np.clip(actions, -1.0, 1.0)
+        if self._net is not None:
+            o = np.ascontiguousarray(obs, dtype=np.float32)
+            if deterministic:
+                actions = self._net.act(o)
+            else:  # sampled from the trained distribution: the same inputs, SB3's sampling
+                actions, state = self.model.predict(self._net.inputs(o), state=state, episode_start=starts, deterministic=False)
+                actions = np.clip(np.asarray(actions, dtype=np.float32), -1.0, 1.0)
+        else:
+            x = obs if self.features is None else self.features(obs)
+            actions, state = self.model.predict(self.normalizer(x), state=state, episode_start=starts, deterministic=deterministic)
+            actions = np.asarray(actions, dtype=np.float32)
+            if actions.shape != (len(obs), 4) or not np.isfinite(actions).all():
+                raise RuntimeError(f"model: {self.path} gave actions of shape {actions.shape} that are not all finite / (N, 4); "
+                                   "a model with non-finite weights?")
+            actions = np.clip(actions, -1.0, 1.0)
         if self.residual is not None:
             actions = self.residual(obs, actions)
         return actions, state
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()
+        net = state.pop("_net", None)  # a core object: rebuilt on load with its memory
+        state["_net_memory"] = None if net is None else np.array(net.memory(), dtype=np.float64)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        memory = state.pop("_net_memory", None)
+        super().__setstate__(state)
+        self._net = None
+        if memory is not None and self._n is not None:
+            self._net = self._new_core(self._n)
+            self._net.set_memory(memory.tolist())
 
     def __repr__(self) -> str:
         return f"LearnedPolicy(env_id={self.env_id!r}, algo={self.algo!r}, path={str(self.path)!r})"

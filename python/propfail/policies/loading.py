@@ -12,6 +12,7 @@ from typing import Any
 
 from .._layout import OBS_DIM
 from .learned import NORM_FILE, NORM_PICKLE, LearnedPolicy, read_normalizer
+from .network import NETWORK_FILE, model_source, read_network
 from .paths import (KINDS, POLICY_ENV_VAR, POLICY_ROOT, PolicyFolderError, check_env_id, kind_dir, policy_dir, policy_root,
                     read_yaml, unknown_id_message)
 from .sb3_model import load_model
@@ -74,12 +75,24 @@ def load_policy(env_id: str, path: str | os.PathLike | None = None, kind: str | 
     if missing:
         raise FileNotFoundError(f"{where} for {env_id!r} in {folder} (missing {', '.join(missing)})")
     normalizer = read_normalizer(folder, allow_pickle=allow_pickle)
-    model = load_model(folder / "model.zip", algo)
+    network, model = None, None
+    if (folder / NETWORK_FILE).is_file():
+        network = read_network(folder / NETWORK_FILE)
+        if network.source != model_source(folder / "model.zip"):
+            raise PolicyFolderError(folder, NETWORK_FILE, "exported from another model.zip than the one beside it; re-export "
+                                    "with `python -m propfail.training.export_network FOLDER`")
+    else:  # flies through SB3 (the train extra)
+        model = load_model(folder / "model.zip", algo)
     try:
-        policy = LearnedPolicy(model, normalizer, config, folder)
+        policy = LearnedPolicy(model, normalizer, config, folder, network)
     except (TypeError, ValueError, KeyError, AttributeError) as e:
         raise PolicyFolderError(folder, "config.yml", f"{type(e).__name__}: {e}") from None
     _check_sizes(folder, policy)
+    if network is not None:
+        try:
+            policy._new_core(1)  # the weights, the statistics and the features fit the core
+        except (TypeError, ValueError) as e:
+            raise PolicyFolderError(folder, NETWORK_FILE, str(e)) from None
     return policy
 
 
@@ -102,13 +115,17 @@ def _check_sizes(folder: Path, policy: LearnedPolicy) -> None:
     """The network's input is what the policy feeds it (the observation, or `features`), and the
     normalisation statistics are of that length; its output is four motor commands."""
     size = OBS_DIM if policy.features is None else policy.features.size
-    obs_shape = tuple(getattr(policy.model.observation_space, "shape", None) or ())
-    act_shape = tuple(getattr(policy.model.action_space, "shape", None) or ())
+    if policy.network is not None:
+        file, obs_shape, act_shape = NETWORK_FILE, (policy.network.inputs,), (policy.network.outputs,)
+    else:
+        file = "model.zip"
+        obs_shape = tuple(getattr(policy.model.observation_space, "shape", None) or ())
+        act_shape = tuple(getattr(policy.model.action_space, "shape", None) or ())
     what = "the observation" if policy.features is None else "config.yml's features"
     if obs_shape != (size,):
-        raise PolicyFolderError(folder, "model.zip", f"the network takes inputs of shape {obs_shape}, {what} has {size} entries")
+        raise PolicyFolderError(folder, file, f"the network takes inputs of shape {obs_shape}, {what} has {size} entries")
     if act_shape != (4,):
-        raise PolicyFolderError(folder, "model.zip", f"the network gives actions of shape {act_shape}, expected (4,)")
+        raise PolicyFolderError(folder, file, f"the network gives actions of shape {act_shape}, expected (4,)")
     if policy.normalizer.size != size:
         file = NORM_FILE if (folder / NORM_FILE).is_file() else NORM_PICKLE
         raise PolicyFolderError(folder, file, f"statistics of {policy.normalizer.size} entries, the network takes {size}")

@@ -26,6 +26,7 @@ from .._arguments import flag
 from ..policies import RecoveryController
 from ..policies.features import HistoryFeatures
 from ..policies.observation import env_config
+from .export_network import export_network
 from .runs import write_json, write_yaml
 from ..policies.learned import NORM_FILE, NORM_PICKLE, norm_stats, read_normalizer, save_norm_stats
 from ..policies.spinup import DetectedSpinUp, folder as spin_up_folder
@@ -353,6 +354,7 @@ def _write(out: Path, model: Any, norm: _Normalizer, feats: HistoryFeatures, cfg
            wall_s: float) -> None:
     """The policy folder as of the latest round."""
     model.save(str(out / "model.zip"))
+    export_network(out, model)
     norm.save(out, feats.size)
     with open(out / "train_log.csv", "w", newline="") as f:
         wr = csv.DictWriter(f, fieldnames=list(log[0]))

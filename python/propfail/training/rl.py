@@ -22,6 +22,8 @@ from ..policies import ResidualLqr
 from ..policies.learned import NORM_FILE, NORM_PICKLE, norm_stats, read_norm_stats, save_norm_stats
 from ..sb3 import PropfailVecEnv
 from .hyperparams import SCRIPT_KEYS, curriculum_stages, merge_env_kwargs, resolve_policy_kwargs, resolved_env_kwargs
+from .export_network import export_network
+from ..policies.network import NETWORK_FILE
 from .runs import write_json, write_yaml
 from .wrappers import ResidualWrapper, TaskStats, TaskStatsCallback
 import pickle
@@ -135,6 +137,7 @@ def train(args: Any, hp: dict[str, Any], new_run: Callable[[], Path]) -> Path:
         norm_from = venv
     assert model is not None and venv is not None
     model.save(str(run / "model.zip"))
+    _export_network(run, model)
     venv.save(str(run / NORM_PICKLE))  # (SB3's own, to continue from with SB3 alone)
     save_norm_stats(run / NORM_FILE, norm_stats(venv))  # what load_policy and ship read: no pickle
     wall = time.time() - t0
@@ -183,3 +186,12 @@ def _load_norm(folder: Path):
         return r
 
     return SimpleNamespace(obs_rms=rms("obs"), ret_rms=rms("ret"))
+
+
+def _export_network(run: Path, model: Any) -> None:
+    """`network.npz` beside `model.zip` where the policy is a feed-forward MLP (what
+    `load_policy` flies without torch); another policy flies through SB3."""
+    try:
+        export_network(run, model)
+    except ValueError as e:
+        print(f"[train] no {NETWORK_FILE}: {e}", flush=True)

@@ -10,7 +10,11 @@
 //!   yaw rate; the LQR takes over once |omega| exceeds a threshold (paper: 10 rad/s).
 
 mod design;
+pub mod features;
+pub mod network;
 mod policy;
 
 pub use design::{LqrDesign, LqrOptions};
+pub use features::{FeatureSettings, HistoryFeatures};
+pub use network::{Activation, Dense, Mlp, NetworkPolicy, Normalizer};
 pub use policy::{ControllerState, LqrController};

@@ -1,0 +1,488 @@
+//! A trained policy network flown in the core: the observation normalisation of training
+//! (SB3's `VecNormalize`), an optional feature map ([`HistoryFeatures`]), a dense network with
+//! tanh or ReLU hidden layers (SB3's `MlpPolicy` actor: the deterministic action is the mean),
+//! and the clip to the action space. float32 weights and arithmetic, as torch evaluates them; the
+//! normalisation in f64, as numpy does, then cast.
+//!
+//! Batch-size independent bit for bit: each output is the same dot products in the same order
+//! whatever the batch and the machine's vector width (see `dense`).
+
+use super::features::HistoryFeatures;
+use crate::env::obs::OBS_DIM;
+use crate::ParamError;
+
+/// The hidden layers' activation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Activation {
+    Tanh,
+    Relu,
+}
+
+impl Activation {
+    pub fn from_name(name: &str) -> Result<Self, ParamError> {
+        match name {
+            "tanh" => Ok(Activation::Tanh),
+            "relu" => Ok(Activation::Relu),
+            other => Err(ParamError::new("activation", format!("expected 'tanh' or 'relu', got {other:?}"))),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Activation::Tanh => "tanh",
+            Activation::Relu => "relu",
+        }
+    }
+
+    fn apply(self, x: &mut [f32]) {
+        match self {
+            Activation::Tanh => x.iter_mut().for_each(|v| *v = v.tanh()),
+            Activation::Relu => x.iter_mut().for_each(|v| *v = v.max(0.0)),
+        }
+    }
+}
+
+/// One dense layer: y = W x + b, W of shape (outputs, inputs), row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dense {
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+    pub inputs: usize,
+    pub outputs: usize,
+}
+
+/// The largest layer width (a shipped network's is 256).
+pub const MAX_WIDTH: usize = 1 << 14;
+/// The most layers.
+pub const MAX_LAYERS: usize = 64;
+
+/// A dense network: every layer but the last followed by the activation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mlp {
+    layers: Vec<Dense>,
+    packed: Vec<Packed>,
+    activation: Activation,
+}
+
+impl Mlp {
+    /// Checks the shapes (each layer takes the previous one's outputs), the widths, and that
+    /// every weight is finite.
+    pub fn new(layers: Vec<Dense>, activation: Activation) -> Result<Self, ParamError> {
+        if layers.is_empty() || layers.len() > MAX_LAYERS {
+            return Err(ParamError::new("layers", format!("expected 1..={MAX_LAYERS} layers, got {}", layers.len())));
+        }
+        for (k, l) in layers.iter().enumerate() {
+            if l.inputs == 0 || l.outputs == 0 || l.inputs > MAX_WIDTH || l.outputs > MAX_WIDTH {
+                return Err(ParamError::new(
+                    "layers",
+                    format!("layer {k}: {} x {} is outside 1..={MAX_WIDTH}", l.outputs, l.inputs),
+                ));
+            }
+            if l.weight.len() != l.inputs * l.outputs || l.bias.len() != l.outputs {
+                return Err(ParamError::new("layers", format!("layer {k}: weight and bias do not fit its shape")));
+            }
+            if k > 0 && layers[k - 1].outputs != l.inputs {
+                return Err(ParamError::new(
+                    "layers",
+                    format!("layer {k} takes {} inputs, layer {} gives {}", l.inputs, k - 1, layers[k - 1].outputs),
+                ));
+            }
+            if !l.weight.iter().chain(&l.bias).all(|v| v.is_finite()) {
+                return Err(ParamError::new("layers", format!("layer {k}: weights must be finite")));
+            }
+        }
+        let packed = layers.iter().map(Packed::new).collect();
+        Ok(Mlp { layers, packed, activation })
+    }
+
+    pub fn inputs(&self) -> usize {
+        self.layers[0].inputs
+    }
+
+    pub fn outputs(&self) -> usize {
+        self.layers[self.layers.len() - 1].outputs
+    }
+
+    pub fn activation(&self) -> Activation {
+        self.activation
+    }
+
+    pub fn layers(&self) -> &[Dense] {
+        &self.layers
+    }
+
+    /// The widest layer's outputs.
+    fn width(&self) -> usize {
+        self.layers.iter().map(|l| l.outputs).max().unwrap_or(0)
+    }
+
+    /// `x` (n x inputs, row-major) -> `out` (n x outputs).
+    pub fn forward(&self, x: &[f32], n: usize, out: &mut [f32]) {
+        assert_eq!(x.len(), n * self.inputs(), "inputs");
+        assert_eq!(out.len(), n * self.outputs(), "outputs");
+        let w = self.width();
+        let (mut a, mut b) = (vec![0.0f32; n * w], vec![0.0f32; n * w]);
+        let last = self.layers.len() - 1;
+        for (k, l) in self.packed.iter().enumerate() {
+            let input: &[f32] = if k == 0 { x } else { &a[..n * l.inputs] };
+            let y = if k == last { &mut *out } else { &mut b[..n * l.outputs] };
+            dense(l, input, y);
+            if k != last {
+                self.activation.apply(y);
+                std::mem::swap(&mut a, &mut b);
+            }
+        }
+    }
+}
+
+/// Envs one block of weights is loaded for at once (register blocking).
+const GROUP: usize = 4;
+/// Outputs computed at once per env: two vectors of eight.
+const BLOCK: usize = 16;
+
+/// A layer as the kernel reads it: W^T (inputs x outputs, outputs padded with zeros to a
+/// multiple of `BLOCK`), so that a step over the inputs loads contiguous outputs.
+#[derive(Clone, Debug, PartialEq)]
+struct Packed {
+    wt: Vec<f32>,
+    bias: Vec<f32>,
+    inputs: usize,
+    outputs: usize,
+    padded: usize,
+}
+
+impl Packed {
+    fn new(l: &Dense) -> Self {
+        let padded = l.outputs.div_ceil(BLOCK) * BLOCK;
+        let mut wt = vec![0.0f32; l.inputs * padded];
+        for o in 0..l.outputs {
+            for i in 0..l.inputs {
+                wt[i * padded + o] = l.weight[o * l.inputs + i];
+            }
+        }
+        Packed { wt, bias: l.bias.clone(), inputs: l.inputs, outputs: l.outputs, padded }
+    }
+}
+
+/// y (n x outputs) = x (n x inputs) W^T + b. Every output of every env is the same arithmetic
+/// in the same order: the products x_i w_oi summed over i in order (multiply, then add: no fused
+/// multiply-add), then the bias; whatever the batch, the group an env falls in, and whether the
+/// machine runs it on AVX2 or on scalar code.
+fn dense(l: &Packed, x: &[f32], y: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        unsafe { dense_avx2(l, x, y) };
+        return;
+    }
+    dense_with(l, x, y, block_scalar::<GROUP>, block_scalar::<1>);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+unsafe fn dense_avx2(l: &Packed, x: &[f32], y: &mut [f32]) {
+    dense_with(
+        l,
+        x,
+        y,
+        |l, xs, ob, out| block_avx2::<GROUP>(l, xs, ob, out),
+        |l, xs, ob, out| block_avx2::<1>(l, xs, ob, out),
+    );
+}
+
+type Block<const G: usize> = fn(&Packed, [&[f32]; G], usize, &mut [[f32; BLOCK]; G]);
+
+#[inline(always)]
+fn dense_with(l: &Packed, x: &[f32], y: &mut [f32], group: Block<GROUP>, one: Block<1>) {
+    let (ni, no) = (l.inputs, l.outputs);
+    let n = x.len() / ni;
+    let mut e0 = 0;
+    while e0 < n {
+        let g = if n - e0 >= GROUP { GROUP } else { 1 };
+        for ob in (0..l.padded).step_by(BLOCK) {
+            let take = BLOCK.min(no - ob.min(no));
+            if g == GROUP {
+                let xs: [&[f32]; GROUP] = std::array::from_fn(|e| &x[(e0 + e) * ni..(e0 + e + 1) * ni]);
+                let mut acc = [[0.0f32; BLOCK]; GROUP];
+                group(l, xs, ob, &mut acc);
+                for (e, a) in acc.iter().enumerate() {
+                    finish(&mut y[(e0 + e) * no + ob..(e0 + e) * no + ob + take], &a[..take], &l.bias[ob..ob + take]);
+                }
+            } else {
+                let mut acc = [[0.0f32; BLOCK]; 1];
+                one(l, [&x[e0 * ni..(e0 + 1) * ni]], ob, &mut acc);
+                finish(&mut y[e0 * no + ob..e0 * no + ob + take], &acc[0][..take], &l.bias[ob..ob + take]);
+            }
+        }
+        e0 += g;
+    }
+}
+
+#[inline(always)]
+fn finish(y: &mut [f32], acc: &[f32], bias: &[f32]) {
+    for ((y, a), b) in y.iter_mut().zip(acc).zip(bias) {
+        *y = a + b;
+    }
+}
+
+/// The sums over the inputs for outputs ob..ob+BLOCK of `G` envs, in scalar code.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // the loops of `block_avx2`, lane for lane
+fn block_scalar<const G: usize>(l: &Packed, xs: [&[f32]; G], ob: usize, acc: &mut [[f32; BLOCK]; G]) {
+    for i in 0..l.inputs {
+        let w = &l.wt[i * l.padded + ob..i * l.padded + ob + BLOCK];
+        for e in 0..G {
+            let xi = xs[e][i];
+            for j in 0..BLOCK {
+                acc[e][j] += xi * w[j];
+            }
+        }
+    }
+}
+
+/// The same sums on AVX2 registers (two of eight lanes per env): lane for lane the same
+/// multiplications and additions as `block_scalar`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+#[inline]
+unsafe fn block_avx2<const G: usize>(l: &Packed, xs: [&[f32]; G], ob: usize, acc: &mut [[f32; BLOCK]; G]) {
+    use std::arch::x86_64::*;
+    let mut lo = [_mm256_setzero_ps(); G];
+    let mut hi = [_mm256_setzero_ps(); G];
+    for i in 0..l.inputs {
+        let w = l.wt.as_ptr().add(i * l.padded + ob);
+        let (w0, w1) = (_mm256_loadu_ps(w), _mm256_loadu_ps(w.add(8)));
+        for e in 0..G {
+            let xi = _mm256_set1_ps(*xs[e].get_unchecked(i));
+            lo[e] = _mm256_add_ps(lo[e], _mm256_mul_ps(xi, w0));
+            hi[e] = _mm256_add_ps(hi[e], _mm256_mul_ps(xi, w1));
+        }
+    }
+    for e in 0..G {
+        _mm256_storeu_ps(acc[e].as_mut_ptr(), lo[e]);
+        _mm256_storeu_ps(acc[e].as_mut_ptr().add(8), hi[e]);
+    }
+}
+
+/// SB3 `VecNormalize`'s observation transform, clip((x - mean) / sqrt(var + eps), +-clip), in
+/// f64 as numpy computes it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Normalizer {
+    pub mean: Vec<f64>,
+    /// sqrt(var + epsilon), per entry.
+    scale: Vec<f64>,
+    pub clip: f64,
+    pub enabled: bool,
+}
+
+impl Normalizer {
+    pub fn new(mean: Vec<f64>, var: Vec<f64>, clip: f64, epsilon: f64, enabled: bool) -> Result<Self, ParamError> {
+        if mean.is_empty() || var.len() != mean.len() {
+            return Err(ParamError::new(
+                "obs_var",
+                format!("expected {} values (mean's), got {}", mean.len(), var.len()),
+            ));
+        }
+        if !mean.iter().all(|v| v.is_finite()) {
+            return Err(ParamError::new("obs_mean", "must be finite"));
+        }
+        if !var.iter().all(|v| v.is_finite() && *v >= 0.0) {
+            return Err(ParamError::new("obs_var", "must be finite and >= 0"));
+        }
+        if !(clip > 0.0) {
+            return Err(ParamError::new("clip_obs", format!("must be > 0, got {clip}")));
+        }
+        if !(epsilon.is_finite() && epsilon >= 0.0) {
+            return Err(ParamError::new("epsilon", format!("must be finite and >= 0, got {epsilon}")));
+        }
+        let scale: Vec<f64> = var.iter().map(|v| (v + epsilon).sqrt()).collect();
+        if !scale.iter().all(|s| *s > 0.0) {
+            return Err(ParamError::new("obs_var", "var + epsilon must be > 0"));
+        }
+        Ok(Normalizer { mean, scale, clip, enabled })
+    }
+
+    pub fn size(&self) -> usize {
+        self.mean.len()
+    }
+
+    /// `x` (rows of `size`) normalised in place.
+    pub fn apply(&self, x: &mut [f32]) {
+        if !self.enabled {
+            return;
+        }
+        for row in x.chunks_exact_mut(self.size()) {
+            for ((v, m), s) in row.iter_mut().zip(&self.mean).zip(&self.scale) {
+                *v = ((f64::from(*v) - m) / s).clamp(-self.clip, self.clip) as f32;
+            }
+        }
+    }
+}
+
+/// The whole decision of a shipped network policy over a batch: observation (num_envs x 26) ->
+/// features (or the observation) -> normalised -> network -> actions clipped to [-1, 1].
+#[derive(Clone, Debug)]
+pub struct NetworkPolicy {
+    mlp: Mlp,
+    normalizer: Normalizer,
+    features: Option<HistoryFeatures>,
+    num_envs: usize,
+}
+
+impl NetworkPolicy {
+    pub fn new(
+        mlp: Mlp,
+        normalizer: Normalizer,
+        features: Option<HistoryFeatures>,
+        num_envs: usize,
+    ) -> Result<Self, ParamError> {
+        let size = features.as_ref().map_or(OBS_DIM, |f| f.size());
+        if let Some(f) = &features {
+            if f.num_envs() != num_envs {
+                return Err(ParamError::new("features", "laid out for another batch size"));
+            }
+        }
+        if mlp.inputs() != size {
+            return Err(ParamError::new(
+                "layers",
+                format!("the network takes {} inputs, its input has {size}", mlp.inputs()),
+            ));
+        }
+        if normalizer.size() != size {
+            return Err(ParamError::new(
+                "obs_mean",
+                format!("statistics of {} entries, the network takes {size}", normalizer.size()),
+            ));
+        }
+        if mlp.outputs() != 4 {
+            return Err(ParamError::new("layers", format!("the network gives {} outputs, expected 4", mlp.outputs())));
+        }
+        Ok(NetworkPolicy { mlp, normalizer, features, num_envs })
+    }
+
+    pub fn num_envs(&self) -> usize {
+        self.num_envs
+    }
+
+    pub fn input_size(&self) -> usize {
+        self.mlp.inputs()
+    }
+
+    /// Restarts the feature memory of the envs in `mask`.
+    pub fn reset(&mut self, mask: &[bool]) {
+        if let Some(f) = &mut self.features {
+            f.reset(mask);
+        }
+    }
+
+    /// The feature map's memory ([`HistoryFeatures::memory`]; empty without features).
+    pub fn memory(&self) -> Vec<f64> {
+        self.features.as_ref().map_or_else(Vec::new, |f| f.memory())
+    }
+
+    /// Restores [`Self::memory`].
+    pub fn set_memory(&mut self, v: &[f64]) -> Result<(), ParamError> {
+        match &mut self.features {
+            Some(f) => f.set_memory(v),
+            None if v.is_empty() => Ok(()),
+            None => Err(ParamError::new("memory", "this network has no feature memory")),
+        }
+    }
+
+    /// Observations (num_envs x 26, finite) -> the network's normalised inputs (num_envs x
+    /// `input_size`), advancing the feature memory: what [`Self::act`] feeds the network.
+    pub fn inputs(&mut self, obs: &[f32]) -> Vec<f32> {
+        let mut x = match &mut self.features {
+            Some(f) => {
+                let mut x = vec![0.0f32; self.num_envs * f.size()];
+                f.step(obs, &mut x);
+                x
+            }
+            None => obs.to_vec(),
+        };
+        self.normalizer.apply(&mut x);
+        x
+    }
+
+    /// Observations (num_envs x 26, finite) -> actions (num_envs x 4) in [-1, 1].
+    pub fn act(&mut self, obs: &[f32], out: &mut [f32]) {
+        let x = self.inputs(obs);
+        self.mlp.forward(&x, self.num_envs, out);
+        for v in out.iter_mut() {
+            *v = v.clamp(-1.0, 1.0);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mlp() -> Mlp {
+        let mut k = 0u32;
+        let mut next = || {
+            k = k.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            (k >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+        };
+        let mut layer = |i: usize, o: usize| Dense {
+            weight: (0..i * o).map(|_| next()).collect(),
+            bias: (0..o).map(|_| next()).collect(),
+            inputs: i,
+            outputs: o,
+        };
+        let layers = vec![layer(26, 37), layer(37, 19), layer(19, 4)];
+        Mlp::new(layers, Activation::Tanh).unwrap()
+    }
+
+    fn naive(m: &Mlp, x: &[f32]) -> Vec<f32> {
+        let mut v: Vec<f32> = x.to_vec();
+        for (k, l) in m.layers().iter().enumerate() {
+            let mut y: Vec<f32> = (0..l.outputs)
+                .map(|o| {
+                    let dot: f64 = (0..l.inputs).map(|i| f64::from(l.weight[o * l.inputs + i]) * f64::from(v[i])).sum();
+                    (dot + f64::from(l.bias[o])) as f32
+                })
+                .collect();
+            if k + 1 < m.layers().len() {
+                m.activation().apply(&mut y);
+            }
+            v = y;
+        }
+        v
+    }
+
+    #[test]
+    fn forward_is_the_dense_network_and_batch_independent() {
+        let m = mlp();
+        let n = 37;
+        let x: Vec<f32> = (0..n * 26).map(|i| ((i * 7919) % 1000) as f32 / 500.0 - 1.0).collect();
+        let mut out = vec![0.0f32; n * 4];
+        m.forward(&x, n, &mut out);
+        for e in 0..n {
+            let want = naive(&m, &x[e * 26..(e + 1) * 26]);
+            for (a, b) in out[e * 4..(e + 1) * 4].iter().zip(&want) {
+                assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+            }
+            let mut one = vec![0.0f32; 4];
+            m.forward(&x[e * 26..(e + 1) * 26], 1, &mut one);
+            assert_eq!(one, out[e * 4..(e + 1) * 4], "env {e}: batch 1 and batch {n} differ");
+        }
+    }
+
+    #[test]
+    fn shapes_and_weights_are_checked() {
+        let bad = Dense { weight: vec![0.0; 6], bias: vec![0.0; 3], inputs: 2, outputs: 2 };
+        assert_eq!(Mlp::new(vec![bad], Activation::Relu).unwrap_err().field, "layers");
+        let nan = Dense { weight: vec![f32::NAN; 4], bias: vec![0.0; 2], inputs: 2, outputs: 2 };
+        assert!(Mlp::new(vec![nan], Activation::Relu).unwrap_err().message.contains("finite"));
+        assert_eq!(Activation::from_name("gelu").unwrap_err().field, "activation");
+    }
+
+    #[test]
+    fn normalizer_clips() {
+        let n = Normalizer::new(vec![1.0, 0.0], vec![4.0, 1.0], 2.0, 0.0, true).unwrap();
+        let mut x = [3.0f32, 10.0];
+        n.apply(&mut x);
+        assert_eq!(x, [1.0, 2.0]);
+    }
+}
