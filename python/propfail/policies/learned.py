@@ -392,9 +392,17 @@ class LearnedPolicy(Policy):
     def _new_core(self, n: int) -> Any:
         assert self.network is not None
         nm = self.normalizer
+        residual = None
+        if self.residual is not None:
+            r = self.residual
+            handover = None
+            if r.handover:
+                d = {**HANDOVER_DEFAULTS, **r.handover}
+                handover = (r._hold_steps, d["min_yaw_rate"], d["min_up"], d["max_speed"])
+            residual = (r.lqr._controller, r.scale, handover)
         return _control.NetworkPolicy(self.network.core_layers(), self.network.activation, np.asarray(nm.mean, dtype=np.float64),
                                       np.asarray(nm.var, dtype=np.float64), float(nm.clip_obs), float(nm.epsilon), bool(nm.enabled), n,
-                                      self._control_dt, None if self.features is None else self.features.settings_all())
+                                      self._control_dt, None if self.features is None else self.features.settings_all(), residual)
 
     def with_handover(self, handover: dict[str, float] | None) -> "LearnedPolicy":
         """The same model and normalisation with another hand-over to the plain LQR (None: none);
@@ -405,33 +413,35 @@ class LearnedPolicy(Policy):
         return LearnedPolicy(self._model, self.normalizer, {**self.config, "residual": residual}, self.path, self.network)
 
     def _allocate(self, n: int) -> None:
+        if self.network is not None:  # the core holds every part's memory
+            self._net = self._new_core(n)
+            return
         if self.residual is not None:
             self.residual.start(n)
         if self.features is not None:
             self.features.start(n)
-        if self.network is not None:
-            self._net = self._new_core(n)
 
     def _restart(self, mask: np.ndarray) -> None:
+        if self._net is not None:
+            self._net.reset(np.ascontiguousarray(mask, dtype=bool))
+            return
         if self.residual is not None:
             self.residual.reset(mask)
         if self.features is not None:
             self.features.reset(mask)
-        if self._net is not None:
-            self._net.reset(np.ascontiguousarray(mask, dtype=bool))
 
     def _check_obs(self, obs: np.ndarray) -> None:
         if self.residual is not None:
             self.residual.lqr._check_obs(obs)
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
-        if self._net is not None:
+        if self._net is not None:  # the whole decision in the core, the residual's LQR included
             o = np.ascontiguousarray(obs, dtype=np.float32)
             if deterministic:
-                actions = self._net.act(o)
-            else:  # sampled from the trained distribution: the same inputs, SB3's sampling
-                actions, state = self.model.predict(self._net.inputs(o), state=state, episode_start=starts, deterministic=False)
-                actions = np.clip(np.asarray(actions, dtype=np.float32), -1.0, 1.0)
+                return self._net.act(o), state
+            # sampled from the trained distribution: the same inputs and action map, SB3's sampling
+            actions, state = self.model.predict(self._net.inputs(o), state=state, episode_start=starts, deterministic=False)
+            return self._net.finish(o, np.ascontiguousarray(actions, dtype=np.float32)), state
         else:
             x = obs if self.features is None else self.features(obs)
             actions, state = self.model.predict(self.normalizer(x), state=state, episode_start=starts, deterministic=deterministic)

@@ -14,7 +14,7 @@ use std::sync::{Mutex, MutexGuard, TryLockError};
 #[pyclass(name = "LqrController", module = "propfail._core")]
 pub struct PyLqrController {
     /// Locked for every call: a second thread gets a clear error, not pyo3's "Already borrowed".
-    inner: Mutex<LqrController>,
+    pub(crate) inner: Mutex<LqrController>,
     /// The constructor's arguments, to rebuild the design when unpickling.
     vehicle: PyVehicle,
     lost: Vec<usize>,
@@ -77,7 +77,7 @@ type MatrixPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 type ControllerArgs = (PyVehicle, Vec<usize>, f64, usize);
 
 impl PyLqrController {
-    fn lock(&self) -> PyResult<MutexGuard<'_, LqrController>> {
+    pub(crate) fn lock(&self) -> PyResult<MutexGuard<'_, LqrController>> {
         self.inner.try_lock().map_err(|e| match e {
             TryLockError::WouldBlock => pyo3::exceptions::PyRuntimeError::new_err(
                 "LqrController: in use by another thread; give each thread its own controller",

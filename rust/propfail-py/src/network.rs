@@ -5,7 +5,10 @@ use crate::convert::{count, flag, number, text};
 use crate::errors;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
-use propfail_core::control::{Activation, Dense, FeatureSettings, HistoryFeatures, Mlp, NetworkPolicy, Normalizer};
+use propfail_core::control::{
+    Activation, Dense, FeatureSettings, Handover, HistoryFeatures, LqrController, Mlp, NetworkPolicy, Normalizer,
+    Residual,
+};
 use propfail_core::env::OBS_DIM;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -192,6 +195,35 @@ fn layers(list: &Bound<'_, PyAny>) -> PyResult<Vec<Dense>> {
     Ok(out)
 }
 
+fn residual(r: &Bound<'_, PyAny>, n: usize) -> PyResult<Residual> {
+    let what = "residual: expected (LqrController, scale, None or (hold_steps, min_yaw_rate, min_up, max_speed))";
+    let t = r.cast::<PyTuple>().map_err(|_| PyTypeError::new_err(what))?;
+    if t.len() != 3 {
+        return Err(PyValueError::new_err(what));
+    }
+    let lqr = t.get_item(0)?;
+    let lqr = lqr.cast::<crate::control::PyLqrController>().map_err(|_| PyTypeError::new_err(what))?;
+    let design = lqr.borrow().lock()?.design.clone();
+    let lqr = LqrController::new(design, n).map_err(errors::param)?;
+    let scale = number("scale", &t.get_item(1)?)? as f32;
+    let h = t.get_item(2)?;
+    let handover = if h.is_none() {
+        None
+    } else {
+        let h = h.cast::<PyTuple>().map_err(|_| PyTypeError::new_err(what))?;
+        if h.len() != 4 {
+            return Err(PyValueError::new_err(what));
+        }
+        Some(Handover {
+            hold_steps: count("hold_steps", &h.get_item(0)?, 0, u64::MAX)?,
+            min_yaw_rate: number("min_yaw_rate", &h.get_item(1)?)? as f32,
+            min_up: number("min_up", &h.get_item(2)?)? as f32,
+            max_speed: number("max_speed", &h.get_item(3)?)? as f32,
+        })
+    };
+    Residual::new(lqr, scale, handover).map_err(errors::param)
+}
+
 fn vector(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let a = obj
         .cast::<numpy::PyArray1<f64>>()
@@ -204,9 +236,11 @@ impl PyNetworkPolicy {
     /// A network policy for `num_envs` envs: `layers` [(weight (out, in) float32, bias (out,)
     /// float32), ...] with `activation` ("tanh" or "relu") after every layer but the last; the
     /// observation normalisation (`obs_mean`, `obs_var` float64, `clip_obs`, `epsilon`,
-    /// `norm_obs`); `features` (a dict of `HistoryFeatures` settings, at `control_dt` s) or None.
+    /// `norm_obs`); `features` (a dict of `HistoryFeatures` settings, at `control_dt` s) or None;
+    /// `residual` None or (an `LqrController` whose design the policy flies under, `scale`,
+    /// None or the hand-over (hold_steps, min_yaw_rate, min_up, max_speed)).
     #[new]
-    #[pyo3(signature = (layers, activation, obs_mean, obs_var, clip_obs, epsilon, norm_obs, num_envs, control_dt=None, features=None))]
+    #[pyo3(signature = (layers, activation, obs_mean, obs_var, clip_obs, epsilon, norm_obs, num_envs, control_dt=None, features=None, residual=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         layers: &Bound<'_, PyAny>,
@@ -219,6 +253,7 @@ impl PyNetworkPolicy {
         num_envs: &Bound<'_, PyAny>,
         control_dt: Option<&Bound<'_, PyAny>>,
         features: Option<&Bound<'_, PyAny>>,
+        residual: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let act = Activation::from_name(&text("activation", activation)?).map_err(errors::param)?;
         let mlp = Mlp::new(self::layers(layers)?, act).map_err(errors::param)?;
@@ -245,7 +280,10 @@ impl PyNetworkPolicy {
                 Some(f)
             }
         };
-        let p = NetworkPolicy::new(mlp, norm, features, n).map_err(errors::param)?;
+        let mut p = NetworkPolicy::new(mlp, norm, features, n).map_err(errors::param)?;
+        if let Some(r) = residual.filter(|r| !r.is_none()) {
+            p = p.with_residual(self::residual(r, n)?).map_err(errors::param)?;
+        }
         Ok(PyNetworkPolicy { inner: Mutex::new(p) })
     }
 
@@ -289,6 +327,33 @@ impl PyNetworkPolicy {
         let p = &mut *guard;
         let x = py.detach(|| p.inputs(&o));
         Ok(Array2::from_shape_vec((n, size), x).expect("n * size").into_pyarray(py))
+    }
+
+    /// Network actions (num_envs, 4) float32 for observations (num_envs, 26) -> env actions:
+    /// clipped, then with a residual added to the LQR's (advancing its memory); what `act` does
+    /// after the network (for actions sampled outside the core).
+    fn finish<'py>(
+        &self,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+        actions: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let mut guard = lock(&self.inner, "NetworkPolicy")?;
+        let n = guard.num_envs();
+        let o = observations(obs, n)?;
+        let arr = actions
+            .cast::<PyArray2<f32>>()
+            .map_err(|_| PyTypeError::new_err(format!("actions: expected a float32 array of shape ({n}, 4)")))?;
+        if arr.shape() != [n, 4] {
+            return Err(PyValueError::new_err(format!("actions: expected shape ({n}, 4), got {:?}", arr.shape())));
+        }
+        let mut a: Vec<f32> = arr.readonly().as_array().iter().copied().collect();
+        if a.iter().any(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err("actions: must be finite"));
+        }
+        let p = &mut *guard;
+        py.detach(|| p.finish(&o, &mut a));
+        Ok(Array2::from_shape_vec((n, 4), a).expect("n * 4").into_pyarray(py))
     }
 
     /// Observations (num_envs, 26) float32 -> actions (num_envs, 4) float32 in [-1, 1].

@@ -16,5 +16,5 @@ mod policy;
 
 pub use design::{LqrDesign, LqrOptions};
 pub use features::{FeatureSettings, HistoryFeatures};
-pub use network::{Activation, Dense, Mlp, NetworkPolicy, Normalizer};
+pub use network::{Activation, Dense, Handover, Mlp, NetworkPolicy, Normalizer, Residual};
 pub use policy::{ControllerState, LqrController};

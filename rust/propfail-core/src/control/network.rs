@@ -8,7 +8,8 @@
 //! whatever the batch and the machine's vector width (see `dense`).
 
 use super::features::HistoryFeatures;
-use crate::env::obs::OBS_DIM;
+use super::LqrController;
+use crate::env::obs::{self, OBS_DIM};
 use crate::ParamError;
 
 /// The hidden layers' activation.
@@ -35,10 +36,55 @@ impl Activation {
     }
 
     fn apply(self, x: &mut [f32]) {
-        match self {
-            Activation::Tanh => x.iter_mut().for_each(|v| *v = v.tanh()),
-            Activation::Relu => x.iter_mut().for_each(|v| *v = v.max(0.0)),
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            unsafe { apply_avx2(self, x) };
+            return;
         }
+        apply_generic(self, x);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+unsafe fn apply_avx2(a: Activation, x: &mut [f32]) {
+    apply_generic(a, x)
+}
+
+#[inline(always)]
+fn apply_generic(a: Activation, x: &mut [f32]) {
+    match a {
+        Activation::Tanh => x.iter_mut().for_each(|v| *v = tanh(*v)),
+        Activation::Relu => x.iter_mut().for_each(|v| *v = v.max(0.0)),
+    }
+}
+
+/// tanh in float32 by the rational approximation Eigen uses (`generic_fast_tanh_float`): within
+/// 4e-7 of the exact value everywhere (checked in the tests), multiplications, additions and one
+/// division only, so that it vectorises (libm's `tanhf`, one call per element, cost more than the
+/// layers' products) and gives the same bits on every vector width.
+#[inline(always)]
+pub fn tanh(x: f32) -> f32 {
+    const CLAMP: f32 = 7.905_311;
+    const A: [f32; 7] =
+        [4.893_524_6e-3, 6.372_619_3e-4, 1.485_722_4e-5, 5.122_297e-8, -8.604_672e-11, 2.000_188e-13, -2.760_768_5e-16];
+    const B: [f32; 4] = [4.893_525e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
+    let c = x.clamp(-CLAMP, CLAMP);
+    let x2 = c * c;
+    let mut p = A[6];
+    for a in A[..6].iter().rev() {
+        p = x2 * p + a;
+    }
+    p *= c;
+    let mut q = B[3];
+    for b in B[..3].iter().rev() {
+        q = x2 * q + b;
+    }
+    if x.abs() < 4e-4 {
+        x
+    } else {
+        p / q
     }
 }
 
@@ -319,13 +365,118 @@ impl Normalizer {
     }
 }
 
+/// The latched hand-over of a residual policy to its plain LQR (Python's `ResidualLqr`
+/// `handover`): once an env has been in the LQR's basin for `hold_steps` steps in a row (body yaw
+/// rate >= `min_yaw_rate` rad/s, vertical component of the body z axis >= `min_up`, speed <=
+/// `max_speed` m/s; compared in float32, as numpy compares the observation), the correction is
+/// off for the rest of the episode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Handover {
+    pub hold_steps: u64,
+    pub min_yaw_rate: f32,
+    pub min_up: f32,
+    pub max_speed: f32,
+}
+
+/// A residual network's action map: clip(LQR action + `scale` x network action, -1, 1).
+pub struct Residual {
+    lqr: LqrController,
+    scale: f32,
+    handover: Option<Handover>,
+    count: Vec<u64>,
+    latched: Vec<bool>,
+}
+
+impl Residual {
+    /// `lqr` laid out for the policy's batch; `scale` finite and >= 0.
+    pub fn new(lqr: LqrController, scale: f32, handover: Option<Handover>) -> Result<Self, ParamError> {
+        if !(scale.is_finite() && scale >= 0.0) {
+            return Err(ParamError::new("scale", format!("must be finite and >= 0, got {scale}")));
+        }
+        let n = lqr.num_envs();
+        Ok(Residual { lqr, scale, handover, count: vec![0; n], latched: vec![false; n] })
+    }
+
+    fn reset(&mut self, mask: &[bool]) {
+        self.lqr.reset(mask);
+        for ((c, l), &m) in self.count.iter_mut().zip(self.latched.iter_mut()).zip(mask) {
+            if m {
+                *c = 0;
+                *l = false;
+            }
+        }
+    }
+
+    /// Network actions (in [-1, 1]) -> env actions, in place.
+    fn apply(&mut self, obs: &[f32], actions: &mut [f32]) {
+        let mut base = vec![0.0f64; actions.len()];
+        self.lqr.act(obs, &mut base);
+        for (k, (o, a)) in obs.chunks_exact(OBS_DIM).zip(actions.chunks_exact_mut(4)).enumerate() {
+            let off = match self.handover {
+                Some(h) => {
+                    let v = &o[obs::VEL];
+                    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                    let inside = o[obs::RATES.start + 2] >= h.min_yaw_rate
+                        && o[obs::ROT.start + 8] >= h.min_up
+                        && speed <= h.max_speed;
+                    self.count[k] = if inside && !self.latched[k] { self.count[k] + 1 } else { 0 };
+                    self.latched[k] |= self.count[k] >= h.hold_steps;
+                    self.latched[k]
+                }
+                None => false,
+            };
+            for (ai, bi) in a.iter_mut().zip(&base[4 * k..4 * k + 4]) {
+                let res = if off { 0.0 } else { self.scale * *ai };
+                *ai = (*bi as f32 + res).clamp(-1.0, 1.0);
+            }
+        }
+    }
+
+    /// Per env: count, latched, then the LQR's memory.
+    fn memory(&self, out: &mut Vec<f64>) {
+        for ((c, l), st) in self.count.iter().zip(&self.latched).zip(self.lqr.states()) {
+            out.push(*c as f64);
+            out.push(f64::from(u8::from(*l)));
+            out.extend(st.to_vec());
+        }
+    }
+
+    fn memory_len(&self) -> usize {
+        2 + self.lqr.states().first().map_or(0, |s| s.to_vec().len())
+    }
+
+    fn set_memory(&mut self, v: &[f64]) -> Result<(), ParamError> {
+        let len = self.memory_len();
+        let bad = |why: &str| ParamError::new("memory", format!("residual memory: {why}"));
+        if v.len() != len * self.count.len() {
+            return Err(bad("wrong length"));
+        }
+        let mut count = self.count.clone();
+        let mut latched = self.latched.clone();
+        let mut states = Vec::with_capacity(self.count.len());
+        for (k, c) in v.chunks_exact(len).enumerate() {
+            if !(c[0] >= 0.0 && c[0].fract() == 0.0 && c[0] < 2f64.powi(63)) || !(c[1] == 0.0 || c[1] == 1.0) {
+                return Err(bad("count or latch out of range"));
+            }
+            count[k] = c[0] as u64;
+            latched[k] = c[1] == 1.0;
+            states.push(c[2..].to_vec());
+        }
+        self.lqr.set_states(&states)?;
+        self.count = count;
+        self.latched = latched;
+        Ok(())
+    }
+}
+
 /// The whole decision of a shipped network policy over a batch: observation (num_envs x 26) ->
-/// features (or the observation) -> normalised -> network -> actions clipped to [-1, 1].
-#[derive(Clone, Debug)]
+/// features (or the observation) -> normalised -> network -> actions clipped to [-1, 1] -> with a
+/// residual, added to the LQR's (and clipped again).
 pub struct NetworkPolicy {
     mlp: Mlp,
     normalizer: Normalizer,
     features: Option<HistoryFeatures>,
+    residual: Option<Residual>,
     num_envs: usize,
 }
 
@@ -357,7 +508,16 @@ impl NetworkPolicy {
         if mlp.outputs() != 4 {
             return Err(ParamError::new("layers", format!("the network gives {} outputs, expected 4", mlp.outputs())));
         }
-        Ok(NetworkPolicy { mlp, normalizer, features, num_envs })
+        Ok(NetworkPolicy { mlp, normalizer, features, residual: None, num_envs })
+    }
+
+    /// The same with a residual action map (its LQR laid out for this batch).
+    pub fn with_residual(mut self, residual: Residual) -> Result<Self, ParamError> {
+        if residual.lqr.num_envs() != self.num_envs {
+            return Err(ParamError::new("residual", "the LQR is laid out for another batch size"));
+        }
+        self.residual = Some(residual);
+        Ok(self)
     }
 
     pub fn num_envs(&self) -> usize {
@@ -373,20 +533,38 @@ impl NetworkPolicy {
         if let Some(f) = &mut self.features {
             f.reset(mask);
         }
-    }
-
-    /// The feature map's memory ([`HistoryFeatures::memory`]; empty without features).
-    pub fn memory(&self) -> Vec<f64> {
-        self.features.as_ref().map_or_else(Vec::new, |f| f.memory())
-    }
-
-    /// Restores [`Self::memory`].
-    pub fn set_memory(&mut self, v: &[f64]) -> Result<(), ParamError> {
-        match &mut self.features {
-            Some(f) => f.set_memory(v),
-            None if v.is_empty() => Ok(()),
-            None => Err(ParamError::new("memory", "this network has no feature memory")),
+        if let Some(r) = &mut self.residual {
+            r.reset(mask);
         }
+    }
+
+    /// The memory as numbers, for pickling: the feature map's ([`HistoryFeatures::memory`]), then
+    /// the residual's (per env: hand-over count, latch, the LQR's memory); empty with neither.
+    pub fn memory(&self) -> Vec<f64> {
+        let mut v = self.features.as_ref().map_or_else(Vec::new, |f| f.memory());
+        if let Some(r) = &self.residual {
+            r.memory(&mut v);
+        }
+        v
+    }
+
+    /// Restores [`Self::memory`]; checked, unchanged on error.
+    pub fn set_memory(&mut self, v: &[f64]) -> Result<(), ParamError> {
+        let nf = self.features.as_ref().map_or(0, |f| f.memory_len() * self.num_envs);
+        if v.len() < nf {
+            return Err(ParamError::new("memory", format!("expected at least {nf} numbers, got {}", v.len())));
+        }
+        let mut features = self.features.clone();
+        if let Some(f) = &mut features {
+            f.set_memory(&v[..nf])?;
+        }
+        match &mut self.residual {
+            Some(r) => r.set_memory(&v[nf..])?,
+            None if v.len() == nf => {}
+            None => return Err(ParamError::new("memory", format!("expected {nf} numbers, got {}", v.len()))),
+        }
+        self.features = features;
+        Ok(())
     }
 
     /// Observations (num_envs x 26, finite) -> the network's normalised inputs (num_envs x
@@ -408,8 +586,17 @@ impl NetworkPolicy {
     pub fn act(&mut self, obs: &[f32], out: &mut [f32]) {
         let x = self.inputs(obs);
         self.mlp.forward(&x, self.num_envs, out);
-        for v in out.iter_mut() {
+        self.finish(obs, out);
+    }
+
+    /// Network actions (num_envs x 4) -> env actions, in place: clipped to [-1, 1], then with a
+    /// residual added to the LQR's (advancing its memory). What [`Self::act`] does after the network.
+    pub fn finish(&mut self, obs: &[f32], actions: &mut [f32]) {
+        for v in actions.iter_mut() {
             *v = v.clamp(-1.0, 1.0);
+        }
+        if let Some(r) = &mut self.residual {
+            r.apply(obs, actions);
         }
     }
 }
@@ -476,6 +663,19 @@ mod tests {
         let nan = Dense { weight: vec![f32::NAN; 4], bias: vec![0.0; 2], inputs: 2, outputs: 2 };
         assert!(Mlp::new(vec![nan], Activation::Relu).unwrap_err().message.contains("finite"));
         assert_eq!(Activation::from_name("gelu").unwrap_err().field, "activation");
+    }
+
+    #[test]
+    fn tanh_is_within_5e_7() {
+        let mut worst = 0.0f64;
+        for k in -1_200_000..=1_200_000 {
+            let x = k as f32 * 1e-5;
+            worst = worst.max((f64::from(tanh(x)) - f64::from(x).tanh()).abs());
+        }
+        for x in [-1e30f32, -50.0, 50.0, 1e30] {
+            assert_eq!(tanh(x).abs(), 1.0);
+        }
+        assert!(worst < 5e-7, "{worst}");
     }
 
     #[test]
