@@ -50,6 +50,7 @@ import propfail  # noqa: F401  (registers the ids)
 from propfail import _arguments as arguments
 from propfail._progress import progress_bar
 from propfail._version import __version__
+from policy_speed import bench_policies
 from reference import Reference
 
 __all__ = ["TARGETS", "Case", "machine_info", "timed", "take_turns", "round_ratio", "vector_case", "numpy_case",
@@ -425,6 +426,10 @@ def build_parser(prog: str | None = None, default_out: str | None = None) -> arg
     ap.add_argument("--no-numpy", action="store_true", help="skip the numpy reference")
     ap.add_argument("--no-numba", action="store_true", help="skip the numba RK4 (skipped anyway without numba)")
     ap.add_argument("--no-single", action="store_true", help="skip the single env (and the empty env)")
+    ap.add_argument("--policy-sizes", type=int, nargs="+", default=[1, 100], metavar="N",
+                    help="batch sizes of the policy section, each in 1..4096 (default: %(default)s)")
+    ap.add_argument("--no-policies", action="store_true", help="skip the policy section (each shipped policy's predict "
+                    "beside the env step)")
     ap.add_argument("--seed", type=int, default=0,
                     help="seed of the envs (env i of N gets seed + i, below 2**63) and of the random actions (default: %(default)s)")
     where = f"default: {default_out}, relative to the current folder" if default_out else "default: none written"
@@ -441,6 +446,8 @@ def check_args(args: argparse.Namespace) -> None:
     arguments.choice("--env-id", args.env_id, ids, "env id")
     for n in args.sizes:
         arguments.integer("--sizes", n, 1, arguments.MAX_NUM_ENVS)
+    for n in args.policy_sizes:
+        arguments.integer("--policy-sizes", n, 1, 4096)
     arguments.integer("--repeats", args.repeats, 1)
     arguments.number("--min-time", args.min_time, 0.0, low_open=True)
     arguments.integer("--pool", args.pool, 1)
@@ -553,10 +560,15 @@ def main(argv: list[str] | None = None, prog: str | None = None, default_out: st
     if single is not None:
         print(f"  single env >= {TARGETS['single']:,} steps/s: {fmt(single['median'])}")
 
+    policies = None
+    if not args.no_policies:
+        print("\nshipped policies: predict beside the env step of the same batch (us per call, in turns):", flush=True)
+        policies = bench_policies(args.policy_sizes, args.pool, args.seed, take_turns, Case, args.min_time, args.repeats)
+
     if args.json:
         out = {"machine": info, "env_id": args.env_id, "control_hz": args.control_hz, "physics_dt": args.physics_dt,
                "repeats": args.repeats, "min_time": args.min_time, "command": " ".join([prog or f"python {os.path.relpath(sys.argv[0])}", *(sys.argv[1:] if argv is None else argv)]),
-               "vector": rows, "single": single, "targets": TARGETS}
+               "vector": rows, "single": single, "policies": policies, "targets": TARGETS}
         with arguments.staged_file(args.json) as tmp, open(tmp, "w") as f:  # (moved into place once written)
             json.dump(out, f, indent=2, default=str)
         print(f"\nwrote {os.path.abspath(args.json)}")
