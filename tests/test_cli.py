@@ -134,11 +134,15 @@ def test_evaluate_rejects_bad_arguments():
 def test_bench_writes_its_json_to_out(tmp_path):
     path = tmp_path / "b" / "throughput.json"
     out = run_cli("bench", "--sizes", "1", "--repeats", "1", "--min-time", "0.01", "--no-numpy", "--no-single",
-                  "--quiet", "--out", str(path))
+                  "--policy-sizes", "1", "--quiet", "--out", str(path))
     assert out.returncode == 0, out.stderr
     assert out.stdout.rstrip().endswith(f"wrote {path.resolve()}")
     data = json.loads(path.read_text())
     assert data["command"].startswith("propfail bench ") and data["vector"][0]["N"] == 1
+    # the policy section: every shipped kind and the two baselines, predict beside the step
+    rows = {(r["env_id"], r["policy"]): r for r in data["policies"]}
+    assert ("propfail/MidFlightOne-v0", "shipped") in rows and ("propfail/MidFlightOne-v0", "recovery") in rows
+    assert all(r["N"] == 1 and r["predict_us"] > 0 and r["step_us"] > 0 for r in rows.values())
 
 
 def test_paper_writes_the_plot_to_out(tmp_path):

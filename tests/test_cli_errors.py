@@ -49,7 +49,8 @@ BASE = {
     "evaluate": ["--tasks", "LoseOne-v0", "--episodes", "1", "--no-plots", "--quiet", "--out", OUT],
     "train": ["--env-id", "propfail/LoseOne-v0", "--total-steps", "10", "--num-envs", "2", "--out", OUT],
     "sweep": ["--env-id", "propfail/LoseThree-v0", "--algo", "cmaes", "--out", OUT],
-    "bench": ["--sizes", "1", "--repeats", "1", "--min-time", "0.01", "--no-numpy", "--no-single", "--quiet", "--out", OUT],
+    "bench": ["--sizes", "1", "--repeats", "1", "--min-time", "0.01", "--no-numpy", "--no-single", "--no-policies", "--quiet",
+              "--out", OUT],
     "animate": ["--seconds", "0.1", "--policy", "lqr", "--out", OUT],
     "paper": ["--out", OUT],
 }
@@ -118,6 +119,7 @@ BAD = [
     ("bench", ["--env-id", "propfail/Nope-v0"], "--env-id"),
     ("bench", ["--seed", "-1"], "--seed"),
     ("bench", ["--sizes", "0"], "--sizes"),
+    ("bench", ["--policy-sizes", "0"], "--policy-sizes"),
     ("bench", ["--repeats", "0"], "--repeats"),
     ("bench", ["--min-time", "nan"], "--min-time"),
     ("bench", ["--physics-dt", "1"], "--physics-dt"),
