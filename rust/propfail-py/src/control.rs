@@ -41,7 +41,7 @@ const OPTIONS: [&str; 16] = [
     "integral_limit",
 ];
 
-fn set_option(o: &mut LqrOptions, key: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
+pub(crate) fn set_option(o: &mut LqrOptions, key: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
     use crate::convert::{array, flag, number};
     match key {
         "outer_hz" => o.outer_hz = number(key, v)?,

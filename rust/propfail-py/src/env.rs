@@ -126,7 +126,7 @@ fn mask_arg(mask: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Option<Vec<bo
 }
 
 impl PyBatchEnv {
-    fn lock(&self) -> PyResult<MutexGuard<'_, BatchEnv>> {
+    pub(crate) fn lock(&self) -> PyResult<MutexGuard<'_, BatchEnv>> {
         self.inner.try_lock().map_err(|e| match e {
             TryLockError::WouldBlock => PyRuntimeError::new_err(
                 "BatchEnv: in use by another thread; one env (or vector env) cannot be stepped or reset \

@@ -3,7 +3,8 @@ then the paper's LQR, which only works near that solution and falls from a hover
 
 `SpinUpPolicy` flies, per episode, full thrust for `full_thrust_s`, minimum thrust for `coast_s`,
 then a thrust law a = tanh(u(phi) / 2) on body-frame features (`spin_up_features`), and hands over
-to the LQR once near the periodic solution, holding where that happened. A `SpinUpLaw` holds one
+to the LQR once near the periodic solution, holding where that happened; the batch flies in the
+Rust core (`propfail._core.control.SpinUpController`). A `SpinUpLaw` holds one
 law's numbers, shifted by readings of the vehicle's thrust-to-weight and inertia ratios
 (`vehicle_delta`, `inertia_delta`) where it adapts; a `SpinUpSchedule` picks one law per start
 regime. The numbers come from policy search (`training/train.py --algo cmaes`); this module only
@@ -26,9 +27,9 @@ import numpy as np
 
 from ... import _arguments as arguments
 from ..._core import Vehicle
+from ..._core.control import SpinUpController
 from ..._layout import OBS
 from ..base import Policy
-from ..handover import ArrestPoint, LatchedHandover
 from ..lqr import LqrPolicy
 from ..observation import env_config, up_in_body
 from ..paths import PolicyFolderError, read_json
@@ -79,16 +80,23 @@ def spin_up_features(obs: np.ndarray, vehicle: Any) -> np.ndarray:
                             np.ones_like(p)])
 
 
+def nominal_thrust_reading(vehicle: Any) -> float:
+    """Propeller 1's thrust `ADAPT_S` into the full-thrust burst over its hover thrust (a quarter
+    of the weight) on the nominal `vehicle`, through its first-order motor: the reading
+    `vehicle_delta` calls 0."""
+    kf, sigma = vehicle.kappa_f, vehicle.sigma_mot
+    w_hover, w_max = math.sqrt(vehicle.weight / 4.0 / kf), math.sqrt(vehicle.f_max / kf)
+    lag = math.exp(-ADAPT_S / sigma) if sigma > 0 else 0.0
+    return kf * (w_max + (w_hover - w_max) * lag) ** 2 / (vehicle.weight / 4.0)
+
+
 def vehicle_delta(hover_thrust: np.ndarray, burst_thrust: np.ndarray, vehicle: Any) -> np.ndarray:
     """The thrust-to-weight ratio of the flown vehicle against the nominal `vehicle`'s, as
     (ratio - 1) / 0.1, clipped to [-3, 3] (0 where unreadable), from propeller 1's thrust (N) at
     the first step, a hover (a quarter of the weight), and `ADAPT_S` into the full-thrust burst
     (its thrust limit, less what the first-order motor has not caught up: the nominal reading
-    is taken through the nominal motor, so the nominal vehicle reads 0)."""
-    kf, sigma = vehicle.kappa_f, vehicle.sigma_mot
-    w_hover, w_max = math.sqrt(vehicle.weight / 4.0 / kf), math.sqrt(vehicle.f_max / kf)
-    lag = math.exp(-ADAPT_S / sigma) if sigma > 0 else 0.0
-    nominal = kf * (w_max + (w_hover - w_max) * lag) ** 2 / (vehicle.weight / 4.0)
+    is taken through the nominal motor, `nominal_thrust_reading`, so the nominal vehicle reads 0)."""
+    nominal = nominal_thrust_reading(vehicle)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.asarray(burst_thrust, dtype=np.float64) / np.asarray(hover_thrust, dtype=np.float64) / nominal
     return np.clip(np.nan_to_num((ratio - 1.0) / 0.1, nan=0.0, posinf=0.0, neginf=0.0), -3.0, 3.0)
@@ -340,36 +348,10 @@ class SpinUpSchedule:
                               SpinUpLaw.from_dict(b["law"])) for b in d.get("inertia_bands") or ()))
 
 
-def stack_rows(laws: Sequence[SpinUpLaw], each: int) -> dict[str, np.ndarray]:
-    """Per-env parameter arrays for laws[i] flown on envs [i * each, (i + 1) * each)."""
-    if len({law.hidden for law in laws}) != 1:
-        raise ValueError(f"laws: all must have the same hidden size, got {sorted({law.hidden for law in laws})}")
-    rep = lambda xs: np.repeat(np.asarray(xs, dtype=np.float64), each, axis=0)  # noqa: E731
-    # knots padded to the most any law has: a law's last row and knot repeat (it is then constant)
-    K = max(law.n_knots for law in laws)
-    pad = lambda v, n: np.concatenate([v, np.repeat(v[-1:], n, axis=0)])  # noqa: E731
-    knots = [pad(np.asarray(law.knots_s or (0.0,)), K - law.n_knots) for law in laws]
-    rows = [pad(law.weight_rows(), K - law.n_knots) for law in laws]
-    return {
-        "t_full": rep([l.full_thrust_s for l in laws]),
-        "t_coast": rep([l.full_thrust_s + l.coast_s for l in laws]),
-        "rate_err": rep([l.handover_rate_error for l in laws]),
-        "up": rep([l.handover_up for l in laws]),
-        "hold_s": rep([l.handover_hold_s for l in laws]),
-        "w": rep(rows),
-        "knots": rep(knots),
-        "adapt": rep([l.adapt or (0.0,) * N_ADAPT for l in laws]),
-        "adaptive": rep([bool(l.adapt) for l in laws]).astype(bool),
-        "adapt_i": rep([l.adapt_inertia or (0.0,) * N_ADAPT for l in laws]),
-        "adaptive_i": rep([l.reads_inertia for l in laws]).astype(bool),
-        "adapt_il": rep([l.adapt_inertia_low or (0.0,) * N_ADAPT for l in laws]),
-        "adaptive_il": rep([bool(l.adapt_inertia_low) for l in laws]).astype(bool),
-    }
-
-
 def weights_at(t: np.ndarray, knots: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Per env the weights at time t (s since the law's start): rows (N, K, W) at knots (N, K),
-    piecewise linear, constant outside; (N, W). One knot: the row itself, bit for bit."""
+    piecewise linear, constant outside; (N, W). One knot: the row itself, bit for bit. (The
+    core's `SpinUpController` computes the same per env as it flies.)"""
     if rows.shape[1] == 1:
         return rows[:, 0]
     K, n = knots.shape[1], np.arange(len(t))
@@ -378,20 +360,6 @@ def weights_at(t: np.ndarray, knots: np.ndarray, rows: np.ndarray) -> np.ndarray
     k0, k1 = knots[n, j], knots[n, j1]
     frac = np.where(k1 > k0, np.clip((t - k0) / np.where(k1 > k0, k1 - k0, 1.0), 0.0, 1.0), 0.0)
     return rows[n, j] * (1.0 - frac)[:, None] + rows[n, j1] * frac[:, None]
-
-
-def _law_output(hidden: int, w: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """u(phi) per env with per-env weights w (N, n_weights)."""
-    if hidden == 0:
-        return np.einsum("nf,nf->n", phi, w)
-    F, H = N_FEATURES, hidden
-    W1 = w[:, : F * H].reshape(-1, F, H)
-    b1 = w[:, F * H: F * H + H]
-    w2 = w[:, F * H + H: F * H + 2 * H]
-    b2 = w[:, F * H + 2 * H]
-    skip = w[:, F * H + 2 * H + 1:]
-    h = np.tanh(np.einsum("nf,nfh->nh", phi, W1) + b1)
-    return np.einsum("nh,nh->n", h, w2) + b2 + np.einsum("nf,nf->n", phi, skip)
 
 
 class SpinUpPolicy(Policy):
@@ -403,10 +371,11 @@ class SpinUpPolicy(Policy):
     of one batch (policy search). `vehicle` is the nominal vehicle (features use its inertia
     and thrust limit). Memory per env (time since the failure, the phase, the readings, the hold
     position): pass `episode_start` to `predict`, or call `reset()`.
-    """
 
-    _KEYS = ("t_full", "t_coast", "rate_err", "up", "hold_s", "w", "knots", "adapt", "adaptive", "adapt_i", "adaptive_i", "adapt_il",
-             "adaptive_il")
+    The batch flies in the Rust core (`propfail._core.control.SpinUpController`: the laws per
+    env, the memory, the hand-over to its `LqrController`), one call per step; this class checks
+    the arguments and holds the laws.
+    """
 
     def __init__(self, law: SpinUpLaw | SpinUpSchedule, vehicle: Any, control_hz: float, hold: str = "position",
                  handover: str = "orbit", **lqr_options: Any):
@@ -446,110 +415,67 @@ class SpinUpPolicy(Policy):
         self.handover = handover
         #: after the hand-over the LQR holds the position where it happened ("position"); with zero
         #: position error throughout only damps the velocity ("velocity"); or damps the velocity
-        #: until the fall is arrested and then holds that point (`ArrestPoint`, "arrest"): with
-        #: "velocity" and "arrest" what it does depends on observed quantities alone, e.g. for a
-        #: student network to imitate (whose features can read the same arrest point)
+        #: until the fall is arrested and then holds that point (`ArrestPoint`'s rule, "arrest"):
+        #: with "velocity" and "arrest" what it does depends on observed quantities alone, e.g. for
+        #: a student network to imitate (whose features can read the same arrest point)
         self.hold = hold
-        self._arrest = ArrestPoint()
         control_hz = arguments.rate_hz("control_hz", control_hz)
         vehicle = arguments.vehicle(vehicle)
         if each is None:
             self.schedule: SpinUpSchedule | None = laws  # type: ignore[assignment]
             self.laws = laws.laws  # type: ignore[union-attr]
-            self._bounds = np.array([b for b, _ in laws.regimes])  # type: ignore[union-attr]
-            self._bands = np.array([b for b, _ in laws.inertia_bands])  # type: ignore[union-attr]
-            # parameter rows indexed by law: the regimes' (one row each), then the bands'
-            self._tables = stack_rows(self.laws, 1)
+            self._each = None
         else:
             if not laws or each < 1:
                 raise ValueError("laws, each: need at least one law and each >= 1")
+            if len({law.hidden for law in laws}) != 1:  # type: ignore[union-attr]
+                raise ValueError(f"laws: all must have the same hidden size, got {sorted({law.hidden for law in laws})}")  # type: ignore[union-attr]
             self.schedule = None
             self.laws = list(laws)  # type: ignore[arg-type]
-            self._fixed = stack_rows(self.laws, each)
+            self._each = each
             self.fixed_num_envs = len(self.laws) * each
         self.vehicle = vehicle
         self.dt = 1.0 / float(control_hz)
         self._lqr_options = dict(lqr_options)
+        # the LQR's design and options as the policy reports them (its own controller flies in the core)
         self.lqr = LqrPolicy(vehicle, LOST, control_hz, **lqr_options)
         self.omega_star = np.asarray(self.lqr.equilibrium[1], dtype=np.float64)
         self._hidden = self.laws[0].hidden
-        self._latch = LatchedHandover()
         reads = any(l.reads_inertia for l in self.laws) or (self.schedule is not None and bool(self.schedule.inertia_bands))
         self._nominal_reading = nominal_inertia_reading(vehicle, control_hz) if reads else math.nan
+        self._core = self._new_core()
 
-    # memory per env: the law's parameters, steps since the failure, the hand-over latch, the
-    # position the LQR holds, and (a schedule) which law it flies (a regime's, or past the
-    # regimes' count an inertia band's)
-    def _allocate(self, n: int) -> None:
+    def _new_core(self) -> SpinUpController:
+        """The core controller of these laws (its memory for one env, or the population's)."""
         if self.schedule is None:
-            self._p = {k: self._fixed[k].copy() for k in self._KEYS}  # (adaptive laws change their rows)
+            kind: dict[str, Any] = {"each": self._each}
         else:
-            self._p = {k: np.repeat(self._tables[k][:1], n, axis=0) for k in self._KEYS}
-        self._step = np.zeros(n, dtype=np.int64)
-        self._hover_thrust = np.zeros(n)
-        self._rates0 = np.zeros((n, 3))
-        self._hold = np.zeros((n, 3))
-        self.regime = np.zeros(n, dtype=np.int64)
-        self._latch.start(n)
-        self._arrest.start(n)
-        self.lqr.start(n)
+            kind = {"yaw_rate_bounds": [b for b, _ in self.schedule.regimes],
+                    "inertia_bounds": [b for b, _ in self.schedule.inertia_bands]}
+        reading = None if math.isnan(self._nominal_reading) else self._nominal_reading
+        return SpinUpController(self.vehicle, self.dt, [law.to_dict() for law in self.laws], nominal_thrust_reading(self.vehicle),
+                                reading, hold=self.hold, handover=self.handover, **kind, **self._lqr_options)
+
+    # the memory per env (the law's parameters, steps since the failure, the readings, the
+    # hand-over latch, the arrest point, the position the LQR holds, which law of a schedule
+    # it flies, the LQR's own) is the core's
+    def _allocate(self, n: int) -> None:
+        self._core.start(n)
 
     def _restart(self, mask: np.ndarray) -> None:
-        if self.schedule is None:  # a schedule's rows are set again at the first step (`_assign`)
-            for k in self._KEYS:
-                self._p[k][mask] = self._fixed[k][mask]
-        self.lqr.reset(mask)
-        self._step[mask] = 0
-        self._latch.reset(mask)
-        self._arrest.reset(mask)
+        self._core.reset(np.asarray(mask, dtype=bool))
 
-    def _assign(self, envs: np.ndarray, yaw_rate: np.ndarray) -> None:
-        """Schedule: each starting env flies the law of its yaw rate at the first step."""
-        if self.schedule is None or not envs.any():
-            return
-        idx = np.searchsorted(self._bounds, yaw_rate[envs], side="right")
-        self.regime[envs] = idx
-        for k in self._KEYS:
-            self._p[k][envs] = self._tables[k][idx]
+    def __getstate__(self) -> dict[str, Any]:
+        # the core's memory does not pickle: a copy starts with fresh memory (a new batch)
+        state = super().__getstate__()
+        state.pop("_core", None)
+        state.pop("_flight_controllers", None)
+        state["_n"] = None
+        return state
 
-    def _adapt(self, f1: np.ndarray, rates: np.ndarray) -> None:
-        """Adaptive laws, at ADAPT_S into the episode: phase lengths and weights for this
-        vehicle's `vehicle_delta` and `inertia_delta` (fixed laws' parameters are left untouched,
-        bit for bit, and so are those of a law without the inertia shifts)."""
-        p = self._p
-        at = self._step == int(round(ADAPT_S / self.dt))
-        self._switch_band(at & (self.regime == 0), rates)
-        now = (p["adaptive"] | p["adaptive_i"]) & at
-        if not now.any():
-            return
-        # a law without one of the shifts has zero rows for it (`_stack`): it adds nothing
-        shift = p["adapt"][now] * vehicle_delta(self._hover_thrust[now], f1[now], self.vehicle)[:, None]
-        if p["adaptive_i"][now].any():
-            d_i = self._inertia_delta(now, rates)
-            shift = shift + p["adapt_i"][now] * d_i[:, None]
-            if p["adaptive_il"][now].any():
-                shift = shift + p["adapt_il"][now] * np.minimum(d_i, 0.0)[:, None]
-        # the burst lasts at least until the vehicle is read; the coast keeps a length >= 0
-        coast = np.maximum(p["t_coast"][now] - p["t_full"][now] + shift[:, 1], 0.0)
-        p["t_full"][now] = np.maximum(p["t_full"][now] + shift[:, 0], ADAPT_S)
-        p["t_coast"][now] = p["t_full"][now] + coast
-        p["w"][now] = p["w"][now] + shift[:, None, 2:]
-
-    def _switch_band(self, envs: np.ndarray, rates: np.ndarray) -> None:
-        """Schedule with inertia bands: the first regime's envs read below a band's bound fly its law."""
-        if self.schedule is None or not len(self._bands) or not envs.any():
-            return
-        band = np.searchsorted(self._bands, self._inertia_delta(envs, rates), side="right")  # the first bound above the reading
-        move = band < len(self._bands)
-        idx = np.flatnonzero(envs)[move]
-        law = len(self.schedule.regimes) + band[move]
-        self.regime[idx] = law
-        for k in self._KEYS:
-            self._p[k][idx] = self._tables[k][law]
-
-    def _inertia_delta(self, envs: np.ndarray, rates: np.ndarray) -> np.ndarray:
-        """`inertia_delta` of `envs` from their rates at the first step and now."""
-        return inertia_delta(inertia_reading(self._rates0[envs], rates[envs]), self._nominal_reading)
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        super().__setstate__(state)
+        self._core = self._new_core()
 
     def without_bands(self) -> "SpinUpPolicy":
         """This policy without its schedule's inertia bands (itself if it has none); fresh memory."""
@@ -580,7 +506,7 @@ class SpinUpPolicy(Policy):
         """A new policy of the same kind (schedule or population) with `laws` in place of its own."""
         control_hz = 1.0 / self.dt
         if self.schedule is None:
-            return SpinUpPolicy.population(laws, len(self._fixed["w"]) // len(laws), self.vehicle, control_hz,
+            return SpinUpPolicy.population(laws, len(self.laws) * self._each // len(laws), self.vehicle, control_hz,  # type: ignore[operator]
                                            hold=hold, handover=handover, **lqr_options)
         return SpinUpPolicy(self.schedule.with_laws(laws), self.vehicle, control_hz, hold=hold, handover=handover, **lqr_options)
 
@@ -592,68 +518,31 @@ class SpinUpPolicy(Policy):
     @property
     def handed_over(self) -> np.ndarray:
         """Which envs fly on the LQR now."""
-        return self._latch.latched
+        return self._core.latched() if self.num_envs is not None else np.zeros(0, dtype=bool)
 
     @property
     def hold_position(self) -> np.ndarray:
         """Per env, the position (relative to the setpoint, m) the LQR holds after the hand-over."""
-        return self._hold.copy() if self.num_envs is not None else np.zeros((0, 3))
+        return self._core.hold_positions() if self.num_envs is not None else np.zeros((0, 3))
+
+    @property
+    def regime(self) -> np.ndarray:
+        """Per env, the law it flies: a regime's index, or past the regimes' count an inertia
+        band's (a population: 0)."""
+        return self._core.regimes() if self.num_envs is not None else np.zeros(0, dtype=np.int64)
 
     def _check_obs(self, obs: np.ndarray) -> None:
         self.lqr._check_obs(obs)
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
-        # the memory this step changes, restored if the LQR below rejects what it is given
-        saved = ({k: v.copy() for k, v in self._p.items()}, self._step.copy(), self._hold.copy(), self.regime.copy(),
-                 self._latch._count.copy(), self._latch._latched.copy(), self._hover_thrust.copy(),
-                 (self._arrest._fell.copy(), self._arrest._arrested.copy(), self._arrest._point.copy()),
-                 self._rates0.copy())
-        try:
-            return self._act_step(obs, state)
-        except BaseException:
-            (self._p, self._step, self._hold, self.regime, self._latch._count, self._latch._latched,
-             self._hover_thrust, (self._arrest._fell, self._arrest._arrested, self._arrest._point),
-             self._rates0) = saved
-            raise
+        # one core call for the batch; it checks everything before its memory changes
+        obs = np.ascontiguousarray(obs, dtype=np.float32)
+        return self._core.act(obs, self._planned_laws(obs)), state
 
-    def _act_step(self, obs: np.ndarray, state: Any):
-        x = obs.astype(np.float64)
-        rates = x[:, OBS["rates"]]
-        pos = x[:, OBS["pos"]]
-        first = self._step == 0
-        self._assign(first, rates[:, 2])
-        p = self._p
-        f1 = x[:, OBS["thrust"]][:, 0]
-        self._hover_thrust = np.where(first, f1, self._hover_thrust)
-        self._rates0 = np.where(first[:, None], rates, self._rates0)
-        self._adapt(f1, rates)
-        phi = spin_up_features(x, self.vehicle)
-        t = self._step * self.dt
-        w = weights_at(t - p["t_coast"], p["knots"], p["w"])
-        a_law = np.tanh(0.5 * np.clip(_law_output(self._hidden, w, phi), -60.0, 60.0))
-        a_law = np.where(t < p["t_full"], 1.0, np.where(t < p["t_coast"], -1.0, a_law))
-        # hand over near the periodic solution, with the angular momentum pointing up
-        near = (np.linalg.norm(rates - self.omega_star, axis=1) < p["rate_err"]) & (phi[:, L_UP] > p["up"])
-        latched = self._latch.update(near, np.maximum(1, np.round(p["hold_s"] / self.dt)))
-        if self.hold == "arrest" or self.handover == "arrest":
-            arrested, point = self._arrest.update(pos, x[:, OBS["vel"]][:, 2])
-            if self.handover == "arrest":
-                latched = self._latch.force(arrested)
-        # the LQR sees zero position error until it takes over, then holds where that happened
-        if self.hold == "position":
-            self._hold = np.where(latched[:, None], self._hold, pos)
-        elif self.hold == "arrest":
-            self._hold = np.where(arrested[:, None], point, pos)
-        else:  # "velocity": no position error ever
-            self._hold = pos
-        o_lqr = obs.copy()
-        o_lqr[:, OBS["pos"]] = (pos - self._hold).astype(np.float32)
-        a_lqr, _ = self.lqr.predict(o_lqr)
-        actions = np.full((len(obs), 4), -1.0, dtype=np.float32)
-        actions[:, 0] = a_law
-        actions = np.where(latched[:, None], np.asarray(a_lqr, dtype=np.float32), actions)
-        self._step += 1
-        return actions, state
+    def _planned_laws(self, obs: np.ndarray) -> dict[int, dict[str, Any]] | None:
+        """Laws (as `SpinUpLaw.to_dict()`) that envs fly from this step on in place of their
+        own, by env index (a planner's; None here)."""
+        return None
 
     def __repr__(self) -> str:
         kind = (f"population={len(self.laws)}" if self.schedule is None else f"regimes={len(self.schedule.regimes)}"

@@ -24,11 +24,12 @@ import numpy as np
 
 from ... import _core
 from ..._core import BatchEnv, EnvConfig
+from ..._core.control import SpinUpController
 from ..._layout import OBS, STATE, STATE_DIM
-from ...envs.success import ARREST
+from ...envs.success import ARREST, ARREST_MAX_VXY, ARREST_MAX_VZ
 from ..observation import env_config
 from ..paths import kind_dir
-from .law import ADAPT_S, LOST, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, stack_rows, weights_at
+from .law import ADAPT_S, LOST, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, nominal_thrust_reading, weights_at
 from .space import SearchSpace, outcome_cost
 
 #: Knots of the planned law's weights (s after its open-loop phases): the trajectory search's.
@@ -209,8 +210,8 @@ class PlannedSpinUp(SpinUpPolicy):
         self.plans: dict[int, dict[str, Any]] = {}
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
-        # a call that raises leaves the planner's own memory as it was too (`SpinUpPolicy._act`
-        # restores the rest)
+        # a call that raises leaves the planner's own memory as it was too (the core's is
+        # changed only by a call that succeeds)
         saved = (self._obs0.copy(), self._hist.copy(), self.identified.copy(), dict(self.plans))
         try:
             return super()._act(obs, state, starts, deterministic)
@@ -218,23 +219,23 @@ class PlannedSpinUp(SpinUpPolicy):
             self._obs0, self._hist, self.identified, self.plans = saved
             raise
 
-    def _act_step(self, obs: np.ndarray, state: Any):
-        k = self._step.copy()
+    def _planned_laws(self, obs: np.ndarray) -> dict[int, dict[str, Any]] | None:
+        """At `ADAPT_S` into a hover start's burst: the vehicle identified from the steps so far
+        and the rest of the episode planned on it (the law each planned env flies from now on)."""
+        k = self._core.steps()
         first = k == 0
         self._obs0[first] = obs[first]
         early = k <= self._n_id
         self._hist[early, k[early], :3] = obs[early][:, OBS["rates"]]
         self._hist[early, k[early], 3] = obs[early][:, OBS["thrust"]][:, 0]
-        return super()._act_step(obs, state)
-
-    def _adapt(self, f1: np.ndarray, rates: np.ndarray) -> None:
-        super()._adapt(f1, rates)
         n_regimes = len(self.schedule.regimes) if self.schedule is not None else 1
-        hover = (self.regime == 0) | (self.regime >= n_regimes)
-        at = (self._step == self._n_id) & hover
-        if not at.any():
-            return
-        envs = np.flatnonzero(at)
+        # the law each env flies at this step, after the schedule's band and shifts
+        now = {int(e): self._core.law_at_step(int(e), obs[e]) for e in np.flatnonzero(k == self._n_id)}
+        hover = [e for e, (regime, _) in now.items() if regime == 0 or regime >= n_regimes]
+        if not hover:
+            return None
+        envs = np.array(hover, dtype=np.int64)
+        f1 = obs[:, OBS["thrust"]][:, 0].astype(np.float64)
         starts = states_from_obs(self._obs0[envs], np.asarray(self.env_config.setpoint), self.vehicle.kappa_f)
         ident = np.concatenate([self._identify(envs[c], starts[c], f1[envs][c]) for c in _chunks(len(envs), MAX_MODEL_ENVS // 5)])
         # a reading no vehicle of the model's family gives (not a hover at the first step, say)
@@ -245,18 +246,12 @@ class PlannedSpinUp(SpinUpPolicy):
         self.identified[envs] = ident
         envs, ident, starts = envs[ok], ident[ok], starts[ok]
         if not len(envs):
-            return
+            return None
         vehicles = [_vehicle(v, *row) for row in ident]
+        base = [_law_of(now[int(e)][1], self._hidden) for e in envs]
         laws = [law for c in _chunks(len(envs), MAX_MODEL_ENVS // self.plan.popsize)
-                for law in self._plan(envs[c], starts[c], vehicles[c])]
-        K = len(PLAN_KNOTS_S)
-        if self._p["w"].shape[1] < K:  # room for the plan's knots: the other envs' last row and knot repeat
-            pad = K - self._p["w"].shape[1]
-            for key in ("w", "knots"):
-                self._p[key] = np.concatenate([self._p[key], np.repeat(self._p[key][:, -1:], pad, axis=1)], axis=1)
-        for e, law in zip(envs, laws):
-            for key, v in _rows(law).items():
-                self._p[key][e] = v
+                for law in self._plan(envs[c], starts[c], vehicles[c], base[c])]
+        return {int(e): law.to_dict() for e, law in zip(envs, laws)}
 
     def __repr__(self) -> str:
         return f"PlannedSpinUp({super().__repr__()}, {self.plan})"
@@ -307,12 +302,11 @@ class PlannedSpinUp(SpinUpPolicy):
 
     # -- planning ------------------------------------------------------------------------------
 
-    def _plan(self, envs: np.ndarray, starts: np.ndarray, vehicles: list[Any]) -> list[SpinUpLaw]:
+    def _plan(self, envs: np.ndarray, starts: np.ndarray, vehicles: list[Any], base: list[SpinUpLaw]) -> list[SpinUpLaw]:
         import cma
 
         pc = self.plan
         space = SearchSpace(hidden=self._hidden, open_loop=True, knots_s=PLAN_KNOTS_S)
-        base = [_law_of(self._p, e, self._hidden) for e in envs]
         x0 = [space.theta(law) for law in base]
         stds = np.concatenate([[pc.sigma_phase_s / 0.1] * 2, [pc.sigma_rate_error / 2.0, pc.sigma_up / 0.02],
                                [pc.sigma_weight] * (space.dim - 4)])
@@ -358,40 +352,32 @@ class PlannedSpinUp(SpinUpPolicy):
              rule: Any) -> tuple[np.ndarray, np.ndarray]:
         """Costs (n, P) of laws[i][j] flown from start i on vehicle i (the policy search's cost), and
         the altitude lost (m) over the horizon."""
+        if not rule.arrest:
+            raise ValueError("rule: the model flights judge an arrested descent (a three-lost rule)")
         n, P = len(laws), len(laws[0])
-        obs = model.start(np.repeat(starts, P, axis=0), [veh for veh in vehicles for _ in range(P)])
-        policy = SpinUpPolicy.population([law for row in laws for law in row], 1, self.vehicle, 1.0 / self.dt)
+        model.start(np.repeat(starts, P, axis=0), [veh for veh in vehicles for _ in range(P)])
         cfg = model.config
         steps = cfg.max_episode_steps
         if self.plan.horizon_s is not None:
             steps = min(steps, int(round(self.plan.horizon_s / cfg.control_dt)))
-        tail = rule.tail_steps(cfg.control_dt)
-        z0 = model.batch.states()[:, STATE["pos"]][:, 2].copy()
-        zmin = np.zeros(n * P)
-        alive = np.ones(n * P, dtype=bool)
-        term = np.zeros(n * P, dtype=bool)
-        flown = np.zeros(n * P)
-        settled = np.ones(n * P, dtype=bool)
-        vz_tail = np.zeros(n * P)
-        start = np.ones(n * P, dtype=bool)
-        for k in range(steps):
-            act, _ = policy.predict(obs, episode_start=start)
-            start[:] = False
-            obs, _, te, tr, _, _, _ = model.batch.step(act, "disabled")
-            z = model.batch.states()[:, STATE["pos"]][:, 2] - z0
-            zmin = np.where(alive, np.minimum(zmin, z), zmin)
-            flown += alive
-            term |= te & alive
-            if k >= steps - tail:
-                settled &= rule.settled(obs) | ~alive
-                vz_tail = np.where(alive, np.maximum(vz_tail, np.abs(obs[:, OBS["vel"]][:, 2])), vz_tail)
-            alive &= ~(te | tr)
-            if not alive.any():
-                break
-        loss = -zmin
+        # every model episode, step by step, in one core call
+        z_min, flown, term, settled, vz_tail = self._flights(n * P, [law for row in laws for law in row]).fly(
+            model.batch, steps, rule.tail_steps(cfg.control_dt), ARREST_MAX_VZ, ARREST_MAX_VXY)
+        loss = -z_min
         success = ~term & settled & (loss <= rule.max_altitude_loss)  # (a crash inside the horizon is the only termination)
         cost = outcome_cost(term, flown / steps, loss, success, vz_tail)
         return cost.reshape(n, P), loss.reshape(n, P)
+
+    def _flights(self, n: int, laws: list[SpinUpLaw]) -> SpinUpController:
+        """The core population (one env per law) that flies the model episodes, its LQR designed
+        once per planner and batch size."""
+        cache = self.__dict__.setdefault("_flight_controllers", {})
+        rows = [law.to_dict() for law in laws]
+        if n not in cache:
+            cache[n] = SpinUpController(self.vehicle, self.dt, rows, nominal_thrust_reading(self.vehicle), each=1)
+        else:
+            cache[n].set_population(rows)
+        return cache[n]
 
 
 def _chunks(n: int, size: int) -> list[slice]:
@@ -405,17 +391,14 @@ def _planned(law: SpinUpLaw) -> SpinUpLaw:
     return law if law.full_thrust_s >= ADAPT_S else dataclasses.replace(law, full_thrust_s=ADAPT_S)
 
 
-def _law_of(p: dict[str, np.ndarray], e: int, hidden: int) -> SpinUpLaw:
-    """The law env `e` flies now (its parameter rows after the schedule's shifts), its weights
-    taken at the plan's knots (the same law where they are constant in time)."""
+def _law_of(row: dict[str, Any], hidden: int) -> SpinUpLaw:
+    """The law an env flies now (its row after the schedule's shifts, `SpinUpController.law_at_step`),
+    its weights taken at the plan's knots (the same law where they are constant in time)."""
     t = np.asarray(PLAN_KNOTS_S)
-    rows = weights_at(t, np.repeat(p["knots"][e][None], len(t), axis=0), np.repeat(p["w"][e][None], len(t), axis=0))
-    return SpinUpLaw(full_thrust_s=float(p["t_full"][e]), coast_s=float(p["t_coast"][e] - p["t_full"][e]),
+    knots = np.asarray(row["knots"], dtype=np.float64)
+    w = np.asarray(row["weights"], dtype=np.float64).reshape(len(knots), -1)
+    rows = weights_at(t, np.repeat(knots[None], len(t), axis=0), np.repeat(w[None], len(t), axis=0))
+    return SpinUpLaw(full_thrust_s=float(row["t_full"]), coast_s=float(row["t_coast"] - row["t_full"]),
                      weights=tuple(float(w) for w in rows.ravel()), knots_s=PLAN_KNOTS_S,
-                     handover_rate_error=float(p["rate_err"][e]), handover_up=float(p["up"][e]),
-                     handover_hold_s=float(p["hold_s"][e]), hidden=hidden)
-
-
-def _rows(law: SpinUpLaw) -> dict[str, Any]:
-    """`SpinUpPolicy`'s parameter rows of one law (what `_stack` gives for it)."""
-    return {k: v[0] for k, v in stack_rows([law], 1).items()}
+                     handover_rate_error=float(row["rate_error"]), handover_up=float(row["up"]),
+                     handover_hold_s=float(row["hold_s"]), hidden=hidden)

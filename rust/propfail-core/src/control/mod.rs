@@ -8,9 +8,11 @@
 //! - Inputs to forces by (29)-(31) / (36) (the symmetric split of docs/conventions.md), saturated.
 //! - Spin-up: with one lost (and two lost from rest), the two opposing propellers first build
 //!   yaw rate; the LQR takes over once |omega| exceeds a threshold (paper: 10 rad/s).
+//! - [`spinup`]: the searched three-lost spin-up from a hover, handing over to this LQR.
 
 mod design;
 mod policy;
+pub mod spinup;
 
 pub use design::{LqrDesign, LqrOptions};
 pub use policy::{ControllerState, LqrController};
