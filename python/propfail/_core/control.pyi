@@ -1,4 +1,4 @@
-"""`propfail._core.control`: the paper's LQR cascade over a batch."""
+"""`propfail._core.control`: the paper's LQR cascade over a batch, and the three-lost spin-up handing over to it."""
 
 from typing import Any, Sequence, final
 
@@ -6,9 +6,11 @@ import numpy as np
 import numpy.typing as npt
 
 from . import Vehicle
+from .env import BatchEnv
 
 __all__ = [
     "LqrController",
+    "SpinUpController",
 ]
 
 @final
@@ -30,3 +32,42 @@ class LqrController:
     def spinning_up(self) -> list[bool]: ...
     def reset(self, mask: npt.NDArray[np.bool_] | None = None) -> None: ...
     def act(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]: ...
+
+@final
+class SpinUpController:
+    def __new__(
+        cls,
+        vehicle: Vehicle,
+        control_dt: float,
+        laws: Sequence[dict[str, Any]],
+        nominal_thrust_reading: float,
+        nominal_inertia_reading: float | None = None,
+        *,
+        each: int | None = None,
+        yaw_rate_bounds: Sequence[float] | None = None,
+        inertia_bounds: Sequence[float] | None = None,
+        hold: str = "position",
+        handover: str = "orbit",
+        num_envs: int | None = None,
+        **lqr_options: Any,
+    ) -> SpinUpController: ...
+    @property
+    def num_envs(self) -> int: ...
+    def start(self, num_envs: int) -> None: ...
+    def set_population(self, laws: Sequence[dict[str, Any]]) -> None: ...
+    def reset(self, mask: npt.NDArray[np.bool_] | None = None) -> None: ...
+    def act(self, obs: npt.NDArray[np.float32], laws: dict[int, dict[str, Any]] | None = None) -> npt.NDArray[np.float32]: ...
+    def law_at_step(self, env_index: int, obs: Sequence[float] | npt.NDArray[Any]) -> tuple[int, dict[str, Any]]: ...
+    def latched(self) -> npt.NDArray[np.bool_]: ...
+    def hold_positions(self) -> npt.NDArray[np.float64]: ...
+    def regimes(self) -> npt.NDArray[np.int64]: ...
+    def steps(self) -> npt.NDArray[np.int64]: ...
+    def fly(
+        self, env: BatchEnv, steps: int, tail_steps: int, max_vz: float, max_vxy: float
+    ) -> tuple[
+        npt.NDArray[np.float64],
+        npt.NDArray[np.uint64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.float64],
+    ]: ...

@@ -250,11 +250,12 @@ fn dot13(phi: &[f64; N_FEATURES], w: &[f64]) -> f64 {
     for (l, acc) in lane.iter_mut().enumerate() {
         *acc = x[l] + (x[2 + l] + (x[4 + l] + (x[6 + l] + 0.0)));
     }
-    lane[0] = x[8] + lane[0];
-    lane[1] = x[9] + lane[1];
-    lane[0] = x[10] + lane[0];
-    lane[1] = x[11] + lane[1];
-    lane[0] = x[12] + lane[0];
+    // (a + b is b + a in IEEE arithmetic: the order of the sums is what matters)
+    lane[0] += x[8];
+    lane[1] += x[9];
+    lane[0] += x[10];
+    lane[1] += x[11];
+    lane[0] += x[12];
     lane[1] += 0.0;
     0.0 + (lane[0] + lane[1])
 }
