@@ -169,3 +169,23 @@ def test_the_core_type_checks_its_arguments():
     model = propfail._core.BatchEnv(propfail._core.EnvConfig(lost=[2, 3, 4]), 3, 0)
     with pytest.raises(ValueError, match="env"):
         c.fly(model, 10, 5, 0.5, 1.0)
+
+
+def test_a_copy_flies_on_from_the_same_memory():
+    """copy.deepcopy and pickle carry the core's memory (the schedule's band, shifts and latch)."""
+    import copy
+    import pickle
+
+    core, _ = _pair("shipped", 4)
+    env = gym.make_vec("propfail/LoseThree-v0", num_envs=4, **STARTS["spread"])
+    obs, _ = env.reset(seed=4)
+    for _ in range(15):  # past the reading at ADAPT_S
+        obs, *_ = env.step(core.predict(obs)[0])
+    twins = [copy.deepcopy(core), pickle.loads(pickle.dumps(core))]
+    for _ in range(200):
+        a, _ = core.predict(obs)
+        for t in twins:
+            np.testing.assert_array_equal(t.predict(obs)[0], a)
+        obs, *_ = env.step(a)
+    np.testing.assert_array_equal(twins[1].regime, core.regime)
+    env.close()

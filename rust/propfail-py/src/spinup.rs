@@ -122,7 +122,7 @@ impl PySpinUpController {
 
 #[pymethods]
 impl PySpinUpController {
-    /// The spin-up `laws` (dicts of `SpinUpLaw.to_dict()`) for the nominal `vehicle` at
+    /// The spin-up `laws` (dicts of `SpinUpLaw.to_dict()` or `core_law`) for the nominal `vehicle` at
     /// `control_dt` (s), handing over to the paper's LQR for propellers 2-4 lost (keyword
     /// `lqr_options` as `LqrController`'s). `each`: a population, laws[i] on envs
     /// [i * each, (i + 1) * each); else a schedule by `yaw_rate_bounds` (rad/s, the last inf)
@@ -293,6 +293,17 @@ impl PySpinUpController {
         let o32: Vec<f32> = o.iter().map(|&v| v as f32).collect();
         let (regime, row) = c.law_at_step(e, &o32).map_err(errors::param)?;
         Ok((regime, row_dict(py, &row)?))
+    }
+
+    /// Every env's memory as numbers (per env: [its memory, its law row, its LQR's]), for pickling.
+    fn memory(&self) -> PyResult<Vec<[Vec<f64>; 3]>> {
+        Ok(self.lock()?.memory_state())
+    }
+
+    /// The inverse of `memory` for as many envs as the controller flies (see `start`); checked
+    /// before anything changes.
+    fn set_memory(&self, state: Vec<[Vec<f64>; 3]>) -> PyResult<()> {
+        self.lock()?.set_memory_state(&state).map_err(errors::param)
     }
 
     /// Which envs fly on the LQR now.

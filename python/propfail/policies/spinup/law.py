@@ -362,6 +362,15 @@ def weights_at(t: np.ndarray, knots: np.ndarray, rows: np.ndarray) -> np.ndarray
     return rows[n, j] * (1.0 - frac)[:, None] + rows[n, j1] * frac[:, None]
 
 
+def core_law(law: SpinUpLaw) -> dict[str, Any]:
+    """`law`'s numbers as the core's `SpinUpController` takes them (`to_dict`'s keys, without
+    its copies: the planner hands it ~1000 laws per episode)."""
+    return {"full_thrust_s": law.full_thrust_s, "coast_s": law.coast_s, "weights": law.weights, "hidden": law.hidden,
+            "handover_rate_error": law.handover_rate_error, "handover_up": law.handover_up,
+            "handover_hold_s": law.handover_hold_s, "adapt": law.adapt, "adapt_inertia": law.adapt_inertia,
+            "adapt_inertia_low": law.adapt_inertia_low, "knots_s": law.knots_s}
+
+
 class SpinUpPolicy(Policy):
     """A `SpinUpLaw` (or a `SpinUpSchedule` of them) handing over to the paper's LQR, with
     `LqrPolicy`'s `predict` call shape.
@@ -453,7 +462,7 @@ class SpinUpPolicy(Policy):
             kind = {"yaw_rate_bounds": [b for b, _ in self.schedule.regimes],
                     "inertia_bounds": [b for b, _ in self.schedule.inertia_bands]}
         reading = None if math.isnan(self._nominal_reading) else self._nominal_reading
-        return SpinUpController(self.vehicle, self.dt, [law.to_dict() for law in self.laws], nominal_thrust_reading(self.vehicle),
+        return SpinUpController(self.vehicle, self.dt, [core_law(law) for law in self.laws], nominal_thrust_reading(self.vehicle),
                                 reading, hold=self.hold, handover=self.handover, **kind, **self._lqr_options)
 
     # the memory per env (the law's parameters, steps since the failure, the readings, the
@@ -466,16 +475,20 @@ class SpinUpPolicy(Policy):
         self._core.reset(np.asarray(mask, dtype=bool))
 
     def __getstate__(self) -> dict[str, Any]:
-        # the core's memory does not pickle: a copy starts with fresh memory (a new batch)
+        # the core controller pickles as its laws (rebuilt) and its memory (as numbers)
         state = super().__getstate__()
-        state.pop("_core", None)
-        state.pop("_flight_controllers", None)
-        state["_n"] = None
+        core = state.pop("_core")
+        state.pop("_flight_controllers", None)  # (a planner's model flights: rebuilt when needed)
+        state["_core_memory"] = core.memory() if self.num_envs is not None else None
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        memory = state.pop("_core_memory", None)
         super().__setstate__(state)
         self._core = self._new_core()
+        if memory is not None:
+            self._core.start(len(memory))
+            self._core.set_memory(memory)
 
     def without_bands(self) -> "SpinUpPolicy":
         """This policy without its schedule's inertia bands (itself if it has none); fresh memory."""
@@ -540,7 +553,7 @@ class SpinUpPolicy(Policy):
         return self._core.act(obs, self._planned_laws(obs)), state
 
     def _planned_laws(self, obs: np.ndarray) -> dict[int, dict[str, Any]] | None:
-        """Laws (as `SpinUpLaw.to_dict()`) that envs fly from this step on in place of their
+        """Laws (as `core_law` gives them) that envs fly from this step on in place of their
         own, by env index (a planner's; None here)."""
         return None
 

@@ -29,7 +29,7 @@ from ..._layout import OBS, STATE, STATE_DIM
 from ...envs.success import ARREST, ARREST_MAX_VXY, ARREST_MAX_VZ
 from ..observation import env_config
 from ..paths import kind_dir
-from .law import ADAPT_S, LOST, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, nominal_thrust_reading, weights_at
+from .law import ADAPT_S, LOST, SpinUpLaw, SpinUpPolicy, SpinUpSchedule, core_law, nominal_thrust_reading, weights_at
 from .space import SearchSpace, outcome_cost
 
 #: Knots of the planned law's weights (s after its open-loop phases): the trajectory search's.
@@ -251,7 +251,7 @@ class PlannedSpinUp(SpinUpPolicy):
         base = [_law_of(now[int(e)][1], self._hidden) for e in envs]
         laws = [law for c in _chunks(len(envs), MAX_MODEL_ENVS // self.plan.popsize)
                 for law in self._plan(envs[c], starts[c], vehicles[c], base[c])]
-        return {int(e): law.to_dict() for e, law in zip(envs, laws)}
+        return {int(e): core_law(law) for e, law in zip(envs, laws)}
 
     def __repr__(self) -> str:
         return f"PlannedSpinUp({super().__repr__()}, {self.plan})"
@@ -372,7 +372,7 @@ class PlannedSpinUp(SpinUpPolicy):
         """The core population (one env per law) that flies the model episodes, its LQR designed
         once per planner and batch size."""
         cache = self.__dict__.setdefault("_flight_controllers", {})
-        rows = [law.to_dict() for law in laws]
+        rows = [core_law(law) for law in laws]
         if n not in cache:
             cache[n] = SpinUpController(self.vehicle, self.dt, rows, nominal_thrust_reading(self.vehicle), each=1)
         else:

@@ -2,7 +2,7 @@
 //! on propeller 1, and the latched hand-over to the paper's LQR near the periodic solution,
 //! which then holds where that happened (or where the fall was arrested).
 
-use super::law::{law_output, n_weights, LawRow, SpinUpLaw, ADAPT_S, L_UP, N_ADAPT};
+use super::law::{law_output, n_weights, LawRow, SpinUpLaw, ADAPT_S, L_UP, N_ADAPT, N_FEATURES};
 use super::readings::{at, features, inertia_delta, inertia_reading, norm3, vehicle_delta, FeatureVehicle};
 use crate::control::{LqrController, LqrDesign};
 use crate::env::obs::{self, OBS_DIM};
@@ -317,6 +317,67 @@ impl SpinUpController {
         Ok(())
     }
 
+    /// Every env's memory as numbers, for pickling: per env its memory (16 numbers: steps,
+    /// hover thrust, rates0 (3), hold (3), regime, count, latched, fell, arrested, point (3)),
+    /// its law row ([`LawRow::to_vec`]) and its LQR memory.
+    pub fn memory_state(&self) -> Vec<[Vec<f64>; 3]> {
+        let b = |x: bool| f64::from(u8::from(x));
+        (self.mem.iter().zip(&self.rows).zip(self.lqr.states()))
+            .map(|((m, r), l)| {
+                let mut v = vec![m.steps as f64, m.hover_thrust];
+                v.extend_from_slice(&m.rates0);
+                v.extend_from_slice(&m.hold);
+                v.extend_from_slice(&[m.regime as f64, m.count as f64, b(m.latched), b(m.fell), b(m.arrested)]);
+                v.extend_from_slice(&m.point);
+                [v, r.to_vec(), l.to_vec()]
+            })
+            .collect()
+    }
+
+    /// The inverse of [`Self::memory_state`] for as many envs as this controller flies; checked
+    /// before anything changes.
+    pub fn set_memory_state(&mut self, state: &[[Vec<f64>; 3]]) -> Result<(), ParamError> {
+        let n = self.num_envs();
+        let bad = |why: String| ParamError::new("state", format!("spin-up memory: {why}"));
+        if state.len() != n {
+            return Err(bad(format!("expected {n} envs, got {}", state.len())));
+        }
+        let count = |x: f64, max: f64| -> Result<u64, ParamError> {
+            if x >= 0.0 && x.fract() == 0.0 && x <= max {
+                Ok(x as u64)
+            } else {
+                Err(bad("counter out of range".into()))
+            }
+        };
+        let w = n_weights(self.hidden);
+        let mut mem = Vec::with_capacity(n);
+        let mut rows = Vec::with_capacity(n);
+        for [m, r, _] in state {
+            if m.len() != 16 || !m.iter().all(|x| x.is_finite()) {
+                return Err(bad("expected 16 finite numbers per env".into()));
+            }
+            let regime = count(m[8], self.laws.len() as f64 - 1.0)? as usize;
+            mem.push(EnvMemory {
+                steps: count(m[0], 9.0e15)?,
+                hover_thrust: m[1],
+                rates0: [m[2], m[3], m[4]],
+                hold: [m[5], m[6], m[7]],
+                regime,
+                count: count(m[9], 9.0e15)?,
+                latched: m[10] != 0.0,
+                fell: m[11] != 0.0,
+                arrested: m[12] != 0.0,
+                point: [m[13], m[14], m[15]],
+            });
+            rows.push(LawRow::from_vec(r, w).map_err(|e| bad(e.to_string()))?);
+        }
+        let lqr: Vec<Vec<f64>> = state.iter().map(|[_, _, l]| l.clone()).collect();
+        self.lqr.set_states(&lqr)?;
+        self.mem = mem;
+        self.rows = rows;
+        Ok(())
+    }
+
     /// The checks of `act` on observations (num_envs x 26): finite, inside the LQR's ranges.
     pub fn check_obs(&self, o: &[f32]) -> Result<(), ParamError> {
         let n = self.num_envs();
@@ -433,9 +494,17 @@ impl SpinUpController {
         } else if t < row.t_coast {
             -1.0
         } else {
-            let mut w = vec![0.0; row.row_len()];
-            row.weights_at(t - row.t_coast, &mut w);
-            (0.5 * law_output(self.hidden, &w, &phi).clamp(-60.0, 60.0)).tanh()
+            // a linear law's weights on the stack (this runs per env and step)
+            let mut stack = [0.0; 2 * N_FEATURES];
+            let mut heap = Vec::new();
+            let w: &mut [f64] = if row.row_len() <= stack.len() {
+                &mut stack[..row.row_len()]
+            } else {
+                heap.resize(row.row_len(), 0.0);
+                &mut heap
+            };
+            row.weights_at(t - row.t_coast, w);
+            (0.5 * law_output(self.hidden, w, &phi).clamp(-60.0, 60.0)).tanh()
         };
         let r0 = obs::RATES.start;
         let err: [f64; 3] = std::array::from_fn(|i| at(o, r0 + i) - self.omega_star[i]);

@@ -205,6 +205,51 @@ impl LawRow {
         }
     }
 
+    /// The row as numbers: t_full, t_coast, rate_error, up, hold_s, the three flags, K, the
+    /// knots, the weights, then the three shift fields.
+    pub fn to_vec(&self) -> Vec<f64> {
+        let b = |x: bool| f64::from(u8::from(x));
+        let mut v = vec![self.t_full, self.t_coast, self.rate_error, self.up, self.hold_s];
+        v.extend_from_slice(&[b(self.adaptive), b(self.reads_inertia), b(self.adaptive_low), self.knots.len() as f64]);
+        v.extend_from_slice(&self.knots);
+        v.extend_from_slice(&self.weights);
+        v.extend_from_slice(&self.adapt);
+        v.extend_from_slice(&self.adapt_inertia);
+        v.extend_from_slice(&self.adapt_inertia_low);
+        v
+    }
+
+    /// The inverse of [`Self::to_vec`] for rows of `w` weights per knot; checked.
+    pub fn from_vec(v: &[f64], w: usize) -> Result<Self, ParamError> {
+        let bad = |why: &str| ParamError::new("state", format!("law row: {why}"));
+        if v.len() < 9 || !v.iter().all(|x| x.is_finite()) {
+            return Err(bad("expected finite numbers"));
+        }
+        let k = v[8];
+        if !(k >= 1.0 && k.fract() == 0.0 && k <= 1e6) || v.len() != 9 + (k as usize) * (1 + w) + 3 * N_ADAPT {
+            return Err(bad("wrong length for its knots"));
+        }
+        let k = k as usize;
+        let (knots, rest) = v[9..].split_at(k);
+        let (weights, rest) = rest.split_at(k * w);
+        let arr = |s: &[f64]| -> [f64; N_ADAPT] { std::array::from_fn(|i| s[i]) };
+        Ok(LawRow {
+            t_full: v[0],
+            t_coast: v[1],
+            rate_error: v[2],
+            up: v[3],
+            hold_s: v[4],
+            adaptive: v[5] != 0.0,
+            reads_inertia: v[6] != 0.0,
+            adaptive_low: v[7] != 0.0,
+            knots: knots.to_vec(),
+            weights: weights.to_vec(),
+            adapt: arr(&rest[..N_ADAPT]),
+            adapt_inertia: arr(&rest[N_ADAPT..2 * N_ADAPT]),
+            adapt_inertia_low: arr(&rest[2 * N_ADAPT..]),
+        })
+    }
+
     /// Applies an adaptive law's shifts (`N_ADAPT` numbers): the burst lasts at least until the
     /// vehicle is read (`ADAPT_S`), the coast keeps a length >= 0, every knot's weights move alike.
     pub fn shift(&mut self, s: &[f64; N_ADAPT]) {
