@@ -189,3 +189,14 @@ def test_a_copy_flies_on_from_the_same_memory():
         obs, *_ = env.step(a)
     np.testing.assert_array_equal(twins[1].regime, core.regime)
     env.close()
+
+
+def test_a_hidden_layer_law_flies_as_the_reference():
+    """A law with a hidden layer (the core sums its layer in plain order, numpy's einsum in its
+    own: float64 rounding apart, within TOL)."""
+    from propfail.policies.spinup.law import SpinUpLaw, n_weights
+
+    rng = np.random.default_rng(0)
+    law = SpinUpLaw(full_thrust_s=0.3, coast_s=0.1, hidden=8, weights=tuple(rng.normal(size=n_weights(8)) * 0.5))
+    v = propfail.Vehicle.paper(f_max=7.6)
+    _fly_both(SpinUpPolicy(law, v, 100.0), NumpySpinUpPolicy(law, v, 100.0), 4, {}, seed=0, steps=400)
