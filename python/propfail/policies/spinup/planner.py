@@ -5,8 +5,8 @@ Identification: Gauss-Newton on the body rates and propeller 1's thrust, over ba
 flights (`BatchEnv` slots carrying the observed start and a vehicle each). Planning: CMA-ES (the
 `cma` package) over a time-varying linear `SpinUpLaw`, started from the law the schedule flies;
 each generation's candidates are flown to the episode's end on the model in one core call
-(`SpinUpController.fly`) and costed by `outcome_cost`, and the best flown is the plan (on the model never worse than the schedule). Yawing starts fly the schedule
-unchanged. Deterministic (each episode's CMA-ES is seeded from its first observation) and costly
+(`SpinUpController.fly`) and costed by `outcome_cost`, and the best flown is the plan (on the
+model never worse than the schedule). Yawing starts fly the schedule unchanged. Deterministic (each episode's CMA-ES is seeded from its first observation) and costly
 (generations x popsize model episodes per hover start): a reference for what knowing the vehicle
 is worth, not a flight controller. Design notes: docs/three-lost-spin-up.md.
 """
