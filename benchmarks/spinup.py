@@ -65,7 +65,9 @@ def predict_and_step(n: int, steps: int, repeats: int) -> tuple[float, float]:
 
 
 def planner_episode(seed: int) -> float:
-    """CPU seconds of one planned hover episode (identification, plan, and the flight)."""
+    """CPU seconds of one planned hover episode (identification, plan, and the flight; the
+    `cma` package imported before, a one-time cost)."""
+    import cma  # noqa: F401
     env = gym.make_vec("propfail/LoseThree-v0", num_envs=1, vectorization_mode="vector_entry_point",
                        autoreset_mode=gym.vector.AutoresetMode.DISABLED)
     policy = propfail.load_policy("propfail/LoseThree-v0", kind="planned")
