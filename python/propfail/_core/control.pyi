@@ -1,5 +1,5 @@
-"""`propfail._core.control`: the paper's LQR cascade, the networks' feature map and whole network
-policies, each over a batch."""
+"""`propfail._core.control`: the paper's LQR cascade, the three-lost spin-up handing over to it,
+the networks' feature map and whole network policies, each over a batch."""
 
 from typing import Any, Sequence, final
 
@@ -7,11 +7,13 @@ import numpy as np
 import numpy.typing as npt
 
 from . import Vehicle
+from .env import BatchEnv
 
 __all__ = [
     "HistoryFeatures",
     "LqrController",
     "NetworkPolicy",
+    "SpinUpController",
 ]
 
 @final
@@ -72,3 +74,44 @@ class NetworkPolicy:
     def inputs(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]: ...
     def finish(self, obs: npt.NDArray[np.float32], actions: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]: ...
     def act(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]: ...
+
+@final
+class SpinUpController:
+    def __new__(
+        cls,
+        vehicle: Vehicle,
+        control_dt: float,
+        laws: Sequence[dict[str, Any]],
+        nominal_thrust_reading: float,
+        nominal_inertia_reading: float | None = None,
+        *,
+        each: int | None = None,
+        yaw_rate_bounds: Sequence[float] | None = None,
+        inertia_bounds: Sequence[float] | None = None,
+        hold: str = "position",
+        handover: str = "orbit",
+        num_envs: int | None = None,
+        **lqr_options: Any,
+    ) -> SpinUpController: ...
+    @property
+    def num_envs(self) -> int: ...
+    def start(self, num_envs: int) -> None: ...
+    def set_population(self, laws: Sequence[dict[str, Any]]) -> None: ...
+    def reset(self, mask: npt.NDArray[np.bool_] | None = None) -> None: ...
+    def act(self, obs: npt.NDArray[np.float32], laws: dict[int, dict[str, Any]] | None = None) -> npt.NDArray[np.float32]: ...
+    def law_at_step(self, env_index: int, obs: Sequence[float] | npt.NDArray[Any]) -> tuple[int, dict[str, Any]]: ...
+    def memory(self) -> list[list[list[float]]]: ...
+    def set_memory(self, state: Sequence[Sequence[Sequence[float]]]) -> None: ...
+    def latched(self) -> npt.NDArray[np.bool_]: ...
+    def hold_positions(self) -> npt.NDArray[np.float64]: ...
+    def regimes(self) -> npt.NDArray[np.int64]: ...
+    def steps(self) -> npt.NDArray[np.int64]: ...
+    def fly(
+        self, env: BatchEnv, steps: int, tail_steps: int, max_vz: float, max_vxy: float
+    ) -> tuple[
+        npt.NDArray[np.float64],
+        npt.NDArray[np.uint64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.float64],
+    ]: ...

@@ -3,7 +3,8 @@
 //!
 //! `propfail._core` has three submodules: `env` (the simulator: `EnvConfig`, `BatchEnv`, the
 //! observation and state layouts, the true observation, the right-hand side), `analysis` (the
-//! paper's analysis, documented by `propfail.analysis`) and `control` (`LqrController`, the networks' `HistoryFeatures` and `NetworkPolicy`). The
+//! paper's analysis, documented by `propfail.analysis`) and `control` (`LqrController`,
+//! `SpinUpController`, the networks' `HistoryFeatures` and `NetworkPolicy`). The
 //! names the Python package imports stay at the top level as well.
 
 use pyo3::prelude::*;
@@ -16,6 +17,7 @@ mod dynamics;
 mod env;
 mod errors;
 mod network;
+mod spinup;
 mod vehicle;
 
 /// A submodule `propfail._core.<name>`, importable as such (registered in `sys.modules`).
@@ -63,7 +65,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     submodule(m, "analysis", analysis::register)?;
     let control = submodule(m, "control", |c| {
         c.add_class::<control::PyLqrController>()?;
-        network::register(c)
+        network::register(c)?;
+        spinup::register(c)
     })?;
     // The top level keeps what the Python package imports from it.
     for name in [
