@@ -9,6 +9,7 @@ import importlib.resources
 import importlib.util
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -184,6 +185,34 @@ def test_progress_bar_changes_no_figure():
     assert bar.total is not None and bar.n == len(plain["z"])
     for key in plain:
         np.testing.assert_array_equal(plain[key], counted[key])
+
+
+def test_progress_log_estimates_the_time_left_by_weight():
+    from propfail._progress import ProgressLog, duration
+
+    said = []
+    now = iter([0.0, 10.0, 40.0])
+    log = ProgressLog([1.0, 3.0], [5, 5], said.append, clock=lambda: next(now))
+    log.done("first")  # 10 s for 1 of 4 units of weight: 30 s for the other 3
+    log.done("second")
+    assert said == ["[1/2] first: 5/10 episodes, 10 s elapsed, about 30 s left", "[2/2] second: 10/10 episodes, 40 s elapsed, done"]
+    assert [duration(s) for s in (0.4, 59.6, 65, 3725)] == ["0 s", "1 min 00 s", "1 min 05 s", "1 h 02 min"]
+
+
+def test_evaluate_prints_a_line_per_scenario_when_not_a_terminal(tmp_path):
+    """The output captured (as in a log file): one flushed line per scenario, no bar; --quiet
+    none."""
+    args = ["evaluate", "--episodes", "2", "--tasks", "LoseOne-v0", "LoseTwo-v0", "--no-plots", "--no-learned"]
+    out = run_cli(*args, "--out", str(tmp_path / "a"))
+    assert out.returncode == 0, out.stderr
+    lines = [line for line in out.stdout.splitlines() if line.startswith("[")]
+    assert len(lines) == 2, out.stdout
+    assert re.fullmatch(r"\[1/2\] LoseOne-v0: 2/4 episodes, [^,]+ elapsed, about [^,]+ left", lines[0]), lines[0]
+    assert re.fullmatch(r"\[2/2\] LoseTwo-v0: 4/4 episodes, [^,]+ elapsed, done", lines[1]), lines[1]
+    assert "\r" not in out.stdout + out.stderr and "it/s" not in out.stderr and "step/s" not in out.stderr
+    quiet = run_cli(*args, "--quiet", "--out", str(tmp_path / "b"))
+    assert quiet.returncode == 0, quiet.stderr
+    assert not [line for line in quiet.stdout.splitlines() if line.startswith("[")] and not quiet.stderr
 
 
 # --- packaged policies --------------------------------------------------------------------------

@@ -290,6 +290,30 @@ def test_animate_writes_a_gif(tmp_path, capsys):
     assert out.stat().st_size < 200_000
 
 
+def test_readout_values_and_the_animation_key():
+    """Readout values in at most four digits; `propfail animate`'s frames add a key at the
+    bottom left (and nothing else), the env's frames have none, a frame too small for it
+    neither."""
+    from propfail.cli import animate
+    from propfail.render.view import EnvView
+
+    assert [_scene._fixed(v) for v in (250.0, 99.94, -0.44, 1234.5, float("nan"))] == ["250", "99.9", "-0.4", "1234", "-"]
+    env = gym.make("propfail/LoseThree-v0")
+    env.reset(seed=0)
+    core = env.unwrapped
+    plain = EnvView(core.batch, core.config, "rgb_array", size=240)
+    keyed = EnvView(core.batch, core.config, "rgb_array", size=240, legend=True)
+    a, b = plain.render(), keyed.render()
+    rows = np.flatnonzero(np.any(a != b, axis=(1, 2)))
+    cols = np.flatnonzero(np.any(a != b, axis=(0, 2)))
+    assert rows.size and rows.min() > 240 * 3 // 4 and cols.max() < 240 - 4, (rows.min(), cols.max())
+    assert near(b[rows.min():], _scene.THRUST, 25) > near(a[rows.min():], _scene.THRUST, 25)
+    frames = animate.episode_frames("propfail/LoseThree-v0", "lqr", seed=0, seconds=0.1, fps=10, size=240)
+    assert np.array_equal(frames[0], b)
+    small = EnvView(core.batch, core.config, "rgb_array", size=48, legend=True)
+    assert np.array_equal(small.render(), EnvView(core.batch, core.config, "rgb_array", size=48).render())
+
+
 def test_animate_side_by_side_matches_the_single_panels():
     from propfail.cli import animate
 

@@ -6,7 +6,8 @@
 Each policy flies its own env from the same seed (`--seed`), so with `both` the LQR baseline
 (`propfail.baselines.LqrPolicy`) and the shipped learned policy (`propfail.load_policy`, needs
 the `train` extra) start from the same state. A frame is drawn every control_hz / fps control
-steps; an episode that ends early holds its last frame. GIF through imageio's pillow plugin,
+steps; an episode that ends early holds its last frame. Each panel has a readout (time, height,
+yaw rate, |omega|, lost propellers) and a key to its arrows and discs. GIF through imageio's pillow plugin,
 MP4 (H.264) through imageio-ffmpeg.
 """
 
@@ -49,7 +50,7 @@ def episode_frames(env_id: str, policy: str, *, seed: int = 0, seconds: float = 
     state."""
     env = gym.make(env_id, **(env_kwargs or {}))
     core: Any = env.unwrapped
-    view = EnvView(core.batch, core.config, "rgb_array", size=size, label=label)
+    view = EnvView(core.batch, core.config, "rgb_array", size=size, label=label, legend=True)
     pol = loaded if loaded is not None else _policy(policy, env_id, env)
     n_frames = max(1, int(round(seconds * fps)))
     control_hz = float(core.config.control_hz)

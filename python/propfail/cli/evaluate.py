@@ -13,7 +13,9 @@ moment, or healthy hovers) also the detection delay, missed detections, identifi
 and false alarms, judged on the true state with the `RecoveryController` as the baseline.
 
 Writes into --out: `metrics.json` (the same seed gives the same file), `episodes.csv`,
-`timings.json` (wall-clock, git-ignored) and the plots; prints the tables and, last, the folder.
+`timings.json` (wall-clock, git-ignored) and the plots; prints a line per scenario as it ends
+(episodes done of all, elapsed, an estimate of the time left: a log file reads it too; on a
+terminal also a bar per policy), then the tables and, last, the folder.
 The learned policies are the shipped ones (PROPFAIL_POLICIES names another folder of
 `<EnvName>/` folders); one that cannot be loaded is an error (exit status 1) unless
 --no-learned asks for the baseline alone. The figures and their meaning: RESULTS.md.

@@ -10,7 +10,9 @@ setpoint (a small cross), the trail of the last 3 s, the body, the four arms (ar
 the propeller discs (1 and 3 blue, 2 and 4 orange, as their sense of rotation; lost ones grey
 and crossed out), thrust arrows along body z scaled by thrust / f_max, the spin axis (the
 direction of the angular velocity, drawn when |omega| > 0.5 rad/s), and a readout: time,
-height, yaw rate r (body z), lost propellers.
+height, yaw rate r (body z), |omega|, lost propellers (its text scales with the frame, at least
+15 px, so it reads at 240 px). `legend=True` (as `propfail animate` draws) adds a key to the
+arrows, discs and setpoint at the bottom left, where it fits in a quarter of the height.
 """
 
 from __future__ import annotations

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ._legend import Legend
 from .frame import Snapshot, import_pygame
 
 pygame = import_pygame()
@@ -32,6 +33,7 @@ THRUST = (20, 150, 60)
 AXIS = (130, 30, 170)
 TEXT = (20, 22, 28)
 SHADOW = (150, 156, 138)
+PANEL = (255, 255, 255, 150)  # behind the readout and the legend
 
 #: Propeller i's direction in the body frame (1: +x, 2: +y, 3: -x, 4: -y).
 ROTOR_DIRS = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -148,7 +150,7 @@ class Scene:
     """Draws frames of one vehicle at `size` (width, height) pixels."""
 
     def __init__(self, size: tuple[int, int] = (480, 480), *, arm_length: float = 0.17, f_max: float = 3.8,
-                 label: str | None = None, distance: float | None = None):
+                 label: str | None = None, distance: float | None = None, legend: bool = False):
         self.w, self.h = int(size[0]), int(size[1])
         self.arm = float(arm_length)
         self.f_max = float(f_max)
@@ -159,12 +161,29 @@ class Scene:
         self.px = min(self.w, self.h) / 480.0  # pixel scale of line widths and text
         if not pygame.font.get_init():
             pygame.font.init()
-        self.font = pygame.font.Font(None, max(13, int(round(22 * self.px))))
-        self.label_font = pygame.font.Font(None, max(12, int(round(28 * self.px))))
+        # pygame's bold default font merges glyphs below ~15 px ("250.0 m" read "2500m"): the
+        # text scales with the frame but not below that.
+        self.font = pygame.font.Font(None, max(15, int(round(22 * self.px))))
+        self.label_font = pygame.font.Font(None, max(15, int(round(28 * self.px))))
         self.line_h = self.font.get_linesize()
-        self._panel = pygame.Surface((max(int(150 * self.px), self.font.size("\u03c9  -100.0 rad/s")[0]) + 12, 5 * self.line_h + 8), pygame.SRCALPHA)
-        self._panel.fill((255, 255, 255, 150))
+        # The readout's columns: name, value right-aligned, unit (no reliance on a space's width).
+        f = self.font
+        self._name_w = max(f.size(n)[0] for n in ("t", "z", "r", "\u03c9")) + f.size("  ")[0]
+        self._value_w = f.size("-888.8")[0]
+        self._unit_x = self._name_w + self._value_w + f.size(" ")[0]
+        panel_w = max(self._unit_x + f.size("rad/s")[0], f.size("lost  1 2 3")[0]) + 12
+        self._panel = pygame.Surface((panel_w, 5 * self.line_h + 8), pygame.SRCALPHA)
+        self._panel.fill(PANEL)
         self._label_img = self.label_font.render(label, True, TEXT) if label else None
+        self._legend = None
+        if legend:
+            colours = {"text": TEXT, "thrust": THRUST, "axis": AXIS, "prop13": PROP[1], "prop24": PROP[2], "lost": LOST,
+                       "cross": CROSS, "setpoint": SETPOINT}
+            legend_font = pygame.font.Font(None, max(15, int(round(18 * self.px))))
+            key = Legend(pygame, legend_font, self.px, self.w - 8, colours, self._arrow, PANEL)
+            # Left out where it would cover more than a quarter of a small frame.
+            if key.surface.get_height() <= 0.25 * self.h and key.surface.get_width() <= self.w - 8:
+                self._legend = key
 
     # ------------------------------------------------------------------ public
 
@@ -182,6 +201,8 @@ class Scene:
             self._trail(surf, trail)
         self._vehicle(surf, snap, pos)
         self._readout(surf, snap, pos)
+        if self._legend is not None:
+            self._legend.draw(surf)
         return surf
 
     def frame(self, snap: Snapshot, trail: np.ndarray | None = None) -> np.ndarray:
@@ -366,16 +387,28 @@ class Scene:
     def _readout(self, surf: Any, snap: Snapshot, pos: np.ndarray) -> None:
         surf.blit(self._panel, (4, 4))
         lost = [str(i + 1) for i in range(4) if snap.lost[i]]
-        lines = [
-            f"t  {snap.time:6.2f} s",
-            f"z  {float(snap.pos[2]):6.1f} m",
-            f"r  {float(snap.rates[2]):6.1f} rad/s",
-            f"\u03c9  {float(np.linalg.norm(snap.rates)):6.1f} rad/s",
-            "lost  " + (" ".join(lost) if lost else "none"),
+        z = float(snap.pos[2])
+        rows = [
+            ("t", f"{snap.time:.1f}", "s"),
+            ("z", _fixed(z), "m"),
+            ("r", _fixed(float(snap.rates[2])), "rad/s"),
+            ("\u03c9", _fixed(float(np.linalg.norm(snap.rates))), "rad/s"),
         ]
-        y = 8
-        for text in lines:
-            surf.blit(self.font.render(text, True, TEXT), (10, y))
+        x, y = 10, 8
+        for name, value, unit in rows:
+            surf.blit(self.font.render(name, True, TEXT), (x, y))
+            img = self.font.render(value, True, TEXT)
+            surf.blit(img, (x + self._name_w + self._value_w - img.get_width(), y))
+            surf.blit(self.font.render(unit, True, TEXT), (x + self._unit_x, y))
             y += self.line_h
+        surf.blit(self.font.render("lost  " + (" ".join(lost) if lost else "none"), True, TEXT), (x, y))
         if self._label_img is not None:
             surf.blit(self._label_img, (self.w - self._label_img.get_width() - 10, 8))
+
+
+def _fixed(v: float) -> str:
+    """A readout value in at most 4 digits: one decimal below 100, none from there on (a fall
+    from 250 m reads "250", not "250.0")."""
+    if not math.isfinite(v):
+        return "-"
+    return f"{v:.1f}" if abs(v) < 99.95 else f"{v:.0f}"

@@ -62,10 +62,11 @@ class _Window:
 
 
 class VectorView:
-    """Renders envs 0..n-1 of a core batch: trails updated on reset and step."""
+    """Renders envs 0..n-1 of a core batch: trails updated on reset and step; `legend`: a key
+    to the symbols in each frame (`propfail animate`'s)."""
 
     def __init__(self, batch: Any, config: Any, mode: str, n: int = 1, *, size: Any = 480, fps: float = 100.0,
-                 labels: Sequence[str | None] | None = None):
+                 labels: Sequence[str | None] | None = None, legend: bool = False):
         import_pygame()
         from ._scene import Scene
 
@@ -76,7 +77,8 @@ class VectorView:
         f_max = float(config.vehicle.f_max)
         arm = float(config.vehicle.arm_length)
         labels = list(labels) if labels is not None else [None] * self.n
-        self.scenes = [Scene((self.width, self.height), arm_length=arm, f_max=f_max, label=labels[i]) for i in range(self.n)]
+        self.scenes = [Scene((self.width, self.height), arm_length=arm, f_max=f_max, label=labels[i], legend=legend)
+                       for i in range(self.n)]
         capacity = int(round(TRAIL_SECONDS * float(config.control_hz))) + 1
         self.trails = [Trail(capacity) for _ in range(self.n)]
         self._window = _Window(fps, "propfail") if mode == "human" else None
@@ -139,8 +141,9 @@ class VectorView:
 class EnvView(VectorView):
     """The single env's view: `render()` returns one frame instead of a tuple."""
 
-    def __init__(self, batch: Any, config: Any, mode: str, *, size: Any = 480, fps: float = 100.0, label: str | None = None):
-        super().__init__(batch, config, mode, 1, size=size, fps=fps, labels=[label])
+    def __init__(self, batch: Any, config: Any, mode: str, *, size: Any = 480, fps: float = 100.0, label: str | None = None,
+                 legend: bool = False):
+        super().__init__(batch, config, mode, 1, size=size, fps=fps, labels=[label], legend=legend)
 
     def on_reset(self, mask: np.ndarray | None = None) -> None:
         super().on_reset(None)

@@ -19,18 +19,19 @@ import json
 import os
 import dataclasses
 import time
+from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from .. import _core
 from .._layout import OBS_DIM, STATE
-from .._progress import progress_bar
+from .._progress import ProgressLog, progress_bar
 from ..envs.scenario import ANY, ONE_OR_TWO, SCENARIOS, Scenario, scenario
 from ..envs.success import (detection_metrics, episode_metrics, healthy_spin_up, response_delay, summarise,
                       summarise_detections)
 import gymnasium as gym
-from ..policies import PolicyFolderError, LqrPolicy, RecoveryController, env_config, load_policy, policy_root
+from ..policies import PolicyFolderError, LqrPolicy, RecoveryController, env_config, load_policy, policy_dir, policy_root
 from ..policies.spinup import DetectedSpinUp
 from .plots import plot_bars, plot_trajectories
 
@@ -65,10 +66,10 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
                  log_actions: bool = False) -> dict[str, np.ndarray]:
     """Flies `episodes` episodes in one vector env; returns per-step logs (T, N, ...): `obs` after
     each step, heights `z` (m), `alive` before it; and per env `terminated`, `first_obs`,
-    `start_z` (m), and the control period `dt` (s).
+    `start_z` (m), `failure_time` (N, 4; s, inf while intact, from `info`, as of the episode's
+    last step), and the control period `dt` (s).
     An in-flight scenario (`sc.in_flight`) logs the truth instead (`true_obs`: the observation
-    layout rebuilt from the true state, the mask zero) and adds per env `failure_time` (N, 4; s,
-    inf while intact, from `info`), `end_step` (the last control step of the episode) and, where
+    layout rebuilt from the true state, the mask zero) and adds per env `end_step` (the last control step of the episode) and, where
     the policy has them, its `detections`.
     With `repeat` > 1 the batch holds `repeat` copies of the same episodes one after the other
     (env c * episodes + j is seeded seed + j: common random numbers for a policy search).
@@ -95,9 +96,9 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
     log_act = np.zeros((steps if log_actions else 0, n_envs, 4), dtype=np.float32)
     episode_start = np.ones(n_envs, dtype=bool)
     truth = sc.in_flight
+    failure_time = np.full((n_envs, 4), np.inf)
     if truth:
         setpoint, kappa_f = np.array(cfg.setpoint), float(cfg.vehicle.kappa_f)
-        failure_time = np.full((n_envs, 4), np.inf)
         first_obs = true_obs(venv.batch.states(), setpoint, kappa_f, venv.batch.truth()[0])
     if progress is not None:
         progress.total = steps
@@ -112,9 +113,9 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
         states = venv.batch.states()
         if truth:
             log_obs[k] = true_obs(states, setpoint, kappa_f, np.asarray(info["effectiveness"]))
-            failure_time = np.where(alive[:, None], np.asarray(info["failure_time"], dtype=np.float64), failure_time)
         else:
             log_obs[k] = obs
+        failure_time = np.where(alive[:, None], np.asarray(info["failure_time"], dtype=np.float64), failure_time)
         log_z[k] = states[:, STATE["pos"]][:, 2]
         terminated_any |= term & alive
         alive &= ~(term | trunc)
@@ -124,14 +125,13 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
             break
     venv.close()
     log = {"obs": log_obs[: k + 1], "z": log_z[: k + 1], "alive": log_alive[: k + 1], "terminated": terminated_any,
-           "first_obs": first_obs, "start_z": start_z, "dt": np.array(cfg.control_dt)}
+           "first_obs": first_obs, "start_z": start_z, "dt": np.array(cfg.control_dt), "failure_time": failure_time}
     if log_actions:
         log["actions"] = log_act[: k + 1]
     if truth:
         live = log["alive"]
         # control steps flown: the observation at step end_step (after the last one) is the episode's last
         log["end_step"] = np.where(live.any(axis=0), live.shape[0] - np.argmax(live[::-1], axis=0), 0)
-        log["failure_time"] = failure_time
         detections = getattr(policy, "detections", None)
         if detections is not None:
             log["detections"] = detections
@@ -241,7 +241,8 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
     flown (with `allow_missing`, its scenarios run with the LQR alone). Returns the summaries
     {scenario: {policy: summary (+ wall_s)}} and one row per episode; with `plot_dir`, one
     trajectory plot per scenario and the bar chart. `progress`: a bar per scenario and policy
-    on stderr (None: when stderr is a terminal).
+    on stderr (None: when stderr is a terminal). `say` gets a first line and one per finished
+    scenario (`ProgressLog`: episodes done, elapsed, time left), which a log file reads too.
     In-flight scenarios (module doc) fly the `RecoveryController` (`BASELINE`), the spin-up
     after detection (`Scenario.spin_up`), the LQR where the lost set is fixed and the learned
     policy where one loads (a shipped one missing is no error there: its entry is
@@ -253,8 +254,9 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
     available = set(preloaded)
     results: dict[str, dict[str, dict[str, Any]]] = {}
     rows: list[dict[str, Any]] = []
+    say(f"{len(scenarios)} scenarios x {episodes} episodes, seed {seed}; a line as each one ends")
+    log_lines = ProgressLog([_planned_work(sc, learned) for sc in scenarios], [episodes] * len(scenarios), say)
     for sc in scenarios:
-        say(f"{sc.name}: {episodes} episodes, seed {seed}")
         probe = gym.make(sc.env_id, **sc.env_kwargs)
         missing: dict[str, dict[str, Any]] = {}
         if sc.in_flight:
@@ -307,7 +309,8 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
                              **{k: _cell(v[i]) for k, v in m.items()}})
         results[sc.name].update(missing)
         if plot_dir is not None:
-                plot_trajectories(sc.name, logs, os.path.join(plot_dir, f"trajectory_{sc.name.replace(' ', '_')}.png"))
+            plot_trajectories(sc.name, logs, os.path.join(plot_dir, f"trajectory_{sc.name.replace(' ', '_')}.png"))
+        log_lines.done(sc.name)
     if plot_dir is not None:
         first = {n: r for n, r in results.items() if not _is_in_flight(n, r)}
         later = {n: r for n, r in results.items() if _is_in_flight(n, r)}
@@ -316,6 +319,41 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
         if later:
             plot_bars(later, os.path.join(plot_dir, "in_flight.png"))
     return results, rows
+
+
+#: A policy flown in Rust (LQR, RecoveryController, a spin-up law) against a network's cost per
+#: simulated second in the time-left estimate (about 1:50 in `propfail evaluate`'s timings).
+_RUST_POLICY_COST = 0.02
+
+
+def _is_network(env_id: str, path: str | None) -> bool:
+    """Whether the learned policy of `env_id` (or the folder `path`) is a network (a saved SB3
+    model, `*.zip`), whose steps cost far more than a law's; read from the folder, not loaded."""
+    folder = Path(path) if path is not None else policy_dir(env_id)
+    try:
+        return any(folder.glob("*.zip"))
+    except OSError:
+        return False
+
+
+def _planned_work(sc: Scenario, learned: dict[str, str] | None) -> float:
+    """A scenario's expected cost for the time-left estimate: simulated seconds per episode
+    times the policies it flies, a network counting 1 (in flight 2: its unfailed rerun) and a
+    Rust policy `_RUST_POLICY_COST`. Read from the registration and the policy folders, so
+    nothing is built; only the estimate depends on it."""
+    kwargs = {**gym.spec(sc.env_id).kwargs, **sc.env_kwargs}
+    seconds = float(kwargs.get("episode_seconds") or 10.0)
+    if sc.in_flight:
+        laws, ids, runs = 1 + bool(kwargs.get("lost")) + sc.spin_up, (sc.learned_id, *sc.also_learned), 2
+    else:
+        laws, ids, runs = 1, (sc.env_id,), 1
+    nets = 0
+    for env_id in ids if learned is not None else ():
+        if _is_network(env_id, learned.get(env_id)):
+            nets += 1
+        else:
+            laws += 1
+    return seconds * (runs * nets + _RUST_POLICY_COST * laws)
 
 
 def _cell(v: Any) -> Any:
