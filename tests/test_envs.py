@@ -247,6 +247,32 @@ def test_failure_mid_episode_sets_lost_mask_and_zero_thrust():
     assert obs[2] < robs[2] - 0.5
 
 
+def test_single_step_info_follows_the_truth_and_obs_is_fresh():
+    """`info` has the truth of that step (the core's `truth()`), before and after a failure at
+    0.5 s; each step's dict and observation are the caller's own: changing one changes no
+    later step's."""
+    env = QuadrocopterEnv(lost=(2, 4), failure_time=0.5)
+    env.reset(seed=0)
+    a = hover_action()
+    kept = []
+    for _ in range(100):
+        obs, _, _, _, info = env.step(a)
+        eff, times = env.batch.truth()
+        assert info["effectiveness"] == tuple(eff[0]) and info["failure_time"] == tuple(times[0])
+        assert isinstance(info["failure_time"], tuple) and all(type(v) is float for v in info["failure_time"])
+        kept.append((obs, obs.copy(), info))
+        info["mine"] = 1
+        obs[:] = 99.0
+    assert kept[0][2]["failure_time"] == (np.inf,) * 4
+    last = kept[-1][2]
+    assert last["failure_time"] == pytest.approx((np.inf, 0.5, np.inf, 0.5)) and last["effectiveness"] == (1.0, 0.0, 1.0, 0.0)
+    assert len({id(o) for o, _, _ in kept}) == len(kept) and len({id(i) for _, _, i in kept}) == len(kept)
+    env.reset(seed=0)
+    for obs, before, _ in kept[:3]:
+        again, *_ = env.step(a)
+        assert np.array_equal(again, before) and not np.array_equal(again, obs)
+
+
 def test_failure_at_reset_and_commands_to_lost_motors_ignored():
     results = []
     for cmd in (-1.0, 1.0):

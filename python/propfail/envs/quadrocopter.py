@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from .._core import REASONS, BatchEnv
 from ._config import action_space, build_config, observation_space
@@ -152,10 +153,15 @@ class QuadrocopterEnv(CoreEnvLifecycle, gym.Env):
         return {"effectiveness": tuple(eff[0].tolist()), "failure_time": tuple(times[0].tolist())}
 
     def step(self, action: Any):
-        self._check_open()
-        self._check_reset("step")
-        action = as_action(action, "action")
+        # The checks of `_check_open` / `_check_reset` inline and the array passed as it is:
+        # a step is a couple of microseconds, of which each Python call is a tenth.
+        if self._closed or not self._has_reset:
+            self._check_open()
+            self._check_reset("step")
+        if type(action) is not np.ndarray:
+            action = as_action(action, "action")
         obs, reward, terminated, truncated, reason, eff, times = self._batch.step_single(action)
+        # The truth tuples are immutable and the core hands out the same ones while they hold.
         info = {"effectiveness": eff, "failure_time": times}
         if terminated:
             info["termination"] = REASONS[reason]

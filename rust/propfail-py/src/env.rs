@@ -12,7 +12,7 @@ use propfail_core::env::{limits, obs, Autoreset, BatchEnv, SlotState, OBS_DIM};
 use propfail_core::LostSet;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 use std::sync::{Mutex, MutexGuard, TryLockError};
 
 /// Actions as f64, shape checked: accepts float32 or float64 arrays.
@@ -35,16 +35,19 @@ fn actions_into(a: &Bound<'_, PyAny>, n: usize, single: bool, out: &mut [f64]) -
     if !ok {
         return Err(PyValueError::new_err(format!("action: expected shape {}, got {shape:?}", expected())));
     }
+    // The values are copied out at once, with the GIL held: no Rust view of any array of
+    // this module outlives a call, so none can be writing this one. That is what a `readonly()`
+    // borrow would check, through numpy's shared borrow table, at ~0.1 us of a 2 us single step.
     if let Ok(x) = a.cast::<numpy::PyArrayDyn<f32>>() {
-        let ro = x.readonly();
-        for (o, &v) in out.iter_mut().zip(ro.as_array().iter()) {
+        // SAFETY: see above; no mutable view of `x` exists while it is read.
+        for (o, &v) in out.iter_mut().zip(unsafe { x.as_array() }.iter()) {
             *o = v as f64;
         }
         return Ok(());
     }
     if let Ok(x) = a.cast::<numpy::PyArrayDyn<f64>>() {
-        let ro = x.readonly();
-        for (o, &v) in out.iter_mut().zip(ro.as_array().iter()) {
+        // SAFETY: as above.
+        for (o, &v) in out.iter_mut().zip(unsafe { x.as_array() }.iter()) {
             *o = v;
         }
         return Ok(());
@@ -74,6 +77,16 @@ pub struct PyBatchEnv {
     inner: Mutex<BatchEnv>,
     config: Py<PyEnvConfig>,
     num_threads: Option<usize>,
+    /// The truth `step_single` last handed out, as Python tuples: they are immutable, so while
+    /// the truth is the same (it changes at a failure, a few times an episode at most) the same
+    /// objects go out again instead of eight new floats and two tuples per step.
+    truth_tuples: Mutex<Option<TruthTuples>>,
+}
+
+struct TruthTuples {
+    bits: [u64; 8],
+    effectiveness: Py<PyTuple>,
+    failure_time: Py<PyTuple>,
 }
 
 type StepArrays<'py> = (
@@ -91,7 +104,7 @@ type Truth<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
 /// (obs, reward, terminated, truncated, reason code, effectiveness, failure times) of one env;
 /// the truth as tuples, immutable, so the env can hand them out without copies.
-type SingleStep<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, bool, u8, (f64, f64, f64, f64), (f64, f64, f64, f64));
+type SingleStep<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, bool, u8, Py<PyTuple>, Py<PyTuple>);
 
 /// A single env's step keeps the GIL below this many substeps (the cheap, common path);
 /// longer steps release it.
@@ -126,6 +139,27 @@ fn mask_arg(mask: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Option<Vec<bo
 }
 
 impl PyBatchEnv {
+    /// The truth (effectiveness, failure times) as tuples of 4 floats: the last ones handed
+    /// out where it has not changed (bit for bit), else new ones, kept for the next step.
+    fn truth_tuples(&self, py: Python<'_>, e: [f64; 4], t: [f64; 4]) -> PyResult<(Py<PyTuple>, Py<PyTuple>)> {
+        let mut bits = [0u64; 8];
+        for (b, v) in bits.iter_mut().zip(e.iter().chain(t.iter())) {
+            *b = v.to_bits();
+        }
+        let mut cache = self
+            .truth_tuples
+            .lock()
+            .map_err(|_| errors::InternalError::new_err("BatchEnv: a previous call panicked"))?;
+        if let Some(c) = cache.as_ref().filter(|c| c.bits == bits) {
+            return Ok((c.effectiveness.clone_ref(py), c.failure_time.clone_ref(py)));
+        }
+        let effectiveness = PyTuple::new(py, e)?.unbind();
+        let failure_time = PyTuple::new(py, t)?.unbind();
+        let out = (effectiveness.clone_ref(py), failure_time.clone_ref(py));
+        *cache = Some(TruthTuples { bits, effectiveness, failure_time });
+        Ok(out)
+    }
+
     fn lock(&self) -> PyResult<MutexGuard<'_, BatchEnv>> {
         self.inner.try_lock().map_err(|e| match e {
             TryLockError::WouldBlock => PyRuntimeError::new_err(
@@ -161,7 +195,12 @@ impl PyBatchEnv {
         };
         let cfg = config.get().task.clone();
         let inner = errors::guard(|| BatchEnv::new(cfg, num_envs, seed, num_threads).map_err(errors::param))?;
-        Ok(PyBatchEnv { inner: Mutex::new(inner), config: config.unbind(), num_threads })
+        Ok(PyBatchEnv {
+            inner: Mutex::new(inner),
+            config: config.unbind(),
+            num_threads,
+            truth_tuples: Mutex::new(None),
+        })
     }
 
     /// The task's configuration.
@@ -270,8 +309,8 @@ impl PyBatchEnv {
         })?;
         let r = out.result;
         let (e, t) = env.slots()[0].flight.truth();
-        let tup = |a: [f64; 4]| (a[0], a[1], a[2], a[3]);
-        Ok((PyArray1::from_slice(py, &out.obs), r.reward, r.terminated, r.truncated, r.reason as u8, tup(e), tup(t)))
+        let (eff, times) = self.truth_tuples(py, e, t)?;
+        Ok((PyArray1::from_slice(py, &out.obs), r.reward, r.terminated, r.truncated, r.reason as u8, eff, times))
     }
 
     /// Full states (num_envs, 17) float64: position, velocity, quaternion (w, x, y, z),
