@@ -123,8 +123,7 @@ class PrivilegedRecovery(RecoveryController):
     def switch_to(self, lost_bits: np.ndarray) -> None:
         if self.num_envs is None or len(lost_bits) != self.num_envs:
             return  # the first call (allocation) restarts every env anyway: healthy
-        for k in np.flatnonzero((lost_bits != self._lost) & (lost_bits != 0)):
-            self._switch(int(k), int(lost_bits[k]))
+        self._core.switch_to(np.asarray(lost_bits, dtype=np.int64).tolist())
 
 
 def _expert(cfg: "DaggerConfig", venv: Any) -> Any:

@@ -85,6 +85,11 @@ impl PyLqrController {
             TryLockError::Poisoned(_) => errors::InternalError::new_err("LqrController: a previous call panicked"),
         })
     }
+
+    /// A copy of the design (the recovery controller flies it).
+    pub(crate) fn design(&self) -> PyResult<LqrDesign> {
+        Ok(self.lock()?.design.clone())
+    }
 }
 
 #[pymethods]

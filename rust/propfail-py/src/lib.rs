@@ -3,7 +3,8 @@
 //!
 //! `propfail._core` has three submodules: `env` (the simulator: `EnvConfig`, `BatchEnv`, the
 //! observation and state layouts, the true observation, the right-hand side), `analysis` (the
-//! paper's analysis, documented by `propfail.analysis`) and `control` (`LqrController`). The
+//! paper's analysis, documented by `propfail.analysis`) and `control` (`LqrController`,
+//! `RecoveryController`). The
 //! names the Python package imports stay at the top level as well.
 
 use pyo3::prelude::*;
@@ -15,6 +16,7 @@ mod convert;
 mod dynamics;
 mod env;
 mod errors;
+mod recovery;
 mod vehicle;
 
 /// A submodule `propfail._core.<name>`, importable as such (registered in `sys.modules`).
@@ -60,7 +62,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vehicle::PyVehicle>()?;
     let env = submodule(m, "env", fill_env)?;
     submodule(m, "analysis", analysis::register)?;
-    let control = submodule(m, "control", |c| c.add_class::<control::PyLqrController>())?;
+    let control = submodule(m, "control", |c| {
+        c.add_class::<control::PyLqrController>()?;
+        c.add_class::<recovery::PyRecoveryController>()
+    })?;
     // The top level keeps what the Python package imports from it.
     for name in [
         "EnvConfig",

@@ -3,8 +3,11 @@ four propellers with integral action, under the paper's outer loop (44)) or **re
 paper's cascade, `propfail._core.LqrController`, for the identified lost set, its spin-up
 included). A failure, and a further one, is detected by comparing the gyro's angular
 acceleration with the one the rigid-body model predicts for an intact vehicle, and identified by
-the residual torque's signature (`detector`). The design, its weights and their reasons:
-docs/recovery-controller.md; its measured figures: RESULTS.md."""
+the residual torque's signature (`detector`). The per-step work runs in the Rust core
+(`propfail._core.control.RecoveryController`, one call per batch); this class checks the
+settings, designs the healthy gain and the recovery designs, and reads the core's memory. The
+design, its weights and their reasons: docs/recovery-controller.md; its measured figures:
+RESULTS.md."""
 
 from __future__ import annotations
 
@@ -16,6 +19,7 @@ import numpy as np
 from ... import _arguments as arguments
 from ... import analysis
 from ..._core import LqrController
+from ..._core.control import RecoveryController as _CoreRecovery
 from ..._layout import OBS
 from ..base import Policy
 from ..lqr import OBS_LIMIT_OTHER, OBS_LIMITS
@@ -26,7 +30,11 @@ __all__ = ["RecoveryController", "HEALTHY", "RECOVERING", "DEFAULT_CASE_OPTIONS"
 
 HEALTHY = 0
 RECOVERING = 1
-_MODE_NAMES = {HEALTHY: "healthy", RECOVERING: "recovering"}
+_MODE_NAMES = np.array(["healthy", "recovering"], dtype=object)
+#: The propeller numbers of each lost set 0..15.
+_PROPELLERS = [detector.propellers(b) for b in range(16)]
+_F32 = np.dtype(np.float32)
+_BOOL = np.dtype(np.bool_)
 
 #: Options of the recovery `LqrController` per number of lost propellers (overridable with
 #: `case_options`; `lqr_options` wins over both). One lost: the spin-up hands over to the LQR at
@@ -173,22 +181,10 @@ class RecoveryController(Policy):
         self.lqr_options = dict(lqr_options or {})
         self.case_options = {int(k): dict(o) for k, o in (DEFAULT_CASE_OPTIONS if case_options is None else case_options).items()}
         v = self.vehicle
-        self._m = v.mass
-        self._g = v.gravity
-        self._l = v.arm_length
-        self._kt = v.kappa_tau
-        self._kf = v.kappa_f
-        self._gamma = v.gamma
-        self._sigma = v.sigma_mot
-        self._ib = np.array(v.inertia_body)
-        self._it = np.array(v.inertia_total)
-        self._ipz = v.prop_inertia[1]
-        self._fmin, self._fmax = v.f_min, v.f_max
-        # One core controller design per flown lost set, made on first use (checks the options).
+        # One core controller design per flown lost set (bad options fail here, first).
         self._designs: dict[int, LqrController] = {}
-        self._controllers: dict[int, LqrController] = {}
         self._wn: dict[int, float] = {}
-        for bits in (0b1000, 0b1010, 0b1110):  # one design per case now: bad options fail here, first
+        for bits in (0b1000, 0b1010, 0b1110, *detector.FLOWN_SETS):
             self._design(bits)
         try:
             self.healthy_gain = self._design_healthy(q_rates, q_yaw_rate, q_axis, r_input)
@@ -199,7 +195,21 @@ class RecoveryController(Policy):
         # omega_n of the outer loop flown for each lost set 0..15 (the same for every set of a
         # case, whose options are per number lost; 1 for the healthy entry, never used)
         case_bits = {1: 0b1000, 2: 0b1010, 3: 0b1110}
-        self._wn_table = np.array([1.0] + [self._wn[case_bits.get(int(detector.POPCOUNT[b]), 0b1010)] for b in range(1, 16)])
+        wn_table = np.array([1.0] + [self._wn[case_bits.get(int(detector.POPCOUNT[b]), 0b1010)] for b in range(1, 16)])
+        # The constants numpy's exp, tan and power give, computed here with numpy: the core's
+        # libm would differ in the last bit, and the detector and the outer loop are the numpy
+        # reference's to the bit.
+        sigma, dt, frac = v.sigma_mot, self.dt, self._delay_frac
+        self._core = _CoreRecovery(
+            v, self.dt, self.healthy_gain, [self._designs[b] for b in detector.FLOWN_SETS],
+            threshold=self.threshold, threshold_recovering=self.threshold_recovering,
+            relative_threshold=self.relative_threshold, bias_time=self.bias_time, persist=self.persist,
+            holdoff_steps=self.holdoff_steps, max_misfit=self.max_misfit, thrust_model=thrust_model,
+            delay_steps=self._delay_steps, delay_frac=frac,
+            motor=[detector.motor_interval(sigma, d) for d in (dt, frac, dt - frac)],
+            integral_gain=self.integral_gain, healthy_integral_gain=self.healthy_integral_gain,
+            integral_limit=self.integral_limit, integral_band=self.integral_band, omega_n=self.omega_n,
+            zeta=self.zeta, tan_max_tilt=float(np.tan(self.max_tilt)), omega_n_cubed=(wn_table**3).tolist())
 
     @classmethod
     def for_env(cls, env: Any, **kwargs: Any) -> "RecoveryController":
@@ -214,19 +224,20 @@ class RecoveryController(Policy):
     # ---- design ----------------------------------------------------------------------------
 
     def _design_healthy(self, q_rates: float, q_yaw_rate: float, q_axis: float, r_input: float) -> np.ndarray:
-        l, kt, ib = self._l, self._kt, self._ib
+        v = self.vehicle
+        l, kt, ib, sigma = v.arm_length, v.kappa_tau, np.array(v.inertia_body), v.sigma_mot
         a = np.zeros((9, 9))
         b = np.zeros((9, 4))
         m = np.array([[0.0, l, 0.0, -l], [-l, 0.0, l, 0.0], [kt, -kt, kt, -kt]])
         a[0, 5:] = m[0] / ib[0]
         a[1, 5:] = m[1] / ib[1]
         a[2, 5:] = m[2] / ib[2]
-        a[2, 2] = -self._gamma / ib[2]
+        a[2, 2] = -v.gamma / ib[2]
         a[3, 1] = -1.0
         a[4, 0] = 1.0
-        if self._sigma > 0:
-            a[5:, 5:] = -np.eye(4) / self._sigma
-            b[5:, :] = np.eye(4) / self._sigma
+        if sigma > 0:
+            a[5:, 5:] = -np.eye(4) / sigma
+            b[5:, :] = np.eye(4) / sigma
         else:  # ideal motors: the inputs act directly
             a = a[:5, :5].copy()
             b = np.zeros((5, 4))
@@ -252,65 +263,22 @@ class RecoveryController(Policy):
         (`case_options`, by the number lost), then `lqr_options`."""
         return {**self.case_options.get(bin(bits).count("1"), {}), **self.lqr_options}
 
-    def _controller(self, bits: int) -> LqrController:
-        c = self._controllers.get(bits)
-        if c is None:
-            self._design(bits)
-            c = LqrController(self.vehicle, list(detector.propellers(bits)), self.dt, self._n, **self._options_for(bits))
-            self._controllers[bits] = c
-        return c
-
-    # ---- memory ----------------------------------------------------------------------------
+    # ---- memory (the core's) ---------------------------------------------------------------
 
     def _allocate(self, n: int) -> None:
-        self._n = n
-        self._controllers = {}
-        self._mode = np.zeros(n, dtype=np.int8)
-        self._lost = np.zeros(n, dtype=np.int64)  # identified lost set (bits)
-        self._flown = np.zeros(n, dtype=np.int64)  # lost set the controller flies (bits)
-        self._detected_at = np.full(n, -1, dtype=np.int64)
-        self._detections: list[list[tuple[int, tuple[int, ...]]]] = [[] for _ in range(n)]
-        self._steps = np.zeros(n, dtype=np.int64)
-        self._quiet_until = np.zeros(n, dtype=np.int64)
-        self._prev_rates = np.zeros((n, 3))
-        self._prev_thrust = np.zeros((n, 4))
-        self._w = np.zeros((n, 4))  # motor model speeds |omega_i| (rad/s)
-        # the commanded forces (N), latest first, as many as the loop's delay needs
-        self._hist = np.zeros((n, self._delay_steps + 2, 4))
-        self._run = np.zeros(n, dtype=np.int64)
-        self._run_r = np.zeros((n, 3))
-        self._run_f = np.zeros((n, 4))
-        self._integral = np.zeros((n, 3))
-        self.last_residual = np.zeros((n, 3))
-        self.last_scale = np.zeros(n)
-        self._bias = np.zeros((n, 3))
-        self._fresh = np.ones(n, dtype=bool)  # restarted, no observation of the episode yet
+        self._core.allocate(n)
 
     def _restart(self, mask: np.ndarray) -> None:
-        self._mode[mask] = HEALTHY
-        self._lost[mask] = 0
-        self._flown[mask] = 0
-        self._detected_at[mask] = -1
-        for k in np.flatnonzero(mask):
-            self._detections[k] = []
-        self._steps[mask] = 0
-        self._quiet_until[mask] = 0
-        self._run[mask] = 0
-        self._run_r[mask] = 0.0
-        self._run_f[mask] = 0.0
-        self._integral[mask] = 0.0
-        self._bias[mask] = 0.0
-        self.last_residual[mask] = 0.0
-        self._fresh[mask] = True
+        self._core.reset(mask)
 
-    # ---- accessors -------------------------------------------------------------------------
+    # ---- accessors (the core's memory) -----------------------------------------------------
 
     @property
     def mode(self) -> np.ndarray:
         """Per env: "healthy" or "recovering"."""
         if self.num_envs is None:
             return np.zeros(0, dtype=object)
-        return np.array([_MODE_NAMES[int(m)] for m in self._mode], dtype=object)
+        return _MODE_NAMES[self._core.recovering.astype(np.intp)]
 
     @property
     def detected_at(self) -> np.ndarray:
@@ -318,38 +286,73 @@ class RecoveryController(Policy):
         the latest failure was detected, -1 if none."""
         if self.num_envs is None:
             return np.zeros(0, dtype=np.int64)
-        return self._detected_at.copy()
+        return self._core.detected_at
 
     @property
     def identified(self) -> list[tuple[int, ...]]:
         """Per env: the propellers identified as lost (empty while healthy)."""
         if self.num_envs is None:
             return []
-        return [detector.propellers(int(b)) for b in self._lost]
+        return [_PROPELLERS[b] for b in self._core.lost.tolist()]
 
     @property
     def controlled_lost(self) -> list[tuple[int, ...]]:
         """Per env: the lost set the active controller flies (an adjacent pair is flown as three)."""
         if self.num_envs is None:
             return []
-        return [detector.propellers(int(b)) for b in self._flown]
+        return [_PROPELLERS[b] for b in self._core.flown.tolist()]
 
     @property
     def detections(self) -> list[list[tuple[int, tuple[int, ...]]]]:
         """Per env: every detection of the episode, (control step, identified lost propellers)."""
         if self.num_envs is None:
             return []
-        return [list(d) for d in self._detections]
+        return [[(step, _PROPELLERS[b]) for step, b in d] for d in self._core.detections]
 
-    # ---- the step --------------------------------------------------------------------------
+    @property
+    def last_residual(self) -> np.ndarray:
+        """Per env: the detector's latest residual torque, bias removed (force units: tau_x / l,
+        tau_y / l, tau_z / kappa_tau; (n, 3))."""
+        return self._core.last_residual if self.num_envs is not None else np.zeros((0, 3))
+
+    @property
+    def last_scale(self) -> np.ndarray:
+        """Per env: the size of the predicted torque (force units) the latest residual's threshold
+        grew with."""
+        return self._core.last_scale if self.num_envs is not None else np.zeros(0)
+
+    @property
+    def _lost(self) -> np.ndarray:
+        """Per env: the identified lost set as bits (bit i: propeller i + 1)."""
+        return self._core.lost if self.num_envs is not None else np.zeros(0, dtype=np.int64)
+
+    def _switch(self, k: int, bits: int) -> None:
+        """Switches env `k` to the recovery of the lost set `bits` now, as a detection would."""
+        self._core.switch(k, bits)
+
+    # ---- the step (the core's) -------------------------------------------------------------
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        """As `Policy.predict`. A float32 (N, 26) batch with bool flags goes to the core in one
+        call, which checks it before any memory changes; anything else, or what the core
+        rejects, takes the base's checks, whose errors name the problem."""
+        with self._busy():
+            if (type(observation) is np.ndarray and observation.dtype is _F32 and observation.ndim == 2
+                    and (episode_start is None or (type(episode_start) is np.ndarray and episode_start.dtype is _BOOL))
+                    and (deterministic is True or deterministic is False)):
+                try:
+                    actions = self._core.act(observation, episode_start)
+                except ValueError:
+                    pass  # the checks below say what is wrong, in the policies' words
+                else:
+                    self._n = len(observation)
+                    return actions, state
+            return self._predict(observation, state, episode_start, deterministic)
+
+    __call__ = predict
 
     def _check_obs(self, obs: np.ndarray) -> None:
-        """The ranges the core's `LqrController.act` accepts, checked before the memory changes
-        (as `LqrPolicy` does)."""
-        check = getattr(self._designs[0b1000], "check_obs", None)
-        if check is not None:
-            check(np.ascontiguousarray(obs))
-            return
+        """The ranges the core accepts (as `LqrPolicy`'s), checked before the memory changes."""
         for name, sl in OBS.items():
             lim = OBS_LIMITS.get(name, OBS_LIMIT_OTHER)
             part = np.abs(obs[:, sl].astype(np.float64))
@@ -357,176 +360,6 @@ class RecoveryController(Policy):
                 k, j = np.argwhere(part > lim)[0]
                 raise ValueError(f"observation: '{name}' of env {k} is {obs[k, sl][j]}, outside the controller's range |x| <= {lim:e}")
 
-    def _predicted_thrust(self, obs: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Mean thrust over the last step, and the propellers' signed speed sum at its start and
-        end, for an intact vehicle (zero for the identified-lost propellers)."""
-        kf, dt = self._kf, self.dt
-        lostmask = (self._lost[:, None] >> np.arange(4)) & 1 == 1
-        if self.thrust_model == "obs":
-            f1 = obs[:, OBS["thrust"]].astype(np.float64)
-            f0 = self._prev_thrust
-            favg = 0.5 * (f0 + f1)
-            w0, w1 = np.sqrt(np.maximum(f0, 0) / kf), np.sqrt(np.maximum(f1, 0) / kf)
-        else:
-            # The command applied over the measured interval: with the loop's delay D = m dt +
-            # delta (observation plus actuation latency), c_{k-2-m} for delta, then c_{k-1-m}.
-            m, delta = self._delay_steps, self._delay_frac
-            w0 = self._w
-            if delta > 0:
-                wm, f_first = detector.motor_step(self._kf, self._sigma, w0, self._hist[:, m + 1], delta)
-                w1, f_second = detector.motor_step(self._kf, self._sigma, wm, self._hist[:, m], dt - delta)
-                favg = (delta * f_first + (dt - delta) * f_second) / dt
-            else:
-                w1, favg = detector.motor_step(self._kf, self._sigma, w0, self._hist[:, m], dt)
-            self._w = np.where(starts[:, None], self._w, w1)
-        favg = np.where(lostmask, 0.0, favg)
-        w0 = np.where(lostmask, 0.0, w0)
-        w1 = np.where(lostmask, 0.0, w1)
-        return favg, (w0 * detector.SPIN).sum(1), (w1 * detector.SPIN).sum(1)
-
-    def _omega_dot(self, om: np.ndarray, f: np.ndarray, wsum: np.ndarray) -> np.ndarray:
-        l, kt = self._l, self._kt
-        tau = np.stack([(f[:, 1] - f[:, 3]) * l, (f[:, 2] - f[:, 0]) * l,
-                        kt * (f[:, 0] - f[:, 1] + f[:, 2] - f[:, 3]) - self._gamma * om[:, 2]], axis=1)
-        h = om * self._it
-        h[:, 2] += self._ipz * wsum
-        return (tau - np.cross(om, h)) / self._ib
-
-    def _detect(self, obs: np.ndarray, starts: np.ndarray) -> None:
-        rates = obs[:, OBS["rates"]].astype(np.float64)
-        favg, ws0, ws1 = self._predicted_thrust(obs, starts)
-        # Mean predicted angular acceleration over the step (trapezoid of the rigid-body model).
-        pred = 0.5 * (self._omega_dot(self._prev_rates, favg, ws0) + self._omega_dot(rates, favg, ws1))
-        meas = (rates - self._prev_rates) / self.dt
-        tau = (meas - pred) * self._ib
-        units = np.array([self._l, self._l, self._kt])
-        raw = tau / units
-        raw[starts] = 0.0
-        # Slow model errors (inertia in the gyroscopic terms of a spinning vehicle, a centre-of-
-        # mass offset) are a bias of the residual in the body frame: tracked by a low-pass of time
-        # constant `bias_time` (frozen during an alarm) and removed; a loss is a step.
-        r = raw - self._bias
-        self.last_residual = r
-        mag = np.linalg.norm(r, axis=1)
-        # The model's errors (inertia, motor lag) grow with what it predicts: the threshold too.
-        scale = np.linalg.norm(pred * self._ib / units, axis=1)
-        self.last_scale = scale
-        thr = np.where(self._mode == HEALTHY, self.threshold, self.threshold_recovering) + self.relative_threshold * scale
-        armed = (~starts) & (self._steps >= self._quiet_until) & (detector.POPCOUNT[self._lost] < 3)
-        alarm = armed & (mag > thr)
-        if self.bias_time > 0:
-            track = ~alarm & ~starts
-            self._bias = np.where(track[:, None], self._bias + min(self.dt / self.bias_time, 1.0) * (raw - self._bias), self._bias)
-        self._run = np.where(alarm, self._run + 1, 0)
-        self._run_r = np.where(alarm[:, None], self._run_r + r, 0.0)
-        self._run_f = np.where(alarm[:, None], self._run_f + favg, 0.0)
-        for k in np.flatnonzero(self._run >= self.persist):
-            new = self._identify(k)
-            if new is None:
-                self._run[k] = 0
-                self._run_r[k] = 0.0
-                self._run_f[k] = 0.0
-                continue
-            self._switch(k, int(self._lost[k]) | new)
-        self._prev_rates = rates
-        self._prev_thrust = obs[:, OBS["thrust"]].astype(np.float64)
-
-    def _identify(self, k: int) -> int | None:
-        return detector.identify(self._run_r[k], self._run_f[k], int(self._lost[k]), self.max_misfit)
-
-    def _switch(self, k: int, bits: int) -> None:
-        flown = detector.flown_set(bits)
-        self._lost[k] = bits
-        self._flown[k] = flown
-        self._mode[k] = RECOVERING
-        self._detected_at[k] = self._steps[k]
-        self._detections[k].append((int(self._steps[k]), detector.propellers(bits)))
-        self._quiet_until[k] = self._steps[k] + self.holdoff_steps
-        self._run[k] = 0
-        self._run_r[k] = 0.0
-        self._run_f[k] = 0.0
-        self._bias[k] = 0.0
-        mask = np.zeros(self._n, dtype=bool)
-        mask[k] = True
-        self._controller(flown).reset(mask)
-        # The motor model: the newly lost propellers have stopped.
-        for i in range(4):
-            if bits >> i & 1:
-                self._w[k, i] = 0.0
-
-    def _update_integral(self, e: np.ndarray, starts: np.ndarray) -> None:
-        """The integral term a_I = k_i int(e) dt (m/s^2), with the gain of the env's mode."""
-        # Recovering: integral_gain at omega_n = 1 rad/s, scaled by omega_n^3 of the case flown, so
-        # that s^3 + 2 zeta omega_n s^2 + omega_n^2 s + k_i keeps its shape (stable for k_i <
-        # 2 zeta omega_n^3: the unscaled 0.25 would be unstable at three lost's 0.5 rad/s).
-        wn = self._wn_table[self._flown]
-        k = np.where(self._mode == HEALTHY, self.healthy_integral_gain, self.integral_gain * wn**3)[:, None]
-        inside = (np.abs(e) < self.integral_band) & ~starts[:, None]
-        self._integral = np.where(inside, self._integral + k * e * self.dt, self._integral)
-        np.clip(self._integral, -self.integral_limit, self.integral_limit, out=self._integral)
-
-    def _healthy_forces(self, obs: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        o = obs[idx].astype(np.float64)
-        e, v = o[:, OBS["pos"]], o[:, OBS["vel"]]
-        rot = o[:, OBS["rot"]].reshape(-1, 3, 3)
-        om = o[:, OBS["rates"]]
-        f_meas = o[:, OBS["thrust"]]
-        wn, z = self.omega_n, self.zeta
-        acc = -2 * z * wn * v - wn * wn * e - self._integral[idx]
-        h = np.hypot(acc[:, 0], acc[:, 1])
-        h_max = np.maximum(acc[:, 2] + self._g, 0.1 * self._g) * np.tan(self.max_tilt)
-        scale = np.where(h > h_max, h_max / np.maximum(h, 1e-12), 1.0)
-        acc[:, 0] *= scale
-        acc[:, 1] *= scale
-        td = acc + np.array([0.0, 0.0, self._g])
-        norm = np.maximum(np.linalg.norm(td, axis=1), 1e-6)
-        n_des = td / norm[:, None]
-        f_sum = self._m * norm
-        nb = np.einsum("nji,nj->ni", rot, n_des)  # R^T n_des
-        base = f_sum / 4.0
-        s = np.concatenate([om, nb[:, :2], f_meas - base[:, None]], axis=1)[:, : self.healthy_gain.shape[1]]
-        u = -s @ self.healthy_gain.T
-        return base[:, None] + u
-
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
-        n = len(obs)
-        # An env restarted by reset(mask) starts its episode at this observation, flagged or not.
-        starts = starts | self._fresh
-        self._fresh[:] = False
-        if starts.any():
-            th = obs[starts][:, OBS["thrust"]].astype(np.float64)
-            # The intact-motor model starts at the reported thrust; a running motor never reports
-            # less than f_min, so a reading below it (a propeller already lost at the start, with
-            # observe_failure="mask") starts at the median of the four instead.
-            model = np.where(th < self._fmin, np.median(th, axis=1, keepdims=True), th)
-            self._w[starts] = np.sqrt(np.maximum(model, 0.0) / self._kf)
-            self._hist[starts] = model[:, None, :]  # before the episode: holding that thrust
-            self._prev_rates[starts] = obs[starts][:, OBS["rates"]]
-            self._prev_thrust[starts] = th
-        self._detect(obs, starts)
-        e = obs[:, OBS["pos"]].astype(np.float64)
-        self._update_integral(e, starts)
-        forces = np.zeros((n, 4))
-        healthy = np.flatnonzero(self._mode == HEALTHY)
-        if len(healthy):
-            forces[healthy] = self._healthy_forces(obs, healthy)
-        actions = np.zeros((n, 4), dtype=np.float32)
-        span = self._fmax - self._fmin
-        forces = np.clip(forces, self._fmin, self._fmax)
-        if len(healthy):
-            actions[healthy] = (2.0 * (forces[healthy] - self._fmin) / span - 1.0).astype(np.float32)
-        for bits in np.unique(self._flown[self._mode == RECOVERING]):
-            bits = int(bits)
-            rows = self._flown == bits
-            rows &= self._mode == RECOVERING
-            shifted = np.array(obs, dtype=np.float32, copy=True)
-            shifted[:, OBS["pos"]] += (self._integral / self._wn[bits] ** 2).astype(np.float32)
-            a = np.asarray(self._controller(bits).act(np.ascontiguousarray(shifted)), dtype=np.float32)
-            actions[rows] = a[rows]
-        # The forces commanded (what the motor model follows), from the actions as the env maps them.
-        cmd = self._fmin + 0.5 * (np.clip(actions.astype(np.float64), -1, 1) + 1.0) * span
-        self._hist = np.roll(self._hist, 1, axis=1)
-        self._hist[:, 0] = cmd
-        self._steps += 1
-        return actions, state
-
+        # `begin` has laid the memory out and restarted the flagged envs in the core already.
+        return self._core.act(obs), state

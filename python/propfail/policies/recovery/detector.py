@@ -1,13 +1,15 @@
 """The failure detector's pieces (docs/recovery-controller.md): the lost sets as bits, the
 torque signature of each propeller, the controller's own motor model, and the identification of
-a lost set from the residual torque an alarm summed. `RecoveryController` keeps the detector's
-memory per env and calls these."""
+a lost set from the residual torque an alarm summed. The core's `control/detector.rs` does the
+same arithmetic per step, with `RecoveryController`'s memory; `motor_interval` gives it the
+motor's constants as numpy computes them."""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SPIN", "SIGNATURES", "POPCOUNT", "propellers", "is_paper_case", "flown_set", "candidates", "motor_step", "identify"]
+__all__ = ["SPIN", "SIGNATURES", "POPCOUNT", "FLOWN_SETS", "propellers", "is_paper_case", "flown_set", "candidates",
+           "motor_interval", "motor_step", "identify"]
 
 #: Spin sense of propellers 1..4 (1 and 3 negative).
 SPIN = np.array([-1.0, 1.0, -1.0, 1.0])
@@ -16,6 +18,9 @@ SPIN = np.array([-1.0, 1.0, -1.0, 1.0])
 SIGNATURES = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [0.0, 1.0, 1.0], [-1.0, 0.0, -1.0]])
 #: Number of propellers in each lost set 0..15 (bit i: propeller i + 1).
 POPCOUNT = np.array([bin(b).count("1") for b in range(16)])
+#: The lost sets a recovery controller is designed for (one lost, two opposing, three lost), in
+#: the core's order.
+FLOWN_SETS = (0b0001, 0b0010, 0b0100, 0b1000, 0b0101, 0b1010, 0b1110, 0b1101, 0b1011, 0b0111)
 
 
 def propellers(bits: int) -> tuple[int, ...]:
@@ -46,6 +51,16 @@ def candidates(lost_bits: int) -> list[int]:
     if n >= 3:
         return []
     return [1 << i for i in range(4) if not lost_bits >> i & 1]
+
+
+def motor_interval(sigma: float, duration: float) -> tuple[float, float, float]:
+    """The first-order motor's response over `duration` s, (a, c1, c2) as `motor_step` uses
+    them: a = exp(-duration / sigma), c1 = sigma / duration (1 - a), c2 = sigma / (2 duration)
+    (1 - a^2); zeros where there is no lag or no interval."""
+    if sigma <= 0 or duration <= 0:
+        return (0.0, 0.0, 0.0)
+    a = np.exp(-duration / sigma)
+    return (float(a), float(sigma / duration * (1 - a)), float(sigma / (2 * duration) * (1 - a * a)))
 
 
 def motor_step(kf: float, sigma: float, w0: np.ndarray, cmd: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:

@@ -8,9 +8,15 @@
 //! - Inputs to forces by (29)-(31) / (36) (the symmetric split of docs/conventions.md), saturated.
 //! - Spin-up: with one lost (and two lost from rest), the two opposing propellers first build
 //!   yaw rate; the LQR takes over once |omega| exceeds a threshold (paper: 10 rad/s).
+//!
+//! `recovery` flies the whole flight around it: a healthy hover LQR, a residual `detector`
+//! that identifies a lost set, and the switch to this controller for it.
 
 mod design;
+pub mod detector;
 mod policy;
+mod recovery;
 
 pub use design::{LqrDesign, LqrOptions};
 pub use policy::{ControllerState, LqrController};
+pub use recovery::{check_obs, RecoveryController, RecoverySettings, RecoveryState};

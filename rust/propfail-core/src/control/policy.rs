@@ -73,7 +73,8 @@ impl ControllerState {
         Ok(s)
     }
 
-    fn new(design: &LqrDesign) -> Self {
+    /// Fresh memory at an episode start (or at a switch to this design).
+    pub(crate) fn new(design: &LqrDesign) -> Self {
         ControllerState {
             spin_up: design.options.spin_up_rate > 0.0,
             steps: 0,
@@ -162,10 +163,7 @@ impl LqrController {
     pub fn act(&mut self, obs: &[f32], actions: &mut [f64]) {
         let d = &self.design;
         let work = |(st, (o, a)): (&mut ControllerState, (&[f32], &mut [f64]))| {
-            let f = control_one(d, st, o);
-            for i in 0..4 {
-                a[i] = d.action_for_force(i, f[i]);
-            }
+            a.copy_from_slice(&act_one(d, st, o));
         };
         if self.states.len() < 64 {
             self.states.iter_mut().zip(obs.chunks_exact(OBS_DIM).zip(actions.chunks_exact_mut(4))).for_each(work);
@@ -176,6 +174,12 @@ impl LqrController {
                 .for_each(work);
         }
     }
+}
+
+/// Normalised actions for one env's observation (what [`LqrController::act`] gives it).
+pub(crate) fn act_one(d: &LqrDesign, st: &mut ControllerState, o: &[f32]) -> [f64; 4] {
+    let f = control_one(d, st, o);
+    std::array::from_fn(|i| d.action_for_force(i, f[i]))
 }
 
 /// Motor forces (N) for one observation.
