@@ -16,6 +16,7 @@ mod design;
 pub mod detector;
 mod policy;
 mod recovery;
+mod recovery_memory;
 
 pub use design::{LqrDesign, LqrOptions};
 pub use policy::{ControllerState, LqrController};

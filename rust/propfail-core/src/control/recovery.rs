@@ -11,7 +11,8 @@
 
 use super::design::LqrDesign;
 use super::detector::{self, MotorInterval, SPIN};
-use super::policy::{act_one, ControllerState};
+use super::policy::act_one;
+pub use super::recovery_memory::RecoveryState;
 use crate::env::obs::{self, OBS_DIM};
 use crate::vehicle::Vehicle;
 use crate::ParamError;
@@ -90,211 +91,6 @@ impl RecoverySettings {
             return Err(ParamError::new("delay", "the delay's steps must be <= 2^20 and its fraction < control_dt"));
         }
         Ok(())
-    }
-}
-
-/// One env's memory.
-#[derive(Clone, Debug)]
-pub struct RecoveryState {
-    /// Flying the recovery controller of `flown` (else healthy).
-    pub recovering: bool,
-    /// Identified lost set, and the set the controller flies (bits).
-    pub lost: u8,
-    pub flown: u8,
-    /// Control step of the latest detection (-1: none), and every (step, lost set) of the episode.
-    pub detected_at: i64,
-    pub detections: Vec<(u64, u8)>,
-    /// Control steps of the episode so far; the detector is disarmed before `quiet_until`.
-    pub steps: u64,
-    pub quiet_until: u64,
-    /// The latest residual (force units) and the size of the predicted torque it was judged by.
-    pub last_residual: [f64; 3],
-    pub last_scale: f64,
-    prev_rates: [f64; 3],
-    prev_thrust: [f64; 4],
-    /// Motor model speeds |omega_i| (rad/s), and the commanded forces (N), latest first.
-    w: [f64; 4],
-    hist: Vec<[f64; 4]>,
-    /// The alarm's run: its length and its sums of residual and predicted thrust.
-    run: u64,
-    run_r: [f64; 3],
-    run_f: [f64; 4],
-    /// a_I (m/s^2), kept over the switch.
-    integral: [f64; 3],
-    /// Residual bias (force units).
-    bias: [f64; 3],
-    /// Restarted, no observation of the episode yet.
-    fresh: bool,
-    /// The recovery controller's memory while recovering.
-    controller: Option<ControllerState>,
-}
-
-/// Numbers of a [`RecoveryState`] before its command history (see [`RecoveryState::to_vec`]).
-const FIXED: usize = 36;
-
-impl RecoveryState {
-    fn new(delay_steps: usize) -> Self {
-        RecoveryState {
-            recovering: false,
-            lost: 0,
-            flown: 0,
-            detected_at: -1,
-            detections: Vec::new(),
-            steps: 0,
-            quiet_until: 0,
-            last_residual: [0.0; 3],
-            last_scale: 0.0,
-            prev_rates: [0.0; 3],
-            prev_thrust: [0.0; 4],
-            w: [0.0; 4],
-            hist: vec![[0.0; 4]; delay_steps + 2],
-            run: 0,
-            run_r: [0.0; 3],
-            run_f: [0.0; 4],
-            integral: [0.0; 3],
-            bias: [0.0; 3],
-            fresh: true,
-            controller: None,
-        }
-    }
-
-    /// An episode start: what the first observation does not overwrite.
-    fn restart(&mut self) {
-        let hist = std::mem::take(&mut self.hist);
-        let (w, prev_rates, prev_thrust, last_scale) = (self.w, self.prev_rates, self.prev_thrust, self.last_scale);
-        *self = RecoveryState { hist, w, prev_rates, prev_thrust, last_scale, ..RecoveryState::new(0) };
-    }
-
-    fn clear_run(&mut self) {
-        self.run = 0;
-        self.run_r = [0.0; 3];
-        self.run_f = [0.0; 4];
-    }
-
-    fn switch(&mut self, bits: u8, designs: &[Option<LqrDesign>], holdoff_steps: u64) {
-        let flown = detector::flown_set(bits);
-        self.lost = bits;
-        self.flown = flown;
-        self.recovering = true;
-        self.detected_at = self.steps as i64;
-        self.detections.push((self.steps, bits));
-        self.quiet_until = self.steps.saturating_add(holdoff_steps);
-        self.clear_run();
-        self.bias = [0.0; 3];
-        let design = designs[flown as usize].as_ref().expect("a design for every flown set");
-        self.controller = Some(ControllerState::new(design));
-        // The motor model: the newly lost propellers have stopped.
-        for (i, w) in self.w.iter_mut().enumerate() {
-            if bits >> i & 1 == 1 {
-                *w = 0.0;
-            }
-        }
-    }
-
-    /// The memory as numbers, for pickling: recovering, lost, flown, detected_at, steps, the
-    /// holdoff left, prev_rates (3), prev_thrust (4), w (4), run, run_r (3), run_f (4),
-    /// integral (3), last_residual (3), last_scale, bias (3), fresh, the history (4 per step),
-    /// the number of detections and (step, lost) of each, then the recovery controller's memory.
-    pub fn to_vec(&self) -> Vec<f64> {
-        let flag = |b: bool| f64::from(u8::from(b));
-        let mut v = vec![
-            flag(self.recovering),
-            f64::from(self.lost),
-            f64::from(self.flown),
-            self.detected_at as f64,
-            self.steps as f64,
-            self.quiet_until.saturating_sub(self.steps) as f64,
-        ];
-        v.extend_from_slice(&self.prev_rates);
-        v.extend_from_slice(&self.prev_thrust);
-        v.extend_from_slice(&self.w);
-        v.push(self.run as f64);
-        v.extend_from_slice(&self.run_r);
-        v.extend_from_slice(&self.run_f);
-        v.extend_from_slice(&self.integral);
-        v.extend_from_slice(&self.last_residual);
-        v.push(self.last_scale);
-        v.extend_from_slice(&self.bias);
-        v.push(flag(self.fresh));
-        debug_assert_eq!(v.len(), FIXED);
-        for h in &self.hist {
-            v.extend_from_slice(h);
-        }
-        v.push(self.detections.len() as f64);
-        for &(step, bits) in &self.detections {
-            v.extend_from_slice(&[step as f64, f64::from(bits)]);
-        }
-        if let Some(c) = &self.controller {
-            v.extend(c.to_vec());
-        }
-        v
-    }
-
-    /// The inverse of [`Self::to_vec`]; checked.
-    fn from_vec(v: &[f64], delay_steps: usize, designs: &[Option<LqrDesign>]) -> Result<Self, ParamError> {
-        let bad = |why: &str| ParamError::new("state", format!("recovery memory: {why}"));
-        if !v.iter().all(|x| x.is_finite()) {
-            return Err(bad("must be finite"));
-        }
-        let count = |x: f64, max: f64| -> Result<u64, ParamError> {
-            if x >= 0.0 && x.fract() == 0.0 && x <= max {
-                Ok(x as u64)
-            } else {
-                Err(bad("counter out of range"))
-            }
-        };
-        let hist_end = FIXED + 4 * (delay_steps + 2);
-        if v.len() <= hist_end {
-            return Err(bad("too short"));
-        }
-        let mut s = RecoveryState::new(delay_steps);
-        let big = 2f64.powi(53);
-        s.recovering = count(v[0], 1.0)? == 1;
-        s.lost = count(v[1], 14.0)? as u8;
-        s.flown = count(v[2], 14.0)? as u8;
-        let consistent = if s.recovering {
-            s.lost != 0 && s.flown == detector::flown_set(s.lost)
-        } else {
-            s.lost == 0 && s.flown == 0
-        };
-        if !consistent {
-            return Err(bad("lost and flown sets do not match the mode"));
-        }
-        s.detected_at = if v[3] == -1.0 { -1 } else { count(v[3], big)? as i64 };
-        s.steps = count(v[4], big)?;
-        s.quiet_until = s.steps.saturating_add(count(v[5], big)?);
-        let arr = |at: usize, out: &mut [f64]| out.copy_from_slice(&v[at..at + out.len()]);
-        arr(6, &mut s.prev_rates);
-        arr(9, &mut s.prev_thrust);
-        arr(13, &mut s.w);
-        s.run = count(v[17], big)?;
-        arr(18, &mut s.run_r);
-        arr(21, &mut s.run_f);
-        arr(25, &mut s.integral);
-        arr(28, &mut s.last_residual);
-        s.last_scale = v[31];
-        arr(32, &mut s.bias);
-        s.fresh = count(v[35], 1.0)? == 1;
-        for (k, h) in s.hist.iter_mut().enumerate() {
-            arr(FIXED + 4 * k, h);
-        }
-        let n_det = count(v[hist_end], ((v.len() - hist_end - 1) / 2) as f64)? as usize;
-        for k in 0..n_det {
-            let at = hist_end + 1 + 2 * k;
-            let bits = count(v[at + 1], 14.0)? as u8;
-            if bits == 0 {
-                return Err(bad("a detection of no propeller"));
-            }
-            s.detections.push((count(v[at], big)?, bits));
-        }
-        let rest = &v[hist_end + 1 + 2 * n_det..];
-        if s.recovering {
-            let design = designs[s.flown as usize].as_ref().ok_or_else(|| bad("no design for the flown set"))?;
-            s.controller = Some(ControllerState::from_vec(design, rest)?);
-        } else if !rest.is_empty() {
-            return Err(bad("controller memory while healthy"));
-        }
-        Ok(s)
     }
 }
 
@@ -721,5 +517,86 @@ impl Model<'_> {
         let h = [om[0] * it[0], om[1] * it[1], om[2] * it[2] + v.prop_inertia_z * spin_sum];
         let cross = [om[1] * h[2] - om[2] * h[1], om[2] * h[0] - om[0] * h[2], om[0] * h[1] - om[1] * h[0]];
         std::array::from_fn(|i| (tau[i] - cross[i]) / v.inertia_body[i])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::LqrOptions;
+    use crate::LostSet;
+
+    fn controller() -> RecoveryController {
+        let v = Vehicle::paper();
+        let dt = 0.01;
+        let designs = detector::FLOWN_SETS
+            .iter()
+            .map(|&b| {
+                let lost = LostSet::from_bits(b).unwrap();
+                LqrDesign::new(&v, lost, LqrOptions::paper(lost, dt).unwrap()).unwrap()
+            })
+            .collect();
+        let s = RecoverySettings {
+            control_dt: dt,
+            threshold: 0.4,
+            threshold_recovering: 0.8,
+            relative_threshold: 0.15,
+            bias_time: 0.2,
+            persist: 2,
+            holdoff_steps: 150,
+            max_misfit: 0.5,
+            thrust_from_obs: false,
+            delay_steps: 1,
+            delay_frac: 0.0,
+            motor: [MotorInterval { a: 0.5, c1: 0.7, c2: 0.6 }; 3],
+            integral_gain: 0.25,
+            healthy_integral_gain: 2.0,
+            integral_limit: 2.0,
+            integral_band: 3.0,
+            omega_n: 3.0,
+            zeta: 0.7,
+            tan_max_tilt: 0.5f64.tan(),
+            omega_n_cubed: [1.0; 16],
+        };
+        RecoveryController::new(&v, s, &DMatrix::zeros(4, 9), designs).unwrap()
+    }
+
+    fn hover(n: usize) -> Vec<f32> {
+        let mut o = vec![0f32; n * OBS_DIM];
+        for row in o.chunks_exact_mut(OBS_DIM) {
+            for i in [0, 4, 8] {
+                row[obs::ROT.start + i] = 1.0;
+            }
+            for i in obs::THRUST {
+                row[i] = (Vehicle::paper().weight() / 4.0) as f32;
+            }
+        }
+        o
+    }
+
+    #[test]
+    fn a_hover_stays_healthy_and_a_switch_flies_the_lost_set() {
+        let mut c = controller();
+        let mut a = vec![0f32; 8];
+        for _ in 0..5 {
+            c.act(&hover(2), None, &mut a).unwrap();
+        }
+        assert!(a.iter().all(|x| x.is_finite() && x.abs() <= 1.0));
+        assert!(c.states().iter().all(|s| !s.recovering && s.detected_at == -1 && s.steps == 5));
+        assert!(c.switch_to(&[15, 0]).is_err(), "four lost is no recovery");
+        c.switch_to(&[0b1100, 0]).unwrap();
+        assert_eq!((c.states()[0].lost, c.states()[0].flown), (0b1100, 0b1101), "an adjacent pair flies as three");
+        c.act(&hover(2), None, &mut a).unwrap();
+        assert_eq!(&a[..4], &[-1.0f32, a[1], -1.0, -1.0][..], "the flown set's propellers are off");
+        // The memory as numbers and back, exactly.
+        let v: Vec<Vec<f64>> = c.states().iter().map(|s| s.to_vec()).collect();
+        let mut d = controller();
+        d.set_states(&v).unwrap();
+        let w: Vec<Vec<f64>> = d.states().iter().map(|s| s.to_vec()).collect();
+        assert_eq!(v, w);
+        assert!(d.set_states(&[vec![0.0; 3]]).is_err());
+        // A new batch size starts afresh.
+        c.act(&hover(1), None, &mut a[..4]).unwrap();
+        assert!(c.num_envs() == 1 && !c.states()[0].recovering);
     }
 }
