@@ -4,7 +4,7 @@
 //! `propfail._core` has three submodules: `env` (the simulator: `EnvConfig`, `BatchEnv`, the
 //! observation and state layouts, the true observation, the right-hand side), `analysis` (the
 //! paper's analysis, documented by `propfail.analysis`) and `control` (`LqrController`,
-//! `SpinUpController`, the networks' `HistoryFeatures` and `NetworkPolicy`). The
+//! `SpinUpController`, `RecoveryController`, the networks' `HistoryFeatures` and `NetworkPolicy`). The
 //! names the Python package imports stay at the top level as well.
 
 use pyo3::prelude::*;
@@ -17,6 +17,7 @@ mod dynamics;
 mod env;
 mod errors;
 mod network;
+mod recovery;
 mod spinup;
 mod vehicle;
 
@@ -65,6 +66,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     submodule(m, "analysis", analysis::register)?;
     let control = submodule(m, "control", |c| {
         c.add_class::<control::PyLqrController>()?;
+        c.add_class::<recovery::PyRecoveryController>()?;
         network::register(c)?;
         spinup::register(c)
     })?;

@@ -9,14 +9,21 @@
 //! - Spin-up: with one lost (and two lost from rest), the two opposing propellers first build
 //!   yaw rate; the LQR takes over once |omega| exceeds a threshold (paper: 10 rad/s).
 //! - [`spinup`]: the searched three-lost spin-up from a hover, handing over to this LQR.
+//! - `recovery` flies the whole flight around it: a healthy hover LQR, a residual `detector`
+//!   that identifies a lost set, and the switch to this controller for it.
+//! - [`network`]: a trained network policy (with its feature map, [`features`]).
 
 mod design;
+pub mod detector;
 pub mod features;
 pub mod network;
 mod policy;
+mod recovery;
+mod recovery_memory;
 pub mod spinup;
 
 pub use design::{LqrDesign, LqrOptions};
 pub use features::{FeatureSettings, HistoryFeatures};
 pub use network::{Activation, Dense, Handover, Mlp, NetworkPolicy, Normalizer, Residual};
 pub use policy::{ControllerState, LqrController};
+pub use recovery::{check_obs, RecoveryController, RecoverySettings, RecoveryState};
