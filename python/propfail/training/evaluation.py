@@ -321,14 +321,15 @@ def evaluate(scenarios: Sequence[Scenario], episodes: int, seed: int, learned: d
     return results, rows
 
 
-#: A policy flown in Rust (LQR, RecoveryController, a spin-up law) against a network's cost per
-#: simulated second in the time-left estimate (about 1:50 in `propfail evaluate`'s timings).
-_RUST_POLICY_COST = 0.02
+#: A classical policy (LQR, RecoveryController, a spin-up law) against a network's cost per
+#: simulated second in the time-left estimate (both in the core; about 1:4 in `propfail
+#: evaluate`'s timings, the env's steps included).
+_RUST_POLICY_COST = 0.25
 
 
 def _is_network(env_id: str, path: str | None) -> bool:
     """Whether the learned policy of `env_id` (or the folder `path`) is a network (a saved SB3
-    model, `*.zip`), whose steps cost far more than a law's; read from the folder, not loaded."""
+    model, `*.zip`), whose steps cost more than a law's; read from the folder, not loaded."""
     folder = Path(path) if path is not None else policy_dir(env_id)
     try:
         return any(folder.glob("*.zip"))
