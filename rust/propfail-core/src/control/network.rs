@@ -181,8 +181,11 @@ impl Mlp {
     }
 }
 
-/// Envs one block of weights is loaded for at once (register blocking).
+/// Envs one block of weights is loaded for at once (register blocking): two vectors each on AVX2
+/// (and scalar code), one on AVX-512, so eight accumulators either way. Which group an env falls in
+/// changes nothing in its arithmetic.
 const GROUP: usize = 4;
+const GROUP_AVX512: usize = 8;
 /// Outputs computed at once per env: two vectors of eight.
 const BLOCK: usize = 16;
 
@@ -216,48 +219,87 @@ impl Packed {
 /// machine runs it on AVX2 or on scalar code.
 fn dense(l: &Packed, x: &[f32], y: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F (checked just above).
+        unsafe { dense_avx512(l, x, y) };
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2 (checked just above).
         unsafe { dense_avx2(l, x, y) };
         return;
     }
-    dense_with(l, x, y, block_scalar::<GROUP>, block_scalar::<1>);
+    dense_with::<GROUP, 2>(l, x, y, block_scalar::<GROUP>, block_scalar::<2>, block_scalar::<1>);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2")]
 unsafe fn dense_avx2(l: &Packed, x: &[f32], y: &mut [f32]) {
-    dense_with(
+    dense_with::<GROUP, 2>(
         l,
         x,
         y,
         |l, xs, ob, out| block_avx2::<GROUP>(l, xs, ob, out),
+        |l, xs, ob, out| block_avx2::<2>(l, xs, ob, out),
         |l, xs, ob, out| block_avx2::<1>(l, xs, ob, out),
+    );
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,avx512f")]
+unsafe fn dense_avx512(l: &Packed, x: &[f32], y: &mut [f32]) {
+    dense_with::<GROUP_AVX512, GROUP>(
+        l,
+        x,
+        y,
+        |l, xs, ob, out| block_avx512::<GROUP_AVX512>(l, xs, ob, out),
+        |l, xs, ob, out| block_avx512::<GROUP>(l, xs, ob, out),
+        |l, xs, ob, out| block_avx512::<1>(l, xs, ob, out),
     );
 }
 
 type Block<const G: usize> = fn(&Packed, [&[f32]; G], usize, &mut [[f32; BLOCK]; G]);
 
 #[inline(always)]
-fn dense_with(l: &Packed, x: &[f32], y: &mut [f32], group: Block<GROUP>, one: Block<1>) {
+fn dense_with<const G: usize, const H: usize>(
+    l: &Packed,
+    x: &[f32],
+    y: &mut [f32],
+    group: Block<G>,
+    half: Block<H>,
+    one: Block<1>,
+) {
     let (ni, no) = (l.inputs, l.outputs);
     let n = x.len() / ni;
     let mut e0 = 0;
     while e0 < n {
-        let g = if n - e0 >= GROUP { GROUP } else { 1 };
+        let g = if n - e0 >= G {
+            G
+        } else if n - e0 >= H {
+            H
+        } else {
+            1
+        };
+        let xs = |e: usize| &x[(e0 + e) * ni..(e0 + e + 1) * ni];
         for ob in (0..l.padded).step_by(BLOCK) {
             let take = BLOCK.min(no - ob.min(no));
-            if g == GROUP {
-                let xs: [&[f32]; GROUP] = std::array::from_fn(|e| &x[(e0 + e) * ni..(e0 + e + 1) * ni]);
-                let mut acc = [[0.0f32; BLOCK]; GROUP];
-                group(l, xs, ob, &mut acc);
-                for (e, a) in acc.iter().enumerate() {
-                    finish(&mut y[(e0 + e) * no + ob..(e0 + e) * no + ob + take], &a[..take], &l.bias[ob..ob + take]);
-                }
+            let mut out = |e: usize, a: &[f32; BLOCK]| {
+                let row = (e0 + e) * no + ob;
+                finish(&mut y[row..row + take], &a[..take], &l.bias[ob..ob + take]);
+            };
+            if g == G {
+                let mut acc = [[0.0f32; BLOCK]; G];
+                group(l, std::array::from_fn(xs), ob, &mut acc);
+                acc.iter().enumerate().for_each(|(e, a)| out(e, a));
+            } else if g == H {
+                let mut acc = [[0.0f32; BLOCK]; H];
+                half(l, std::array::from_fn(xs), ob, &mut acc);
+                acc.iter().enumerate().for_each(|(e, a)| out(e, a));
             } else {
                 let mut acc = [[0.0f32; BLOCK]; 1];
-                one(l, [&x[e0 * ni..(e0 + 1) * ni]], ob, &mut acc);
-                finish(&mut y[e0 * no + ob..e0 * no + ob + take], &acc[0][..take], &l.bias[ob..ob + take]);
+                one(l, [xs(0)], ob, &mut acc);
+                out(0, &acc[0]);
             }
         }
         e0 += g;
@@ -283,6 +325,26 @@ fn block_scalar<const G: usize>(l: &Packed, xs: [&[f32]; G], ob: usize, acc: &mu
                 acc[e][j] += xi * w[j];
             }
         }
+    }
+}
+
+/// The same sums on AVX-512 registers (one of sixteen lanes per env): lane for lane the same
+/// multiplications and additions as `block_scalar`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,avx512f")]
+#[inline]
+unsafe fn block_avx512<const G: usize>(l: &Packed, xs: [&[f32]; G], ob: usize, acc: &mut [[f32; BLOCK]; G]) {
+    use std::arch::x86_64::*;
+    let mut a = [_mm512_setzero_ps(); G];
+    for i in 0..l.inputs {
+        let w = _mm512_loadu_ps(l.wt.as_ptr().add(i * l.padded + ob));
+        for e in 0..G {
+            let xi = _mm512_set1_ps(*xs[e].get_unchecked(i));
+            a[e] = _mm512_add_ps(a[e], _mm512_mul_ps(xi, w));
+        }
+    }
+    for e in 0..G {
+        _mm512_storeu_ps(acc[e].as_mut_ptr(), a[e]);
     }
 }
 
@@ -654,6 +716,34 @@ mod tests {
             m.forward(&x[e * 26..(e + 1) * 26], 1, &mut one);
             assert_eq!(one, out[e * 4..(e + 1) * 4], "env {e}: batch 1 and batch {n} differ");
         }
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        let m = mlp();
+        let n = 23;
+        let x: Vec<f32> = (0..n * 26).map(|i| ((i * 104_729) % 2000) as f32 / 700.0 - 1.4).collect();
+        for l in &m.packed {
+            let input: Vec<f32> = (0..n * l.inputs).map(|i| x[i % x.len()]).collect();
+            let mut want = vec![0.0f32; n * l.outputs];
+            dense_with::<GROUP, 2>(l, &input, &mut want, block_scalar::<GROUP>, block_scalar::<2>, block_scalar::<1>);
+            #[cfg(target_arch = "x86_64")]
+            {
+                let mut got = vec![0.0f32; n * l.outputs];
+                if std::is_x86_feature_detected!("avx2") {
+                    unsafe { dense_avx2(l, &input, &mut got) };
+                    assert_eq!(got, want, "AVX2");
+                }
+                if std::is_x86_feature_detected!("avx512f") {
+                    unsafe { dense_avx512(l, &input, &mut got) };
+                    assert_eq!(got, want, "AVX-512");
+                }
+            }
+        }
+        let mut t = [0.3f32, -2.0, 7.0, 1e-5];
+        let want: Vec<f32> = t.iter().map(|v| tanh(*v)).collect();
+        Activation::Tanh.apply(&mut t);
+        assert_eq!(t.to_vec(), want);
     }
 
     #[test]
