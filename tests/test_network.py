@@ -5,6 +5,7 @@ without torch, and a bad or stale weights file is a clear error."""
 from __future__ import annotations
 
 import copy
+import importlib.util
 import os
 import pickle
 import shutil
@@ -22,8 +23,12 @@ from propfail.policies import POLICY_ROOT
 from propfail.policies.features import HistoryFeatures
 from propfail.policies.network import NETWORK_FILE, NetworkWeights, model_source, read_network, save_network
 
-sys.path.insert(0, str(Path(__file__).parent))
-from reference.features_numpy import HistoryFeatures as NumpyFeatures  # noqa: E402
+# by path: a module named `reference` is also the benchmarks' (benchmarks/reference.py)
+_spec = importlib.util.spec_from_file_location("features_numpy", Path(__file__).parent / "reference" / "features_numpy.py")
+assert _spec is not None and _spec.loader is not None
+_reference = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_reference)
+NumpyFeatures = _reference.HistoryFeatures
 
 NETWORK_IDS = sorted(p.name for p in POLICY_ROOT.iterdir() if (p / NETWORK_FILE).is_file())
 ALL_FEATURES = {"history": 3, "integral_band": 3.0, "integral_limit": 3.0, "clock_max": 3.0, "clock_thrust": 0.3,

@@ -8,7 +8,7 @@ and the core type's own checks."""
 from __future__ import annotations
 
 import dataclasses
-import sys
+import importlib.util
 from pathlib import Path
 
 import gymnasium as gym
@@ -21,8 +21,12 @@ from propfail.policies.spinup import DetectedSpinUp
 from propfail.policies.spinup.law import SpinUpPolicy, nominal_thrust_reading
 from propfail.policies.recovery import RecoveryController
 
-sys.path.insert(0, str(Path(__file__).parent))
-from reference.spinup_numpy import NumpySpinUpPolicy  # noqa: E402
+# by path: a module named `reference` is also the benchmarks' (benchmarks/reference.py)
+_spec = importlib.util.spec_from_file_location("spinup_numpy", Path(__file__).parent / "reference" / "spinup_numpy.py")
+assert _spec is not None and _spec.loader is not None
+_reference = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_reference)
+NumpySpinUpPolicy = _reference.NumpySpinUpPolicy
 
 #: The evaluation's LoseThree-v0 rows (`propfail.envs.scenario`): hover, the yawing starts, the spread.
 STARTS = {"hover": {}, "r0 10-20": {"start_yaw_rate": (10.0, 20.0)}, "r0 20-35": {"start_yaw_rate": (20.0, 35.0)},
