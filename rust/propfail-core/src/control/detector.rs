@@ -59,7 +59,7 @@ pub struct MotorInterval {
 pub fn motor_step(kappa_f: f64, sigma: f64, w0: f64, cmd: f64, interval: &MotorInterval) -> (f64, f64) {
     let wc = (cmd.max(0.0) / kappa_f).sqrt();
     if sigma <= 0.0 {
-        return (wc, kappa_f * wc * wc);
+        return (wc, crate::kernel::thrust(kappa_f, wc));
     }
     let d = w0 - wc;
     (wc + d * interval.a, kappa_f * (wc * wc + 2.0 * wc * d * interval.c1 + d * d * interval.c2))
