@@ -373,13 +373,14 @@ class LearnedPolicy(Policy):
         #: The network's input map (`config["features"]`, e.g. `{"kind": "history", ...}`), or None:
         #: the normalised observation itself.
         self.features: HistoryFeatures | None = None
-        self._control_dt = 1.0 / build_config(**config.get("env_kwargs", {})).control_hz
+        control_hz = build_config(**config.get("env_kwargs", {})).control_hz
+        self._control_dt = 1.0 / control_hz
         feats = config.get("features")
         if feats:
             feats = dict(feats)
             if feats.pop("kind", "history") != "history":
                 raise ValueError(f"config features.kind: only 'history' is known, got {config['features'].get('kind')!r}")
-            self.features = HistoryFeatures(build_config(**config.get("env_kwargs", {})).control_hz, **feats)
+            self.features = HistoryFeatures(control_hz, **feats)
         self._net: Any = None
 
     @property
