@@ -193,6 +193,45 @@ impl PyLqrController {
         Ok((d.f_bar, d.omega_bar, d.n_bar))
     }
 
+    /// Every number the cascade computes with, for an export that writes it out as plain
+    /// matrices (`propfail.export`): the gain, the input map M (delta f = M u) and its torque
+    /// inverse L (u = L delta f), the forces at u = 0 as c + d f_sum, the equilibrium, the
+    /// vehicle's numbers the loops use, the loop counts and the spin-up pair.
+    fn design_numbers<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.lock()?;
+        let d = &c.design;
+        let out = PyDict::new(py);
+        out.set_item("gain", dmatrix(py, &d.gain))?;
+        out.set_item("input_matrix", dmatrix(py, d.map.input_matrix()))?;
+        out.set_item("force_inverse", dmatrix(py, d.map.force_inverse()))?;
+        let (c0, c1) = d.map.base_coefficients(&d.f_bar);
+        out.set_item("base_constant", c0.to_vec())?;
+        out.set_item("base_per_thrust", c1.to_vec())?;
+        out.set_item("f_bar", d.f_bar.to_vec())?;
+        out.set_item("omega_bar", d.omega_bar.to_vec())?;
+        out.set_item("n_bar", d.n_bar.to_vec())?;
+        out.set_item("lost", (0..4).map(|i| d.lost.is_lost(i)).collect::<Vec<bool>>())?;
+        for (k, v) in [
+            ("mass", d.mass),
+            ("gravity", d.gravity),
+            ("weight", d.weight),
+            ("arm_length", d.arm_length),
+            ("inertia_body_xy", d.inertia_body_xy),
+            ("f_min", d.f_min),
+            ("f_max", d.f_max),
+        ] {
+            out.set_item(k, v)?;
+        }
+        out.set_item("outer_every", d.outer_every)?;
+        out.set_item("filter_len", d.filter_len)?;
+        out.set_item("opposing_pair", d.map.opposing_pair())?;
+        let (axis, sign) = d.map.torque_axis();
+        out.set_item("torque_axis", (axis, sign))?;
+        drop(c);
+        out.set_item("options", self.options(py)?)?;
+        Ok(out)
+    }
+
     /// Whether each env is still in the spin-up phase.
     fn spinning_up(&self) -> PyResult<Vec<bool>> {
         Ok(self.lock()?.states().iter().map(|s| s.spin_up).collect())

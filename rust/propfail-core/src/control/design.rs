@@ -181,6 +181,24 @@ impl InputMap {
         f
     }
 
+    /// delta f = M u (4 x m).
+    pub fn input_matrix(&self) -> &DMatrix<f64> {
+        &self.m
+    }
+
+    /// u = L delta f (m x 4): the motor states of (47) from measured force deviations.
+    pub fn force_inverse(&self) -> &DMatrix<f64> {
+        &self.l
+    }
+
+    /// The forces at u = 0 as c + d f_sum (the affine form of `base_forces`): (c, d), so that an
+    /// export can write the map as plain vectors.
+    pub fn base_coefficients(&self, f_bar: &[f64; 4]) -> ([f64; 4], [f64; 4]) {
+        let c = self.base_forces(0.0, f_bar);
+        let one = self.base_forces(1.0, f_bar);
+        (c, std::array::from_fn(|i| one[i] - c[i]))
+    }
+
     /// Forces (N) for inputs u and total thrust f_sum.
     pub fn forces(&self, u: &[f64], f_sum: f64, f_bar: &[f64; 4]) -> [f64; 4] {
         let mut f = self.base_forces(f_sum, f_bar);
