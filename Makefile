@@ -1,7 +1,7 @@
 # One place for the project's commands; the README's two commands are `make evaluate` and `make test`.
 PYTHON ?= python3
 
-.PHONY: setup setup-evaluate evaluate test test-rust test-python bench paper
+.PHONY: setup setup-evaluate setup-c evaluate test test-rust test-python bench paper
 
 # Installs the package (Rust extension built by maturin, abi3) with every extra. torch comes
 # with the train extra: pip skips it when this machine already has one (torch>=2.1); from the
@@ -24,7 +24,14 @@ setup-evaluate:
 evaluate: setup-evaluate
 	$(PYTHON) -m propfail evaluate --out results/evaluation
 
-test: setup test-rust test-python
+test: setup setup-c test-rust test-python
+
+# The export's C is built under gcc and clang by the tests (tests/test_export.py): clang from
+# Debian's packages where the machine has apt and root; without it the tests build with gcc alone.
+setup-c:
+	@command -v clang >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && \
+	  (apt-get update -qq && apt-get install -y -qq clang) >/dev/null 2>&1 || true; }
+	@command -v clang >/dev/null 2>&1 && echo "setup-c: $$(clang --version | head -1)" || echo "setup-c: no clang; the export's C is built with gcc only"
 
 # Formatting and lints first: they fail in seconds, the tests take minutes.
 test-rust:

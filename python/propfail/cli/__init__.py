@@ -7,6 +7,7 @@
     propfail sweep --out sweeps/NAME ...                seeds x hyperparameters on Ray Tune (sweep extra)
     propfail bench [--out throughput.json] ...          env throughput vs a numpy RK4
     propfail benchmark --algo ppo --env-id ID ...       the benchmark protocol: train, score, aggregate
+    propfail export ID|FOLDER --out DIR                 a policy as ONNX and C99 (the export extra)
 
 `propfail <command> --help` gives each command's arguments and its `--out` default (relative
 to the current folder); every command prints where it wrote at the end. A command writes its
@@ -27,7 +28,7 @@ from .._arguments import describe, guarded
 from .._benchmarks import load_bench
 from .._version import __version__
 from ..training import cli as train_cli, sweep
-from . import animate, benchmark, evaluate
+from . import animate, benchmark, evaluate, export
 
 __all__ = ["COMMANDS", "main", "guarded", "describe"]
 
@@ -61,6 +62,10 @@ def _benchmark(argv: list[str], prog: str) -> int:
     return benchmark.main(argv, prog=prog)
 
 
+def _export(argv: list[str], prog: str) -> int:
+    return export.main(argv, prog=prog)
+
+
 def _bench(argv: list[str], prog: str) -> int:
     bench = load_bench()  # (an ImportError in a wheel: one line, exit status 1)
     return bench.main(argv, prog=prog, default_out="throughput.json")
@@ -77,6 +82,7 @@ COMMANDS: dict[str, tuple[str, Callable[[list[str], str], int]]] = {
     "bench": ("throughput of the envs against a plain-numpy RK4", _bench),
     "benchmark": ("the benchmark protocol: train from scratch over seeds, score, IQM with intervals (the benchmark extra)",
                   _benchmark),
+    "export": ("a policy as ONNX and dependency-free C99, for a flight computer (the export extra)", _export),
     # Further commands register here: name -> (summary, runner).
 }
 

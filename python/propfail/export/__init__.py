@@ -24,10 +24,18 @@ from pathlib import Path
 from typing import Any
 
 from .._version import __version__
-from .graph import Graph
+from ..envs import TASKS, build_config
+from ..policies import load_policy
+from ..policies.learned import LearnedPolicy
+from ..policies.lqr import LqrPolicy
+from ..policies.paths import PolicyFolderError, read_yaml
 from . import programs
+from .c_code import local_floats, to_c
+from .graph import Graph
+from .onnx_model import to_onnx
+from .readme import readme
 
-__all__ = ["export", "ExportError", "program_for", "Exported", "KINDS", "PREFIX"]
+__all__ = ["export", "ExportError", "program_for", "load_target", "Exported", "KINDS", "PREFIX"]
 
 #: What `kind` selects for an env id: the shipped learned policy (None) or a baseline.
 KINDS = ("learned", "lqr")
@@ -49,8 +57,6 @@ class Exported:
 
 def program_for(policy: Any) -> Graph:
     """The `Graph` of a policy's decision; `ExportError` for a kind that has none."""
-    from ..policies.learned import LearnedPolicy
-    from ..policies.lqr import LqrPolicy
 
     if isinstance(policy, LearnedPolicy):
         if policy.network is None:
@@ -71,12 +77,8 @@ def program_for(policy: Any) -> Graph:
     raise ExportError(f"a {name} cannot be exported: {reasons.get(name, 'not a policy kind the export knows')}")
 
 
-def _load(target: str, kind: str | None) -> tuple[Any, str, Path | None]:
+def load_target(target: str, kind: str | None) -> tuple[Any, str, Path | None]:
     """(policy, env id, policy folder or None) for an env id or a policy folder."""
-    from ..policies import load_policy
-    from ..policies.lqr import LqrPolicy
-    from ..policies.paths import PolicyFolderError, read_yaml
-    from ..envs import TASKS, build_config
 
     if kind is not None and kind not in KINDS:
         raise ExportError(f"kind: expected one of {list(KINDS)}, got {kind!r}")
@@ -113,8 +115,6 @@ def _load(target: str, kind: str | None) -> tuple[Any, str, Path | None]:
 
 
 def _policy_record(policy: Any, env_id: str, folder: Path | None, kind: str) -> dict[str, Any]:
-    from ..policies.paths import read_yaml
-    from ..envs import TASKS, build_config
 
     record: dict[str, Any] = {"env_id": env_id, "kind": kind, "policy": type(policy).__name__,
                               "propfail_version": __version__}
@@ -136,7 +136,6 @@ def _policy_record(policy: Any, env_id: str, folder: Path | None, kind: str) -> 
 def sizes(graph: Graph) -> dict[str, int]:
     """Bytes: `constants` (weights and tables: flash), `state` (the memory kept between calls),
     `stack` (the step's local arrays, an upper bound of its stack)."""
-    from .c_code import local_floats
 
     consts = 0
     for k in graph.live():
@@ -159,16 +158,13 @@ def export(target: str | os.PathLike, out: str | os.PathLike, kind: str | None =
     Raises `ExportError` (a `ValueError`, one line) for an unknown id, a folder that is not a
     policy, `out` existing without `force`, or a policy kind that cannot be exported; nothing is
     written then. The folder is written beside `out` and moved there at the end."""
-    from .c_code import to_c
-    from .onnx_model import to_onnx
-    from .readme import readme
 
     out = Path(out)
     if out.exists() and not force:
         raise ExportError(f"--out {out}: exists (pass --force to replace it)")
     if out.exists() and not out.is_dir():
         raise ExportError(f"--out {out}: exists and is not a folder")
-    policy, env_id, folder = _load(os.fspath(target), kind)
+    policy, env_id, folder = load_target(os.fspath(target), kind)
     graph = program_for(policy)
     record = _policy_record(policy, env_id, folder, kind or "learned")
     info = {**record, "obs_size": graph.obs_size, "action_size": graph.nodes[graph.action].size,  # type: ignore[index]

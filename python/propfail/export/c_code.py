@@ -83,7 +83,10 @@ void {prefix}_step({prefix}_state *state, const float obs[{graph.obs_size}], flo
     ref: dict[int, str] = {}
 
     def at(k: int, i: str) -> str:
-        """Entry i of node k (a length-1 node broadcasts)."""
+        """Entry i of node k (a length-1 node broadcasts; a scalar constant is its literal)."""
+        n = graph.nodes[k]
+        if n.op == "const" and n.size == 1:
+            return c_float(n.value[0])
         return f"{ref[k]}[0]" if graph.nodes[k].size == 1 else f"{ref[k]}[{i}]"
 
     for k in live:
@@ -94,6 +97,9 @@ void {prefix}_step({prefix}_state *state, const float obs[{graph.obs_size}], flo
             continue
         if n.op == "state":
             ref[k] = f"(state->x + {n.attr[1]})"
+            continue
+        if n.op == "const" and n.size == 1:
+            ref[k] = c_float(n.value[0])
             continue
         if n.op == "const":
             consts.append(f"static const float c{k}[{n.size}] = {_array(n.value)};")

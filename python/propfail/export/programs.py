@@ -22,6 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .._layout import OBS
+from ..policies.learned import HANDOVER_DEFAULTS
 from .graph import Graph, Value
 
 __all__ = ["history_features", "normalize", "mlp", "lqr_cascade", "residual", "network_program", "lqr_program"]
@@ -244,8 +245,6 @@ def residual(g: Graph, obs: Value, net: Value, base: Value, scale: float, handov
 
 def network_program(policy: Any) -> Graph:
     """The whole decision of a `LearnedPolicy` that flies from `network.npz`."""
-    from ..policies.learned import HANDOVER_DEFAULTS
-
     g = Graph(obs_size=26)
     x = g.obs
     if policy.features is not None:

@@ -1,0 +1,164 @@
+"""`propfail export` and `propfail.export` (software in the loop): every shipped policy and the
+LQR cascades exported, the C built with -Werror under each compiler the machine has, and both
+the C and the ONNX model flown for whole seeded episodes in the simulator against the Python
+policy: the actions within 1e-5 at every step (the Python policy fed the same observations), and
+the same outcome per episode as the Python policy flying alone. Bad input: one line, exit 1,
+nothing written."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import propfail  # noqa: F401
+from propfail.envs.scenario import SCENARIOS
+from propfail.envs.success import episode_metrics
+from propfail.export import ExportError, load_target, export, program_for
+from propfail.export.runtime import C_FLAGS, CPolicy, OnnxPolicy, compiler
+from propfail.training.evaluation import run_scenario
+
+pytest.importorskip("onnx")
+pytest.importorskip("onnxruntime")
+
+SHIPPED = sorted(p.name for p in (Path(propfail.__file__).parent / "policies" / "shipped").iterdir()
+                 if (p / "config.yml").is_file() and (p / "network.npz").is_file())
+#: (env id, kind): every shipped network, and the paper's cascade for each announced case.
+TARGETS = [(f"propfail/{name}", None) for name in SHIPPED] + [(f"propfail/{t}-v0", "lqr") for t in ("LoseOne", "LoseTwo", "LoseThree")]
+EPISODES = 20
+SEED = 9100
+TOLERANCE = 1e-5
+
+
+class Shadow:
+    """Flies `exported`, and feeds the same observations to `reference`: the largest action
+    difference of each step, per env."""
+
+    def __init__(self, exported: Any, reference: Any):
+        self.exported, self.reference = exported, reference
+        self.diffs: list[np.ndarray] = []
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        a, _ = self.exported.predict(obs, episode_start=episode_start)
+        b, _ = self.reference.predict(obs, episode_start=episode_start, deterministic=True)
+        self.diffs.append(np.abs(np.asarray(a) - np.asarray(b)).max(axis=1))
+        return a, state
+
+
+def _scenario(env_id: str):
+    return next(s for s in SCENARIOS if s.env_id == env_id)
+
+
+def _reference(env_id: str, kind: str | None):
+    return load_target(env_id, kind)[0]
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory) -> dict[tuple[str, str | None], Path]:
+    root = tmp_path_factory.mktemp("export")
+    return {t: export(t[0], root / f"{t[0].split('/')[1]}-{t[1] or 'learned'}", kind=t[1]).out for t in TARGETS}
+
+
+def test_every_shipped_policy_is_covered():
+    assert {"MidFlightOne-v0", "MidFlightAny-v0", "Successive-v0", "LoseOne-v0", "LoseTwo-v0"} <= set(SHIPPED)
+    assert len(SHIPPED) >= 10
+
+
+@pytest.mark.parametrize("target", TARGETS, ids=lambda t: f"{t[0].split('/')[1]}-{t[1] or 'learned'}")
+def test_exported_policy_flies_as_the_python_policy(target, exported):
+    env_id, kind = target
+    folder = exported[target]
+    assert {p.name for p in folder.iterdir()} == {"policy.onnx", "policy.h", "policy.c", "README.md", "export.json"}
+    info = json.loads((folder / "export.json").read_text())
+    assert info["env_id"] == env_id and info["state_size"] >= 0 and info["flops_per_step"] > 0
+    sc = _scenario(env_id)
+    alone = run_scenario(sc, _reference(env_id, kind), EPISODES, SEED)
+    expected = episode_metrics(sc.rule, alone)["success"]
+    for runtime in (CPolicy(folder), OnnxPolicy(folder)):
+        shadow = Shadow(runtime, _reference(env_id, kind))
+        log = run_scenario(sc, shadow, EPISODES, SEED)
+        diffs = np.array(shadow.diffs)[: len(log["alive"])]
+        worst = float(diffs[log["alive"]].max())
+        assert worst <= TOLERANCE, f"{type(runtime).__name__}: |action difference| up to {worst:.2e}"
+        got = episode_metrics(sc.rule, log)["success"]
+        assert np.array_equal(got, expected), f"{type(runtime).__name__}: outcomes {got.astype(int)} vs {expected.astype(int)}"
+
+
+def _compilers() -> list[str]:
+    return [c for c in ("gcc", "clang") if shutil.which(c)] or [compiler()]
+
+
+@pytest.mark.parametrize("cc", _compilers())
+def test_c_builds_without_warnings_and_without_libm_beyond_three_functions(cc, exported, tmp_path):
+    for target in [("propfail/MidFlightAny-v0", None), ("propfail/LoseOne-v0", None), ("propfail/LoseOne-v0", "lqr")]:
+        folder = exported[target]
+        obj = tmp_path / f"{cc}-{target[0].split('/')[1]}-{target[1]}.o"
+        subprocess.run([cc, *C_FLAGS, "-O2", "-c", str(folder / "policy.c"), "-I", str(folder), "-o", str(obj)], check=True)
+        symbols = subprocess.run(["nm", "-u", str(obj)], capture_output=True, text=True, check=True).stdout.split()
+        undefined = {s for s in symbols if s != "U"}
+        # the compilers turn copy loops into memcpy / memset, which a freestanding C library has too
+        assert undefined <= {"tanhf", "sqrtf", "expf", "memcpy", "memset", "memmove"}, undefined
+        source = (folder / "policy.c").read_text()
+        assert "malloc" not in source and "double" not in source
+
+
+def test_reference_program_agrees_with_the_c_and_onnx_on_one_batch(exported):
+    """The export's own numpy evaluation of the program, the C and ONNX: the same function."""
+    folder = exported[("propfail/MidFlightAny-v0", None)]
+    graph = program_for(_reference("propfail/MidFlightAny-v0", None))
+    rng = np.random.default_rng(0)
+    obs = np.zeros((5, 26), np.float32)
+    obs[:, :6] = rng.normal(size=(5, 6))
+    obs[:, 6:15] = np.eye(3, dtype=np.float32).ravel()
+    obs[:, 15:18] = rng.normal(size=(5, 3))
+    obs[:, 18:22] = 1.2 + 0.1 * rng.normal(size=(5, 4))
+    c, o = CPolicy(folder), OnnxPolicy(folder)
+    state = np.tile(graph.initial_state, (5, 1))
+    for _ in range(3):
+        ref, state = graph.run(obs, state)
+        a, _ = c.predict(obs)
+        b, _ = o.predict(obs)
+        assert np.abs(a - ref).max() <= 1e-5 and np.abs(b - ref).max() <= 1e-5
+        obs[:, 15:18] += 0.1
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "propfail", "export", *args], capture_output=True, text=True)
+
+
+def test_cli_writes_the_three_artefacts_and_refuses_bad_input(tmp_path):
+    out = tmp_path / "mid"
+    done = _cli("propfail/MidFlightOne-v0", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == str(out)
+    readme = (out / "README.md").read_text()
+    for needed in ("10 ms (100 Hz)", "`pos`", "f_min", "flash", "RAM", "seed", "propfail_policy_step"):
+        assert needed in readme
+    cases = [
+        (("propfail/Nope-v0", "--out", str(tmp_path / "a")), "Nope-v0"),
+        ((str(tmp_path), "--out", str(tmp_path / "b")), "not a policy folder"),
+        (("propfail/MidFlightOne-v0", "--out", str(out)), "exists"),
+        (("propfail/LoseThree-v0", "--out", str(tmp_path / "c")), "cannot be exported"),
+        (("propfail/MidFlightOne-v0", "--kind", "lqr", "--out", str(tmp_path / "d")), "lost set"),
+        (("propfail/LoseOne-v0", "--kind", "bogus", "--out", str(tmp_path / "e")), "kind"),
+    ]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    for args, needle in cases:
+        r = _cli(*args)
+        assert r.returncode == 1, (args, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and needle in lines[0] and "Traceback" not in r.stderr, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written, no temporary left
+    assert _cli("propfail/MidFlightOne-v0", "--out", str(out), "--force").returncode == 0
+
+
+def test_the_planner_is_refused_with_its_reason():
+    policy = propfail.load_policy("propfail/LoseThree-v0", kind="planned")
+    with pytest.raises(ExportError, match="planner"):
+        program_for(policy)
