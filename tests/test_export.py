@@ -30,7 +30,12 @@ pytest.importorskip("onnxruntime")
 SHIPPED = sorted(p.name for p in (Path(propfail.__file__).parent / "policies" / "shipped").iterdir()
                  if (p / "config.yml").is_file() and (p / "network.npz").is_file())
 #: (env id, kind): every shipped network, and the paper's cascade for each announced case.
-TARGETS = [(f"propfail/{name}", None) for name in SHIPPED] + [(f"propfail/{t}-v0", "lqr") for t in ("LoseOne", "LoseTwo", "LoseThree")]
+#: The RecoveryController, the in-flight baseline, on every in-flight task (its thrusts reported) and
+#: on LoseOne-v0 (the motor model on its commands: the mask shows the failure).
+IN_FLIGHT = ("MidFlightOne-v0", "MidFlightTwo-v0", "MidFlightOneOrTwo-v0", "MidFlightThree-v0", "Successive-v0", "MidFlightAny-v0",
+             "MidFlightOne-Field-v0", "MidFlightTwo-Field-v0", "LoseOne-v0")
+TARGETS = ([(f"propfail/{name}", None) for name in SHIPPED] + [(f"propfail/{t}-v0", "lqr") for t in ("LoseOne", "LoseTwo", "LoseThree")]
+           + [(f"propfail/{t}", "recovery") for t in IN_FLIGHT])
 EPISODES = 20
 SEED = 9100
 TOLERANCE = 1e-5
@@ -96,7 +101,8 @@ def _compilers() -> list[str]:
 
 @pytest.mark.parametrize("cc", _compilers())
 def test_c_builds_without_warnings_and_without_libm_beyond_three_functions(cc, exported, tmp_path):
-    for target in [("propfail/MidFlightAny-v0", None), ("propfail/LoseOne-v0", None), ("propfail/LoseOne-v0", "lqr")]:
+    for target in [("propfail/MidFlightAny-v0", None), ("propfail/LoseOne-v0", None), ("propfail/LoseOne-v0", "lqr"),
+                   ("propfail/MidFlightAny-v0", "recovery")]:
         folder = exported[target]
         obj = tmp_path / f"{cc}-{target[0].split('/')[1]}-{target[1]}.o"
         subprocess.run([cc, *C_FLAGS, "-O2", "-c", str(folder / "policy.c"), "-I", str(folder), "-o", str(obj)], check=True)

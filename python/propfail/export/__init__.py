@@ -23,22 +23,27 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+
 from .._version import __version__
 from ..envs import TASKS, build_config
 from ..policies import load_policy
 from ..policies.learned import LearnedPolicy
+from ..policies.indi import IndiController
 from ..policies.lqr import LqrPolicy
+from ..policies.recovery import RecoveryController
 from ..policies.paths import PolicyFolderError, read_yaml
 from . import programs
 from .c_code import local_floats, to_c
 from .graph import Graph
 from .onnx_model import to_onnx
 from .readme import readme
+from .recovery import recovery_program
 
 __all__ = ["export", "ExportError", "program_for", "load_target", "Exported", "KINDS", "PREFIX"]
 
 #: What `kind` selects for an env id: the shipped learned policy (None) or a baseline.
-KINDS = ("learned", "lqr")
+KINDS = ("learned", "lqr", "recovery")
 #: The C names' prefix.
 PREFIX = "propfail_policy"
 
@@ -65,13 +70,14 @@ def program_for(policy: Any) -> Graph:
         return programs.network_program(policy)
     if isinstance(policy, LqrPolicy):
         return programs.lqr_program(policy)
+    if isinstance(policy, RecoveryController) and not isinstance(policy, IndiController):
+        return recovery_program(policy)
     name = type(policy).__name__
     reasons = {
         "PlannedSpinUp": "the online planner searches a law per vehicle while it flies (CMA-ES over model episodes): "
                          "no fixed function to export",
         "SpinUpPolicy": "the searched spin-up schedule (its regimes and law) has no export yet",
         "DetectedSpinUp": "the spin-up after detection (detector and schedule) has no export yet",
-        "RecoveryController": "the RecoveryController (detector, identification, switch) has no export yet",
         "IndiController": "the IndiController has no export yet",
     }
     raise ExportError(f"a {name} cannot be exported: {reasons.get(name, 'not a policy kind the export knows')}")
@@ -106,6 +112,14 @@ def load_target(target: str, kind: str | None) -> tuple[Any, str, Path | None]:
             raise ExportError(f"{target}: the paper's LQR needs the lost set, which this task does not announce "
                               "(an in-flight task): export the learned policy instead")
         return LqrPolicy(cfg.vehicle, cfg.lost, cfg.control_hz), target, None
+    if kind == "recovery":
+        if target not in TASKS:
+            raise ExportError(f"{target!r}: unknown env id; known: {', '.join(TASKS)}")
+        env = gym.make(target)
+        try:
+            return RecoveryController.for_env(env), target, None
+        finally:
+            env.close()
     try:
         policy = load_policy(target)
     except FileNotFoundError as e:

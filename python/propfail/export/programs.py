@@ -44,11 +44,20 @@ def _split(x: Any) -> tuple[np.ndarray, np.ndarray]:
     return hi, lo
 
 
-def compensated_add(g: Graph, name: str, size: int, increment: Value, lo: float, hi: float) -> Value:
+def _slot(g: Graph, name: str, size: int, init: Any, restart: Value | None) -> tuple[Value, Value]:
+    """A state slot and its value for this call: the initial value where `restart` (a flag) is set."""
+    slot = g.state(name, size, init)
+    if restart is None:
+        return slot, slot
+    return slot, g.where(restart, g.const(np.broadcast_to(np.asarray(init, np.float32), (size,))), slot)
+
+
+def compensated_add(g: Graph, name: str, size: int, increment: Value, lo: float, hi: float,
+                    restart: Value | None = None) -> Value:
     """An integrator sum += increment clamped to [lo, hi], kept as two float32 (the sum and its
     rounding error, Kahan-Babuska) so that it follows an f64 integrator over long episodes."""
-    s = g.state(name, size, 0.0)
-    c = g.state(name + "_error", size, 0.0)
+    s_slot, s = _slot(g, name, size, 0.0, restart)
+    c_slot, c = _slot(g, name + "_error", size, 0.0, restart)
     y = g.add(increment, c)
     t = g.add(s, y)
     # the part of y that t lost (exact while |s| >= |y| or the other way: two-sum)
@@ -57,8 +66,8 @@ def compensated_add(g: Graph, name: str, size: int, increment: Value, lo: float,
     total = g.add(t, err)
     clamped = g.clip(total, lo, hi)
     inside = g.logical_and(g.gt(total, lo), g.lt(total, hi))
-    g.set_state(s, g.where(inside, t, clamped))
-    g.set_state(c, g.where(inside, err, 0.0))
+    g.set_state(s_slot, g.where(inside, t, clamped))
+    g.set_state(c_slot, g.where(inside, err, 0.0))
     return clamped
 
 
@@ -135,20 +144,23 @@ def mlp(g: Graph, x: Value, layers: Sequence[tuple[np.ndarray, np.ndarray]], act
     return x
 
 
-def lqr_cascade(g: Graph, obs: Value, d: dict[str, Any], prefix: str = "lqr") -> Value:
-    """The paper's cascade for one env (policy.rs `control_one` and `act_one`): normalised actions."""
+
+
+def lqr_cascade(g: Graph, obs: Value, d: dict[str, Any], prefix: str = "lqr", restart: Value | None = None) -> Value:
+    """The paper's cascade for one env (policy.rs `control_one` and `act_one`): normalised actions.
+    `restart`: a flag that starts the memory afresh on this call (a switch to this design)."""
     o = d["options"]
     dt = float(o["control_dt"])
     e, v = g.take(obs, _range("pos")), g.take(obs, _range("vel"))
     sample = g.concat(e, v)
     n = int(d["filter_len"])
     if n > 1:  # orbit filter: the mean of (e, v) over the last n samples (fewer at the start)
-        window = g.state(f"{prefix}_window", 6 * n, 0.0)
-        filled = g.state(f"{prefix}_filled", 1, 0.0)
+        window_slot, window = _slot(g, f"{prefix}_window", 6 * n, 0.0, restart)
+        filled_slot, filled = _slot(g, f"{prefix}_filled", 1, 0.0, restart)
         new_window = g.concat(sample, g.slice(window, 0, 6 * (n - 1)))
         new_filled = g.min(g.add(filled, 1.0), float(n))
-        g.set_state(window, new_window)
-        g.set_state(filled, new_filled)
+        g.set_state(window_slot, new_window)
+        g.set_state(filled_slot, new_filled)
         filt = g.div(g.matvec(np.tile(np.eye(6), n), new_window), new_filled)
     else:
         filt = sample
@@ -159,7 +171,7 @@ def lqr_cascade(g: Graph, obs: Value, d: dict[str, Any], prefix: str = "lqr") ->
     gravity = float(d["gravity"])
     acc = g.sub(g.mul(vf, -2.0 * zeta * wn), g.mul(ef, wn * wn))
     if ki > 0.0:
-        integral = compensated_add(g, f"{prefix}_integral", 3, g.mul(ef, dt), -lim, lim)
+        integral = compensated_add(g, f"{prefix}_integral", 3, g.mul(ef, dt), -lim, lim, restart)
         acc = g.sub(acc, g.mul(integral, ki))
     ax, ay, az = g.slice(acc, 0, 1), g.slice(acc, 1, 2), g.slice(acc, 2, 3)
     h = g.sqrt(g.add(g.mul(ax, ax), g.mul(ay, ay)))
@@ -168,14 +180,14 @@ def lqr_cascade(g: Graph, obs: Value, d: dict[str, Any], prefix: str = "lqr") ->
     thrust_dir = g.concat(g.mul(ax, shrink), g.mul(ay, shrink), g.add(az, gravity))
     norm = g.max(g.norm(thrust_dir), 1e-6)
     n_bar = [float(x) for x in d["n_bar"]]
-    phase = g.state(f"{prefix}_phase", 1, 0.0)  # control steps since the last outer-loop update
+    phase_slot, phase = _slot(g, f"{prefix}_phase", 1, 0.0, restart)  # control steps since the last outer-loop update
     update = g.lt(phase, 0.5)
     every = float(d["outer_every"])
-    g.set_state(phase, g.where(g.ge(g.add(phase, 1.0), every), 0.0, g.add(phase, 1.0)))
-    n_des_slot = g.state(f"{prefix}_n_des", 3, [0.0, 0.0, 1.0])
-    f_sum_slot = g.state(f"{prefix}_f_sum", 1, float(d["weight"]) / n_bar[2])
-    n_des = g.where(update, g.div(thrust_dir, norm), n_des_slot)
-    f_sum = g.where(update, g.mul(norm, float(d["mass"]) / n_bar[2]), f_sum_slot)
+    g.set_state(phase_slot, g.where(g.ge(g.add(phase, 1.0), every), 0.0, g.add(phase, 1.0)))
+    n_des_slot, n_des_old = _slot(g, f"{prefix}_n_des", 3, [0.0, 0.0, 1.0], restart)
+    f_sum_slot, f_sum_old = _slot(g, f"{prefix}_f_sum", 1, float(d["weight"]) / n_bar[2], restart)
+    n_des = g.where(update, g.div(thrust_dir, norm), n_des_old)
+    f_sum = g.where(update, g.mul(norm, float(d["mass"]) / n_bar[2]), f_sum_old)
     g.set_state(n_des_slot, n_des)
     g.set_state(f_sum_slot, f_sum)
     # n_des in body axes: R^T n_des, R row-major body-to-inertial
@@ -192,8 +204,8 @@ def lqr_cascade(g: Graph, obs: Value, d: dict[str, Any], prefix: str = "lqr") ->
     lost = [bool(x) for x in d["lost"]]
     rate = float(o["spin_up_rate"])
     if rate > 0.0:  # spin-up (policy.rs `spin_up_forces`) until |omega| exceeds the rate
-        spin_slot = g.state(f"{prefix}_spin_up", 1, 1.0)
-        spinning = g.logical_and(spin_slot, g.logical_not(g.gt(g.norm(omega), rate)))
+        spin_slot, spin_old = _slot(g, f"{prefix}_spin_up", 1, 1.0, restart)
+        spinning = g.logical_and(spin_old, g.logical_not(g.gt(g.norm(omega), rate)))
         g.set_state(spin_slot, spinning)
         base = [0.0 if lost[i] else float(d["f_min"]) for i in range(4)]
         pair = d["opposing_pair"]
