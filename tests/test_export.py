@@ -14,11 +14,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
 import propfail  # noqa: F401
-from propfail.envs.scenario import SCENARIOS
+from propfail.baselines import IndiController
+from propfail.envs.scenario import SCENARIOS, scenario
 from propfail.envs.success import episode_metrics
 from propfail.export import ExportError, load_target, export, program_for
 from propfail.export.runtime import C_FLAGS, CPolicy, OnnxPolicy, compiler
@@ -29,13 +31,19 @@ pytest.importorskip("onnxruntime")
 
 SHIPPED = sorted(p.name for p in (Path(propfail.__file__).parent / "policies" / "shipped").iterdir()
                  if (p / "config.yml").is_file() and (p / "network.npz").is_file())
-#: (env id, kind): every shipped network, and the paper's cascade for each announced case.
 #: The RecoveryController, the in-flight baseline, on every in-flight task (its thrusts reported) and
 #: on LoseOne-v0 (the motor model on its commands: the mask shows the failure).
 IN_FLIGHT = ("MidFlightOne-v0", "MidFlightTwo-v0", "MidFlightOneOrTwo-v0", "MidFlightThree-v0", "Successive-v0", "MidFlightAny-v0",
              "MidFlightOne-Field-v0", "MidFlightTwo-Field-v0", "LoseOne-v0")
-TARGETS = ([(f"propfail/{name}", None) for name in SHIPPED] + [(f"propfail/{t}-v0", "lqr") for t in ("LoseOne", "LoseTwo", "LoseThree")]
+#: (env id, kind): every shipped network, the shipped spin-up schedule, the paper's cascade for
+#: each announced case, and the RecoveryController.
+TARGETS = ([(f"propfail/{name}", None) for name in SHIPPED] + [("propfail/LoseThree-v0", None)]
+           + [(f"propfail/{t}-v0", "lqr") for t in ("LoseOne", "LoseTwo", "LoseThree")]
            + [(f"propfail/{t}", "recovery") for t in IN_FLIGHT])
+#: (target, scenario): each target on its env id's first evaluation scenario; the spin-up on
+#: every one of its own (hover, both yawing starts, the vehicle spread: each regime and band).
+FLIGHTS = [(t, s.name) for t in TARGETS for k, s in enumerate(x for x in SCENARIOS if x.env_id == t[0])
+           if k == 0 or t == ("propfail/LoseThree-v0", None)]
 EPISODES = 20
 SEED = 9100
 TOLERANCE = 1e-5
@@ -56,10 +64,6 @@ class Shadow:
         return a, state
 
 
-def _scenario(env_id: str):
-    return next(s for s in SCENARIOS if s.env_id == env_id)
-
-
 def _reference(env_id: str, kind: str | None):
     return load_target(env_id, kind)[0]
 
@@ -73,16 +77,18 @@ def exported(tmp_path_factory) -> dict[tuple[str, str | None], Path]:
 def test_every_shipped_policy_is_covered():
     assert {"MidFlightOne-v0", "MidFlightAny-v0", "Successive-v0", "LoseOne-v0", "LoseTwo-v0"} <= set(SHIPPED)
     assert len(SHIPPED) >= 10
+    shipped = {p.name for p in (Path(propfail.__file__).parent / "policies" / "shipped").iterdir() if (p / "config.yml").is_file()}
+    assert shipped == set(SHIPPED) | {"LoseThree-v0"}, "a shipped policy the export test does not fly"
 
 
-@pytest.mark.parametrize("target", TARGETS, ids=lambda t: f"{t[0].split('/')[1]}-{t[1] or 'learned'}")
-def test_exported_policy_flies_as_the_python_policy(target, exported):
+@pytest.mark.parametrize("target, scenario_name", FLIGHTS, ids=[f"{s}-{t[1] or 'learned'}".replace(" ", "_") for t, s in FLIGHTS])
+def test_exported_policy_flies_as_the_python_policy(target, scenario_name, exported):
     env_id, kind = target
     folder = exported[target]
     assert {p.name for p in folder.iterdir()} == {"policy.onnx", "policy.h", "policy.c", "README.md", "export.json"}
     info = json.loads((folder / "export.json").read_text())
     assert info["env_id"] == env_id and info["state_size"] >= 0 and info["flops_per_step"] > 0
-    sc = _scenario(env_id)
+    sc = scenario(scenario_name)
     alone = run_scenario(sc, _reference(env_id, kind), EPISODES, SEED)
     expected = episode_metrics(sc.rule, alone)["success"]
     for runtime in (CPolicy(folder), OnnxPolicy(folder)):
@@ -102,7 +108,7 @@ def _compilers() -> list[str]:
 @pytest.mark.parametrize("cc", _compilers())
 def test_c_builds_without_warnings_and_without_libm_beyond_three_functions(cc, exported, tmp_path):
     for target in [("propfail/MidFlightAny-v0", None), ("propfail/LoseOne-v0", None), ("propfail/LoseOne-v0", "lqr"),
-                   ("propfail/MidFlightAny-v0", "recovery")]:
+                   ("propfail/MidFlightAny-v0", "recovery"), ("propfail/LoseThree-v0", None)]:
         folder = exported[target]
         obj = tmp_path / f"{cc}-{target[0].split('/')[1]}-{target[1]}.o"
         subprocess.run([cc, *C_FLAGS, "-O2", "-c", str(folder / "policy.c"), "-I", str(folder), "-o", str(obj)], check=True)
@@ -150,7 +156,8 @@ def test_cli_writes_the_three_artefacts_and_refuses_bad_input(tmp_path):
         (("propfail/Nope-v0", "--out", str(tmp_path / "a")), "Nope-v0"),
         ((str(tmp_path), "--out", str(tmp_path / "b")), "not a policy folder"),
         (("propfail/MidFlightOne-v0", "--out", str(out)), "exists"),
-        (("propfail/LoseThree-v0", "--out", str(tmp_path / "c")), "cannot be exported"),
+        ((str(Path(propfail.__file__).parent / "policies" / "shipped" / "LoseThree-v0"), "--kind", "lqr", "--out",
+          str(tmp_path / "c")), "policy folder"),
         (("propfail/MidFlightOne-v0", "--kind", "lqr", "--out", str(tmp_path / "d")), "lost set"),
         (("propfail/LoseOne-v0", "--kind", "bogus", "--out", str(tmp_path / "e")), "kind"),
     ]
@@ -164,7 +171,8 @@ def test_cli_writes_the_three_artefacts_and_refuses_bad_input(tmp_path):
     assert _cli("propfail/MidFlightOne-v0", "--out", str(out), "--force").returncode == 0
 
 
-def test_the_planner_is_refused_with_its_reason():
-    policy = propfail.load_policy("propfail/LoseThree-v0", kind="planned")
+def test_kinds_without_a_fixed_function_are_refused_with_their_reason():
     with pytest.raises(ExportError, match="planner"):
-        program_for(policy)
+        program_for(propfail.load_policy("propfail/LoseThree-v0", kind="planned"))
+    with pytest.raises(ExportError, match="IndiController"):
+        program_for(IndiController.for_env(gym.make("propfail/MidFlightOne-v0")))

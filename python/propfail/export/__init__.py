@@ -32,6 +32,7 @@ from ..policies.learned import LearnedPolicy
 from ..policies.indi import IndiController
 from ..policies.lqr import LqrPolicy
 from ..policies.recovery import RecoveryController
+from ..policies.spinup import SpinUpPolicy
 from ..policies.paths import PolicyFolderError, read_yaml
 from . import programs
 from .c_code import local_floats, to_c
@@ -39,6 +40,7 @@ from .graph import Graph
 from .onnx_model import to_onnx
 from .readme import readme
 from .recovery import recovery_program
+from .spinup import UnsupportedLaw, spin_up_program
 
 __all__ = ["export", "ExportError", "program_for", "load_target", "Exported", "KINDS", "PREFIX"]
 
@@ -72,11 +74,15 @@ def program_for(policy: Any) -> Graph:
         return programs.lqr_program(policy)
     if isinstance(policy, RecoveryController) and not isinstance(policy, IndiController):
         return recovery_program(policy)
+    if type(policy) is SpinUpPolicy:
+        try:
+            return spin_up_program(policy)
+        except UnsupportedLaw as e:
+            raise ExportError(f"a SpinUpPolicy cannot be exported: {e}") from None
     name = type(policy).__name__
     reasons = {
         "PlannedSpinUp": "the online planner searches a law per vehicle while it flies (CMA-ES over model episodes): "
                          "no fixed function to export",
-        "SpinUpPolicy": "the searched spin-up schedule (its regimes and law) has no export yet",
         "DetectedSpinUp": "the spin-up after detection (detector and schedule) has no export yet",
         "IndiController": "the IndiController has no export yet",
     }

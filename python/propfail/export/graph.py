@@ -51,6 +51,8 @@ class Node:
     attr: Any = None
     #: A constant: its value (float32), known while building.
     value: np.ndarray | None = None
+    #: The float64 numbers a constant or a matrix was rounded from (for `Graph.run` in float64).
+    exact: np.ndarray | None = None
 
 
 @dataclass
@@ -81,8 +83,8 @@ class Graph:
         return Value(len(self.nodes) - 1, node.size)
 
     def const(self, values: Any) -> Value:
-        v = np.atleast_1d(np.asarray(values, dtype=np.float32)).ravel()
-        return self._add(Node("const", (), v.size, value=v))
+        exact = np.atleast_1d(np.asarray(values, dtype=np.float64)).ravel()
+        return self._add(Node("const", (), exact.size, value=exact.astype(np.float32), exact=exact))
 
     def _value(self, x: Value | float | Sequence[float] | np.ndarray) -> Value:
         return x if isinstance(x, Value) else self.const(x)
@@ -123,7 +125,9 @@ class Graph:
         node = Node(op, tuple(v.index for v in vals), size, attr)
         consts = [self._const_of(v) for v in vals]
         if vals and all(c is not None for c in consts):  # folded now: no constant arithmetic is emitted
-            node = Node("const", (), size, value=evaluate_node(node, consts))
+            exact = [self.nodes[v.index].exact if self.nodes[v.index].exact is not None else c for v, c in zip(vals, consts)]
+            node = Node("const", (), size, value=evaluate_node(node, consts),
+                        exact=np.asarray(evaluate_node(node, exact, np.float64), dtype=np.float64).ravel())
         return self._add(node)
 
     def slice(self, x: Value, start: int, stop: int) -> Value:
@@ -146,10 +150,13 @@ class Graph:
         return self._op("concat", vals, sum(v.size for v in vals))
 
     def matvec(self, matrix: Any, x: Value) -> Value:
-        w = np.asarray(matrix, dtype=np.float32)
+        exact = np.asarray(matrix, dtype=np.float64)
+        w = exact.astype(np.float32)
         if w.ndim != 2 or w.shape[1] != x.size:
             raise ValueError(f"matvec: a matrix of shape {w.shape} for a value of {x.size}")
-        return self._op("matvec", [x], w.shape[0], w)
+        v = self._op("matvec", [x], w.shape[0], w)
+        self.nodes[v.index].exact = exact
+        return v
 
     def sum(self, x: Value) -> Value:
         return self._op("sum", [x], 1)
@@ -228,11 +235,13 @@ class Graph:
         return total
 
     # -- the reference ------------------------------------------------------------------------
-    def run(self, obs: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One call for a batch: obs (N, obs_size), state (N, state_size) float32 -> (action
-        (N, size), next state (N, state_size)), in numpy float32."""
-        obs = np.asarray(obs, dtype=np.float32)
-        state = np.asarray(state, dtype=np.float32)
+    def run(self, obs: np.ndarray, state: np.ndarray, dtype: Any = np.float32,
+            values: dict[int, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """One call for a batch: obs (N, obs_size), state (N, state_size) -> (action (N, size),
+        next state (N, state_size)), in numpy float32 (`dtype` float64: the same program without
+        float32 rounding, to see where rounding enters; `values` gets every node's value)."""
+        obs = np.asarray(obs, dtype=dtype)
+        state = np.asarray(state, dtype=dtype)
         vals: dict[int, np.ndarray] = {}
         for k in self.live():
             n = self.nodes[k]
@@ -243,17 +252,19 @@ class Graph:
                 vals[k] = state[:, off:off + n.size]
             elif n.op == "const":
                 assert n.value is not None
-                vals[k] = n.value[None, :]
+                vals[k] = (n.value if n.exact is None or dtype == np.float32 else n.exact)[None, :].astype(dtype)
             else:
-                vals[k] = evaluate_node(n, [vals[a] for a in n.args])
+                vals[k] = evaluate_node(n, [vals[a] for a in n.args], dtype)
+        if values is not None:
+            values.update(vals)
         nxt = [np.broadcast_to(vals[s.next], (len(obs), s.size)) for s in self.slots]  # type: ignore[index]
         new = np.concatenate(nxt, axis=1) if nxt else np.zeros((len(obs), 0), np.float32)
-        return np.asarray(vals[self.action], dtype=np.float32), new.astype(np.float32)  # type: ignore[index]
+        return np.asarray(vals[self.action], dtype=dtype), new.astype(dtype)  # type: ignore[index]
 
 
-def evaluate_node(n: Node, args: list[np.ndarray]) -> np.ndarray:
-    """One operation on float32 arrays of shape (size,) or (N, size)."""
-    f32 = np.float32
+def evaluate_node(n: Node, args: list[np.ndarray], dtype: Any = np.float32) -> np.ndarray:
+    """One operation on float32 arrays of shape (size,) or (N, size) (or of `dtype`)."""
+    f32 = dtype
     with np.errstate(all="ignore"):
         if n.op == "slice":
             return args[0][..., n.attr[0]:n.attr[1]]
@@ -265,7 +276,8 @@ def evaluate_node(n: Node, args: list[np.ndarray]) -> np.ndarray:
                 return np.concatenate(args)
             return np.concatenate([np.broadcast_to(a if a.ndim == 2 else a[None], (batch, a.shape[-1])) for a in args], axis=1)
         if n.op == "matvec":
-            return (args[0] @ n.attr.T).astype(f32)
+            w = n.attr if n.exact is None or dtype == np.float32 else n.exact
+            return (args[0] @ w.astype(f32).T).astype(f32)
         if n.op == "sum":
             return args[0].sum(axis=-1, keepdims=True, dtype=f32)
         if n.op == "where":
