@@ -21,10 +21,9 @@ import pytest
 import propfail  # noqa: F401
 from propfail.baselines import IndiController
 from propfail.envs.scenario import SCENARIOS, scenario
-from propfail.envs.success import episode_metrics
 from propfail.export import ExportError, load_target, export, program_for
 from propfail.export.runtime import C_FLAGS, CPolicy, OnnxPolicy, compiler
-from propfail.training.evaluation import run_scenario
+from propfail.training.software_in_the_loop import compare
 
 pytest.importorskip("onnx")
 pytest.importorskip("onnxruntime")
@@ -47,21 +46,6 @@ FLIGHTS = [(t, s.name) for t in TARGETS for k, s in enumerate(x for x in SCENARI
 EPISODES = 20
 SEED = 9100
 TOLERANCE = 1e-5
-
-
-class Shadow:
-    """Flies `exported`, and feeds the same observations to `reference`: the largest action
-    difference of each step, per env."""
-
-    def __init__(self, exported: Any, reference: Any):
-        self.exported, self.reference = exported, reference
-        self.diffs: list[np.ndarray] = []
-
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        a, _ = self.exported.predict(obs, episode_start=episode_start)
-        b, _ = self.reference.predict(obs, episode_start=episode_start, deterministic=True)
-        self.diffs.append(np.abs(np.asarray(a) - np.asarray(b)).max(axis=1))
-        return a, state
 
 
 def _reference(env_id: str, kind: str | None):
@@ -88,17 +72,12 @@ def test_exported_policy_flies_as_the_python_policy(target, scenario_name, expor
     assert {p.name for p in folder.iterdir()} == {"policy.onnx", "policy.h", "policy.c", "README.md", "export.json"}
     info = json.loads((folder / "export.json").read_text())
     assert info["env_id"] == env_id and info["state_size"] >= 0 and info["flops_per_step"] > 0
-    sc = scenario(scenario_name)
-    alone = run_scenario(sc, _reference(env_id, kind), EPISODES, SEED)
-    expected = episode_metrics(sc.rule, alone)["success"]
-    for runtime in (CPolicy(folder), OnnxPolicy(folder)):
-        shadow = Shadow(runtime, _reference(env_id, kind))
-        log = run_scenario(sc, shadow, EPISODES, SEED)
-        diffs = np.array(shadow.diffs)[: len(log["alive"])]
-        worst = float(diffs[log["alive"]].max())
-        assert worst <= TOLERANCE, f"{type(runtime).__name__}: |action difference| up to {worst:.2e}"
-        got = episode_metrics(sc.rule, log)["success"]
-        assert np.array_equal(got, expected), f"{type(runtime).__name__}: outcomes {got.astype(int)} vs {expected.astype(int)}"
+    for agreement in compare(folder, lambda: _reference(env_id, kind), scenario(scenario_name), EPISODES, SEED):
+        name = agreement.runtime
+        assert agreement.max_abs_diff <= TOLERANCE, f"{name}: |action difference| up to {agreement.max_abs_diff:.2e}"
+        assert agreement.steps > EPISODES * 100
+        assert agreement.same_outcomes == EPISODES, (f"{name}: outcomes {agreement.success.astype(int)} vs "
+                                                     f"{agreement.reference_success.astype(int)}")
 
 
 def _compilers() -> list[str]:

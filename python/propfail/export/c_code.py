@@ -81,6 +81,7 @@ void {prefix}_step({prefix}_state *state, const float obs[{graph.obs_size}], flo
     consts: list[str] = []
     live = graph.live()
     ref: dict[int, str] = {}
+    offsets, work_size = layout(graph)
 
     def at(k: int, i: str) -> str:
         """Entry i of node k (a length-1 node broadcasts; a scalar constant is its literal)."""
@@ -108,8 +109,7 @@ void {prefix}_step({prefix}_state *state, const float obs[{graph.obs_size}], flo
         if n.op == "slice":
             ref[k] = f"({ref[n.args[0]]} + {n.attr[0]})"
             continue
-        ref[k] = name
-        body.append(f"    float {name}[{n.size}];")
+        ref[k] = name = f"(work + {offsets[k]})"
         loop = f"    for (i = 0; i < {n.size}; ++i) "
         a = n.args
         if n.op == "take":
@@ -181,6 +181,7 @@ void {prefix}_init({prefix}_state *state)
 void {prefix}_step({prefix}_state *state, const float obs[{graph.obs_size}], float action[{act}])
 {{
     int i;{chr(10) + '    int j;' if uses_j else ''}
+    float work[{max(work_size, 1)}]; /* every intermediate value, at the offsets its lifetime allows */
 {chr(10).join(body)}
 {chr(10).join(tail)}
 }}
@@ -188,11 +189,49 @@ void {prefix}_step({prefix}_state *state, const float obs[{graph.obs_size}], flo
     return header, source
 
 
+def _computed(graph: Graph, k: int) -> bool:
+    """Node k is written to the work array (not an input, a constant or a slice of another)."""
+    n = graph.nodes[k]
+    return n.op not in ("obs", "state", "slice") and not (n.op == "const")
+
+
+def layout(graph: Graph) -> tuple[dict[int, int], int]:
+    """Offsets into one work array for every computed node, reused once a value's last reader
+    has run (first fit), and the array's length: the step's stack is this, not the sum of its
+    values."""
+    live = graph.live()
+    end = len(graph.nodes) + 1
+    last = {k: k for k in live}
+    for slot in graph.slots:
+        last[slot.next] = end  # type: ignore[index]
+    last[graph.action] = end  # type: ignore[index]
+    for k in live:
+        for a in graph.nodes[k].args:
+            last[a] = max(last[a], k)
+    for k in reversed(live):  # a slice reads its parent's storage for as long as it is read
+        n = graph.nodes[k]
+        if n.op == "slice":
+            last[n.args[0]] = max(last[n.args[0]], last[k])
+    offsets: dict[int, int] = {}
+    active: list[tuple[int, int, int]] = []  # (offset, size, last reader)
+    size = 0
+    for k in live:
+        if not _computed(graph, k):
+            continue
+        active = [a for a in active if a[2] >= k]
+        need = graph.nodes[k].size
+        off = 0
+        for o, n, _ in sorted(active):
+            if off + need <= o:
+                break
+            off = max(off, o + n)
+        offsets[k] = off
+        active.append((off, need, last[k]))
+        size = max(size, off + need)
+    return offsets, size
+
+
 def local_floats(graph: Graph) -> int:
-    """The float32 entries of the step's local arrays (what `to_c` declares): its stack, less the
-    loop counters."""
-    total = max(graph.state_size, 1)  # the next-state buffer
-    for k in graph.live():
-        if graph.nodes[k].op not in ("obs", "state", "const", "slice"):
-            total += graph.nodes[k].size
-    return total
+    """The float32 entries of the step's local arrays (the work array and the next-state
+    buffer): its stack, less the loop counters."""
+    return layout(graph)[1] + max(graph.state_size, 1)
