@@ -155,3 +155,10 @@ def test_kinds_without_a_fixed_function_are_refused_with_their_reason():
         program_for(propfail.load_policy("propfail/LoseThree-v0", kind="planned"))
     with pytest.raises(ExportError, match="IndiController"):
         program_for(IndiController.for_env(gym.make("propfail/MidFlightOne-v0")))
+
+
+def test_an_export_is_reproducible_byte_for_byte(tmp_path):
+    a = export("propfail/LoseThree-v0", tmp_path / "a").out
+    b = export("propfail/LoseThree-v0", tmp_path / "b").out
+    for name in ("policy.onnx", "policy.h", "policy.c", "README.md", "export.json"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name

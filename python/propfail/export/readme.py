@@ -54,6 +54,17 @@ ONNX: pass `start` = 1 at an episode's first step (the model then uses its initi
 which is also in the metadata as `initial_state`), 0 after, and feed `next_state` back as
 `state`.
 
+## Building
+
+```sh
+cc -std=c99 -O2 -c policy.c                      # the flags the export is tested with (gcc, clang)
+arm-none-eabi-gcc -std=c99 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -ffp-contract=off -c policy.c
+```
+
+Keep each floating-point operation as written: ISO C, no fused multiply-add contraction
+(`-ffp-contract=off` where the compiler's mode contracts by default), never `-ffast-math`: a few
+quantities are carried in two floats, which contraction or reassociation would undo.
+
 ## Rate
 
 Call it once every control period: **{period}**. Its history differences and integrators
