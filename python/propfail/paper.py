@@ -192,8 +192,9 @@ def print_table(sections: list[tuple[str, list[Row]]], markdown: bool, file=sys.
                 print("  ".join(x.ljust(w[i]) for i, x in enumerate(r)), file=file)
 
 
-def plot_fig3(v: Vehicle, out: str) -> bool:
-    """Writes the Fig. 3 plot to `out`; False (with a message) if matplotlib is missing."""
+def plot_fig3(v: Vehicle, out: str, title: str | None = None, force_max: float = 8.0) -> bool:
+    """Writes the Fig. 3 plot to `out` (`title`; forces shown up to `force_max` N); False (with a
+    message) if matplotlib is missing."""
     try:
         import matplotlib
 
@@ -229,7 +230,7 @@ def plot_fig3(v: Vehicle, out: str) -> bool:
     ax[2].plot(x, gap(col(lambda s: s.forces[1])), label="f2")
     ax[2].axhspan(v.f_min, v.f_max, color="0.9", label="[f_min, f_max]")
     ax[2].set_ylabel("force [N]")
-    ax[2].set_ylim(0, 8)
+    ax[2].set_ylim(0, force_max)
     ax[3].plot(x, gap(col(lambda s: 1e3 * s.radius)), label="R_ps")
     ax[3].set_ylabel("radius [mm]")
     ax[3].set_ylim(0, 30)
@@ -239,7 +240,7 @@ def plot_fig3(v: Vehicle, out: str) -> bool:
         a.axvline(0.5, color="0.5", lw=0.8, ls=":")
         a.grid(True, alpha=0.3)
         a.legend(loc="upper right", fontsize=8)
-    ax[0].set_title("Fig. 3: periodic solution with propeller 4 lost (f1 = f3), stated parameters")
+    ax[0].set_title(title or "Fig. 3: periodic solution with propeller 4 lost (f1 = f3), stated parameters")
     fig.tight_layout()
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     fig.savefig(out, dpi=120)

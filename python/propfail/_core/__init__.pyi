@@ -4,6 +4,7 @@ three submodules: `env` (the simulator), `analysis` (the paper's analysis, docum
 re-exported here. Checked against the module by ``python -m mypy.stubtest propfail._core``
 (``make test``)."""
 
+import os
 from typing import Any, Sequence, final
 
 from . import analysis as analysis
@@ -83,6 +84,8 @@ class Vehicle:
     def paper(**overrides: Any) -> Vehicle: ...
     @staticmethod
     def preset(name: str) -> Vehicle: ...
+    @staticmethod
+    def from_file(path: str | os.PathLike[str]) -> Vehicle: ...
     def replace(self, **overrides: Any) -> Vehicle: ...
     @property
     def mass(self) -> float: ...

@@ -8,6 +8,7 @@
     propfail bench [--out throughput.json] ...          env throughput vs a numpy RK4
     propfail benchmark --algo ppo --env-id ID ...       the benchmark protocol: train, score, aggregate
     propfail export ID|FOLDER --out DIR                 a policy as ONNX and C99 (the export extra)
+    propfail airframe report FILE [--out DIR]           what a vehicle of your own survives (the paper's analysis)
 
 `propfail <command> --help` gives each command's arguments and its `--out` default (relative
 to the current folder); every command prints where it wrote at the end. A command writes its
@@ -28,7 +29,7 @@ from .._arguments import describe, guarded
 from .._benchmarks import load_bench
 from .._version import __version__
 from ..training import cli as train_cli, sweep
-from . import animate, benchmark, evaluate, export
+from . import airframe, animate, benchmark, evaluate, export
 
 __all__ = ["COMMANDS", "main", "guarded", "describe"]
 
@@ -66,6 +67,10 @@ def _export(argv: list[str], prog: str) -> int:
     return export.main(argv, prog=prog)
 
 
+def _airframe(argv: list[str], prog: str) -> int:
+    return airframe.main(argv, prog=prog)
+
+
 def _bench(argv: list[str], prog: str) -> int:
     bench = load_bench()  # (an ImportError in a wheel: one line, exit status 1)
     return bench.main(argv, prog=prog, default_out="throughput.json")
@@ -83,6 +88,7 @@ COMMANDS: dict[str, tuple[str, Callable[[list[str], str], int]]] = {
     "benchmark": ("the benchmark protocol: train from scratch over seeds, score, IQM with intervals (the benchmark extra)",
                   _benchmark),
     "export": ("a policy as ONNX and dependency-free C99, for a flight computer (the export extra)", _export),
+    "airframe": ("bring your own vehicle: an airframe file's feasibility per failure case (docs/airframe.md)", _airframe),
     # Further commands register here: name -> (summary, runner).
 }
 

@@ -50,8 +50,15 @@ pub fn with_overrides(base: &Vehicle, overrides: Option<&Bound<'_, PyDict>>) -> 
     Ok(v)
 }
 
-/// A vehicle from an env's `vehicle` keyword: a preset name, a dict of parameters (over the
-/// paper's) or a `Vehicle`.
+/// The vehicle of an airframe file: read and checked by `propfail._airframe` (YAML, units and
+/// sources; docs/airframe.md), which builds the `Vehicle`.
+fn from_file(py: Python<'_>, path: &str) -> PyResult<Vehicle> {
+    let v = py.import("propfail._airframe")?.call_method1("load_vehicle", (path,))?;
+    Ok(v.cast::<PyVehicle>()?.get().inner.clone())
+}
+
+/// A vehicle from an env's `vehicle` keyword: a preset name, an airframe file (`*.yml`), a dict
+/// of parameters (over the paper's) or a `Vehicle`.
 pub fn from_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vehicle> {
     if let Ok(v) = obj.cast::<PyVehicle>() {
         return Ok(v.get().inner.clone());
@@ -60,6 +67,9 @@ pub fn from_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vehicle> {
         return with_overrides(&Vehicle::paper(), Some(d));
     }
     if let Ok(name) = convert::text("vehicle", obj) {
+        if name.ends_with(".yml") || name.ends_with(".yaml") {
+            return from_file(obj.py(), &name);
+        }
         return Vehicle::preset(&name).map_err(errors::param);
     }
     Err(PyTypeError::new_err(format!(
@@ -85,6 +95,14 @@ impl PyVehicle {
     #[pyo3(signature = (**overrides))]
     fn paper(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         Self::new(overrides)
+    }
+
+    /// The vehicle of an airframe file (YAML with units and sources, docs/airframe.md), or of a
+    /// preset airframe's name (`propfail.AIRFRAMES`).
+    #[staticmethod]
+    fn from_file(py: Python<'_>, path: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let v = py.import("propfail._airframe")?.call_method1("load_vehicle", (path,))?;
+        Ok(PyVehicle { inner: v.cast::<PyVehicle>()?.get().inner.clone() })
     }
 
     /// A named preset (`Vehicle.PRESETS`).

@@ -1,0 +1,53 @@
+"""`propfail airframe`: bring your own vehicle (docs/airframe.md).
+
+    propfail airframe report FILE [--out DIR]     which failures it survives: report.json, report.md, fig3.png
+    propfail airframe check FILE                  read the file and print the vehicle, or the one-line error
+
+FILE is an airframe file (YAML, SI units, a source per value) or a preset's name (`paper`,
+`crazyflie21`, `hummingbird`). A bad file (a missing field, a negative mass, an inertia against
+the triangle inequality, a thrust limit below hover, an unknown key, a wrong unit): one line on
+stderr naming the field, exit status 1, nothing written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Sequence
+
+from .._airframe import AIRFRAMES, read_airframe
+from .._arguments import guarded
+from ..training.airframe import write_report
+
+__all__ = ["main"]
+
+
+def main(argv: Sequence[str] | None = None, prog: str = "propfail airframe") -> int:
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="action", required=True)
+    rep = sub.add_parser("report", help="the paper's analysis for each failure case")
+    rep.add_argument("file", help=f"an airframe file or a preset: {', '.join(AIRFRAMES)}")
+    rep.add_argument("--out", default=None, help="output folder (default: airframe_<name>; must not exist)")
+    chk = sub.add_parser("check", help="read the file and print the vehicle it describes")
+    chk.add_argument("file")
+    args = ap.parse_args(list(argv or []))
+
+    def run() -> int:
+        a = read_airframe(args.file)
+        if args.action == "check":
+            v = a.vehicle
+            print(f"{a.name}: " + ", ".join(f"{k}={getattr(v, k)}" for k in v.FIELDS))
+            print(f"thrust-to-weight {a.thrust_to_weight:.3f}; frame turned {a.frame_turn * 57.29577951308232:.1f} deg, "
+                  f"rotors {list(a.rotor_order)} are the core's 1-4")
+            return 0
+        out = Path(args.out or f"airframe_{Path(os.fspath(args.file)).stem}")
+        if out.exists():
+            raise FileExistsError(f"--out: {out} exists (choose another folder)")
+        r = write_report(args.file, out)
+        for name, c in r["cases"].items():
+            print(f"{name}: {'feasible' if c['feasible'] else 'not feasible'}" + ("" if c["feasible"] else f" ({c.get('reason', '')})"))
+        print(out)
+        return 0
+
+    return guarded(run, prog)
