@@ -162,3 +162,4 @@ def test_an_export_is_reproducible_byte_for_byte(tmp_path):
     b = export("propfail/LoseThree-v0", tmp_path / "b").out
     for name in ("policy.onnx", "policy.h", "policy.c", "README.md", "export.json"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    assert "f_max = 7.6 N" in (a / "README.md").read_text()  # the task's thrust limit, not the paper vehicle's

@@ -146,8 +146,11 @@ def _policy_record(policy: Any, env_id: str, folder: Path | None, kind: str) -> 
         if network is not None and network.source:
             record["network_sha256"] = network.source
     try:
-        kwargs = dict(getattr(policy, "config", {}).get("env_kwargs") or {}) if folder is not None else dict(TASKS[env_id])
-        record["control_hz"] = float(build_config(**kwargs).control_hz)
+        own = dict(getattr(policy, "config", {}).get("env_kwargs") or {}) if folder is not None else {}
+        kwargs = {**TASKS.get(env_id, {}), **own}  # the task's keywords under the policy's own
+        cfg = build_config(**kwargs)
+        record["control_hz"] = float(cfg.control_hz)
+        record["f_min_N"], record["f_max_N"] = float(cfg.vehicle.f_min), float(cfg.vehicle.f_max)
     except (TypeError, ValueError, KeyError):
         record["control_hz"] = float(getattr(policy, "control_hz", 0.0)) or None
     return record

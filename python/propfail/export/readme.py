@@ -21,6 +21,7 @@ def readme(info: dict[str, Any]) -> str:
         source.append(f"- policy folder: `{info['folder']}`, training seed {info.get('seed')}")
     if info.get("network_sha256"):
         source.append(f"- network: SHA-256 of its `policy.pth` {info['network_sha256']}")
+    limits = (f" (its env's: f_min = {info['f_min_N']:g} N, f_max = {info['f_max_N']:g} N)" if info.get("f_max_N") else "")
     return f"""# {info['env_id']}: {info['kind']} policy, exported
 
 The whole decision of the policy, from one observation and its memory to the four motor
@@ -83,8 +84,8 @@ the motor speeds the same way.
 
 ## Outputs: the action ({info['action_size']} float32, each in [-1, 1])
 
-Motor i's thrust command: f_i = f_min + (a_i + 1) / 2 (f_max - f_min), with the vehicle's thrust
-limits (the paper's vehicle: f_min = 0.2 N, f_max = 3.8 N).
+Motor i's thrust command: f_i = f_min + (a_i + 1) / 2 (f_max - f_min), with the thrust limits of
+the vehicle it was made for{limits}.
 
 ## Memory: the state ({info['state_size']} float32)
 
