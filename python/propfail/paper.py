@@ -174,7 +174,7 @@ def all_rows(v: Vehicle) -> list[tuple[str, list[Row]]]:
     ]
 
 
-def print_table(sections: list[tuple[str, list[Row]]], markdown: bool, file=sys.stdout) -> None:
+def print_table(sections: list[tuple[str, list[Row]]], markdown: bool, file=None) -> None:
     head = ("quantity", "paper", "ours", "note")
     for title, rows in sections:
         if markdown:
