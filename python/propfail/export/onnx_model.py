@@ -23,8 +23,11 @@ _COMPARE = {"gt": "Greater", "ge": "GreaterOrEqual", "lt": "Less", "le": "LessOr
 
 def to_onnx(graph: Graph, name: str, metadata: dict[str, Any]) -> Any:
     """The ONNX `ModelProto` of `graph` (checked by `onnx.checker`)."""
-    import onnx
-    from onnx import TensorProto, helper, numpy_helper
+    try:
+        import onnx
+        from onnx import TensorProto, helper, numpy_helper
+    except ImportError:
+        raise ImportError("the ONNX export needs onnx: pip install \"propfail[export]\"") from None
 
     nodes: list[Any] = []
     inits: list[Any] = []

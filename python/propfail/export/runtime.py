@@ -103,7 +103,10 @@ class OnnxPolicy(_Batched):
     """The folder's ONNX model on onnxruntime (CPU), the whole batch per call."""
 
     def __init__(self, folder: str | os.PathLike):
-        import onnxruntime as ort
+        try:
+            import onnxruntime as ort
+        except ImportError:
+            raise ImportError("flying an ONNX export needs onnxruntime: pip install \"propfail[export]\"") from None
 
         super().__init__(folder)
         options = ort.SessionOptions()
