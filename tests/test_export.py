@@ -150,6 +150,14 @@ def test_cli_writes_the_three_artefacts_and_refuses_bad_input(tmp_path):
     assert _cli("propfail/MidFlightOne-v0", "--out", str(out), "--force").returncode == 0
 
 
+def test_export_refuses_wrong_argument_types(tmp_path):
+    for kwargs, name in (({"target": 3}, "target"), ({"out": 3}, "out"), ({"kind": 1}, "kind"), ({"force": "yes"}, "force")):
+        args = {"target": "propfail/LoseOne-v0", "out": tmp_path / "x", **kwargs}
+        with pytest.raises(TypeError, match=name):
+            export(**args)
+    assert not (tmp_path / "x").exists()
+
+
 def test_kinds_without_a_fixed_function_are_refused_with_their_reason():
     with pytest.raises(ExportError, match="planner"):
         program_for(propfail.load_policy("propfail/LoseThree-v0", kind="planned"))
@@ -163,3 +171,19 @@ def test_an_export_is_reproducible_byte_for_byte(tmp_path):
     for name in ("policy.onnx", "policy.h", "policy.c", "README.md", "export.json"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     assert "f_max = 7.6 N" in (a / "README.md").read_text()  # the task's thrust limit, not the paper vehicle's
+
+
+def test_the_runtimes_refuse_bad_observations_and_keep_their_memory(exported):
+    folder = exported[("propfail/LoseOne-v0", None)]
+    obs = np.zeros((2, 26), np.float32)
+    obs[:, 6:15] = np.eye(3, dtype=np.float32).ravel()
+    for runtime in (CPolicy(folder), OnnxPolicy(folder)):
+        runtime.predict(obs)
+        before = runtime._state.copy()
+        for bad, err in ((np.zeros((2, 25), np.float32), ValueError), (np.full((2, 26), np.nan, np.float32), ValueError),
+                         (np.array([["a"] * 26] * 2), TypeError), (np.zeros((0, 26), np.float32), ValueError)):
+            with pytest.raises(err, match="obs"):
+                runtime.predict(bad)
+        with pytest.raises(ValueError, match="episode_start"):
+            runtime.predict(obs, episode_start=np.ones(3, bool))
+        assert np.array_equal(runtime._state, before)

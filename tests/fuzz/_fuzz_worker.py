@@ -1061,6 +1061,35 @@ def run_vehicle(case: Case, c: dict[str, Any]) -> None:
         case.fail(f"Vehicle {how}: to_dict / pickle round trip changed the parameters")
 
 
+def run_airframe(case: Case, c: dict[str, Any]) -> None:
+    """propfail.Vehicle.from_file of a mutated airframe file: a vehicle with finite parameters
+    that reads the same twice and round-trips through to_dict, or ValueError naming the field
+    (a file is data: every complaint about it is a ValueError)."""
+    import tempfile
+
+    import yaml
+
+    import propfail
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "airframe.yml")
+        with open(path, "w") as f:
+            yaml.safe_dump(c["doc"], f, allow_unicode=True)
+        case.calls += 1
+        try:
+            v = propfail.Vehicle.from_file(path)
+        except BaseException as e:  # noqa: BLE001
+            check_error(case, "Vehicle.from_file", e, c["tag"], tuple(c["names"]), allowed=(ValueError,))
+            return
+        if c["tag"] in (TYPE, VALUE, ERROR):
+            expect_raised(case, "Vehicle.from_file", c["tag"])
+        r = _finite_result(v)
+        if r:
+            case.fail(f"Vehicle.from_file: {r}")
+        if propfail.Vehicle.from_file(path).to_dict() != v.to_dict() or propfail.Vehicle(**v.to_dict()).to_dict() != v.to_dict():
+            case.fail("Vehicle.from_file: a second read or the to_dict round trip changed the parameters")
+
+
 def run_selftest(case: Case, c: dict[str, Any]) -> None:
     """The harness's own check: a hang (a loop that never yields) or an abort of the worker."""
     if c["what"] == "hang":
@@ -1602,7 +1631,7 @@ def run_cli(case: Case, c: dict[str, Any]) -> None:
             case.fail(f"{line}: --help wrote {left[:8]}")
 
 
-RUNNERS = {"selftest": run_selftest, "long": run_long, "sb3": run_sb3, "lanes": run_lanes, "vehicle": run_vehicle, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
+RUNNERS = {"selftest": run_selftest, "airframe": run_airframe, "long": run_long, "sb3": run_sb3, "lanes": run_lanes, "vehicle": run_vehicle, "env": run_env, "truncation": run_truncation, "threads": run_threads, "analysis": run_analysis,
            "policy": run_policy, "schedule": run_schedule, "randomisation": run_randomisation, "delay": run_delay,
            "render": run_render, "policy_folder": run_policy_folder, "cli": run_cli}
 

@@ -22,6 +22,7 @@ it runs makes the two load different builds.
 
 from __future__ import annotations
 
+import math
 import os
 
 import pytest
@@ -256,6 +257,61 @@ def vehicle_case(draw):
 def test_vehicle_parameters(case):
     """propfail.Vehicle with extreme / wrong parameters: finite, round-tripping vehicles or
     TypeError / ValueError naming the field."""
+    check(case)
+
+
+#: An airframe file's quantities (`propfail._airframe.FIELDS`) and the either-or pairs among them.
+_AIRFRAME_PAIRS = {"torque_coefficient": "kappa_tau", "kappa_tau": "torque_coefficient", "thrust_max": "rotor_speed_max",
+                   "rotor_speed_max": "thrust_max"}
+_YAML_WRONG = [w for w in S.WRONG_TYPES if isinstance(w, (str, list, dict))]  # (YAML writes no complex or bytes)
+
+
+@st.composite
+def airframe_case(draw):
+    import copy
+
+    import yaml
+    from propfail._airframe import AIRFRAMES, FIELDS
+
+    preset = draw(st.sampled_from(sorted(AIRFRAMES)))
+    doc = yaml.safe_load(AIRFRAMES[preset].read_text())
+    keys = [k for k in FIELDS if k in doc]
+    op = draw(st.sampled_from(["value", "value", "entry", "drop", "unit", "unknown", "rotor", "spin"]))
+    doc = copy.deepcopy(doc)
+    key = draw(st.sampled_from(keys))
+    names: tuple[str, ...] = (key,)
+    if op in ("value", "entry"):
+        new = draw(st.sampled_from(S.SPECIAL + S.NONFINITE + _YAML_WRONG))
+        vector = isinstance(doc[key]["value"], list)
+        if op == "entry" and vector:
+            doc[key]["value"][draw(st.integers(0, len(doc[key]["value"]) - 1))] = new
+        else:
+            doc[key]["value"] = new
+        finite = isinstance(new, float) and math.isfinite(new)
+        tag = VALUE if not finite or (vector and op == "value") else "maybe"
+    elif op == "drop":
+        del doc[key]
+        names, tag = (key, _AIRFRAME_PAIRS.get(key, key)), VALUE if FIELDS[key][1] else "maybe"
+    elif op == "unit":
+        doc[key]["unit"] = draw(st.sampled_from(["", "g", "kg m", "mm", "N", "rad", "deg", "SI", "kg mm^2"]))
+        tag = VALUE if doc[key]["unit"] not in FIELDS[key][0] else "maybe"
+    elif op == "unknown":
+        name = draw(st.sampled_from(["colour", "Mass", "mass_kg", "inertia_total", "drag"]))
+        doc[name], names, tag = {"value": 1.0, "unit": "kg", "source": "x"}, (name,), VALUE
+    elif op == "rotor":
+        i, j = draw(st.integers(0, 3)), draw(st.integers(0, 1))
+        doc["rotors"]["positions"][i][j] = draw(st.sampled_from(S.SPECIAL + S.NONFINITE + _YAML_WRONG))
+        names, tag = ("rotors",), "maybe"
+    else:
+        doc["rotors"]["spin"][draw(st.integers(0, 3))] = draw(st.sampled_from([1, -1, 0, 2, 1.5, "1", True]))
+        names, tag = ("rotors",), "maybe"
+    return {"kind": "airframe", "doc": doc, "tag": tag, "names": names}
+
+
+@settings(BASE, max_examples=n(300))
+@given(airframe_case())
+def test_airframe_files(case):
+    """Airframe files with one field broken: a finite vehicle or ValueError naming the field."""
     check(case)
 
 

@@ -182,6 +182,14 @@ def export(target: str | os.PathLike, out: str | os.PathLike, kind: str | None =
     policy, `out` existing without `force`, or a policy kind that cannot be exported; nothing is
     written then. The folder is written beside `out` and moved there at the end."""
 
+    if not isinstance(target, (str, os.PathLike)):
+        raise TypeError(f"target: expected an env id (propfail/<Task>-v0) or a policy folder, got {type(target).__name__}")
+    if not isinstance(out, (str, os.PathLike)):
+        raise TypeError(f"out: expected a folder (str or path), got {type(out).__name__}")
+    if kind is not None and not isinstance(kind, str):
+        raise TypeError(f"kind: expected one of {list(KINDS)} or None, got {type(kind).__name__}")
+    if not isinstance(force, bool):
+        raise TypeError(f"force: expected a bool, got {type(force).__name__}")
     out = Path(out)
     if out.exists() and not force:
         raise ExportError(f"--out {out}: exists (pass --force to replace it)")

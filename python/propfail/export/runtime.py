@@ -60,8 +60,20 @@ class _Batched:
             self._fresh[:] = True if mask is None else np.asarray(mask, dtype=bool)
 
     def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
-        obs = np.ascontiguousarray(np.atleast_2d(np.asarray(obs, dtype=np.float32)))
+        """Actions (N, 4) for observations (N, obs_size) or (obs_size,), finite; checked before
+        the memory changes (the C reads obs_size floats per row: a narrower array is refused)."""
+        size = int(self.info["obs_size"])
+        obs = np.asarray(obs)
+        if obs.dtype.kind not in "fiu":
+            raise TypeError(f"obs: expected numbers, got an array of {obs.dtype}")
+        obs = np.ascontiguousarray(np.atleast_2d(obs.astype(np.float32)))
+        if obs.ndim != 2 or obs.shape[1] != size or len(obs) == 0:
+            raise ValueError(f"obs: expected shape (N, {size}) or ({size},), got {np.shape(obs)}")
+        if not np.isfinite(obs).all():
+            raise ValueError("obs: must be finite")
         n = len(obs)
+        if episode_start is not None and np.size(episode_start) != n:
+            raise ValueError(f"episode_start: expected {n} flags, got {np.size(episode_start)}")
         if self._state is None or len(self._state) != n:
             self._state = np.zeros((n, max(self.state_size, 1)), dtype=np.float32)
             self._fresh = np.ones(n, dtype=bool)
