@@ -44,7 +44,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "propfail airframe") -> 
         out = Path(args.out or f"airframe_{Path(os.fspath(args.file)).stem}")
         if out.exists():
             raise FileExistsError(f"--out: {out} exists (choose another folder)")
-        r = write_report(args.file, out)
+        r = write_report(a, out)
         for name, c in r["cases"].items():
             print(f"{name}: {'feasible' if c['feasible'] else 'not feasible'}" + ("" if c["feasible"] else f" ({c.get('reason', '')})"))
         print(out)

@@ -22,13 +22,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from .._layout import OBS
-from ..policies.learned import HANDOVER_DEFAULTS
+from ..policies.handover import ARREST_VZ, FALL_VZ
 from .graph import Graph, Value
 
 __all__ = ["history_features", "normalize", "mlp", "lqr_cascade", "residual", "network_program", "lqr_program"]
 
-#: The arrest rule of the feature map (`FALL_VZ`, `ARREST_VZ` of features.rs; m/s).
-FALL_VZ, ARREST_VZ = -5.0, -2.0
 
 
 def _range(key: str) -> list[int]:
@@ -266,12 +264,8 @@ def network_program(policy: Any) -> Graph:
     net = g.clip(mlp(g, x, policy.network.core_layers(), policy.network.activation), -1.0, 1.0)
     if policy.residual is not None:
         r = policy.residual
-        handover = None
-        if r.handover:
-            h = {**HANDOVER_DEFAULTS, **r.handover}
-            handover = (r._hold_steps, h["min_yaw_rate"], h["min_up"], h["max_speed"])
         base = lqr_cascade(g, g.obs, r.lqr._new(1).design_numbers())
-        net = residual(g, g.obs, net, base, float(r.scale), handover)
+        net = residual(g, g.obs, net, base, float(r.scale), r.handover_settings())
     g.output(net)
     return g
 

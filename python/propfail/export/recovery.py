@@ -81,8 +81,9 @@ def recovery_program(c: Any) -> Graph:
     w = g.where(fresh, g.sqrt(g.div(g.max(model, 0.0), kf)), w_slot)
     hist_slot = g.state("recovery_hist", 4 * (m_delay + 2), 0.0)
     hist = g.where(fresh, g.concat(*[model] * (m_delay + 2)), hist_slot)
-    prev_rates = g.where(fresh, rates, g.state("recovery_prev_rates", 3, 0.0))
-    prev_thrust = g.where(fresh, thrust, g.state("recovery_prev_thrust", 4, 0.0))
+    prev_rates_slot, prev_thrust_slot = g.state("recovery_prev_rates", 3, 0.0), g.state("recovery_prev_thrust", 4, 0.0)
+    prev_rates = g.where(fresh, rates, prev_rates_slot)
+    prev_thrust = g.where(fresh, thrust, prev_thrust_slot)
     lost_slot, recovering_slot = g.state("recovery_lost", 4, 0.0), g.state("recovery_recovering", 1, 0.0)
     flown_slot = g.state("recovery_flown", 4, 0.0)
     lost, recovering, flown = (g.where(fresh, 0.0, x) for x in (lost_slot, recovering_slot, flown_slot))
@@ -216,15 +217,10 @@ def recovery_program(c: Any) -> Graph:
 
     cmd = g.add(g.mul(g.add(g.clip(action, -1.0, 1.0), 1.0), 0.5 * span), f_min)
     for slot, value in ((w_slot, w_next), (hist_slot, g.concat(cmd, g.slice(hist, 0, 4 * (m_delay + 1)))),
-                        (_lookup(g, "recovery_prev_rates"), rates), (_lookup(g, "recovery_prev_thrust"), thrust),
+                        (prev_rates_slot, rates), (prev_thrust_slot, thrust),
                         (lost_slot, new_lost), (recovering_slot, recovering), (flown_slot, new_flown),
                         (quiet_slot, g.max(g.sub(quiet, 1.0), 0.0)), (run_slot, run), (run_r_slot, run_r), (run_f_slot, run_f),
                         (bias_slot, bias), (fresh, 0.0)):
         g.set_state(slot, value)
     g.output(action)
     return g
-
-
-def _lookup(g: Graph, name: str) -> Value:
-    s = next(s for s in g.slots if s.name == name)
-    return Value(s.node, s.size)

@@ -16,16 +16,14 @@ from typing import Any
 import numpy as np
 
 from .._layout import OBS
-from ..policies.spinup.law import core_law, nominal_thrust_reading
+from ..policies.handover import ARREST_VZ, FALL_VZ
+from ..policies.spinup.law import ADAPT_S, N_FEATURES, core_law, nominal_thrust_reading
 from . import two_float as two
 from .graph import Graph, Value
 from .programs import _range, lqr_cascade
 
 __all__ = ["spin_up_program", "UnsupportedLaw"]
 
-#: law.rs: the reading's time into the burst (s), the feature count, the shift length.
-ADAPT_S, N_FEATURES, L_UP = 0.1, 13, 10
-FALL_VZ, ARREST_VZ = -5.0, -2.0
 
 
 class UnsupportedLaw(ValueError):

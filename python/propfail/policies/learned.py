@@ -298,6 +298,14 @@ class ResidualLqr(EnvMemory):
         self.lqr.reset(mask)
         self._latch.reset(mask)
 
+    def handover_settings(self) -> tuple[int, float, float, float] | None:
+        """The hand-over as the core takes it: (hold steps, min_yaw_rate, min_up, max_speed), the
+        defaults filled in; None without a hand-over."""
+        if not self.handover:
+            return None
+        d = {**HANDOVER_DEFAULTS, **self.handover}
+        return (self._hold_steps, d["min_yaw_rate"], d["min_up"], d["max_speed"])
+
     @property
     def handed_over(self) -> np.ndarray:
         """Which envs fly on the plain LQR now (always all False without `handover`)."""
@@ -396,11 +404,7 @@ class LearnedPolicy(Policy):
         residual = None
         if self.residual is not None:
             r = self.residual
-            handover = None
-            if r.handover:
-                d = {**HANDOVER_DEFAULTS, **r.handover}
-                handover = (r._hold_steps, d["min_yaw_rate"], d["min_up"], d["max_speed"])
-            residual = (r.lqr._controller, r.scale, handover)
+            residual = (r.lqr._controller, r.scale, r.handover_settings())
         return _control.NetworkPolicy(self.network.core_layers(), self.network.activation, np.asarray(nm.mean, dtype=np.float64),
                                       np.asarray(nm.var, dtype=np.float64), float(nm.clip_obs), float(nm.epsilon), bool(nm.enabled), n,
                                       self._control_dt, None if self.features is None else self.features.settings_all(), residual)

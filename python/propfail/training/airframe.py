@@ -85,9 +85,9 @@ def case_report(v: Any, name: str) -> dict[str, Any]:
     return out
 
 
-def report(path: str | os.PathLike) -> dict[str, Any]:
-    """The report of an airframe file (or a preset's name): `report.json`'s content."""
-    a: Airframe = read_airframe(path)
+def report(airframe: str | os.PathLike | Airframe) -> dict[str, Any]:
+    """The report of an airframe (a file, a preset's name, or one read): `report.json`'s content."""
+    a = airframe if isinstance(airframe, Airframe) else read_airframe(airframe)
     v = a.vehicle
     weight = v.mass * v.gravity
     cases = {name: case_report(v, name) for name in CASES}
@@ -137,10 +137,11 @@ Made by propfail {r['propfail_version']} (`propfail airframe report`).
 """
 
 
-def write_report(path: str | os.PathLike, out: str | os.PathLike, plot: bool = True) -> dict[str, Any]:
+def write_report(airframe: str | os.PathLike | Airframe, out: str | os.PathLike, plot: bool = True) -> dict[str, Any]:
     """`report.json`, `report.md` and `fig3.png` (matplotlib) in the folder `out` (written beside
     it and moved there at the end: a failure leaves nothing)."""
-    r = report(path)
+    a = airframe if isinstance(airframe, Airframe) else read_airframe(airframe)
+    r = report(a)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
@@ -148,8 +149,8 @@ def write_report(path: str | os.PathLike, out: str | os.PathLike, plot: bool = T
         (tmp / "report.json").write_text(json.dumps(r, indent=1) + "\n")
         (tmp / "report.md").write_text(_markdown(r))
         if plot:
-            v = read_airframe(path).vehicle
-            paper.plot_fig3(v, str(tmp / "fig3.png"), title=f"{r['airframe']}: propeller 4 lost (f1 = f3)", force_max=2.1 * v.f_max)
+            paper.plot_fig3(a.vehicle, str(tmp / "fig3.png"), title=f"{r['airframe']}: propeller 4 lost (f1 = f3)",
+                            force_max=2.1 * a.vehicle.f_max)
         os.replace(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

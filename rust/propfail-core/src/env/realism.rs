@@ -653,16 +653,14 @@ mod tests {
         assert!((6.1 / (1.0 + c * r * r) - v.weight()).abs() < 1e-12);
     }
 
+    /// A drawn failure of `case` at 1-4 s (2-4 s apart), unweighted and complete.
+    fn spec(case: FailureCase) -> FailureSpec {
+        FailureSpec::Random { case, time: [1.0, 4.0], gap: [2.0, 4.0], weights: None, effectiveness: [0.0, 0.0] }
+    }
+
     #[test]
     fn random_cases_follow_the_symmetry() {
         let mut rng = Pcg64Mcg::seed_from_u64(3);
-        let spec = |case| FailureSpec::Random {
-            case,
-            time: [1.0, 4.0],
-            gap: [2.0, 4.0],
-            weights: None,
-            effectiveness: [0.0, 0.0],
-        };
         let mut firsts = [0usize; 4];
         for _ in 0..400 {
             let (ev, n) = spec(FailureCase::Successive).draw(&mut rng);
@@ -683,13 +681,6 @@ mod tests {
 
     #[test]
     fn mixtures_draw_their_cases_and_leave_the_single_ones_alone() {
-        let spec = |case| FailureSpec::Random {
-            case,
-            time: [1.0, 4.0],
-            gap: [2.0, 4.0],
-            weights: None,
-            effectiveness: [0.0, 0.0],
-        };
         let (mut one_or_pair, mut any) = ([0usize; 4], [0usize; 4]);
         let mut rng = Pcg64Mcg::seed_from_u64(5);
         for _ in 0..800 {
