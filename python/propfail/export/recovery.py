@@ -17,7 +17,7 @@ import numpy as np
 from .._layout import OBS
 from ..policies.recovery import detector
 from .graph import Graph, Value
-from .programs import _range, _slot, compensated_add, lqr_cascade
+from .programs import _range, compensated_add, lqr_cascade
 
 __all__ = ["recovery_program"]
 
