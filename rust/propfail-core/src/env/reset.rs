@@ -14,12 +14,28 @@ fn uniform(rng: &mut Pcg64Mcg, lo: f64, hi: f64) -> f64 {
     lo + (hi - lo) * u
 }
 
+/// The scale of I_zz that keeps the drawn body rigid: I_zz <= I_xx + I_yy (equality: a planar
+/// body). Independent draws of the two scales break it on a flat vehicle (the Hummingbird
+/// preset's I_zz is 1.93 I_xx, so +-10 % draws exceed 2 I_xx in a third of the episodes, where
+/// two lost the sign of the paper's a-bar + r-bar flips). Such a draw is mirrored at the bound,
+/// never below `lo`, so every draw that already respected it is unchanged; a nominal vehicle
+/// that cannot meet it at `lo` keeps its draw.
+pub fn physical_iz_scale(v: &Vehicle, ixy_scale: f64, iz_scale: f64, lo: f64) -> f64 {
+    let it = &v.inertia_total;
+    let bound = (it[0] + it[1]) * ixy_scale / it[2];
+    if iz_scale > bound && bound >= lo {
+        (2.0 * bound - iz_scale).max(lo)
+    } else {
+        iz_scale
+    }
+}
+
 /// Draws a start state and this episode's vehicle.
 pub fn sample_start(cfg: &TaskConfig, rng: &mut Pcg64Mcg) -> (State, Vehicle) {
     let s = &cfg.start;
     let mass_scale = uniform(rng, s.mass_scale[0], s.mass_scale[1]);
     let ixy_scale = uniform(rng, s.inertia_scale[0], s.inertia_scale[1]);
-    let iz_scale = uniform(rng, s.inertia_scale[0], s.inertia_scale[1]);
+    let iz_scale = physical_iz_scale(&cfg.vehicle, ixy_scale, uniform(rng, s.inertia_scale[0], s.inertia_scale[1]), s.inertia_scale[0]);
     let vehicle = cfg.vehicle.scaled(mass_scale, ixy_scale, iz_scale);
 
     let sp = cfg.setpoint();
@@ -89,4 +105,49 @@ pub fn sample_start(cfg: &TaskConfig, rng: &mut Pcg64Mcg) -> (State, Vehicle) {
         x[PROP + i] = speeds[i];
     }
     (x, vehicle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// A flat vehicle (I_zz = 1.93 I_xx, the Hummingbird preset's ratio) under a +-10 % spread.
+    fn flat() -> TaskConfig {
+        let mut cfg = TaskConfig::default();
+        cfg.vehicle.inertia_total = [3.65e-3, 3.65e-3, 7.03e-3];
+        cfg.start.inertia_scale = [0.9, 1.1];
+        cfg
+    }
+
+    #[test]
+    fn drawn_bodies_keep_the_triangle_inequality() {
+        let cfg = flat();
+        let mut rng = Pcg64Mcg::seed_from_u64(3);
+        for _ in 0..2000 {
+            let (_, v) = sample_start(&cfg, &mut rng);
+            let i = v.inertia_total;
+            assert!(i[2] <= (i[0] + i[1]) * (1.0 + 1e-12), "{i:?}");
+            assert!(i[2] >= 0.9 * 7.03e-3 * (1.0 - 1e-12), "{i:?}");
+        }
+    }
+
+    #[test]
+    fn a_draw_within_the_bound_is_unchanged() {
+        let v = flat().vehicle;
+        // 1.02 * 7.03 < 2 * 3.65 * 1.0: physical, kept bit for bit.
+        assert_eq!(physical_iz_scale(&v, 1.0, 1.02, 0.9), 1.02);
+        // 1.08 * 7.03 > 7.30: mirrored at the bound 7.30 / 7.03 = 1.0384.
+        let bound = 7.3 / 7.03;
+        assert!((physical_iz_scale(&v, 1.0, 1.08, 0.9) - (2.0 * bound - 1.08)).abs() < 1e-15);
+        // Never below the range's low end; a bound below it leaves the draw as it was.
+        assert_eq!(physical_iz_scale(&v, 0.9, 1.1, 0.9), 0.9);
+        assert_eq!(physical_iz_scale(&v, 0.85, 1.1, 0.9), 1.1);
+        // The paper's vehicle (I_zz = 1.72 I_xx) at +-5 %: no draw is touched.
+        let p = Vehicle::paper();
+        for k in 0..=10 {
+            let (ixy, iz) = (0.95 + 0.01 * k as f64, 1.05 - 0.01 * k as f64);
+            assert_eq!(physical_iz_scale(&p, ixy, iz, 0.95), iz);
+        }
+    }
 }
