@@ -1,7 +1,8 @@
-"""The baselines on the preset airframes (RESULTS.md, section "Bring your own airframe"): the
-RecoveryController and the IndiController, designed by `for_env` for the airframe's vehicle
-(their settings as shipped, tuned on the paper's vehicle), on the in-flight rows of the cases the
-report finds feasible, 100 episodes each from the evaluation seed 2026.
+"""The preset airframes (RESULTS.md, section "Bring your own airframe"): each preset's report
+(`report_<name>.json`), and the RecoveryController and the IndiController, designed by `for_env`
+for the airframe's vehicle (their settings as shipped, tuned on the paper's vehicle), on the
+in-flight rows of the cases the report finds feasible, 100 episodes each from the evaluation
+seed 2026.
 
     python training/experiments/airframe_baselines.py --out results/experiments/airframe
 
@@ -81,8 +82,10 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
+    for name in AIRFRAMES:
+        (out / f"report_{name}.json").write_text(json.dumps(report(name), indent=1) + "\n")
     for name in ("crazyflie21", "hummingbird"):
-        r = report(name)
+        r = report(name, spin_up=False)
         for case, row in ROWS.items():
             if not r["cases"][case]["feasible"]:
                 continue

@@ -13,15 +13,17 @@ from typing import Any
 from .._layout import OBS_DIM
 from .learned import NORM_FILE, NORM_PICKLE, LearnedPolicy, read_normalizer
 from .network import NETWORK_FILE, model_source, read_network
-from .paths import (KINDS, POLICY_ENV_VAR, POLICY_ROOT, PolicyFolderError, check_env_id, kind_dir, policy_dir, policy_root,
+from .paths import (KINDS, POLICY_ENV_VAR, POLICY_ROOT, PolicyFolderError, check_env_id, folder_env_kwargs, kind_dir, policy_dir, policy_root,
                     read_yaml, unknown_id_message)
 from .sb3_model import load_model
+from .recovery import folder as recovery_folder
 from .spinup import folder as spin_up_folder
 
 __all__ = ["POLICY_ROOT", "POLICY_ENV_VAR", "KINDS", "PolicyFolderError", "policy_root", "policy_dir", "load_policy"]
 
-#: The algorithms of a policy folder's `config.yml`: SB3's, and the spin-up search's.
-ALGOS = ("ppo", "sac", "cmaes")
+#: The algorithms of a policy folder's `config.yml`: SB3's, the spin-up search's, and a fitted
+#: `RecoveryController`'s.
+ALGOS = ("ppo", "sac", "cmaes", recovery_folder.ALGO)
 
 #: The `config.yml` entries `load_policy` reads, and the types each may have.
 _CONFIG_TYPES: dict[str, tuple[type, ...]] = {"env_id": (str,), "algo": (str,), "env_kwargs": (dict, type(None)),
@@ -38,7 +40,9 @@ def load_policy(env_id: str, path: str | os.PathLike | None = None, kind: str | 
     An SB3 folder (`model.zip`, `vecnormalize.npz`, `config.yml`) gives a `LearnedPolicy` (loaded
     on CPU; PPO or SAC from `config.yml`; needs the `train` extra, else an ImportError saying
     `pip install "propfail[train]"`); a policy-search folder (`policy.json`, `config.yml` with
-    algo `cmaes`) gives a `propfail.policies.spinup.SpinUpPolicy`.
+    algo `cmaes`) gives a `propfail.policies.spinup.SpinUpPolicy`; a controller folder
+    (`config.yml` with algo `recovery`, from `propfail airframe fit`) a `RecoveryController` with
+    its settings, for its vehicle. A relative airframe file in `env_kwargs` is read from the folder.
 
     Nothing in a folder runs code: the model is read without SB3's unpickling of its settings
     (`propfail.policies.sb3_model`), the normalisation statistics from the .npz. A folder that
@@ -68,6 +72,8 @@ def load_policy(env_id: str, path: str | os.PathLike | None = None, kind: str | 
     algo = config.get("algo", "ppo").lower()
     if algo == "cmaes":
         return spin_up_folder.load(env_id, folder, config, planned=kind == "planned")
+    if algo == recovery_folder.ALGO:
+        return recovery_folder.load(env_id, folder, config)
     where = "no shipped policy" if path is None else "no policy"
     missing = [n for n in ("model.zip",) if not (folder / n).is_file()]
     if not (folder / NORM_FILE).is_file() and not (folder / NORM_PICKLE).is_file():
@@ -111,6 +117,8 @@ def _config(folder: Path, env_id: str) -> dict[str, Any]:
                                     f"got {type(config[key]).__name__} {config[key]!r}"[:300])
     if config.get("env_id") is not None and _task(config["env_id"]) != _task(env_id):
         raise PolicyFolderError(folder, "config.yml", f"the policy was trained on {config['env_id']!r}, not {env_id!r}")
+    if config.get("env_kwargs"):
+        config["env_kwargs"] = folder_env_kwargs(folder, config)
     algo = config.get("algo", "ppo")
     if algo.lower() not in ALGOS:
         raise PolicyFolderError(folder, "config.yml", f"unknown algo {algo!r}; expected one of {list(ALGOS)}"[:300])

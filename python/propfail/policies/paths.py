@@ -12,7 +12,7 @@ from typing import Any
 
 import yaml
 
-__all__ = ["POLICY_ROOT", "POLICY_ENV_VAR", "KINDS", "PolicyFolderError", "policy_root", "policy_dir", "kind_dir", "shipped_ids",
+__all__ = ["POLICY_ROOT", "POLICY_ENV_VAR", "KINDS", "PolicyFolderError", "policy_root", "policy_dir", "kind_dir", "shipped_ids", "folder_env_kwargs",
            "check_env_id", "read_yaml", "read_json"]
 
 #: Where shipped policies live: package data, `propfail/policies/shipped/<EnvName>/` (in the
@@ -170,3 +170,16 @@ def read_json(path: str | os.PathLike) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise PolicyFolderError(path.parent, path.name, f"expected a JSON object, got {type(data).__name__}")
     return data
+
+
+def folder_env_kwargs(folder: Path, config: dict[str, Any]) -> dict[str, Any]:
+    """`config.yml`'s `env_kwargs` (a mapping, else a `PolicyFolderError`), a `vehicle` given as a
+    relative airframe file read from the folder (so a folder that names its airframe file flies
+    the same wherever it is moved with it)."""
+    env_kwargs = config.get("env_kwargs") or {}
+    if not isinstance(env_kwargs, dict):
+        raise PolicyFolderError(folder, "config.yml", f"env_kwargs: expected a mapping, got {type(env_kwargs).__name__}")
+    vehicle = env_kwargs.get("vehicle")
+    if isinstance(vehicle, str) and vehicle.lower().endswith((".yml", ".yaml")) and not Path(vehicle).is_absolute():
+        env_kwargs = {**env_kwargs, "vehicle": str((folder / vehicle).resolve())}
+    return dict(env_kwargs)

@@ -26,7 +26,7 @@ from .._airframe import Airframe, read_airframe
 from .._core import LqrController
 from .._version import __version__
 
-__all__ = ["CASES", "report", "write_report", "case_report"]
+__all__ = ["CASES", "report", "write_report", "case_report", "spin_up_report"]
 
 #: The cases of the report: name -> the lost set the analysis takes (its symmetric images alike).
 CASES: dict[str, tuple[int, ...]] = {"one": (4,), "two_opposing": (2, 4), "three": (2, 3, 4)}
@@ -85,12 +85,48 @@ def case_report(v: Any, name: str) -> dict[str, Any]:
     return out
 
 
-def report(airframe: str | os.PathLike | Airframe) -> dict[str, Any]:
-    """The report of an airframe (a file, a preset's name, or one read): `report.json`'s content."""
+def spin_up_report(a: Airframe) -> dict[str, Any]:
+    """Three lost, from a level hover of the nominal vehicle at its own f_max (LoseThree-v0's
+    task, no spread): the altitude the shipped searched schedule and the online planner
+    (`PlannedSpinUp`: the law planned for the vehicle it identifies) lose, and whether each
+    arrests the fall by the task's rule (`ARREST`)."""
+    import dataclasses
+
+    import gymnasium as gym
+
+    from ..envs.scenario import scenario
+    from ..envs.success import episode_metrics
+    from ..policies.paths import kind_dir
+    from ..policies.spinup import PlannedSpinUp, SpinUpPolicy, SpinUpSchedule
+    from .evaluation import run_scenario
+
+    sc = scenario("LoseThree-v0")
+    sc = dataclasses.replace(sc, env_kwargs={**sc.env_kwargs, **NOMINAL_HOVER, "vehicle": str(a.path), "f_max": float(a.vehicle.f_max)})
+    out: dict[str, Any] = {"start": "level hover, nominal vehicle, f_max as the file's", "rule": "arrest, <= 100 m"}
+    with gym.make(sc.env_id, **sc.env_kwargs) as env:
+        law = SpinUpSchedule.load(kind_dir("propfail/LoseThree-v0", "searched") / "policy.json")
+        for name, pol in (("searched_schedule", SpinUpPolicy.for_env(law, env)), ("planner", PlannedSpinUp.for_env(env, law))):
+            m = episode_metrics(sc.rule, run_scenario(sc, pol, 1, SPIN_UP_SEED))
+            out[name] = {"altitude_lost_m": float(m["altitude_loss"][0]), "arrested": bool(m["success"][0])}
+    return out
+
+
+#: The nominal start of the report's spin-up (LoseThree-v0's, without its spread) and its seed.
+NOMINAL_HOVER = {"mass_scale": 1.0, "inertia_scale": 1.0, "init_tilt_max": 0.0, "init_rate_max": 0.0, "init_vel_max": 0.0,
+                 "random_yaw": False, "motor_time_scale": 1.0}
+SPIN_UP_SEED = 2026
+
+
+def report(airframe: str | os.PathLike | Airframe, spin_up: bool = True) -> dict[str, Any]:
+    """The report of an airframe (a file, a preset's name, or one read): `report.json`'s content.
+    `spin_up`: where three lost is feasible, fly the spin-up from a hover too (`spin_up_report`,
+    about 10 s)."""
     a = airframe if isinstance(airframe, Airframe) else read_airframe(airframe)
     v = a.vehicle
     weight = v.mass * v.gravity
     cases = {name: case_report(v, name) for name in CASES}
+    if spin_up and cases["three"]["feasible"] and a.path is not None:
+        cases["three"]["spin_up"] = spin_up_report(a)
     return {
         "airframe": a.name, "file": a.path.name if a.path else None, "propfail_version": __version__,
         "vehicle": {k: (list(getattr(v, k)) if isinstance(getattr(v, k), tuple) else getattr(v, k)) for k in v.FIELDS},
@@ -101,6 +137,15 @@ def report(airframe: str | os.PathLike | Airframe) -> dict[str, Any]:
         "needs": {"two_opposing": 2.0, "three": 4.0, "hover": 1.0},
         "cases": cases, "sources": a.sources,
     }
+
+
+def _spin_up_line(c: dict[str, Any]) -> str:
+    s = c.get("spin_up")
+    if s is None:
+        return "Three lost: no spin-up flown (not feasible, or not asked for)."
+    parts = [f"{name.replace('_', ' ')} {x['altitude_lost_m']:.1f} m ({'arrested' if x['arrested'] else 'not arrested'})"
+             for name, x in s.items() if isinstance(x, dict)]
+    return f"Three lost, the spin-up from a level hover of the nominal vehicle (LoseThree-v0): {'; '.join(parts)}."
 
 
 def _markdown(r: dict[str, Any]) -> str:
@@ -128,6 +173,8 @@ two opposing rotors must carry the weight (thrust-to-weight >= 2) and one rotor 
 |---|---|---|---|---|---|---|---|---|
 {chr(10).join(rows)}
 
+{_spin_up_line(r['cases']['three'])}
+
 One lost, the thrust ratio rho = f2 / f1 (the paper's 0.5 above) within the limits:
 {'none' if not one else f'{one[0]:.2f} to {one[1]:.2f}'} (`fig3.png`: the Fig. 3 plot for this vehicle).
 
@@ -137,11 +184,12 @@ Made by propfail {r['propfail_version']} (`propfail airframe report`).
 """
 
 
-def write_report(airframe: str | os.PathLike | Airframe, out: str | os.PathLike, plot: bool = True) -> dict[str, Any]:
+def write_report(airframe: str | os.PathLike | Airframe, out: str | os.PathLike, plot: bool = True,
+                 spin_up: bool = True) -> dict[str, Any]:
     """`report.json`, `report.md` and `fig3.png` (matplotlib) in the folder `out` (written beside
     it and moved there at the end: a failure leaves nothing)."""
     a = airframe if isinstance(airframe, Airframe) else read_airframe(airframe)
-    r = report(a)
+    r = report(a, spin_up=spin_up)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))

@@ -7,7 +7,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from ..paths import POLICY_ROOT, PolicyFolderError, read_yaml
+from ..paths import POLICY_ROOT, PolicyFolderError, folder_env_kwargs, read_yaml
 from .law import SpinUpPolicy, SpinUpSchedule
 from .planner import PlannedSpinUp
 
@@ -20,9 +20,7 @@ def load(env_id: str, folder: Path, config: dict[str, Any], planned: bool = Fals
     if not (folder / "policy.json").is_file():
         raise FileNotFoundError(f"no policy for {env_id!r} in {folder} (missing policy.json)")
     law = SpinUpSchedule.load(folder / "policy.json")
-    env_kwargs = config.get("env_kwargs") or {}
-    if not isinstance(env_kwargs, dict):
-        raise PolicyFolderError(folder, "config.yml", f"env_kwargs: expected a mapping, got {type(env_kwargs).__name__}")
+    env_kwargs = folder_env_kwargs(folder, config)
     try:
         env = gym.make(env_id, **env_kwargs)
     except (TypeError, ValueError) as e:

@@ -35,7 +35,12 @@ pub fn sample_start(cfg: &TaskConfig, rng: &mut Pcg64Mcg) -> (State, Vehicle) {
     let s = &cfg.start;
     let mass_scale = uniform(rng, s.mass_scale[0], s.mass_scale[1]);
     let ixy_scale = uniform(rng, s.inertia_scale[0], s.inertia_scale[1]);
-    let iz_scale = physical_iz_scale(&cfg.vehicle, ixy_scale, uniform(rng, s.inertia_scale[0], s.inertia_scale[1]), s.inertia_scale[0]);
+    let iz_scale = physical_iz_scale(
+        &cfg.vehicle,
+        ixy_scale,
+        uniform(rng, s.inertia_scale[0], s.inertia_scale[1]),
+        s.inertia_scale[0],
+    );
     let vehicle = cfg.vehicle.scaled(mass_scale, ixy_scale, iz_scale);
 
     let sp = cfg.setpoint();
