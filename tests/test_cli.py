@@ -262,6 +262,20 @@ def test_shipped_files_are_not_git_ignored():
     assert out.stdout.strip() == "", f"ignored, so left out of the wheel:\n{out.stdout}"
 
 
+def test_load_policy_kind_robust():
+    """`kind="robust"`: the in-flight networks trained across the single field conditions, not
+    listed as ids of their own."""
+    from propfail.policies.learned import LearnedPolicy
+
+    for env_id in ("propfail/MidFlightOne-v0", "propfail/MidFlightTwo-v0"):
+        pol = propfail.load_policy(env_id, kind="robust")
+        assert isinstance(pol, LearnedPolicy) and pol.config["dagger"]["expert"] == "indi"
+        assert len(pol.config["dagger"]["conditions"]) >= 8
+    with pytest.raises(FileNotFoundError, match="robust"):
+        propfail.load_policy("propfail/LoseOne-v0", kind="robust")
+    assert not any(i.endswith("-robust") for i in propfail.policies.shipped_ids())
+
+
 def test_load_policy_kind_searched():
     """`kind="searched"` gives the CMA-ES spin-up law (it stays loadable beside a network)."""
     from propfail.policies.spinup.law import SpinUpPolicy

@@ -30,7 +30,16 @@ _reference = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_reference)
 NumpyFeatures = _reference.HistoryFeatures
 
-NETWORK_IDS = sorted(p.name for p in POLICY_ROOT.iterdir() if (p / NETWORK_FILE).is_file())
+NETWORK_IDS = sorted(p.name for p in POLICY_ROOT.iterdir() if (p / NETWORK_FILE).is_file() and not p.name.endswith("-robust"))
+#: `kind="robust"` folders (`<EnvName>-robust/`), and every shipped network folder.
+ROBUST = sorted(p.name for p in POLICY_ROOT.iterdir() if (p / NETWORK_FILE).is_file() and p.name.endswith("-robust"))
+FOLDERS = NETWORK_IDS + ROBUST
+
+
+def _load(name: str):
+    """The shipped policy of a folder name (`<EnvName>-robust` is the id's kind "robust")."""
+    robust = name.endswith("-robust")
+    return propfail.load_policy(f"propfail/{name.removesuffix('-robust')}", kind="robust" if robust else None)
 ALL_FEATURES = {"history": 3, "integral_band": 3.0, "integral_limit": 3.0, "clock_max": 3.0, "clock_thrust": 0.3,
                 "arrest_point": True, "fine_tau": 0.5}
 
@@ -53,6 +62,7 @@ def _flight(env_id: str, n: int, steps: int, seed: int):
 def test_shipped_networks_are_the_ones_expected():
     assert NETWORK_IDS == ["LoseOne-v0", "LoseTwo-v0", "MidFlightAny-v0", "MidFlightOne-Field-v0", "MidFlightOne-v0",
                            "MidFlightOneOrTwo-v0", "MidFlightThree-v0", "MidFlightTwo-Field-v0", "MidFlightTwo-v0", "Successive-v0"]
+    assert ROBUST == ["MidFlightOne-v0-robust", "MidFlightTwo-v0-robust"]
 
 
 @pytest.mark.parametrize("settings", [{}, ALL_FEATURES, {"history": 1, "clock_max": 1.0, "clock_thrust": 2.0}])
@@ -106,7 +116,7 @@ def test_core_features_name_bad_settings(kwargs, field):
         propfail._core.control.HistoryFeatures(0.01, 1, **kwargs)
 
 
-@pytest.mark.parametrize("env_id", NETWORK_IDS)
+@pytest.mark.parametrize("env_id", FOLDERS)
 def test_shipped_network_matches_its_model_zip(env_id):
     folder = POLICY_ROOT / env_id
     assert read_network(folder / NETWORK_FILE).source == model_source(folder / "model.zip"), \
@@ -182,8 +192,9 @@ import sys
 for m in ("torch", "stable_baselines3", "sb3_contrib"):
     sys.modules[m] = None
 import gymnasium as gym, numpy as np, propfail
-for env_id in sys.argv[1:]:
-    p = propfail.load_policy("propfail/" + env_id)
+for name in sys.argv[1:]:
+    env_id = name.removesuffix("-robust")
+    p = propfail.load_policy("propfail/" + env_id, kind="robust" if name != env_id else None)
     env = gym.make_vec("propfail/" + env_id, num_envs=3)
     obs, _ = env.reset(seed=0)
     for k in range(50):
@@ -195,22 +206,22 @@ print("flew", len(sys.argv) - 1)
 
 
 def test_every_shipped_network_flies_without_torch():
-    out = subprocess.run([sys.executable, "-c", NO_TORCH, *NETWORK_IDS], capture_output=True, text=True, timeout=300,
+    out = subprocess.run([sys.executable, "-c", NO_TORCH, *FOLDERS], capture_output=True, text=True, timeout=300,
                          env={**os.environ, "PYTHONWARNINGS": "ignore"})
     assert out.returncode == 0, out.stderr[-2000:]
-    assert f"flew {len(NETWORK_IDS)}" in out.stdout
+    assert f"flew {len(FOLDERS)}" in out.stdout
 
 
 @pytest.mark.train
-@pytest.mark.parametrize("env_id", NETWORK_IDS)
+@pytest.mark.parametrize("env_id", FOLDERS)
 def test_core_network_agrees_with_torch(env_id):
     pytest.importorskip("stable_baselines3")
     from propfail.policies.learned import LearnedPolicy
 
-    core = propfail.load_policy(f"propfail/{env_id}")
+    core = _load(env_id)
     torch_policy = LearnedPolicy(core.model, core.normalizer, core.config, core.path)  # no network: SB3's predict
     assert torch_policy.network is None and core.network is not None
-    flight = _flight(f"propfail/{env_id}", 4, 300, seed=7)
+    flight = _flight(f"propfail/{env_id.removesuffix('-robust')}", 4, 300, seed=7)
     worst = 0.0
     for obs, start in flight:
         a = core.predict(obs, episode_start=start)[0]

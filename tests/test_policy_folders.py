@@ -27,7 +27,9 @@ from propfail.policies.learned import NORM_FILE, NORM_PICKLE, norm_stats, read_n
 
 REPO = Path(__file__).resolve().parents[1]
 #: The shipped SB3 folders (the networks) and the shipped policy-search folder.
-NETWORKS = sorted(p.name for p in POLICY_ROOT.iterdir() if (p / "model.zip").is_file())
+NETWORKS = sorted(p.name for p in POLICY_ROOT.iterdir() if (p / "model.zip").is_file() and not p.name.endswith("-robust"))
+#: The folders of `kind="robust"` (`<EnvName>-robust/`): no ids of their own.
+ROBUST = sorted(p.name for p in POLICY_ROOT.iterdir() if (p / "model.zip").is_file() and p.name.endswith("-robust"))
 SEARCHED = "LoseThree-v0"
 
 
@@ -96,7 +98,8 @@ def test_an_unknown_id_lists_the_ids_that_ship(monkeypatch):
     assert "propfail/LoseFour-v0" in msg and "missing config.yml" not in msg
     for name in [SEARCHED, *NETWORKS]:
         assert f"propfail/{name}" in msg
-    assert shipped_ids() == sorted(f"propfail/{p.name}" for p in POLICY_ROOT.iterdir() if (p / "config.yml").is_file())
+    assert shipped_ids() == sorted(f"propfail/{p.name}" for p in POLICY_ROOT.iterdir()
+                                   if (p / "config.yml").is_file() and not p.name.endswith("-robust"))
 
 
 def test_an_empty_policies_root_says_so_and_names_the_variable(tmp_path, monkeypatch):
@@ -490,17 +493,18 @@ def test_every_shipped_network_ships_npz_statistics_and_no_pickle():
     assert NETWORKS
     pickles = sorted(str(p.relative_to(POLICY_ROOT)) for p in POLICY_ROOT.rglob("*.pkl"))
     assert pickles == [], "the wheel must carry no pickle"
-    for name in NETWORKS:
+    for name in NETWORKS + ROBUST:
         stats = read_norm_stats(POLICY_ROOT / name / NORM_FILE)
         assert np.isfinite(stats["obs_mean"]).all() and (stats["obs_var"] >= 0).all()
 
 
-@pytest.mark.parametrize("name", NETWORKS)
+@pytest.mark.parametrize("name", NETWORKS + ROBUST)
 def test_every_shipped_network_loads_its_statistics_without_pickle(name, monkeypatch):
     _sb3()
     monkeypatch.delenv("PROPFAIL_POLICIES", raising=False)
     monkeypatch.setattr(pickle, "load", lambda *a, **k: pytest.fail("pickle.load called"))
-    policy = load_policy(f"propfail/{name}")
+    robust = name.endswith("-robust")
+    policy = load_policy(f"propfail/{name.removesuffix('-robust')}", kind="robust" if robust else None)
     assert policy.normalizer.size == policy.model.observation_space.shape[0]
 
 

@@ -15,6 +15,7 @@ Rows (each over the task's own keywords):
 
 Controllers: `network` (the shipped policy of the task), `network (OneOrTwo)` (the shipped one
 network for both), `field network` (the shipped policy of the task's `-Field-v0` id),
+`robust network` (the task's `kind="robust"` policy, trained across the single conditions),
 `RecoveryController`, `INDI`, and any policy folder given with `--policy NAME=PATH`.
 
     python training/experiments/field_conditions.py [--episodes 100] [--seed 4100] [--cases one,two]
@@ -67,6 +68,7 @@ def controllers(case: str, extra: dict[str, str]) -> dict[str, Callable[[Any], A
         "network": lambda env: propfail.load_policy(task),
         "network (OneOrTwo)": lambda env: propfail.load_policy("propfail/MidFlightOneOrTwo-v0"),
         "field network": lambda env: propfail.load_policy(FIELD_TASK[case]),
+        "robust network": lambda env: propfail.load_policy(task, kind="robust"),
         "RecoveryController": baselines.RecoveryController.for_env,
         "INDI": lambda env: baselines.IndiController.for_env(env),
     }

@@ -5,7 +5,8 @@ The in-flight tasks (`MidFlightOne-v0`, `MidFlightTwo-v0`: the failure at 1-4 s,
 sensors, the vehicle spread) with a steady wind along x (the heading is random, so the wind's
 direction in the body frame is too) acting through the rotor drag of the field preset
 (`linear_drag` 0.2 N s/m); flown by the `RecoveryController`, the `IndiController`, the shipped
-network, the shipped field network (the task's `-Field-v0` policy) and any `--policy NAME=PATH`. The paper's LQR, which must be told the lost set before the
+network, the shipped field network (the task's `-Field-v0` policy), the robust network (the
+task's `kind="robust"` policy) and any `--policy NAME=PATH`. The paper's LQR, which must be told the lost set before the
 flight, flies `LoseOne-v0` / `LoseTwo-v0` (lost from the start, from a hover) in the same wind.
 Success: within `--radius` m (default 0.5; 1.0 for the hold the issue asks of INDI) of the setpoint
 over the last 2 s, judged on the true state. The highest wind each holds: the largest speed up to
@@ -40,7 +41,7 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--seed", type=int, default=4200)
     ap.add_argument("--radius", type=float, default=0.5)
-    ap.add_argument("--controllers", default="LQR,RecoveryController,INDI,network,field network")
+    ap.add_argument("--controllers", default="LQR,RecoveryController,INDI,network,field network,robust network")
     ap.add_argument("--policy", action="append", default=[], help="NAME=PATH of a policy folder for the case's task")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
@@ -67,6 +68,8 @@ def main() -> None:
                     policy = propfail.load_policy(TASK[case])
                 elif name == "field network":
                     policy = propfail.load_policy(TASK[case].replace("-v0", "-Field-v0"))
+                elif name == "robust network":
+                    policy = propfail.load_policy(TASK[case], kind="robust")
                 else:
                     policy = propfail.load_policy(TASK[case], path=extra[name])
                 s = evaluate_policy(sc, policy, args.episodes, args.seed)

@@ -35,7 +35,9 @@ def load_policy(env_id: str, path: str | os.PathLike | None = None, kind: str | 
     `policies/shipped/<EnvName>/`, or `$PROPFAIL_POLICIES/<EnvName>/`), or the run or
     policy folder `path`, or (`kind="searched"`) the shipped searched spin-up law for the id, or
     (`kind="planned"`, `LoseThree-v0`) that law with every hover start's law planned for the
-    vehicle it identifies (`propfail.policies.spinup.PlannedSpinUp`, default `PlanConfig`).
+    vehicle it identifies (`propfail.policies.spinup.PlannedSpinUp`, default `PlanConfig`), or
+    (`kind="robust"`, MidFlightOne-v0 / MidFlightTwo-v0) the network trained across the field
+    conditions one at a time (RESULTS.md, "Field conditions").
 
     An SB3 folder (`model.zip`, `vecnormalize.npz`, `config.yml`) gives a `LearnedPolicy` (loaded
     on CPU; PPO or SAC from `config.yml`; needs the `train` extra, else an ImportError saying

@@ -96,7 +96,7 @@ def shipped_ids(root: Path | None = None) -> list[str]:
         folders = sorted(p for p in root.iterdir() if p.is_dir())
     except OSError:
         return []
-    return [f"propfail/{p.name}" for p in folders if not p.name.endswith("-searched") and (p / "config.yml").is_file()]
+    return [f"propfail/{p.name}" for p in folders if not p.name.endswith(("-searched", "-robust")) and (p / "config.yml").is_file()]
 
 
 def unknown_id_message(env_id: str, folder: Path) -> str:
@@ -112,17 +112,24 @@ def unknown_id_message(env_id: str, folder: Path) -> str:
 #: The kinds of shipped policy `load_policy` can be asked for besides the default.
 #: "searched": the CMA-ES spin-up schedule; "planned": that schedule with each hover start's law
 #: planned on a model of the vehicle it identifies (`propfail.policies.spinup.PlannedSpinUp`).
-KINDS = ("searched", "planned")
+#: "robust": the in-flight network trained across the field conditions one at a time
+#: (`<EnvName>-robust/`, MidFlightOne-v0 and MidFlightTwo-v0).
+KINDS = ("searched", "planned", "robust")
 
 
 def kind_dir(env_id: str, kind: Any) -> Path:
     """The shipped folder of `kind`: "searched" is the CMA-ES spin-up law (`<EnvName>-searched/`
     where a network ships as the default, else the default folder if it holds the law); "planned"
-    plans over that law."""
+    plans over that law; "robust" is `<EnvName>-robust/`."""
     if not isinstance(kind, str):
         raise TypeError(f"kind: expected None or one of {list(KINDS)}, got {type(kind).__name__}")
     if kind not in KINDS:
         raise ValueError(f"kind: expected None or one of {list(KINDS)}, got {kind!r}")
+    if kind == "robust":
+        folder = policy_root() / (_env_name(env_id) + "-robust")
+        if (folder / "config.yml").is_file():
+            return folder
+        raise FileNotFoundError(f"no shipped policy of kind 'robust' for {env_id!r} in {policy_root()}")
     for folder in (policy_root() / (_env_name(env_id) + "-searched"), policy_dir(env_id)):
         if (folder / "policy.json").is_file():
             return folder
