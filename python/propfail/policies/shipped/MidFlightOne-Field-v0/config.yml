@@ -1,4 +1,4 @@
-env_id: propfail/MidFlightOne-Field-v0
+env_id: propfail/MidFlightOne-v0
 algo: ppo
 seed: 0
 imitation: dagger
@@ -9,7 +9,7 @@ features:
   integral_band: 3.0
   integral_limit: 3.0
 dagger:
-  env_id: propfail/MidFlightOne-Field-v0
+  env_id: propfail/MidFlightOne-v0
   env_kwargs: {}
   expert_options: {}
   features:
@@ -25,7 +25,7 @@ dagger:
   - 256
   epochs: 2
   batch_size: 4096
-  learning_rate: 0.0003
+  learning_rate: 0.0002
   failure_weight: 10.0
   failure_window: 0.5
   label_delay: 0.01
@@ -37,14 +37,41 @@ dagger:
   spin_up_inertia_bands: false
   spin_up_after_pair: true
   success: hold
-  init_from: runs/MidFlightOne-Field-v0__dagger__0
-  first_round: 20
+  init_from: runs/MidFlightOne-v0__dagger__0__robust__cont
+  first_round: 30
   action_noise: 0.1
   quiet_off_motors: false
   one_sided_at_bounds: false
   torch_threads: 1
   clip_obs: 10.0
-  conditions: []
+  conditions:
+  - {}
+  - wind:
+      mean:
+      - 2.0
+      - 0.0
+      - 0.0
+      gust_std: 1.5
+      gust_time: 1.0
+    linear_drag: 0.1
+  - thrust_loss: paper
+  - thrust_loss: paper
+  - action_delay: 0.02
+  - obs_delay: 0.02
+  - obs_delay: 0.01
+    action_delay: 0.01
+  - failures:
+      case: any-one
+      time:
+      - 1.0
+      - 4.0
+      effectiveness:
+      - 0.0
+      - 0.9
+  - sensors: onboard
+  - propfail/MidFlightOne-Field-v0
+  - propfail/MidFlightOne-Field-v0
+  - propfail/MidFlightOne-Field-v0
 expert:
   name: IndiController told the truth (PrivilegedIndi)
   options:

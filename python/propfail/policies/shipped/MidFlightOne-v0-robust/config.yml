@@ -25,7 +25,7 @@ dagger:
   - 256
   epochs: 2
   batch_size: 4096
-  learning_rate: 0.0003
+  learning_rate: 0.0002
   failure_weight: 10.0
   failure_window: 0.5
   label_delay: 0.01
@@ -37,8 +37,8 @@ dagger:
   spin_up_inertia_bands: false
   spin_up_after_pair: true
   success: hold
-  init_from: runs/MidFlightOne-v0__dagger__0__robust
-  first_round: 20
+  init_from: runs/MidFlightOne-v0__dagger__0__robust__cont
+  first_round: 30
   action_noise: 0.1
   quiet_off_motors: false
   one_sided_at_bounds: false
@@ -55,9 +55,8 @@ dagger:
       gust_time: 1.0
     linear_drag: 0.1
   - thrust_loss: paper
+  - thrust_loss: paper
   - action_delay: 0.02
-  - action_delay: 0.02
-  - obs_delay: 0.02
   - obs_delay: 0.02
   - obs_delay: 0.01
     action_delay: 0.01
@@ -70,6 +69,8 @@ dagger:
       - 0.0
       - 0.9
   - sensors: onboard
+  - propfail/MidFlightOne-Field-v0
+  - propfail/MidFlightOne-Field-v0
   - propfail/MidFlightOne-Field-v0
 expert:
   name: IndiController told the truth (PrivilegedIndi)
