@@ -7,8 +7,8 @@ Stages, for the cases the report (`propfail.training.airframe.report`) finds fea
 2. **RecoveryController**: the settings that carry the vehicle's scale, chosen on the
    selection seeds (777 + i) of the in-flight rows by a coordinate search, each knob from the
    shipped value: the detector's thresholds (tuned on the paper's 4.9 N vehicle: scaled by the
-   weight, then x 0.5 / 1 / 2), one lost the spin-up rate the LQR takes over at (a fraction of
-   the vehicle's periodic spin rate, the shipped 15 of 19.6 rad/s first), two lost the axis
+   weight, then x 0.5 / 1 / 2), one lost the spin-up rate the LQR takes over at (the shipped
+   15 rad/s, the paper's 10, and fractions of the vehicle's periodic spin rate), two lost the axis
    weights and the recovering outer loop's omega_n. The paper's LQR for each lost set is
    designed from the vehicle's own linearisation in every candidate. `RecoveryController/`.
 3. **networks**: DAgger by the shipped recipe (`hyperparams.yml`'s `dagger` entry of
@@ -63,6 +63,8 @@ FIT_ROWS: dict[str, tuple[str, str]] = {"one": ("MidFlightOne-v0", "LoseOne-v0")
 #: one-lost spin rate (rad/s) the shipped hand-over rate (15 rad/s) is a fraction of.
 PAPER_WEIGHT_N = 0.5 * 9.81
 PAPER_ONE_LOST_SPIN = 19.6
+#: The paper's vehicle's thrust-to-weight (four rotors of 3.8 N, 0.5 kg): the recipes' scale.
+PAPER_THRUST_TO_WEIGHT = 4 * 3.8 / PAPER_WEIGHT_N
 #: The healthy flight the detector's thresholds are judged on too (a false alarm spins it up).
 HEALTHY_ROW = "healthy hover mocap"
 #: Rough costs (s on the 2-core machine) of the pieces, for the estimate of the time left: one
@@ -85,6 +87,10 @@ class FitConfig:
     rounds: int | None = None
     num_envs: int | None = None
     epochs: int | None = 2
+    #: DAgger's exploration noise on the action (None: the recipe's 0.1 scaled by the paper's
+    #: thrust-to-weight over the vehicle's, so that it is the same share of the hover thrust: an
+    #: action spans [f_min, f_max], and on a 10:1 vehicle 0.1 is half its hover thrust).
+    action_noise: float | None = None
     #: Train the networks (needs the `train` extra: torch, stable-baselines3).
     networks: bool = True
     #: Generations of each spin-up regime (0: no search), population, episodes per candidate.
@@ -103,6 +109,8 @@ class FitConfig:
             v = getattr(self, name)
             if not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 100_000):
                 raise ValueError(f"{name}: must be an integer in [1, 100000], got {v!r}")
+        if self.action_noise is not None and not (isinstance(self.action_noise, (int, float)) and 0 <= self.action_noise <= 1):
+            raise ValueError(f"action_noise: must be None or a number in [0, 1], got {self.action_noise!r}")
         for name in ("rounds", "num_envs", "epochs"):
             v = getattr(self, name)
             if v is not None and not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 100_000):
@@ -158,8 +166,9 @@ def _recovery_candidates(rep: dict[str, Any], weight_n: float) -> list[tuple[str
         ("thresholds", [(0.4 * s * k, 0.8 * s * k) for k in (1.0, 0.5, 2.0)], [*feasible, "healthy"])]
     if "one" in feasible:
         spin = float(rep["cases"]["one"]["spin_rate_rad_s"])
-        fractions = (15.0 / PAPER_ONE_LOST_SPIN, 0.5, 0.65, 0.9)
-        out.append(("1.spin_up_rate", [round(spin * f, 3) for f in fractions], ["one"]))
+        # the shipped 15 rad/s, the paper's 10 (Section V-D), and fractions of the vehicle's spin
+        rates = [15.0, 10.0] + [round(spin * f, 3) for f in (15.0 / PAPER_ONE_LOST_SPIN, 0.5, 0.9)]
+        out.append(("1.spin_up_rate", list(dict.fromkeys(r for r in rates if r < spin)), ["one"]))
     if "two_opposing" in feasible:
         out.append(("2.q_axis", [[20.0, 20.0], [5.0, 5.0], [100.0, 100.0], [1000.0, 2.0]], ["two_opposing"]))
         out.append(("2.omega_n", [1.0, 0.7, 1.5], ["two_opposing"]))
@@ -197,7 +206,9 @@ def _fit_recovery(rep: dict[str, Any], vehicle_file: Path, weight_n: float, cfg:
                 log.append({"knob": knob, "value": to_yaml_data(v), "success": sc[0], "terminated": -sc[1], "altitude_loss_median_m": -sc[2]})
                 clock.step("RecoveryController", f"{knob} = {v}: success {100 * sc[0]:.0f} % on {', '.join(cases)}",
                            COST_ROW_S * len(cases) * cfg.selection_episodes / 100)
-                if best_score is None or sc > best_score:  # ties keep the earlier (the shipped value first)
+                # the shipped value is judged first and stays unless beaten: on success, or at the same
+                # success (not none) on fewer terminated, then less altitude lost
+                if best_score is None or sc[0] > best_score[0] or (sc[0] == best_score[0] > 0 and sc > best_score):
                     best, best_score = o, sc
             if best is not None:
                 options = best
@@ -216,8 +227,8 @@ def _relative(data: Any, absolute: str, relative: str) -> Any:
     return relative if data == absolute else data
 
 
-def _train_network(env_name: str, vehicle_file: Path, expert_options: dict[str, Any], out: Path, cfg: FitConfig,
-                   clock: _Clock) -> Path:
+def _train_network(env_name: str, vehicle_file: Path, expert_options: dict[str, Any], thrust_to_weight: float, out: Path,
+                   cfg: FitConfig, clock: _Clock) -> Path:
     from .imitation import DaggerConfig, dagger
 
     env_id = f"propfail/{env_name}"
@@ -231,6 +242,8 @@ def _train_network(env_name: str, vehicle_file: Path, expert_options: dict[str, 
         hp["num_envs"] = cfg.num_envs
     if cfg.epochs is not None:
         hp["epochs"] = cfg.epochs
+    hp["action_noise"] = cfg.action_noise if cfg.action_noise is not None else \
+        min(0.5, hp.get("action_noise", DaggerConfig.action_noise) * PAPER_THRUST_TO_WEIGHT / thrust_to_weight)
     teacher = {k: v for k, v in expert_options.items() if k not in ("threshold", "threshold_recovering")}
     dc = DaggerConfig(env_id=env_id, env_kwargs={"vehicle": str(vehicle_file)}, expert_options=teacher, features=features,
                       seed=cfg.network_seed, **hp)
@@ -385,7 +398,7 @@ def fit(airframe: str | os.PathLike | Airframe, out: str | os.PathLike, cfg: Fit
             if cfg.networks:
                 for case in feasible:
                     name = FIT_ROWS[case][0]
-                    folders[name] = _train_network(name, vehicle_file, options, tmp / name, cfg, clock)
+                    folders[name] = _train_network(name, vehicle_file, options, float(rep["thrust_to_weight"]), tmp / name, cfg, clock)
                     load_policy(f"propfail/{name}", path=folders[name])
         else:
             options, search_log = {}, []
