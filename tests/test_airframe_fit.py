@@ -100,6 +100,16 @@ def test_evaluate_takes_the_fitted_folders(fitted, tmp_path):
     assert m["learned"]["success_rate"] >= 0.0 and "RecoveryController" in m
 
 
+def test_the_fitted_folders_export(fitted, tmp_path):
+    from propfail.export import export
+
+    for folder in ("RecoveryController", "MidFlightTwo-v0", "LoseThree-v0"):
+        done = export(fitted / folder, tmp_path / folder)
+        assert (tmp_path / folder / "policy.c").is_file() and (tmp_path / folder / "policy.onnx").is_file(), done
+    info = json.loads((tmp_path / "RecoveryController" / "export.json").read_text())
+    assert info["kind"] == "recovery"
+
+
 def test_a_bad_file_or_an_existing_folder_is_one_line_and_nothing_written(tmp_path):
     doc = yaml.safe_load(AIRFRAMES["hummingbird"].read_text())
     doc["mass"]["value"] = -0.5

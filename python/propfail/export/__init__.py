@@ -105,6 +105,9 @@ def load_target(target: str, kind: str | None) -> tuple[Any, str, Path | None]:
         except PolicyFolderError as e:
             raise ExportError(str(e)) from None
         env_id = config.get("env_id")
+        if env_id is None and config.get("algo") == "recovery":
+            # a controller folder (`propfail airframe fit`) flies every in-flight id: one or two lost
+            env_id = "propfail/MidFlightOneOrTwo-v0"
         if not isinstance(env_id, str):
             raise ExportError(f"{target}/config.yml: no env_id")
         return load_policy(env_id, path=folder), env_id, folder
@@ -197,7 +200,7 @@ def export(target: str | os.PathLike, out: str | os.PathLike, kind: str | None =
         raise ExportError(f"--out {out}: exists and is not a folder")
     policy, env_id, folder = load_target(os.fspath(target), kind)
     graph = program_for(policy)
-    record = _policy_record(policy, env_id, folder, kind or "learned")
+    record = _policy_record(policy, env_id, folder, kind or ("recovery" if isinstance(policy, RecoveryController) else "learned"))
     info = {**record, "obs_size": graph.obs_size, "action_size": graph.nodes[graph.action].size,  # type: ignore[index]
             "state_size": graph.state_size, "flops_per_step": graph.flops(), "bytes": sizes(graph),
             "state_slots": [{"name": s.name, "offset": s.offset, "size": s.size} for s in graph.slots]}
