@@ -28,7 +28,9 @@ pytest.importorskip("onnx")
 pytest.importorskip("onnxruntime")
 
 SHIPPED = sorted(p.name for p in (Path(propfail.__file__).parent / "policies" / "shipped").iterdir()
-                 if (p / "config.yml").is_file() and (p / "network.npz").is_file())
+                 if (p / "config.yml").is_file() and (p / "network.npz").is_file() and not p.name.endswith("-robust"))
+#: The `kind="robust"` folders, exported by path.
+ROBUST = sorted(p for p in (Path(propfail.__file__).parent / "policies" / "shipped").iterdir() if p.name.endswith("-robust"))
 #: The RecoveryController, the in-flight baseline, on every in-flight task (its thrusts reported) and
 #: on LoseOne-v0 (the motor model on its commands: the mask shows the failure).
 IN_FLIGHT = ("MidFlightOne-v0", "MidFlightTwo-v0", "MidFlightOneOrTwo-v0", "MidFlightThree-v0", "Successive-v0", "MidFlightAny-v0",
@@ -61,7 +63,15 @@ def test_every_shipped_policy_is_covered():
     assert {"MidFlightOne-v0", "MidFlightAny-v0", "Successive-v0", "LoseOne-v0", "LoseTwo-v0"} <= set(SHIPPED)
     assert len(SHIPPED) >= 10
     shipped = {p.name for p in (Path(propfail.__file__).parent / "policies" / "shipped").iterdir() if (p / "config.yml").is_file()}
-    assert shipped == set(SHIPPED) | {"LoseThree-v0"}, "a shipped policy the export test does not fly"
+    assert shipped == set(SHIPPED) | {"LoseThree-v0"} | {p.name for p in ROBUST}, "a shipped policy the export test does not fly"
+
+
+@pytest.mark.parametrize("folder", ROBUST, ids=[p.name for p in ROBUST])
+def test_a_robust_network_exports_by_its_folder(folder, tmp_path):
+    env_id = "propfail/" + folder.name.removesuffix("-robust")
+    out = export(folder, tmp_path / "out").out
+    for agreement in compare(out, lambda: propfail.load_policy(env_id, kind="robust"), scenario(env_id.split("/")[1]), 5, SEED):
+        assert agreement.max_abs_diff <= TOLERANCE and agreement.same_outcomes == 5, agreement
 
 
 @pytest.mark.parametrize("target, scenario_name", FLIGHTS, ids=[f"{s}-{t[1] or 'learned'}".replace(" ", "_") for t, s in FLIGHTS])
