@@ -10,6 +10,7 @@ command is `propfail airframe report` (`propfail.cli.airframe`).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -18,6 +19,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from .. import analysis as an
@@ -25,6 +27,11 @@ from .. import paper
 from .._airframe import Airframe, read_airframe
 from .._core import LqrController
 from .._version import __version__
+from ..envs.scenario import scenario
+from ..envs.success import episode_metrics
+from ..policies.paths import kind_dir
+from ..policies.spinup import PlannedSpinUp, SpinUpPolicy, SpinUpSchedule
+from .evaluation import run_scenario
 
 __all__ = ["CASES", "report", "write_report", "case_report", "spin_up_report"]
 
@@ -90,16 +97,6 @@ def spin_up_report(a: Airframe) -> dict[str, Any]:
     task, no spread): the altitude the shipped searched schedule and the online planner
     (`PlannedSpinUp`: the law planned for the vehicle it identifies) lose, and whether each
     arrests the fall by the task's rule (`ARREST`)."""
-    import dataclasses
-
-    import gymnasium as gym
-
-    from ..envs.scenario import scenario
-    from ..envs.success import episode_metrics
-    from ..policies.paths import kind_dir
-    from ..policies.spinup import PlannedSpinUp, SpinUpPolicy, SpinUpSchedule
-    from .evaluation import run_scenario
-
     sc = scenario("LoseThree-v0")
     sc = dataclasses.replace(sc, env_kwargs={**sc.env_kwargs, **NOMINAL_HOVER, "vehicle": str(a.path), "f_max": float(a.vehicle.f_max)})
     out: dict[str, Any] = {"start": "level hover, nominal vehicle, f_max as the file's", "rule": "arrest, <= 100 m"}

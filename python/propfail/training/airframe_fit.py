@@ -50,8 +50,10 @@ from ..policies import IndiController, LqrPolicy, RecoveryController, load_polic
 from ..policies.recovery import DEFAULT_CASE_OPTIONS
 from ..policies.paths import policy_dir, read_yaml
 from ..policies.recovery import folder as recovery_folder
+from . import search
 from .airframe import write_report
 from .evaluation import run_scenario
+from .imitation import DaggerConfig, dagger
 from .hyperparams import DEFAULT_HYPERPARAMS, load_hyperparams
 from .runs import to_yaml_data, write_json, write_yaml
 
@@ -229,8 +231,6 @@ def _relative(data: Any, absolute: str, relative: str) -> Any:
 
 def _train_network(env_name: str, vehicle_file: Path, expert_options: dict[str, Any], thrust_to_weight: float, out: Path,
                    cfg: FitConfig, clock: _Clock) -> Path:
-    from .imitation import DaggerConfig, dagger
-
     env_id = f"propfail/{env_name}"
     hp = load_hyperparams(DEFAULT_HYPERPARAMS, env_id, "dagger")
     features = hp.pop("features", {})
@@ -265,8 +265,6 @@ def _train_network(env_name: str, vehicle_file: Path, expert_options: dict[str, 
 
 
 def _search_spin_up(vehicle_file: Path, f_max: float, out: Path, cfg: FitConfig, clock: _Clock) -> Path:
-    from . import search
-
     env_id = "propfail/LoseThree-v0"
     hp = copy.deepcopy(load_hyperparams(DEFAULT_HYPERPARAMS, env_id, "cmaes"))
     hp.update(popsize=cfg.spin_up_popsize, episodes=cfg.spin_up_episodes)
