@@ -3,7 +3,7 @@
     propfail airframe report FILE [--out DIR]     which failures it survives: report.json, report.md, fig3.png
     propfail airframe check FILE                  read the file and print the vehicle, or the one-line error
     propfail airframe fit FILE --out DIR          design, train and evaluate the controllers for the vehicle
-        [--rounds N] [--num-envs N] [--epochs N] [--no-networks] [--spin-up-generations N] [--episodes N] [--selection-episodes N]
+        [--rounds N] [--num-envs N] [--epochs N] [--action-noise X] [--no-networks] [--spin-up-generations N] [--episodes N] [--selection-episodes N]
 
 FILE is an airframe file (YAML, SI units, a source per value) or a preset's name (`paper`,
 `crazyflie21`, `hummingbird`). A bad file (a missing field, a negative mass, an inertia against
@@ -42,6 +42,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "propfail airframe") -> 
     fit.add_argument("--rounds", type=int, default=None, help="DAgger rounds per network (default: the shipped recipe's)")
     fit.add_argument("--num-envs", type=int, default=None, help="DAgger envs per round (default: the shipped recipe's)")
     fit.add_argument("--epochs", type=int, default=d.epochs, help="DAgger training epochs per round (default: %(default)s)")
+    fit.add_argument("--action-noise", type=float, default=None, help="DAgger's exploration noise on the action (default: the recipe's 0.1)")
     fit.add_argument("--no-networks", action="store_true", help="the baselines and the spin-up only (no torch needed)")
     fit.add_argument("--spin-up-generations", type=int, default=d.spin_up_generations,
                      help="CMA-ES generations per spin-up regime, 0: no search (default: %(default)s)")
@@ -53,7 +54,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "propfail airframe") -> 
     def run() -> int:
         a = read_airframe(args.file)
         if args.action == "fit":
-            cfg = FitConfig(rounds=args.rounds, num_envs=args.num_envs, epochs=args.epochs, networks=not args.no_networks,
+            cfg = FitConfig(rounds=args.rounds, num_envs=args.num_envs, epochs=args.epochs, action_noise=args.action_noise,
+                            networks=not args.no_networks,
                             spin_up_generations=args.spin_up_generations, episodes=args.episodes,
                             selection_episodes=args.selection_episodes)
             fit_airframe(a, Path(args.out), cfg)

@@ -65,8 +65,6 @@ FIT_ROWS: dict[str, tuple[str, str]] = {"one": ("MidFlightOne-v0", "LoseOne-v0")
 #: one-lost spin rate (rad/s) the shipped hand-over rate (15 rad/s) is a fraction of.
 PAPER_WEIGHT_N = 0.5 * 9.81
 PAPER_ONE_LOST_SPIN = 19.6
-#: The paper's vehicle's thrust-to-weight (four rotors of 3.8 N, 0.5 kg): the recipes' scale.
-PAPER_THRUST_TO_WEIGHT = 4 * 3.8 / PAPER_WEIGHT_N
 #: The healthy flight the detector's thresholds are judged on too (a false alarm spins it up).
 HEALTHY_ROW = "healthy hover mocap"
 #: Rough costs (s on the 2-core machine) of the pieces, for the estimate of the time left: one
@@ -89,9 +87,9 @@ class FitConfig:
     rounds: int | None = None
     num_envs: int | None = None
     epochs: int | None = 2
-    #: DAgger's exploration noise on the action (None: the recipe's 0.1 scaled by the paper's
-    #: thrust-to-weight over the vehicle's, so that it is the same share of the hover thrust: an
-    #: action spans [f_min, f_max], and on a 10:1 vehicle 0.1 is half its hover thrust).
+    #: DAgger's exploration noise on the action (None: the recipe's 0.1). On the Hummingbird
+    #: (10:1) 0.1 is half the hover thrust; scaled to the paper's share (0.03) its networks held
+    #: fewer episodes (RESULTS.md section 11), so the recipe's stays.
     action_noise: float | None = None
     #: Train the networks (needs the `train` extra: torch, stable-baselines3).
     networks: bool = True
@@ -229,8 +227,8 @@ def _relative(data: Any, absolute: str, relative: str) -> Any:
     return relative if data == absolute else data
 
 
-def _train_network(env_name: str, vehicle_file: Path, expert_options: dict[str, Any], thrust_to_weight: float, out: Path,
-                   cfg: FitConfig, clock: _Clock) -> Path:
+def _train_network(env_name: str, vehicle_file: Path, expert_options: dict[str, Any], out: Path, cfg: FitConfig,
+                   clock: _Clock) -> Path:
     env_id = f"propfail/{env_name}"
     hp = load_hyperparams(DEFAULT_HYPERPARAMS, env_id, "dagger")
     features = hp.pop("features", {})
@@ -242,8 +240,8 @@ def _train_network(env_name: str, vehicle_file: Path, expert_options: dict[str, 
         hp["num_envs"] = cfg.num_envs
     if cfg.epochs is not None:
         hp["epochs"] = cfg.epochs
-    hp["action_noise"] = cfg.action_noise if cfg.action_noise is not None else \
-        min(0.5, hp.get("action_noise", DaggerConfig.action_noise) * PAPER_THRUST_TO_WEIGHT / thrust_to_weight)
+    if cfg.action_noise is not None:
+        hp["action_noise"] = cfg.action_noise
     teacher = {k: v for k, v in expert_options.items() if k not in ("threshold", "threshold_recovering")}
     dc = DaggerConfig(env_id=env_id, env_kwargs={"vehicle": str(vehicle_file)}, expert_options=teacher, features=features,
                       seed=cfg.network_seed, **hp)
@@ -396,7 +394,7 @@ def fit(airframe: str | os.PathLike | Airframe, out: str | os.PathLike, cfg: Fit
             if cfg.networks:
                 for case in feasible:
                     name = FIT_ROWS[case][0]
-                    folders[name] = _train_network(name, vehicle_file, options, float(rep["thrust_to_weight"]), tmp / name, cfg, clock)
+                    folders[name] = _train_network(name, vehicle_file, options, tmp / name, cfg, clock)
                     load_policy(f"propfail/{name}", path=folders[name])
         else:
             options, search_log = {}, []
