@@ -10,9 +10,10 @@ import re
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import yaml
 
-__all__ = ["POLICY_ROOT", "POLICY_ENV_VAR", "KINDS", "PolicyFolderError", "policy_root", "policy_dir", "kind_dir", "shipped_ids", "folder_env_kwargs",
+__all__ = ["POLICY_ROOT", "POLICY_ENV_VAR", "KINDS", "PolicyFolderError", "policy_root", "policy_dir", "kind_dir", "shipped_ids", "folder_env_kwargs", "folder_env",
            "check_env_id", "read_yaml", "read_json"]
 
 #: Where shipped policies live: package data, `propfail/policies/shipped/<EnvName>/` (in the
@@ -190,3 +191,12 @@ def folder_env_kwargs(folder: Path, config: dict[str, Any]) -> dict[str, Any]:
     if isinstance(vehicle, str) and vehicle.lower().endswith((".yml", ".yaml")) and not Path(vehicle).is_absolute():
         env_kwargs = {**env_kwargs, "vehicle": str((folder / vehicle).resolve())}
     return dict(env_kwargs)
+
+
+def folder_env(folder: Path, config: dict[str, Any], env_id: str) -> Any:
+    """`env_id` made with the folder's env keywords (`folder_env_kwargs`); keywords the env
+    refuses are a `PolicyFolderError` naming `config.yml`."""
+    try:
+        return gym.make(env_id, **folder_env_kwargs(folder, config))
+    except (TypeError, ValueError) as e:
+        raise PolicyFolderError(folder, "config.yml", f"env_kwargs: {e}") from None

@@ -43,7 +43,9 @@ from typing import Any, Callable
 import gymnasium as gym
 import numpy as np
 
+from .. import _arguments as arguments
 from .._airframe import Airframe, read_airframe
+from .._progress import duration
 from ..envs.scenario import Scenario, scenario
 from ..envs.success import ARREST, episode_metrics
 from ..policies import IndiController, LqrPolicy, RecoveryController, load_policy
@@ -106,17 +108,13 @@ class FitConfig:
 
     def __post_init__(self) -> None:
         for name in ("selection_episodes", "episodes", "spin_up_popsize", "spin_up_episodes"):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 100_000):
-                raise ValueError(f"{name}: must be an integer in [1, 100000], got {v!r}")
+            arguments.integer(name, getattr(self, name), 1, 100_000)
+        for name in ("rounds", "num_envs", "epochs"):
+            if getattr(self, name) is not None:
+                arguments.integer(name, getattr(self, name), 1, 100_000)
+        arguments.integer("spin_up_generations", self.spin_up_generations, 0, 100_000)
         if self.action_noise is not None and not (isinstance(self.action_noise, (int, float)) and 0 <= self.action_noise <= 1):
             raise ValueError(f"action_noise: must be None or a number in [0, 1], got {self.action_noise!r}")
-        for name in ("rounds", "num_envs", "epochs"):
-            v = getattr(self, name)
-            if v is not None and not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 100_000):
-                raise ValueError(f"{name}: must be None or an integer in [1, 100000], got {v!r}")
-        if not (isinstance(self.spin_up_generations, int) and 0 <= self.spin_up_generations <= 100_000):
-            raise ValueError(f"spin_up_generations: must be an integer in [0, 100000], got {self.spin_up_generations!r}")
 
 
 class _Clock:
@@ -130,12 +128,8 @@ class _Clock:
         spent = time.perf_counter() - self.t0
         total = sum(self.plan.values())
         left = spent * (total - self.done) / self.done if self.done > 0 else math.nan
-        est = "" if not math.isfinite(left) else f", about {_fmt(left)} left"
-        self.say(f"[fit] {stage}: {what} ({_fmt(spent)}{est})")
-
-
-def _fmt(s: float) -> str:
-    return f"{s:.0f} s" if s < 120 else f"{s / 60:.1f} min"
+        est = "" if not math.isfinite(left) else f", about {duration(left)} left"
+        self.say(f"[fit] {stage}: {what} ({duration(spent)}{est})")
 
 
 def _row(name: str, vehicle_file: Path, **extra: Any) -> Scenario:
@@ -343,7 +337,7 @@ per row from seed {rows[0]['seed'] if rows else '-'} on the vehicle (`airframe.y
 {table}
 
 Fitted RecoveryController settings (`RecoveryController/config.yml`): `{json.dumps(to_yaml_data(options))}`.
-Wall clock of the fit: {_fmt(wall_s)}. Made by `propfail airframe fit`.
+Wall clock of the fit: {duration(wall_s)}. Made by `propfail airframe fit`.
 """
 
 
@@ -413,5 +407,5 @@ def fit(airframe: str | os.PathLike | Airframe, out: str | os.PathLike, cfg: Fit
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    say(f"[fit] done in {_fmt(wall)}: {out}")
+    say(f"[fit] done in {duration(wall)}: {out}")
     return result

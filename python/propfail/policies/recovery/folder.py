@@ -14,9 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
-
-from ..paths import PolicyFolderError, folder_env_kwargs
+from ..paths import PolicyFolderError, folder_env
 from .controller import RecoveryController
 
 __all__ = ["ALGO", "load"]
@@ -33,11 +31,7 @@ def load(env_id: str, folder: Path, config: dict[str, Any]) -> RecoveryControlle
     cases = options.get("case_options")
     if isinstance(cases, dict):  # YAML writes the number lost as a key string
         options = {**options, "case_options": {int(k) if isinstance(k, str) and k.isdigit() else k: v for k, v in cases.items()}}
-    env_kwargs = folder_env_kwargs(folder, config)
-    try:
-        env = gym.make(env_id, **env_kwargs)
-    except (TypeError, ValueError) as e:
-        raise PolicyFolderError(folder, "config.yml", f"env_kwargs: {e}") from None
+    env = folder_env(folder, config, env_id)
     try:
         return RecoveryController.for_env(env, **options)
     except (TypeError, ValueError) as e:

@@ -5,9 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
-
-from ..paths import POLICY_ROOT, PolicyFolderError, folder_env_kwargs, read_yaml
+from ..paths import POLICY_ROOT, PolicyFolderError, folder_env, read_yaml
 from .law import SpinUpPolicy, SpinUpSchedule
 from .planner import PlannedSpinUp
 
@@ -20,11 +18,7 @@ def load(env_id: str, folder: Path, config: dict[str, Any], planned: bool = Fals
     if not (folder / "policy.json").is_file():
         raise FileNotFoundError(f"no policy for {env_id!r} in {folder} (missing policy.json)")
     law = SpinUpSchedule.load(folder / "policy.json")
-    env_kwargs = folder_env_kwargs(folder, config)
-    try:
-        env = gym.make(env_id, **env_kwargs)
-    except (TypeError, ValueError) as e:
-        raise PolicyFolderError(folder, "config.yml", f"env_kwargs: {e}") from None
+    env = folder_env(folder, config, env_id)
     try:
         if planned:
             return PlannedSpinUp.for_env(env, law)
