@@ -62,7 +62,7 @@ def test_the_optimum_beats_the_known_trajectory_and_flies_in_the_env():
     xT = sol.states[-1]
     assert np.linalg.norm(xT[5:8] - omega_star) <= pb.rate_tol + 1e-6
     assert xT[2:5] @ n_star >= pb.up_tol - 1e-6 and xT[1] >= pb.vz_min - 1e-6
-    assert sol.loss_m == pytest.approx(-sol.states[1:, 0].min(), abs=1e-6)
+    assert sol.loss_m == pytest.approx(-sol.states[1:, oc.REDUCED["z"]].min(), abs=1e-6)
 
 
 @pytest.mark.parametrize("field, value", [("horizon_s", 0.0), ("rate_tol", -1.0), ("up_tol", 1.5),

@@ -22,6 +22,9 @@ failure detected in flight, does worse. A row whose target is above its ceiling 
 we know how to fly. Beside each ceiling, the one a search finding every floor 10 m lower would give.
 
     python training/experiments/spinup_feasibility.py --out results/experiments/spinup_trajectory/feasibility.json
+    # with the optimal-control floors where they are lower (spinup_optimal_control.py grid)
+    python training/experiments/spinup_feasibility.py --optimal results/experiments/spinup_optimal/grid \
+        --out results/experiments/spinup_optimal/feasibility.json
 """
 
 from __future__ import annotations
@@ -52,8 +55,20 @@ ROWS = (
 )
 
 
-def grid_points(folders: list[Path]) -> list[dict]:
-    """One record per search: its vehicle's inertia ratio (x nominal), T/W and floor (m)."""
+def optimal_floors(folder: Path) -> dict[tuple[float, float], float]:
+    """(mass kg, ratio x nominal rounded to 3) -> the optimal-control floor (m) of each grid point
+    that has one (`spinup_optimal_control.py grid` summaries in `folder`)."""
+    out = {}
+    for f in sorted(folder.glob("summary*.json")):
+        for v in json.loads(f.read_text())["vehicles"]:
+            if v["floor_m"] is not None:
+                out[(round(v["vehicle"]["mass"], 6), round(v["ratio"], 3))] = float(v["floor_m"])
+    return out
+
+
+def grid_points(folders: list[Path], optimal: dict[tuple[float, float], float] | None = None) -> list[dict]:
+    """One record per search: its vehicle's inertia ratio (x nominal), T/W and floor (m); with
+    `optimal`, the lower of the search's floor and the optimal-control one."""
     nominal = propfail.Vehicle.paper(f_max=7.6)
     ratio0 = nominal.inertia_total[2] / nominal.inertia_total[0]
     pts = []
@@ -62,9 +77,13 @@ def grid_points(folders: list[Path]) -> list[dict]:
         v = nominal.replace(**s.get("start_vehicle", {})) if s.get("start_vehicle") else nominal
         fam = s["families"]
         floor = min(x["best_loss_m"] for x in fam.values() if x["best_loss_m"] is not None)
-        pts.append({"search": f.name, "ratio": round(v.inertia_total[2] / v.inertia_total[0] / ratio0, 6),
+        ratio = round(v.inertia_total[2] / v.inertia_total[0] / ratio0, 6)
+        oc = (optimal or {}).get((round(v.mass, 6), round(ratio, 3)))
+        if oc is not None and oc < floor:
+            floor = oc
+        pts.append({"search": f.name, "ratio": ratio, "optimal_control_m": oc,
                     "mass_kg": v.mass, "t_w": round(v.f_max / (v.mass * v.gravity), 6), "floor_m": floor,
-                    "held_within_100m": any(bool(x["best_success"]) for x in fam.values()),
+                    "held_within_100m": any(bool(x["best_success"]) for x in fam.values()) or (oc is not None and oc <= 100.0),
                     "evaluations": sum(x["evaluations"] for x in fam.values())})
     return pts
 
@@ -117,8 +136,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--samples", type=int, default=1_000_000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=None, help="write the grid, crossings and ceilings here (JSON)")
+    ap.add_argument("--optimal", default=None, help="also the optimal-control floors of this folder "
+                    "(spinup_optimal_control.py grid), the lower of the two per grid point")
     args = ap.parse_args(argv)
-    pts = grid_points([Path(f) for f in args.searches])
+    pts = grid_points([Path(f) for f in args.searches], optimal_floors(Path(args.optimal)) if args.optimal else None)
     print("grid (I_zz/I_xx x nominal, mass, T/W: least altitude lost found)")
     for p in sorted(pts, key=lambda p: (p["mass_kg"], p["ratio"])):
         print(f"  ratio {p['ratio']:.3f}  m {p['mass_kg']:.3f} kg  T/W {p['t_w']:.3f}: {p['floor_m']:6.1f} m"

@@ -13,9 +13,10 @@ commands open loop in the env (RESULTS.md section 6, "The optimum by optimal con
         --out results/experiments/spinup_optimal/vehicles
 
 Every solve starts from a guess of propeller 1's commands (the model flown open loop with them
-gives the guess of the states) or, for `--from-states`, a solution's states. An optimum counts
+gives the guess of the states) or a solution's states (`nominal-states`). An optimum counts
 when IPOPT converges, its commands flown in the env lose what the model says (within 0.5 m) and
-the paper's LQR, latched at the horizon, holds (the arrest rule over the episode's last 2 s).
+the paper's LQR, latched at the horizon, holds (the arrest rule over the last 2 s) by 10 s after
+the episode's end (`env_held_late`); `env_held` says whether it holds by the end itself.
 Each folder gets `summary.json` (every start: its guess, the optimum, the env's check, the wall
 time) and the best trajectory per vehicle as `.npz`.
 """
@@ -43,6 +44,10 @@ GRID = [(0.45, 0.85, "izz_0.85_m0.45"), (0.45, 0.90, "izz_0.90_m0.45"), (0.50, 0
         (0.50, 0.90, "izz_0.90"), (0.50, 0.95, "izz_0.95"), (0.50, 1.00, "stage2"), (0.55, 0.90, "izz_0.90_m0.55"),
         (0.55, 0.95, "izz_0.95_m0.55"), (0.55, 1.00, "izz_1.00_m0.55")]
 AGREE_M = 0.5
+#: The terminal set leaves the horizontal velocity free (the reduced model has no heading), so
+#: the LQR may still be braking at the task's horizon: an optimum counts as a floor when the env
+#: holds it this much later too, and `env_held` says whether it holds by the horizon itself.
+LATE_S = 10.0
 
 
 def search_best(folder: str, vehicle: propfail.Vehicle) -> tuple[np.ndarray, float] | None:
@@ -69,11 +74,13 @@ def search_best(folder: str, vehicle: propfail.Vehicle) -> tuple[np.ndarray, flo
 def attempt(solver: oc.Solver, vehicle, name: str, guess: np.ndarray, episode_seconds: float,
             states: np.ndarray | None = None, guess_loss: float | None = None) -> tuple[dict, oc.Solution]:
     sol = solver.solve(vehicle, guess, guess_states=states)
-    flown = oc.fly_commands(vehicle, sol.actions.astype(np.float32), episode_seconds)
-    ok = sol.success and flown["held"] and abs(flown["loss_m"] - sol.loss_m) <= AGREE_M
+    flown = oc.fly_commands(vehicle, sol.actions.astype(np.float32), episode_seconds, judge_s=(episode_seconds + LATE_S,))
+    late = flown["held_at"][episode_seconds + LATE_S]
+    ok = sol.success and late and abs(flown["loss_m"] - sol.loss_m) <= AGREE_M
     row = {"guess": name, "guess_loss_m": None if guess_loss is None else round(guess_loss, 3),
            "status": sol.status, "iterations": sol.iterations, "wall_s": round(sol.wall_s, 1),
            "loss_m": round(sol.loss_m, 3), "env_loss_m": round(flown["loss_m"], 3), "env_held": flown["held"],
+           "env_held_late": late,
            "counts": bool(ok)}
     print(json.dumps(row), flush=True)
     return row, sol
@@ -88,11 +95,12 @@ def best_of(rows: list[dict], sols: list[oc.Solution]) -> tuple[dict | None, oc.
 
 def save_best(path: Path, vehicle, sol: oc.Solution, episode_seconds: float) -> None:
     flown = oc.fly_commands(vehicle, sol.actions.astype(np.float32), episode_seconds)
-    np.savez_compressed(path, actions=sol.actions.astype(np.float32), states=sol.states, loss_m=sol.loss_m,
-                        env_loss_m=flown["loss_m"], env_z=flown["z"], state_names=np.array(oc.STATE_NAMES))
+    np.savez_compressed(path, actions=sol.actions.astype(np.float32), states=sol.states.astype(np.float32),
+                        loss_m=sol.loss_m, env_loss_m=flown["loss_m"], env_z=flown["z"].astype(np.float32),
+                        state_names=np.array(oc.STATE_NAMES))
 
 
-GUESSES = ("shipped", "search", "nominal-commands", "nominal-states")
+GUESSES = ("shipped", "planned", "search", "nominal-commands", "nominal-states")
 
 
 def guesses(vehicle, folder: str | None, nominal: oc.Solution | None, episode_seconds: float,
@@ -101,6 +109,9 @@ def guesses(vehicle, folder: str | None, nominal: oc.Solution | None, episode_se
     out = []
     shipped = oc.record_policy(vehicle, propfail.load_policy("propfail/LoseThree-v0"), episode_seconds)
     out.append(("shipped schedule", shipped["actions"], None, shipped["loss_m"]))
+    if "planned" in which:
+        planned = oc.record_policy(vehicle, propfail.load_policy("propfail/LoseThree-v0", kind="planned"), episode_seconds)
+        out.append(("planner", planned["actions"], None, planned["loss_m"]))
     if folder is not None and "search" in which:
         sb = search_best(folder, vehicle)
         if sb is not None:
@@ -175,7 +186,7 @@ def run_vehicles(a, vehicles: list[tuple[str, propfail.Vehicle, str | None]], ep
         out["vehicles"].append(rec)
         if sol is not None:
             save_best(a.out / f"{label}.npz", veh, sol, episode_seconds)
-        (a.out / "summary.json").write_text(json.dumps({"command": a.command, **out}, indent=1))
+        (a.out / a.summary).write_text(json.dumps({"command": a.command, **out}, indent=1))
     return out
 
 
@@ -187,15 +198,15 @@ def plot_nominal(path: Path, sol: oc.Solution, known) -> None:
 
     t = np.arange(len(sol.states)) * 0.01
     fig, ax = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    ax[0].plot(t, sol.states[:, 0], label=f"optimum ({sol.loss_m:.2f} m)")
+    ax[0].plot(t, sol.states[:, oc.REDUCED["z"]], label=f"optimum ({sol.loss_m:.2f} m)")
     ax[0].plot(known["t"], known["z"], "--", label=f"known ({float(known['loss_m']):.2f} m)")
     ax[0].set_ylabel("height (m)")
     ax[0].legend()
-    f = NOMINAL.kappa_f * sol.states[:, 8] ** 2
+    f = NOMINAL.kappa_f * sol.states[:, oc.REDUCED["s"]] ** 2
     ax[1].plot(t, f, label="optimum")
     ax[1].plot(known["t"], known["thrust1"], "--", label="known")
     ax[1].set_ylabel("propeller 1 thrust (N)")
-    ax[2].plot(t, sol.states[:, 7], label="r, optimum")
+    ax[2].plot(t, sol.states[:, oc.REDUCED["r"]], label="r, optimum")
     ax[2].plot(known["t"], known["rates"][:, 2], "--", label="r, known")
     ax[2].set_ylabel("yaw rate (rad/s)")
     ax[2].set_xlabel("time since the failure (s)")
@@ -208,13 +219,15 @@ def plot_nominal(path: Path, sol: oc.Solution, known) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=["nominal", "grid", "vehicles"])
+    ap.add_argument("what", choices=["nominal", "grid", "vehicles", "report"])
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--horizons", type=float, nargs="+", default=[8.0, 10.0], help="nominal: horizons (s)")
     ap.add_argument("--horizon", type=float, default=10.0, help="grid, vehicles: the horizon (s)")
     ap.add_argument("--perturbations", type=int, default=4)
     ap.add_argument("--count", type=int, default=100)
-    ap.add_argument("--first", type=int, default=0, help="vehicles: start at this draw (to split a run)")
+    ap.add_argument("--first", type=int, default=0, help="vehicles: from this draw (to split a run over processes)")
+    ap.add_argument("--last", type=int, default=None, help="vehicles: to this draw (exclusive)")
+    ap.add_argument("--points", nargs="+", default=None, help="grid: only these points (labels m0.50_ratio0.90 ...)")
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--max-iter", type=int, default=1500)
     ap.add_argument("--no-jit", action="store_true")
@@ -223,15 +236,55 @@ def main(argv: list[str] | None = None) -> None:
     a = ap.parse_args(argv)
     a.command = "python training/experiments/spinup_optimal_control.py " + " ".join(argv if argv is not None else sys.argv[1:])
     a.out.mkdir(parents=True, exist_ok=True)
+    split = a.what == "vehicles" and (a.first or a.last is not None)
+    a.summary = f"summary_{a.first}-{a.last if a.last is not None else a.count}.json" if split else "summary.json"
+    if a.what == "grid" and a.points:
+        a.summary = f"summary_{a.points[0]}.json"
     t0 = time.perf_counter()
+    if a.what == "report":
+        report(a.out)
+        return
     if a.what == "nominal":
         out = run_nominal(a)
     elif a.what == "grid":
-        out = run_vehicles(a, [(f"m{m:.2f}_ratio{r:.2f}", _grid_vehicle(m, r), f) for m, r, f in GRID], 20.0)
+        points = [(f"m{m:.2f}_ratio{r:.2f}", _grid_vehicle(m, r), f) for m, r, f in GRID]
+        out = run_vehicles(a, [p for p in points if a.points is None or p[0] in a.points], 20.0)
     else:
-        out = run_vehicles(a, drawn_vehicles(a.count, a.seed)[a.first:], 24.0)
+        out = run_vehicles(a, drawn_vehicles(a.count, a.seed)[a.first:a.last], 24.0)
     out["wall_s"] = round(time.perf_counter() - t0, 1)
-    (a.out / "summary.json").write_text(json.dumps({"command": a.command, **out}, indent=1))
+    (a.out / a.summary).write_text(json.dumps({"command": a.command, **out}, indent=1))
+
+
+def report(folder: Path, bound_m: float = 100.0) -> dict:
+    """The vehicles' floors (every summary*.json in `folder`): the share within `bound_m` with a
+    Wilson 95 % interval, beside the planner's and the schedule's losses on the same vehicles."""
+    recs = {v["label"]: v for f in sorted(folder.glob("summary*.json")) for v in json.loads(f.read_text())["vehicles"]}
+    recs = [recs[k] for k in sorted(recs)]
+    n = len(recs)
+
+    def share(k: int) -> dict:
+        z = 1.96
+        p = k / n
+        c = (p + z * z / (2 * n)) / (1 + z * z / n)
+        h = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+        return {"count": k, "share": round(p, 4), "wilson95": [round(c - h, 4), round(c + h, 4)]}
+
+    def guess_loss(v, name):
+        return next((r["guess_loss_m"] for r in v["starts"] if r["guess"] == name), None)
+
+    floors = [v["floor_m"] for v in recs]
+    out = {"vehicles": n, "bound_m": bound_m,
+           "floor_within": share(sum(f is not None and f <= bound_m for f in floors)),
+           "floor_within_held_at_horizon": share(sum(
+               any(r["counts"] and r["env_held"] and r["env_loss_m"] <= bound_m for r in v["starts"]) for v in recs)),
+           "no_floor": sum(f is None for f in floors),
+           "median_floor_m": float(np.median([f for f in floors if f is not None])) if any(floors) else None}
+    for name in ("planner", "shipped schedule"):
+        losses = [guess_loss(v, name) for v in recs]
+        out[f"{name} within"] = share(sum(x is not None and x <= bound_m for x in losses))
+    (folder / "report.json").write_text(json.dumps(out, indent=1))
+    print(json.dumps(out, indent=1))
+    return out
 
 
 def drawn_vehicles(count: int, seed: int) -> list[tuple[str, propfail.Vehicle, None]]:

@@ -26,16 +26,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import tempfile
 import time
 
 import casadi as ca
 import gymnasium as gym
 import numpy as np
 
-from propfail import OBS, STATE
-from propfail import Vehicle
-from propfail.envs.success import ARREST
-from propfail.policies.lqr import LqrPolicy
+from .._core import Vehicle
+from .._layout import OBS, STATE
+from ..envs.success import ARREST
+from ..policies.lqr import LqrPolicy
 
 ENV_ID = "propfail/LoseThree-v0"
 #: The nominal, unperturbed hover start of `LoseThree-v0` (the start of
@@ -45,6 +47,8 @@ LEVEL_HOVER = dict(mass_scale=1.0, inertia_scale=1.0, motor_time_scale=1.0, init
 #: Names of the reduced state's entries, in order.
 STATE_NAMES = ("z", "vz", "n_x", "n_y", "n_z", "p", "q", "r", "s")
 N_STATE = len(STATE_NAMES)
+#: Column of each reduced state in a solution's `states`.
+REDUCED = {name: i for i, name in enumerate(STATE_NAMES)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -174,6 +178,11 @@ class Solution:
 _SCALE = np.array([100.0, 20.0, 1.0, 1.0, 1.0, 30.0, 30.0, 30.0, 1.0])
 
 
+#: Compiled with the system's C compiler (in a temporary directory: CasADi writes its source
+#: and objects to the working directory).
+_JIT = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
+
+
 class Solver:
     """Multiple shooting for one problem's horizon, steps and terminal set; the vehicle (its
     `_PARAMS`, periodic solution and start) is a parameter, so one solver serves many vehicles.
@@ -205,13 +214,21 @@ class Solver:
         self.lbg = np.concatenate([np.zeros(N_STATE * n), np.full(n, -np.inf), [0.0, 0.0, 0.0]])
         self.ubg = np.concatenate([np.zeros(N_STATE * n), np.zeros(n), [1.0, np.inf, np.inf]])
         nlp = {"x": ca.vertcat(ca.vec(Y), ca.vec(U), S), "f": S, "g": ca.vertcat(*g), "p": P}
-        opts = {"expand": expand, "print_time": False, **({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}} if jit else {}),
+        opts = {"expand": expand, "print_time": False, **(_JIT if jit else {}),
                 "ipopt": {"max_iter": max_iter, "print_level": print_level, "tol": 1e-8, "acceptable_tol": 1e-6,
                           "mu_strategy": "adaptive", "sb": "yes",
                           # Start on the guess (bang-bang commands sit on their bounds): a pushed-in
                           # start is another trajectory, and the dynamics are chaotic.
                           "bound_push": 1e-9, "bound_frac": 1e-9, "mu_init": mu_init}}
-        self.nlp = ca.nlpsol("spinup", "ipopt", nlp, opts)
+        if jit:
+            here = os.getcwd()
+            os.chdir(tempfile.mkdtemp(prefix="propfail_oc_"))
+            try:
+                self.nlp = ca.nlpsol("spinup", "ipopt", nlp, opts)
+            finally:
+                os.chdir(here)
+        else:
+            self.nlp = ca.nlpsol("spinup", "ipopt", nlp, opts)
 
     def solve(self, vehicle: Vehicle, guess_actions: np.ndarray, guess_states: np.ndarray | None = None) -> Solution:
         """From an initial guess of the actions (and optionally the states; else the model flown
@@ -270,19 +287,23 @@ def make_env(vehicle: Vehicle, episode_seconds: float = 20.0, num_envs: int = 1)
                         f_max=vehicle.f_max, episode_seconds=episode_seconds, **LEVEL_HOVER)
 
 
-def fly_commands(vehicle: Vehicle, actions: np.ndarray, episode_seconds: float = 20.0) -> dict:
+def fly_commands(vehicle: Vehicle, actions: np.ndarray, episode_seconds: float = 20.0,
+                 judge_s: tuple[float, ...] = ()) -> dict:
     """Flies propeller 1's commands open loop in the env, then the paper's LQR, latched at the end
     of the commands and holding the position there. Returns the altitude lost (m, the lowest height
-    below the start over the control steps), whether the evaluation's arrest rule holds at the end,
-    and the heights."""
-    venv = make_env(vehicle, episode_seconds)
+    below the start over the control steps), whether the evaluation's arrest rule holds at the
+    episode's end (`held`: flown to the end, not terminated, settled over its last 2 s), the same
+    at each of `judge_s` (s; episodes that long, `held_at`), and the heights."""
+    seconds = max((episode_seconds, *judge_s))
+    venv = make_env(vehicle, seconds)
     cfg = venv.config
     obs, _ = venv.reset(seed=0)
     z0 = float(venv.batch.states()[0, STATE["pos"]][2])
     lqr = LqrPolicy(cfg.vehicle, (2, 3, 4), cfg.control_hz)
     steps, n_cmd = cfg.max_episode_steps, len(actions)
     tail = ARREST.tail_steps(cfg.control_dt)
-    z, settled, terminated, hold = [], True, False, None
+    z, settled, hold = [], [], None
+    terminated_at = None
     for k in range(steps):
         if k < n_cmd:
             act = np.full((1, 4), -1.0, dtype=np.float32)
@@ -295,17 +316,20 @@ def fly_commands(vehicle: Vehicle, actions: np.ndarray, episode_seconds: float =
             act, _ = lqr.predict(o, episode_start=np.array([k == n_cmd]), deterministic=True)
         obs, _, te, tr, _ = venv.step(np.asarray(act, dtype=np.float32))
         z.append(float(venv.batch.states()[0, STATE["pos"]][2]) - z0)
-        if k >= steps - tail:
-            settled &= bool(ARREST.settled(obs)[0])
-        if te[0] or tr[0]:
-            terminated = bool(te[0])
+        settled.append(bool(ARREST.settled(obs)[0]))
+        if te[0] or (tr[0] and k < steps - 1):
+            terminated_at = k
             break
     venv.close()
-    z = np.array(z)
-    loss = float(-min(0.0, z.min()))
-    # Held: flown to the end, not terminated, settled by the arrest rule (whatever the loss).
-    held = (not terminated) and len(z) == steps and settled
-    return {"loss_m": loss, "held": bool(held), "terminated": terminated, "z": z}
+    z, settled = np.array(z), np.array(settled)
+
+    def held_by(t: float) -> bool:
+        # Flown to t without a termination, settled over the arrest rule's last 2 s before t.
+        end = int(round(t / cfg.control_dt))
+        return (terminated_at is None or terminated_at >= end) and len(z) >= end and bool(settled[end - tail:end].all())
+
+    return {"loss_m": float(-min(0.0, z.min())), "held": held_by(episode_seconds),
+            "held_at": {float(t): held_by(t) for t in judge_s}, "terminated": terminated_at is not None, "z": z}
 
 
 def _blend(a: Vehicle, b: Vehicle, t: float) -> Vehicle:
