@@ -99,7 +99,8 @@ class SpinUpProblem:
 
 
 #: The vehicle's numbers the solver takes as parameters (one solver serves every vehicle of a
-#: continuation), then the periodic solution's rates and attitude and the start.
+#: continuation); the NLP's parameter vector appends the periodic solution's rates and attitude,
+#: and the start enters as the bounds of the first node.
 _PARAMS = ("mass", "ixx", "iyy", "izz", "lx", "ly", "lz", "sigma_mot", "f_min", "f_max")
 
 
