@@ -303,3 +303,49 @@ def test_dagger_config_flags_must_be_bools(name):
 
     with pytest.raises(TypeError, match=name):
         DaggerConfig("propfail/MidFlightThree-v0", **{name: "yes"})
+
+
+def test_planner_expert_reads_each_env_vehicle_and_plans_once(tmp_path):
+    """The planner teacher (`expert="planner"`) is told each env's true vehicle at the plan,
+    whatever flew the burst, takes its hold and `PlanConfig` from the config, and plans every
+    hover start once: a one-round run writes a folder that `load_policy` flies."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("cma")
+    import gymnasium as gym
+
+    import propfail
+    from propfail.training.imitation import DaggerConfig, PrivilegedPlanner, _expert, dagger
+
+    spread = {"mass_scale": (0.9, 1.1), "inertia_scale": (0.9, 1.1), "f_max": (7.0, 8.0)}
+    venv = gym.make_vec("propfail/LoseThree-v0", num_envs=3, vectorization_mode="vector_entry_point", **spread)
+    cfg = DaggerConfig("propfail/LoseThree-v0", expert="planner", expert_options={"generations": 1, "popsize": 2},
+                       spin_up_hold="arrest", spin_up_options={"outer_hz": 100.0})
+    teacher = _expert(cfg, venv)
+    assert isinstance(teacher, PrivilegedPlanner) and teacher.plan.generations == 1 and teacher.hold == "arrest"
+    assert teacher.lqr.options["outer_hz"] == 100.0
+    obs, _ = venv.reset(seed=5)
+    starts = np.ones(3, bool)
+    for _ in range(12):  # a burst the teacher did not fly: all motors off
+        teacher.predict(obs, episode_start=starts)
+        obs, *_ = venv.step(-np.ones((3, 4), np.float32))
+        starts[:] = False
+    truth = [s["vehicle"] for s in venv.unwrapped.batch.__getstate__()]
+    nominal = np.asarray(teacher.vehicle.inertia_total)
+    want = [[v.mass, v.f_max, v.inertia_total[0] / nominal[0], v.inertia_total[2] / nominal[2], v.sigma_mot] for v in truth]
+    np.testing.assert_allclose(teacher.identified, want, rtol=1e-12)
+    assert sorted(teacher.plans) == [0, 1, 2]
+    assert len({round(v.f_max, 6) for v in truth}) == 3, "the spread draws three thrust limits"
+    venv.close()
+    with pytest.raises(ValueError, match="generations"):
+        _expert(DaggerConfig("propfail/LoseThree-v0", expert="planner", expert_options={"generations": -1}), venv)
+    run = DaggerConfig("propfail/LoseThree-v0", env_kwargs={"episode_seconds": 0.5}, expert="planner",
+                       expert_options={"generations": 1, "popsize": 2}, rounds=1, num_envs=2, epochs=1, batch_size=256,
+                       net_arch=[16], success="arrest")
+    folder = dagger(run, tmp_path / "p", say=lambda s: None)
+    assert "PrivilegedPlanner" in (folder / "config.yml").read_text()
+    policy = propfail.load_policy("propfail/LoseThree-v0", folder)
+    env = gym.make_vec("propfail/LoseThree-v0", num_envs=2, vectorization_mode="vector_entry_point", episode_seconds=0.5)
+    obs, _ = env.reset(seed=1)
+    act, _ = policy.predict(obs, episode_start=np.ones(2, bool))
+    assert act.shape == (2, 4) and np.isfinite(act).all()
+    env.close()

@@ -101,6 +101,36 @@ propfail/LoseThree-v0:
          env_kwargs: {start_yaw_rate: [8.0, 20.0]}}
       - {name: yawing_fast, generations: 200, open_loop: false, init: {handover_rate_error: 16.0},
          env_kwargs: {start_yaw_rate: [20.0, 35.0]}}
+  # A network by DAgger from the planner told each vehicle (PrivilegedPlanner: every hover start
+  # planned once at 0.1 s, 16 x 60 model episodes; the labels are the planned law's feedback on
+  # whatever state the flight reaches; yawing starts fly the schedule). The evaluation rows'
+  # conditions side by side: the task's hover twice, the vehicle spread twice, yawing starts;
+  # MidFlightThree's features (clocks from the failure, the arrest point, fine copies).
+  dagger:
+    expert: planner
+    expert_options: {}
+    success: arrest
+    rounds: 14
+    num_envs: 80
+    beta: 0.5
+    net_arch: [256, 256]
+    epochs: 4
+    batch_size: 4096
+    learning_rate: 3.0e-4
+    failure_weight: 10.0
+    failure_window: 2.0
+    features: {history: 2, integral_band: 3.0, integral_limit: 3.0, clock_max: 3.0, clock_thrust: 0.3, arrest_point: true,
+               fine_tau: 0.5}
+    spin_up_hold: arrest
+    spin_up_handover: orbit
+    spin_up_options: {orbit_filter: false, outer_hz: 100.0}
+    quiet_off_motors: true
+    conditions:
+      - {}
+      - {}
+      - {mass_scale: [0.9, 1.1], inertia_scale: [0.9, 1.1], f_max: [7.0, 8.0]}
+      - {mass_scale: [0.9, 1.1], inertia_scale: [0.9, 1.1], f_max: [7.0, 8.0]}
+      - {start_yaw_rate: [10.0, 35.0]}
 
 # Position hold after losing one (propeller 4) or two opposing (2, 4) propellers at a hover
 # 10 m up. The LoseThree lessons (shaping that can cancel the alive bonus, a larger crash

@@ -29,7 +29,7 @@ from ..policies.observation import env_config
 from .export_network import export_network
 from .runs import write_json, write_yaml
 from ..policies.learned import NORM_FILE, NORM_PICKLE, norm_stats, read_normalizer, save_norm_stats
-from ..policies.spinup import DetectedSpinUp, folder as spin_up_folder
+from ..policies.spinup import DetectedSpinUp, PlanConfig, PlannedSpinUp, folder as spin_up_folder
 
 __all__ = ["DaggerConfig", "dagger", "train"]
 
@@ -62,7 +62,10 @@ class DaggerConfig:
     #: "recovery": the RecoveryController told the truth; "indi": the IndiController told the
     #: truth (the teacher for field conditions: wind, latency, thrust loss); "spin-up": the
     #: RecoveryController until three are down,
-    #: then the shipped searched spin-up schedule (`DetectedSpinUp`), for MidFlightThree-v0.
+    #: then the shipped searched spin-up schedule (`DetectedSpinUp`), for MidFlightThree-v0;
+    #: "planner": `PlannedSpinUp` told each env's vehicle (`PrivilegedPlanner`), for LoseThree-v0,
+    #: `expert_options` its `PlanConfig`: every hover start planned once, at 0.1 s, and its
+    #: labels the planned law's feedback on whatever state the flight reaches.
     expert: str = "recovery"
     #: The spin-up expert's hold after its hand-over to the LQR (`SpinUpPolicy.hold`): "position"
     #: (where the hand-over happened, as the shipped schedule), "velocity" (zero position error) or
@@ -143,8 +146,41 @@ class PrivilegedIndi(IndiController):
     switch_to = PrivilegedRecovery.switch_to
 
 
+class PrivilegedPlanner(PlannedSpinUp):
+    """`PlannedSpinUp` told each env's vehicle: at the plan it reads the env's true mass, thrust
+    limit, inertias and motor instead of identifying them from the burst, which a student may
+    have flown (the identification assumes full thrust). `switch_to` is there for DAgger's
+    rollout: the lost set is known (LoseThree-v0), nothing to switch."""
+
+    def __init__(self, *args: Any, venv: Any, **kwargs: Any):
+        super().__init__(*args, **kwargs)
+        self._venv = venv
+
+    @classmethod
+    def for_vec(cls, venv: Any, plan: PlanConfig, **options: Any) -> "PrivilegedPlanner":
+        """The teacher for the vector env `venv` (`PlannedSpinUp.for_env`'s checks and schedule)."""
+        base = PlannedSpinUp.for_env(venv, plan=plan)
+        return cls(base.schedule, base.env_config, plan, venv=venv, **options)
+
+    def switch_to(self, lost_bits: np.ndarray) -> None:
+        pass
+
+    def _identify(self, envs: np.ndarray, x0: np.ndarray, f1_now: np.ndarray) -> np.ndarray:
+        slots = self._venv.unwrapped.batch.__getstate__()
+        nominal = np.asarray(self.vehicle.inertia_total, dtype=np.float64)
+        rows = []
+        for e in envs:
+            v = slots[int(e)]["vehicle"]
+            inertia = np.asarray(v.inertia_total, dtype=np.float64) / nominal
+            rows.append([v.mass, v.f_max, inertia[0], inertia[2], v.sigma_mot])
+        return np.asarray(rows, dtype=np.float64).reshape(len(envs), 5)
+
+
 def _expert(cfg: "DaggerConfig", venv: Any) -> Any:
     """The labelling expert of `cfg.expert` for `venv`."""
+    if cfg.expert == "planner":
+        return PrivilegedPlanner.for_vec(venv, PlanConfig(**cfg.expert_options), hold=cfg.spin_up_hold,
+                                         handover=cfg.spin_up_handover, **cfg.spin_up_options)
     if cfg.expert == "indi":
         return PrivilegedIndi.for_env(venv, **cfg.expert_options)
     recovery = PrivilegedRecovery.for_env(venv, **{"thrust_model": "obs", **cfg.expert_options})
@@ -156,7 +192,7 @@ def _expert(cfg: "DaggerConfig", venv: Any) -> Any:
         spin_up = spin_up if cfg.spin_up_inertia_bands else spin_up.without_bands()
         return DetectedSpinUp(recovery, spin_up.with_hold(cfg.spin_up_hold, cfg.spin_up_handover, **cfg.spin_up_options),
                               after_pair=cfg.spin_up_after_pair)
-    raise ValueError(f"expert: expected 'recovery', 'indi' or 'spin-up', got {cfg.expert!r}")
+    raise ValueError(f"expert: expected 'recovery', 'indi', 'spin-up' or 'planner', got {cfg.expert!r}")
 
 
 def _lost_bits(failure_time: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -409,8 +445,10 @@ def _write(out: Path, model: Any, norm: _Normalizer, feats: HistoryFeatures, cfg
         "env_kwargs": dict(cfg.env_kwargs), "features": {"kind": "history", **feats.settings()},
         "dagger": asdict(cfg), "expert": {"name": {"recovery": "RecoveryController told the truth (PrivilegedRecovery)",
                                                    "spin-up": "DetectedSpinUp over PrivilegedRecovery",
-                                                   "indi": "IndiController told the truth (PrivilegedIndi)"}.get(cfg.expert, cfg.expert),
-                                          "options": {"thrust_model": "obs", **cfg.expert_options}},
+                                                   "indi": "IndiController told the truth (PrivilegedIndi)",
+                                                   "planner": "PlannedSpinUp told the vehicle (PrivilegedPlanner)"}.get(cfg.expert, cfg.expert),
+                                          "options": dict(cfg.expert_options) if cfg.expert == "planner"
+                                          else {"thrust_model": "obs", **cfg.expert_options}},
     })
     write_json(out / "summary.json", {"rounds": log, "wall_s": round(wall_s, 1)})
 

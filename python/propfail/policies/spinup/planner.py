@@ -170,20 +170,24 @@ class PlannedSpinUp(SpinUpPolicy):
     `identified` holds per env (mass kg, f_max N, I_xx scale, I_zz scale, motor time constant s)
     once read, `plans` what was planned."""
 
-    def __init__(self, schedule: SpinUpLaw | SpinUpSchedule, config: Any, plan: PlanConfig = PlanConfig()):
+    def __init__(self, schedule: SpinUpLaw | SpinUpSchedule, config: Any, plan: PlanConfig = PlanConfig(), hold: str = "position",
+                 handover: str = "orbit", **lqr_options: Any):
         if not isinstance(plan, PlanConfig):
             raise TypeError(f"plan: expected a PlanConfig, got {type(plan).__name__}")
-        super().__init__(schedule, config.vehicle, config.control_hz)
+        # `hold`, `handover` and the LQR options are `SpinUpPolicy`'s; the model flights that
+        # choose the plan fly them too
+        super().__init__(schedule, config.vehicle, config.control_hz, hold=hold, handover=handover, **lqr_options)
         self.plan, self.env_config = plan, config
         self._n_id = int(round(ADAPT_S / self.dt))
 
     @classmethod
     def for_env(cls, env: Any, schedule: SpinUpLaw | SpinUpSchedule | None = None,  # type: ignore[override]
-                plan: PlanConfig = PlanConfig()) -> "PlannedSpinUp":
+                plan: PlanConfig = PlanConfig(), **options: Any) -> "PlannedSpinUp":
         """For a LoseThree-v0-like env: propellers 2-4 lost at t = 0, exact observations, and no
         randomisation the model does not identify (mass, inertia, f_max and the motor time
         constant may vary).
-        `schedule`: None, the shipped searched one."""
+        `schedule`: None, the shipped searched one; `options`: `hold`, `handover` and LQR options
+        as `SpinUpPolicy` takes them."""
         cfg = env_config(env)
         kw = cfg.kwargs()
         needs = {"lost": (tuple(sorted(cfg.lost)), LOST), "failure_time": (cfg.failure_time, 0.0), "failures": (kw["failures"], None),
@@ -198,7 +202,7 @@ class PlannedSpinUp(SpinUpPolicy):
                                  f"the env has {got!r}")
         if schedule is None:
             schedule = SpinUpSchedule.load(kind_dir("propfail/LoseThree-v0", "searched") / "policy.json")
-        return cls(schedule, cfg, plan)
+        return cls(schedule, cfg, plan, **options)
 
     def _allocate(self, n: int) -> None:
         super()._allocate(n)
@@ -374,7 +378,8 @@ class PlannedSpinUp(SpinUpPolicy):
         cache = self.__dict__.setdefault("_flight_controllers", {})
         rows = [core_law(law) for law in laws]
         if n not in cache:
-            cache[n] = SpinUpController(self.vehicle, self.dt, rows, nominal_thrust_reading(self.vehicle), each=1)
+            cache[n] = SpinUpController(self.vehicle, self.dt, rows, nominal_thrust_reading(self.vehicle), each=1, hold=self.hold,
+                                        handover=self.handover, **self._lqr_options)
         else:
             cache[n].set_population(rows)
         return cache[n]
