@@ -349,3 +349,55 @@ def test_planner_expert_reads_each_env_vehicle_and_plans_once(tmp_path):
     act, _ = policy.predict(obs, episode_start=np.ones(2, bool))
     assert act.shape == (2, 4) and np.isfinite(act).all()
     env.close()
+
+
+def test_residual_on_the_schedule_flies_the_schedule_at_zero_and_after_its_hand_over(tmp_path):
+    """`ResidualSpinUp`: a zero correction flies the schedule bit for bit; a label maps back to
+    the expert's action; once the schedule has handed over, the schedule alone flies. A residual
+    DAgger run (`residual_scale`) writes its base schedule beside the network and loads with it."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("cma")
+    import gymnasium as gym
+
+    import propfail
+    from propfail.policies.learned import BASE_SCHEDULE_FILE, ResidualSpinUp
+    from propfail.training.imitation import DaggerConfig, dagger
+
+    shipped = propfail.load_policy("propfail/LoseThree-v0", kind="searched")
+    res = ResidualSpinUp(shipped.schedule, shipped.vehicle, 100.0, scale=2.0)
+    ref = propfail.load_policy("propfail/LoseThree-v0", kind="searched")
+    env = gym.make_vec("propfail/LoseThree-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    obs, _ = env.reset(seed=11)
+    starts = np.ones(3, bool)
+    rng = np.random.default_rng(0)
+    handed = np.zeros(3, bool)
+    for _ in range(1500):
+        base, over = res.base_action(obs, episode_start=starts)
+        want, _ = ref.predict(obs, episode_start=starts)
+        np.testing.assert_array_equal(res.combine(base, over, np.zeros((3, 4), np.float32)), want)
+        expert = np.clip(base + rng.normal(0.0, 0.3, base.shape), -1.0, 1.0).astype(np.float32)
+        back = res.combine(base, np.zeros(3, bool), res.label(expert, base))
+        np.testing.assert_allclose(back, expert, atol=1e-6)
+        np.testing.assert_array_equal(res.combine(base, np.ones(3, bool), np.ones((3, 4), np.float32)), base)
+        handed |= over
+        obs, _, term, trunc, _ = env.step(want)
+        starts = term | trunc
+    env.close()
+    assert handed.all(), "the schedule hands over to its LQR within 15 s of a hover start"
+    with pytest.raises(ValueError, match="scale"):
+        ResidualSpinUp(shipped.schedule, shipped.vehicle, 100.0, scale=0.0)
+    run = DaggerConfig("propfail/LoseThree-v0", env_kwargs={"episode_seconds": 0.5}, expert="planner",
+                       expert_options={"generations": 1, "popsize": 2}, rounds=2, num_envs=2, epochs=1, batch_size=256,
+                       net_arch=[16], success="arrest", residual_scale=2.0)
+    folder = dagger(run, tmp_path / "r", say=lambda s: None)
+    assert (folder / BASE_SCHEDULE_FILE).is_file()
+    policy = propfail.load_policy("propfail/LoseThree-v0", folder)
+    assert policy.spin_up_residual is not None and policy.spin_up_residual.scale == 2.0
+    env = gym.make_vec("propfail/LoseThree-v0", num_envs=2, vectorization_mode="vector_entry_point", episode_seconds=0.5)
+    obs, _ = env.reset(seed=2)
+    act, _ = policy.predict(obs, episode_start=np.ones(2, bool))
+    assert act.shape == (2, 4) and np.isfinite(act).all()
+    env.close()
+    (folder / BASE_SCHEDULE_FILE).unlink()
+    with pytest.raises(FileNotFoundError, match=BASE_SCHEDULE_FILE):
+        propfail.load_policy("propfail/LoseThree-v0", folder)

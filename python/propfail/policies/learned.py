@@ -36,11 +36,12 @@ from .handover import LatchedHandover
 from .lqr import LqrPolicy
 from .network import NetworkWeights
 from .observation import _numbers, as_obs_batch, episode_mask, up_in_body
-from .paths import PolicyFolderError
+from .paths import PolicyFolderError, folder_env
 from .sb3_model import load_model
+from .spinup import SpinUpSchedule, SpinUpPolicy
 from ..envs import build_config
 
-__all__ = ["ObsNormalizer", "ResidualLqr", "LearnedPolicy", "NORM_FILE", "NORM_PICKLE", "norm_stats", "save_norm_stats",
+__all__ = ["ObsNormalizer", "ResidualLqr", "ResidualSpinUp", "LearnedPolicy", "NORM_FILE", "NORM_PICKLE", "norm_stats", "save_norm_stats",
            "read_norm_stats", "check_norm_stats", "read_normalizer"]
 
 #: The normalisation statistics of a policy folder, without pickle (`save_norm_stats`).
@@ -344,6 +345,48 @@ class ResidualLqr(EnvMemory):
         return np.clip(np.asarray(base, dtype=np.float32) + res, -1.0, 1.0)
 
 
+#: The file of a residual-on-schedule folder that holds its base schedule (`ResidualSpinUp`).
+BASE_SCHEDULE_FILE = "base_schedule.json"
+
+
+class ResidualSpinUp(EnvMemory):
+    """The action map of a network trained as a correction to a three-lost spin-up schedule:
+    env action = clip(schedule + `scale` * a, -1, 1) until the schedule hands over to its LQR,
+    then the schedule (its LQR and hold) alone. The schedule is the folder's own copy
+    (`BASE_SCHEDULE_FILE`, the one the network was trained on), flown on the env's vehicle and
+    rate; it keeps memory per env (phase, readings, the hand-over latch), so pass `episode_start`.
+    Used both in training (`propfail.training.imitation`) and by `LearnedPolicy`."""
+
+    def __init__(self, schedule: SpinUpSchedule, vehicle: Any, control_hz: float, scale: float = 2.0):
+        super().__init__()
+        if not isinstance(schedule, SpinUpSchedule):
+            raise TypeError(f"schedule: expected a SpinUpSchedule, got {type(schedule).__name__}")
+        self.scale = arguments.real_number("scale", scale)
+        if not (math.isfinite(self.scale) and self.scale > 0.0):
+            raise ValueError(f"scale: must be finite and > 0, got {scale!r}")
+        self.base = SpinUpPolicy(schedule, vehicle, control_hz)
+
+    def _allocate(self, n: int) -> None:
+        pass  # the base schedule starts its own memory on its first call
+
+    def _restart(self, mask: np.ndarray) -> None:
+        pass  # ... and restarts it from `episode_start`
+
+    def base_action(self, obs: np.ndarray, episode_start: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """The schedule's actions (N, 4) for raw obs (N, 26) and which envs it has handed over."""
+        b, _ = self.base.predict(obs, episode_start=episode_start)
+        return np.asarray(b, dtype=np.float32), self.base.handed_over
+
+    def combine(self, base: np.ndarray, handed_over: np.ndarray, residual: np.ndarray) -> np.ndarray:
+        """The env actions from the base's and the network's (both (N, 4))."""
+        flown = np.clip(base + self.scale * np.asarray(residual, dtype=np.float32), -1.0, 1.0)
+        return np.where(handed_over[:, None], base, flown).astype(np.float32)
+
+    def label(self, expert: np.ndarray, base: np.ndarray) -> np.ndarray:
+        """The network's target for an expert's action: (expert - base) / scale in [-1, 1]."""
+        return np.clip((np.asarray(expert, dtype=np.float32) - base) / self.scale, -1.0, 1.0)
+
+
 class LearnedPolicy(Policy):
     """A trained network plus its observation normalisation, with `LqrPolicy`'s call shape.
 
@@ -373,11 +416,23 @@ class LearnedPolicy(Policy):
         self.algo: str = config.get("algo", "")
         res = config.get("residual")
         self.residual: ResidualLqr | None = None
+        #: With `config["residual"]["base"] == "spin-up"`: the correction to the folder's schedule.
+        self.spin_up_residual: ResidualSpinUp | None = None
         if res:
-            if res.get("base", "lqr") != "lqr":
-                raise ValueError(f"config residual.base: only 'lqr' is known, got {res.get('base')!r}")
-            self.residual = ResidualLqr(config["env_kwargs"], scale=res.get("scale", 2.0), handover=res.get("handover"),
-                                        **(res.get("lqr_options") or {}))
+            if res.get("base", "lqr") == "spin-up":
+                # flown on the task's nominal vehicle, as the schedule's own folder flies it
+                env = folder_env(path, config, self.env_id)
+                try:
+                    task = env.unwrapped.config
+                finally:
+                    env.close()
+                self.spin_up_residual = ResidualSpinUp(SpinUpSchedule.load(path / BASE_SCHEDULE_FILE), task.vehicle, task.control_hz,
+                                                       scale=res.get("scale", 2.0))
+            elif res.get("base", "lqr") != "lqr":
+                raise ValueError(f"config residual.base: 'lqr' or 'spin-up', got {res.get('base')!r}")
+            else:
+                self.residual = ResidualLqr(config["env_kwargs"], scale=res.get("scale", 2.0), handover=res.get("handover"),
+                                            **(res.get("lqr_options") or {}))
         #: The network's input map (`config["features"]`, e.g. `{"kind": "history", ...}`), or None:
         #: the normalised observation itself.
         self.features: HistoryFeatures | None = None
@@ -440,6 +495,13 @@ class LearnedPolicy(Policy):
             self.residual.lqr._check_obs(obs)
 
     def _act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
+        if self.spin_up_residual is not None:
+            base, handed_over = self.spin_up_residual.base_action(obs, episode_start=starts)
+            actions, state = self._network_act(obs, state, starts, deterministic)
+            return self.spin_up_residual.combine(base, handed_over, actions), state
+        return self._network_act(obs, state, starts, deterministic)
+
+    def _network_act(self, obs: np.ndarray, state: Any, starts: np.ndarray, deterministic: bool):
         if self._net is not None:  # the whole decision in the core, the residual's LQR included
             o = np.ascontiguousarray(obs, dtype=np.float32)
             if deterministic:

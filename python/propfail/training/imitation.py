@@ -28,7 +28,8 @@ from ..policies.features import HistoryFeatures
 from ..policies.observation import env_config
 from .export_network import export_network
 from .runs import write_json, write_yaml
-from ..policies.learned import NORM_FILE, NORM_PICKLE, norm_stats, read_normalizer, save_norm_stats
+from ..policies.learned import (BASE_SCHEDULE_FILE, NORM_FILE, NORM_PICKLE, ResidualSpinUp, norm_stats, read_normalizer,
+                                save_norm_stats)
 from ..policies.spinup import DetectedSpinUp, PlanConfig, PlannedSpinUp, folder as spin_up_folder
 
 __all__ = ["DaggerConfig", "dagger", "train"]
@@ -109,6 +110,11 @@ class DaggerConfig:
     #: inside of that bound as an error: the flown action is clipped, so anything beyond flies
     #: the label. False: plain squared error, which pulls such predictions back inside.
     one_sided_at_bounds: bool = False
+    #: > 0: the network learns a correction to the shipped spin-up schedule (`ResidualSpinUp`):
+    #: flown = clip(schedule + `residual_scale` * network, -1, 1), the schedule alone once it has
+    #: handed over to its LQR; the labels are (expert - schedule) / `residual_scale` in [-1, 1],
+    #: and the steps after the schedule's hand-over weigh nothing. Three lost (LoseThree-v0).
+    residual_scale: float = 0.0
     torch_threads: int = 1
     clip_obs: float = 10.0
     #: Conditions flown side by side: each entry is a dict of env keywords over `env_id`'s and
@@ -254,7 +260,7 @@ class _Normalizer:
 
 
 def _rollout(venv, expert: Any, feats: HistoryFeatures, act: Callable[[np.ndarray], np.ndarray] | None,
-             expert_flies: np.ndarray, seed: int, cfg: DaggerConfig) -> dict[str, np.ndarray]:
+             expert_flies: np.ndarray, seed: int, cfg: DaggerConfig, residual: ResidualSpinUp | None = None) -> dict[str, np.ndarray]:
     """One episode of every env (reset together, same-step autoreset: an env that crashes starts
     again and keeps flying until the first episode of the slowest ends). Returns the features,
     the expert's labels, the sample weights and per env the final position error, whether
@@ -286,13 +292,19 @@ def _rollout(venv, expert: Any, feats: HistoryFeatures, act: Callable[[np.ndarra
         if not starts.all():
             getattr(expert, "recovery", expert).switch_to(np.where(starts, 0, _lost_bits(ft, t - cfg.label_delay)))
         label, _ = expert.predict(obs, episode_start=starts)
-        a = label if act is None else np.where(expert_flies[:, None], label, act(x))
+        t_fail = np.min(ft, axis=1)
+        w = np.where((t >= t_fail) & (t < t_fail + cfg.failure_window), cfg.failure_weight, 1.0)
+        if residual is None:
+            a = label if act is None else np.where(expert_flies[:, None], label, act(x))
+        else:  # the network's part of a correction to the schedule; nothing after its hand-over
+            base, handed_over = residual.base_action(obs, episode_start=starts)
+            a = label if act is None else np.where(expert_flies[:, None], label, residual.combine(base, handed_over, act(x)))
+            label = residual.label(label, base)
+            w = np.where(handed_over, 0.0, w)
         # DART (Laskey et al. 2017): noise on what is flown, not on the labels, widens the states
         # the expert is asked about to those near its path that a student's errors lead to.
         noisy = np.clip(a + cfg.action_noise * noise.standard_normal(a.shape), -1.0, 1.0)
         a = np.where(a < quiet_below, a, noisy)
-        t_fail = np.min(ft, axis=1)
-        w = np.where((t >= t_fail) & (t < t_fail + cfg.failure_window), cfg.failure_weight, 1.0)
         xs.append(x)
         ys.append(label)
         ws.append(w)
@@ -342,6 +354,7 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
              for env_id, kw, n in groups]
     venv = venvs[0]
     experts = [_expert(cfg, v) for v in venvs]
+    residuals = [_residual(cfg, v) for v in venvs]
     feats = HistoryFeatures(env_config(venv).control_hz, **cfg.features)
     group_feats = [feats] + [HistoryFeatures(env_config(v).control_hz, **cfg.features) for v in venvs[1:]]
     model = PPO("MlpPolicy", _spaces_env(feats.size), seed=cfg.seed, device="cpu",
@@ -371,10 +384,10 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
         if cfg.init_from is None:
             flies[: int(round(cfg.beta ** r * cfg.num_envs))] = True
         parts, start = [], 0
-        for g, (v, ex, fe) in enumerate(zip(venvs, experts, group_feats)):
+        for g, (v, ex, fe, res) in enumerate(zip(venvs, experts, group_feats, residuals)):
             fl = flies[start:start + v.num_envs]
             start += v.num_envs
-            parts.append(_rollout(v, ex, fe, None if not (~fl).any() else act, fl, cfg.seed * 1000 + r + 100_000 * g, cfg))
+            parts.append(_rollout(v, ex, fe, None if not (~fl).any() else act, fl, cfg.seed * 1000 + r + 100_000 * g, cfg, res))
         roll = parts[0] if len(parts) == 1 else {k: np.concatenate([q[k] for q in parts]) for k in parts[0]}
         if norm is None:
             norm = _Normalizer(roll["x"], cfg.clip_obs, feats.typical_scale())
@@ -412,6 +425,14 @@ def dagger(cfg: DaggerConfig, out: str | Path, say: Callable[[str], None] = prin
     return out
 
 
+def _residual(cfg: DaggerConfig, venv: Any) -> ResidualSpinUp | None:
+    """The schedule the network corrects (`residual_scale` > 0): the shipped one, as it flies."""
+    if cfg.residual_scale <= 0.0:
+        return None
+    shipped = spin_up_folder.shipped()
+    return ResidualSpinUp(shipped.schedule, shipped.vehicle, 1.0 / shipped.dt, scale=cfg.residual_scale)
+
+
 def _condition_groups(cfg: DaggerConfig) -> list[tuple[str, dict[str, Any], int]]:
     """(env id, keywords, envs) per condition of `cfg.conditions` (`env_id` alone without any),
     `num_envs` split as evenly as it goes, the first groups taking the remainder."""
@@ -440,9 +461,13 @@ def _write(out: Path, model: Any, norm: _Normalizer, feats: HistoryFeatures, cfg
         wr = csv.DictWriter(f, fieldnames=list(log[0]))
         wr.writeheader()
         wr.writerows(log)
+    residual = {}
+    if cfg.residual_scale > 0.0:
+        spin_up_folder.shipped().schedule.save(out / BASE_SCHEDULE_FILE)
+        residual = {"residual": {"base": "spin-up", "scale": float(cfg.residual_scale)}}
     write_yaml(out / "config.yml", {
         "env_id": cfg.env_id, "algo": "ppo", "seed": cfg.seed, "imitation": "dagger",
-        "env_kwargs": dict(cfg.env_kwargs), "features": {"kind": "history", **feats.settings()},
+        "env_kwargs": dict(cfg.env_kwargs), "features": {"kind": "history", **feats.settings()}, **residual,
         "dagger": asdict(cfg), "expert": {"name": {"recovery": "RecoveryController told the truth (PrivilegedRecovery)",
                                                    "spin-up": "DetectedSpinUp over PrivilegedRecovery",
                                                    "indi": "IndiController told the truth (PrivilegedIndi)",
