@@ -32,6 +32,8 @@ TINY = {
     "ppo": {"n_steps": 64, "batch_size": 64, "n_epochs": 1, "policy_kwargs": {"net_arch": [16, 16]}, "curriculum": None},
     "sac": {"learning_starts": 128, "batch_size": 32, "buffer_size": 2000, "policy_kwargs": {"net_arch": [16, 16]},
             "curriculum": None},
+    "td3": {"learning_starts": 128, "batch_size": 32, "buffer_size": 2000, "policy_kwargs": {"net_arch": [16, 16]},
+            "curriculum": None, "noise_type": "normal", "noise_std": 0.1},
     # A correction to the LQR, with a two-stage curriculum (the LoseThree recipe in miniature).
     "ppo-residual": {"n_steps": 64, "batch_size": 64, "n_epochs": 1, "policy_kwargs": {"net_arch": [16, 16]},
                      "residual": {"base": "lqr", "scale": 2.0, "penalty": 0.2},

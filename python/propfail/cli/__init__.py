@@ -82,7 +82,7 @@ COMMANDS: dict[str, tuple[str, Callable[[list[str], str], int]]] = {
     "evaluate": ("LQR baseline vs the shipped learned policies on the seeded scenarios (the main job)", _evaluate),
     "paper": ("the paper's numbers next to ours, and the Fig. 3 plot", _paper),
     "animate": ("an episode as an animation (propfail.render; the render extra)", _animate),
-    "train": ("train a policy: PPO/SAC (SB3) or the CMA-ES spin-up search (the train extra)", _train),
+    "train": ("train a policy: PPO/SAC/TD3 (SB3) or the CMA-ES spin-up search (the train extra)", _train),
     "sweep": ("seeds x hyperparameters as Ray Tune trials of train, and their summary table (the sweep extra)", _sweep),
     "bench": ("throughput of the envs against a plain-numpy RK4", _bench),
     "benchmark": ("the benchmark protocol: train from scratch over seeds, score, IQM with intervals (the benchmark extra)",

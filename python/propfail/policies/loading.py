@@ -15,7 +15,7 @@ from .learned import NORM_FILE, NORM_PICKLE, LearnedPolicy, read_normalizer
 from .network import NETWORK_FILE, model_source, read_network
 from .paths import (KINDS, POLICY_ENV_VAR, POLICY_ROOT, PolicyFolderError, check_env_id, folder_env_kwargs, kind_dir, policy_dir, policy_root,
                     read_yaml, unknown_id_message)
-from .sb3_model import load_model
+from .sb3_model import SB3_ALGOS, load_model
 from .recovery import folder as recovery_folder
 from .spinup import folder as spin_up_folder
 
@@ -23,7 +23,7 @@ __all__ = ["POLICY_ROOT", "POLICY_ENV_VAR", "KINDS", "PolicyFolderError", "polic
 
 #: The algorithms of a policy folder's `config.yml`: SB3's, the spin-up search's, and a fitted
 #: `RecoveryController`'s.
-ALGOS = ("ppo", "sac", "cmaes", recovery_folder.ALGO)
+ALGOS = (*SB3_ALGOS, "cmaes", recovery_folder.ALGO)
 
 #: The `config.yml` entries `load_policy` reads, and the types each may have.
 _CONFIG_TYPES: dict[str, tuple[type, ...]] = {"env_id": (str,), "algo": (str,), "env_kwargs": (dict, type(None)),
@@ -40,7 +40,7 @@ def load_policy(env_id: str, path: str | os.PathLike | None = None, kind: str | 
     conditions one at a time (RESULTS.md, "Field conditions").
 
     An SB3 folder (`model.zip`, `vecnormalize.npz`, `config.yml`) gives a `LearnedPolicy` (loaded
-    on CPU; PPO or SAC from `config.yml`; needs the `train` extra, else an ImportError saying
+    on CPU; PPO, SAC or TD3 from `config.yml`; needs the `train` extra, else an ImportError saying
     `pip install "propfail[train]"`); a policy-search folder (`policy.json`, `config.yml` with
     algo `cmaes`) gives a `propfail.policies.spinup.SpinUpPolicy`; a controller folder
     (`config.yml` with algo `recovery`, from `propfail airframe fit`) a `RecoveryController` with

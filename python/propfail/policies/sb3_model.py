@@ -34,8 +34,11 @@ from gymnasium import spaces
 
 from .paths import PolicyFolderError
 
-__all__ = ["SafeUnpickler", "TRAIN_EXTRA", "import_algorithms", "safe_custom_objects", "load_model"]
+__all__ = ["SafeUnpickler", "SB3_ALGOS", "TRAIN_EXTRA", "import_algorithms", "safe_custom_objects", "load_model"]
 
+#: The SB3 algorithms a policy folder may name (its `config.yml`'s `algo`): trained by
+#: `training/train.py` and flown by `load_policy`.
+SB3_ALGOS = ("ppo", "sac", "td3")
 #: What to install for a learned policy.
 TRAIN_EXTRA = 'pip install "propfail[train]"'
 
@@ -165,17 +168,17 @@ def safe_custom_objects(path: str | Path) -> dict[str, Any]:
 
 
 def import_algorithms(folder: Path) -> dict[str, Any]:
-    """SB3's PPO and SAC by name, or an ImportError saying what to install."""
+    """SB3's algorithms of `SB3_ALGOS` by name, or an ImportError saying what to install."""
     try:
-        from stable_baselines3 import PPO, SAC
+        from stable_baselines3 import PPO, SAC, TD3
     except ImportError as e:
         raise ImportError(f"the learned policy in {folder} needs stable-baselines3 and torch, which this install lacks "
                           f"({e}): {TRAIN_EXTRA}") from e
-    return {"ppo": PPO, "sac": SAC}
+    return {"ppo": PPO, "sac": SAC, "td3": TD3}
 
 
 def load_model(path: str | Path, algo: str) -> Any:
-    """The SB3 model of `algo` ("ppo" or "sac") in the zip `path`, on CPU, without running code
+    """The SB3 model of `algo` (one of `SB3_ALGOS`) in the zip `path`, on CPU, without running code
     from the file (`safe_custom_objects`); an archive SB3 cannot read is a `PolicyFolderError`."""
     path = Path(path)
     classes = import_algorithms(path.parent)

@@ -1,4 +1,4 @@
-"""Trains a Stable-Baselines3 agent (PPO or SAC) or searches the three-lost spin-up law (CMA-ES)
+"""Trains a Stable-Baselines3 agent (PPO, SAC or TD3) or searches the three-lost spin-up law (CMA-ES)
 on a propfail task: the arguments and dispatch of `training/train.py`.
 
     python training/train.py --env-id propfail/LoseThree-v0 --algo ppo --seed 0
@@ -37,16 +37,17 @@ from . import imitation, search
 from .hyperparams import (DEFAULT_HYPERPARAMS, SCRIPT_KEYS, algorithms, curriculum_stages, load_hyperparams, merge_env_kwargs,
                           read_table, rollout_steps)
 from .runs import RUNS_ROOT, env_name, ship, write_yaml
+from ..policies.sb3_model import SB3_ALGOS
 
 __all__ = ["Args", "ALGOS", "SEED_LIMIT", "parse_args", "check_args", "main", "start_run", "run_folder"]
 
 #: The algorithms (which env ids take which: the hyperparameter file's entries).
-ALGOS = ("ppo", "sac", "cmaes", "dagger")
-#: Train seeds are in [0, 2**31): numpy's global seed (PPO, SAC) and CMA-ES's take < 2**32, and
+ALGOS = (*SB3_ALGOS, "cmaes", "dagger")
+#: Train seeds are in [0, 2**31): numpy's global seed (SB3's algorithms) and CMA-ES's take < 2**32, and
 #: the envs, the stages and the regimes add their offsets to it.
 SEED_LIMIT = 2**31
 #: What a `--trained-agent` folder must hold, by algorithm.
-TRAINED_AGENT_FILES = {"ppo": ("model.zip",), "sac": ("model.zip",), "dagger": ("model.zip",), "cmaes": ("policy.json",)}
+TRAINED_AGENT_FILES = {**{a: ("model.zip",) for a in SB3_ALGOS}, "dagger": ("model.zip",), "cmaes": ("policy.json",)}
 
 
 @dataclass
@@ -54,7 +55,7 @@ class Args:
     env_id: str = "propfail/LoseThree-v0"
     """the id of the task"""
     algo: str = "ppo"
-    """the algorithm: `ppo`, `sac`, `cmaes` (policy search over `propfail.policies.spinup.law`'s law, three lost only), or
+    """the algorithm: `ppo`, `sac`, `td3`, `cmaes` (policy search over `propfail.policies.spinup.law`'s law, three lost only), or
     `dagger` (imitation of the `RecoveryController` by a network, `propfail.training.imitation`); an id takes those
     the hyperparameter file has an entry for"""
     total_steps: int | None = None
@@ -103,7 +104,7 @@ def env_ids() -> list[str]:
 
 def _help_notes() -> tuple[str, str]:
     """From the package's file: the algorithms each id takes, and the smallest budget (one
-    rollout per curriculum stage, at the file's n_envs) of the ids with their own PPO/SAC entry."""
+    rollout per curriculum stage, at the file's n_envs) of the ids with their own SB3 entry."""
     try:
         table = read_table(DEFAULT_HYPERPARAMS)
     except (OSError, ValueError):  # pragma: no cover - the package's own file
@@ -111,12 +112,12 @@ def _help_notes() -> tuple[str, str]:
     algos, budgets = [], []
     for env_id in env_ids():
         algos.append(f"{env_name(env_id)}: {', '.join(algorithms(table, env_id))}")
-        for algo in ("ppo", "sac"):
+        for algo in SB3_ALGOS:
             if algo in (table.get(env_id) or {}):
                 hp = load_hyperparams(DEFAULT_HYPERPARAMS, env_id, algo, table)
                 stages = len(hp.get("curriculum") or [None])
                 budgets.append(f"{env_name(env_id)} {algo} {stages * rollout_steps(hp, int(hp.get('n_envs', 16))):,}")
-    for algo in ("ppo", "sac"):
+    for algo in SB3_ALGOS:
         if algo in (table.get("default") or {}):
             hp = load_hyperparams(DEFAULT_HYPERPARAMS, "default", algo, table)
             budgets.append(f"other ids {algo} {rollout_steps(hp, int(hp.get('n_envs', 16))):,}")
@@ -287,8 +288,7 @@ def start_run(args: Args, argv: list[str] | None, run: Path | None = None) -> Pa
 
 
 #: What each algorithm imports (the train extra), checked before a run starts.
-_EXTRAS = {"ppo": ("torch", "stable_baselines3"), "sac": ("torch", "stable_baselines3"),
-           "dagger": ("torch", "stable_baselines3"), "cmaes": ("cma",)}
+_EXTRAS = {**{a: ("torch", "stable_baselines3") for a in SB3_ALGOS}, "dagger": ("torch", "stable_baselines3"), "cmaes": ("cma",)}
 
 
 def _needs_extra(algo: str) -> None:
@@ -307,12 +307,12 @@ def _needs_extra(algo: str) -> None:
 
 
 def _check_params(args: Args, hp: dict[str, Any]) -> None:
-    """PPO/SAC: every hyperparameter the algorithm is given is one of its arguments (SB3 loaded)."""
-    if args.algo not in ("ppo", "sac"):
+    """SB3's algorithms: every hyperparameter the algorithm is given is one of its arguments (SB3 loaded)."""
+    if args.algo not in SB3_ALGOS:
         return
-    from stable_baselines3 import PPO, SAC
+    from stable_baselines3 import PPO, SAC, TD3
 
-    cls = {"ppo": PPO, "sac": SAC}[args.algo]
+    cls = {"ppo": PPO, "sac": SAC, "td3": TD3}[args.algo]
     known = set(inspect.signature(cls).parameters) - {"self", "env", "policy", "seed", "device", "verbose", "_init_setup_model"}
     unknown = sorted(set(hp) - set(SCRIPT_KEYS) - known)
     if unknown:
@@ -332,7 +332,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> Path:
         _check_params(args, hp)
     except ValueError as e:
         parser.error(str(e))
-    if args.algo in ("ppo", "sac"):
+    if args.algo in SB3_ALGOS:
         n_envs = int(args.num_envs or hp.get("n_envs", 16))
         total = int(float(args.total_steps or hp.get("n_timesteps", 1_000_000)))
         stages = curriculum_stages(hp, total, n_envs, json.loads(args.env_kwargs))

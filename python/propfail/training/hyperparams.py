@@ -34,7 +34,7 @@ import yaml
 DEFAULT_HYPERPARAMS = Path(__file__).resolve().with_name("hyperparams.yml")
 
 #: Keys of a hyperparameter entry consumed by the script rather than passed to the algorithm.
-SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "curriculum", "residual")
+SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "curriculum", "residual", "noise_type", "noise_std")
 
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU"}
 
@@ -83,7 +83,7 @@ def load_hyperparams(path: str | Path, env_id: str, algo: str, table: dict[str, 
 def rollout_steps(hp: dict[str, Any], n_envs: int) -> int:
     """The env steps (all envs together) an SB3 algorithm runs at a time, so a budget is run in
     whole multiples of it: PPO's rollout, `n_steps` x `n_envs` (SB3's default `n_steps` 2048);
-    SAC's `train_freq` x `n_envs` (steps; `n_envs` where it counts episodes)."""
+    SAC's and TD3's `train_freq` x `n_envs` (steps; `n_envs` where it counts episodes)."""
     if "n_steps" in hp or "train_freq" not in hp:
         return int(float(hp.get("n_steps", 2048))) * n_envs
     freq = hp["train_freq"]

@@ -33,6 +33,22 @@ default:
     tau: 0.005
     policy_kwargs: {net_arch: [128, 128]}
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0}
+  td3:
+    n_envs: 16
+    n_timesteps: 1.0e6
+    policy: MlpPolicy
+    learning_rate: 1.0e-3
+    buffer_size: 1000000
+    learning_starts: 10000
+    batch_size: 256
+    train_freq: 4
+    gradient_steps: 4
+    gamma: 0.99
+    tau: 0.005
+    noise_type: normal
+    noise_std: 0.1
+    policy_kwargs: {net_arch: [128, 128]}
+    normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0}
 
 propfail/LoseThree-v0:
   # Chosen by the pilots in results/runs/pilot3* (numbers in RESULTS.md):

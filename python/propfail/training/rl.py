@@ -1,4 +1,4 @@
-"""Training with Stable-Baselines3 (PPO or SAC; imports SB3 and torch): the env stack, the
+"""Training with Stable-Baselines3 (PPO, SAC or TD3; imports SB3 and torch): the env stack, the
 curriculum stages, checkpoints, and the run folder's config and summary."""
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ from types import SimpleNamespace
 from typing import Any, Callable
 
 import numpy as np
-from stable_baselines3 import PPO, SAC
+from stable_baselines3 import PPO, SAC, TD3
+from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.running_mean_std import RunningMeanStd
@@ -61,10 +62,10 @@ def make_env(args: Any, n_envs: int, env_kwargs: dict[str, Any], seed: int, moni
 
 
 def train(args: Any, hp: dict[str, Any], new_run: Callable[[], Path]) -> Path:
-    """Trains `args.algo` (ppo or sac) with the hyperparameters `hp` (`cli.hyperparams`) in the
+    """Trains `args.algo` (ppo, sac or td3) with the hyperparameters `hp` (`cli.hyperparams`) in the
     run folder `new_run()` makes once the settings are resolved; returns the folder."""
 
-    algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
+    algo_cls = {"ppo": PPO, "sac": SAC, "td3": TD3}[args.algo]
     hp = dict(hp)
     cli_env_kwargs = json.loads(args.env_kwargs)
     hp["env_kwargs"] = merge_env_kwargs(hp.get("env_kwargs"), cli_env_kwargs)
@@ -101,6 +102,9 @@ def train(args: Any, hp: dict[str, Any], new_run: Callable[[], Path]) -> Path:
     for key in ("learning_rate", "buffer_size", "learning_starts", "batch_size", "n_steps"):
         if isinstance(algo_kwargs.get(key), str):
             algo_kwargs[key] = float(algo_kwargs[key]) if key == "learning_rate" else int(float(algo_kwargs[key]))
+    noise = _action_noise(hp)
+    if noise is not None:
+        algo_kwargs["action_noise"] = noise
 
     logger = configure(str(run), ["stdout", "csv", "tensorboard"])
     norm_from = None
@@ -169,6 +173,20 @@ def train(args: Any, hp: dict[str, Any], new_run: Callable[[], Path]) -> Path:
     write_json(run / "summary.json", summary)
     print(f"[train] done in {wall:.0f} s ({summary['env_steps_per_s']:.0f} env steps/s)", flush=True)  # (the command prints the run folder once it is in place)
     return run
+
+
+def _action_noise(hp: dict[str, Any]) -> NormalActionNoise | None:
+    """rl-baselines3-zoo's exploration noise of an off-policy algorithm (`noise_type: normal`,
+    `noise_std`: the standard deviation on every action, in [-1, 1] units); None without one."""
+    kind = hp.get("noise_type")
+    if kind is None:
+        return None
+    if kind != "normal":
+        raise ValueError(f"noise_type: only 'normal' is known, got {kind!r}")
+    std = float(hp.get("noise_std", 0.1))
+    if not (np.isfinite(std) and std >= 0.0):
+        raise ValueError(f"noise_std: must be finite and >= 0, got {hp.get('noise_std')!r}")
+    return NormalActionNoise(mean=np.zeros(4), sigma=std * np.ones(4))
 
 
 def _load_norm(folder: Path):

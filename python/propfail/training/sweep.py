@@ -327,7 +327,7 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
                "--total-steps 2000000 --env-kwargs '{...}' --params '{...}' (the grid's values go on top).\n\n"
                + "\n\n".join(paragraphs[2:]))
     parser.add_argument("--env-id", default="propfail/LoseThree-v0", help="the task (default %(default)s; propfail train --help lists them)")
-    parser.add_argument("--algo", default="ppo", help="ppo, sac, cmaes or dagger, as the env id takes (default %(default)s)")
+    parser.add_argument("--algo", default="ppo", help="ppo, sac, td3, cmaes or dagger, as the env id takes (default %(default)s)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0],
                         help=f"the seeds, each in [0, {arguments._power_of_two(train_cli.SEED_LIMIT)}) (default 0)")
     parser.add_argument("--grid", default=None,
