@@ -34,6 +34,8 @@ TINY = {
             "curriculum": None},
     "td3": {"learning_starts": 128, "batch_size": 32, "buffer_size": 2000, "policy_kwargs": {"net_arch": [16, 16]},
             "curriculum": None, "noise_type": "normal", "noise_std": 0.1},
+    "recurrentppo": {"n_steps": 64, "batch_size": 64, "n_epochs": 1, "policy_kwargs": {"net_arch": [16], "lstm_hidden_size": 8},
+                     "curriculum": None},
     # A correction to the LQR, with a two-stage curriculum (the LoseThree recipe in miniature).
     "ppo-residual": {"n_steps": 64, "batch_size": 64, "n_epochs": 1, "policy_kwargs": {"net_arch": [16, 16]},
                      "residual": {"base": "lqr", "scale": 2.0, "penalty": 0.2},
@@ -77,7 +79,8 @@ def test_train_smoke_subprocess_and_reload(tmp_path, variant):
     env = gym.make("propfail/LoseOne-v0")
     obs, _ = env.reset(seed=0)
     action, state = policy.predict(obs)
-    assert action.shape == (4,) and action.dtype == np.float32 and state is None
+    assert action.shape == (4,) and action.dtype == np.float32
+    assert (state is None) == (algo != "recurrentppo")  # an LSTM's state comes back, to be passed on
     assert np.all(np.abs(action) <= 1.0)
     env.step(action)
     batch = np.stack([obs, obs, obs])

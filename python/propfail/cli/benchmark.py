@@ -42,7 +42,7 @@ def build_parser(prog: str, score: bool) -> argparse.ArgumentParser:
         ap.add_argument("--policy", required=True, help="a policy folder (load_policy's path)")
         ap.add_argument("--out", default=None, help="also write the score as JSON here")
     else:
-        ap.add_argument("--algo", required=True, help="ppo, sac or td3, trained from scratch")
+        ap.add_argument("--algo", required=True, help="ppo, sac, td3 or recurrentppo, trained from scratch")
         ap.add_argument("--seeds", type=int, default=5, help="runs per task: seeds 0..N-1 (default 5, the protocol's least)")
         ap.add_argument("--budget", default="small", help="tiny, small (1e6), large (1e7) or a number of env steps")
         ap.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT}; must not exist)")

@@ -38,7 +38,9 @@ __all__ = ["SafeUnpickler", "SB3_ALGOS", "TRAIN_EXTRA", "import_algorithms", "sa
 
 #: The SB3 algorithms a policy folder may name (its `config.yml`'s `algo`): trained by
 #: `training/train.py` and flown by `load_policy`.
-SB3_ALGOS = ("ppo", "sac", "td3")
+SB3_ALGOS = ("ppo", "sac", "td3", "recurrentppo")
+#: The ones from sb3-contrib (the `train` extra has it), and where each lives.
+CONTRIB_ALGOS = {"recurrentppo": "RecurrentPPO"}
 #: What to install for a learned policy.
 TRAIN_EXTRA = 'pip install "propfail[train]"'
 
@@ -80,6 +82,8 @@ def _class_bases() -> dict[str, tuple[type, ...]]:
         "gymnasium.spaces": (spaces.Space,),
         "stable_baselines3": (policies.BasePolicy, torch_layers.BaseFeaturesExtractor, buffers.BaseBuffer, noise.ActionNoise,
                               type_aliases.TrainFreq, type_aliases.TrainFrequencyUnit, *schedules),
+        # sb3-contrib's policies (RecurrentPPO's) derive from SB3's
+        "sb3_contrib": (policies.BasePolicy, torch_layers.BaseFeaturesExtractor, buffers.BaseBuffer),
         "torch.nn.modules": (torch.nn.Module,),
         "torch.optim": (torch.optim.Optimizer,),
     }
@@ -168,13 +172,25 @@ def safe_custom_objects(path: str | Path) -> dict[str, Any]:
 
 
 def import_algorithms(folder: Path) -> dict[str, Any]:
-    """SB3's algorithms of `SB3_ALGOS` by name, or an ImportError saying what to install."""
+    """The algorithms of `SB3_ALGOS` by name (sb3-contrib's where it is installed), or an
+    ImportError saying what to install."""
     try:
-        from stable_baselines3 import PPO, SAC, TD3
+        return algorithm_classes()
     except ImportError as e:
         raise ImportError(f"the learned policy in {folder} needs stable-baselines3 and torch, which this install lacks "
                           f"({e}): {TRAIN_EXTRA}") from e
-    return {"ppo": PPO, "sac": SAC, "td3": TD3}
+
+
+def algorithm_classes() -> dict[str, Any]:
+    """SB3's algorithm classes by name, and sb3-contrib's (`CONTRIB_ALGOS`) where it is installed."""
+    from stable_baselines3 import PPO, SAC, TD3
+
+    out: dict[str, Any] = {"ppo": PPO, "sac": SAC, "td3": TD3}
+    try:
+        import sb3_contrib
+    except ImportError:  # a folder of one of SB3's own algorithms still loads
+        return out
+    return {**out, **{algo: getattr(sb3_contrib, name) for algo, name in CONTRIB_ALGOS.items()}}
 
 
 def load_model(path: str | Path, algo: str) -> Any:
@@ -182,6 +198,8 @@ def load_model(path: str | Path, algo: str) -> Any:
     from the file (`safe_custom_objects`); an archive SB3 cannot read is a `PolicyFolderError`."""
     path = Path(path)
     classes = import_algorithms(path.parent)
+    if algo not in classes:
+        raise ImportError(f"the learned policy in {path.parent} is a {algo} model, which needs sb3-contrib: {TRAIN_EXTRA}")
     custom = safe_custom_objects(path)
     try:
         return classes[algo].load(str(path), device="cpu", custom_objects=custom)

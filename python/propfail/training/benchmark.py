@@ -31,7 +31,7 @@ __all__ = ["ALGOS", "hyperparams_file", "score_policy", "interval_estimates", "r
 
 #: The algorithms trained from scratch, each with its hyperparameter file (package data,
 #: `benchmark_<algo>.yml`, keyed by task id as rl-baselines3-zoo's).
-ALGOS = ("ppo", "sac", "td3")
+ALGOS = ("ppo", "sac", "td3", "recurrentppo")
 #: Bootstrap replications of the intervals, and the seed that makes them reproducible.
 BOOTSTRAP_REPS = 2000
 BOOTSTRAP_SEED = 0

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import ast
 import dataclasses
+import importlib
 import inspect
 import json
 import random
@@ -37,7 +38,7 @@ from . import imitation, search
 from .hyperparams import (DEFAULT_HYPERPARAMS, SCRIPT_KEYS, algorithms, curriculum_stages, load_hyperparams, merge_env_kwargs,
                           read_table, rollout_steps)
 from .runs import RUNS_ROOT, env_name, ship, write_yaml
-from ..policies.sb3_model import SB3_ALGOS
+from ..policies.sb3_model import CONTRIB_ALGOS, SB3_ALGOS, algorithm_classes
 
 __all__ = ["Args", "ALGOS", "SEED_LIMIT", "parse_args", "check_args", "main", "start_run", "run_folder"]
 
@@ -55,7 +56,7 @@ class Args:
     env_id: str = "propfail/LoseThree-v0"
     """the id of the task"""
     algo: str = "ppo"
-    """the algorithm: `ppo`, `sac`, `td3`, `cmaes` (policy search over `propfail.policies.spinup.law`'s law, three lost only), or
+    """the algorithm: `ppo`, `sac`, `td3`, `recurrentppo` (sb3-contrib's), `cmaes` (policy search over `propfail.policies.spinup.law`'s law, three lost only), or
     `dagger` (imitation of the `RecoveryController` by a network, `propfail.training.imitation`); an id takes those
     the hyperparameter file has an entry for"""
     total_steps: int | None = None
@@ -288,19 +289,15 @@ def start_run(args: Args, argv: list[str] | None, run: Path | None = None) -> Pa
 
 
 #: What each algorithm imports (the train extra), checked before a run starts.
-_EXTRAS = {**{a: ("torch", "stable_baselines3") for a in SB3_ALGOS}, "dagger": ("torch", "stable_baselines3"), "cmaes": ("cma",)}
+_EXTRAS = {**{a: ("torch", "stable_baselines3") + (("sb3_contrib",) if a in CONTRIB_ALGOS else ()) for a in SB3_ALGOS},
+           "dagger": ("torch", "stable_baselines3"), "cmaes": ("cma",)}
 
 
 def _needs_extra(algo: str) -> None:
     """An ImportError saying which extra to install where a module `algo` needs is missing."""
     for name in _EXTRAS[algo]:
         try:
-            if name == "torch":
-                import torch  # noqa: F401
-            elif name == "stable_baselines3":
-                import stable_baselines3  # noqa: F401
-            else:
-                import cma  # noqa: F401
+            importlib.import_module(name)
         except ImportError as e:
             raise ImportError(f"--algo {algo} needs {name}, which is not installed ({arguments.one_line(e)}): "
                               f"pip install \"propfail[train]\"") from None
@@ -310,9 +307,7 @@ def _check_params(args: Args, hp: dict[str, Any]) -> None:
     """SB3's algorithms: every hyperparameter the algorithm is given is one of its arguments (SB3 loaded)."""
     if args.algo not in SB3_ALGOS:
         return
-    from stable_baselines3 import PPO, SAC, TD3
-
-    cls = {"ppo": PPO, "sac": SAC, "td3": TD3}[args.algo]
+    cls = algorithm_classes()[args.algo]
     known = set(inspect.signature(cls).parameters) - {"self", "env", "policy", "seed", "device", "verbose", "_init_setup_model"}
     unknown = sorted(set(hp) - set(SCRIPT_KEYS) - known)
     if unknown:

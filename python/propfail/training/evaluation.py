@@ -105,8 +105,9 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
     if progress is not None:
         progress.total = steps
         progress.refresh()
+    state = None  # a recurrent policy's hidden state (SB3's), carried from step to step
     for k in range(steps):
-        action, _ = policy.predict(obs, episode_start=episode_start, deterministic=True)
+        action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
         episode_start[:] = False
         if log_actions:
             log_act[k] = action

@@ -49,6 +49,21 @@ default:
     noise_std: 0.1
     policy_kwargs: {net_arch: [128, 128]}
     normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0}
+  recurrentppo:
+    n_envs: 16
+    n_timesteps: 2.0e6
+    policy: MlpLstmPolicy
+    n_steps: 256
+    batch_size: 1024
+    n_epochs: 10
+    gamma: 0.99
+    gae_lambda: 0.95
+    learning_rate: 3.0e-4
+    clip_range: 0.2
+    ent_coef: 0.0
+    max_grad_norm: 0.5
+    policy_kwargs: {net_arch: [64], lstm_hidden_size: 128, n_lstm_layers: 1, log_std_init: -0.5}
+    normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0}
 
 propfail/LoseThree-v0:
   # Chosen by the pilots in results/runs/pilot3* (numbers in RESULTS.md):

@@ -1,4 +1,4 @@
-"""Training with Stable-Baselines3 (PPO, SAC or TD3; imports SB3 and torch): the env stack, the
+"""Training with Stable-Baselines3 (PPO, SAC, TD3, sb3-contrib's RecurrentPPO; imports SB3 and torch): the env stack, the
 curriculum stages, checkpoints, and the run folder's config and summary."""
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ from types import SimpleNamespace
 from typing import Any, Callable
 
 import numpy as np
-from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 from stable_baselines3.common.logger import configure
@@ -20,6 +19,7 @@ from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from ..policies import ResidualLqr
+from ..policies.sb3_model import algorithm_classes
 from ..policies.learned import NORM_FILE, NORM_PICKLE, norm_stats, read_norm_stats, save_norm_stats
 from ..sb3 import PropfailVecEnv
 from .hyperparams import SCRIPT_KEYS, curriculum_stages, merge_env_kwargs, resolve_policy_kwargs, resolved_env_kwargs
@@ -62,10 +62,10 @@ def make_env(args: Any, n_envs: int, env_kwargs: dict[str, Any], seed: int, moni
 
 
 def train(args: Any, hp: dict[str, Any], new_run: Callable[[], Path]) -> Path:
-    """Trains `args.algo` (ppo, sac or td3) with the hyperparameters `hp` (`cli.hyperparams`) in the
+    """Trains `args.algo` (one of `SB3_ALGOS`) with the hyperparameters `hp` (`cli.hyperparams`) in the
     run folder `new_run()` makes once the settings are resolved; returns the folder."""
 
-    algo_cls = {"ppo": PPO, "sac": SAC, "td3": TD3}[args.algo]
+    algo_cls = algorithm_classes()[args.algo]
     hp = dict(hp)
     cli_env_kwargs = json.loads(args.env_kwargs)
     hp["env_kwargs"] = merge_env_kwargs(hp.get("env_kwargs"), cli_env_kwargs)
