@@ -386,6 +386,11 @@ def test_residual_on_the_schedule_flies_the_schedule_at_zero_and_after_its_hand_
     assert handed.all(), "the schedule hands over to its LQR within 15 s of a hover start"
     with pytest.raises(ValueError, match="scale"):
         ResidualSpinUp(shipped.schedule, shipped.vehicle, 100.0, scale=0.0)
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="residual_scale"):
+            DaggerConfig("propfail/LoseThree-v0", residual_scale=bad)
+    with pytest.raises(TypeError, match="residual_scale"):
+        DaggerConfig("propfail/LoseThree-v0", residual_scale="2")
     run = DaggerConfig("propfail/LoseThree-v0", env_kwargs={"episode_seconds": 0.5}, expert="planner",
                        expert_options={"generations": 1, "popsize": 2}, rounds=2, num_envs=2, epochs=1, batch_size=256,
                        net_arch=[16], success="arrest", residual_scale=2.0)

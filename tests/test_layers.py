@@ -20,7 +20,7 @@ PACKAGE = REPO / "python" / "propfail"
 
 #: What an import inside a function may bring in: an optional extra (or a module that imports one
 #: at its top: `training.rl` stable-baselines3, `render._scene` pygame).
-DEFERRED_OK = ("torch", "stable_baselines3", "pygame", "ray", "matplotlib", "numba", "imageio", "cma", "tqdm", "rliable", "onnx", "onnxruntime",
+DEFERRED_OK = ("torch", "stable_baselines3", "sb3_contrib", "pygame", "ray", "matplotlib", "numba", "imageio", "cma", "tqdm", "rliable", "onnx", "onnxruntime",
                "propfail.training.rl", "propfail.render._scene")
 
 

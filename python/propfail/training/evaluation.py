@@ -107,7 +107,10 @@ def run_scenario(sc: Scenario, policy: Any, episodes: int, seed: int, repeat: in
         progress.refresh()
     state = None  # a recurrent policy's hidden state (SB3's), carried from step to step
     for k in range(steps):
-        action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+        if state is None:  # (a policy without memory need not take a state at all)
+            action, state = policy.predict(obs, episode_start=episode_start, deterministic=True)
+        else:
+            action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
         episode_start[:] = False
         if log_actions:
             log_act[k] = action

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -22,7 +23,7 @@ from typing import Any, Callable
 import gymnasium as gym
 import numpy as np
 
-from .._arguments import flag
+from .._arguments import flag, real_number
 from ..policies import IndiController, RecoveryController
 from ..policies.features import HistoryFeatures
 from ..policies.observation import env_config
@@ -127,6 +128,10 @@ class DaggerConfig:
         for name in ("one_sided_at_bounds", "quiet_off_motors", "spin_up_adapt_inertia", "spin_up_inertia_bands",
                      "spin_up_after_pair"):
             flag(name, getattr(self, name))
+        scale = real_number("residual_scale", self.residual_scale)
+        if not (math.isfinite(scale) and scale >= 0.0):
+            raise ValueError(f"residual_scale: must be finite and >= 0 (0: no correction, the network flies alone), got {self.residual_scale!r}")
+        self.residual_scale = scale
 
 
 class PrivilegedRecovery(RecoveryController):
