@@ -28,6 +28,6 @@ pub mod spinup;
 pub use design::{LqrDesign, LqrOptions};
 pub use features::{FeatureSettings, HistoryFeatures};
 pub use indi::{IndiController, IndiSettings, IndiState};
-pub use network::{Activation, Dense, Handover, Mlp, NetworkPolicy, Normalizer, Residual};
+pub use network::{Activation, Dense, Handover, Mlp, NetworkPolicy, Normalizer, Residual, Scratch};
 pub use policy::{ControllerState, LqrController};
 pub use recovery::{check_obs, RecoveryController, RecoverySettings, RecoveryState};

@@ -11,6 +11,7 @@ use super::features::HistoryFeatures;
 use super::LqrController;
 use crate::env::obs::{self, OBS_DIM};
 use crate::ParamError;
+use rayon::prelude::*;
 
 /// The hidden layers' activation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,6 +38,12 @@ impl Activation {
 
     fn apply(self, x: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked just above).
+            unsafe { apply_avx512(self, x) };
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
             unsafe { apply_avx2(self, x) };
@@ -49,6 +56,14 @@ impl Activation {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2")]
 unsafe fn apply_avx2(a: Activation, x: &mut [f32]) {
+    apply_generic(a, x)
+}
+
+/// The same code on sixteen lanes (multiplications, additions, one division and selects, each
+/// lane as the scalar code: the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,avx512f")]
+unsafe fn apply_avx512(a: Activation, x: &mut [f32]) {
     apply_generic(a, x)
 }
 
@@ -164,10 +179,41 @@ impl Mlp {
 
     /// `x` (n x inputs, row-major) -> `out` (n x outputs).
     pub fn forward(&self, x: &[f32], n: usize, out: &mut [f32]) {
+        self.forward_with(x, n, out, &mut Scratch::default());
+    }
+
+    /// [`Self::forward`] with the hidden activations in `scratch`, kept between calls (fresh
+    /// buffers of a large batch cost their page faults on every call).
+    pub fn forward_with(&self, x: &[f32], n: usize, out: &mut [f32], scratch: &mut Scratch) {
         assert_eq!(x.len(), n * self.inputs(), "inputs");
         assert_eq!(out.len(), n * self.outputs(), "outputs");
         let w = self.width();
-        let (mut a, mut b) = (vec![0.0f32; n * w], vec![0.0f32; n * w]);
+        let Scratch { a, b } = scratch;
+        for v in [&mut *a, &mut *b] {
+            if v.len() < n * w {
+                v.resize(n * w, 0.0);
+            }
+        }
+        let (a, b) = (&mut a[..n * w], &mut b[..n * w]);
+        if n < PARALLEL_MIN_ENVS {
+            self.rows(x, out, a, b);
+            return;
+        }
+        // Rows are independent and each row's arithmetic is the same in any chunk (the kernels'
+        // contract), so the split changes no bit: one chunk per thread, of whole register groups.
+        let rows = n.div_ceil(rayon::current_num_threads().max(1)).div_ceil(GROUP_AVX512) * GROUP_AVX512;
+        let (ni, no) = (self.inputs(), self.outputs());
+        x.par_chunks(rows * ni)
+            .zip(out.par_chunks_mut(rows * no))
+            .zip(a.par_chunks_mut(rows * w).zip(b.par_chunks_mut(rows * w)))
+            .for_each(|((x, out), (a, b))| self.rows(x, out, a, b));
+    }
+
+    /// The forward pass of the rows of `x`, hidden activations in `a` and `b` (room for as many
+    /// rows of the widest layer).
+    fn rows(&self, x: &[f32], out: &mut [f32], a: &mut [f32], b: &mut [f32]) {
+        let n = x.len() / self.inputs();
+        let (mut a, mut b) = (a, b);
         let last = self.layers.len() - 1;
         for (k, l) in self.packed.iter().enumerate() {
             let input: &[f32] = if k == 0 { x } else { &a[..n * l.inputs] };
@@ -181,6 +227,18 @@ impl Mlp {
     }
 }
 
+/// From this batch on, [`Mlp::forward_with`] splits the envs across rayon's threads. Below it
+/// the threads' hand-offs cost what they save (at 100 envs on two cores: no gain, measured; at
+/// 1024: 0.67 against 1.07 us per env).
+const PARALLEL_MIN_ENVS: usize = 512;
+
+/// Two buffers of hidden activations for [`Mlp::forward_with`] (grown on demand).
+#[derive(Clone, Debug, Default)]
+pub struct Scratch {
+    a: Vec<f32>,
+    b: Vec<f32>,
+}
+
 /// Envs one block of weights is loaded for at once (register blocking): two vectors each on AVX2
 /// (and scalar code), one on AVX-512, so eight accumulators either way. Which group an env falls in
 /// changes nothing in its arithmetic.
@@ -189,8 +247,9 @@ const GROUP_AVX512: usize = 8;
 /// Outputs computed at once per env: two vectors of eight.
 const BLOCK: usize = 16;
 
-/// A layer as the kernel reads it: W^T (inputs x outputs, outputs padded with zeros to a
-/// multiple of `BLOCK`), so that a step over the inputs loads contiguous outputs.
+/// A layer as the kernel reads it: W^T cut into blocks of `BLOCK` outputs (the last padded
+/// with zeros), each block stored whole, inputs x `BLOCK`, so that the kernel streams one block's
+/// weights from contiguous memory (the hardware prefetcher follows it).
 #[derive(Clone, Debug, PartialEq)]
 struct Packed {
     wt: Vec<f32>,
@@ -205,18 +264,25 @@ impl Packed {
         let padded = l.outputs.div_ceil(BLOCK) * BLOCK;
         let mut wt = vec![0.0f32; l.inputs * padded];
         for o in 0..l.outputs {
+            let (ob, j) = (o / BLOCK * BLOCK, o % BLOCK);
             for i in 0..l.inputs {
-                wt[i * padded + o] = l.weight[o * l.inputs + i];
+                wt[ob * l.inputs + i * BLOCK + j] = l.weight[o * l.inputs + i];
             }
         }
         Packed { wt, bias: l.bias.clone(), inputs: l.inputs, outputs: l.outputs, padded }
+    }
+
+    /// The weights of input `i` to outputs ob..ob + BLOCK (`ob` a multiple of `BLOCK`).
+    #[inline(always)]
+    fn at(&self, ob: usize, i: usize) -> usize {
+        ob * self.inputs + i * BLOCK
     }
 }
 
 /// y (n x outputs) = x (n x inputs) W^T + b. Every output of every env is the same arithmetic
 /// in the same order: the products x_i w_oi summed over i in order (multiply, then add: no fused
-/// multiply-add), then the bias; whatever the batch, the group an env falls in, and whether the
-/// machine runs it on AVX2 or on scalar code.
+/// multiply-add), then the bias; whatever the batch, the group an env falls in, how many blocks
+/// one kernel call computes, and whether the machine runs it on AVX-512, AVX2 or scalar code.
 fn dense(l: &Packed, x: &[f32], y: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx512f") {
@@ -230,7 +296,7 @@ fn dense(l: &Packed, x: &[f32], y: &mut [f32]) {
         unsafe { dense_avx2(l, x, y) };
         return;
     }
-    dense_with::<GROUP, 2>(l, x, y, block_scalar::<GROUP>, block_scalar::<2>, block_scalar::<1>);
+    dense_with::<GROUP, 2>(l, x, y, 1, block_scalar::<GROUP>, block_scalar::<2>, block_scalar::<1>);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -240,12 +306,16 @@ unsafe fn dense_avx2(l: &Packed, x: &[f32], y: &mut [f32]) {
         l,
         x,
         y,
-        |l, xs, ob, out| block_avx2::<GROUP>(l, xs, ob, out),
-        |l, xs, ob, out| block_avx2::<2>(l, xs, ob, out),
-        |l, xs, ob, out| block_avx2::<1>(l, xs, ob, out),
+        1,
+        |l, xs, ob, nb, out| block_avx2::<GROUP>(l, xs, ob, nb, out),
+        |l, xs, ob, nb, out| block_avx2::<2>(l, xs, ob, nb, out),
+        |l, xs, ob, nb, out| block_avx2::<1>(l, xs, ob, nb, out),
     );
 }
 
+/// Two blocks (32 outputs) per call for eight envs: sixteen accumulators, two weight loads and
+/// eight broadcasts per input, so that the arithmetic, not the loads, bounds it (one block per
+/// call: ~59 GMAC/s on the 49-256-256-4 shape; two: ~72; three, or twelve envs, no better).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2,avx512f")]
 unsafe fn dense_avx512(l: &Packed, x: &[f32], y: &mut [f32]) {
@@ -253,19 +323,26 @@ unsafe fn dense_avx512(l: &Packed, x: &[f32], y: &mut [f32]) {
         l,
         x,
         y,
-        |l, xs, ob, out| block_avx512::<GROUP_AVX512>(l, xs, ob, out),
-        |l, xs, ob, out| block_avx512::<GROUP>(l, xs, ob, out),
-        |l, xs, ob, out| block_avx512::<1>(l, xs, ob, out),
+        WIDE,
+        |l, xs, ob, nb, out| block_avx512::<GROUP_AVX512>(l, xs, ob, nb, out),
+        |l, xs, ob, nb, out| block_avx512::<GROUP>(l, xs, ob, nb, out),
+        |l, xs, ob, nb, out| block_avx512::<1>(l, xs, ob, nb, out),
     );
 }
 
-type Block<const G: usize> = fn(&Packed, [&[f32]; G], usize, &mut [[f32; BLOCK]; G]);
+/// The most blocks one kernel call computes.
+const WIDE: usize = 2;
+
+/// A kernel: the sums over the inputs for outputs ob..ob + nb * BLOCK (nb <= WIDE) of G envs.
+type Block<const G: usize> = fn(&Packed, [&[f32]; G], usize, usize, &mut [[f32; WIDE * BLOCK]; G]);
 
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn dense_with<const G: usize, const H: usize>(
     l: &Packed,
     x: &[f32],
     y: &mut [f32],
+    wide: usize,
     group: Block<G>,
     half: Block<H>,
     one: Block<1>,
@@ -282,25 +359,28 @@ fn dense_with<const G: usize, const H: usize>(
             1
         };
         let xs = |e: usize| &x[(e0 + e) * ni..(e0 + e + 1) * ni];
-        for ob in (0..l.padded).step_by(BLOCK) {
-            let take = BLOCK.min(no - ob.min(no));
-            let mut out = |e: usize, a: &[f32; BLOCK]| {
+        let mut ob = 0;
+        while ob < l.padded {
+            let nb = if ob + wide * BLOCK <= l.padded { wide } else { 1 };
+            let take = (nb * BLOCK).min(no - ob.min(no));
+            let mut out = |e: usize, a: &[f32; WIDE * BLOCK]| {
                 let row = (e0 + e) * no + ob;
                 finish(&mut y[row..row + take], &a[..take], &l.bias[ob..ob + take]);
             };
             if g == G {
-                let mut acc = [[0.0f32; BLOCK]; G];
-                group(l, std::array::from_fn(xs), ob, &mut acc);
+                let mut acc = [[0.0f32; WIDE * BLOCK]; G];
+                group(l, std::array::from_fn(xs), ob, nb, &mut acc);
                 acc.iter().enumerate().for_each(|(e, a)| out(e, a));
             } else if g == H {
-                let mut acc = [[0.0f32; BLOCK]; H];
-                half(l, std::array::from_fn(xs), ob, &mut acc);
+                let mut acc = [[0.0f32; WIDE * BLOCK]; H];
+                half(l, std::array::from_fn(xs), ob, nb, &mut acc);
                 acc.iter().enumerate().for_each(|(e, a)| out(e, a));
             } else {
-                let mut acc = [[0.0f32; BLOCK]; 1];
-                one(l, [xs(0)], ob, &mut acc);
+                let mut acc = [[0.0f32; WIDE * BLOCK]; 1];
+                one(l, [xs(0)], ob, nb, &mut acc);
                 out(0, &acc[0]);
             }
+            ob += nb * BLOCK;
         }
         e0 += g;
     }
@@ -313,62 +393,101 @@ fn finish(y: &mut [f32], acc: &[f32], bias: &[f32]) {
     }
 }
 
-/// The sums over the inputs for outputs ob..ob+BLOCK of `G` envs, in scalar code.
+/// The sums for `nb` blocks of `G` envs, in scalar code, one block after the other.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // the loops of `block_avx2`, lane for lane
-fn block_scalar<const G: usize>(l: &Packed, xs: [&[f32]; G], ob: usize, acc: &mut [[f32; BLOCK]; G]) {
-    for i in 0..l.inputs {
-        let w = &l.wt[i * l.padded + ob..i * l.padded + ob + BLOCK];
-        for e in 0..G {
-            let xi = xs[e][i];
-            for j in 0..BLOCK {
-                acc[e][j] += xi * w[j];
+fn block_scalar<const G: usize>(l: &Packed, xs: [&[f32]; G], ob: usize, nb: usize, acc: &mut [[f32; WIDE * BLOCK]; G]) {
+    for b in 0..nb {
+        let o = ob + b * BLOCK;
+        for i in 0..l.inputs {
+            let w = &l.wt[l.at(o, i)..l.at(o, i) + BLOCK];
+            for e in 0..G {
+                let xi = xs[e][i];
+                for j in 0..BLOCK {
+                    acc[e][b * BLOCK + j] += xi * w[j];
+                }
             }
         }
     }
 }
 
-/// The same sums on AVX-512 registers (one of sixteen lanes per env): lane for lane the same
-/// multiplications and additions as `block_scalar`.
+/// The same sums on AVX-512 registers (one of sixteen lanes per env and block; up to `WIDE`
+/// blocks at once): lane for lane the same multiplications and additions as `block_scalar`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2,avx512f")]
 #[inline]
-unsafe fn block_avx512<const G: usize>(l: &Packed, xs: [&[f32]; G], ob: usize, acc: &mut [[f32; BLOCK]; G]) {
-    use std::arch::x86_64::*;
-    let mut a = [_mm512_setzero_ps(); G];
-    for i in 0..l.inputs {
-        let w = _mm512_loadu_ps(l.wt.as_ptr().add(i * l.padded + ob));
-        for e in 0..G {
-            let xi = _mm512_set1_ps(*xs[e].get_unchecked(i));
-            a[e] = _mm512_add_ps(a[e], _mm512_mul_ps(xi, w));
-        }
-    }
-    for e in 0..G {
-        _mm512_storeu_ps(acc[e].as_mut_ptr(), a[e]);
+unsafe fn block_avx512<const G: usize>(
+    l: &Packed,
+    xs: [&[f32]; G],
+    ob: usize,
+    nb: usize,
+    acc: &mut [[f32; WIDE * BLOCK]; G],
+) {
+    match nb {
+        2 => blocks_avx512::<G, 2>(l, xs, ob, acc),
+        _ => blocks_avx512::<G, 1>(l, xs, ob, acc),
     }
 }
 
-/// The same sums on AVX2 registers (two of eight lanes per env): lane for lane the same
-/// multiplications and additions as `block_scalar`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,avx512f")]
+#[inline]
+unsafe fn blocks_avx512<const G: usize, const NB: usize>(
+    l: &Packed,
+    xs: [&[f32]; G],
+    ob: usize,
+    acc: &mut [[f32; WIDE * BLOCK]; G],
+) {
+    use std::arch::x86_64::*;
+    const { assert!(NB <= WIDE) };
+    let mut a = [[_mm512_setzero_ps(); NB]; G];
+    let p: [*const f32; NB] = std::array::from_fn(|b| l.wt.as_ptr().add(l.at(ob + b * BLOCK, 0)));
+    for i in 0..l.inputs {
+        let w: [__m512; NB] = std::array::from_fn(|b| _mm512_loadu_ps(p[b].add(i * BLOCK)));
+        for e in 0..G {
+            let xi = _mm512_set1_ps(*xs[e].get_unchecked(i));
+            for b in 0..NB {
+                a[e][b] = _mm512_add_ps(a[e][b], _mm512_mul_ps(xi, w[b]));
+            }
+        }
+    }
+    for (out, ae) in acc.iter_mut().zip(&a) {
+        for (b, v) in ae.iter().enumerate() {
+            _mm512_storeu_ps(out.as_mut_ptr().add(b * BLOCK), *v);
+        }
+    }
+}
+
+/// The same sums on AVX2 registers (two of eight lanes per env; one block after the other):
+/// lane for lane the same multiplications and additions as `block_scalar`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2")]
 #[inline]
-unsafe fn block_avx2<const G: usize>(l: &Packed, xs: [&[f32]; G], ob: usize, acc: &mut [[f32; BLOCK]; G]) {
+unsafe fn block_avx2<const G: usize>(
+    l: &Packed,
+    xs: [&[f32]; G],
+    ob: usize,
+    nb: usize,
+    acc: &mut [[f32; WIDE * BLOCK]; G],
+) {
     use std::arch::x86_64::*;
-    let mut lo = [_mm256_setzero_ps(); G];
-    let mut hi = [_mm256_setzero_ps(); G];
-    for i in 0..l.inputs {
-        let w = l.wt.as_ptr().add(i * l.padded + ob);
-        let (w0, w1) = (_mm256_loadu_ps(w), _mm256_loadu_ps(w.add(8)));
-        for e in 0..G {
-            let xi = _mm256_set1_ps(*xs[e].get_unchecked(i));
-            lo[e] = _mm256_add_ps(lo[e], _mm256_mul_ps(xi, w0));
-            hi[e] = _mm256_add_ps(hi[e], _mm256_mul_ps(xi, w1));
+    for b in 0..nb {
+        let mut lo = [_mm256_setzero_ps(); G];
+        let mut hi = [_mm256_setzero_ps(); G];
+        let p = l.wt.as_ptr().add(l.at(ob + b * BLOCK, 0));
+        for i in 0..l.inputs {
+            let w = p.add(i * BLOCK);
+            let (w0, w1) = (_mm256_loadu_ps(w), _mm256_loadu_ps(w.add(8)));
+            for e in 0..G {
+                let xi = _mm256_set1_ps(*xs[e].get_unchecked(i));
+                lo[e] = _mm256_add_ps(lo[e], _mm256_mul_ps(xi, w0));
+                hi[e] = _mm256_add_ps(hi[e], _mm256_mul_ps(xi, w1));
+            }
         }
-    }
-    for e in 0..G {
-        _mm256_storeu_ps(acc[e].as_mut_ptr(), lo[e]);
-        _mm256_storeu_ps(acc[e].as_mut_ptr().add(8), hi[e]);
+        for e in 0..G {
+            _mm256_storeu_ps(acc[e].as_mut_ptr().add(b * BLOCK), lo[e]);
+            _mm256_storeu_ps(acc[e].as_mut_ptr().add(b * BLOCK + 8), hi[e]);
+        }
     }
 }
 
@@ -540,6 +659,7 @@ pub struct NetworkPolicy {
     features: Option<HistoryFeatures>,
     residual: Option<Residual>,
     num_envs: usize,
+    scratch: Scratch,
 }
 
 impl NetworkPolicy {
@@ -570,7 +690,7 @@ impl NetworkPolicy {
         if mlp.outputs() != 4 {
             return Err(ParamError::new("layers", format!("the network gives {} outputs, expected 4", mlp.outputs())));
         }
-        Ok(NetworkPolicy { mlp, normalizer, features, residual: None, num_envs })
+        Ok(NetworkPolicy { mlp, normalizer, features, residual: None, num_envs, scratch: Scratch::default() })
     }
 
     /// The same with a residual action map (its LQR laid out for this batch).
@@ -647,7 +767,7 @@ impl NetworkPolicy {
     /// Observations (num_envs x 26, finite) -> actions (num_envs x 4) in [-1, 1].
     pub fn act(&mut self, obs: &[f32], out: &mut [f32]) {
         let x = self.inputs(obs);
-        self.mlp.forward(&x, self.num_envs, out);
+        self.mlp.forward_with(&x, self.num_envs, out, &mut self.scratch);
         self.finish(obs, out);
     }
 
@@ -702,8 +822,14 @@ mod tests {
 
     #[test]
     fn forward_is_the_dense_network_and_batch_independent() {
+        // 37: one thread; 600: split across threads, with a short last chunk
+        for n in [37, 600] {
+            forward_matches(n);
+        }
+    }
+
+    fn forward_matches(n: usize) {
         let m = mlp();
-        let n = 37;
         let x: Vec<f32> = (0..n * 26).map(|i| ((i * 7919) % 1000) as f32 / 500.0 - 1.0).collect();
         let mut out = vec![0.0f32; n * 4];
         m.forward(&x, n, &mut out);
@@ -726,7 +852,26 @@ mod tests {
         for l in &m.packed {
             let input: Vec<f32> = (0..n * l.inputs).map(|i| x[i % x.len()]).collect();
             let mut want = vec![0.0f32; n * l.outputs];
-            dense_with::<GROUP, 2>(l, &input, &mut want, block_scalar::<GROUP>, block_scalar::<2>, block_scalar::<1>);
+            dense_with::<GROUP, 2>(
+                l,
+                &input,
+                &mut want,
+                1,
+                block_scalar::<GROUP>,
+                block_scalar::<2>,
+                block_scalar::<1>,
+            );
+            let mut wide = vec![0.0f32; n * l.outputs];
+            dense_with::<GROUP, 2>(
+                l,
+                &input,
+                &mut wide,
+                WIDE,
+                block_scalar::<GROUP>,
+                block_scalar::<2>,
+                block_scalar::<1>,
+            );
+            assert_eq!(wide, want, "two blocks per call");
             #[cfg(target_arch = "x86_64")]
             {
                 let mut got = vec![0.0f32; n * l.outputs];
@@ -740,10 +885,24 @@ mod tests {
                 }
             }
         }
-        let mut t = [0.3f32, -2.0, 7.0, 1e-5];
+        // long enough for every vector width's main loop, and a remainder
+        let mut t: Vec<f32> =
+            (0..1001).map(|i| (i as f32 - 500.0) * 0.017 + 1e-5).chain([0.3, -2.0, 7.0, 1e-5]).collect();
         let want: Vec<f32> = t.iter().map(|v| tanh(*v)).collect();
+        let mut each = [t.clone(), t.clone()];
         Activation::Tanh.apply(&mut t);
-        assert_eq!(t.to_vec(), want);
+        assert_eq!(t, want);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                unsafe { apply_avx2(Activation::Tanh, &mut each[0]) };
+                assert_eq!(each[0], want, "AVX2 tanh");
+            }
+            if std::is_x86_feature_detected!("avx512f") {
+                unsafe { apply_avx512(Activation::Tanh, &mut each[1]) };
+                assert_eq!(each[1], want, "AVX-512 tanh");
+            }
+        }
     }
 
     #[test]
