@@ -200,8 +200,10 @@ impl Mlp {
             return;
         }
         // Rows are independent and each row's arithmetic is the same in any chunk (the kernels'
-        // contract), so the split changes no bit: one chunk per thread, of whole register groups.
-        let rows = n.div_ceil(rayon::current_num_threads().max(1)).div_ceil(GROUP_AVX512) * GROUP_AVX512;
+        // contract), so the split changes no bit. Chunks of whole register groups, small enough
+        // that a chunk's activations stay in L2 (one chunk per thread at 1024 envs: 83 GMAC/s;
+        // chunks of 32: 118).
+        let rows = PARALLEL_CHUNK_ENVS;
         let (ni, no) = (self.inputs(), self.outputs());
         x.par_chunks(rows * ni)
             .zip(out.par_chunks_mut(rows * no))
@@ -231,6 +233,8 @@ impl Mlp {
 /// the threads' hand-offs cost what they save (at 100 envs on two cores: no gain, measured; at
 /// 1024: 0.67 against 1.07 us per env).
 const PARALLEL_MIN_ENVS: usize = 512;
+/// Envs per parallel chunk: a multiple of every kernel's env group.
+const PARALLEL_CHUNK_ENVS: usize = 32;
 
 /// Two buffers of hidden activations for [`Mlp::forward_with`] (grown on demand).
 #[derive(Clone, Debug, Default)]
@@ -249,10 +253,13 @@ const BLOCK: usize = 16;
 
 /// A layer as the kernel reads it: W^T cut into blocks of `BLOCK` outputs (the last padded
 /// with zeros), each block stored whole, inputs x `BLOCK`, so that the kernel streams one block's
-/// weights from contiguous memory (the hardware prefetcher follows it).
+/// weights from contiguous memory (the hardware prefetcher follows it), each input's 16 weights
+/// one 64-byte-aligned cache line (where an allocation happens to start must not decide whether
+/// every vector load straddles two lines: that made the same network's speed differ by ~1.5x
+/// from process to process).
 #[derive(Clone, Debug, PartialEq)]
 struct Packed {
-    wt: Vec<f32>,
+    wt: Vec<Line>,
     bias: Vec<f32>,
     inputs: usize,
     outputs: usize,
@@ -262,11 +269,11 @@ struct Packed {
 impl Packed {
     fn new(l: &Dense) -> Self {
         let padded = l.outputs.div_ceil(BLOCK) * BLOCK;
-        let mut wt = vec![0.0f32; l.inputs * padded];
+        let mut wt = vec![Line([0.0; BLOCK]); l.inputs * padded / BLOCK];
         for o in 0..l.outputs {
             let (ob, j) = (o / BLOCK * BLOCK, o % BLOCK);
             for i in 0..l.inputs {
-                wt[ob * l.inputs + i * BLOCK + j] = l.weight[o * l.inputs + i];
+                wt[(ob * l.inputs + i * BLOCK) / BLOCK].0[j] = l.weight[o * l.inputs + i];
             }
         }
         Packed { wt, bias: l.bias.clone(), inputs: l.inputs, outputs: l.outputs, padded }
@@ -274,10 +281,23 @@ impl Packed {
 
     /// The weights of input `i` to outputs ob..ob + BLOCK (`ob` a multiple of `BLOCK`).
     #[inline(always)]
-    fn at(&self, ob: usize, i: usize) -> usize {
-        ob * self.inputs + i * BLOCK
+    fn line(&self, ob: usize, i: usize) -> &[f32; BLOCK] {
+        &self.wt[ob / BLOCK * self.inputs + i].0
+    }
+
+    /// The first weight of outputs ob..ob + BLOCK; input i's are `BLOCK * i` further on.
+    #[inline(always)]
+    fn block_ptr(&self, ob: usize) -> *const f32 {
+        // from the whole buffer's pointer, so that the kernels may walk on over the block's lines
+        // (`Line` is 64 bytes, unpadded: the buffer is `wt.len() * BLOCK` floats in a row)
+        self.wt[ob / BLOCK * self.inputs..].as_ptr().cast::<f32>()
     }
 }
+
+/// One input's weights to one block of outputs: a cache line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+struct Line([f32; BLOCK]);
 
 /// y (n x outputs) = x (n x inputs) W^T + b. Every output of every env is the same arithmetic
 /// in the same order: the products x_i w_oi summed over i in order (multiply, then add: no fused
@@ -400,7 +420,7 @@ fn block_scalar<const G: usize>(l: &Packed, xs: [&[f32]; G], ob: usize, nb: usiz
     for b in 0..nb {
         let o = ob + b * BLOCK;
         for i in 0..l.inputs {
-            let w = &l.wt[l.at(o, i)..l.at(o, i) + BLOCK];
+            let w = l.line(o, i);
             for e in 0..G {
                 let xi = xs[e][i];
                 for j in 0..BLOCK {
@@ -441,7 +461,7 @@ unsafe fn blocks_avx512<const G: usize, const NB: usize>(
     use std::arch::x86_64::*;
     const { assert!(NB <= WIDE) };
     let mut a = [[_mm512_setzero_ps(); NB]; G];
-    let p: [*const f32; NB] = std::array::from_fn(|b| l.wt.as_ptr().add(l.at(ob + b * BLOCK, 0)));
+    let p: [*const f32; NB] = std::array::from_fn(|b| l.block_ptr(ob + b * BLOCK));
     for i in 0..l.inputs {
         let w: [__m512; NB] = std::array::from_fn(|b| _mm512_loadu_ps(p[b].add(i * BLOCK)));
         for e in 0..G {
@@ -474,7 +494,7 @@ unsafe fn block_avx2<const G: usize>(
     for b in 0..nb {
         let mut lo = [_mm256_setzero_ps(); G];
         let mut hi = [_mm256_setzero_ps(); G];
-        let p = l.wt.as_ptr().add(l.at(ob + b * BLOCK, 0));
+        let p = l.block_ptr(ob + b * BLOCK);
         for i in 0..l.inputs {
             let w = p.add(i * BLOCK);
             let (w0, w1) = (_mm256_loadu_ps(w), _mm256_loadu_ps(w.add(8)));
