@@ -243,9 +243,10 @@ pub struct Scratch {
     b: Vec<f32>,
 }
 
-/// Envs one block of weights is loaded for at once (register blocking): two vectors each on AVX2
-/// (and scalar code), one on AVX-512, so eight accumulators either way. Which group an env falls in
-/// changes nothing in its arithmetic.
+/// Envs one block of weights is loaded for at once (register blocking): four envs of two vectors
+/// each on AVX2 (and scalar code), eight accumulators; eight envs on AVX-512, one vector per block
+/// and `WIDE` blocks, sixteen accumulators. Which group an env falls in changes nothing in its
+/// arithmetic.
 const GROUP: usize = 4;
 const GROUP_AVX512: usize = 8;
 /// Outputs computed at once per env: two vectors of eight.
@@ -273,7 +274,7 @@ impl Packed {
         for o in 0..l.outputs {
             let (ob, j) = (o / BLOCK * BLOCK, o % BLOCK);
             for i in 0..l.inputs {
-                wt[(ob * l.inputs + i * BLOCK) / BLOCK].0[j] = l.weight[o * l.inputs + i];
+                wt[line_index(l.inputs, ob, i)].0[j] = l.weight[o * l.inputs + i];
             }
         }
         Packed { wt, bias: l.bias.clone(), inputs: l.inputs, outputs: l.outputs, padded }
@@ -282,7 +283,7 @@ impl Packed {
     /// The weights of input `i` to outputs ob..ob + BLOCK (`ob` a multiple of `BLOCK`).
     #[inline(always)]
     fn line(&self, ob: usize, i: usize) -> &[f32; BLOCK] {
-        &self.wt[ob / BLOCK * self.inputs + i].0
+        &self.wt[line_index(self.inputs, ob, i)].0
     }
 
     /// The first weight of outputs ob..ob + BLOCK; input i's are `BLOCK * i` further on.
@@ -290,8 +291,15 @@ impl Packed {
     fn block_ptr(&self, ob: usize) -> *const f32 {
         // from the whole buffer's pointer, so that the kernels may walk on over the block's lines
         // (`Line` is 64 bytes, unpadded: the buffer is `wt.len() * BLOCK` floats in a row)
-        self.wt[ob / BLOCK * self.inputs..].as_ptr().cast::<f32>()
+        self.wt[line_index(self.inputs, ob, 0)..].as_ptr().cast::<f32>()
     }
+}
+
+/// Where input `i`'s weights to outputs ob..ob + BLOCK sit among a layer's lines (blocks one
+/// after the other, each `inputs` lines long).
+#[inline(always)]
+fn line_index(inputs: usize, ob: usize, i: usize) -> usize {
+    ob / BLOCK * inputs + i
 }
 
 /// One input's weights to one block of outputs: a cache line.
